@@ -1,0 +1,82 @@
+"""The ``hgdl`` command line: a thin layer over the public API, one module per subcommand.
+
+Each subcommand module ``hgdl.cli.<name>`` defines ``add_arguments(parser)`` and
+``run(args) -> int``; it is imported only when that subcommand runs, so ``hgdl check`` never pays
+for python-control, CasADi or matplotlib.  Exit codes: see :mod:`hgdl.errors`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import sys
+from collections.abc import Sequence
+
+from hgdl.errors import EXIT_INTERRUPTED, EXIT_USAGE, HgdlError
+
+#: subcommand -> one-line help
+SUBCOMMANDS: dict[str, str] = {
+    "check": "validate machine descriptions and print a summary",
+    "simulate": "run a machine against its environment over many sample functions",
+    "analyze": "optimal tasks and algorithms, entropies, Monte Carlo reliabilities",
+    "bounds": "convergence bounds of chapter 6 (n_min, lower bound of E[p_best(n)])",
+    "compare": "simulate several machine designs with the same seeds, side by side",
+    "graph": "draw a machine: command, grammar, events, algorithms",
+}
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that exits 2 with one clear line (no usage dump) on bad options."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
+
+
+def _available() -> dict[str, str]:
+    out = {}
+    for name, text in SUBCOMMANDS.items():
+        if importlib.util.find_spec(f"hgdl.cli.{name}") is not None:
+            out[name] = text
+    return out
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The argument parser; with ``only``, import just that subcommand's module."""
+    parser = _Parser(prog="hgdl", description="Learning intelligent machines as hierarchical "
+                     "stochastic automata (Lima 1994).")
+    from hgdl import __version__
+
+    parser.add_argument("--version", action="version", version=f"hgdl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name, text in _available().items():
+        p = sub.add_parser(name, help=text, description=text)
+        if only is None or only == name:
+            importlib.import_module(f"hgdl.cli.{name}").add_arguments(p)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``hgdl`` console script."""
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    chosen = next((a for a in args_list if not a.startswith("-")), None)
+    parser = build_parser(chosen if chosen in SUBCOMMANDS else None)
+    try:
+        args = parser.parse_args(args_list)
+        if not args.command:
+            parser.print_help(sys.stderr)
+            return EXIT_USAGE
+        module = importlib.import_module(f"hgdl.cli.{args.command}")
+        return int(module.run(args))
+    except KeyboardInterrupt:
+        print("hgdl: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except HgdlError as err:
+        print(f"hgdl: {err}", file=sys.stderr)
+        return err.exit_code
+    except SystemExit as exc:  # argparse
+        return int(exc.code) if isinstance(exc.code, int) else EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,108 @@
+"""How Python implementations of primitive algorithms and world models plug into hgdl.
+
+An algorithm's ``implementation`` in a ``.hgd`` file names a callable by import path
+(``package.module:function``) with keyword parameters from the file.  Two forms are accepted:
+
+**Batched** (fast; mark it with :func:`batched`)::
+
+    @hgdl.batched
+    def computed_torque(batch: Batch, *, kp: float, kv: float) -> Mapping[str, ArrayLike]:
+        ...  # one call for every run that chose this algorithm in this task run
+
+It receives the :class:`Batch` of runs that chose it and returns, for each output the event
+declares, an array of shape ``(len(batch),)`` in SI units.
+
+**Per run** (simple)::
+
+    def my_algorithm(run: Run, *, gain: float) -> Mapping[str, float]:
+        ...
+
+It receives one :class:`Run` and returns a mapping of output name to float.
+
+In both forms the event's *specification* turns the outputs into success or failure; an output
+that cannot be produced (a solver that did not converge, a result outside the model's valid range)
+is returned as ``nan``: the specification then fails and the runtime counts the case as an
+*invalid output* of that algorithm.  Randomness must come only from the run's own generator
+(``run.rng`` / ``batch.rngs[i]``), so results do not depend on how runs are batched.
+
+A **world model** (``world package.module:Class(key = value, ...)``) is built once per sample
+function as ``Class(**parameters)``.  It holds what the events of one sample function share (the
+thesis's global variables).  Optional hooks, called by the runtime when they exist:
+
+* ``begin_task(state: Mapping[str, str], rng: numpy.random.Generator) -> None`` before each task
+  run, with the *true* environment state (e.g. ``{"lights": "off"}``);
+* ``task_verdict() -> bool | None`` after the task: a task-level monitor's verdict for direct
+  reinforcement (None: use "every event met its specification").
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, TypeVar
+
+import numpy as np
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+BATCHED_ATTRIBUTE = "__hgdl_batched__"
+
+
+def batched(function: F) -> F:
+    """Mark ``function`` as a batched implementation: it takes a whole :class:`Batch` per call."""
+    setattr(function, BATCHED_ATTRIBUTE, True)
+    return function
+
+
+def is_batched(function: Callable[..., Any]) -> bool:
+    """True when ``function`` was marked with :func:`batched`."""
+    return bool(getattr(function, BATCHED_ATTRIBUTE, False))
+
+
+@dataclass(frozen=True)
+class Run:
+    """One sample function's view when it executes an algorithm.
+
+    Attributes:
+        index: the sample function's index (0-based).
+        iteration: the task run (0-based).
+        world: the run's world model (None if the machine declares none).
+        rng: the run's own random generator for plant noise.
+        state: the true environment state, variable -> value.
+    """
+
+    index: int
+    iteration: int
+    world: Any
+    rng: np.random.Generator
+    state: Mapping[str, str]
+
+
+@dataclass(frozen=True)
+class Batch:
+    """The runs that chose one algorithm in one task run.
+
+    Attributes:
+        runs: indices of the sample functions, shape ``(b,)``, increasing.
+        iteration: the task run (0-based).
+        worlds: each run's world model (entries None if the machine declares none).
+        rngs: each run's own random generator.
+        states: each run's true environment state.
+    """
+
+    runs: np.ndarray
+    iteration: int
+    worlds: tuple[Any, ...]
+    rngs: tuple[np.random.Generator, ...]
+    states: tuple[Mapping[str, str], ...]
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    def __iter__(self):  # type: ignore[no-untyped-def]
+        for i in range(len(self.runs)):
+            yield self.run(i)
+
+    def run(self, i: int) -> Run:
+        """The i-th member of the batch as a :class:`Run`."""
+        return Run(int(self.runs[i]), self.iteration, self.worlds[i], self.rngs[i], self.states[i])

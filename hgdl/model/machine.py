@@ -1,0 +1,322 @@
+"""The frozen semantic model of a machine: what ``analyze`` produces and ``compile`` consumes.
+
+Everything here is immutable (frozen dataclasses and tuples), so one model can be compiled and
+simulated many times; learning state lives in arrays owned by the runtime.  Names follow the
+thesis (Lima 1994): a :class:`Machine` is one Hierarchical Goal-Directed Intelligent Machine, its
+:class:`Command` objects each have a stochastic regular grammar of :class:`Production` objects,
+whose consequents are strings of :class:`PrimitiveEvent` objects, each translated by one of its
+alternative :class:`Algorithm` objects.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any, Literal, Protocol
+
+import numpy as np
+
+from hgdl.errors import Span
+
+Reinforcement = Literal["indirect", "direct"]
+OnFailure = Literal["continue", "abort"]
+Outcomes = Literal["implementation", "table"]
+
+#: A state of the variables an automaton sees: one value per variable, in the order of
+#: ``PrimitiveEvent.sees`` (or ``Subset.sees``).  The empty tuple when it sees none.
+StateKey = tuple[str, ...]
+
+
+class Specification(Protocol):
+    """An event's success test, compiled from the file's boolean expression.
+
+    ``evaluate`` takes each declared output as an array (one entry per run, SI units) and returns a
+    boolean array of the same shape: True where the specification is met.  NaN outputs fail.
+    """
+
+    source: str
+
+    def evaluate(self, outputs: Mapping[str, np.ndarray]) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class StateVariable:
+    """A factored environment state variable, e.g. ``lights in {on, off} = on``."""
+
+    name: str
+    values: tuple[str, ...]
+    initial: str
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Switch:
+    """At the start of task run ``iteration`` (0-based), the true ``variable`` becomes ``value``."""
+
+    iteration: int
+    variable: str
+    value: str
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class MarkovChain:
+    """Between task runs the true ``variable`` moves by ``matrix[i][j]`` = Pr{value j | value i}."""
+
+    variable: str
+    matrix: tuple[tuple[float, ...], ...]
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Environment:
+    """The environment (Def. 3.1.2): state variables and how the true state evolves.
+
+    ``observed`` says whether the machine sees the true state (state feedback); if not, the machine
+    keeps believing the initial state (as in both case studies).
+    """
+
+    variables: tuple[StateVariable, ...] = ()
+    schedule: tuple[Switch, ...] = ()
+    chains: tuple[MarkovChain, ...] = ()
+    observed: bool = False
+
+    def variable(self, name: str) -> StateVariable:
+        for v in self.variables:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+    @property
+    def initial(self) -> dict[str, str]:
+        return {v.name: v.initial for v in self.variables}
+
+
+@dataclass(frozen=True)
+class Output:
+    """An output an algorithm reports for its event; ``unit`` is the declared unit text or None."""
+
+    name: str
+    unit: str | None = None
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Implementation:
+    """A Python callable that runs an algorithm (see :mod:`hgdl.environment.protocol`).
+
+    ``function`` is the resolved callable; ``batched`` is True when it takes a whole
+    :class:`~hgdl.environment.protocol.Batch` in one call; ``parameters`` are the keyword
+    parameters from the file (in SI units).
+    """
+
+    path: str
+    function: Callable[..., Any]
+    batched: bool
+    parameters: Mapping[str, float]
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class WorldModel:
+    """The world model class (thesis's global variables), built once per sample function."""
+
+    path: str
+    factory: Callable[..., Any]
+    parameters: Mapping[str, float]
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """A primitive algorithm a^k_j of one event.
+
+    ``cost`` is the normalized cost C in [0, 1] (Appendix A normalization already applied);
+    ``raw_cost`` the value before normalization.  ``reliability`` maps a state of the event's seen
+    variables to the true reliability (table-driven outcomes), or is None.  ``prior`` and
+    ``confidence`` are the initial estimate R^(0) and its weight W of eq. (6.10); they take effect
+    only when the learning settings say ``priors`` (otherwise W = 0).  ``probability`` is the
+    initial choice probability p(0) (default equal, Jaynes).
+    """
+
+    name: str
+    cost: float
+    raw_cost: float
+    probability: float
+    description: str = ""
+    parameters: Mapping[str, float] = field(default_factory=dict)
+    reliability: Mapping[StateKey, float] | None = None
+    implementation: Implementation | None = None
+    prior: float | None = None
+    confidence: float = 0.0
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Learning:
+    """Learning settings (per machine, overridable per scenario).
+
+    ``forgetting_reliability`` is lambda for reliability estimates (7.1), ``forgetting_algorithm``
+    for algorithm probabilities and ``forgetting_production`` for production probabilities (the
+    same operator applied to delta); 1 means none.  ``acceleration`` turns on Fu's acceleration
+    (6.2.1); ``priors`` makes the algorithms' initial estimates take effect (6.10).
+    ``empty_reliability`` is R of a production with no events (thesis 0.5).
+    """
+
+    reinforcement: Reinforcement = "indirect"
+    forgetting_reliability: float = 1.0
+    forgetting_algorithm: float = 1.0
+    forgetting_production: float = 1.0
+    acceleration: bool = False
+    priors: bool = False
+    empty_reliability: float = 0.5
+    scheme: str = "thesis"
+
+
+@dataclass(frozen=True)
+class PrimitiveEvent:
+    """A primitive event e_k: a sub-problem with a specification and alternative algorithms.
+
+    ``sees`` are the state variables this event's automata are indexed by (thesis 5.5); one
+    bottom-stage learning automaton exists per value combination.
+    """
+
+    name: str
+    algorithms: tuple[Algorithm, ...]
+    title: str = ""
+    description: str = ""
+    outputs: tuple[Output, ...] = ()
+    specification: Specification | None = None
+    sees: tuple[str, ...] = ()
+    on_failure: OnFailure = "continue"
+    span: Span | None = None
+
+    def algorithm(self, name: str) -> Algorithm:
+        for a in self.algorithms:
+            if a.name == name:
+                return a
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class Production:
+    """A production ``premise -> events next`` of a stochastic regular grammar (Def. 3.2.1).
+
+    ``id`` is 0, 1, 2, ... in file order over the whole machine; ``next`` is the nonterminal at the
+    end of the consequent, or None.
+    """
+
+    id: int
+    command: str
+    premise: str
+    events: tuple[str, ...]
+    next: str | None
+    probability: float
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Command:
+    """A command c_i with its grammar's start symbol and its productions' ids."""
+
+    name: str
+    start: str
+    productions: tuple[int, ...]
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """Simulation defaults: sample functions, task runs per sample function, seed."""
+
+    runs: int = 50
+    iterations: int = 500
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named variant of the machine's setting: overrides of simulation, learning, environment.
+
+    ``None`` fields keep the machine's value.  ``schedule`` replaces the environment's schedule
+    when not None.
+    """
+
+    name: str
+    runs: int | None = None
+    iterations: int | None = None
+    seed: int | None = None
+    learning: Learning | None = None
+    schedule: tuple[Switch, ...] | None = None
+    chains: tuple[MarkovChain, ...] | None = None
+    observed: bool | None = None
+    initial: Mapping[str, str] | None = None
+    outcomes: Outcomes | None = None
+    span: Span | None = None
+
+
+@dataclass(frozen=True)
+class Machine:
+    """One HGDIM, checked and frozen.
+
+    ``productions`` are indexed by id.  ``max_task_length`` bounds the number of events in a task
+    (finite for a non-recursive grammar; the declared bound otherwise).  ``outcomes`` says whether
+    algorithms that have both an implementation and a reliability table run the implementation
+    (the default) or draw from the table.
+    """
+
+    name: str
+    description: str
+    file: str
+    environment: Environment
+    events: tuple[PrimitiveEvent, ...]
+    commands: tuple[Command, ...]
+    productions: tuple[Production, ...]
+    learning: Learning = field(default_factory=Learning)
+    simulation: Simulation = field(default_factory=Simulation)
+    scenarios: tuple[Scenario, ...] = ()
+    world: WorldModel | None = None
+    max_task_length: int = 64
+    max_derivation_steps: int = 64
+    outcomes: Outcomes = "implementation"
+
+    def event(self, name: str) -> PrimitiveEvent:
+        for e in self.events:
+            if e.name == name:
+                return e
+        raise KeyError(name)
+
+    def command(self, name: str) -> Command:
+        for c in self.commands:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def scenario(self, name: str) -> Scenario:
+        for s in self.scenarios:
+            if s.name == name:
+                return s
+        raise KeyError(name)
+
+    def subsets(self) -> dict[tuple[str, str], tuple[int, ...]]:
+        """Production subsets (conflict sets R_k): (command, premise) -> production ids, file order.
+
+        Nonterminals are local to their command's grammar.
+        """
+        out: dict[tuple[str, str], list[int]] = {}
+        for p in self.productions:
+            out.setdefault((p.command, p.premise), []).append(p.id)
+        return {k: tuple(v) for k, v in out.items()}
+
+    def subset_sees(self, command: str, premise: str) -> tuple[str, ...]:
+        """The macro-state variables of a subset: the union of what its productions' events see."""
+        seen: list[str] = []
+        for p in self.productions:
+            if p.command != command or p.premise != premise:
+                continue
+            for e in p.events:
+                for v in self.event(e).sees:
+                    if v not in seen:
+                        seen.append(v)
+        order = [v.name for v in self.environment.variables]
+        return tuple(sorted(seen, key=order.index))
