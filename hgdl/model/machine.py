@@ -178,7 +178,8 @@ class PrimitiveEvent:
     """A primitive event e_k: a sub-problem with a specification and alternative algorithms.
 
     ``sees`` are the state variables this event's automata are indexed by (thesis 5.5); one
-    bottom-stage learning automaton exists per value combination.
+    bottom-stage learning automaton exists per value combination.  ``learning`` overrides the
+    machine's learning settings for this event's automata (None: the machine's).
     """
 
     name: str
@@ -189,6 +190,7 @@ class PrimitiveEvent:
     specification: Specification | None = None
     sees: tuple[str, ...] = ()
     on_failure: OnFailure = "continue"
+    learning: Learning | None = None
     span: Span | None = None
 
     def algorithm(self, name: str) -> Algorithm:
@@ -262,7 +264,8 @@ class Machine:
     ``productions`` are indexed by id.  ``max_task_length`` bounds the number of events in a task
     (finite for a non-recursive grammar; the declared bound otherwise).  ``outcomes`` says whether
     algorithms that have both an implementation and a reliability table run the implementation
-    (the default) or draw from the table.
+    (the default) or draw from the table.  ``subset_learning`` overrides the learning settings
+    of single production subsets, keyed by (command, premise).
     """
 
     name: str
@@ -279,6 +282,7 @@ class Machine:
     max_task_length: int = 64
     max_derivation_steps: int = 64
     outcomes: Outcomes = "implementation"
+    subset_learning: Mapping[tuple[str, str], Learning] = field(default_factory=dict)
 
     def event(self, name: str) -> PrimitiveEvent:
         for e in self.events:
