@@ -1,0 +1,326 @@
+"""Entropies of algorithms, events, productions, tasks, commands and machines (Defs 5.3.x).
+
+All entropies are in bits (base-2 logarithms), with the convention 0 log 0 = 0 (theory.md,
+binding choice 10).  Every function is vectorized: probabilities and reliabilities are numpy
+arrays, the alternatives lie along ``axis`` (default the last one) and any leading axes (runs,
+iterations, states, ...) are broadcast and kept.
+
+Vocabulary (theory.md section 5.4):
+
+* algorithm, conditional entropy: ``H(a_j|x) = H_b(R(a_j|x))``;
+* event (Def. 5.3.11, conditional): ``H(e_k|x) = H(A_k|x) + sum_j p_j H_b(R_j)``, which equals
+  ``-sum_j p_j R_j log(p_j R_j) - sum_j p_j (1-R_j) log(p_j (1-R_j))``;
+* production (Def. 5.3.12): the sum over the events of its consequent (5.13), or, under direct
+  reinforcement, the binary entropy of its own reliability (5.14); a task likewise sums over its
+  events;
+* command (Def. 5.3.13, eq. 5.15): ``H(c_i) = H(T_i|X) + <H(t_i|X)> + H(X)``;
+* machine (Def. 5.3.14): ``H(IM) = H(C|X) + <H(c|X)> + H(X)``.
+
+Inputs are not validated (these functions sit in the runtime's inner loop); probabilities and
+reliabilities must lie in [0, 1].
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    # building blocks
+    "plogp",
+    "binary_entropy",
+    "choice_entropy",
+    # bottom stage (Defs 5.3.8-5.3.11)
+    "event_entropy",
+    "event_entropy_terms",
+    # top stage (Def. 5.3.12)
+    "production_entropy",
+    "production_entropy_direct",
+    "task_entropy",
+    # command and machine (Defs 5.3.13-5.3.14)
+    "state_entropy",
+    "task_equivocation",
+    "mean_task_entropy",
+    "command_entropy",
+    "command_equivocation",
+    "mean_command_entropy",
+    "machine_entropy",
+    "machine_entropy_terms",
+]
+
+Array = NDArray[np.float64]
+
+
+def plogp(p: ArrayLike) -> Array:
+    """Elementwise ``p log2 p`` with ``0 log 0 = 0``.
+
+    Args:
+        p: probabilities in [0, 1], any shape.
+
+    Returns:
+        An array of the same shape, values in [-1/(e ln 2), 0].
+    """
+    p = np.asarray(p, dtype=float)
+    positive = p > 0.0
+    return np.where(positive, p * np.log2(np.where(positive, p, 1.0)), 0.0)
+
+
+def binary_entropy(r: ArrayLike) -> Array:
+    """Binary entropy ``H_b(R) = -R log2 R - (1-R) log2 (1-R)`` in bits.
+
+    This is the conditional entropy of an algorithm, ``H(a_j|x) = H_b(R(a_j|x))`` (Def. 5.3.8 as
+    rebuilt in theory.md 5.4), and of a directly reinforced production (5.14).
+
+    Args:
+        r: reliabilities in [0, 1], any shape.
+
+    Returns:
+        Entropies in [0, 1] bit, same shape as ``r``.
+    """
+    r = np.asarray(r, dtype=float)
+    return -(plogp(r) + plogp(1.0 - r))
+
+
+def choice_entropy(p: ArrayLike, axis: int = -1) -> Array:
+    """Entropy of a choice ``H(p) = -sum_j p_j log2 p_j`` (the equivocation ``H(A_k|x)``).
+
+    Args:
+        p: probability vectors along ``axis``.
+        axis: the axis of the alternatives.
+
+    Returns:
+        The entropies, with ``axis`` removed.
+    """
+    return -np.sum(plogp(p), axis=axis)
+
+
+def event_entropy(p: ArrayLike, r: ArrayLike, axis: int = -1) -> Array:
+    """Conditional entropy of a primitive event ``H(e_k|x)`` (Def. 5.3.11; binding choice 10).
+
+    ``H(e_k|x) = H(p) + sum_j p_j H_b(R_j)``, which is the same as
+    ``-sum_j p_j R_j log(p_j R_j) - sum_j p_j (1 - R_j) log(p_j (1 - R_j))``: the entropy of the
+    joint outcome (algorithm chosen, success or failure).
+
+    Args:
+        p: algorithm probabilities ``p^{e_k}_{xj}`` along ``axis``.
+        r: the algorithms' reliabilities ``R(a_j|x)``, broadcastable with ``p``.
+        axis: the axis of the algorithms.
+
+    Returns:
+        Entropies in bits, with ``axis`` removed; in [0, log2(n_k) + 1].
+    """
+    p = np.asarray(p, dtype=float)
+    return choice_entropy(p, axis=axis) + np.sum(p * binary_entropy(r), axis=axis)
+
+
+def event_entropy_terms(
+    state_probabilities: ArrayLike, p: ArrayLike, r: ArrayLike
+) -> tuple[Array, Array, Array]:
+    """The three terms of the unconditional entropy of an event (Def. 5.3.11).
+
+    ``H(e_k) = H(A_k|X) + <H(a|X)> + H(X)`` with
+    ``H(A_k|X) = -sum_x Pr{x} sum_j p_xj log p_xj`` (removed by learning),
+    ``<H(a|X)> = sum_x Pr{x} sum_j p_xj H_b(R(a_j|x))`` (reduced at design time by choosing more
+    reliable algorithms) and ``H(X) = -sum_x Pr{x} log Pr{x}`` (cannot be reduced).
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        p: algorithm probabilities per state, shape ``(..., d, n_k)``.
+        r: reliabilities per state, broadcastable with ``p``.
+
+    Returns:
+        ``(H(A_k|X), <H(a|X)>, H(X))``, each of shape ``(...)``.
+    """
+    px = np.asarray(state_probabilities, dtype=float)
+    p = np.asarray(p, dtype=float)
+    equivocation = np.sum(px * choice_entropy(p), axis=-1)
+    mean_algorithm = np.sum(px * np.sum(p * binary_entropy(r), axis=-1), axis=-1)
+    return equivocation, mean_algorithm, state_entropy(px)
+
+
+def production_entropy(event_entropies: ArrayLike, axis: int = -1) -> Array:
+    """Conditional entropy of a production, assuming independent events (Def. 5.3.12, eq. 5.13).
+
+    ``H(r|x) = sum_{e_k in E_r} H(e_k|x)``; a production with no events has entropy 0.
+
+    Args:
+        event_entropies: ``H(e_k|x)`` of the events of its consequent, along ``axis``.
+        axis: the axis of the events.
+
+    Returns:
+        The production's entropy in bits, with ``axis`` removed.
+    """
+    return np.sum(np.asarray(event_entropies, dtype=float), axis=axis)
+
+
+def production_entropy_direct(r: ArrayLike) -> Array:
+    """Entropy of a directly reinforced production (eq. 5.14): ``H_b(R(r))``.
+
+    Args:
+        r: the production's reliability (the estimated probability that a task through it
+            succeeds), any shape.
+
+    Returns:
+        Entropies in bits, same shape.
+    """
+    return binary_entropy(r)
+
+
+def task_entropy(event_entropies: ArrayLike, axis: int = -1) -> Array:
+    """Conditional entropy of a task ``H(t|x) = sum_{e in t} H(e|x)`` (after Def. 5.3.12)."""
+    return production_entropy(event_entropies, axis=axis)
+
+
+def state_entropy(state_probabilities: ArrayLike) -> Array:
+    """``H(X) = -sum_x Pr{x} log2 Pr{x}``: the uncertainty about the environment (irreducible).
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    return choice_entropy(state_probabilities, axis=-1)
+
+
+def task_equivocation(state_probabilities: ArrayLike, task_probabilities: ArrayLike) -> Array:
+    """``H(T_i|X) = -sum_x Pr{x} sum_t Pr{t|x} log2 Pr{t|x}`` (Def. 5.3.13).
+
+    ``Pr{t|x}`` is the word function: the product of the probabilities of the productions in
+    t's derivation.
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        task_probabilities: ``Pr{t|x}``, shape ``(..., d, T)`` over the tasks of the command.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    px = np.asarray(state_probabilities, dtype=float)
+    return np.sum(px * choice_entropy(task_probabilities, axis=-1), axis=-1)
+
+
+def mean_task_entropy(
+    state_probabilities: ArrayLike, task_probabilities: ArrayLike, task_entropies: ArrayLike
+) -> Array:
+    """``<H(t_i|X)> = sum_x Pr{x} sum_t Pr{t|x} H(t|x)`` (Def. 5.3.13).
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        task_probabilities: ``Pr{t|x}``, shape ``(..., d, T)``.
+        task_entropies: ``H(t|x)``, broadcastable with ``task_probabilities``.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    px = np.asarray(state_probabilities, dtype=float)
+    pt = np.asarray(task_probabilities, dtype=float)
+    inner = np.sum(pt * np.asarray(task_entropies, dtype=float), axis=-1)
+    return np.sum(px * inner, axis=-1)
+
+
+def command_entropy(
+    state_probabilities: ArrayLike, task_probabilities: ArrayLike, task_entropies: ArrayLike
+) -> Array:
+    """Entropy of a command (Def. 5.3.13, eq. 5.15): ``H(T_i|X) + <H(t_i|X)> + H(X)``.
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        task_probabilities: ``Pr{t|x}``, shape ``(..., d, T)``.
+        task_entropies: ``H(t|x)``, broadcastable with ``task_probabilities``.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    return (
+        task_equivocation(state_probabilities, task_probabilities)
+        + mean_task_entropy(state_probabilities, task_probabilities, task_entropies)
+        + state_entropy(state_probabilities)
+    )
+
+
+def command_equivocation(
+    state_probabilities: ArrayLike, command_probabilities: ArrayLike
+) -> Array:
+    """``H(C|X) = -sum_x Pr{x} sum_i Pr{c_i|x} log2 Pr{c_i|x}`` (Def. 5.3.14).
+
+    The equivocation with respect to the environment about the command issued.
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        command_probabilities: ``Pr{c_i|x}``, shape ``(..., d, nc)``.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    return task_equivocation(state_probabilities, command_probabilities)
+
+
+def mean_command_entropy(
+    state_probabilities: ArrayLike,
+    command_probabilities: ArrayLike,
+    command_reliabilities: ArrayLike,
+) -> Array:
+    """``<H(c|X)> = sum_x Pr{x} sum_i Pr{c_i|x} H_b(R(c_i|x))`` (Def. 5.3.14).
+
+    The average uncertainty about the success of the command.
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        command_probabilities: ``Pr{c_i|x}``, shape ``(..., d, nc)``.
+        command_reliabilities: ``R(c_i|x)``, broadcastable with ``command_probabilities``.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    return mean_task_entropy(
+        state_probabilities, command_probabilities, binary_entropy(command_reliabilities)
+    )
+
+
+def machine_entropy(
+    state_probabilities: ArrayLike,
+    command_probabilities: ArrayLike,
+    command_reliabilities: ArrayLike,
+) -> Array:
+    """Entropy of the HGDIM, the direct form of Def. 5.3.14.
+
+    ``H(IM) = -sum_i sum_x q R log(q R) - sum_i sum_x q (1-R) log(q (1-R))`` with
+    ``q = Pr{c_i|x} Pr{x}`` and ``R = R(c_i|x)``.  When ``Pr{x}`` and each ``Pr{.|x}`` sum to 1
+    this equals ``H(C|X) + <H(c|X)> + H(X)`` (:func:`machine_entropy_terms`).
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        command_probabilities: ``Pr{c_i|x}``, shape ``(..., d, nc)``.
+        command_reliabilities: ``R(c_i|x)``, broadcastable with ``command_probabilities``.
+
+    Returns:
+        Shape ``(...)``.
+    """
+    px = np.asarray(state_probabilities, dtype=float)
+    q = np.asarray(command_probabilities, dtype=float) * px[..., :, None]
+    r = np.asarray(command_reliabilities, dtype=float)
+    joint = plogp(q * r) + plogp(q * (1.0 - r))
+    return -np.sum(joint, axis=(-2, -1))
+
+
+def machine_entropy_terms(
+    state_probabilities: ArrayLike,
+    command_probabilities: ArrayLike,
+    command_reliabilities: ArrayLike,
+) -> tuple[Array, Array, Array]:
+    """``(H(C|X), <H(c|X)>, H(X))``, the decomposition of Def. 5.3.14.
+
+    Args:
+        state_probabilities: ``Pr{x}``, shape ``(..., d)``.
+        command_probabilities: ``Pr{c_i|x}``, shape ``(..., d, nc)``.
+        command_reliabilities: ``R(c_i|x)``, broadcastable with ``command_probabilities``.
+
+    Returns:
+        Three arrays of shape ``(...)``.
+    """
+    return (
+        command_equivocation(state_probabilities, command_probabilities),
+        mean_command_entropy(state_probabilities, command_probabilities, command_reliabilities),
+        state_entropy(state_probabilities),
+    )

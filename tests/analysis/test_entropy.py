@@ -1,0 +1,106 @@
+"""Entropies of Defs 5.3.x against values computed by hand (bits, 0 log 0 = 0)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hgdl.analysis import entropy as H
+
+
+def test_binary_entropy_hand_values() -> None:
+    # H_b(1/4) = 1/4 * 2 + 3/4 * log2(4/3)
+    expected = 0.5 + 0.75 * np.log2(4.0 / 3.0)
+    got = H.binary_entropy([0.0, 0.25, 0.5, 1.0])
+    np.testing.assert_allclose(got, [0.0, expected, 1.0, 0.0], atol=1e-15)
+    assert abs(expected - 0.8112781244591328) < 1e-15
+
+
+def test_plogp_zero_convention_and_no_warnings() -> None:
+    with np.errstate(all="raise"):
+        np.testing.assert_array_equal(H.plogp([0.0, 1.0]), [0.0, 0.0])
+        assert H.plogp(0.5) == -0.5
+
+
+def test_choice_entropy_axis() -> None:
+    p = np.array([[0.5, 0.25, 0.25], [1.0, 0.0, 0.0]])
+    np.testing.assert_allclose(H.choice_entropy(p), [1.5, 0.0])
+    np.testing.assert_allclose(H.choice_entropy(p.T, axis=0), [1.5, 0.0])
+
+
+def test_event_entropy_decomposition_by_hand() -> None:
+    # p = (1/2, 1/2), R = (1, 1/2): H(p) = 1, sum p H_b(R) = 0 + 1/2 -> 1.5 bits.
+    assert H.event_entropy([0.5, 0.5], [1.0, 0.5]) == pytest.approx(1.5, abs=1e-15)
+    # Joint form: outcomes (a1, ok) 1/2, (a2, ok) 1/4, (a2, fail) 1/4 -> 0.5 + 0.5 + 0.5.
+    joint = np.array([0.5, 0.25, 0.25])
+    assert -np.sum(joint * np.log2(joint)) == pytest.approx(1.5)
+
+
+def test_event_entropy_equals_joint_form_vectorized() -> None:
+    rng = np.random.default_rng(7)
+    p = rng.dirichlet(np.ones(4), size=(5, 3))
+    r = rng.uniform(size=(5, 3, 4))
+    joint = -np.sum(H.plogp(p * r) + H.plogp(p * (1 - r)), axis=-1)
+    np.testing.assert_allclose(H.event_entropy(p, r), joint, atol=1e-12)
+    assert H.event_entropy(p, r).shape == (5, 3)
+
+
+def test_event_entropy_of_a_learned_certain_automaton() -> None:
+    # After convergence to an algorithm with R = 1 the event carries no uncertainty.
+    assert H.event_entropy([0.0, 1.0], [0.3, 1.0]) == 0.0
+
+
+def test_event_entropy_terms() -> None:
+    px = [0.5, 0.5]
+    p = [[0.5, 0.5], [1.0, 0.0]]
+    r = [[1.0, 0.5], [0.5, 0.9]]
+    a, b, x = H.event_entropy_terms(px, p, r)
+    assert a == pytest.approx(0.5)  # 0.5 * 1 + 0.5 * 0
+    assert b == pytest.approx(0.5 * 0.5 + 0.5 * 1.0)  # 0.5*(0.5*0 + 0.5*1) + 0.5*(1*1)
+    assert x == pytest.approx(1.0)
+
+
+def test_production_entropies() -> None:
+    assert H.production_entropy([1.5, 0.25]) == pytest.approx(1.75)
+    assert H.production_entropy(np.zeros((0,))) == 0.0  # a production with no events
+    assert H.production_entropy_direct(0.5) == pytest.approx(1.0)
+    assert H.task_entropy([[1.0, 2.0], [0.5, 0.5]]).tolist() == [3.0, 1.0]
+
+
+def test_command_entropy_by_hand() -> None:
+    # One state; two tasks of probability 1/2 with entropies 1 and 2 bits.
+    px, pt, ht = [1.0], [[0.5, 0.5]], [[1.0, 2.0]]
+    assert H.task_equivocation(px, pt) == pytest.approx(1.0)
+    assert H.mean_task_entropy(px, pt, ht) == pytest.approx(1.5)
+    assert H.state_entropy(px) == 0.0
+    assert H.command_entropy(px, pt, ht) == pytest.approx(2.5)
+
+
+def test_command_entropy_with_two_states() -> None:
+    px = [0.25, 0.75]
+    pt = [[1.0, 0.0], [0.5, 0.5]]
+    ht = [[2.0, 4.0], [1.0, 3.0]]
+    # H(T|X) = 0.75 * 1; <H(t|X)> = 0.25 * 2 + 0.75 * 2; H(X) = H_b(1/4)
+    expected = 0.75 + 2.0 + 0.5 + 0.75 * np.log2(4.0 / 3.0)
+    assert H.command_entropy(px, pt, ht) == pytest.approx(expected)
+
+
+def test_machine_entropy_by_hand_and_chain_rule() -> None:
+    px = [0.5, 0.5]
+    pc = [[1.0], [1.0]]
+    rc = [[0.5], [1.0]]
+    # Direct form: x0: q R = q (1-R) = 1/4 -> 1 bit; x1: q R = 1/2 -> 1/2 bit.
+    assert H.machine_entropy(px, pc, rc) == pytest.approx(1.5)
+    terms = H.machine_entropy_terms(px, pc, rc)
+    np.testing.assert_allclose(terms, [0.0, 0.5, 1.0])
+
+
+def test_machine_entropy_chain_rule_random() -> None:
+    rng = np.random.default_rng(3)
+    px = rng.dirichlet(np.ones(3), size=6)
+    pc = rng.dirichlet(np.ones(4), size=(6, 3))
+    rc = rng.uniform(size=(6, 3, 4))
+    direct = H.machine_entropy(px, pc, rc)
+    terms = sum(H.machine_entropy_terms(px, pc, rc))
+    np.testing.assert_allclose(direct, terms, atol=1e-12)
+    assert direct.shape == (6,)
