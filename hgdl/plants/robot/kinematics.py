@@ -1,9 +1,10 @@
 """PUMA 560 forward and closed-form inverse kinematics (modified DH, Armstrong-Khatib-Burdick).
 
 Frames: the world frame is PUMA frame 1 at the zero position (= frame 0 of the modified-DH chain,
-z up); the *tool* (gripper) frame is frame 6 translated by :data:`~hgdl.plants.robot.puma.TOOL_OFFSET`
-along ``z_6``, with frame 6's orientation.  At the zero position ``q = 0`` the tool points up
-(``z_tool = z_world``) and sits at (0.4115, 0.1501, 0.5831) m.
+z up); the *tool* (gripper) frame is frame 6 translated by
+:data:`~hgdl.plants.robot.puma.TOOL_OFFSET` along ``z_6``, with frame 6's orientation.  At the
+zero position ``q = 0`` the tool points up (``z_tool = z_world``) and sits at
+(0.4115, 0.1501, 0.5831) m.
 
 The inverse kinematics is the closed-form Paul & Zhang style solution for the PUMA's geometry
 (wrist centre from the tool pose, then joints 1-3 from the arm, joints 4-6 from a Y-Z-Y Euler
@@ -22,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hgdl.plants.robot.puma import A, ALPHA, D, TOOL_OFFSET
+from hgdl.plants.robot.puma import ALPHA, TOOL_OFFSET, A, D
 
 __all__ = [
     "link_transforms",
@@ -151,7 +152,8 @@ def inverse_kinematics(pose: ArrayLike) -> FloatArray:
             x_arm = _A2 + _A3 * c3 + _D4 * s3
             y_arm = _A3 * s3 - _D4 * c3
             q2 = np.arctan2(-x_arm * pz - y_arm * u, x_arm * u - y_arm * pz)
-            q_arm = np.stack([q1, q2, q3, np.zeros_like(q1), np.zeros_like(q1), np.zeros_like(q1)], -1)
+            zero = np.zeros_like(q1)
+            q_arm = np.stack([q1, q2, q3, zero, zero, zero], axis=-1)
             r03 = _chain(link_transforms(q_arm), 3)[..., :3, :3]
             m = np.swapaxes(r03, -1, -2) @ pose[..., :3, :3] @ _ROT_X_MINUS_90
             for wrist, sigma in enumerate((1.0, -1.0)):
@@ -159,7 +161,9 @@ def inverse_kinematics(pose: ArrayLike) -> FloatArray:
     return _wrap(out)
 
 
-def _wrist(q1: FloatArray, q2: FloatArray, q3: FloatArray, m: FloatArray, sigma: float) -> FloatArray:
+def _wrist(
+    q1: FloatArray, q2: FloatArray, q3: FloatArray, m: FloatArray, sigma: float
+) -> FloatArray:
     """Joints 4-6 from ``m = RotY(-q4) RotZ(q5) RotY(-q6)`` on the wrist branch ``sigma = +-1``."""
     h = np.hypot(m[..., 0, 1], m[..., 2, 1])
     q5 = np.arctan2(sigma * h, m[..., 1, 1])
