@@ -1,0 +1,190 @@
+"""``hgdl bounds``: the convergence bounds of chapter 6 (n_min, lower bound of E[p_best(n)]).
+
+``hgdl bounds [--plb P] R1 R2 ...`` for one automaton with the given reliabilities, or
+``hgdl bounds FILE`` for every event (and state) of a machine.  See ``docs/analysis.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import TextIO
+
+import numpy as np
+
+from hgdl.analysis.bounds import (
+    EventBounds,
+    convergence_bounds,
+    describe_reliabilities,
+    machine_bounds,
+    probability_lower_bound,
+)
+from hgdl.errors import EXIT_OK, HgdlUsageError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``hgdl bounds``."""
+    parser.add_argument(
+        "inputs",
+        nargs="+",
+        metavar="R_or_FILE",
+        help="two or more reliabilities in [0, 1], or one .hgd file",
+    )
+    parser.add_argument(
+        "--plb", type=float, default=0.9, metavar="P",
+        help="lower bound P_LB of Pr{best estimate is the largest}, in (0, 1) (default 0.9)",
+    )
+    parser.add_argument("--json", action="store_true", help="print JSON")
+    parser.add_argument(
+        "--thesis-rounding", action="store_true",
+        help="eps to 4 decimals and n_min to the nearest integer, as Tables 6.1-6.2",
+    )
+    parser.add_argument(
+        "--curve", type=int, metavar="N",
+        help="also the lower bound (6.9) of E[p_best(n)] for n = 1..N",
+    )
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the (6.9) curve(s) to FILE")
+
+
+def _numbers(inputs: list[str]) -> list[float] | None:
+    """The inputs as floats, or None when they are one file name."""
+    values = []
+    for text in inputs:
+        try:
+            values.append(float(text))
+        except ValueError:
+            if len(inputs) == 1:
+                return None
+            raise HgdlUsageError(
+                f"expected reliabilities (numbers) or one FILE, got {text!r}"
+            ) from None
+    return values
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hgdl bounds``; exit code 0, or 2 for bad options."""
+    if args.curve is not None and args.curve < 1:
+        raise HgdlUsageError(f"--curve needs N >= 1, got {args.curve}")
+    values = _numbers(list(args.inputs))
+    n_curve = args.curve
+    if args.plot and n_curve is None:
+        n_curve = 1200  # the range of Figs 6.1-6.2
+    if values is None:
+        return _run_file(args, args.inputs[0], n_curve)
+    bounds = convergence_bounds(values, args.plb, thesis_rounding=args.thesis_rounding)
+    curve = None if n_curve is None else probability_lower_bound(values, n_curve)
+    if args.plot:
+        from hgdl.analysis.plots import plot_probability_bounds
+
+        title = f"{describe_reliabilities(values)}, delta = {bounds.delta:g}"
+        plot_probability_bounds([("", curve)], title, args.plot)  # type: ignore[list-item]
+    if args.json:
+        out = bounds.to_json()
+        out["reliabilities"] = values
+        if args.curve is not None and curve is not None:
+            out["curve"] = curve.tolist()
+        json.dump(out, sys.stdout, indent=2)
+        print()
+        return EXIT_OK
+    _print_one(values, bounds, sys.stdout)
+    if args.curve is not None and curve is not None:
+        _print_curve(curve, sys.stdout)
+    return EXIT_OK
+
+
+def _fmt_n(n: float, thesis: bool) -> str:
+    return f"{int(n)}" if thesis else f"{n:.1f}"
+
+
+def _print_one(values: list[float], bounds, out: TextIO) -> None:  # type: ignore[no-untyped-def]
+    m = len(values)
+    mode = "thesis rounding" if bounds.thesis_rounding else "exact"
+    print(
+        f"P_LB = {bounds.plb:g}, m = {m}, eps = {bounds.epsilon:.6g} ({mode}), "
+        f"delta = {bounds.delta:.6g}",
+        file=out,
+    )
+    print(f"{'action':>6}  {'R':>8}  {'n_i,min':>10}", file=out)
+    for i, (r, n) in enumerate(zip(values, bounds.per_action, strict=True)):
+        mark = "  best" if i == bounds.best else ""
+        print(f"{i + 1:>6}  {r:>8.4g}  {n:>10.1f}{mark}", file=out)
+    print(f"n_min = {_fmt_n(bounds.n_min, bounds.thesis_rounding)}", file=out)
+
+
+def _print_curve(curve: np.ndarray, out: TextIO) -> None:
+    print(f"{'n':>6}  LB of E[p_best(n)]", file=out)
+    for n, v in enumerate(curve, start=1):
+        print(f"{n:>6}  {v:.6f}", file=out)
+
+
+def _run_file(args: argparse.Namespace, path: str, n_curve: int | None) -> int:
+    from hgdl.analysis.loading import load_machine
+
+    machine = load_machine(path)
+    rows = machine_bounds(
+        machine, args.plb, thesis_rounding=args.thesis_rounding, curve=n_curve
+    )
+    if args.plot:
+        from hgdl.analysis.plots import plot_probability_bounds
+
+        curves = [(_row_name(r), r.curve) for r in rows if r.curve is not None]
+        if not curves:
+            raise HgdlUsageError(f"{path}: no event has bounds to plot")
+        plot_probability_bounds(curves, f"{machine.name}: P_LB = {args.plb:g}", args.plot)
+    if args.json:
+        out = {
+            "machine": machine.name,
+            "file": machine.file,
+            "plb": args.plb,
+            "thesis_rounding": args.thesis_rounding,
+            "events": [_row_json(r, args.curve is not None) for r in rows],
+        }
+        json.dump(out, sys.stdout, indent=2)
+        print()
+        return EXIT_OK
+    _print_rows(machine.name, args.plb, rows, args.thesis_rounding, sys.stdout)
+    if args.curve is not None:
+        for r in rows:
+            if r.curve is not None:
+                print(f"\n{_row_name(r)}", file=sys.stdout)
+                _print_curve(r.curve, sys.stdout)
+    return EXIT_OK
+
+
+def _row_name(row: EventBounds) -> str:
+    return row.event if row.state is None else f"{row.event} [{row.state}]"
+
+
+def _row_json(row: EventBounds, with_curve: bool) -> dict[str, object]:
+    out = row.to_json()
+    if not with_curve:
+        out.pop("curve", None)
+    return out
+
+
+def _print_rows(
+    name: str, plb: float, rows: list[EventBounds], thesis: bool, out: TextIO
+) -> None:
+    print(f"{name}: convergence bounds, P_LB = {plb:g} (actions ranked by J = 1 - R + C)",
+          file=out)
+    header = f"{'event':<10} {'state':<16} {'algorithms (R, C)':<44} {'delta':>7} {'n_min':>9}"
+    print(header, file=out)
+    for r in rows:
+        algs = ", ".join(
+            f"{a} ({'?' if v is None else f'{v:.3g}'}, {c:.3g})"
+            for a, v, c in zip(r.algorithms, r.reliabilities, r.costs, strict=True)
+        )
+        state = r.state or "-"
+        if r.bounds is None:
+            print(f"{r.event:<10} {state:<16} {algs:<44} {'':>7} {'-':>9}  {r.note}", file=out)
+            continue
+        b = r.bounds
+        best = r.algorithms[b.best]
+        per = ", ".join(f"{a}: {n:.1f}" for a, n in zip(r.algorithms, b.per_action, strict=True))
+        priors = " (from priors)" if "prior" in r.sources else ""
+        print(
+            f"{r.event:<10} {state:<16} {algs:<44} {b.delta:>7.4g} "
+            f"{_fmt_n(b.n_min, thesis):>9}  best {best}; {per}{priors}",
+            file=out,
+        )
