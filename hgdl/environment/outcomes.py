@@ -1,0 +1,198 @@
+"""Executing primitive algorithms: success or failure from a reliability table or an implementation.
+
+For each event of a task the chosen algorithm runs against the environment (step 5(b) of the
+execution algorithm, thesis 5.7) and a monitor reads the outcome y in {0, 1} (step 5(c)):
+
+* **table-driven** algorithms draw a Bernoulli outcome with the true reliability R(a | x) of the
+  true state x (case study 1 as the thesis ran it);
+* **implemented** algorithms are called with the batch of runs that chose them (see
+  :mod:`hgdl.environment.protocol`); the event's specification turns their outputs into y.  NaN
+  outputs fail the specification and are counted as *invalid outputs* of that algorithm.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from hgdl.environment.protocol import Batch
+from hgdl.errors import HgdlRuntimeError
+from hgdl.model.machine import Algorithm, PrimitiveEvent
+from hgdl.runtime.program import Program
+
+
+def _describe(event: PrimitiveEvent, alg: Algorithm) -> str:
+    impl = alg.implementation
+    where = f"{impl.span}: " if impl is not None and impl.span is not None else ""
+    path = f" ({impl.path})" if impl is not None else ""
+    return f"{where}implementation of {event.name}.{alg.name}{path}"
+
+
+def _as_outputs(
+    raw: Any, event: PrimitiveEvent, alg: Algorithm, size: int
+) -> dict[str, np.ndarray]:
+    """Check an implementation's return value and make every declared output an array (size,)."""
+    if not isinstance(raw, Mapping):
+        raise HgdlRuntimeError(
+            f"{_describe(event, alg)} returned {type(raw).__name__}, expected a mapping of "
+            f"output name to values"
+        )
+    out: dict[str, np.ndarray] = {}
+    names = [o.name for o in event.outputs] or list(raw)
+    for name in names:
+        if name not in raw:
+            raise HgdlRuntimeError(
+                f"{_describe(event, alg)} did not return output '{name}' "
+                f"(it returned: {', '.join(map(str, raw)) or 'nothing'})"
+            )
+        try:
+            value = np.asarray(raw[name], dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise HgdlRuntimeError(
+                f"{_describe(event, alg)} returned a non-numeric '{name}': {exc}"
+            ) from exc
+        if value.shape not in ((size,), ()) or (value.shape == () and size != 1):
+            raise HgdlRuntimeError(
+                f"{_describe(event, alg)} returned '{name}' with shape {value.shape}, "
+                f"expected ({size},)"
+            )
+        out[name] = np.broadcast_to(value, (size,))
+    return out
+
+
+class Executor:
+    """Runs the algorithms chosen by a set of runs and reports their outcomes.
+
+    Args:
+        program: the compiled machine.
+        worlds: each run's world model (None entries if the machine declares none).
+        rngs: each run's plant generator (for implementations).
+        run_ids: each local run's global index (what implementations see as ``Run.index``).
+    """
+
+    def __init__(
+        self,
+        program: Program,
+        worlds: Sequence[Any],
+        rngs: Sequence[np.random.Generator],
+        run_ids: np.ndarray,
+    ) -> None:
+        self.program = program
+        self.worlds = list(worlds)
+        self.rngs = list(rngs)
+        self.run_ids = run_ids
+        machine = program.machine
+        kb = program.bottom.width
+        n_states = program.n_states
+        # true reliability of each table-driven (event, algorithm) in every full state
+        self.table = np.full((len(machine.events), kb, n_states), np.nan)
+        self.use_table = np.zeros((len(machine.events), kb), dtype=bool)
+        import itertools
+
+        full_states = list(itertools.product(*[range(len(v)) for v in program.values])) or [()]
+        for e, event in enumerate(machine.events):
+            for j, alg in enumerate(event.algorithms):
+                self.use_table[e, j] = alg.implementation is None or (
+                    program.outcomes == "table" and alg.reliability is not None
+                )
+                if alg.reliability is None:
+                    continue
+                for s, full in enumerate(full_states):
+                    key = tuple(
+                        program.values[program.variables.index(v)][
+                            full[program.variables.index(v)]
+                        ]
+                        for v in event.sees
+                    )
+                    self.table[e, j, s] = alg.reliability[key]
+        self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
+        self.executions = np.zeros((len(machine.events), kb), dtype=np.int64)
+
+    def execute(
+        self,
+        iteration: int,
+        event: int,
+        runs: np.ndarray,
+        algorithms: np.ndarray,
+        true_state: np.ndarray,
+        true_values: np.ndarray,
+        u: np.ndarray,
+    ) -> np.ndarray:
+        """Outcome y (bool, shape (n,)) of ``event`` for local ``runs`` that chose ``algorithms``.
+
+        Args:
+            iteration: the task run (0-based).
+            event: the event index.
+            runs: local run indices, increasing, shape (n,).
+            algorithms: chosen algorithm slot per run, (n,).
+            true_state: full-state index of each run's true state, (n,).
+            true_values: value indices of each run's true state, (n, V).
+            u: one uniform per run for table-driven outcomes, (n,).
+        """
+        y = np.zeros(len(runs), dtype=bool)
+        ev = self.program.machine.events[event]
+        for j in np.unique(algorithms):
+            sel = np.flatnonzero(algorithms == j)
+            self.executions[event, j] += len(sel)
+            if self.use_table[event, j]:
+                y[sel] = u[sel] < self.table[event, j, true_state[sel]]
+                continue
+            alg = ev.algorithms[j]
+            outputs = self._call(ev, alg, iteration, runs[sel], true_values[sel])
+            bad = np.zeros(len(sel), dtype=bool)
+            for value in outputs.values():
+                bad |= np.isnan(value)
+            self.invalid[event, j] += int(bad.sum())
+            y[sel] = self._verdict(ev, alg, outputs) & ~bad
+        return y
+
+    def _verdict(
+        self, ev: PrimitiveEvent, alg: Algorithm, outputs: Mapping[str, np.ndarray]
+    ) -> np.ndarray:
+        if ev.specification is None:
+            if "success" not in outputs:
+                raise HgdlRuntimeError(
+                    f"{_describe(ev, alg)}: event {ev.name} has no specification, so the "
+                    f"implementation must return a 'success' output"
+                )
+            return np.asarray(outputs["success"], dtype=float) > 0.5
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            return np.asarray(ev.specification.evaluate(outputs), dtype=bool)
+
+    def _call(
+        self,
+        ev: PrimitiveEvent,
+        alg: Algorithm,
+        iteration: int,
+        runs: np.ndarray,
+        values: np.ndarray,
+    ) -> dict[str, np.ndarray]:
+        impl = alg.implementation
+        assert impl is not None
+        states = tuple(self.program.state_dict(v) for v in values)
+        batch = Batch(
+            runs=self.run_ids[runs],
+            iteration=iteration,
+            worlds=tuple(self.worlds[r] for r in runs),
+            rngs=tuple(self.rngs[r] for r in runs),
+            states=states,
+        )
+        try:
+            if impl.batched:
+                return _as_outputs(impl.function(batch, **impl.parameters), ev, alg, len(runs))
+            columns: dict[str, list[float]] = {}
+            for i in range(len(batch)):
+                one = _as_outputs(impl.function(batch.run(i), **impl.parameters), ev, alg, 1)
+                for name, value in one.items():
+                    columns.setdefault(name, []).append(float(value[0]))
+            return {k: np.asarray(v) for k, v in columns.items()}
+        except HgdlRuntimeError:
+            raise
+        except KeyboardInterrupt:
+            raise
+        except Exception as exc:  # user code: report it as the file's problem, with its location
+            raise HgdlRuntimeError(
+                f"{_describe(ev, alg)} raised {type(exc).__name__}: {exc}"
+            ) from exc

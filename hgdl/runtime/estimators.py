@@ -1,0 +1,142 @@
+"""The stochastic-approximation updates of the thesis's generalized learning automata.
+
+All functions are pure and vectorized: arguments broadcast elementwise (one entry per run, or per
+run and action), so one call updates every sample function at once.
+
+Equations (numbers as in Lima 1994; the reconstructed forms are those of the "Binding choices"):
+
+* reliability estimate with prior R0 of confidence W and forgetting factor lambda: the weighted
+  mean (7.1), updated by its exact recursion (7.2); with lambda = 1 this is (6.10), and with
+  W = 0 also (5.17)/(5.18);
+* Fu's acceleration (section 6.2.1): the observation y is replaced by the running mean of the pair's
+  observations;
+* probability update (5.20)/(5.24) with gain 1/(k+1) at the k-th update (eq. 6.6), i.e. the same
+  (7.1) operator applied to delta with the initial probability as a prior of weight 1;
+* delta (5.22)/(5.26): the minimisers of J share 1 equally (ties within 1e-12).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Two values of J closer than this are a tie in (5.22)/(5.26).
+TIE_TOLERANCE = 1e-12
+
+
+def initial_reliability(prior: np.ndarray, confidence: np.ndarray) -> np.ndarray:
+    """R^(0): the prior where its confidence W > 0, else 1.
+
+    With W = 0 the thesis's implementation estimated the complement 1 - R starting from 0, so an
+    untried action looks perfectly reliable (binding choice 2; section 7.2.2).
+    """
+    prior = np.asarray(prior, dtype=float)
+    confidence = np.asarray(confidence, dtype=float)
+    return np.where(confidence > 0, prior, 1.0)
+
+
+def reliability_update(
+    estimate: np.ndarray,
+    count: np.ndarray,
+    y: np.ndarray,
+    prior: np.ndarray,
+    confidence: np.ndarray,
+    forgetting: np.ndarray | float = 1.0,
+) -> np.ndarray:
+    """One step of the forgetting-factor estimator, exact recursion (7.2) of (7.1).
+
+    ``R(n+1) = [lambda (n+W) R(n) + (n(1-lambda) + 1) y(n+1) + (1-lambda) W R0] / (n+1+W)``
+
+    Args:
+        estimate: R(n), the current estimate.
+        count: n, the observations so far (before this one).
+        y: the new observation y(n+1) in [0, 1] (or, with Fu's acceleration, the running mean).
+        prior: R0 of eq. (6.10).
+        confidence: W of eq. (6.10), W >= 0.
+        forgetting: lambda in (0, 1]; 1 gives (6.10), and with W = 0 the sample mean (5.16).
+
+    Returns:
+        R(n+1), same shape as the broadcast arguments.
+    """
+    n = np.asarray(count, dtype=float)
+    lam = np.asarray(forgetting, dtype=float)
+    w = np.asarray(confidence, dtype=float)
+    return (lam * (n + w) * estimate + (n * (1.0 - lam) + 1.0) * y + (1.0 - lam) * w * prior) / (
+        n + 1.0 + w
+    )
+
+
+def reliability_batch(
+    observations: np.ndarray, prior: float, confidence: float, forgetting: float = 1.0
+) -> float:
+    """The closed (batch) form (7.1) of the estimate after all ``observations``.
+
+    ``R(n) = [sum_i lambda^(n-i) (i - (i-1) lambda) y(i) + W R0] / (n + W)``; with lambda = 1 this is
+    the batch form of (6.10).  Used to test :func:`reliability_update`; not on any hot path.
+    """
+    y = np.asarray(observations, dtype=float)
+    n = len(y)
+    if n == 0:
+        return float(initial_reliability(prior, confidence))
+    i = np.arange(1, n + 1, dtype=float)
+    weights = forgetting ** (n - i) * (i - (i - 1) * forgetting)
+    return float((np.dot(weights, y) + confidence * prior) / (n + confidence))
+
+
+def running_mean_update(mean: np.ndarray, count: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Fu's acceleration (6.2.1): ybar(n+1) = ybar(n) + (y(n+1) - ybar(n)) / (n+1)."""
+    return mean + (y - mean) / (np.asarray(count, dtype=float) + 1.0)
+
+
+def cost_function(reliability: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """J = 1 - R + C, eqs. (5.19) and (5.23) (also (4.7))."""
+    return 1.0 - reliability + cost
+
+
+def winners(j: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """delta of (5.22)/(5.26) along the last axis: 1/|argmin| on every minimiser of J, else 0.
+
+    Args:
+        j: cost functions, shape (..., K).
+        mask: which of the K slots are real actions, shape broadcastable to ``j``.
+
+    Returns:
+        delta, shape (..., K), summing to 1 over the real actions.
+    """
+    big = np.where(mask, j, np.inf)
+    best = big.min(axis=-1, keepdims=True)
+    is_min = mask & (big <= best + TIE_TOLERANCE)
+    return is_min / is_min.sum(axis=-1, keepdims=True)
+
+
+def probability_update(
+    p: np.ndarray,
+    updates: np.ndarray,
+    delta: np.ndarray,
+    initial: np.ndarray,
+    forgetting: np.ndarray | float = 1.0,
+) -> np.ndarray:
+    """One update of an automaton's probabilities, (5.20)/(5.24) with the gain of (6.6).
+
+    After k updates p = (p(0) + delta_1 + ... + delta_k) / (k+1) (binding choice 1); with a
+    forgetting factor lambda the same (7.1) operator is applied to delta with p(0) as a prior of
+    weight 1 (binding choice 3):
+
+    ``p(k+1) = [lambda (k+1) p(k) + (k(1-lambda) + 1) delta + (1-lambda) p(0)] / (k+2)``
+
+    Args:
+        p: p(k), shape (..., K).
+        updates: k, the updates so far, shape (...) (broadcast over K).
+        delta: the winners of this update, shape (..., K).
+        initial: p(0), shape (..., K).
+        forgetting: lambda in (0, 1], shape (...) or scalar.
+
+    Returns:
+        p(k+1); it sums to 1 whenever p(k), delta and p(0) do.
+    """
+    k = np.asarray(updates, dtype=float)[..., None]
+    lam = np.asarray(forgetting, dtype=float)
+    if lam.ndim:
+        lam = lam[..., None]
+    return (lam * (k + 1.0) * p + (k * (1.0 - lam) + 1.0) * delta + (1.0 - lam) * initial) / (
+        k + 2.0
+    )

@@ -1,0 +1,226 @@
+"""The two-stage Hierarchical Learning Stochastic Automaton: learning state and its updates.
+
+:class:`HLSA` owns the learning state of ``runs`` sample functions as arrays (runs first) and
+implements the decisions and updates of the execution algorithm (thesis 5.7) for any subset of
+runs at once.  The same object serves ``simulate`` (many runs in lockstep) and on-line use (one
+run driven from outside), so there is one implementation of the scheme.
+
+* Bottom stage (Def. 5.4.1): after an event runs, the applied algorithm's reliability estimate is
+  updated ((5.18) with prior (6.10), forgetting (7.1)/(7.2), Fu's acceleration 6.2.1), then every
+  probability of that automaton ((5.19), (5.20), (5.22)).
+* Top stage (Def. 5.4.2): after the task, each subset expanded in the derivation updates its
+  probabilities ((5.23), (5.24), (5.26)) with every production's J propagated from the current
+  event estimates ((5.1)-(5.5) as in the binding choices), or, under direct reinforcement, from
+  the production's own estimate of task success (binding choice 8).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hgdl.runtime import estimators as est
+from hgdl.runtime.program import Program, Stage
+
+
+@dataclass
+class StageState:
+    """Learning state of one stage for ``runs`` sample functions.
+
+    Attributes:
+        p: action probabilities, shape (runs, A, K).
+        updates: probability updates so far per automaton, (runs, A).
+        reliability: reliability estimates R^ of each action, (runs, A, K).
+        observations: observations so far per action, (runs, A, K).
+        mean: running mean of each action's observations (Fu's acceleration), (runs, A, K).
+    """
+
+    p: np.ndarray
+    updates: np.ndarray
+    reliability: np.ndarray
+    observations: np.ndarray
+    mean: np.ndarray
+
+    @classmethod
+    def initial(cls, stage: Stage, runs: int) -> StageState:
+        """The state before any update: p(0), R^(0) of (6.10) (1 where W = 0), no counts."""
+        shape = (runs, stage.size, stage.width)
+        r0 = est.initial_reliability(stage.prior, stage.confidence)
+        return cls(
+            p=np.broadcast_to(stage.initial, shape).copy(),
+            updates=np.zeros((runs, stage.size)),
+            reliability=np.broadcast_to(r0, shape).copy(),
+            observations=np.zeros(shape),
+            mean=np.zeros(shape),
+        )
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "p": self.p,
+            "updates": self.updates,
+            "reliability": self.reliability,
+            "observations": self.observations,
+            "mean": self.mean,
+        }
+
+
+def choose(p: np.ndarray, mask: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Random choice of one action per row by inverse CDF: the first k with u < sum_{j<=k} p_j.
+
+    Args:
+        p: probabilities, shape (n, K); mask: real actions, (n, K); u: uniforms in [0, 1), (n,).
+    """
+    cdf = np.cumsum(np.where(mask, p, 0.0), axis=-1)
+    k = (cdf <= u[:, None]).sum(axis=-1)
+    last = mask.sum(axis=-1) - 1
+    return np.minimum(k, last)
+
+
+class HLSA:
+    """Learning state and updates of a compiled machine for ``runs`` sample functions."""
+
+    def __init__(self, program: Program, runs: int) -> None:
+        self.program = program
+        self.runs = runs
+        self.bottom = StageState.initial(program.bottom, runs)
+        self.top = StageState.initial(program.top, runs)
+
+    # ------------------------------------------------------------------ decisions
+    def automaton_of_event(self, events: np.ndarray, states: np.ndarray) -> np.ndarray:
+        """Bottom automaton index of each (event, full-state index) pair."""
+        return self.program.event_automaton[events, states]
+
+    def choose_algorithm(self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Step 5(a): each run picks an algorithm of its event's automaton by random choice."""
+        st = self.program.bottom
+        return choose(self.bottom.p[runs, automata], st.mask[automata], u)
+
+    def choose_production(self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """Step 4: each run picks a production of its subset's automaton by random choice."""
+        st = self.program.top
+        return choose(self.top.p[runs, automata], st.mask[automata], u)
+
+    # ------------------------------------------------------------------ estimates
+    def event_estimates(self, runs: np.ndarray | slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+        """(5.1)/(5.2): event R and C as probability-weighted means over its algorithms.
+
+        Returns:
+            (R, C), each of shape (n, A_bottom).
+        """
+        p = self.bottom.p[runs]
+        r = np.sum(p * self.bottom.reliability[runs], axis=-1)
+        c = np.sum(p * self.program.bottom.cost, axis=-1)
+        return r, c
+
+    def production_estimates(
+        self, runs: np.ndarray | slice = slice(None), automata: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(5.3)/(5.5): production C as the sum and R as the product over its own events.
+
+        A production with no events keeps R = ``empty_reliability`` (0.5) and C = 0; under direct
+        reinforcement R is the production's own estimate of task success (binding choice 8).
+
+        Args:
+            runs: which runs (n of them).
+            automata: top automaton per run, shape (n,); None for all automata.
+
+        Returns:
+            (R, C) of shape (n, K) with ``automata`` given, else (n, A_top, K).
+        """
+        prog = self.program
+        r_e, c_e = self.event_estimates(runs)
+        n = r_e.shape[0]
+        if automata is None:
+            idx = np.broadcast_to(prog.top_event_automata, (n,) + prog.top_event_automata.shape)
+            direct = np.broadcast_to(prog.direct[:, None], idx.shape[1:3])
+            empty_r = prog.empty_reliability[:, None]
+            own = self.top.reliability[runs]
+        else:
+            idx = prog.top_event_automata[automata]  # (n, K, L)
+            direct = prog.direct[automata][:, None]
+            empty_r = prog.empty_reliability[automata][:, None]
+            own = self.top.reliability[runs, automata]
+        valid = idx >= 0
+        rows = np.arange(n).reshape((n,) + (1,) * (idx.ndim - 1))
+        safe = np.where(valid, idx, 0)
+        r_ev = np.where(valid, r_e[rows, safe], 1.0)
+        c_ev = np.where(valid, c_e[rows, safe], 0.0)
+        has_events = valid.any(axis=-1)
+        r = np.where(has_events, np.prod(r_ev, axis=-1), empty_r)
+        c = np.sum(c_ev, axis=-1)
+        r = np.where(direct, own, r)
+        return r, c
+
+    # ------------------------------------------------------------------ updates
+    def _observe(
+        self,
+        state: StageState,
+        stage: Stage,
+        runs: np.ndarray,
+        automata: np.ndarray,
+        actions: np.ndarray,
+        y: np.ndarray,
+    ) -> None:
+        """Reliability update of the applied actions: (5.18) / (6.10) / (7.2), Fu 6.2.1."""
+        n = state.observations[runs, automata, actions]
+        y = np.asarray(y, dtype=float)
+        accel = stage.acceleration[automata]
+        mean = est.running_mean_update(state.mean[runs, automata, actions], n, y)
+        state.mean[runs, automata, actions] = mean
+        obs = np.where(accel, mean, y)
+        state.reliability[runs, automata, actions] = est.reliability_update(
+            state.reliability[runs, automata, actions],
+            n,
+            obs,
+            stage.prior[automata, actions],
+            stage.confidence[automata, actions],
+            stage.forgetting_reliability[automata],
+        )
+        state.observations[runs, automata, actions] = n + 1
+
+    def _reinforce(
+        self,
+        state: StageState,
+        stage: Stage,
+        runs: np.ndarray,
+        automata: np.ndarray,
+        j: np.ndarray,
+    ) -> None:
+        """Probability update of whole automata from their actions' J: (5.20)/(5.22), (5.24)/(5.26)."""
+        delta = est.winners(j, stage.mask[automata])
+        state.p[runs, automata] = est.probability_update(
+            state.p[runs, automata],
+            state.updates[runs, automata],
+            delta,
+            stage.initial[automata],
+            stage.forgetting_probability[automata],
+        )
+        state.updates[runs, automata] += 1
+
+    def update_event(
+        self, runs: np.ndarray, automata: np.ndarray, algorithms: np.ndarray, y: np.ndarray
+    ) -> None:
+        """Step 5(c): the applied algorithm's R by (5.18), then the automaton's p by (5.19)-(5.22).
+
+        ``runs`` must not repeat within one call.
+        """
+        st = self.program.bottom
+        self._observe(self.bottom, st, runs, automata, algorithms, y)
+        j = est.cost_function(self.bottom.reliability[runs, automata], st.cost[automata])
+        self._reinforce(self.bottom, st, runs, automata, j)
+
+    def update_subset(
+        self, runs: np.ndarray, automata: np.ndarray, slots: np.ndarray, y_task: np.ndarray
+    ) -> None:
+        """Steps 6-7 for one expanded subset per run: (5.5), (5.3)-(5.4), (5.23), (5.24), (5.26).
+
+        Under direct reinforcement the applied production first observes ``y_task``.
+        """
+        st = self.program.top
+        direct = self.program.direct[automata]
+        if direct.any():
+            d = np.flatnonzero(direct)
+            self._observe(self.top, st, runs[d], automata[d], slots[d], y_task[d])
+        r, c = self.production_estimates(runs, automata)
+        self._reinforce(self.top, st, runs, automata, est.cost_function(r, c))

@@ -1,0 +1,293 @@
+"""Compile a frozen :class:`~hgdl.model.machine.Machine` (and a scenario) into a runtime program.
+
+The program lays the two stages of the HLSA out as padded arrays, so every sample function can be
+updated at once:
+
+* **bottom stage** - one learning automaton per primitive event per state of the variables it sees
+  (thesis 5.5); its actions are the event's algorithms;
+* **top stage** - one learning automaton per production subset (conflict set R_k) per macro-state
+  (the union of what its productions' events see); its actions are the subset's productions.
+
+Automata of one stage share an action axis of length ``K`` (the largest action count), padded and
+masked.  Nothing here changes during a simulation.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hgdl.errors import HgdlUsageError
+from hgdl.model.machine import Learning, Machine, Scenario, StateKey
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage's automata as arrays.  ``A`` automata, ``K`` action slots."""
+
+    names: tuple[str, ...]  # automaton owner: event name, or "command/premise"
+    states: tuple[StateKey, ...]  # the state key of each automaton
+    state_labels: tuple[str | None, ...]  # "lights=on" or None
+    mask: np.ndarray  # (A, K) bool: real actions
+    cost: np.ndarray  # (A, K) normalized costs of the actions (algorithms) / 0 for productions
+    initial: np.ndarray  # (A, K) p(0)
+    prior: np.ndarray  # (A, K) R0 of (6.10)
+    confidence: np.ndarray  # (A, K) W of (6.10)
+    forgetting_reliability: np.ndarray  # (A,)
+    forgetting_probability: np.ndarray  # (A,)
+    acceleration: np.ndarray  # (A,) bool
+
+    @property
+    def size(self) -> int:
+        return len(self.names)
+
+    @property
+    def width(self) -> int:
+        return int(self.mask.shape[1])
+
+
+@dataclass(frozen=True)
+class Program:
+    """A machine compiled for the runtime, for one scenario.
+
+    Attributes:
+        machine: the frozen model.
+        scenario: the scenario applied (or None).
+        learning: the machine-level learning settings in force.
+        variables: state-variable names, in declaration order.
+        values: each variable's values.
+        bottom / top: the two stages.
+        event_automaton: (n_events, n_states) index of the bottom automaton an event uses in each
+            full environment state (the full state is the mixed-radix index over ``values``).
+        subset_automaton: (n_nonterminals, n_states) index of the top automaton, -1 if none.
+        nonterminals: (command, premise) of each nonterminal index.
+        production_subset: nonterminal index of each production's premise.
+        production_slot: each production's action slot in its subset.
+        production_events: (n_productions, L) event indices of each consequent, -1 padded.
+        production_next: nonterminal index of each production's ``next``, -1 if none.
+        top_event_automata: (A_top, K, L) bottom automaton whose estimates feed slot k of top
+            automaton a (5.1)-(5.5), -1 padded.
+        start: nonterminal index of each command's start symbol.
+        empty_reliability: (A_top,) R of a production with no events.
+        direct: (A_top,) True where productions are directly reinforced.
+    """
+
+    machine: Machine
+    scenario: Scenario | None
+    learning: Learning
+    variables: tuple[str, ...]
+    values: tuple[tuple[str, ...], ...]
+    initial_state: np.ndarray  # (V,) value index per variable
+    bottom: Stage
+    top: Stage
+    event_automaton: np.ndarray
+    subset_automaton: np.ndarray
+    nonterminals: tuple[tuple[str, str], ...]
+    production_subset: np.ndarray
+    production_slot: np.ndarray
+    production_events: np.ndarray
+    production_next: np.ndarray
+    top_event_automata: np.ndarray
+    start: np.ndarray
+    empty_reliability: np.ndarray
+    direct: np.ndarray
+    runs: int
+    iterations: int
+    seed: int
+    observed: bool
+    outcomes: str
+    schedule: tuple = field(default=())
+    chains: tuple = field(default=())
+
+    @property
+    def n_states(self) -> int:
+        return int(np.prod([len(v) for v in self.values])) if self.values else 1
+
+    def state_index(self, values: np.ndarray) -> np.ndarray:
+        """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""
+        idx = np.zeros(values.shape[:-1], dtype=np.int64)
+        for v, vals in enumerate(self.values):
+            idx = idx * len(vals) + values[..., v]
+        return idx
+
+    def state_dict(self, values: np.ndarray) -> dict[str, str]:
+        """One full state (value indices, shape (V,)) as {variable: value}."""
+        return {name: self.values[v][int(values[v])] for v, name in enumerate(self.variables)}
+
+
+def _label(variables: tuple[str, ...], key: StateKey) -> str | None:
+    if not variables:
+        return None
+    return ",".join(f"{v}={x}" for v, x in zip(variables, key, strict=True))
+
+
+def _learning_for(base: Learning, override: Learning | None) -> Learning:
+    return override if override is not None else base
+
+
+def resolve_scenario(machine: Machine, scenario: str | None) -> Scenario | None:
+    """The named scenario, or a usage error naming the choices."""
+    if scenario is None:
+        return None
+    try:
+        return machine.scenario(scenario)
+    except KeyError:
+        names = ", ".join(s.name for s in machine.scenarios) or "none"
+        raise HgdlUsageError(
+            f"unknown scenario '{scenario}' (this machine has: {names})"
+        ) from None
+
+
+def compile_machine(
+    machine: Machine,
+    scenario: str | None = None,
+) -> Program:
+    """Compile ``machine`` (with the named scenario applied) into a :class:`Program`."""
+    scen = resolve_scenario(machine, scenario)
+    learning = scen.learning if scen is not None and scen.learning is not None else machine.learning
+    env = machine.environment
+    variables = tuple(v.name for v in env.variables)
+    values = tuple(v.values for v in env.variables)
+    initial_map = dict(env.initial)
+    if scen is not None and scen.initial:
+        initial_map.update(scen.initial)
+    initial_state = np.array(
+        [values[i].index(initial_map[name]) for i, name in enumerate(variables)], dtype=np.int64
+    )
+    full_states = list(itertools.product(*[range(len(v)) for v in values])) or [()]
+
+    def key_of(full: tuple[int, ...], seen: tuple[str, ...]) -> StateKey:
+        return tuple(values[variables.index(s)][full[variables.index(s)]] for s in seen)
+
+    # --- bottom stage: one automaton per event per state of the variables it sees
+    b_names, b_states, b_labels, b_rows = [], [], [], []
+    event_automaton = np.zeros((len(machine.events), len(full_states)), dtype=np.int64)
+    for e_idx, event in enumerate(machine.events):
+        lrn = _learning_for(learning, event.learning)
+        keys: dict[StateKey, int] = {}
+        for s_idx, full in enumerate(full_states):
+            key = key_of(full, event.sees)
+            if key not in keys:
+                keys[key] = len(b_names)
+                b_names.append(event.name)
+                b_states.append(key)
+                b_labels.append(_label(event.sees, key))
+                b_rows.append((event, lrn))
+            event_automaton[e_idx, s_idx] = keys[key]
+    kb = max(len(e.algorithms) for e in machine.events) if machine.events else 1
+    ab = len(b_names)
+    mask = np.zeros((ab, kb), dtype=bool)
+    cost = np.zeros((ab, kb))
+    initial = np.zeros((ab, kb))
+    prior = np.zeros((ab, kb))
+    confidence = np.zeros((ab, kb))
+    lam_r = np.ones(ab)
+    lam_p = np.ones(ab)
+    accel = np.zeros(ab, dtype=bool)
+    for a, (event, lrn) in enumerate(b_rows):
+        for j, alg in enumerate(event.algorithms):
+            mask[a, j] = True
+            cost[a, j] = alg.cost
+            initial[a, j] = alg.probability
+            if lrn.priors and alg.prior is not None:
+                prior[a, j] = alg.prior
+                confidence[a, j] = alg.confidence
+        lam_r[a] = lrn.forgetting_reliability
+        lam_p[a] = lrn.forgetting_algorithm
+        accel[a] = lrn.acceleration
+    bottom = Stage(tuple(b_names), tuple(b_states), tuple(b_labels), mask, cost, initial, prior,
+                   confidence, lam_r, lam_p, accel)
+
+    # --- top stage: one automaton per production subset per macro-state
+    subsets = machine.subsets()
+    nonterminals = tuple(subsets)
+    nt_index = {nt: i for i, nt in enumerate(nonterminals)}
+    n_prod = len(machine.productions)
+    production_subset = np.zeros(n_prod, dtype=np.int64)
+    production_slot = np.zeros(n_prod, dtype=np.int64)
+    production_next = np.full(n_prod, -1, dtype=np.int64)
+    lmax = max((len(p.events) for p in machine.productions), default=0) or 1
+    production_events = np.full((n_prod, lmax), -1, dtype=np.int64)
+    ev_index = {e.name: i for i, e in enumerate(machine.events)}
+    for p in machine.productions:
+        nt = nt_index[(p.command, p.premise)]
+        production_subset[p.id] = nt
+        production_slot[p.id] = subsets[(p.command, p.premise)].index(p.id)
+        if p.next is not None:
+            production_next[p.id] = nt_index[(p.command, p.next)]
+        for l_idx, e in enumerate(p.events):
+            production_events[p.id, l_idx] = ev_index[e]
+
+    t_names, t_states, t_labels, t_rows = [], [], [], []
+    subset_automaton = np.full((len(nonterminals), len(full_states)), -1, dtype=np.int64)
+    for nt_i, (command, premise) in enumerate(nonterminals):
+        sees = machine.subset_sees(command, premise)
+        lrn = _learning_for(learning, machine.subset_learning.get((command, premise)))
+        keys = {}
+        for s_idx, full in enumerate(full_states):
+            key = key_of(full, sees)
+            if key not in keys:
+                keys[key] = len(t_names)
+                t_names.append(f"{command}/{premise}")
+                t_states.append(key)
+                t_labels.append(_label(sees, key))
+                t_rows.append((subsets[(command, premise)], full, lrn))
+            subset_automaton[nt_i, s_idx] = keys[key]
+    kt = max((len(v) for v in subsets.values()), default=1)
+    at = len(t_names)
+    t_mask = np.zeros((at, kt), dtype=bool)
+    t_initial = np.zeros((at, kt))
+    t_lam_r = np.ones(at)
+    t_lam_p = np.ones(at)
+    t_accel = np.zeros(at, dtype=bool)
+    empty = np.zeros(at)
+    direct = np.zeros(at, dtype=bool)
+    top_event_automata = np.full((at, kt, lmax), -1, dtype=np.int64)
+    for a, (ids, full, lrn) in enumerate(t_rows):
+        s_idx = full_states.index(full)
+        for k, pid in enumerate(ids):
+            t_mask[a, k] = True
+            t_initial[a, k] = machine.productions[pid].probability
+            for l_idx, e in enumerate(production_events[pid]):
+                if e >= 0:
+                    top_event_automata[a, k, l_idx] = event_automaton[e, s_idx]
+        t_lam_r[a] = lrn.forgetting_reliability
+        t_lam_p[a] = lrn.forgetting_production
+        t_accel[a] = lrn.acceleration
+        empty[a] = lrn.empty_reliability
+        direct[a] = lrn.reinforcement == "direct"
+    top = Stage(tuple(t_names), tuple(t_states), tuple(t_labels), t_mask, np.zeros((at, kt)),
+                t_initial, np.zeros((at, kt)), np.zeros((at, kt)), t_lam_r, t_lam_p, t_accel)
+
+    start = np.array([nt_index[(c.name, c.start)] for c in machine.commands], dtype=np.int64)
+    sim = machine.simulation
+    return Program(
+        machine=machine,
+        scenario=scen,
+        learning=learning,
+        variables=variables,
+        values=values,
+        initial_state=initial_state,
+        bottom=bottom,
+        top=top,
+        event_automaton=event_automaton,
+        subset_automaton=subset_automaton,
+        nonterminals=nonterminals,
+        production_subset=production_subset,
+        production_slot=production_slot,
+        production_events=production_events,
+        production_next=production_next,
+        top_event_automata=top_event_automata,
+        start=start,
+        empty_reliability=empty,
+        direct=direct,
+        runs=(scen.runs if scen and scen.runs else sim.runs),
+        iterations=(scen.iterations if scen and scen.iterations else sim.iterations),
+        seed=(scen.seed if scen and scen.seed is not None else sim.seed),
+        observed=(scen.observed if scen and scen.observed is not None else env.observed),
+        outcomes=(scen.outcomes if scen and scen.outcomes else machine.outcomes),
+        schedule=(scen.schedule if scen and scen.schedule is not None else env.schedule),
+        chains=(scen.chains if scen and scen.chains is not None else env.chains),
+    )

@@ -1,0 +1,267 @@
+"""Simulation results: mean series per automaton, the ``hgdl.results/1`` JSON, CSV and a summary.
+
+Every series has one value per iteration: entry n is the mean over runs after task run n+1 (after
+its updates).  Series are numpy arrays; :meth:`Results.to_dict` gives the JSON layout.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hgdl.analysis.files import atomic_path, write_text_atomic
+from hgdl.runtime.program import Program
+from hgdl.runtime.simulate import QUANTUM, Partial
+
+SCHEMA = "hgdl.results/1"
+
+
+@dataclass
+class Results:
+    """What a simulation produced.
+
+    Attributes:
+        program: the compiled machine (with its scenario).
+        runs, iterations, seed: as simulated (``iterations`` = completed task runs).
+        completed: False when the simulation was interrupted.
+        elapsed: wall time of the simulation in seconds.
+        means: series name -> array (iterations, A, K) or (iterations, A): means over runs.
+        final: series name -> array (runs, A, K) or (runs, A): each run's final values.
+        tasks: event names -> (iterations,) fraction of runs that derived exactly that task.
+        success_rate: (iterations,) fraction of runs whose task met every specification.
+        invalid: (events, K) count of executions with NaN outputs; executions: (events, K).
+    """
+
+    program: Program
+    runs: int
+    iterations: int
+    requested_iterations: int
+    seed: int
+    completed: bool
+    elapsed: float
+    means: dict[str, np.ndarray]
+    final: dict[str, np.ndarray]
+    tasks: dict[tuple[str, ...], np.ndarray]
+    success_rate: np.ndarray
+    invalid: np.ndarray
+    executions: np.ndarray
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @classmethod
+    def from_partial(
+        cls, program: Program, partial: Partial, requested: int, completed: bool, elapsed: float
+    ) -> Results:
+        runs = partial.runs
+        means = {k: v * (QUANTUM / runs) for k, v in partial.sums.items()}
+        names = [e.name for e in program.machine.events]
+        tasks = {
+            tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()
+        }
+        tasks = dict(sorted(tasks.items(), key=lambda kv: (-kv[1][-1] if len(kv[1]) else 0,
+                                                           kv[0])))
+        return cls(program, runs, partial.iterations, requested, program.seed, completed,
+                   elapsed, means, partial.final, tasks, partial.success / runs,
+                   partial.invalid, partial.executions)
+
+    # ------------------------------------------------------------------ views
+    @property
+    def machine(self):  # type: ignore[no-untyped-def]
+        return self.program.machine
+
+    def production_entries(self) -> list[dict[str, Any]]:
+        """One entry per (production, macro-state automaton), in id order."""
+        prog, m = self.program, self.means
+        out = []
+        for pid, prod in enumerate(self.machine.productions):
+            nt = prog.production_subset[pid]
+            k = prog.production_slot[pid]
+            for a in sorted(set(prog.subset_automaton[nt].tolist())):
+                out.append({
+                    "id": pid,
+                    "command": prod.command,
+                    "premise": prod.premise,
+                    "events": list(prod.events),
+                    "next": prod.next,
+                    "state": prog.top.state_labels[a],
+                    "automaton": a,
+                    "slot": int(k),
+                    "probability": m["production_probability"][:, a, k],
+                    "cost_function": m["production_cost_function"][:, a, k],
+                    "reliability": m["production_reliability"][:, a, k],
+                    "cost": m["production_cost"][:, a, k],
+                })
+        return out
+
+    def algorithm_entries(self) -> list[dict[str, Any]]:
+        """One entry per (event automaton, algorithm)."""
+        prog, m = self.program, self.means
+        out = []
+        for a, name in enumerate(prog.bottom.names):
+            event = self.machine.event(name)
+            e_idx = self.machine.events.index(event)
+            for j, alg in enumerate(event.algorithms):
+                out.append({
+                    "event": name,
+                    "algorithm": alg.name,
+                    "state": prog.bottom.state_labels[a],
+                    "automaton": a,
+                    "slot": j,
+                    "cost": alg.cost,
+                    "probability": m["algorithm_probability"][:, a, j],
+                    "cost_function": m["algorithm_cost_function"][:, a, j],
+                    "reliability": m["algorithm_reliability"][:, a, j],
+                    "invalid_outputs": int(self.invalid[e_idx, j]),
+                    "executions": int(self.executions[e_idx, j]),
+                })
+        return out
+
+    def event_entries(self) -> list[dict[str, Any]]:
+        """One entry per event automaton."""
+        prog, m = self.program, self.means
+        return [
+            {
+                "event": name,
+                "state": prog.bottom.state_labels[a],
+                "automaton": a,
+                "reliability": m["event_reliability"][:, a],
+                "cost": m["event_cost"][:, a],
+                "entropy": m["event_entropy"][:, a],
+            }
+            for a, name in enumerate(prog.bottom.names)
+        ]
+
+    # ------------------------------------------------------------------ outputs
+    def to_dict(self) -> dict[str, Any]:
+        """The ``hgdl.results/1`` layout (series as lists)."""
+
+        def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+            out = []
+            for e in entries:
+                out.append({
+                    k: (_series(v) if isinstance(v, np.ndarray) else v)
+                    for k, v in e.items()
+                    if k not in ("automaton", "slot")
+                })
+            return out
+
+        scen = self.program.scenario
+        doc: dict[str, Any] = {
+            "schema": SCHEMA,
+            "machine": self.machine.name,
+            "file": self.machine.file,
+            "runs": self.runs,
+            "iterations": self.iterations,
+            "requested_iterations": self.requested_iterations,
+            "complete": self.completed,
+            "seed": self.seed,
+            "scenario": scen.name if scen is not None else None,
+            "elapsed_seconds": round(self.elapsed, 3),
+            "productions": clean(self.production_entries()),
+            "algorithms": clean(self.algorithm_entries()),
+            "events": clean(self.event_entries()),
+            "tasks": [{"events": list(k), "frequency": _series(v)} for k, v in self.tasks.items()],
+            "success_rate": _series(self.success_rate),
+        }
+        doc.update(self.extra)
+        return doc
+
+    def to_json(self, path: str | Path) -> None:
+        """Write :meth:`to_dict` as JSON, atomically."""
+        write_text_atomic(path, json.dumps(self.to_dict(), indent=1) + "\n")
+
+    def to_csv(self, folder: str | Path) -> list[Path]:
+        """Write the series as CSV files (one per kind: productions, algorithms, events, tasks).
+
+        Each file has a column ``iteration`` (1-based task run) and one column per series.
+        """
+        folder = Path(folder)
+        tables: dict[str, dict[str, np.ndarray]] = {"productions": {}, "algorithms": {},
+                                                   "events": {}, "tasks": {}}
+        for e in self.production_entries():
+            tag = f"p{e['id']}" + (f"[{e['state']}]" if e["state"] else "")
+            for k in ("probability", "cost_function", "reliability", "cost"):
+                tables["productions"][f"{tag}.{k}"] = e[k]
+        for e in self.algorithm_entries():
+            tag = f"{e['event']}.{e['algorithm']}" + (f"[{e['state']}]" if e["state"] else "")
+            for k in ("probability", "cost_function", "reliability"):
+                tables["algorithms"][f"{tag}.{k}"] = e[k]
+        for e in self.event_entries():
+            tag = e["event"] + (f"[{e['state']}]" if e["state"] else "")
+            for k in ("reliability", "cost", "entropy"):
+                tables["events"][f"{tag}.{k}"] = e[k]
+        for key, v in self.tasks.items():
+            tables["tasks"][" ".join(key) or "(empty)"] = v
+        tables["tasks"]["success_rate"] = self.success_rate
+        written = []
+        for name, cols in tables.items():
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(["iteration", *cols])
+            for n in range(self.iterations):
+                w.writerow([n + 1, *(f"{c[n]:.10g}" for c in cols.values())])
+            path = folder / f"{name}.csv"
+            write_text_atomic(path, buf.getvalue())
+            written.append(path)
+        return written
+
+    def summary(self) -> str:
+        """A short table: per subset and per event, final mean probabilities and J; top tasks."""
+        lines = []
+        head = f"{self.machine.name}: {self.runs} runs x {self.iterations} task runs"
+        if self.program.scenario is not None:
+            head += f", scenario {self.program.scenario.name}"
+        head += f", seed {self.seed} ({self.elapsed:.2f} s)"
+        if not self.completed:
+            head += f"  [INCOMPLETE: {self.iterations} of {self.requested_iterations}]"
+        lines.append(head)
+        lines.append("")
+        lines.append(f"{'production':<34} {'state':<18} {'p':>7} {'J':>7} {'R':>7} {'C':>7}")
+        for e in self.production_entries():
+            rhs = " ".join(e["events"] + ([e["next"]] if e["next"] else [])) or "(empty)"
+            label = f"{e['id']}: {e['premise']} -> {rhs}"
+            lines.append(
+                f"{label:<34} {e['state'] or '-':<18} {_last(e['probability']):>7.3f} "
+                f"{_last(e['cost_function']):>7.3f} {_last(e['reliability']):>7.3f} "
+                f"{_last(e['cost']):>7.3f}"
+            )
+        lines.append("")
+        lines.append(f"{'algorithm':<34} {'state':<18} {'p':>7} {'J':>7} {'R':>7} {'C':>7}")
+        for e in self.algorithm_entries():
+            label = f"{e['event']}.{e['algorithm']}"
+            extra = f"  ({e['invalid_outputs']} invalid outputs)" if e["invalid_outputs"] else ""
+            lines.append(
+                f"{label:<34} {e['state'] or '-':<18} {_last(e['probability']):>7.3f} "
+                f"{_last(e['cost_function']):>7.3f} {_last(e['reliability']):>7.3f} "
+                f"{e['cost']:>7.3f}{extra}"
+            )
+        lines.append("")
+        lines.append("most frequent tasks at the end (fraction of runs):")
+        for key, v in list(self.tasks.items())[:5]:
+            lines.append(f"  {_last(v):6.3f}  {' '.join(key) or '(empty)'}")
+        lines.append(f"success rate at the end: {_last(self.success_rate):.3f}  "
+                     f"(mean over all task runs {float(np.mean(self.success_rate)):.3f})")
+        for text in self.extra.get("summary_lines", ()):
+            lines.append(text)
+        return "\n".join(lines)
+
+    def plot(self, path: str | Path) -> None:
+        """Figures in the style of the thesis; see :mod:`hgdl.runtime.plot`."""
+        from hgdl.runtime.plot import plot_results
+
+        with atomic_path(path) as tmp:
+            plot_results(self, tmp)
+
+
+def _last(series: np.ndarray) -> float:
+    return float(series[-1]) if len(series) else math.nan
+
+
+def _series(values: np.ndarray) -> list[float]:
+    return [round(float(x), 12) for x in values]

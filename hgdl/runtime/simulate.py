@@ -1,0 +1,419 @@
+"""The execution algorithm (thesis 5.7) over many sample functions, in lockstep.
+
+Every sample function (run) has its own random streams, derived from the seed alone
+(``SeedSequence(seed, spawn_key=(run, 0))`` for the machine's choices and table outcomes,
+``(run, 1)`` for plant noise), so a run's trajectory does not depend on which other runs share its
+batch or process.  The per-iteration statistics are accumulated as exact integer sums of values
+quantized to 2^-40 (:data:`QUANTUM`), so merging runs simulated in different processes gives
+bit-identical means whatever ``jobs`` is.
+
+One task run of the execution algorithm, for all runs at once:
+
+1. the true state advances (schedule, Markov chains); the machine uses it if it observes it,
+   else its own estimate (the initial state);
+2. step 4: a task is derived from the command's start symbol by random choice of productions;
+3. step 5, position by position: each run chooses an algorithm for its event (a), executes it (b),
+   reads the outcome and updates the bottom stage (c); an event declared ``abort`` ends the task
+   on failure;
+4. steps 6-7: every subset expanded in the derivation updates its probabilities;
+5. the statistics of the iteration are recorded.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hgdl.analysis.entropy import event_entropy
+from hgdl.environment.dynamics import StateDynamics
+from hgdl.environment.outcomes import Executor
+from hgdl.errors import HgdlRuntimeError, HgdlUsageError
+from hgdl.runtime import estimators as est
+from hgdl.runtime.hlsa import HLSA
+from hgdl.runtime.program import Program
+
+#: Values are summed as integers in units of QUANTUM, so sums are exact and associative.
+QUANTUM = 2.0**-40
+_CHUNK = 64  # iterations of uniforms drawn at once per run
+
+
+def choice_generator(seed: int, run: int) -> np.random.Generator:
+    """The generator of run ``run`` for the machine's choices and table-driven outcomes."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(run, 0))))
+
+
+def plant_generator(seed: int, run: int) -> np.random.Generator:
+    """The generator of run ``run`` handed to implementations and world models."""
+    return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(run, 1))))
+
+
+def quantize_sum(values: np.ndarray) -> np.ndarray:
+    """Sum over the first axis (runs) as exact int64 multiples of :data:`QUANTUM`."""
+    return np.rint(values / QUANTUM).astype(np.int64).sum(axis=0)
+
+
+@dataclass
+class Layout:
+    """Where each uniform of one task run sits in a run's block: derivation, choice, outcome, chain."""
+
+    derivation: int
+    positions: int
+    chains: int
+
+    @property
+    def size(self) -> int:
+        return self.derivation + 2 * self.positions + self.chains
+
+    def choice(self, l: int) -> int:
+        return self.derivation + l
+
+    def outcome(self, l: int) -> int:
+        return self.derivation + self.positions + l
+
+    def chain(self) -> slice:
+        start = self.derivation + 2 * self.positions
+        return slice(start, start + self.chains)
+
+
+@dataclass
+class Partial:
+    """What one group of runs produced; groups merge exactly (integer sums)."""
+
+    runs: int
+    iterations: int  # completed task runs
+    sums: dict[str, np.ndarray]  # name -> (iterations, ...) int64
+    tasks: dict[tuple[int, ...], np.ndarray]  # event indices -> (iterations,) counts
+    success: np.ndarray  # (iterations,) counts
+    final: dict[str, np.ndarray]  # name -> (runs, ...) per-run final values
+    invalid: np.ndarray  # (events, K) counts of NaN outputs
+    executions: np.ndarray  # (events, K)
+
+    def truncate(self, iterations: int) -> Partial:
+        return Partial(
+            self.runs,
+            iterations,
+            {k: v[:iterations] for k, v in self.sums.items()},
+            {k: v[:iterations] for k, v in self.tasks.items()},
+            self.success[:iterations],
+            self.final,
+            self.invalid,
+            self.executions,
+        )
+
+
+def merge(parts: list[Partial]) -> Partial:
+    """Combine groups of runs (in run order) into one; exact, so independent of the split."""
+    done = min(p.iterations for p in parts)
+    parts = [p.truncate(done) for p in parts]
+    sums = {k: sum(p.sums[k] for p in parts) for k in parts[0].sums}
+    tasks: dict[tuple[int, ...], np.ndarray] = {}
+    for p in parts:
+        for key, counts in p.tasks.items():
+            tasks[key] = tasks.get(key, 0) + counts
+    final = {k: np.concatenate([p.final[k] for p in parts]) for k in parts[0].final}
+    return Partial(
+        sum(p.runs for p in parts),
+        done,
+        sums,
+        tasks,
+        sum(p.success for p in parts),
+        final,
+        sum(p.invalid for p in parts),
+        sum(p.executions for p in parts),
+    )
+
+
+class Lockstep:
+    """A group of sample functions simulated in lockstep (the runs of one process)."""
+
+    def __init__(self, program: Program, run_ids: np.ndarray, command: int = 0) -> None:
+        self.program = program
+        self.run_ids = np.asarray(run_ids, dtype=np.int64)
+        self.command = command
+        n = len(self.run_ids)
+        self.n = n
+        self.hlsa = HLSA(program, n)
+        self.dynamics = StateDynamics(program)
+        m = program.machine
+        self.layout = Layout(m.max_derivation_steps, m.max_task_length, self.dynamics.uniforms_per_task)
+        seed = program.seed
+        self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
+        self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
+        self.worlds: list[Any] = [self._make_world() for _ in range(n)]
+        self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
+        self.state = self.dynamics.initial(n)
+        self.believed_fixed = program.state_index(self.dynamics.initial(n))
+        kt = program.top.width
+        self.subset_productions = np.full((len(program.nonterminals), kt), -1, dtype=np.int64)
+        for pid in range(len(m.productions)):
+            self.subset_productions[program.production_subset[pid], program.production_slot[pid]] = pid
+        self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
+        self._block: np.ndarray | None = None
+        self._block_start = 0
+
+    def _make_world(self) -> Any:
+        world = self.program.machine.world
+        if world is None:
+            return None
+        try:
+            return world.factory(**world.parameters)
+        except Exception as exc:
+            where = f"{world.span}: " if world.span else ""
+            raise HgdlRuntimeError(
+                f"{where}world model {world.path} raised {type(exc).__name__}: {exc}"
+            ) from exc
+
+    def uniforms(self, iteration: int) -> np.ndarray:
+        """This task run's uniforms, shape (n, layout.size); drawn per run in blocks."""
+        if self._block is None or iteration - self._block_start >= _CHUNK:
+            self._block_start = iteration
+            self._block = np.stack(
+                [g.random((_CHUNK, self.layout.size)) for g in self.choice_rngs], axis=1
+            )
+        return self._block[iteration - self._block_start]
+
+    def _world_hook(self, hook: str, arguments: Callable[[int], tuple[Any, ...]]) -> list[Any]:
+        """Call ``hook`` of every run's world model (None where the model lacks it)."""
+        out: list[Any] = []
+        for i, w in enumerate(self.worlds):
+            f = getattr(w, hook, None)
+            if f is None:
+                out.append(None)
+                continue
+            try:
+                out.append(f(*arguments(i)))
+            except Exception as exc:
+                world = self.program.machine.world
+                where = f"{world.span}: " if world and world.span else ""
+                raise HgdlRuntimeError(
+                    f"{where}world model {hook} raised {type(exc).__name__}: {exc}"
+                ) from exc
+        return out
+
+    def derive(self, believed: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Step 4: random leftmost derivation from the start symbol, every run at once.
+
+        Returns:
+            (tasks (n, L) event indices -1 padded, lengths (n,), automata (n, D), slots (n, D)).
+        """
+        prog, lay, n = self.program, self.layout, self.n
+        tasks = np.full((n, lay.positions), -1, dtype=np.int64)
+        lengths = np.zeros(n, dtype=np.int64)
+        automata = np.full((n, lay.derivation), -1, dtype=np.int64)
+        slots = np.full((n, lay.derivation), -1, dtype=np.int64)
+        nt = np.full(n, prog.start[self.command], dtype=np.int64)
+        for d in range(lay.derivation):
+            act = np.flatnonzero(nt >= 0)
+            if len(act) == 0:
+                break
+            a = prog.subset_automaton[nt[act], believed[act]]
+            k = self.hlsa.choose_production(act, a, u[act, d])
+            pid = self.subset_productions[nt[act], k]
+            automata[act, d] = a
+            slots[act, d] = k
+            for ev in prog.production_events[pid].T:
+                put = act[(ev >= 0) & (lengths[act] < lay.positions)]
+                evp = ev[(ev >= 0) & (lengths[act] < lay.positions)]
+                tasks[put, lengths[put]] = evp
+                lengths[put] += 1
+            nt[act] = prog.production_next[pid]
+        return tasks, lengths, automata, slots
+
+    def step(self, iteration: int) -> tuple[np.ndarray, np.ndarray]:
+        """One task run of every run.  Returns (tasks (n, L), y_task (n,) bool)."""
+        prog, lay = self.program, self.layout
+        u = self.uniforms(iteration)
+        self.dynamics.advance(self.state, iteration, u[:, lay.chain()])
+        true_s = prog.state_index(self.state)
+        believed = true_s if prog.observed else self.believed_fixed
+        if prog.machine.world is not None:
+            self._world_hook(
+                "begin_task", lambda i: (prog.state_dict(self.state[i]), self.plant_rngs[i])
+            )
+        tasks, _, automata, slots = self.derive(believed, u)
+        met = np.ones(self.n, dtype=bool)
+        alive = np.ones(self.n, dtype=bool)
+        for l in range(lay.positions):
+            column = tasks[:, l]
+            todo = (column >= 0) & alive
+            if not todo.any():
+                continue
+            for e in np.unique(column[todo]):
+                runs = np.flatnonzero(todo & (column == e))
+                a = prog.event_automaton[e, believed[runs]]
+                alg = self.hlsa.choose_algorithm(runs, a, u[runs, lay.choice(l)])
+                y = self.executor.execute(
+                    iteration, int(e), runs, alg, true_s[runs], self.state[runs],
+                    u[runs, lay.outcome(l)],
+                )
+                self.hlsa.update_event(runs, a, alg, y.astype(float))
+                met[runs] &= y
+                if self.on_failure_abort[e]:
+                    alive[runs] &= y
+        y_task = met
+        if prog.machine.world is not None and prog.direct.any():
+            verdicts = self._world_hook("task_verdict", lambda i: ())
+            y_task = np.array(
+                [m if v is None else bool(v) for m, v in zip(met, verdicts, strict=True)]
+            )
+        for d in range(lay.derivation):
+            runs = np.flatnonzero(automata[:, d] >= 0)
+            if len(runs) == 0:
+                break
+            self.hlsa.update_subset(runs, automata[runs, d], slots[runs, d], y_task[runs].astype(float))
+        return tasks, met
+
+    def statistics(self) -> dict[str, np.ndarray]:
+        """Per-run values of every recorded series after the current task run."""
+        prog, h = self.program, self.hlsa
+        b = h.bottom
+        r_e, c_e = h.event_estimates()
+        r_p, c_p = h.production_estimates()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ent = event_entropy(b.p, b.reliability)
+        return {
+            "algorithm_probability": b.p,
+            "algorithm_reliability": b.reliability,
+            "algorithm_cost_function": est.cost_function(b.reliability, prog.bottom.cost),
+            "event_reliability": r_e,
+            "event_cost": c_e,
+            "event_entropy": ent,
+            "production_probability": h.top.p,
+            "production_reliability": r_p,
+            "production_cost": c_p,
+            "production_cost_function": est.cost_function(r_p, c_p),
+        }
+
+    def run(
+        self,
+        iterations: int,
+        progress: Callable[[int], None] | None = None,
+        stop: Callable[[], bool] | None = None,
+    ) -> Partial:
+        """Simulate ``iterations`` task runs (fewer if interrupted) and return the statistics."""
+        sums: dict[str, np.ndarray] = {}
+        tasks: dict[tuple[int, ...], np.ndarray] = {}
+        success = np.zeros(iterations, dtype=np.int64)
+        done = 0
+        try:
+            for it in range(iterations):
+                if stop is not None and stop():
+                    break
+                task_rows, met = self.step(it)
+                stats = self.statistics()
+                for name, values in stats.items():
+                    if name not in sums:
+                        sums[name] = np.zeros((iterations,) + values.shape[1:], dtype=np.int64)
+                    sums[name][it] = quantize_sum(values)
+                keys, counts = np.unique(task_rows, axis=0, return_counts=True)
+                for key, count in zip(keys, counts, strict=True):
+                    t = tuple(int(x) for x in key if x >= 0)
+                    if t not in tasks:
+                        tasks[t] = np.zeros(iterations, dtype=np.int64)
+                    tasks[t][it] = count
+                success[it] = int(met.sum())
+                done = it + 1
+                if progress is not None:
+                    progress(1)
+        except KeyboardInterrupt:
+            if done == 0:
+                raise
+        final = {k: v.copy() for k, v in self.statistics().items()}
+        part = Partial(self.n, iterations, sums, tasks, success, final,
+                       self.executor.invalid.copy(), self.executor.executions.copy())
+        return part.truncate(done)
+
+
+# ---------------------------------------------------------------------- processes
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_run(run_ids: np.ndarray) -> Partial:
+    # the program (with its Python callables) reaches the workers by fork, not by pickling
+    program, iterations, command = _WORKER["program"], _WORKER["iterations"], _WORKER["command"]
+    counter, stop = _WORKER["counter"], _WORKER["stop"]
+
+    def tick(k: int) -> None:
+        with counter.get_lock():
+            counter.value += k
+
+    return Lockstep(program, run_ids, command).run(iterations, tick, stop.is_set)
+
+
+@dataclass
+class Outcome:
+    """The merged statistics of a simulation and whether it completed."""
+
+    partial: Partial
+    completed: bool
+    elapsed: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+
+def run_simulation(
+    program: Program,
+    runs: int,
+    iterations: int,
+    jobs: int = 1,
+    command: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+) -> Outcome:
+    """Simulate ``runs`` sample functions for ``iterations`` task runs over ``jobs`` processes.
+
+    ``progress(done, total)`` is called with the task runs completed so far (summed over runs /
+    number of runs, i.e. in iterations).  A KeyboardInterrupt stops the simulation within about one
+    task run; what was completed is returned with ``completed`` False.
+    """
+    if runs < 1 or iterations < 1:
+        raise HgdlUsageError("runs and iterations must be at least 1")
+    if jobs < 1:
+        raise HgdlUsageError("--jobs must be at least 1")
+    t0 = time.perf_counter()
+    jobs = min(jobs, runs)
+    groups = np.array_split(np.arange(runs), jobs)
+    if jobs == 1:
+        done = [0]
+
+        def tick(k: int) -> None:
+            done[0] += k
+            if progress is not None:
+                progress(done[0], iterations)
+
+        part = Lockstep(program, groups[0], command).run(iterations, tick)
+        return Outcome(part, part.iterations == iterations, time.perf_counter() - t0)
+
+    ctx = mp.get_context("fork")
+    counter = ctx.Value("q", 0)
+    stop = ctx.Event()
+    _WORKER.update(program=program, iterations=iterations, command=command, counter=counter,
+                   stop=stop)
+    interrupted = False
+    with ctx.Pool(jobs, initializer=_worker_init) as pool:
+        pending = pool.map_async(_worker_run, groups)
+        while True:
+            try:
+                pending.wait(0.1)
+                if progress is not None:
+                    progress(counter.value * 1.0 / jobs, iterations)  # type: ignore[arg-type]
+                if pending.ready():
+                    break
+            except KeyboardInterrupt:
+                interrupted = True
+                stop.set()
+        try:
+            parts = pending.get()
+        except HgdlRuntimeError:
+            raise
+    part = merge(parts)
+    return Outcome(part, part.iterations == iterations and not interrupted,
+                   time.perf_counter() - t0)
