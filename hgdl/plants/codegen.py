@@ -1,0 +1,141 @@
+"""An on-disk cache of CasADi functions compiled to C, shared by hgdl's plant models.
+
+:func:`compiled` turns a CasADi ``Function`` into generated C (``casadi.CodeGenerator``), builds it
+once with the C compiler and ``-O2`` (never ``-march=native``, so results are the same on every
+machine of a kind), and loads it with ``casadi.external``.  Later calls, in this or any other
+process, load the cached shared library directly.
+
+* Cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``.
+* Key: SHA-256 of the generated C source, the compiler and its flags, and the CasADi version; the
+  library is ``<function name>-<key>.so``.  Any change to the model changes the source and so
+  the key; old entries are simply never loaded again.
+* Concurrency: each build happens in its own temporary directory inside the cache directory and
+  the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
+  runs never see a half-written file; at worst two of them build the same entry.
+* A stale or broken entry (one that fails to load) is deleted and rebuilt.
+* The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, the interpreted
+  CasADi function is returned instead (slower, same results) and a ``RuntimeWarning`` says so,
+  once per process and function name.
+
+CasADi is imported only inside these functions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from pathlib import Path
+from typing import Any
+
+__all__ = ["FLAGS", "cache_dir", "compiler", "library_path", "compiled"]
+
+#: Compiler flags (part of the cache key).  No ``-march=native``: results must not depend on the
+#: machine's instruction set.
+FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
+
+_WARNED: set[str] = set()
+
+
+def cache_dir() -> Path:
+    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``."""
+    configured = os.environ.get("HGDL_CACHE_DIR")
+    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
+
+
+def compiler() -> str:
+    """The C compiler command: ``$CC``, else ``gcc``."""
+    return os.environ.get("CC") or "gcc"
+
+
+def _source(function: Any) -> str:
+    import casadi
+
+    generator = casadi.CodeGenerator(f"{function.name()}.c", {"with_header": False})
+    generator.add(function)
+    return str(generator.dump())
+
+
+def _key(source: str, cc: str) -> str:
+    import casadi
+
+    digest = hashlib.sha256()
+    for part in (source, cc, " ".join(FLAGS), casadi.__version__):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    return digest.hexdigest()[:20]
+
+
+def library_path(function: Any) -> Path:
+    """Where the compiled library of ``function`` is (or would be) cached."""
+    return cache_dir() / f"{function.name()}-{_key(_source(function), compiler())}.so"
+
+
+def _warn_once(name: str, reason: str) -> None:
+    if name in _WARNED:
+        return
+    _WARNED.add(name)
+    warnings.warn(
+        f"hgdl: cannot compile the CasADi function {name!r} to C ({reason}); "
+        "running it interpreted (same results, slower)",
+        RuntimeWarning,
+        stacklevel=3,
+    )
+
+
+def _build(source: str, cc: str, target: Path) -> None:
+    """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
+        c_file = Path(work) / "source.c"
+        c_file.write_text(source)
+        library = Path(work) / target.name
+        subprocess.run(
+            [cc, *FLAGS, str(c_file), "-o", str(library), "-lm"],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        os.replace(library, target)
+
+
+def _load(name: str, path: Path) -> Any:
+    import casadi
+
+    return casadi.external(name, str(path))
+
+
+def compiled(function: Any) -> Any:
+    """The compiled (generated C) version of a CasADi ``Function``, cached on disk.
+
+    Args:
+        function: a ``casadi.Function`` (SX or MX) that code generation supports.
+
+    Returns:
+        a ``casadi.Function`` with the same name, inputs and outputs: the loaded shared library,
+        or ``function`` itself (interpreted, with a one-time ``RuntimeWarning``) when no C
+        compiler is available or the build fails.
+    """
+    name = function.name()
+    source = _source(function)
+    cc = compiler()
+    path = cache_dir() / f"{name}-{_key(source, cc)}.so"
+    if path.exists():
+        try:
+            return _load(name, path)
+        except RuntimeError:
+            path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+    if shutil.which(cc) is None:
+        _warn_once(name, f"no C compiler {cc!r}")
+        return function
+    try:
+        _build(source, cc, path)
+        return _load(name, path)
+    except subprocess.CalledProcessError as exc:
+        _warn_once(name, f"{cc} failed: {exc.stderr.strip()[:200]}")
+    except (OSError, RuntimeError) as exc:
+        _warn_once(name, str(exc)[:200])
+    return function

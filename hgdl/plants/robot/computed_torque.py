@@ -1,0 +1,254 @@
+"""Event e1, move manipulator: computed-torque control of the full PUMA 560 (a11, a12).
+
+Appendix A and section 4.4.1 of the thesis: a computed-torque law with a *time-invariant,
+diagonalized* mass matrix, only gravity compensated ("non-linear terms other than gravity are not
+cancelled"), noise of variance 1e-5 added to the measured joint positions, gains
+(Kp, Kv) = (100, 10) for a11 and (100, 8) for a12.  Here, at every control sample ``k`` (period
+``Ts``, torque held over the sample)::
+
+    y_k     = q(t_k) + n_k,                  n_k ~ N(0, sigma_p^2 I),  sigma_p^2 = 1e-5 rad^2
+    v_k     = (y_k - y_{k-1}) / Ts           (velocity from the noisy positions)
+    tau_k   = M0 (qdd_d + Kv (qd_d - v_k) + Kp (q_d - y_k)) + g(y_k)
+    M0      = diag M(q_start)                (constant diagonal mass matrix)
+
+and the plant is the full rigid-body model of :mod:`hgdl.plants.robot.puma` (armature included,
+no friction), integrated by one fixed-step RK4 step per control sample.  The derivative gain acts
+on a velocity differenced from noisy positions (noise standard deviation ``sqrt(2) sigma_p / Ts``),
+so the larger Kv of a11 injects more noise than a12 does: a12, less damped, ends closer to the goal.
+
+The output is ``final_error`` [m], the distance from the tool tip to the desired position
+``TRANS((0, 0, 0.1)) . T_tip,final`` at ``t_f = T + settle_time`` (T the planned duration);
+the ``.hgd`` file's specification compares its square with the tolerance.  ``world.q`` and
+``world.tip`` become the actual final state.
+
+Speed: the step is a CasADi SX function; ``mapaccum`` runs it over a chunk of
+:data:`CHUNK_STEPS` samples, ``map`` over :data:`MAP_RUNS` runs; the result is compiled to C once
+(:mod:`hgdl.plants.codegen`, cached on disk) and called with two threads.  Batches of any size are
+padded to a multiple of the mapped size; longer moves run more chunks.  Noise is drawn in numpy
+from each run's own generator (``n_0 .. n_N`` in one call, N the run's own number of samples),
+so a run's result does not depend on the batch it is simulated in.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hgdl.environment.protocol import Batch, batched
+from hgdl.errors import HgdlRuntimeError
+from hgdl.plants.robot import puma
+from hgdl.plants.robot.kinematics import forward_kinematics
+
+__all__ = [
+    "CONTROL_PERIOD",
+    "SETTLE_TIME",
+    "NOISE_VARIANCE",
+    "CHUNK_STEPS",
+    "MAP_RUNS",
+    "THREADS",
+    "step_function",
+    "simulator",
+    "simulate_moves",
+    "computed_torque",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: Control sample period Ts [s] (also the RK4 step).
+CONTROL_PERIOD = 0.005
+#: Time the controller keeps regulating after the planned duration, before the error is read [s].
+SETTLE_TIME = 0.0
+#: Variance of the joint-position measurement noise [rad^2] (Appendix A).
+NOISE_VARIANCE = 1e-5
+#: Control samples per compiled chunk.
+CHUNK_STEPS = 50
+#: Runs per compiled (serially mapped) call; the call is mapped again over THREADS threads.
+MAP_RUNS = 4
+THREADS = 2
+
+_N = puma.N_JOINTS
+_STATE = 3 * _N  # q, qd, previous measurement y_{k-1}
+_PARAMETERS = _N + 3  # diag M0, Kp, Kv, Ts
+_INPUT = 4 * _N  # q_d, qd_d, qdd_d, n_k
+
+
+def step_function() -> Any:
+    """One control sample as a CasADi SX function ``e1_step(x, p, u) -> x_next``.
+
+    ``x = (q, qd, y_prev)`` (18,), ``p = (diag M0, Kp, Kv, Ts)`` (9,),
+    ``u = (q_d, qd_d, qdd_d, n)`` (24,); SI units.
+    """
+    import casadi
+
+    x = casadi.SX.sym("x", _STATE)
+    p = casadi.SX.sym("p", _PARAMETERS)
+    u = casadi.SX.sym("u", _INPUT)
+    q, qd, y_prev = x[:_N], x[_N : 2 * _N], x[2 * _N :]
+    m0, kp, kv, ts = p[:_N], p[_N], p[_N + 1], p[_N + 2]
+    q_d, qd_d, qdd_d, noise = u[:_N], u[_N : 2 * _N], u[2 * _N : 3 * _N], u[3 * _N :]
+    y = q + noise
+    velocity = (y - y_prev) / ts
+    tau = m0 * (qdd_d + kv * (qd_d - velocity) + kp * (q_d - y)) + puma.gravity_torque(y)
+
+    def rate(position: Any, speed: Any) -> tuple[Any, Any]:
+        return speed, puma.forward_dynamics(position, speed, tau)
+
+    k1 = rate(q, qd)
+    k2 = rate(q + ts / 2 * k1[0], qd + ts / 2 * k1[1])
+    k3 = rate(q + ts / 2 * k2[0], qd + ts / 2 * k2[1])
+    k4 = rate(q + ts * k3[0], qd + ts * k3[1])
+    q_next = q + ts / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+    qd_next = qd + ts / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+    return casadi.Function(
+        "e1_step", [x, p, u], [casadi.vertcat(q_next, qd_next, y)], ["x", "p", "u"], ["x_next"]
+    )
+
+
+@lru_cache(maxsize=1)
+def simulator() -> Any:
+    """The compiled simulator of :data:`MAP_RUNS` x :data:`THREADS` runs over one chunk.
+
+    Signature ``(x0 (18, R), p (9, R), u (24, R * CHUNK_STEPS)) -> xs (18, R * CHUNK_STEPS)``
+    with ``R = MAP_RUNS * THREADS``; run ``r`` owns columns ``r * CHUNK_STEPS ...`` of ``u`` and
+    ``xs``, and ``xs`` holds the state after each sample.  Built and compiled once per process
+    (the compiled library is cached on disk).
+    """
+    import casadi
+
+    from hgdl.plants.codegen import compiled
+
+    step = step_function()
+    x0 = casadi.MX.sym("x0", _STATE)
+    p = casadi.MX.sym("p", _PARAMETERS)
+    u = casadi.MX.sym("u", _INPUT, CHUNK_STEPS)
+    states = step.mapaccum("e1_steps", CHUNK_STEPS)(x0, casadi.repmat(p, 1, CHUNK_STEPS), u)
+    chunk = casadi.Function("e1_chunk", [x0, p, u], [states])
+    library = compiled(chunk.map(MAP_RUNS, "serial"))
+    return library.map(THREADS, "thread", THREADS)
+
+
+def simulate_moves(
+    q_start: FloatArray,
+    references: list[tuple[FloatArray, FloatArray, FloatArray]],
+    noises: list[FloatArray],
+    *,
+    kp: float,
+    kv: float,
+    control_period: float = CONTROL_PERIOD,
+) -> FloatArray:
+    """Simulate computed-torque moves of the full PUMA dynamics, one per run.
+
+    Args:
+        q_start: initial joint angles of each run [rad], shape (b, 6) (the arm starts at rest).
+        references: per run, the desired ``(q_d, qd_d, qdd_d)`` at the control samples
+            ``t_k = k Ts``, each of shape (n_r, 6) [rad, rad/s, rad/s^2].
+        noises: per run, the position noise ``n_0 .. n_{n_r}``, shape (n_r + 1, 6) [rad].
+        kp: proportional gain [1/s^2].
+        kv: derivative gain [1/s].
+        control_period: Ts [s].
+
+    Returns:
+        the final joint angles of each run (after its own n_r samples) [rad], shape (b, 6).
+    """
+    b = len(references)
+    steps = np.array([len(ref[0]) for ref in references])
+    width = MAP_RUNS * THREADS
+    padded = -(-b // width) * width
+    chunks = max(1, math.ceil(int(steps.max(initial=1)) / CHUNK_STEPS))
+    horizon = chunks * CHUNK_STEPS
+    inputs = np.zeros((padded, horizon, _INPUT))
+    state = np.zeros((padded, _STATE))
+    parameters = np.zeros((padded, _PARAMETERS))
+    sources = np.where(np.arange(padded) < b, np.arange(padded), 0)
+    # padding rows repeat run 0 (valid numbers; their results are discarded)
+    m0 = np.diagonal(puma.mass_matrix(q_start), axis1=-2, axis2=-1)
+    for r, source in enumerate(sources):
+        q_d, qd_d, qdd_d = references[source]
+        n = steps[source]
+        inputs[r, :n] = np.concatenate([q_d, qd_d, qdd_d, noises[source][1:]], axis=1)
+        inputs[r, n:, : 3 * _N] = np.concatenate([q_d[-1], np.zeros(2 * _N)])
+        start = q_start[source]
+        state[r] = np.concatenate([start, np.zeros(_N), start + noises[source][0]])
+        parameters[r] = np.concatenate([m0[source], [kp, kv, control_period]])
+    final = np.full((b, _N), np.nan)
+    run = simulator()
+    for first in range(0, padded, width):
+        group = slice(first, first + width)
+        x = state[group].T
+        p = parameters[group].T
+        for c in range(chunks):
+            window = inputs[group, c * CHUNK_STEPS : (c + 1) * CHUNK_STEPS]
+            u = window.reshape(width * CHUNK_STEPS, _INPUT).T
+            xs = np.asarray(run(x, p, u)).T.reshape(width, CHUNK_STEPS, _STATE)
+            for r in range(first, min(first + width, b)):
+                k = steps[r] - 1 - c * CHUNK_STEPS  # index of the run's last sample in the chunk
+                if 0 <= k < CHUNK_STEPS:
+                    final[r] = xs[r - first, k, :_N]
+            x = xs[:, -1, :].T
+    return final
+
+
+def _check_gain(name: str, value: float) -> float:
+    value = float(value)
+    if not np.isfinite(value) or value <= 0.0:
+        raise HgdlRuntimeError(f"computed_torque: {name} must be a positive number, got {value!r}")
+    return value
+
+
+@batched
+def computed_torque(
+    batch: Batch,
+    *,
+    kp: float,
+    kv: float,
+    settle_time: float = SETTLE_TIME,
+    control_period: float = CONTROL_PERIOD,
+    noise_variance: float = NOISE_VARIANCE,
+) -> dict[str, Any]:
+    """e1 / a11, a12: follow ``world.plan`` under computed-torque control.
+
+    Args:
+        batch: the runs that chose this algorithm.
+        kp: proportional gain [1/s^2] (100 for a11 and a12).
+        kv: derivative gain [1/s] (10 for a11, 8 for a12).
+        settle_time: regulation time after the planned duration [s].
+        control_period: control sample period Ts [s].
+        noise_variance: variance of the joint-position noise [rad^2] (1e-5).
+
+    Returns:
+        ``final_error``: tip position error at ``t_f`` [m], shape (len(batch),); NaN for a run
+        without a plan (e4 did not produce one) or whose simulation did not stay finite.
+    """
+    kp, kv = _check_gain("kp", kp), _check_gain("kv", kv)
+    control_period = _check_gain("control_period", control_period)
+    noise_variance = float(noise_variance)
+    if not np.isfinite(noise_variance) or noise_variance < 0.0 or settle_time < 0.0:
+        raise HgdlRuntimeError(
+            "computed_torque: noise_variance and settle_time must be non-negative numbers"
+        )
+    error = np.full(len(batch), np.nan)
+    members = [i for i, world in enumerate(batch.worlds) if world.plan is not None]
+    if not members:
+        return {"final_error": error}
+    starts, references, noises = [], [], []
+    for i in members:
+        plan = batch.worlds[i].plan
+        n = max(1, math.ceil((plan.duration + settle_time) / control_period - 1e-9))
+        references.append(plan.sample(np.arange(n) * control_period))
+        noises.append(batch.rngs[i].normal(0.0, math.sqrt(noise_variance), size=(n + 1, _N)))
+        starts.append(plan.q_start)
+    final = simulate_moves(
+        np.array(starts), references, noises, kp=kp, kv=kv, control_period=control_period
+    )
+    for row, i in enumerate(members):
+        if not np.all(np.isfinite(final[row])):
+            continue
+        world = batch.worlds[i]
+        world.q = final[row]
+        world.tip = forward_kinematics(final[row])
+        error[i] = float(np.linalg.norm(world.tip[:3, 3] - world.plan.goal_pose[:3, 3]))
+    return {"final_error": error}
