@@ -103,7 +103,7 @@ class HgdlSemanticError(HgdlError):
 
 
 class HgdlRuntimeError(HgdlError):
-    """A failure while a machine runs: a failing implementation, misuse of a learner, a bad state file."""
+    """A failure while a machine runs: a failing implementation, a misused learner, a bad state."""
 
 
 class HgdlUsageError(HgdlError):
@@ -132,7 +132,7 @@ class SourceCache:
 
 
 def render(diagnostic: Diagnostic, source: str | None = None) -> str:
-    """Render one diagnostic as ``FILE:LINE:COL: severity: MESSAGE`` plus the source line and a caret.
+    """Render a diagnostic as ``FILE:LINE:COL: severity: MESSAGE``, the source line and a caret.
 
     ``source`` is the whole text of the file the diagnostic points into (or ``None``).
     """

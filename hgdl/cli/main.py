@@ -43,8 +43,11 @@ def _available() -> dict[str, str]:
 
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The argument parser; with ``only``, import just that subcommand's module."""
-    parser = _Parser(prog="hgdl", description="Learning intelligent machines as hierarchical "
-                     "stochastic automata (Lima 1994).")
+    parser = _Parser(
+        prog="hgdl",
+        description="Learning intelligent machines as hierarchical "
+        "stochastic automata (Lima 1994).",
+    )
     from hgdl import __version__
 
     parser.add_argument("--version", action="version", version=f"hgdl {__version__}")

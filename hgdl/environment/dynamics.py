@@ -40,7 +40,9 @@ class StateDynamics:
 
     def initial(self, runs: int) -> np.ndarray:
         """The initial state of every run, shape (runs, V)."""
-        return np.broadcast_to(self.program.initial_state, (runs, len(self.program.variables))).copy()
+        return np.broadcast_to(
+            self.program.initial_state, (runs, len(self.program.variables))
+        ).copy()
 
     def advance(self, state: np.ndarray, iteration: int, u: np.ndarray) -> np.ndarray:
         """The true state for task run ``iteration``, given the previous one (modified in place).

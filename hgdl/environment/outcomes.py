@@ -101,9 +101,7 @@ class Executor:
                     continue
                 for s, full in enumerate(full_states):
                     key = tuple(
-                        program.values[program.variables.index(v)][
-                            full[program.variables.index(v)]
-                        ]
+                        program.values[program.variables.index(v)][full[program.variables.index(v)]]
                         for v in event.sees
                     )
                     self.table[e, j, s] = alg.reliability[key]
@@ -147,6 +145,13 @@ class Executor:
             self.invalid[event, j] += int(bad.sum())
             y[sel] = self._verdict(ev, alg, outputs) & ~bad
         return y
+
+    def verdict_of(self, ev: PrimitiveEvent, slot: int, outputs: Mapping[str, Any]) -> bool:
+        """The specification's verdict on one set of reported outputs (on-line use)."""
+        alg = ev.algorithms[slot]
+        arrays = _as_outputs(outputs, ev, alg, 1)
+        bad = any(bool(np.isnan(v[0])) for v in arrays.values())
+        return bool(self._verdict(ev, alg, arrays)[0]) and not bad
 
     def _verdict(
         self, ev: PrimitiveEvent, alg: Algorithm, outputs: Mapping[str, np.ndarray]

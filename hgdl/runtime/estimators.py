@@ -70,8 +70,8 @@ def reliability_batch(
 ) -> float:
     """The closed (batch) form (7.1) of the estimate after all ``observations``.
 
-    ``R(n) = [sum_i lambda^(n-i) (i - (i-1) lambda) y(i) + W R0] / (n + W)``; with lambda = 1 this is
-    the batch form of (6.10).  Used to test :func:`reliability_update`; not on any hot path.
+    ``R(n) = [sum_i lambda^(n-i) (i - (i-1) lambda) y(i) + W R0] / (n + W)``; with lambda = 1
+    this is the batch form of (6.10).  Used to test :func:`reliability_update`; not on any hot path.
     """
     y = np.asarray(observations, dtype=float)
     n = len(y)
@@ -133,10 +133,15 @@ def probability_update(
     Returns:
         p(k+1); it sums to 1 whenever p(k), delta and p(0) do.
     """
-    k = np.asarray(updates, dtype=float)[..., None]
-    lam = np.asarray(forgetting, dtype=float)
-    if lam.ndim:
-        lam = lam[..., None]
-    return (lam * (k + 1.0) * p + (k * (1.0 - lam) + 1.0) * delta + (1.0 - lam) * initial) / (
-        k + 2.0
+    k = np.asarray(updates, dtype=float)
+    if k.ndim:
+        lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(k))[..., None]
+        k = k[..., None]
+    else:
+        k, lam = float(k), float(forgetting)
+    scale = 1.0 / (k + 2.0)
+    return (
+        (lam * (k + 1.0) * scale) * p
+        + ((k * (1.0 - lam) + 1.0) * scale) * delta
+        + ((1.0 - lam) * scale) * initial
     )

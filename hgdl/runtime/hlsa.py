@@ -65,26 +65,34 @@ class StageState:
         }
 
 
-def choose(p: np.ndarray, mask: np.ndarray, u: np.ndarray) -> np.ndarray:
+def choose(p: np.ndarray, mask: np.ndarray, u: np.ndarray, actions: np.ndarray) -> np.ndarray:
     """Random choice of one action per row by inverse CDF: the first k with u < sum_{j<=k} p_j.
 
     Args:
-        p: probabilities, shape (n, K); mask: real actions, (n, K); u: uniforms in [0, 1), (n,).
+        p: probabilities, shape (..., K); mask: real actions, (..., K); u: uniforms in [0, 1),
+            shape (...); actions: number of real actions, shape (...).
     """
-    cdf = np.cumsum(np.where(mask, p, 0.0), axis=-1)
-    k = (cdf <= u[:, None]).sum(axis=-1)
-    last = mask.sum(axis=-1) - 1
-    return np.minimum(k, last)
+    del mask  # padded slots hold p = 0 and are never chosen
+    cdf = np.cumsum(p, axis=-1)
+    k = (cdf <= np.asarray(u)[..., None]).sum(axis=-1)
+    return np.minimum(k, actions - 1)
 
 
 class HLSA:
-    """Learning state and updates of a compiled machine for ``runs`` sample functions."""
+    """Learning state and updates of a compiled machine for ``runs`` sample functions.
+
+    Methods take ``runs`` and automaton / action indices either as equal-length integer arrays
+    (many runs at once, each run at most once per call) or as plain integers (one run: the fast
+    path of on-line use); results then have the corresponding shapes.
+    """
 
     def __init__(self, program: Program, runs: int) -> None:
         self.program = program
         self.runs = runs
         self.bottom = StageState.initial(program.bottom, runs)
         self.top = StageState.initial(program.top, runs)
+        self._actions_b = program.bottom.actions
+        self._actions_t = program.top.actions
 
     # ------------------------------------------------------------------ decisions
     def automaton_of_event(self, events: np.ndarray, states: np.ndarray) -> np.ndarray:
@@ -94,15 +102,21 @@ class HLSA:
     def choose_algorithm(self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray) -> np.ndarray:
         """Step 5(a): each run picks an algorithm of its event's automaton by random choice."""
         st = self.program.bottom
-        return choose(self.bottom.p[runs, automata], st.mask[automata], u)
+        return choose(
+            self.bottom.p[runs, automata], st.mask[automata], u, self._actions_b[automata]
+        )
 
-    def choose_production(self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def choose_production(
+        self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray
+    ) -> np.ndarray:
         """Step 4: each run picks a production of its subset's automaton by random choice."""
         st = self.program.top
-        return choose(self.top.p[runs, automata], st.mask[automata], u)
+        return choose(self.top.p[runs, automata], st.mask[automata], u, self._actions_t[automata])
 
     # ------------------------------------------------------------------ estimates
-    def event_estimates(self, runs: np.ndarray | slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
+    def event_estimates(
+        self, runs: np.ndarray | slice = slice(None)
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(5.1)/(5.2): event R and C as probability-weighted means over its algorithms.
 
         Returns:
@@ -130,6 +144,16 @@ class HLSA:
         """
         prog = self.program
         r_e, c_e = self.event_estimates(runs)
+        if np.ndim(r_e) == 1:  # one run, one automaton
+            assert automata is not None
+            idx = prog.top_event_automata[automata]  # (K, L)
+            valid = idx >= 0
+            r_ev = np.where(valid, r_e[idx], 1.0)
+            c = np.where(valid, c_e[idx], 0.0).sum(axis=-1)
+            if prog.direct[automata]:
+                return self.top.reliability[runs, automata], c
+            r = np.where(valid.any(axis=-1), r_ev.prod(axis=-1), prog.empty_reliability[automata])
+            return r, c
         n = r_e.shape[0]
         if automata is None:
             idx = np.broadcast_to(prog.top_event_automata, (n,) + prog.top_event_automata.shape)
@@ -187,16 +211,35 @@ class HLSA:
         automata: np.ndarray,
         j: np.ndarray,
     ) -> None:
-        """Probability update of whole automata from their actions' J: (5.20)/(5.22), (5.24)/(5.26)."""
+        """Probability update of whole automata from their actions' J: (5.20)/(5.22), (5.24)/(5.26).
+
+        An automaton with a single action keeps p = 1 exactly (its delta is always 1).
+        """
+        single = stage.actions[automata] == 1
         delta = est.winners(j, stage.mask[automata])
-        state.p[runs, automata] = est.probability_update(
+        p = est.probability_update(
             state.p[runs, automata],
             state.updates[runs, automata],
             delta,
             stage.initial[automata],
             stage.forgetting_probability[automata],
         )
-        state.updates[runs, automata] += 1
+        if np.ndim(single) and single.any():
+            p = np.where(single[:, None], stage.initial[automata], p)
+        state.p[runs, automata] = p
+        state.updates[runs, automata] = state.updates[runs, automata] + 1
+
+    @staticmethod
+    def _single(stage: Stage, runs: np.ndarray, automata: np.ndarray, state: StageState) -> bool:
+        """Count the update and return True when every automaton has one action (p stays 1)."""
+        if isinstance(automata, int | np.integer):
+            single = stage.single[automata]
+        else:
+            single = bool(np.all(stage.actions[automata] == 1))
+        if single:
+            state.updates[runs, automata] = state.updates[runs, automata] + 1
+            return True
+        return False
 
     def update_event(
         self, runs: np.ndarray, automata: np.ndarray, algorithms: np.ndarray, y: np.ndarray
@@ -207,6 +250,8 @@ class HLSA:
         """
         st = self.program.bottom
         self._observe(self.bottom, st, runs, automata, algorithms, y)
+        if self._single(st, runs, automata, self.bottom):
+            return
         j = est.cost_function(self.bottom.reliability[runs, automata], st.cost[automata])
         self._reinforce(self.bottom, st, runs, automata, j)
 
@@ -219,8 +264,13 @@ class HLSA:
         """
         st = self.program.top
         direct = self.program.direct[automata]
-        if direct.any():
+        if np.ndim(direct) == 0:
+            if direct:
+                self._observe(self.top, st, runs, automata, slots, y_task)
+        elif direct.any():
             d = np.flatnonzero(direct)
             self._observe(self.top, st, runs[d], automata[d], slots[d], y_task[d])
+        if self._single(st, runs, automata, self.top):
+            return
         r, c = self.production_estimates(runs, automata)
         self._reinforce(self.top, st, runs, automata, est.cost_function(r, c))

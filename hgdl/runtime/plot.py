@@ -30,9 +30,7 @@ def _cells(results: Results) -> list[tuple[str, list[tuple[str, np.ndarray, np.n
     cells: dict[tuple[str, str | None], list[tuple[str, np.ndarray, np.ndarray]]] = {}
     for e in results.production_entries():
         key = (f"subset {e['premise']}", e["state"])
-        cells.setdefault(key, []).append(
-            (f"prod {e['id']}", e["probability"], e["cost_function"])
-        )
+        cells.setdefault(key, []).append((f"prod {e['id']}", e["probability"], e["cost_function"]))
     for e in results.algorithm_entries():
         key = (f"event {e['event']}", e["state"])
         cells.setdefault(key, []).append((e["algorithm"], e["probability"], e["cost_function"]))
@@ -48,8 +46,9 @@ def plot_results(results: Results, path: str | Path) -> None:
     cells = _cells(results)
     ncols = min(4, len(cells))
     nrows = math.ceil(len(cells) / ncols)
-    fig, axes = plt.subplots(2 * nrows, ncols, figsize=(3.6 * ncols, 4.4 * nrows), squeeze=False,
-                             sharex=True)
+    fig, axes = plt.subplots(
+        2 * nrows, ncols, figsize=(3.6 * ncols, 4.4 * nrows), squeeze=False, sharex=True
+    )
     x = np.arange(1, results.iterations + 1)
     styles = ["-", "--", "-.", ":"]
     for i, (title, lines) in enumerate(cells):
@@ -75,8 +74,10 @@ def plot_results(results: Results, path: str | Path) -> None:
         axes[2 * r + 1][c].axis("off")
     scen = results.program.scenario
     fig.suptitle(
-        f"{results.machine.name}" + (f" - scenario {scen.name}" if scen else "")
-        + f": mean over {results.runs} runs", fontsize=10,
+        f"{results.machine.name}"
+        + (f" - scenario {scen.name}" if scen else "")
+        + f": mean over {results.runs} runs",
+        fontsize=10,
     )
     fig.tight_layout()
     fmt = Path(path).suffix.lstrip(".") or "png"

@@ -14,6 +14,7 @@ masked.  Nothing here changes during a simulation.
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 
@@ -42,6 +43,16 @@ class Stage:
     @property
     def size(self) -> int:
         return len(self.names)
+
+    @functools.cached_property
+    def actions(self) -> np.ndarray:
+        """(A,) number of real actions of each automaton."""
+        return self.mask.sum(axis=1)
+
+    @functools.cached_property
+    def single(self) -> tuple[bool, ...]:
+        """Whether each automaton has a single action (its probability stays 1)."""
+        return tuple(bool(n == 1) for n in self.actions)
 
     @property
     def width(self) -> int:
@@ -135,9 +146,7 @@ def resolve_scenario(machine: Machine, scenario: str | None) -> Scenario | None:
         return machine.scenario(scenario)
     except KeyError:
         names = ", ".join(s.name for s in machine.scenarios) or "none"
-        raise HgdlUsageError(
-            f"unknown scenario '{scenario}' (this machine has: {names})"
-        ) from None
+        raise HgdlUsageError(f"unknown scenario '{scenario}' (this machine has: {names})") from None
 
 
 def compile_machine(
@@ -197,8 +206,19 @@ def compile_machine(
         lam_r[a] = lrn.forgetting_reliability
         lam_p[a] = lrn.forgetting_algorithm
         accel[a] = lrn.acceleration
-    bottom = Stage(tuple(b_names), tuple(b_states), tuple(b_labels), mask, cost, initial, prior,
-                   confidence, lam_r, lam_p, accel)
+    bottom = Stage(
+        tuple(b_names),
+        tuple(b_states),
+        tuple(b_labels),
+        mask,
+        cost,
+        initial,
+        prior,
+        confidence,
+        lam_r,
+        lam_p,
+        accel,
+    )
 
     # --- top stage: one automaton per production subset per macro-state
     subsets = machine.subsets()
@@ -258,8 +278,19 @@ def compile_machine(
         t_accel[a] = lrn.acceleration
         empty[a] = lrn.empty_reliability
         direct[a] = lrn.reinforcement == "direct"
-    top = Stage(tuple(t_names), tuple(t_states), tuple(t_labels), t_mask, np.zeros((at, kt)),
-                t_initial, np.zeros((at, kt)), np.zeros((at, kt)), t_lam_r, t_lam_p, t_accel)
+    top = Stage(
+        tuple(t_names),
+        tuple(t_states),
+        tuple(t_labels),
+        t_mask,
+        np.zeros((at, kt)),
+        t_initial,
+        np.zeros((at, kt)),
+        np.zeros((at, kt)),
+        t_lam_r,
+        t_lam_p,
+        t_accel,
+    )
 
     start = np.array([nt_index[(c.name, c.start)] for c in machine.commands], dtype=np.int64)
     sim = machine.simulation

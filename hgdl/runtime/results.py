@@ -64,11 +64,22 @@ class Results:
         tasks = {
             tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()
         }
-        tasks = dict(sorted(tasks.items(), key=lambda kv: (-kv[1][-1] if len(kv[1]) else 0,
-                                                           kv[0])))
-        return cls(program, runs, partial.iterations, requested, program.seed, completed,
-                   elapsed, means, partial.final, tasks, partial.success / runs,
-                   partial.invalid, partial.executions)
+        tasks = dict(sorted(tasks.items(), key=lambda kv: (-kv[1][-1] if len(kv[1]) else 0, kv[0])))
+        return cls(
+            program,
+            runs,
+            partial.iterations,
+            requested,
+            program.seed,
+            completed,
+            elapsed,
+            means,
+            partial.final,
+            tasks,
+            partial.success / runs,
+            partial.invalid,
+            partial.executions,
+        )
 
     # ------------------------------------------------------------------ views
     @property
@@ -83,20 +94,22 @@ class Results:
             nt = prog.production_subset[pid]
             k = prog.production_slot[pid]
             for a in sorted(set(prog.subset_automaton[nt].tolist())):
-                out.append({
-                    "id": pid,
-                    "command": prod.command,
-                    "premise": prod.premise,
-                    "events": list(prod.events),
-                    "next": prod.next,
-                    "state": prog.top.state_labels[a],
-                    "automaton": a,
-                    "slot": int(k),
-                    "probability": m["production_probability"][:, a, k],
-                    "cost_function": m["production_cost_function"][:, a, k],
-                    "reliability": m["production_reliability"][:, a, k],
-                    "cost": m["production_cost"][:, a, k],
-                })
+                out.append(
+                    {
+                        "id": pid,
+                        "command": prod.command,
+                        "premise": prod.premise,
+                        "events": list(prod.events),
+                        "next": prod.next,
+                        "state": prog.top.state_labels[a],
+                        "automaton": a,
+                        "slot": int(k),
+                        "probability": m["production_probability"][:, a, k],
+                        "cost_function": m["production_cost_function"][:, a, k],
+                        "reliability": m["production_reliability"][:, a, k],
+                        "cost": m["production_cost"][:, a, k],
+                    }
+                )
         return out
 
     def algorithm_entries(self) -> list[dict[str, Any]]:
@@ -107,19 +120,21 @@ class Results:
             event = self.machine.event(name)
             e_idx = self.machine.events.index(event)
             for j, alg in enumerate(event.algorithms):
-                out.append({
-                    "event": name,
-                    "algorithm": alg.name,
-                    "state": prog.bottom.state_labels[a],
-                    "automaton": a,
-                    "slot": j,
-                    "cost": alg.cost,
-                    "probability": m["algorithm_probability"][:, a, j],
-                    "cost_function": m["algorithm_cost_function"][:, a, j],
-                    "reliability": m["algorithm_reliability"][:, a, j],
-                    "invalid_outputs": int(self.invalid[e_idx, j]),
-                    "executions": int(self.executions[e_idx, j]),
-                })
+                out.append(
+                    {
+                        "event": name,
+                        "algorithm": alg.name,
+                        "state": prog.bottom.state_labels[a],
+                        "automaton": a,
+                        "slot": j,
+                        "cost": alg.cost,
+                        "probability": m["algorithm_probability"][:, a, j],
+                        "cost_function": m["algorithm_cost_function"][:, a, j],
+                        "reliability": m["algorithm_reliability"][:, a, j],
+                        "invalid_outputs": int(self.invalid[e_idx, j]),
+                        "executions": int(self.executions[e_idx, j]),
+                    }
+                )
         return out
 
     def event_entries(self) -> list[dict[str, Any]]:
@@ -144,11 +159,13 @@ class Results:
         def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
             out = []
             for e in entries:
-                out.append({
-                    k: (_series(v) if isinstance(v, np.ndarray) else v)
-                    for k, v in e.items()
-                    if k not in ("automaton", "slot")
-                })
+                out.append(
+                    {
+                        k: (_series(v) if isinstance(v, np.ndarray) else v)
+                        for k, v in e.items()
+                        if k not in ("automaton", "slot")
+                    }
+                )
             return out
 
         scen = self.program.scenario
@@ -182,8 +199,12 @@ class Results:
         Each file has a column ``iteration`` (1-based task run) and one column per series.
         """
         folder = Path(folder)
-        tables: dict[str, dict[str, np.ndarray]] = {"productions": {}, "algorithms": {},
-                                                   "events": {}, "tasks": {}}
+        tables: dict[str, dict[str, np.ndarray]] = {
+            "productions": {},
+            "algorithms": {},
+            "events": {},
+            "tasks": {},
+        }
         for e in self.production_entries():
             tag = f"p{e['id']}" + (f"[{e['state']}]" if e["state"] else "")
             for k in ("probability", "cost_function", "reliability", "cost"):
@@ -245,8 +266,10 @@ class Results:
         lines.append("most frequent tasks at the end (fraction of runs):")
         for key, v in list(self.tasks.items())[:5]:
             lines.append(f"  {_last(v):6.3f}  {' '.join(key) or '(empty)'}")
-        lines.append(f"success rate at the end: {_last(self.success_rate):.3f}  "
-                     f"(mean over all task runs {float(np.mean(self.success_rate)):.3f})")
+        lines.append(
+            f"success rate at the end: {_last(self.success_rate):.3f}  "
+            f"(mean over all task runs {float(np.mean(self.success_rate)):.3f})"
+        )
         for text in self.extra.get("summary_lines", ()):
             lines.append(text)
         return "\n".join(lines)

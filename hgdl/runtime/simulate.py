@@ -60,7 +60,7 @@ def quantize_sum(values: np.ndarray) -> np.ndarray:
 
 @dataclass
 class Layout:
-    """Where each uniform of one task run sits in a run's block: derivation, choice, outcome, chain."""
+    """Where each uniform of one task run sits in a run's block (derivation, choice, outcome...)."""
 
     derivation: int
     positions: int
@@ -141,7 +141,9 @@ class Lockstep:
         self.hlsa = HLSA(program, n)
         self.dynamics = StateDynamics(program)
         m = program.machine
-        self.layout = Layout(m.max_derivation_steps, m.max_task_length, self.dynamics.uniforms_per_task)
+        self.layout = Layout(
+            m.max_derivation_steps, m.max_task_length, self.dynamics.uniforms_per_task
+        )
         seed = program.seed
         self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
@@ -152,7 +154,9 @@ class Lockstep:
         kt = program.top.width
         self.subset_productions = np.full((len(program.nonterminals), kt), -1, dtype=np.int64)
         for pid in range(len(m.productions)):
-            self.subset_productions[program.production_subset[pid], program.production_slot[pid]] = pid
+            self.subset_productions[
+                program.production_subset[pid], program.production_slot[pid]
+            ] = pid
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self._block: np.ndarray | None = None
         self._block_start = 0
@@ -249,7 +253,12 @@ class Lockstep:
                 a = prog.event_automaton[e, believed[runs]]
                 alg = self.hlsa.choose_algorithm(runs, a, u[runs, lay.choice(l)])
                 y = self.executor.execute(
-                    iteration, int(e), runs, alg, true_s[runs], self.state[runs],
+                    iteration,
+                    int(e),
+                    runs,
+                    alg,
+                    true_s[runs],
+                    self.state[runs],
                     u[runs, lay.outcome(l)],
                 )
                 self.hlsa.update_event(runs, a, alg, y.astype(float))
@@ -266,7 +275,9 @@ class Lockstep:
             runs = np.flatnonzero(automata[:, d] >= 0)
             if len(runs) == 0:
                 break
-            self.hlsa.update_subset(runs, automata[runs, d], slots[runs, d], y_task[runs].astype(float))
+            self.hlsa.update_subset(
+                runs, automata[runs, d], slots[runs, d], y_task[runs].astype(float)
+            )
         return tasks, met
 
     def statistics(self) -> dict[str, np.ndarray]:
@@ -325,8 +336,16 @@ class Lockstep:
             if done == 0:
                 raise
         final = {k: v.copy() for k, v in self.statistics().items()}
-        part = Partial(self.n, iterations, sums, tasks, success, final,
-                       self.executor.invalid.copy(), self.executor.executions.copy())
+        part = Partial(
+            self.n,
+            iterations,
+            sums,
+            tasks,
+            success,
+            final,
+            self.executor.invalid.copy(),
+            self.executor.executions.copy(),
+        )
         return part.truncate(done)
 
 
@@ -395,8 +414,9 @@ def run_simulation(
     ctx = mp.get_context("fork")
     counter = ctx.Value("q", 0)
     stop = ctx.Event()
-    _WORKER.update(program=program, iterations=iterations, command=command, counter=counter,
-                   stop=stop)
+    _WORKER.update(
+        program=program, iterations=iterations, command=command, counter=counter, stop=stop
+    )
     interrupted = False
     with ctx.Pool(jobs, initializer=_worker_init) as pool:
         pending = pool.map_async(_worker_run, groups)
@@ -415,5 +435,6 @@ def run_simulation(
         except HgdlRuntimeError:
             raise
     part = merge(parts)
-    return Outcome(part, part.iterations == iterations and not interrupted,
-                   time.perf_counter() - t0)
+    return Outcome(
+        part, part.iterations == iterations and not interrupted, time.perf_counter() - t0
+    )

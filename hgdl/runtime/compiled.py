@@ -1,0 +1,162 @@
+"""A compiled machine: the public object users load, simulate, and drive on-line.
+
+``hgdl.load(path)`` / ``hgdl.loads(text)`` run the whole pipeline (parse -> build -> analyze ->
+compile) and return a :class:`Machine`; its :attr:`Machine.model` is the frozen semantic model.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from hgdl.errors import HgdlRuntimeError, HgdlUsageError
+from hgdl.model import machine as model_types
+from hgdl.runtime.program import Program, compile_machine
+
+
+def _fingerprint(model: model_types.Machine, scenario: str | None) -> str:
+    """A hash of what shapes the learning state: names, costs, grammar, states, settings."""
+    parts: list[Any] = [model.name, scenario]
+    parts.append([(v.name, v.values, v.initial) for v in model.environment.variables])
+    for e in model.events:
+        parts.append(
+            (
+                e.name,
+                e.sees,
+                [(a.name, a.cost, a.probability, a.prior, a.confidence) for a in e.algorithms],
+            )
+        )
+    parts.append(
+        [(p.id, p.command, p.premise, p.events, p.next, p.probability) for p in model.productions]
+    )
+    parts.append(dataclasses.asdict(model.learning))
+    text = json.dumps(parts, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+class Machine:
+    """A machine compiled for one scenario (or none): simulate it, or drive it on-line."""
+
+    def __init__(self, model: model_types.Machine, scenario: str | None = None) -> None:
+        self.model = model
+        self.scenario = scenario
+        self.program: Program = compile_machine(model, scenario)
+        self.fingerprint = _fingerprint(model, scenario)
+        n_nt, kt = len(self.program.nonterminals), self.program.top.width
+        self._subset_productions = [[-1] * kt for _ in range(n_nt)]
+        for pid in range(len(model.productions)):
+            nt = int(self.program.production_subset[pid])
+            self._subset_productions[nt][int(self.program.production_slot[pid])] = pid
+        self._automaton_subset = {}
+        for nt in range(n_nt):
+            for a in set(self.program.subset_automaton[nt].tolist()):
+                self._automaton_subset[a] = nt
+
+    def __repr__(self) -> str:
+        scen = f", scenario={self.scenario!r}" if self.scenario else ""
+        return f"<hgdl.Machine {self.model.name!r}{scen}>"
+
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    def with_scenario(self, scenario: str | None) -> Machine:
+        """The same model compiled for another scenario."""
+        return Machine(self.model, scenario)
+
+    def program_subset_production(self, automaton: int, slot: int) -> int:
+        """The production id in action ``slot`` of top-stage automaton ``automaton``."""
+        return self._subset_productions[self._automaton_subset[automaton]][slot]
+
+    def make_world(self) -> Any:
+        """A new world model instance (None if the machine declares none)."""
+        world = self.model.world
+        if world is None:
+            return None
+        try:
+            return world.factory(**world.parameters)
+        except Exception as exc:
+            where = f"{world.span}: " if world.span else ""
+            raise HgdlRuntimeError(
+                f"{where}world model {world.path} raised {type(exc).__name__}: {exc}"
+            ) from exc
+
+    def simulate(
+        self,
+        runs: int | None = None,
+        iterations: int | None = None,
+        seed: int | None = None,
+        scenario: str | None = None,
+        jobs: int = 1,
+        command: str | None = None,
+        progress: Callable[[float, int], None] | None = None,
+    ):  # -> Results
+        """Run the execution algorithm over ``runs`` sample functions (defaults from the file).
+
+        A KeyboardInterrupt stops within about one task run and returns what was completed
+        (``results.completed`` is False).
+        """
+        from hgdl.runtime.results import Results
+        from hgdl.runtime.simulate import run_simulation
+
+        machine = (
+            self if scenario is None or scenario == self.scenario else self.with_scenario(scenario)
+        )
+        prog = machine.program
+        if seed is not None:
+            prog = dataclasses.replace(prog, seed=int(seed))
+        runs = prog.runs if runs is None else int(runs)
+        iterations = prog.iterations if iterations is None else int(iterations)
+        if runs < 1:
+            raise HgdlUsageError(f"runs must be at least 1 (got {runs})")
+        if iterations < 1:
+            raise HgdlUsageError(f"iterations must be at least 1 (got {iterations})")
+        names = [c.name for c in self.model.commands]
+        if command is not None and command not in names:
+            raise HgdlUsageError(f"unknown command '{command}' (known: {', '.join(names)})")
+        c_idx = 0 if command is None else names.index(command)
+        outcome = run_simulation(
+            prog, runs, iterations, jobs=jobs, command=c_idx, progress=progress
+        )
+        return Results.from_partial(
+            prog, outcome.partial, iterations, outcome.completed, outcome.elapsed
+        )
+
+    def learner(self, seed: int = 0):  # -> Learner
+        """One on-line sample function (see :mod:`hgdl.runtime.learner`)."""
+        from hgdl.runtime.learner import Learner
+
+        return Learner(self, seed)
+
+    def restore(self, path: str | Path):  # -> Learner
+        """A learner continuing from a file written by ``Learner.save``."""
+        from hgdl.runtime.learner import Learner, read_state
+
+        return Learner.from_state(self, read_state(path), str(path))
+
+
+def load(
+    path: str | Path,
+    implementations: Mapping[str, Any] | None = None,
+    scenario: str | None = None,
+) -> Machine:
+    """Parse, check and compile the ``.hgd`` file at ``path``.  Raises :class:`hgdl.HgdlError`."""
+    from hgdl.model.analyze import analyze_file
+
+    return Machine(analyze_file(path, implementations=implementations), scenario)
+
+
+def loads(
+    text: str,
+    filename: str = "<string>",
+    implementations: Mapping[str, Any] | None = None,
+    scenario: str | None = None,
+) -> Machine:
+    """Parse, check and compile ``.hgd`` source text.  Raises :class:`hgdl.HgdlError`."""
+    from hgdl.model.analyze import analyze_text
+
+    return Machine(analyze_text(text, filename, implementations=implementations), scenario)

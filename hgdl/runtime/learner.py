@@ -1,0 +1,399 @@
+"""On-line use: one sample function of a compiled machine, driven from outside (thesis 5.7).
+
+A :class:`Learner` holds the learning state of one sample function in an
+:class:`~hgdl.runtime.hlsa.HLSA` with one run, the same object ``simulate`` uses for many, so
+the scheme has one implementation.  The embedding code's controllers run for real; the learner
+chooses the task and the algorithms and learns from each reported success or failure::
+
+    learner = machine.learner(seed=1)
+    episode = learner.start("grab_strut", state={"lights": "on"})
+    for step in episode:                   # one step per event of the task, in order
+        ok = run_my_controller(step.event, step.algorithm, **step.parameters)
+        step.report(success=ok)            # bottom-stage update (5.18)-(5.22)
+    episode.finish()                       # top-stage update (5.23)-(5.26)
+    learner.save("learned.json")           # atomic; machine.restore("learned.json") resumes
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Iterator, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hgdl.analysis.files import write_text_atomic
+from hgdl.environment.outcomes import Executor
+from hgdl.errors import HgdlRuntimeError, HgdlUsageError
+from hgdl.runtime import estimators as est
+from hgdl.runtime.hlsa import HLSA
+from hgdl.runtime.simulate import choice_generator, plant_generator
+
+if TYPE_CHECKING:
+    from hgdl.runtime.compiled import Machine
+
+STATE_SCHEMA = "hgdl.learner/1"
+_ONE = np.zeros(1, dtype=np.int64)
+
+
+class Step:
+    """One event of an episode's task: the algorithm chosen for it and a way to report back.
+
+    Attributes:
+        index: position in the task (0-based).
+        event: the event's name.
+        algorithm: the chosen algorithm's name.
+        parameters: the algorithm's keyword parameters from the file (SI units).
+        success: the verdict once reported (None before).
+    """
+
+    def __init__(self, episode: Episode, index: int, event: int, automaton: int, slot: int) -> None:
+        self._episode = episode
+        self.index = index
+        self._event = event
+        self._automaton = automaton
+        self._slot = slot
+        ev = episode.learner.machine.model.events[event]
+        alg = ev.algorithms[slot]
+        self.event = ev.name
+        self.algorithm = alg.name
+        self.parameters: dict[str, float] = dict(alg.parameters)
+        self.success: bool | None = None
+
+    def __repr__(self) -> str:
+        return f"Step({self.index}: {self.event} -> {self.algorithm}, success={self.success})"
+
+    def report(
+        self, success: bool | None = None, outputs: Mapping[str, float] | None = None
+    ) -> bool:
+        """Report the outcome: a verdict, or the outputs the event's specification judges.
+
+        Returns the verdict.  Updates the event's automaton at once (step 5(c)).
+        """
+        ep = self._episode
+        if self.success is not None:
+            raise HgdlRuntimeError(f"step {self.index} ({self.event}) was already reported")
+        if ep.finished:
+            raise HgdlRuntimeError("the episode is finished; start a new one")
+        if (success is None) == (outputs is None):
+            raise HgdlRuntimeError("report either success=... or outputs=..., not both or neither")
+        if outputs is not None:
+            ev = ep.learner.machine.model.events[self._event]
+            verdict = bool(ep.learner._executor.verdict_of(ev, self._slot, outputs))
+        else:
+            verdict = bool(success)
+        self.success = verdict
+        ep.learner._hlsa.update_event(0, self._automaton, self._slot, float(verdict))
+        ep._reported(self)
+        return verdict
+
+    def execute(self) -> bool:
+        """Run the algorithm as the file defines it (table or implementation) and report it."""
+        ep = self._episode
+        lr = ep.learner
+        s = lr._true_index
+        y = lr._executor.execute(
+            ep.number,
+            self._event,
+            _ONE,
+            np.array([self._slot]),
+            np.array([s]),
+            lr._true_values[None, :],
+            np.array([lr._rng.random()]),
+        )
+        return self.report(success=bool(y[0]))
+
+
+class Episode:
+    """One task run: the derived task, its steps in order, and the top-stage update at the end."""
+
+    def __init__(
+        self,
+        learner: Learner,
+        number: int,
+        events: list[int],
+        derivation: list[tuple[int, int]],
+        believed: int,
+    ) -> None:
+        self.learner = learner
+        self.number = number
+        self._events = events
+        self._derivation = derivation
+        self._believed = believed
+        self._steps: list[Step] = []
+        self._aborted = False
+        self.finished = False
+        machine = learner.machine.model
+        self.task: tuple[str, ...] = tuple(machine.events[e].name for e in events)
+        self.productions: tuple[int, ...] = tuple(
+            int(learner.machine.program_subset_production(a, k)) for a, k in derivation
+        )
+
+    def __repr__(self) -> str:
+        return f"Episode({self.number}: {' '.join(self.task) or '(empty)'})"
+
+    def __iter__(self) -> Iterator[Step]:
+        while True:
+            step = self.next_step()
+            if step is None:
+                return
+            yield step
+
+    def next_step(self) -> Step | None:
+        """The next step (its algorithm chosen now, as in 5.7), or None when the task is done."""
+        if self.finished:
+            raise HgdlRuntimeError("the episode is finished; start a new one")
+        if self._steps and self._steps[-1].success is None:
+            raise HgdlRuntimeError(
+                f"report step {self._steps[-1].index} ({self._steps[-1].event}) before the next one"
+            )
+        i = len(self._steps)
+        if self._aborted or i >= len(self._events):
+            return None
+        lr = self.learner
+        e = self._events[i]
+        a = int(lr.machine.program.event_automaton[e, self._believed])
+        slot = int(lr._hlsa.choose_algorithm(0, a, lr._rng.random()))
+        step = Step(self, i, e, a, slot)
+        self._steps.append(step)
+        return step
+
+    def _reported(self, step: Step) -> None:
+        ev = self.learner.machine.model.events[step._event]
+        if not step.success and ev.on_failure == "abort":
+            self._aborted = True
+
+    @property
+    def steps(self) -> tuple[Step, ...]:
+        return tuple(self._steps)
+
+    def finish(self, task_success: bool | None = None) -> bool:
+        """The top-stage update (steps 6-7); ``task_success`` feeds direct reinforcement.
+
+        Default: every event of the task met its specification.  Returns the task verdict.
+        """
+        if self.finished:
+            raise HgdlRuntimeError("the episode was already finished")
+        done = len(self._steps)
+        if not self._aborted and (
+            done < len(self._events) or (done and self._steps[-1].success is None)
+        ):
+            missing = self._events[done] if done < len(self._events) else self._steps[-1]._event
+            name = self.learner.machine.model.events[missing].name
+            raise HgdlRuntimeError(
+                f"event {name} of the task was not reported; report every step before finish()"
+            )
+        met = all(bool(s.success) for s in self._steps) and not self._aborted
+        y = met if task_success is None else bool(task_success)
+        h = self.learner._hlsa
+        for a, k in self._derivation:
+            h.update_subset(0, a, k, float(y))
+        self.finished = True
+        self.learner._episode = None
+        self.learner.episodes += 1
+        return y
+
+
+class Learner:
+    """One on-line sample function of a compiled machine."""
+
+    def __init__(self, machine: Machine, seed: int = 0) -> None:
+        self.machine = machine
+        self.seed = seed
+        self._hlsa = HLSA(machine.program, 1)
+        self._rng = choice_generator(seed, 0)
+        self._plant_rng = plant_generator(seed, 0)
+        self._world = machine.make_world()
+        self._executor = Executor(
+            machine.program, [self._world], [self._plant_rng], np.zeros(1, dtype=np.int64)
+        )
+        self._episode: Episode | None = None
+        self.episodes = 0
+        prog = machine.program
+        self._true_values = prog.initial_state.copy()
+        self._true_index = int(prog.state_index(self._true_values[None, :])[0])
+
+    # ------------------------------------------------------------------ episodes
+    def _state_values(self, state: Mapping[str, str] | None) -> np.ndarray:
+        prog = self.machine.program
+        values = prog.initial_state.copy()
+        for name, value in (state or {}).items():
+            if name not in prog.variables:
+                raise HgdlRuntimeError(
+                    f"unknown state variable '{name}' "
+                    f"(known: {', '.join(prog.variables) or 'none'})"
+                )
+            allowed = prog.values[prog.variables.index(name)]
+            if value not in allowed:
+                raise HgdlRuntimeError(
+                    f"unknown value '{value}' of {name} (known: {', '.join(allowed)})"
+                )
+            values[prog.variables.index(name)] = allowed.index(value)
+        return values
+
+    def start(self, command: str | None = None, state: Mapping[str, str] | None = None) -> Episode:
+        """Derive a task for ``command`` (default: the first) by random choice (step 4).
+
+        ``state`` is what the machine observes (e.g. ``{"lights": "off"}``); variables not given
+        keep their initial values.  It is also the true state table-driven steps execute in.
+        """
+        if self._episode is not None:
+            raise HgdlRuntimeError("the previous episode was not finished; call finish() first")
+        prog = self.machine.program
+        model = self.machine.model
+        names = [c.name for c in model.commands]
+        if command is None:
+            c_idx = 0
+        elif command in names:
+            c_idx = names.index(command)
+        else:
+            raise HgdlRuntimeError(f"unknown command '{command}' (known: {', '.join(names)})")
+        values = self._state_values(state)
+        believed = int(prog.state_index(values[None, :])[0])
+        self._true_values = values
+        self._true_index = believed
+        if self._world is not None and hasattr(self._world, "begin_task"):
+            self._world.begin_task(prog.state_dict(values), self._plant_rng)
+        nt = int(prog.start[c_idx])
+        events: list[int] = []
+        derivation: list[tuple[int, int]] = []
+        for _ in range(model.max_derivation_steps):
+            if nt < 0:
+                break
+            a = int(prog.subset_automaton[nt, believed])
+            k = int(self._hlsa.choose_production(0, a, self._rng.random()))
+            pid = self.machine.program_subset_production(a, k)
+            derivation.append((a, k))
+            events.extend(int(e) for e in prog.production_events[pid] if e >= 0)
+            nt = int(prog.production_next[pid])
+        events = events[: model.max_task_length]
+        self._episode = Episode(self, self.episodes, events, derivation, believed)
+        return self._episode
+
+    # ------------------------------------------------------------------ state
+    def snapshot(self) -> dict[str, Any]:
+        """Current probabilities, reliability estimates and J of every automaton.
+
+        ``{"productions": {id: {state: {"probability", "reliability", "cost", "cost_function"}}},
+        "algorithms": {event: {algorithm: {state: {"probability", "reliability", "cost",
+        "cost_function"}}}}, "episodes": n}``; state keys are labels like ``"lights=on"``
+        or ``"-"``.
+        """
+        prog = self.machine.program
+        h = self._hlsa
+        out: dict[str, Any] = {"productions": {}, "algorithms": {}, "episodes": self.episodes}
+        r_p, c_p = h.production_estimates()
+        for pid in range(len(self.machine.model.productions)):
+            nt, k = prog.production_subset[pid], prog.production_slot[pid]
+            per: dict[str, Any] = {}
+            for a in sorted(set(prog.subset_automaton[nt].tolist())):
+                per[prog.top.state_labels[a] or "-"] = {
+                    "probability": float(h.top.p[0, a, k]),
+                    "reliability": float(r_p[0, a, k]),
+                    "cost": float(c_p[0, a, k]),
+                    "cost_function": float(est.cost_function(r_p[0, a, k], c_p[0, a, k])),
+                }
+            out["productions"][pid] = per
+        for a, name in enumerate(prog.bottom.names):
+            event = self.machine.model.event(name)
+            algs = out["algorithms"].setdefault(name, {})
+            for j, alg in enumerate(event.algorithms):
+                r = float(h.bottom.reliability[0, a, j])
+                algs.setdefault(alg.name, {})[prog.bottom.state_labels[a] or "-"] = {
+                    "probability": float(h.bottom.p[0, a, j]),
+                    "reliability": r,
+                    "cost": alg.cost,
+                    "cost_function": float(est.cost_function(r, alg.cost)),
+                }
+        return out
+
+    def to_state(self) -> dict[str, Any]:
+        """Everything needed to continue exactly: learning arrays and random-generator states."""
+        if self._episode is not None:
+            raise HgdlRuntimeError("finish the current episode before saving")
+        return {
+            "schema": STATE_SCHEMA,
+            "machine": self.machine.model.name,
+            "fingerprint": self.machine.fingerprint,
+            "scenario": self.machine.scenario,
+            "seed": self.seed,
+            "episodes": self.episodes,
+            "bottom": {k: v.tolist() for k, v in self._hlsa.bottom.arrays().items()},
+            "top": {k: v.tolist() for k, v in self._hlsa.top.arrays().items()},
+            "rng": self._rng.bit_generator.state,
+            "plant_rng": self._plant_rng.bit_generator.state,
+        }
+
+    def save(self, path: str | Path) -> None:
+        """Write the learner's state to ``path`` (versioned JSON), atomically."""
+        write_text_atomic(path, json.dumps(self.to_state()) + "\n")
+
+    @classmethod
+    def from_state(cls, machine: Machine, data: Any, source: str) -> Learner:
+        """Rebuild a learner from :meth:`to_state` output; every inconsistency is an HgdlError."""
+
+        def bad(why: str) -> HgdlRuntimeError:
+            return HgdlRuntimeError(f"{source}: not a usable learner state: {why}")
+
+        if not isinstance(data, dict):
+            raise bad("expected a JSON object")
+        if data.get("schema") != STATE_SCHEMA:
+            raise bad(f"schema is {data.get('schema')!r}, expected {STATE_SCHEMA!r}")
+        if data.get("fingerprint") != machine.fingerprint:
+            raise HgdlRuntimeError(
+                f"{source}: saved from a different machine (machine "
+                f"{data.get('machine')!r}, scenario {data.get('scenario')!r}); this is "
+                f"{machine.model.name!r}, scenario {machine.scenario!r}"
+            )
+        try:
+            learner = cls(machine, int(data["seed"]))
+            learner.episodes = int(data["episodes"])
+            for stage_name in ("bottom", "top"):
+                stage = getattr(learner._hlsa, stage_name)
+                saved = data[stage_name]
+                for key, current in stage.arrays().items():
+                    arr = np.asarray(saved[key], dtype=float)
+                    if arr.shape != current.shape:
+                        raise bad(
+                            f"{stage_name}.{key} has shape {arr.shape}, expected {current.shape}"
+                        )
+                    if not np.all(np.isfinite(arr)):
+                        raise bad(f"{stage_name}.{key} holds non-finite values")
+                    current[...] = arr
+                p = stage.p
+                if np.any(p < -1e-12) or np.any(p > 1 + 1e-12):
+                    raise bad(f"{stage_name} probabilities outside [0, 1]")
+                real = (
+                    machine.program.bottom if stage_name == "bottom" else machine.program.top
+                ).mask
+                if np.any(np.abs(np.where(real, p, 0).sum(axis=-1) - 1) > 1e-9):
+                    raise bad(f"{stage_name} probabilities do not sum to 1")
+                if np.any(stage.reliability < -1e-12) or np.any(stage.reliability > 1 + 1e-12):
+                    raise bad(f"{stage_name} reliability estimates outside [0, 1]")
+            learner._rng.bit_generator.state = data["rng"]
+            learner._plant_rng.bit_generator.state = data["plant_rng"]
+        except HgdlRuntimeError:
+            raise
+        except (KeyError, TypeError, ValueError) as exc:
+            raise bad(f"{type(exc).__name__}: {exc}") from exc
+        return learner
+
+
+def read_state(path: str | Path) -> Any:
+    """Read a learner state file; unreadable or malformed files raise an HgdlError."""
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise HgdlUsageError(f"{path}: no such file") from None
+    except IsADirectoryError:
+        raise HgdlUsageError(f"{path}: is a directory") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise HgdlUsageError(f"{path}: cannot read ({exc})") from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise HgdlRuntimeError(
+            f"{path}:{exc.lineno}:{exc.colno}: not a usable learner state: "
+            f"corrupt or truncated JSON ({exc.msg})"
+        ) from None
