@@ -1,0 +1,358 @@
+"""Compliant grasp (e2) and hard grasp (e5): position accommodation control (Appendix A, e2/e5).
+
+**Admittance.** The tool is made to behave like a mass-spring-damper (MSD) driven by the force
+error along its approach axis Z_tip (pointing down at the strut)::
+
+    J x'' + B x' + K (x - x_0) = f_d - f_sensed,        f_sensed = f + n,  n ~ N(0, 0.01 N^2)
+
+where ``x`` [m] is the distance travelled along Z_tip from the start pose (10 cm above the
+estimated strut, where e1 left the tool).  The discrete version is Fig. A.4's: two rectangular
+integrators with their feedback taken from the previous sample, i.e.::
+
+    v_{k+1} = v_k + Ts (u_k - B v_k - K (x_k - x_0)) / J,    x_{k+1} = x_k + Ts v_{k+1}
+
+(semi-implicit Euler), Ts = 25 ms, N2 = 100 samples (timeout).  It is built once per (B, K) with
+python-control as a discrete state-space system (:func:`msd_model`, cached).  Why not
+``control.c2d``: none of its methods is this scheme, and with the zero-order-hold or forward-Euler
+discretisations the sampled contact loop is unstable for contact stiffnesses above about 4 kN/m
+(B = 50) and 2.5 kN/m (B = 30); Fig. A.4's scheme has, in contact, the per-sample decay
+``sqrt(1 - Ts B / J)`` whatever K and Ke, which is the thesis's observation that the
+steps-to-settle Ns depend on B only.
+
+**Free motion.** ``J = 6 kg``, ``f_d = 10 N``, nominal approach ``D = 0.1 m``: started at rest,
+the free MSD first reaches ``x = D`` after Nc = 25, 19, 21, 30 samples for Table A.1's (B, K) =
+(50, 10), (30, 10), (30, 50), (50, 50) - exactly (theory.md 4.3; any J in [5.85, 6.23] does).
+
+**Contact model** (the thesis's is lost; hgdl's choice, see docs/robot.md).  The strut (through
+the fingers and the wrist's force sensor) is a unilateral spring ``f = Ke max(0, x - D_true)``,
+``Ke = 3 kN/m`` by default, where ``D_true`` is the true distance to the strut top along Z_tip
+(it differs from D by the errors of the pose estimate and of e1).  Contact is detected at the
+first sample with ``x >= D_true``; the accommodation controller then re-anchors its spring at the
+contact position (``x_0 = x_contact``; before contact ``x_0 = 0``: a guarded move).  The steady
+contact force is then ``Ke (f_d + K (x_contact - D_true)) / (Ke + K)``: the stiffer the virtual
+spring K, the more the penetration at the detecting sample biases the force - this is what makes
+the K = 50 algorithms fail the force test more often.
+
+**Tests** (Appendix A): T = (T_tip)^-1 T_s^w with the tool after the fine approach (the
+position-controller error ignored); ``dy`` within ``Delta Y_max (1 + pc)`` and the yaw ``delta_z``
+within ``Delta theta_z,max (1 + oc)``; e2 also ``|f_d - mean f_sensed(N2-10..N2)| < 0.1 N``.  The
+implementations return the margins and the force error; the event's specification decides.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from hgdl.environment.protocol import Batch, batched
+from hgdl.errors import HgdlRuntimeError
+from hgdl.plants.robot.geometry import (
+    ORIENTATION_CLEARANCE,
+    POSITION_CLEARANCE,
+    grasp_error,
+    invert,
+)
+
+__all__ = [
+    "SAMPLE_TIME",
+    "TIMEOUT_STEPS",
+    "VIRTUAL_MASS",
+    "DESIRED_FORCE",
+    "APPROACH_DISTANCE",
+    "FORCE_NOISE_VARIANCE",
+    "CONTACT_STIFFNESS",
+    "FORCE_WINDOW",
+    "MsdModel",
+    "msd_model",
+    "GraspResponse",
+    "accommodate",
+    "steps_to_contact",
+    "steps_to_settle",
+    "clearance_margins",
+    "grasp_with_compliance",
+    "grasp_hard",
+]
+
+FloatArray = NDArray[np.float64]
+
+SAMPLE_TIME = 0.025  # Ts [s]
+TIMEOUT_STEPS = 100  # N2
+VIRTUAL_MASS = 6.0  # J [kg]
+DESIRED_FORCE = 10.0  # f_d [N]
+APPROACH_DISTANCE = 0.1  # D [m]: e1 stops 10 cm above the estimated strut
+FORCE_NOISE_VARIANCE = 0.01  # [N^2]
+CONTACT_STIFFNESS = 3000.0  # Ke [N/m], hgdl's calibrated choice (docs/robot.md)
+FORCE_WINDOW = 10  # the force test averages samples N2 - 10 .. N2
+
+
+@dataclass(frozen=True)
+class MsdModel:
+    """Discrete MSD admittance of Fig. A.4: state (x, v), input u [N], output x [m].
+
+    Attributes:
+        A: shape (2, 2); B: shape (2,), so that ``state_{k+1} = A state_k + B u_k``.
+        system: the python-control ``StateSpace`` (dt = Ts), for analysis (poles, responses).
+    """
+
+    A: FloatArray
+    B: FloatArray
+    system: Any
+
+
+@lru_cache(maxsize=64)
+def msd_model(damping: float, stiffness: float, mass: float = VIRTUAL_MASS) -> MsdModel:
+    """Fig. A.4's discrete MSD for damper B [N s/m], spring K [N/m] and mass J [kg], cached.
+
+    Continuous model ``x' = v, J v' = u - B v - K x`` (built with ``control.ss``), discretised by
+    the two rectangular integrators of Fig. A.4 (semi-implicit Euler, see the module docstring).
+    """
+    import control  # heavy: imported where a plant runs
+
+    if damping < 0 or stiffness < 0 or mass <= 0:
+        raise HgdlRuntimeError(
+            f"MSD parameters must be B >= 0, K >= 0, J > 0; got B={damping}, K={stiffness}, "
+            f"J={mass}"
+        )
+    ts = SAMPLE_TIME
+    continuous = control.ss(
+        [[0.0, 1.0], [-stiffness / mass, -damping / mass]], [[0.0], [1.0 / mass]], [[1.0, 0.0]], 0
+    )
+    a_c = np.asarray(continuous.A)
+    b_c = np.asarray(continuous.B)[:, 0]
+    # v_{k+1} = v_k + Ts (row 1 of the continuous model); x_{k+1} = x_k + Ts v_{k+1}.
+    a_d = np.eye(2)
+    a_d[1] += ts * a_c[1]
+    a_d[0] += ts * a_d[1]
+    b_d = np.array([ts * ts * b_c[1], ts * b_c[1]])
+    system = control.ss(a_d, b_d[:, None], [[1.0, 0.0]], 0, dt=ts)
+    return MsdModel(A=a_d, B=b_d, system=system)
+
+
+@dataclass(frozen=True)
+class GraspResponse:
+    """A batch of accommodation runs (:func:`accommodate`).
+
+    Attributes:
+        position: x_k [m], shape (b, N2 + 1), k = 0..N2.
+        force: the true contact force f_k [N], shape (b, N2 + 1).
+        sensed_force: f_k + n_k [N], shape (b, N2 + 1).
+        contact_step: first k with x_k >= D_true, shape (b,) (N2 + 1 if no contact).
+    """
+
+    position: FloatArray
+    force: FloatArray
+    sensed_force: FloatArray
+    contact_step: NDArray[np.int64]
+
+
+def accommodate(
+    damping: float,
+    stiffness: float,
+    contact_distance: ArrayLike,
+    force_noise: ArrayLike,
+    *,
+    contact_stiffness: float = CONTACT_STIFFNESS,
+    desired_force: float = DESIRED_FORCE,
+    mass: float = VIRTUAL_MASS,
+) -> GraspResponse:
+    """Run the position-accommodation loop for a batch, vectorized (module docstring).
+
+    Args:
+        damping, stiffness: the MSD's B [N s/m] and K [N/m].
+        contact_distance: D_true, distance to the strut top along Z_tip [m], shape (b,).
+        force_noise: force-sensor noise n_k [N], shape (b, N2 + 1).
+        contact_stiffness: Ke [N/m].
+        desired_force: f_d [N].
+        mass: J [kg].
+    """
+    model = msd_model(float(damping), float(stiffness), float(mass))
+    distance = np.asarray(contact_distance, dtype=float)
+    noise = np.asarray(force_noise, dtype=float)
+    b, samples = noise.shape
+    position = np.zeros((b, samples))
+    force = np.zeros((b, samples))
+    x = np.zeros(b)
+    v = np.zeros(b)
+    anchor = np.zeros(b)
+    contact_step = np.full(b, samples, dtype=np.int64)
+    in_contact = np.zeros(b, dtype=bool)
+    a, bu = model.A, model.B
+    for k in range(samples):
+        touching = x >= distance
+        new = touching & ~in_contact
+        contact_step[new] = k
+        anchor[new] = x[new]
+        in_contact |= new
+        f = contact_stiffness * np.maximum(x - distance, 0.0)
+        position[:, k] = x
+        force[:, k] = f
+        # the spring re-anchored at contact: K (x - x_0) = K x - K x_0, so u = f_d - f_s + K x_0
+        u = desired_force - (f + noise[:, k]) + stiffness * anchor
+        x, v = a[0, 0] * x + a[0, 1] * v + bu[0] * u, a[1, 0] * x + a[1, 1] * v + bu[1] * u
+    return GraspResponse(position, force, force + noise, contact_step)
+
+
+def steps_to_contact(
+    damping: float, stiffness: float, distance: float = APPROACH_DISTANCE
+) -> int:
+    """Nc: samples from rest until the free MSD first reaches ``distance`` (Table A.1), no noise."""
+    response = accommodate(damping, stiffness, [distance], np.zeros((1, 4 * TIMEOUT_STEPS)))
+    return int(response.contact_step[0])
+
+
+def steps_to_settle(
+    damping: float,
+    stiffness: float,
+    *,
+    contact_stiffness: float = CONTACT_STIFFNESS,
+    tolerance: float = 0.05,
+) -> int:
+    """Ns: samples from contact until the force stays within ``tolerance`` f_d, no noise."""
+    response = accommodate(
+        damping,
+        stiffness,
+        [APPROACH_DISTANCE],
+        np.zeros((1, 4 * TIMEOUT_STEPS)),
+        contact_stiffness=contact_stiffness,
+    )
+    outside = np.nonzero(np.abs(response.force[0] - DESIRED_FORCE) > tolerance * DESIRED_FORCE)[0]
+    return int(outside[-1] + 1 - response.contact_step[0])
+
+
+def clearance_margins(
+    tip: ArrayLike,
+    strut: ArrayLike,
+    *,
+    position_widening: float,
+    orientation_widening: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Clearance margins of a grasp: ``Delta Y_max (1 + pc) - |dy|`` and ``Delta theta_max (1 + oc)
+    - |delta_z|`` [m, rad], shape (...); positive means the test passes (Fig. A.5)."""
+    dy, yaw = grasp_error(tip, strut)
+    return (
+        POSITION_CLEARANCE * (1 + position_widening) - np.abs(dy),
+        ORIENTATION_CLEARANCE * (1 + orientation_widening) - np.abs(yaw),
+    )
+
+
+def _check_widening(position_widening: float, orientation_widening: float) -> None:
+    if position_widening < 0 or orientation_widening < 0:
+        raise HgdlRuntimeError(
+            "clearance widening factors must be >= 0, got "
+            f"position_widening={position_widening}, orientation_widening={orientation_widening}"
+        )
+
+
+def _approach(batch: Batch) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Start tool poses, true strut poses and D_true (strut origin's z in the tool frame)."""
+    tips = np.stack([world.tip for world in batch.worlds])
+    struts = np.stack([world.true_pose for world in batch.worlds])
+    distance = (invert(tips) @ struts)[:, 2, 3]
+    return tips, struts, distance
+
+
+def _finish(batch: Batch, tips: FloatArray, travel: FloatArray) -> None:
+    """Leave each world's tool where the grasp ended: ``T_tip TRANS((0, 0, x))``."""
+    from hgdl.plants.robot.kinematics import inverse_kinematics_nearest
+
+    offsets = np.zeros((len(travel), 4, 4))
+    offsets[:] = np.eye(4)
+    offsets[:, 2, 3] = travel
+    final = tips @ offsets
+    q_ref = np.stack([world.q for world in batch.worlds])
+    q = inverse_kinematics_nearest(final, q_ref)
+    for world, tip, joints in zip(batch.worlds, final, q, strict=True):
+        world.tip = tip
+        world.q = joints
+
+
+@batched
+def grasp_with_compliance(
+    batch: Batch,
+    *,
+    B: float,  # noqa: N803 - the thesis's symbols
+    K: float,  # noqa: N803
+    position_widening: float,
+    orientation_widening: float,
+    Nc: float | None = None,  # noqa: N803
+    contact_stiffness: float = CONTACT_STIFFNESS,
+) -> Mapping[str, FloatArray]:
+    """e2, grasp object with compliance (a21-a24): position accommodation, then the three tests.
+
+    Args:
+        batch: the runs that chose this algorithm (worlds: ``StrutWorld``, tool 10 cm above the
+            estimated strut where e1 left it).
+        B, K: the MSD's damper [N s/m] and spring [N/m] (Table A.1).
+        position_widening, orientation_widening: pc and oc, the clearances' compliance widening.
+        Nc: the steps-to-contact the file's cost uses; checked against the model if given.
+        contact_stiffness: Ke [N/m].
+
+    Returns:
+        ``position_margin`` [m], ``orientation_margin`` [rad] and ``force_error`` =
+        ``|f_d - mean sensed force over samples N2-10..N2|`` [N], each shape (len(batch),).
+    """
+    _check_widening(position_widening, orientation_widening)
+    if Nc is not None and steps_to_contact(B, K) != round(Nc):
+        raise HgdlRuntimeError(
+            f"grasp_with_compliance: Nc = {Nc} but the MSD with B={B}, K={K} reaches contact "
+            f"after {steps_to_contact(B, K)} steps"
+        )
+    sigma = float(np.sqrt(FORCE_NOISE_VARIANCE))
+    noise = np.stack([rng.normal(0.0, sigma, TIMEOUT_STEPS + 1) for rng in batch.rngs])
+    tips, struts, distance = _approach(batch)
+    response = accommodate(B, K, distance, noise, contact_stiffness=contact_stiffness)
+    window = response.sensed_force[:, TIMEOUT_STEPS - FORCE_WINDOW :]
+    force_error = np.abs(DESIRED_FORCE - window.mean(axis=1))
+    position_margin, orientation_margin = clearance_margins(
+        tips,
+        struts,
+        position_widening=position_widening,
+        orientation_widening=orientation_widening,
+    )
+    _finish(batch, tips, response.position[:, -1])
+    return {
+        "position_margin": position_margin,
+        "orientation_margin": orientation_margin,
+        "force_error": force_error,
+    }
+
+
+@batched
+def grasp_hard(
+    batch: Batch,
+    *,
+    position_widening: float = 0.0,
+    orientation_widening: float = 0.2,
+    Nc: float = 40,  # noqa: N803
+) -> Mapping[str, FloatArray]:
+    """e5, grasp object hard (a51): position control only, passive compliance (Appendix A).
+
+    The tool is position-controlled down the nominal approach D along Z_tip in Nc samples (the
+    position-controller error ignored, as for e2); there is no force feedback and no force test.
+
+    Args:
+        batch: the runs that chose this algorithm.
+        position_widening, orientation_widening: pc = 0 and oc = 0.2 (passive compliance).
+        Nc: steps to contact (40 by design; it only enters the cost).
+
+    Returns:
+        ``position_margin`` [m] and ``orientation_margin`` [rad], each shape (len(batch),).
+    """
+    _check_widening(position_widening, orientation_widening)
+    if Nc <= 0:
+        raise HgdlRuntimeError(f"grasp_hard: Nc must be positive, got {Nc}")
+    tips, struts, distance = _approach(batch)
+    position_margin, orientation_margin = clearance_margins(
+        tips,
+        struts,
+        position_widening=position_widening,
+        orientation_widening=orientation_widening,
+    )
+    _finish(batch, tips, np.minimum(distance, APPROACH_DISTANCE))
+    return {"position_margin": position_margin, "orientation_margin": orientation_margin}
+
