@@ -1,0 +1,187 @@
+"""``hgdl analyze FILE``: the exact optimum of a machine, with entropies (docs/analysis.md).
+
+For table-driven algorithms everything is exact (:func:`hgdl.analysis.optimum.optimum`).
+Implemented algorithms need reliability estimates from Monte Carlo runs (``--samples N``); that
+estimation plugs in through :func:`estimate_reliabilities`, which the runtime does not provide yet.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import TextIO
+
+from hgdl.analysis.optimum import Optimum, ReliabilityUnknownError, optimum
+from hgdl.analysis.reliabilities import ReliabilityEstimates
+from hgdl.errors import EXIT_OK, HgdlUsageError
+from hgdl.model.machine import Machine
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``hgdl analyze``."""
+    parser.add_argument("file", metavar="FILE", help="a .hgd machine description")
+    parser.add_argument("--scenario", metavar="NAME", help="apply this scenario of the file")
+    parser.add_argument("--json", action="store_true", help="print everything as JSON")
+    parser.add_argument(
+        "--samples", type=int, metavar="N",
+        help="estimate implemented algorithms' reliabilities from N runs each (not available yet)",
+    )
+    parser.add_argument(
+        "--write-priors", metavar="FILE",
+        help="write the estimated reliabilities as priors (needs --samples; not available yet)",
+    )
+
+
+def estimate_reliabilities(
+    machine: Machine, scenario: str | None, samples: int, seed: int
+) -> ReliabilityEstimates:
+    """Monte Carlo estimates of R(a|x) for implemented algorithms (the extension point).
+
+    Must return ``(event, algorithm, state key) -> R`` for every implemented algorithm in every
+    state its event sees, from ``samples`` executions each inside whole tasks (an event's
+    outcome depends on what earlier events left in the world model).  Not available yet.
+    """
+    raise HgdlUsageError(
+        "implemented algorithms need --samples, which is not available yet "
+        "(Monte Carlo estimation will come with the runtime)"
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hgdl analyze``; exit code 0, 1 (bad file) or 2 (usage)."""
+    from hgdl.analysis.loading import load_machine
+
+    if args.samples is not None and args.samples < 1:
+        raise HgdlUsageError(f"--samples needs N >= 1, got {args.samples}")
+    if args.write_priors and args.samples is None:
+        raise HgdlUsageError("--write-priors needs --samples")
+    machine = load_machine(args.file)
+    estimates: ReliabilityEstimates | None = None
+    if args.samples is not None:
+        estimates = estimate_reliabilities(
+            machine, args.scenario, args.samples, machine.simulation.seed
+        )
+    try:
+        result = optimum(machine, scenario=args.scenario, reliabilities=estimates)
+    except ReliabilityUnknownError as err:
+        raise HgdlUsageError(
+            f"{args.file}: {err.message.split(';')[0]}; implemented algorithms need --samples "
+            "(not available yet)"
+        ) from err
+    if args.json:
+        json.dump(result.to_json(), sys.stdout, indent=2)
+        print()
+    else:
+        print_optimum(result, sys.stdout)
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- text output
+
+
+def _f(x: float) -> str:
+    return f"{x:.4f}"
+
+
+def _table(
+    rows: Sequence[Sequence[str]], out: TextIO, indent: str = "  ", left: int = 3
+) -> None:
+    """Print rows as aligned columns: the first ``left`` left-aligned, the rest right-aligned."""
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for k, r in enumerate(rows):
+        cells = [
+            c.ljust(w) if i < left else c.rjust(w)
+            for i, (c, w) in enumerate(zip(r, widths, strict=True))
+        ]
+        print(indent + "  ".join(cells).rstrip(), file=out)
+        if k == 0:
+            print(indent + "  ".join("-" * w for w in widths), file=out)
+
+
+def print_optimum(result: Optimum, out: TextIO) -> None:
+    """The optimum as readable tables."""
+    scen = result.scenario or "none"
+    print(f"{result.machine}: exact optimum (scenario: {scen})", file=out)
+    occ = ", ".join(f"{k or '-'}: {v:.3f}" for k, v in result.state_probabilities.items())
+    print(f"state occupancy Pr{{x}}: {occ}", file=out)
+
+    print("\nBottom stage: algorithms per event and state, J = 1 - R + C (5.19)", file=out)
+    rows = [["event", "state", "algorithm", "R", "C", "J", "p(0)", "optimal"]]
+    for e in result.events:
+        for i, a in enumerate(e.algorithms):
+            rows.append([
+                e.event if i == 0 else "", (e.state or "-") if i == 0 else "", a.algorithm,
+                _f(a.reliability), _f(a.cost), _f(a.cost_function), f"{a.initial_probability:.3f}",
+                "*" if a.optimal_probability > 0 else "",
+            ])
+    _table(rows, out)
+
+    print("\nTop stage: productions per subset and state, J = 1 - R + C (5.23), "
+          "at the optimal algorithms", file=out)
+    rows = [["subset", "state", "production", "R", "C", "J", "p(0)", "optimal"]]
+    for s in result.subsets:
+        for i, p in enumerate(s.productions):
+            body = " ".join(p.events + ((p.next,) if p.next else ())) or "(empty)"
+            name = f"{s.command}/{s.premise}" + (" [direct]" if s.reinforcement == "direct" else "")
+            rows.append([
+                name if i == 0 else "", (s.state or "-") if i == 0 else "",
+                f"{p.id}: {s.premise} -> {body}", _f(p.reliability), _f(p.cost),
+                _f(p.cost_function), f"{p.initial_probability:.3f}",
+                "*" if p.optimal_probability > 0 else "",
+            ])
+    _table(rows, out)
+
+    print("\nTasks per command and state (R = product, C = sum over the task's events)", file=out)
+    for c in result.commands:
+        where = f" [{c.state}]" if c.state else ""
+        opt = c.optimal_task
+        if opt is None:
+            print(f"  {c.command}{where}: no task has positive probability at the optimum",
+                  file=out)
+        else:
+            print(f"  {c.command}{where}: optimal task {' '.join(opt.events) or '(empty)'} "
+                  f"(productions {' '.join(map(str, opt.productions))}): "
+                  f"R = {_f(opt.reliability)}, C = {_f(opt.cost)}, J = {_f(opt.cost_function)}",
+                  file=out)
+        least = c.least_cost_task
+        if least is not None and opt is not None and least.productions != opt.productions:
+            print(f"    (least J among all tasks: {' '.join(least.events) or '(empty)'}, "
+                  f"J = {_f(least.cost_function)}; the HLSA chooses productions by their own J)",
+                  file=out)
+        rows = [["task", "productions", "R", "C", "J", "p(0)", "p(opt)"]]
+        for t in c.tasks:
+            rows.append([
+                " ".join(t.events) or "(empty)", " ".join(map(str, t.productions)),
+                _f(t.reliability), _f(t.cost), _f(t.cost_function),
+                f"{t.initial_probability:.4f}", f"{t.optimal_probability:.4f}",
+            ])
+        _table(rows, out, indent="    ", left=2)
+        if c.truncated:
+            print(f"    (more tasks than listed: they cover initial probability "
+                  f"{c.initial_mass:.4f})", file=out)
+
+    print("\nEntropies in bits (Defs 5.3.11-5.3.14): at the initial / optimal probabilities",
+          file=out)
+    rows = [["of", "state", "initial", "optimal"]]
+    for e in result.events:
+        rows.append([f"event {e.event}", e.state or "-", _f(e.entropy_initial),
+                     _f(e.entropy_optimal)])
+    for s in result.subsets:
+        for p in s.productions:
+            rows.append([f"production {p.id}", s.state or "-", _f(p.entropy_initial),
+                         _f(p.entropy_optimal)])
+    for name, (t0, t1) in result.command_entropy.items():
+        rows.append([f"command {name}", "H(T|X)", _f(t0.equivocation), _f(t1.equivocation)])
+        rows.append(["", "<H(t|X)>", _f(t0.mean), _f(t1.mean)])
+        rows.append(["", "H(X)", _f(t0.environment), _f(t1.environment)])
+        rows.append(["", "H(c) (5.15)", _f(t0.total), _f(t1.total)])
+    m0, m1 = result.machine_entropy
+    rows.append(["machine", "H(C|X)", _f(m0.equivocation), _f(m1.equivocation)])
+    rows.append(["", "<H(c|X)>", _f(m0.mean), _f(m1.mean)])
+    rows.append(["", "H(X)", _f(m0.environment), _f(m1.environment)])
+    rows.append(["", "H(IM)", _f(m0.total), _f(m1.total)])
+    _table(rows, out, left=2)
+    for note in result.notes:
+        print(f"note: {note}", file=out)
