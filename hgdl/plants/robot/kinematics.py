@@ -158,6 +158,7 @@ def inverse_kinematics(pose: ArrayLike) -> FloatArray:
             m = np.swapaxes(r03, -1, -2) @ pose[..., :3, :3] @ _ROT_X_MINUS_90
             for wrist, sigma in enumerate((1.0, -1.0)):
                 out[..., 4 * shoulder + 2 * elbow + wrist, :] = _wrist(q1, q2, q3, m, sigma)
+    out[np.any(np.isnan(out), axis=-1)] = np.nan
     return _wrap(out)
 
 
