@@ -1,0 +1,403 @@
+"""Syntax stage: the description as written, as frozen dataclasses that keep their source spans.
+
+Nothing here is checked yet: names are unresolved, numbers are as written (units not applied),
+duplicate items are kept so the analyzer can report them.  :mod:`hgdl.language.build` makes
+these from the parse tree; :mod:`hgdl.model.analyze` turns them into a machine.
+Expression nodes live in :mod:`hgdl.language.expressions`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from hgdl.errors import Span
+from hgdl.language.expressions import Expr
+from hgdl.language.units import UnitRef
+
+__all__ = [
+    "Algorithm", "Argument", "Assignment", "Bound", "ChainDecl", "ChainRow", "Command", "Cost",
+    "Document", "Environment", "Event", "Header", "ImportRef", "Initial", "Learning", "Name",
+    "Normalize", "Number", "Observed", "Outcomes", "Output", "Outputs", "Parameter", "Parameters",
+    "Prior", "Probability", "Production", "Reliability", "Scenario", "Schedule", "Sees", "Setting",
+    "Simulation", "Spec", "StartSymbol", "SubsetLearning", "Switch", "TableEntry", "Variable",
+    "OnFailure", "Item",
+]
+
+
+@dataclass(frozen=True)
+class Name:
+    """An identifier as written."""
+
+    text: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Number:
+    """A (possibly negative) number literal as written, with its span."""
+
+    value: float
+    text: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Header:
+    """``machine NAME "description"``."""
+
+    name: Name
+    description: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class Outcomes:
+    """``outcomes table|implementation``."""
+
+    value: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class Argument:
+    """A keyword argument ``name = expr``; ``value`` None passes the parameter ``name``."""
+
+    name: Name
+    value: Expr | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class ImportRef:
+    """``world PATH(args)`` or ``implementation PATH(args)``: a callable by import path."""
+
+    path: str
+    arguments: tuple[Argument, ...]
+    span: Span
+
+
+# ----------------------------------------------------------------------------- environment
+@dataclass(frozen=True)
+class Variable:
+    """``NAME in {v1, v2} = initial``."""
+
+    name: Name
+    values: tuple[Name, ...]
+    initial: Name | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """``variable = value``."""
+
+    variable: Name
+    value: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class Switch:
+    """``at ITERATION: var = value, ...``."""
+
+    iteration: Number
+    assignments: tuple[Assignment, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """``schedule { at ...: ... }``."""
+
+    switches: tuple[Switch, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class ChainRow:
+    """``value: [p1, p2, ...]``: one row of a transition matrix."""
+
+    value: Name
+    entries: tuple[Number, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class ChainDecl:
+    """``chain VARIABLE { row, ... }``."""
+
+    variable: Name
+    rows: tuple[ChainRow, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Observed:
+    """``observed yes|no``."""
+
+    value: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class Initial:
+    """``initial var = value, ...`` (scenarios)."""
+
+    assignments: tuple[Assignment, ...]
+    span: Span
+
+
+EnvItem = Variable | Schedule | ChainDecl | Observed | Initial
+
+
+@dataclass(frozen=True)
+class Environment:
+    """``environment { ... }``."""
+
+    items: tuple[EnvItem, ...]
+    span: Span
+
+
+# ----------------------------------------------------------------------------- learning
+@dataclass(frozen=True)
+class Setting:
+    """One keyword setting: ``key value``.  Forgetting factors have keys ``forgetting.<which>``."""
+
+    key: str
+    value: Number | Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class Learning:
+    """``learning { ... }``."""
+
+    settings: tuple[Setting, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Simulation:
+    """``simulation { runs N iterations N seed N }``."""
+
+    settings: tuple[Setting, ...]
+    span: Span
+
+
+# ----------------------------------------------------------------------------- events
+@dataclass(frozen=True)
+class Sees:
+    """``sees var, ...``."""
+
+    variables: tuple[Name, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Output:
+    """``name [unit]``."""
+
+    name: Name
+    unit: UnitRef | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """``outputs { ... }``."""
+
+    outputs: tuple[Output, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Spec:
+    """``spec EXPR``; ``source`` is the expression's text."""
+
+    expr: Expr
+    source: str
+    span: Span
+
+
+@dataclass(frozen=True)
+class OnFailure:
+    """``on failure continue|abort``."""
+
+    value: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """``name = number unit``."""
+
+    name: Name
+    value: Number
+    unit: UnitRef | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """``parameters { ... }``."""
+
+    parameters: tuple[Parameter, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Cost:
+    """``cost EXPR`` (raw cost, before any normalization)."""
+
+    expr: Expr
+    span: Span
+
+
+@dataclass(frozen=True)
+class TableEntry:
+    """``state: reliability``; ``key`` are the values in the event's ``sees`` order."""
+
+    key: tuple[Name, ...]
+    value: Number
+    span: Span
+
+
+@dataclass(frozen=True)
+class Reliability:
+    """``reliability R`` (every state; ``entries`` None) or ``reliability { state: R, ... }``."""
+
+    value: Number | None
+    entries: tuple[TableEntry, ...] | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class Prior:
+    """``prior R0 confidence W``."""
+
+    value: Number
+    confidence: Number
+    span: Span
+
+
+@dataclass(frozen=True)
+class Probability:
+    """``probability p`` (initial choice probability of an algorithm)."""
+
+    value: Number
+    span: Span
+
+
+AlgorithmItem = Parameters | Cost | Reliability | ImportRef | Prior | Probability
+
+
+@dataclass(frozen=True)
+class Algorithm:
+    """``algorithm NAME "description" { ... }``."""
+
+    name: Name
+    description: str
+    items: tuple[AlgorithmItem, ...]
+    span: Span
+
+
+EventItem = Sees | Outputs | Spec | OnFailure | Learning | Algorithm
+
+
+@dataclass(frozen=True)
+class Event:
+    """``event NAME title "description" { ... }``."""
+
+    name: Name
+    title: Name | None
+    description: str
+    items: tuple[EventItem, ...]
+    span: Span
+
+
+@dataclass(frozen=True)
+class Normalize:
+    """``normalize cost over e2, e5``."""
+
+    events: tuple[Name, ...]
+    span: Span
+
+
+# ----------------------------------------------------------------------------- commands
+@dataclass(frozen=True)
+class Production:
+    """``PREMISE -> sym sym ... [p]``; symbols are unresolved (events or a nonterminal)."""
+
+    premise: Name
+    symbols: tuple[Name, ...]
+    probability: Number | None
+    span: Span
+
+
+@dataclass(frozen=True)
+class StartSymbol:
+    """``start NAME``."""
+
+    name: Name
+    span: Span
+
+
+@dataclass(frozen=True)
+class Bound:
+    """``bound N``: at most N productions per derivation (recursive grammars)."""
+
+    value: Number
+    span: Span
+
+
+@dataclass(frozen=True)
+class SubsetLearning:
+    """``learning PREMISE { ... }``: overrides for one production subset."""
+
+    premise: Name
+    learning: Learning
+    span: Span
+
+
+CommandItem = Production | StartSymbol | Bound | SubsetLearning
+
+
+@dataclass(frozen=True)
+class Command:
+    """``command NAME "description" { ... }``."""
+
+    name: Name
+    description: str
+    items: tuple[CommandItem, ...]
+    span: Span
+
+
+ScenarioItem = Simulation | Learning | Environment | Outcomes
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """``scenario NAME "description" { ... }``."""
+
+    name: Name
+    description: str
+    items: tuple[ScenarioItem, ...]
+    span: Span
+
+
+Item = (
+    Outcomes | ImportRef | Environment | Learning | Simulation | Event | Normalize | Command
+    | Scenario
+)
+
+
+@dataclass(frozen=True)
+class Document:
+    """A whole ``.hgd`` file: its header and top-level items in file order.
+
+    ``world`` items appear as :class:`ImportRef` among ``items``.
+    """
+
+    file: str
+    header: Header
+    items: tuple[Item, ...]
