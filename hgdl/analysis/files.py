@@ -53,9 +53,11 @@ def write_text_atomic(path: str | Path, text: str) -> None:
         tmp.write_text(text, encoding="utf-8")
 
 
-def save_figure_atomic(figure: Any, path: str | Path, **kwargs: Any) -> None:
-    """``figure.savefig`` to ``path`` atomically; the format follows the suffix."""
+def save_figure_atomic(
+    figure: Any, path: str | Path, image_format: str | None = None, **kwargs: Any
+) -> None:
+    """``figure.savefig`` to ``path`` atomically; the format is ``image_format`` or the suffix."""
     save: Callable[..., Any] = figure.savefig
-    fmt = Path(path).suffix.lstrip(".").lower() or None
+    fmt = image_format or Path(path).suffix.lstrip(".").lower() or None
     with atomic_path(path) as tmp:
         save(tmp, format=fmt, **kwargs)

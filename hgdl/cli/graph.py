@@ -1,0 +1,74 @@
+"""``hgdl graph FILE``: draw a machine (command, grammar, events, algorithms) as DOT, SVG or PNG.
+
+DOT text goes to standard output unless ``-o FILE`` is given; SVG and PNG are drawn with
+matplotlib (Graphviz is not needed).  ``--results FILE.json`` (``hgdl simulate --out``) colours
+productions and algorithms by their final learned probabilities.  Files are written atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from hgdl.errors import EXIT_OK, HgdlUsageError
+
+FORMATS = ("dot", "svg", "png")
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``hgdl graph``."""
+    parser.add_argument("file", metavar="FILE", help="a .hgd machine description")
+    parser.add_argument(
+        "--format", choices=FORMATS,
+        help="dot (default, or from the -o suffix), svg or png",
+    )
+    parser.add_argument("-o", "--output", metavar="FILE", help="write here (default: stdout)")
+    parser.add_argument(
+        "--results", metavar="FILE.json",
+        help="colour productions and algorithms by the final learned probabilities",
+    )
+
+
+def _format(args: argparse.Namespace) -> str:
+    if args.format:
+        return str(args.format)
+    if args.output:
+        suffix = Path(args.output).suffix.lstrip(".").lower()
+        if suffix in FORMATS:
+            return suffix
+        if suffix == "gv":
+            return "dot"
+    return "dot"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``hgdl graph``; exit code 0, 1 (bad file) or 2 (usage)."""
+    from hgdl.analysis import graph as g
+    from hgdl.analysis.files import write_text_atomic
+    from hgdl.analysis.loading import load_machine
+
+    fmt = _format(args)
+    if fmt == "png" and not args.output:
+        raise HgdlUsageError("--format png needs -o FILE")
+    machine = load_machine(args.file)
+    learned = g.read_results(args.results, machine) if args.results else None
+    picture = g.machine_graph(machine, learned)
+    if fmt == "dot":
+        text = g.to_dot(picture)
+        if args.output:
+            write_text_atomic(args.output, text)
+        else:
+            sys.stdout.write(text)
+        return EXIT_OK
+    if args.output:
+        g.draw(picture, args.output, fmt)
+        return EXIT_OK
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as folder:
+        target = Path(folder) / "graph.svg"
+        g.draw(picture, target, fmt)
+        sys.stdout.write(target.read_text(encoding="utf-8"))
+    return EXIT_OK
+
