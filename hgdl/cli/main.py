@@ -51,7 +51,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     from hgdl import __version__
 
     parser.add_argument("--version", action="version", version=f"hgdl {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND", parser_class=_Parser)
     for name, text in _available().items():
         p = sub.add_parser(name, help=text, description=text)
         if only is None or only == name:
@@ -66,10 +66,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser(chosen if chosen in SUBCOMMANDS else None)
     try:
         args = parser.parse_args(args_list)
-        if not args.command:
+        if not args.subcommand:
             parser.print_help(sys.stderr)
             return EXIT_USAGE
-        module = importlib.import_module(f"hgdl.cli.{args.command}")
+        module = importlib.import_module(f"hgdl.cli.{args.subcommand}")
         return int(module.run(args))
     except KeyboardInterrupt:
         print("hgdl: interrupted", file=sys.stderr)

@@ -27,11 +27,18 @@ def _pyplot() -> Any:
 
 
 def _cells(results: Results) -> list[tuple[str, list[tuple[str, np.ndarray, np.ndarray]]]]:
+    """One cell per automaton that learned at all (automata of never-believed states are left out)."""
+    used_top = results.final["subset_updates"].max(axis=0) > 0
+    used_bottom = results.final["event_updates"].max(axis=0) > 0
     cells: dict[tuple[str, str | None], list[tuple[str, np.ndarray, np.ndarray]]] = {}
     for e in results.production_entries():
+        if not used_top[e["automaton"]]:
+            continue
         key = (f"subset {e['premise']}", e["state"])
         cells.setdefault(key, []).append((f"prod {e['id']}", e["probability"], e["cost_function"]))
     for e in results.algorithm_entries():
+        if not used_bottom[e["automaton"]]:
+            continue
         key = (f"event {e['event']}", e["state"])
         cells.setdefault(key, []).append((e["algorithm"], e["probability"], e["cost_function"]))
     out = []

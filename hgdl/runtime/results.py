@@ -86,6 +86,11 @@ class Results:
     def machine(self):  # type: ignore[no-untyped-def]
         return self.program.machine
 
+    def visited(self, stage: str) -> np.ndarray:
+        """(A,) whether each automaton of ``stage`` ("top"/"bottom") was updated in some run."""
+        key = "subset_updates" if stage == "top" else "event_updates"
+        return self.final[key].max(axis=0) > 0
+
     def production_entries(self) -> list[dict[str, Any]]:
         """One entry per (production, macro-state automaton), in id order."""
         prog, m = self.program, self.means
@@ -244,7 +249,11 @@ class Results:
         lines.append(head)
         lines.append("")
         lines.append(f"{'production':<34} {'state':<18} {'p':>7} {'J':>7} {'R':>7} {'C':>7}")
+        top, bottom = self.visited("top"), self.visited("bottom")
+        hidden = int((~top).sum() + (~bottom).sum())
         for e in self.production_entries():
+            if not top[e["automaton"]]:
+                continue
             rhs = " ".join(e["events"] + ([e["next"]] if e["next"] else [])) or "(empty)"
             label = f"{e['id']}: {e['premise']} -> {rhs}"
             lines.append(
@@ -255,6 +264,8 @@ class Results:
         lines.append("")
         lines.append(f"{'algorithm':<34} {'state':<18} {'p':>7} {'J':>7} {'R':>7} {'C':>7}")
         for e in self.algorithm_entries():
+            if not bottom[e["automaton"]]:
+                continue
             label = f"{e['event']}.{e['algorithm']}"
             extra = f"  ({e['invalid_outputs']} invalid outputs)" if e["invalid_outputs"] else ""
             lines.append(
@@ -262,6 +273,8 @@ class Results:
                 f"{_last(e['cost_function']):>7.3f} {_last(e['reliability']):>7.3f} "
                 f"{e['cost']:>7.3f}{extra}"
             )
+        if hidden:
+            lines.append(f"({hidden} automata of states the machine never believed in not shown)")
         lines.append("")
         lines.append("most frequent tasks at the end (fraction of runs):")
         for key, v in list(self.tasks.items())[:5]:

@@ -299,6 +299,9 @@ class Lockstep:
             "production_reliability": r_p,
             "production_cost": c_p,
             "production_cost_function": est.cost_function(r_p, c_p),
+            "algorithm_observations": b.observations,
+            "event_updates": b.updates,
+            "subset_updates": h.top.updates,
         }
 
     def run(

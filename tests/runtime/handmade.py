@@ -161,3 +161,34 @@ def robot_tables(**learning) -> Machine:
         max_task_length=4,
         max_derivation_steps=3,
     )
+
+
+def two_choices(**learning) -> Machine:
+    """One command, S -> e1 [0.5] | S -> (empty) [0.5]; e1 has a1 (cost 0.2), a2 (cost 0.1)."""
+    events = (
+        PrimitiveEvent(
+            "e1",
+            (
+                table_algorithm("a1", {(): 0.9}, cost=0.2, p=0.5),
+                table_algorithm("a2", {(): 0.6}, cost=0.1, p=0.5),
+            ),
+            outputs=(),
+        ),
+    )
+    prods = (
+        Production(0, "go", "S", ("e1",), None, 0.5),
+        Production(1, "go", "S", (), None, 0.5),
+    )
+    return Machine(
+        name="two",
+        description="",
+        file="<two>",
+        environment=Environment(),
+        events=events,
+        commands=(Command("go", "S", (0, 1)),),
+        productions=prods,
+        learning=Learning(**learning),
+        simulation=Simulation(10, 20, 0),
+        max_task_length=1,
+        max_derivation_steps=1,
+    )

@@ -1,0 +1,81 @@
+"""Helpers shared by the subcommands: loading a machine, checking output paths before work."""
+
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from hgdl.errors import HgdlError, HgdlUsageError, render_all
+
+
+def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine | None
+    """Load and compile ``path``; on diagnostics print them rendered (with carets) and return None.
+
+    Unreadable files raise :class:`HgdlUsageError` (exit 2).
+    """
+    from hgdl.runtime.compiled import load
+
+    try:
+        machine = load(path)
+    except HgdlUsageError:
+        raise
+    except HgdlError as err:
+        text = _source(path)
+        print(
+            render_all(err.diagnostics, {path: text} if text is not None else {}), file=sys.stderr
+        )
+        return None
+    if scenario is not None:
+        from hgdl.runtime.program import resolve_scenario
+
+        resolve_scenario(machine.model, scenario)
+        machine = machine.with_scenario(scenario)
+    return machine
+
+
+def _source(path: str) -> str | None:
+    try:
+        return Path(path).read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def writable_file(path: str | None, what: str) -> None:
+    """Raise a usage error unless ``path`` can be created or replaced (checked before any work)."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise HgdlUsageError(f"{what} {path}: is a directory")
+    folder = target.parent if str(target.parent) else Path(".")
+    if not folder.is_dir():
+        raise HgdlUsageError(f"{what} {path}: folder {folder} does not exist")
+    if not os.access(folder, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise HgdlUsageError(f"{what} {path}: not writable")
+
+
+def writable_folder(path: str | None, what: str) -> None:
+    """Create folder ``path`` if needed; raise a usage error if that is impossible."""
+    if path is None:
+        return
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise HgdlUsageError(f"{what} {path}: cannot create folder ({exc.strerror})") from exc
+    if not os.access(folder, os.W_OK):
+        raise HgdlUsageError(f"{what} {path}: not writable")
+
+
+def positive(text: str) -> int:
+    """argparse type: an integer >= 1."""
+    import argparse
+
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value

@@ -1,0 +1,41 @@
+"""A small progress bar on stderr for long runs (shown only once a run has taken a second)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+
+class ProgressBar:
+    """``update(done, total)`` redraws at most ten times a second, after ``delay`` seconds."""
+
+    def __init__(self, label: str, stream: TextIO | None = None, delay: float = 1.0) -> None:
+        self.label = label
+        self.stream = stream if stream is not None else sys.stderr
+        self.delay = delay
+        self.start = time.monotonic()
+        self._last = 0.0
+        self._shown = False
+
+    def update(self, done: float, total: int) -> None:
+        now = time.monotonic()
+        elapsed = now - self.start
+        if elapsed < self.delay or (now - self._last < 0.1 and done < total):
+            return
+        self._last = now
+        self._shown = True
+        frac = min(max(done / total, 0.0), 1.0) if total else 1.0
+        width = 30
+        bar = "#" * int(frac * width) + "." * (width - int(frac * width))
+        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
+        self.stream.write(
+            f"\r{self.label} [{bar}] {int(done):>6}/{total} task runs  "
+            f"{elapsed:6.1f} s elapsed, ~{eta:5.1f} s left "
+        )
+        self.stream.flush()
+
+    def close(self) -> None:
+        if self._shown:
+            self.stream.write("\n")
+            self.stream.flush()
