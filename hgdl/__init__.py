@@ -1,18 +1,54 @@
-"""hgdl: learning intelligent machines as hierarchical stochastic automata (Lima 1994)."""
+"""hgdl: learning intelligent machines as hierarchical stochastic automata (Lima 1994).
+
+The pipeline, each stage usable alone::
+
+    text --parse--> lark tree --build--> syntax (with spans) --analyze--> frozen model
+         --compile--> runtime program --simulate / learner--> results
+
+Most users need only :func:`load` (or :func:`loads`), then :meth:`Machine.simulate` or
+:meth:`Machine.learner`.
+"""
 
 from __future__ import annotations
 
 __version__ = "0.1.0"
 
 from hgdl.environment.protocol import Batch, Run, batched
-from hgdl.errors import HgdlError
+from hgdl.errors import (
+    HgdlError,
+    HgdlRuntimeError,
+    HgdlSemanticError,
+    HgdlSyntaxError,
+    HgdlUsageError,
+)
+from hgdl.runtime.compiled import Machine, load, loads
 
 __all__ = [
-    # implementation protocol
+    # loading and compiling machines
+    "load",
+    "loads",
+    "Machine",
+    # writing implementations of primitive algorithms and world models
     "Batch",
     "Run",
     "batched",
     # errors
     "HgdlError",
+    "HgdlSyntaxError",
+    "HgdlSemanticError",
+    "HgdlRuntimeError",
+    "HgdlUsageError",
     "__version__",
 ]
+
+
+def __getattr__(name: str):  # lazy re-exports of the runtime classes users meet
+    if name in ("Learner", "Episode", "Step"):
+        from hgdl.runtime import learner
+
+        return getattr(learner, name)
+    if name == "Results":
+        from hgdl.runtime.results import Results
+
+        return Results
+    raise AttributeError(f"module 'hgdl' has no attribute {name!r}")

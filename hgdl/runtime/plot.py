@@ -27,9 +27,9 @@ def _pyplot() -> Any:
 
 
 def _cells(results: Results) -> list[tuple[str, list[tuple[str, np.ndarray, np.ndarray]]]]:
-    """One cell per automaton that learned at all (automata of never-believed states are left out)."""
-    used_top = results.final["subset_updates"].max(axis=0) > 0
-    used_bottom = results.final["event_updates"].max(axis=0) > 0
+    """One cell per automaton that learned at all (never-believed states are left out)."""
+    used_top = results.visited("top")
+    used_bottom = results.visited("bottom")
     cells: dict[tuple[str, str | None], list[tuple[str, np.ndarray, np.ndarray]]] = {}
     for e in results.production_entries():
         if not used_top[e["automaton"]]:

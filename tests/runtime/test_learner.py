@@ -26,10 +26,9 @@ def test_scripted_outcomes_match_the_equations_by_hand():
     n = {"a1": 0, "a2": 0}
     k_bottom = 0
     q = [0.5, 0.5]
-    k_top = 0
     script = [False, True, False, True, True, False]
     used = 0
-    for _ in range(6):
+    for k_top in range(6):
         ep = learner.start()
         if ep.task == ("e1",):
             step = ep.next_step()
@@ -56,7 +55,6 @@ def test_scripted_outcomes_match_the_equations_by_hand():
         best = min(j_top)
         win = [i for i in (0, 1) if abs(j_top[i] - best) < 1e-12]
         q = [q[i] + ((1 / len(win) if i in win else 0) - q[i]) / (k_top + 2) for i in (0, 1)]
-        k_top += 1
         snap = learner.snapshot()
         for b in p:
             got = snap["algorithms"]["e1"][b]["-"]
