@@ -45,7 +45,7 @@ __all__ = [
     "w2",
     "w2_inf",
     "describe_reliabilities",
-    "EventBounds",
+    "AutomatonBounds",
     "machine_bounds",
 ]
 
@@ -106,6 +106,16 @@ def _check_plb(plb: float) -> None:
         raise HgdlUsageError(f"P_LB must lie strictly between 0 and 1, got {plb}")
 
 
+def _variances(r: NDArray[np.float64], variances: ArrayLike | None) -> NDArray[np.float64]:
+    """Per-trial outcome variances: ``R (1 - R)`` (Bernoulli) unless given."""
+    if variances is None:
+        return r * (1.0 - r)
+    v = np.asarray(variances, dtype=float).reshape(-1)
+    if v.shape != r.shape:
+        raise HgdlUsageError(f"{r.size} reliabilities but {v.size} variances")
+    return v
+
+
 def _ordered(
     reliabilities: ArrayLike, costs: ArrayLike | None
 ) -> tuple[NDArray[np.float64], int, float]:
@@ -136,6 +146,7 @@ def convergence_bounds(
     *,
     costs: ArrayLike | None = None,
     thesis_rounding: bool = False,
+    variances: ArrayLike | None = None,
 ) -> ConvergenceBounds:
     """n_min of eqs (6.3)-(6.4).
 
@@ -144,6 +155,8 @@ def convergence_bounds(
         plb: P_LB in (0, 1).
         costs: optional normalized costs ``C_i``; the actions are then ranked by J (5.19).
         thesis_rounding: eps to 4 decimals and n_min to the nearest integer (Tables 6.1-6.2).
+        variances: per-trial variances of the actions' outcomes, replacing ``R_i (1 - R_i)``
+            (e.g. 0 for an action whose value is known exactly).
 
     Returns:
         The bounds; ``per_action`` follows the given order.
@@ -158,7 +171,7 @@ def convergence_bounds(
     """
     r, best, delta = _ordered(reliabilities, costs)
     eps = epsilon(plb, r.size, thesis_rounding)
-    per_action = 4.0 * r * (1.0 - r) / (eps * delta**2)
+    per_action = 4.0 * _variances(r, variances) / (eps * delta**2)
     total = float(per_action.sum())
     n_min: float = _round_half_up(total) if thesis_rounding else total
     return ConvergenceBounds(
@@ -177,7 +190,11 @@ def _round_half_up(x: float) -> int:
 
 
 def selection_lower_bound(
-    reliabilities: ArrayLike, trials: ArrayLike, *, costs: ArrayLike | None = None
+    reliabilities: ArrayLike,
+    trials: ArrayLike,
+    *,
+    costs: ArrayLike | None = None,
+    variances: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Lower bound of Pr{the best action's estimate is the best} (6.1), clamped at 0.
 
@@ -188,13 +205,14 @@ def selection_lower_bound(
         reliabilities: ``R_i``, shape ``(m,)``.
         trials: ``n_i`` per action, shape ``(..., m)`` (positive).
         costs: optional costs, as in :func:`convergence_bounds`.
+        variances: optional per-trial variances, as in :func:`convergence_bounds`.
 
     Returns:
         Shape ``(...)``, values in [0, 1].
     """
     r, _, delta = _ordered(reliabilities, costs)
     n = np.asarray(trials, dtype=float)
-    factors = 1.0 - 4.0 * r * (1.0 - r) / (n * delta**2)
+    factors = 1.0 - 4.0 * _variances(r, variances) / (n * delta**2)
     return np.where(np.any(factors < 0.0, axis=-1), 0.0, np.prod(factors, axis=-1))
 
 
@@ -204,6 +222,7 @@ def probability_lower_bound(
     *,
     costs: ArrayLike | None = None,
     initial: float | None = None,
+    variances: ArrayLike | None = None,
 ) -> NDArray[np.float64]:
     """Lower bound of the mean probability of the best action, eq. (6.9), for 1..n updates.
 
@@ -218,6 +237,7 @@ def probability_lower_bound(
         n: the number of updates N (>= 1).
         costs: optional costs, as in :func:`convergence_bounds`.
         initial: ``E[p_m(1)]``; default ``1/m`` (Jaynes' principle, as in the thesis).
+        variances: optional per-trial variances, as in :func:`convergence_bounds`.
 
     Returns:
         Shape ``(n,)``.
@@ -227,7 +247,8 @@ def probability_lower_bound(
     r = np.asarray(reliabilities, dtype=float).reshape(-1)
     m = r.size
     j = np.arange(1, n + 1, dtype=float)
-    e_delta = selection_lower_bound(r, np.repeat(j[:, None] / max(m, 1), m, axis=1), costs=costs)
+    trials = np.repeat(j[:, None] / max(m, 1), m, axis=1)
+    e_delta = selection_lower_bound(r, trials, costs=costs, variances=variances)
     p1 = 1.0 / m if initial is None else float(initial)
     return (p1 + np.cumsum(e_delta)) / (j + 1.0)
 
@@ -287,24 +308,26 @@ def describe_reliabilities(values: Sequence[float]) -> str:
 
 
 @dataclass(frozen=True)
-class EventBounds:
-    """The bounds of one event's automaton in one state of a machine.
+class AutomatonBounds:
+    """The bounds of one automaton of a machine in one state.
 
     Attributes:
-        event: the event's name.
+        kind: ``"event"`` (bottom stage) or ``"subset"`` (top stage).
+        name: the event's name, or ``"command/premise"`` for a production subset.
         state: the state label (``"lights=off"``) or None.
-        algorithms: the algorithms' names.
-        reliabilities: R per algorithm (None where unknown).
-        costs: C per algorithm.
-        sources: where each R came from (``"table"``, ``"prior"``, ``"estimate"``) or None.
+        actions: algorithm names, or production ids as text.
+        reliabilities: R per action (None where unknown).
+        costs: C per action.
+        sources: where each R came from, or None.
         bounds: the n_min bounds, or None when they do not apply (see ``note``).
         curve: the (6.9) lower bound for n = 1..N when asked.
-        note: why the bounds do not apply (one algorithm, unknown R, equal best J).
+        note: why the bounds do not apply, or how they were obtained.
     """
 
-    event: str
+    kind: str
+    name: str
     state: str | None
-    algorithms: tuple[str, ...]
+    actions: tuple[str, ...]
     reliabilities: tuple[float | None, ...]
     costs: tuple[float, ...]
     sources: tuple[str | None, ...]
@@ -313,19 +336,22 @@ class EventBounds:
     note: str | None = None
 
     def to_json(self) -> dict[str, object]:
+        action = "algorithm" if self.kind == "event" else "production"
         out: dict[str, object] = {
-            "event": self.event,
+            self.kind: self.name,
             "state": self.state,
-            "algorithms": [
-                {"algorithm": a, "reliability": r, "cost": c, "source": s}
+            action + "s": [
+                {action: a if self.kind == "event" else int(a), "reliability": r, "cost": c,
+                 "source": s}
                 for a, r, c, s in zip(
-                    self.algorithms, self.reliabilities, self.costs, self.sources, strict=True
+                    self.actions, self.reliabilities, self.costs, self.sources, strict=True
                 )
             ],
         }
         if self.bounds is not None:
             b = self.bounds.to_json()
-            b["best"] = self.algorithms[self.bounds.best]
+            best = self.actions[self.bounds.best]
+            b["best"] = best if self.kind == "event" else int(best)
             out.update(b)
         else:
             out.update({"epsilon": None, "delta": None, "n_min": None, "per_action": None})
@@ -335,6 +361,40 @@ class EventBounds:
         return out
 
 
+def _bounded(
+    kind: str,
+    name: str,
+    state: str | None,
+    actions: tuple[str, ...],
+    rel: tuple[float | None, ...],
+    costs: tuple[float, ...],
+    sources: tuple[str | None, ...],
+    plb: float,
+    thesis_rounding: bool,
+    curve: int | None,
+    variances: tuple[float, ...] | None = None,
+    note: str | None = None,
+) -> AutomatonBounds:
+    result: ConvergenceBounds | None = None
+    values: NDArray[np.float64] | None = None
+    if len(actions) < 2:
+        note = "one " + ("algorithm" if kind == "event" else "production") + ": nothing to learn"
+    elif any(r is None for r in rel):
+        note = "reliability unknown for " + ", ".join(
+            a for a, r in zip(actions, rel, strict=True) if r is None
+        )
+    else:
+        try:
+            result = convergence_bounds(
+                rel, plb, costs=costs, thesis_rounding=thesis_rounding, variances=variances
+            )
+            if curve is not None:
+                values = probability_lower_bound(rel, curve, costs=costs, variances=variances)
+        except HgdlUsageError as err:
+            note = err.message
+    return AutomatonBounds(kind, name, state, actions, rel, costs, sources, result, values, note)
+
+
 def machine_bounds(
     machine: Machine,
     plb: float,
@@ -342,11 +402,19 @@ def machine_bounds(
     thesis_rounding: bool = False,
     curve: int | None = None,
     estimates: ReliabilityEstimates | None = None,
-) -> list[EventBounds]:
-    """The bounds for every event with two or more algorithms, in every state it sees.
+) -> list[AutomatonBounds]:
+    """The bounds for every automaton of a machine: events, then production subsets.
 
-    Reliabilities come from ``estimates``, else from the algorithms' tables, else from their
-    priors ``R^(0)``; the actions are ranked by ``J = 1 - R + C`` with the file's costs.
+    **Events**, in every state they see: reliabilities come from ``estimates``, else from the
+    algorithms' tables, else from their priors ``R^(0)``; the algorithms are ranked by
+    ``J = 1 - R + C`` with the file's costs.
+
+    **Production subsets**, per macro-state: each production's R and C are those of the exact
+    optimum (:func:`hgdl.analysis.optimum.optimum`, at the optimal algorithms, with priors
+    standing in for unknown reliabilities), and each task through a production counts as one
+    Bernoulli trial of it.  That is exact under direct reinforcement and when a production has
+    one uncertain event; otherwise it approximates the spread of the propagated estimate (5.5).
+    A production without events under indirect reinforcement has a fixed R (variance 0).
 
     Args:
         machine: the checked machine.
@@ -356,44 +424,49 @@ def machine_bounds(
         estimates: reliabilities estimated elsewhere, ``(event, algorithm, key) -> R``.
     """
     _check_plb(plb)
-    out: list[EventBounds] = []
+    out: list[AutomatonBounds] = []
+    stand_in: dict[tuple[str, str, tuple[str, ...]], float] = dict(estimates or {})
+    complete = True
     for event in machine.events:
         for key in state_keys(machine.environment, event.sees):
             known = [
                 known_reliability(event.name, a, key, estimates, use_priors=True)
                 for a in event.algorithms
             ]
-            rel = tuple(None if k is None else k[0] for k in known)
-            src = tuple(None if k is None else k[1] for k in known)
-            costs = tuple(float(a.cost) for a in event.algorithms)
-            note: str | None = None
-            result: ConvergenceBounds | None = None
-            values: NDArray[np.float64] | None = None
-            if len(event.algorithms) < 2:
-                note = "one algorithm: nothing to learn"
-            elif any(r is None for r in rel):
-                missing = [a.name for a, r in zip(event.algorithms, rel, strict=True) if r is None]
-                note = "reliability unknown for " + ", ".join(missing)
-            else:
-                try:
-                    result = convergence_bounds(
-                        rel, plb, costs=costs, thesis_rounding=thesis_rounding
-                    )
-                    if curve is not None:
-                        values = probability_lower_bound(rel, curve, costs=costs)
-                except HgdlUsageError as err:
-                    note = err.message
+            for a, k in zip(event.algorithms, known, strict=True):
+                if k is None:
+                    complete = False
+                else:
+                    stand_in.setdefault((event.name, a.name, key), k[0])
             out.append(
-                EventBounds(
-                    event=event.name,
-                    state=state_label(event.sees, key),
-                    algorithms=tuple(a.name for a in event.algorithms),
-                    reliabilities=rel,
-                    costs=costs,
-                    sources=src,
-                    bounds=result,
-                    curve=values,
-                    note=note,
+                _bounded(
+                    "event", event.name, state_label(event.sees, key),
+                    tuple(a.name for a in event.algorithms),
+                    tuple(None if k is None else k[0] for k in known),
+                    tuple(float(a.cost) for a in event.algorithms),
+                    tuple(None if k is None else k[1] for k in known),
+                    plb, thesis_rounding, curve,
                 )
             )
+    if not complete:
+        return out
+    from hgdl.analysis.optimum import optimum
+
+    best = optimum(machine, reliabilities=stand_in)
+    for s in best.subsets:
+        fixed = s.reinforcement == "indirect"
+        variances = tuple(
+            0.0 if fixed and not p.events else p.reliability * (1.0 - p.reliability)
+            for p in s.productions
+        )
+        out.append(
+            _bounded(
+                "subset", f"{s.command}/{s.premise}", s.state,
+                tuple(str(p.id) for p in s.productions),
+                tuple(p.reliability for p in s.productions),
+                tuple(p.cost for p in s.productions),
+                tuple(s.reinforcement for _ in s.productions),
+                plb, thesis_rounding, curve, variances,
+            )
+        )
     return out

@@ -15,6 +15,7 @@ from typing import TextIO
 
 from hgdl.analysis.optimum import Optimum, ReliabilityUnknownError, optimum
 from hgdl.analysis.reliabilities import ReliabilityEstimates
+from hgdl.analysis.text import table
 from hgdl.errors import EXIT_OK, HgdlUsageError
 from hgdl.model.machine import Machine
 
@@ -88,16 +89,7 @@ def _f(x: float) -> str:
 def _table(
     rows: Sequence[Sequence[str]], out: TextIO, indent: str = "  ", left: int = 3
 ) -> None:
-    """Print rows as aligned columns: the first ``left`` left-aligned, the rest right-aligned."""
-    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
-    for k, r in enumerate(rows):
-        cells = [
-            c.ljust(w) if i < left else c.rjust(w)
-            for i, (c, w) in enumerate(zip(r, widths, strict=True))
-        ]
-        print(indent + "  ".join(cells).rstrip(), file=out)
-        if k == 0:
-            print(indent + "  ".join("-" * w for w in widths), file=out)
+    print(table(rows, left=left, indent=indent), file=out)
 
 
 def print_optimum(result: Optimum, out: TextIO) -> None:

@@ -14,12 +14,13 @@ from typing import TextIO
 import numpy as np
 
 from hgdl.analysis.bounds import (
-    EventBounds,
+    AutomatonBounds,
     convergence_bounds,
     describe_reliabilities,
     machine_bounds,
     probability_lower_bound,
 )
+from hgdl.analysis.text import table
 from hgdl.errors import EXIT_OK, HgdlUsageError
 
 
@@ -138,7 +139,10 @@ def _run_file(args: argparse.Namespace, path: str, n_curve: int | None) -> int:
             "file": machine.file,
             "plb": args.plb,
             "thesis_rounding": args.thesis_rounding,
-            "events": [_row_json(r, args.curve is not None) for r in rows],
+            "events": [_row_json(r, args.curve is not None) for r in rows if r.kind == "event"],
+            "subsets": [
+                _row_json(r, args.curve is not None) for r in rows if r.kind == "subset"
+            ],
         }
         json.dump(out, sys.stdout, indent=2)
         print()
@@ -152,11 +156,11 @@ def _run_file(args: argparse.Namespace, path: str, n_curve: int | None) -> int:
     return EXIT_OK
 
 
-def _row_name(row: EventBounds) -> str:
-    return row.event if row.state is None else f"{row.event} [{row.state}]"
+def _row_name(row: AutomatonBounds) -> str:
+    return row.name if row.state is None else f"{row.name} [{row.state}]"
 
 
-def _row_json(row: EventBounds, with_curve: bool) -> dict[str, object]:
+def _row_json(row: AutomatonBounds, with_curve: bool) -> dict[str, object]:
     out = row.to_json()
     if not with_curve:
         out.pop("curve", None)
@@ -164,27 +168,32 @@ def _row_json(row: EventBounds, with_curve: bool) -> dict[str, object]:
 
 
 def _print_rows(
-    name: str, plb: float, rows: list[EventBounds], thesis: bool, out: TextIO
+    name: str, plb: float, rows: list[AutomatonBounds], thesis: bool, out: TextIO
 ) -> None:
-    print(f"{name}: convergence bounds, P_LB = {plb:g} (actions ranked by J = 1 - R + C)",
-          file=out)
-    header = f"{'event':<10} {'state':<16} {'algorithms (R, C)':<44} {'delta':>7} {'n_min':>9}"
-    print(header, file=out)
+    print(f"{name}: convergence bounds of chapter 6, P_LB = {plb:g} "
+          "(actions ranked by J = 1 - R + C)", file=out)
+    cells = [["automaton", "state", "action", "R", "C", "J", "n_i,min", "", "n_min", ""]]
     for r in rows:
-        algs = ", ".join(
-            f"{a} ({'?' if v is None else f'{v:.3g}'}, {c:.3g})"
-            for a, v, c in zip(r.algorithms, r.reliabilities, r.costs, strict=True)
-        )
-        state = r.state or "-"
-        if r.bounds is None:
-            print(f"{r.event:<10} {state:<16} {algs:<44} {'':>7} {'-':>9}  {r.note}", file=out)
-            continue
-        b = r.bounds
-        best = r.algorithms[b.best]
-        per = ", ".join(f"{a}: {n:.1f}" for a, n in zip(r.algorithms, b.per_action, strict=True))
-        priors = " (from priors)" if "prior" in r.sources else ""
-        print(
-            f"{r.event:<10} {state:<16} {algs:<44} {b.delta:>7.4g} "
-            f"{_fmt_n(b.n_min, thesis):>9}  best {best}; {per}{priors}",
-            file=out,
-        )
+        head = f"{r.kind} {r.name}"
+        for i, (a, v, c) in enumerate(zip(r.actions, r.reliabilities, r.costs, strict=True)):
+            first = i == 0
+            b = r.bounds
+            cells.append([
+                head if first else "",
+                (r.state or "-") if first else "",
+                a if r.kind == "event" else f"production {a}",
+                "?" if v is None else f"{v:.4f}",
+                f"{c:.4f}",
+                "?" if v is None else f"{1 - v + c:.4f}",
+                "" if b is None else f"{b.per_action[i]:.1f}",
+                "best" if b is not None and b.best == i else "",
+                (_fmt_n(b.n_min, thesis) if b is not None else "-") if first else "",
+                _note(r) if first else "",
+            ])
+    print(table(cells, align="lllrrrrlrl"), file=out)
+
+
+def _note(row: AutomatonBounds) -> str:
+    if row.bounds is None:
+        return row.note or ""
+    return "R from priors" if "prior" in row.sources else ""
