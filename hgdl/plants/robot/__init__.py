@@ -9,7 +9,9 @@ World model:
 Implementations (``hgdl.plants.robot:<name>`` in a ``.hgd`` file):
     ``locate_object`` - e3, a31 / a32, stereo vision (:mod:`.stereo`);
     ``plan_trajectory`` - e4, a41, minimum-jerk planner (:mod:`.trajectory`);
-    ``computed_torque`` - e1, a11 / a12 (:mod:`.computed_torque`);
+    e1, a11 / a12: ``hgdl.plants.robot.computed_torque:computed_torque`` - not re-exported
+    here, because the function has its module's name: once the submodule is imported, the
+    package attribute ``computed_torque`` is the module, whatever this file does;
     ``grasp_with_compliance`` - e2, a21-a24, and ``grasp_hard`` - e5, a51 (:mod:`.compliance`).
 """
 
@@ -24,7 +26,6 @@ __all__ = [
     # primitive algorithms
     "locate_object",
     "plan_trajectory",
-    "computed_torque",
     "grasp_with_compliance",
     "grasp_hard",
 ]
@@ -33,7 +34,6 @@ _SOURCES = {
     "StrutWorld": "world",
     "locate_object": "stereo",
     "plan_trajectory": "trajectory",
-    "computed_torque": "computed_torque",
     "grasp_with_compliance": "compliance",
     "grasp_hard": "compliance",
 }

@@ -28,9 +28,11 @@ from hgdl.plants.robot.kinematics import forward_kinematics, inverse_kinematics_
 
 __all__ = ["StrutWorld", "ROUGH_JOINT_NOISE", "LIGHTS"]
 
-ROUGH_JOINT_NOISE = 0.003
+ROUGH_JOINT_NOISE = float(np.sqrt(1e-5))
 """Default standard deviation [rad] of the noise added to each joint of the true grasp
-configuration to make the rough a-priori pose estimate (calibrated in docs/robot.md)."""
+configuration to make the rough a-priori pose estimate: the joint-position noise of the arm's own
+sensors (variance 1e-5 rad^2, Appendix A), i.e. the pose the arm would report if it had been
+taught the strut by hand; about 3.2 mrad, 1-2 mm at the strut (docs/robot.md)."""
 
 LIGHTS = ("on", "off")
 
