@@ -23,10 +23,11 @@ the ``.hgd`` file's specification compares its square with the tolerance.  ``wor
 
 Speed: the step is a CasADi SX function; ``mapaccum`` runs it over a chunk of
 :data:`CHUNK_STEPS` samples, ``map`` over :data:`MAP_RUNS` runs; the result is compiled to C once
-(:mod:`hgdl.plants.codegen`, cached on disk) and called with two threads.  Batches of any size are
-padded to a multiple of the mapped size; longer moves run more chunks.  Noise is drawn in numpy
-from each run's own generator (``n_0 .. n_N`` in one call, N the run's own number of samples),
-so a run's result does not depend on the batch it is simulated in.
+(:mod:`hgdl.plants.codegen`, cached on disk).  Batches of any size are padded to a multiple of
+the mapped size; longer moves run more chunks.  (A ``'thread'`` map over the 2 cores was slower
+than serial calls on a shared machine, see ``bench/bench_robot_e1.py``, so none is used.)
+Noise is drawn in numpy from each run's own generator (``n_0 .. n_N`` in one call, N the run's
+own number of samples), so a run's result does not depend on the batch it is simulated in.
 """
 
 from __future__ import annotations
@@ -49,7 +50,6 @@ __all__ = [
     "NOISE_VARIANCE",
     "CHUNK_STEPS",
     "MAP_RUNS",
-    "THREADS",
     "step_function",
     "simulator",
     "simulate_moves",
@@ -58,17 +58,17 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: Control sample period Ts [s] (also the RK4 step).
-CONTROL_PERIOD = 0.005
-#: Time the controller keeps regulating after the planned duration, before the error is read [s].
-SETTLE_TIME = 0.0
+#: Control sample period Ts [s] (also the RK4 step); calibrated, see docs/robot_dynamics.md.
+CONTROL_PERIOD = 0.003
+#: Time the controller keeps regulating after the planned duration, before the error is read [s];
+#: calibrated, see docs/robot_dynamics.md.
+SETTLE_TIME = 0.045
 #: Variance of the joint-position measurement noise [rad^2] (Appendix A).
 NOISE_VARIANCE = 1e-5
 #: Control samples per compiled chunk.
 CHUNK_STEPS = 50
-#: Runs per compiled (serially mapped) call; the call is mapped again over THREADS threads.
+#: Runs per compiled (serially mapped) call; batches are padded to a multiple of it.
 MAP_RUNS = 4
-THREADS = 2
 
 _N = puma.N_JOINTS
 _STATE = 3 * _N  # q, qd, previous measurement y_{k-1}
@@ -110,10 +110,10 @@ def step_function() -> Any:
 
 @lru_cache(maxsize=1)
 def simulator() -> Any:
-    """The compiled simulator of :data:`MAP_RUNS` x :data:`THREADS` runs over one chunk.
+    """The compiled simulator of :data:`MAP_RUNS` runs over one chunk of samples.
 
     Signature ``(x0 (18, R), p (9, R), u (24, R * CHUNK_STEPS)) -> xs (18, R * CHUNK_STEPS)``
-    with ``R = MAP_RUNS * THREADS``; run ``r`` owns columns ``r * CHUNK_STEPS ...`` of ``u`` and
+    with ``R = MAP_RUNS``; run ``r`` owns columns ``r * CHUNK_STEPS ...`` of ``u`` and
     ``xs``, and ``xs`` holds the state after each sample.  Built and compiled once per process
     (the compiled library is cached on disk).
     """
@@ -127,8 +127,7 @@ def simulator() -> Any:
     u = casadi.MX.sym("u", _INPUT, CHUNK_STEPS)
     states = step.mapaccum("e1_steps", CHUNK_STEPS)(x0, casadi.repmat(p, 1, CHUNK_STEPS), u)
     chunk = casadi.Function("e1_chunk", [x0, p, u], [states])
-    library = compiled(chunk.map(MAP_RUNS, "serial"))
-    return library.map(THREADS, "thread", THREADS)
+    return compiled(chunk.map(MAP_RUNS, "serial"))
 
 
 def simulate_moves(
@@ -156,7 +155,7 @@ def simulate_moves(
     """
     b = len(references)
     steps = np.array([len(ref[0]) for ref in references])
-    width = MAP_RUNS * THREADS
+    width = MAP_RUNS
     padded = -(-b // width) * width
     chunks = max(1, math.ceil(int(steps.max(initial=1)) / CHUNK_STEPS))
     horizon = chunks * CHUNK_STEPS

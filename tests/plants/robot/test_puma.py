@@ -82,9 +82,7 @@ def test_mass_matrix_is_symmetric_positive_definite_with_armature() -> None:
 def test_forward_dynamics_inverts_rnea() -> None:
     rng = np.random.default_rng(4)
     q, qd, qdd = (rng.uniform(-2, 2, (20, 6)) for _ in range(3))
-    np.testing.assert_allclose(
-        puma.forward_dynamics(q, qd, puma.rnea(q, qd, qdd)), qdd, atol=1e-11
-    )
+    np.testing.assert_allclose(puma.forward_dynamics(q, qd, puma.rnea(q, qd, qdd)), qdd, atol=1e-11)
 
 
 def test_casadi_and_numpy_agree() -> None:

@@ -1,0 +1,111 @@
+"""Benchmark e1 (computed-torque move of the full PUMA 560): cost per execution.
+
+Measures, in one process:
+
+* the one-time cost with a cold cache (build the CasADi expressions, generate C, gcc -O2) and
+  with a warm cache (load the cached library), each in a fresh cache state;
+* e1 per execution, amortized over batches of ``--batch`` runs (default 25, the size of a
+  batch when 50 runs split between a11 and a12), timing only ``computed_torque``: the worlds are
+  prepared (begin_task, a41 plan to the true pose) outside the timed region;
+* optionally (``--interpreted N``) the interpreted fallback on N executions;
+* peak resident memory of the process (``ru_maxrss``).
+
+Usage::
+
+    .venv/bin/python bench/bench_robot_e1.py                   # 2000 executions, batches of 25
+    .venv/bin/python bench/bench_robot_e1.py --executions 7500 --batch 25 --interpreted 50
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import tempfile
+import time
+import warnings
+
+import numpy as np
+
+from hgdl.environment.protocol import Batch
+from hgdl.plants.robot import computed_torque as ct
+from hgdl.plants.robot.trajectory import plan_trajectory
+from hgdl.plants.robot.world import StrutWorld
+
+
+def prepared_batch(size: int, seed: int) -> Batch:
+    """A batch of fresh task runs with a41's plan to 10 cm above the rough estimate."""
+    index = np.arange(size)
+    worlds = tuple(StrutWorld() for _ in index)
+    rngs = tuple(np.random.default_rng([seed, int(i)]) for i in index)
+    states = tuple({"lights": "on"} for _ in index)
+    for world, rng, state in zip(worlds, rngs, states, strict=True):
+        world.begin_task(state, rng)
+    batch = Batch(index, 0, worlds, rngs, states)
+    plan_trajectory(batch)
+    return batch
+
+
+def time_executions(executions: int, batch_size: int) -> float:
+    """Seconds per e1 execution, amortized over batches."""
+    total = 0.0
+    done = 0
+    seed = 0
+    while done < executions:
+        size = min(batch_size, executions - done)
+        batch = prepared_batch(size, seed)
+        start = time.perf_counter()
+        ct.computed_torque(batch, kp=100.0, kv=8.0)
+        total += time.perf_counter() - start
+        done += size
+        seed += 1
+    return total / executions
+
+
+def one_time_cost() -> float:
+    ct.simulator.cache_clear()
+    start = time.perf_counter()
+    ct.simulator()
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--executions", type=int, default=2000)
+    parser.add_argument("--batch", type=int, default=25)
+    parser.add_argument("--interpreted", type=int, default=0, help="executions, interpreted")
+    args = parser.parse_args()
+
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["HGDL_CACHE_DIR"] = cache
+        cold = one_time_cost()
+        warm = one_time_cost()
+        per_run = time_executions(args.executions, args.batch)
+        print(
+            f"Ts = {ct.CONTROL_PERIOD * 1e3:g} ms, settle {ct.SETTLE_TIME * 1e3:g} ms, "
+            f"{ct.MAP_RUNS} runs per compiled call, {ct.CHUNK_STEPS} samples per chunk"
+        )
+        print(
+            f"one-time cost: cold cache {cold:.2f} s (expressions + C + gcc), "
+            f"warm cache {warm:.3f} s"
+        )
+        print(
+            f"e1 compiled: {per_run * 1e3:.3f} ms per execution over {args.executions} "
+            f"executions in batches of {args.batch}"
+        )
+        if args.interpreted:
+            os.environ["CC"] = "/nonexistent/cc"
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                one_time_cost()
+                slow = time_executions(args.interpreted, args.batch)
+            print(
+                f"e1 interpreted (no C compiler): {slow * 1e3:.1f} ms per execution over "
+                f"{args.interpreted} executions"
+            )
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"peak resident memory: {peak:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()

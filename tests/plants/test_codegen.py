@@ -1,0 +1,114 @@
+"""The generated-code cache (hgdl.plants.codegen)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import casadi
+import numpy as np
+import pytest
+
+from hgdl.plants import codegen
+
+
+def _function(name: str, power: int = 2) -> casadi.Function:
+    x = casadi.SX.sym("x", 3)
+    return casadi.Function(name, [x], [casadi.sin(x) ** power + x[0] * x[2]])
+
+
+@pytest.fixture
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setattr(codegen, "_WARNED", set())
+    return tmp_path / "cache"
+
+
+def _value(function: casadi.Function) -> np.ndarray:
+    return np.array(function([0.1, -0.7, 2.0])).ravel()
+
+
+def test_compiled_function_is_cached_and_agrees(cache: Path) -> None:
+    f = _function("cg_agree")
+    g = codegen.compiled(f)
+    assert g.is_a("External")
+    path = codegen.library_path(f)
+    assert path.parent == cache and path.name.startswith("cg_agree-") and path.exists()
+    np.testing.assert_allclose(_value(g), _value(f), rtol=1e-15)
+    assert [p.name for p in cache.iterdir()] == [path.name]  # no build directory left behind
+
+
+def test_warm_cache_does_not_rebuild(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    f = _function("cg_warm")
+    codegen.compiled(f)
+
+    def no_build(*args: object) -> None:
+        raise AssertionError("rebuilt a cached entry")
+
+    monkeypatch.setattr(codegen, "_build", no_build)
+    assert codegen.compiled(f).is_a("External")
+
+
+def test_key_depends_on_source_and_compiler(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    first = codegen.library_path(_function("cg_key", 2))
+    assert codegen.library_path(_function("cg_key", 3)) != first
+    monkeypatch.setenv("CC", "cc")
+    assert codegen.library_path(_function("cg_key", 2)) != first
+
+
+def test_broken_entry_is_rebuilt(cache: Path) -> None:
+    f = _function("cg_broken")
+    path = codegen.library_path(f)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not a shared library")
+    g = codegen.compiled(f)
+    assert g.is_a("External")
+    assert path.stat().st_size > 1000
+    np.testing.assert_allclose(_value(g), _value(f), rtol=1e-15)
+
+
+def test_no_compiler_falls_back_and_warns_once(
+    cache: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("CC", str(cache / "no-such-compiler"))
+    f = _function("cg_nocc")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = codegen.compiled(f)
+        second = codegen.compiled(f)
+    messages = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert len(messages) == 1 and "interpreted" in messages[0] and "cg_nocc" in messages[0]
+    assert first is f and second is f
+    np.testing.assert_allclose(_value(first), _value(f), rtol=0)
+
+
+def test_failing_compiler_falls_back(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CC", "false")  # exists, always fails
+    f = _function("cg_false")
+    with pytest.warns(RuntimeWarning, match="false failed"):
+        assert codegen.compiled(f) is f
+    assert not any(cache.glob("*.so"))
+
+
+def test_concurrent_builds_do_not_corrupt_the_cache(cache: Path) -> None:
+    script = (
+        "import casadi, numpy\n"
+        "from hgdl.plants import codegen\n"
+        "x = casadi.SX.sym('x', 3)\n"
+        "f = casadi.Function('cg_race', [x], [casadi.sin(x) ** 2 + x[0] * x[2]])\n"
+        "g = codegen.compiled(f)\n"
+        "assert g.is_a('External'), g\n"
+        "print(float(g([0.1, -0.7, 2.0])[0]))\n"
+    )
+    processes = [
+        subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+        for _ in range(3)
+    ]
+    outputs = [p.communicate(timeout=60)[0] for p in processes]
+    assert all(p.returncode == 0 for p in processes)
+    assert len(set(outputs)) == 1
+    assert len(list(cache.glob("cg_race-*.so"))) == 1
+    assert not any(cache.glob(".build-*"))
