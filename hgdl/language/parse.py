@@ -134,6 +134,8 @@ def _token_text(token: lark.Token) -> str:
     if token.type == "$END":
         return "end of file"
     if token.type in ("NAME", "PREMISE"):
+        if token.value.upper() in _TOP_LEVEL:
+            return f"'{token.value}'"
         return f"name '{token.value}'"
     if token.type in ("NUMBER", "INT"):
         return f"number {token.value}"
@@ -148,9 +150,15 @@ def _open_block(exc: UnexpectedToken) -> tuple[str, lark.Token] | None:
     """The innermost block still open when the parser stopped: (description, its '{' token)."""
     ip = getattr(exc, "interactive_parser", None)
     stack = list(getattr(getattr(ip, "parser_state", None), "value_stack", None) or ())
+    closers = 0
     for i in range(len(stack) - 1, -1, -1):
         tok = stack[i]
+        if isinstance(tok, lark.Token) and tok.type == "RBRACE":
+            closers += 1
         if not (isinstance(tok, lark.Token) and tok.type == "LBRACE"):
+            continue
+        if closers:
+            closers -= 1
             continue
         names: list[str] = []
         for j in range(i - 1, -1, -1):
@@ -174,18 +182,43 @@ def _open_block(exc: UnexpectedToken) -> tuple[str, lark.Token] | None:
     return None
 
 
+def _accepted(exc: UnexpectedToken) -> set[str]:
+    """The terminals the parser could really take here.
+
+    ``exc.expected`` comes from a merged LALR state and may list terminals of other contexts
+    (an algorithm's items after an event's specification); the interactive parser tries each.
+    """
+    ip = getattr(exc, "interactive_parser", None)
+    if ip is not None:
+        try:
+            return set(ip.accepts())
+        except Exception:  # noqa: BLE001 - fall back to Lark's own list  # pragma: no cover
+            pass
+    return {e for e in (exc.expected or ()) if isinstance(e, str)}
+
+
 def _context(exc: UnexpectedToken) -> str:
     block = _open_block(exc)
     return f" in {block[0]}" if block else ""
 
 
+#: At most this many alternatives are listed in "expected ..." messages.
+_MAX_LISTED = 12
+
+
 def _expected(names: set[str] | frozenset[str]) -> str:
     texts = sorted({_terminal_text(n) for n in names if not n.startswith("__IGNORE")})
+    words = [t for t in texts if t[1:2].isalpha() or t == "'}'" or not t.startswith("'")]
+    if len(texts) > _MAX_LISTED and words:
+        texts = words  # after a complete expression: list the items, not every operator
+    if len(texts) > _MAX_LISTED:
+        texts = texts[:_MAX_LISTED] + ["..."]
     if not texts:
         return ""
     if len(texts) == 1:
         return texts[0]
-    return "one of " + ", ".join(texts[:-1]) + " or " + texts[-1]
+    lead = "one of " if len(texts) > 2 else ""
+    return lead + ", ".join(texts[:-1]) + " or " + texts[-1]
 
 
 def _eof_span(text: str, filename: str) -> Span:
@@ -205,21 +238,22 @@ def _translate(exc: UnexpectedInput, text: str, filename: str) -> HgdlSyntaxErro
         return HgdlSyntaxError(f"unexpected character '{shown}'", span)
     if isinstance(exc, UnexpectedToken):
         token = exc.token
-        expected = set(exc.expected or ()) | set(getattr(exc, "considered_rules", None) or ())
-        expected = {e for e in expected if isinstance(e, str)}
+        expected = _accepted(exc)
         block = _open_block(exc)
         at_end = token.type == "$END"
         span = _eof_span(text, filename) if at_end else Span(
             filename, token.line or 1, token.column or 1, token.end_line, token.end_column
         )
-        if block and "RBRACE" in expected and (at_end or token.type in _TOP_LEVEL):
+        top_level = token.type in _TOP_LEVEL or (
+            token.type in ("NAME", "PREMISE") and token.value.upper() in _TOP_LEVEL)
+        if block and "RBRACE" in expected and (at_end or top_level):
             desc, brace = block
             found = "" if at_end else f" before {_token_text(token)}"
             return HgdlSyntaxError(
                 f"expected '}}' to close {desc} opened at {brace.line}:{brace.column}{found}", span
             )
         message = f"unexpected {_token_text(token)}{_context(exc)}"
-        if token.type == "EQUAL" and "COMMA" in expected:
+        if token.type == "EQUAL" and "COMMA" in expected and block and block[0] == "parameters":
             message += ": missing ',' before the name in front of '='?"
         elif expected:
             message += f": expected {_expected(expected)}"

@@ -245,7 +245,7 @@ class _Analyzer:
             if v.name.text in seen:
                 continue
             seen.add(v.name.text)
-            ck.check_unique(v.values, f"value of '{v.name.text}'", self.d)
+            ck.check_unique(v.values, "value", self.d, f"'{v.name.text}'")
             values = tuple(dict.fromkeys(n.text for n in v.values))
             initial = values[0]
             if v.initial is not None:
@@ -286,7 +286,7 @@ class _Analyzer:
         chain_items = [i for i in item.items if isinstance(i, sx.ChainDecl)]
         chains = None
         if chain_items:
-            ck.check_unique((c.variable for c in chain_items), "Markov chain of", self.d)
+            ck.check_unique((c.variable for c in chain_items), "Markov chain for", self.d)
             out = []
             for c in chain_items:
                 if c.variable.text not in self.domains:
@@ -359,11 +359,13 @@ class _Analyzer:
         fail_item = ck.check_single(e.items, sx.OnFailure, "on failure", owner, self.d)
         learn_item = ck.check_single(e.items, sx.Learning, "learning", owner, self.d)
         sees: list[str] = []
+        self.sees_broken = False
         if sees_item is not None:
-            ck.check_unique(sees_item.variables, f"variable seen by {owner}:", self.d)
+            ck.check_unique(sees_item.variables, "variable", self.d, f"'sees' of {owner}")
             for n in sees_item.variables:
                 if n.text not in self.domains:
                     self._unknown_variable(n)
+                    self.sees_broken = True
                 elif n.text not in sees:
                     sees.append(n.text)
         order = list(self.domains)
@@ -371,7 +373,7 @@ class _Analyzer:
         outputs: list[m.Output] = []
         dims: dict[str, units.Dimension] = {}
         if outs_item is not None:
-            ck.check_unique((o.name for o in outs_item.outputs), f"output of {owner}:", self.d)
+            ck.check_unique((o.name for o in outs_item.outputs), "output", self.d, owner)
             for o in outs_item.outputs:
                 if o.name.text in dims:
                     continue
@@ -391,7 +393,7 @@ class _Analyzer:
             on_failure = ck.check_choice(fail_item.value, ("continue", "abort"), "on failure",
                                          self.d) or "continue"
         algs_syntax = [i for i in e.items if isinstance(i, sx.Algorithm)]
-        ck.check_unique((a.name for a in algs_syntax), f"algorithm of {owner}:", self.d)
+        ck.check_unique((a.name for a in algs_syntax), "algorithm", self.d, owner)
         if not algs_syntax:
             self.d.error(f"{owner} has no algorithm", e.name.span)
         algorithms: list[dict[str, Any]] = []
@@ -439,7 +441,7 @@ class _Analyzer:
         dims: dict[str, units.Dimension] = {}
         p_item = single[sx.Parameters]
         if p_item is not None:
-            ck.check_unique((p.name for p in p_item.parameters), f"parameter of {owner}:", self.d)
+            ck.check_unique((p.name for p in p_item.parameters), "parameter", self.d, f"algorithm {owner}")
             for p in p_item.parameters:
                 if p.name.text in params:
                     continue
@@ -456,7 +458,7 @@ class _Analyzer:
             raw_dim = dim or units.DIMENSIONLESS
         reliability = None
         r_item = single[sx.Reliability]
-        if r_item is not None:
+        if r_item is not None and not self.sees_broken:
             reliability = ck.check_reliability_table(r_item, sees, self.domains, owner, self.d)
         implementation = self._implementation(e, a, single[sx.ImportRef], params, dims)
         if r_item is None and implementation is None and single[sx.ImportRef] is None:
@@ -556,7 +558,7 @@ class _Analyzer:
 
     def _arguments(self, ref: sx.ImportRef, params: dict[str, float],
                    dims: dict[str, units.Dimension], owner: str) -> dict[str, float] | None:
-        ck.check_unique((arg.name for arg in ref.arguments), f"argument of {owner}:", self.d)
+        ck.check_unique((arg.name for arg in ref.arguments), "argument", self.d, owner)
         out: dict[str, float] = {}
         ok = True
         for arg in ref.arguments:
@@ -660,19 +662,20 @@ class _Analyzer:
         first: dict[str, Span] = {}
         for p in prods:
             first.setdefault(p.premise.text, p.premise.span)
+        ok = True
         for nt, span in first.items():
             if nt in self.event_names:
                 self.d.error(f"nonterminal '{nt}' has the name of an event", span)
-        ok = True
+                ok = False
         resolved: list[tuple[sx.Production, tuple[str, ...], str | None]] = []
         edges: dict[str, set[str]] = {nt: set() for nt in first}
         for p in prods:
             kinds = []
             for i, sym in enumerate(p.symbols):
-                if sym.text in first:
-                    kinds.append("nonterminal")
-                elif sym.text in self.event_names:
+                if sym.text in self.event_names:
                     kinds.append("event")
+                elif sym.text in first:
+                    kinds.append("nonterminal")
                 else:
                     kinds.append("unknown")
                     known = list(self.event_names) + list(first)
@@ -727,7 +730,7 @@ class _Analyzer:
             out.append(m.Production(first_id + i, name, p.premise.text, events, nxt,
                                     probs.get(i, 0.0), p.span))
         sl_items = [i for i in c.items if isinstance(i, sx.SubsetLearning)]
-        ck.check_unique((s.premise for s in sl_items), f"learning of a subset of {owner}:", self.d)
+        ck.check_unique((s.premise for s in sl_items), "learning for subset", self.d, owner)
         for s in sl_items:
             if s.premise.text not in first:
                 self.d.error(f"'{s.premise.text}' is not a nonterminal of {owner}"
@@ -778,7 +781,7 @@ class _Analyzer:
             fields.update(schedule=schedule, chains=chains, observed=observed)
             init = ck.check_single(env_item.items, sx.Initial, "initial", owner, self.d)
             if init is not None:
-                ck.check_unique((a.variable for a in init.assignments), "initial value of",
+                ck.check_unique((a.variable for a in init.assignments), "initial value for",
                                 self.d)
                 fields["initial"] = {a.variable.text: a.value.text for a in init.assignments
                                      if self._assignment(a)}

@@ -56,7 +56,7 @@ class Diagnostics:
 
 def suggest(name: str, known: Iterable[str]) -> str:
     """`` (did you mean 'e3'?)`` for the closest known name, or the empty string."""
-    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.6)
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
@@ -65,7 +65,8 @@ def _at(span: Span) -> str:
 
 
 # ----------------------------------------------------------------------------- names
-def check_unique(names: Iterable[sx.Name], what: str, diags: Diagnostics) -> dict[str, sx.Name]:
+def check_unique(names: Iterable[sx.Name], what: str, diags: Diagnostics,
+                 owner: str = "") -> dict[str, sx.Name]:
     """Report a name declared twice (``duplicate event 'e1' (first declared at 3:7)``).
 
     Returns the first declaration of each name, in declaration order.
@@ -74,7 +75,8 @@ def check_unique(names: Iterable[sx.Name], what: str, diags: Diagnostics) -> dic
     for n in names:
         if n.text in first:
             at = _at(first[n.text].span)
-            diags.error(f"duplicate {what} '{n.text}' (first declared at {at})", n.span)
+            where = f" in {owner}" if owner else ""
+            diags.error(f"duplicate {what} '{n.text}'{where} (first declared at {at})", n.span)
         else:
             first[n.text] = n
     return first
@@ -116,7 +118,7 @@ def check_fraction(number: sx.Number, what: str, diags: Diagnostics) -> float | 
     """A value in [0, 1] (reliabilities, probabilities, priors)."""
     if 0.0 <= number.value <= 1.0:
         return number.value
-    diags.error(f"{what} {number.text} is outside [0, 1]", number.span)
+    diags.error(f"{what} must be in [0, 1], not {number.text}", number.span)
     return None
 
 
@@ -124,8 +126,8 @@ def check_forgetting(number: sx.Number, what: str, diags: Diagnostics) -> float 
     """A forgetting factor lambda in (0, 1] (eq. 7.1; 1 = no forgetting)."""
     if 0.0 < number.value <= 1.0:
         return number.value
-    diags.error(f"forgetting factor for {what} {number.text} is outside (0, 1] "
-                "(1 means no forgetting)", number.span)
+    diags.error(f"forgetting factor for {what} must be in (0, 1] (1 means no forgetting), "
+                f"not {number.text}", number.span)
     return None
 
 

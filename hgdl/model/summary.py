@@ -1,0 +1,179 @@
+"""A machine as plain data (for ``hgdl check --json`` and other tools) and as a short text summary.
+
+:func:`machine_to_dict` gives the ``machine`` object of the ``hgdl.check/1`` schema (costs are
+the normalized ones; production ids are 0, 1, 2, ... in file order) plus what else is useful:
+states, commands, learning settings, scenarios.  :func:`format_summary` is what ``hgdl check``
+prints for a valid file.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hgdl.model.machine import Algorithm, Learning, Machine, PrimitiveEvent, Scenario
+
+__all__ = ["format_summary", "machine_to_dict"]
+
+
+def _learning(lr: Learning) -> dict[str, Any]:
+    return {
+        "reinforcement": lr.reinforcement,
+        "forgetting_reliability": lr.forgetting_reliability,
+        "forgetting_algorithm": lr.forgetting_algorithm,
+        "forgetting_production": lr.forgetting_production,
+        "acceleration": lr.acceleration,
+        "priors": lr.priors,
+        "empty_reliability": lr.empty_reliability,
+        "scheme": lr.scheme,
+    }
+
+
+def _algorithm(a: Algorithm) -> dict[str, Any]:
+    return {
+        "name": a.name,
+        "description": a.description,
+        "cost": a.cost,
+        "raw_cost": a.raw_cost,
+        "probability": a.probability,
+        "prior_reliability": a.prior,
+        "confidence": a.confidence,
+        "parameters": dict(a.parameters),
+        "reliability": None if a.reliability is None else [
+            {"state": list(k), "reliability": r} for k, r in a.reliability.items()
+        ],
+        "implementation": None if a.implementation is None else {
+            "path": a.implementation.path,
+            "batched": a.implementation.batched,
+            "parameters": dict(a.implementation.parameters),
+        },
+    }
+
+
+def _event(e: PrimitiveEvent) -> dict[str, Any]:
+    return {
+        "name": e.name,
+        "title": e.title,
+        "description": e.description,
+        "sees": list(e.sees),
+        "outputs": [{"name": o.name, "unit": o.unit} for o in e.outputs],
+        "specification": e.specification.source if e.specification is not None else None,
+        "on_failure": e.on_failure,
+        "learning": _learning(e.learning) if e.learning is not None else None,
+        "algorithms": [_algorithm(a) for a in e.algorithms],
+    }
+
+
+def _scenario(s: Scenario) -> dict[str, Any]:
+    return {
+        "name": s.name,
+        "runs": s.runs,
+        "iterations": s.iterations,
+        "seed": s.seed,
+        "learning": _learning(s.learning) if s.learning is not None else None,
+        "schedule": None if s.schedule is None else [
+            {"iteration": w.iteration, "variable": w.variable, "value": w.value}
+            for w in s.schedule
+        ],
+        "chains": None if s.chains is None else [
+            {"variable": c.variable, "matrix": [list(r) for r in c.matrix]} for c in s.chains
+        ],
+        "observed": s.observed,
+        "initial": dict(s.initial) if s.initial is not None else None,
+        "outcomes": s.outcomes,
+    }
+
+
+def machine_to_dict(machine: Machine) -> dict[str, Any]:
+    """The machine as JSON-able data (the ``machine`` object of ``hgdl.check/1``)."""
+    env = machine.environment
+    return {
+        "name": machine.name,
+        "description": machine.description,
+        "outcomes": machine.outcomes,
+        "states": [
+            {"variable": v.name, "values": list(v.values), "initial": v.initial}
+            for v in env.variables
+        ],
+        "observed": env.observed,
+        "schedule": [
+            {"iteration": w.iteration, "variable": w.variable, "value": w.value}
+            for w in env.schedule
+        ],
+        "chains": [
+            {"variable": c.variable, "matrix": [list(r) for r in c.matrix]} for c in env.chains
+        ],
+        "world": None if machine.world is None else {
+            "path": machine.world.path, "parameters": dict(machine.world.parameters),
+        },
+        "commands": [
+            {"name": c.name, "start": c.start, "productions": list(c.productions)}
+            for c in machine.commands
+        ],
+        "productions": [
+            {
+                "id": p.id,
+                "command": p.command,
+                "premise": p.premise,
+                "events": list(p.events),
+                "next": p.next,
+                "probability": p.probability,
+            }
+            for p in machine.productions
+        ],
+        "events": [_event(e) for e in machine.events],
+        "learning": _learning(machine.learning),
+        "subset_learning": [
+            {"command": c, "premise": p, "learning": _learning(lr)}
+            for (c, p), lr in machine.subset_learning.items()
+        ],
+        "simulation": {
+            "runs": machine.simulation.runs,
+            "iterations": machine.simulation.iterations,
+            "seed": machine.simulation.seed,
+        },
+        "scenarios": [_scenario(s) for s in machine.scenarios],
+        "max_task_length": machine.max_task_length,
+        "max_derivation_steps": machine.max_derivation_steps,
+    }
+
+
+def _g(x: float) -> str:
+    return f"{x:.4f}".rstrip("0").rstrip(".") if x == x else "nan"
+
+
+def format_summary(machine: Machine) -> str:
+    """A short human summary: states, commands with productions and ids, events, algorithms."""
+    lines = [f"machine {machine.name}" + (f": {machine.description}" if machine.description
+                                          else "")]
+    env = machine.environment
+    if env.variables:
+        states = "; ".join(f"{v.name} in {{{', '.join(v.values)}}} = {v.initial}"
+                           for v in env.variables)
+        lines.append(f"  states: {states} ({'observed' if env.observed else 'not observed'})")
+    for w in env.schedule:
+        lines.append(f"  at {w.iteration}: {w.variable} = {w.value}")
+    for c in machine.commands:
+        lines.append(f"  command {c.name} (start {c.start})")
+        for pid in c.productions:
+            p = machine.productions[pid]
+            rhs = " ".join((*p.events, *((p.next,) if p.next else ()))) or "(empty)"
+            lines.append(f"    {p.id:>3}  {p.premise} -> {rhs}  [{_g(p.probability)}]")
+    lines.append("  events:")
+    for e in machine.events:
+        sees = f" (sees {', '.join(e.sees)})" if e.sees else ""
+        lines.append(f"    {e.name}{' ' + e.title if e.title else ''}{sees}")
+        for a in e.algorithms:
+            how = []
+            if a.reliability is not None:
+                how.append("table " + ", ".join(
+                    f"{'/'.join(k) or 'R'}={_g(r)}" for k, r in a.reliability.items()))
+            if a.implementation is not None:
+                how.append(f"implementation {a.implementation.path}")
+            lines.append(f"      {a.name:<6} cost {a.cost:.4f}  p {_g(a.probability)}  "
+                         + "; ".join(how))
+    s = machine.simulation
+    lines.append(f"  simulation: {s.runs} runs x {s.iterations} iterations, seed {s.seed}; "
+                 f"outcomes from {machine.outcomes}")
+    if machine.scenarios:
+        lines.append("  scenarios: " + ", ".join(sc.name for sc in machine.scenarios))
+    return "\n".join(lines)
