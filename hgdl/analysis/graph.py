@@ -142,8 +142,10 @@ def read_results(path: str | Path, machine: Machine) -> LearnedProbabilities:
 
 
 def _value_text(values: Sequence[tuple[str | None, float]]) -> str:
-    return " / ".join(
-        f"{v:.2f}" if s is None else f"{s.split('=')[-1]} {v:.2f}" for s, v in values
+    """``"learned 0.93"``, or one line per state: ``"learned on 0.93\nlearned off 0.07"``."""
+    return "\n".join(
+        f"learned {v:.2f}" if s is None else f"learned {s.split('=')[-1]} {v:.2f}"
+        for s, v in values
     )
 
 
@@ -173,7 +175,7 @@ def machine_graph(machine: Machine, learned: LearnedProbabilities | None = None)
             label = f"{p.id}: {p.premise} -> {body}\np(0)={p.probability:.3g}"
             value = None
             if learned is not None and pid in learned.productions:
-                label += f"\nlearned {_value_text(learned.productions[pid])}"
+                label += "\n" + _value_text(learned.productions[pid])
                 value = learned.productions[pid][0][1]
             nodes.append(Node(f"p:{pid}", "production", label, value))
             edges.append(Edge(f"n:{command.name}/{p.premise}", f"p:{pid}"))
@@ -189,7 +191,7 @@ def machine_graph(machine: Machine, learned: LearnedProbabilities | None = None)
             value = None
             key = (event.name, a.name)
             if learned is not None and key in learned.algorithms:
-                label += f"\nlearned {_value_text(learned.algorithms[key])}"
+                label += "\n" + _value_text(learned.algorithms[key])
                 value = learned.algorithms[key][0][1]
             nodes.append(Node(f"a:{event.name}/{a.name}", "algorithm", label, value))
             edges.append(Edge(f"e:{event.name}", f"a:{event.name}/{a.name}"))
@@ -289,10 +291,17 @@ def layout(graph: Graph, sweeps: int = 4) -> dict[str, tuple[float, float]]:
     return {nid: (x[nid], -float(graph.node(nid).layer)) for nid in x}
 
 
+#: Drawing metrics in inches (fontsize 8.5: about 0.07 in per character, 0.15 in per line).
+_CHAR_W, _LINE_H, _GAP, _ROW_GAP, _MARGIN = 0.072, 0.16, 0.35, 0.75, 0.9
+
+
 def draw(
     graph: Graph, path: str | Path, image_format: str | None = None, title: str | None = None
 ) -> None:
     """Draw ``graph`` with matplotlib and save it atomically.
+
+    The order within each row comes from :func:`layout`; each node gets the width its label
+    needs, rows are centred, and the axes are in inches so text and boxes keep their size.
 
     Args:
         graph: from :func:`machine_graph`.
@@ -304,20 +313,39 @@ def draw(
     from hgdl.analysis.plots import pyplot
 
     plt = pyplot()
-    pos = layout(graph)
-    widest = max(sum(1 for n in graph.nodes if n.layer == k) for k in LAYERS.values()
-                 if any(n.layer == k for n in graph.nodes))
-    slot = 1.9  # inches per node
-    fig_w = max(6.0, slot * widest + 1.0)
-    fig_h = 1.35 * len({n.layer for n in graph.nodes}) + 1.2
-    fig, ax = plt.subplots(figsize=(fig_w, fig_h), dpi=100)
+    order = layout(graph)
+    by_layer: dict[int, list[Node]] = {}
+    for n in sorted(graph.nodes, key=lambda n: order[n.id][0]):
+        by_layer.setdefault(n.layer, []).append(n)
+
+    def size(n: Node) -> tuple[float, float]:
+        lines = n.label.split("\n")
+        return max(len(t) for t in lines) * _CHAR_W + 0.25, len(lines) * _LINE_H + 0.15
+
+    row_height = {k: max(size(n)[1] for n in row) for k, row in by_layer.items()}
+    row_width = {k: sum(size(n)[0] for n in row) + _GAP * (len(row) - 1)
+                 for k, row in by_layer.items()}
+    width = max(row_width.values()) + 2 * _MARGIN
+    pos: dict[str, tuple[float, float]] = {}
+    y = -0.5
+    for k in sorted(by_layer):
+        y -= row_height[k] / 2
+        x = -row_width[k] / 2
+        for n in by_layer[k]:
+            w = size(n)[0]
+            pos[n.id] = (x + w / 2, y)
+            x += w + _GAP
+        y -= row_height[k] / 2 + _ROW_GAP
+    height = -(y + _ROW_GAP) + 0.4
+    fig = plt.figure(figsize=(max(width, 5.0), height), dpi=110)
+    ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
     ax.set_axis_off()
-    xs = [p[0] for p in pos.values()]
-    ax.set_xlim(min(xs) - 0.6, max(xs) + 0.6)
-    ax.set_ylim(min(p[1] for p in pos.values()) - 0.6, 0.6)
+    half = max(width, 5.0) / 2
+    ax.set_xlim(-half, half)
+    ax.set_ylim(-height, 0.0)
     styles = {
-        "command": "round,pad=0.35", "nonterminal": "circle,pad=0.25",
-        "production": "square,pad=0.3", "event": "round,pad=0.3", "algorithm": "square,pad=0.3",
+        "command": "round,pad=0.3", "nonterminal": "circle,pad=0.2",
+        "production": "square,pad=0.25", "event": "round,pad=0.25", "algorithm": "square,pad=0.25",
     }
     boxes = {}
     for n in graph.nodes:
@@ -326,6 +354,7 @@ def draw(
         )
         boxes[n.id] = ax.text(
             *pos[n.id], n.label, ha="center", va="center", fontsize=8.5, zorder=3,
+            linespacing=1.15,
             bbox={"boxstyle": styles[n.kind], "facecolor": face, "edgecolor": "0.25",
                   "linewidth": 0.8},
         )
@@ -337,24 +366,24 @@ def draw(
                 "linestyle": "--" if e.style == "dashed" else "-",
                 "patchA": boxes[e.source], "patchB": boxes[e.target],
                 "shrinkA": 2, "shrinkB": 2,
-                "connectionstyle": "arc3,rad=0.25" if e.style == "dashed" else "arc3",
+                "connectionstyle": "arc3,rad=0.2" if e.style == "dashed" else "arc3",
             },
         )
         if e.label:
-            mx = (pos[e.source][0] + pos[e.target][0]) / 2
-            my = (pos[e.source][1] + pos[e.target][1]) / 2
-            ax.text(mx, my, e.label, fontsize=6.5, color="0.3", ha="center", va="center",
+            # a quarter of the way down: near the production, clear of other labels
+            mx = 0.75 * pos[e.source][0] + 0.25 * pos[e.target][0]
+            my = 0.75 * pos[e.source][1] + 0.25 * pos[e.target][1]
+            ax.text(mx, my, e.label, fontsize=7, color="0.3", ha="center", va="center",
                     zorder=2, bbox={"boxstyle": "round,pad=0.1", "facecolor": "white",
                                     "edgecolor": "none"})
-    for kind, layer in LAYERS.items():
-        if any(n.layer == layer for n in graph.nodes):
-            ax.text(min(xs) - 0.55, -layer, kind + "s", fontsize=7, color="0.45",
-                    ha="left", va="center", rotation=90)
+    for row in by_layer.values():
+        ax.text(-half + 0.1, pos[row[0].id][1], row[0].kind + "s", fontsize=7.5,
+                color="0.45", ha="left", va="center", rotation=90)
     heading = title or graph.name
     if graph.coloured:
-        heading += "  (fill: final learned probability, white 0 - blue 1)"
-    ax.set_title(heading, fontsize=10)
-    fig.tight_layout()
+        heading += "   (fill: final learned probability, white 0 - blue 1)"
+    ax.text(0.0, -0.25, heading, fontsize=10.5, ha="center", va="center")
+    fig.canvas.draw()  # lay out the boxes once, so the arrows are clipped at their edges
     try:
         save_figure_atomic(fig, path, image_format)
     finally:
