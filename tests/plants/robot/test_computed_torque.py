@@ -1,0 +1,160 @@
+"""e1 / a11, a12: computed-torque moves of the full PUMA 560 (hgdl.plants.robot.computed_torque)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hgdl.environment.protocol import Batch
+from hgdl.errors import HgdlRuntimeError
+from hgdl.plants import codegen
+from hgdl.plants.robot import computed_torque as ct
+from hgdl.plants.robot import puma
+from hgdl.plants.robot.kinematics import forward_kinematics
+from hgdl.plants.robot.stereo import locate_object
+from hgdl.plants.robot.trajectory import JointTrajectory, plan_trajectory
+from hgdl.plants.robot.world import StrutWorld
+
+A32 = {"closed_loop": 1, "spot_noise_on": 0.05, "spot_noise_off": 0.30}
+
+
+def _batch(indices: range | list[int], seed: int = 11, stereo: bool = False) -> Batch:
+    """Fresh task runs; sample i always uses the generator default_rng([seed, i])."""
+    index = np.array(list(indices))
+    worlds = tuple(StrutWorld() for _ in index)
+    rngs = tuple(np.random.default_rng([seed, int(i)]) for i in index)
+    states = tuple({"lights": "on"} for _ in index)
+    for world, rng, state in zip(worlds, rngs, states, strict=True):
+        world.begin_task(state, rng)
+    batch = Batch(index, 0, worlds, rngs, states)
+    if stereo:
+        locate_object(batch, **A32)
+    plan_trajectory(batch)
+    return batch
+
+
+def test_same_seeds_same_outputs_whatever_the_batch_split() -> None:
+    whole = ct.computed_torque(_batch(range(7)), kp=100, kv=10)["final_error"]
+    parts = np.concatenate(
+        [
+            ct.computed_torque(_batch(part), kp=100, kv=10)["final_error"]
+            for part in ([0, 1], [2], [3, 4, 5, 6])
+        ]
+    )
+    np.testing.assert_array_equal(parts, whole)
+    assert np.all(np.isfinite(whole))
+
+
+def test_outputs_and_world_update() -> None:
+    batch = _batch(range(3))
+    error = ct.computed_torque(batch, kp=100, kv=8)["final_error"]
+    assert error.shape == (3,)
+    for world, e in zip(batch.worlds, error, strict=True):
+        np.testing.assert_allclose(world.tip, forward_kinematics(world.q), atol=0)
+        assert e == pytest.approx(np.linalg.norm(world.tip[:3, 3] - world.plan.goal_pose[:3, 3]))
+        # the move ends near the goal: within a few mm, far from the start (about 1 m away)
+        assert e < 5e-3
+
+
+def test_without_noise_the_arm_settles_on_the_goal() -> None:
+    # PD + exact gravity compensation at the true position: zero steady-state error.
+    batch = _batch(range(1))
+    error = ct.computed_torque(batch, kp=100, kv=10, noise_variance=0.0, settle_time=2.0)
+    assert error["final_error"][0] < 1e-6
+    np.testing.assert_allclose(batch.worlds[0].q, batch.worlds[0].plan.q_goal, atol=1e-5)
+
+
+def _numpy_reference(plan: JointTrajectory, noise: np.ndarray, kp: float, kv: float) -> np.ndarray:
+    """The same control law and RK4 plant, written as a plain numpy loop."""
+    ts = ct.CONTROL_PERIOD
+    m0 = np.diag(puma.mass_matrix(plan.q_start))
+    n = len(noise) - 1
+    q_d, qd_d, qdd_d = plan.sample(np.arange(n) * ts)
+    q, qd, y_prev = plan.q_start.copy(), np.zeros(6), plan.q_start + noise[0]
+    for k in range(n):
+        y = q + noise[k + 1]
+        tau = m0 * (qdd_d[k] + kv * (qd_d[k] - (y - y_prev) / ts) + kp * (q_d[k] - y))
+        tau = tau + puma.gravity_torque(y)
+
+        def rate(a: np.ndarray, b: np.ndarray, tau: np.ndarray = tau) -> tuple:
+            return b, puma.forward_dynamics(a, b, tau)
+
+        k1 = rate(q, qd)
+        k2 = rate(q + ts / 2 * k1[0], qd + ts / 2 * k1[1])
+        k3 = rate(q + ts / 2 * k2[0], qd + ts / 2 * k2[1])
+        k4 = rate(q + ts * k3[0], qd + ts * k3[1])
+        q, qd = (
+            q + ts / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0]),
+            qd + ts / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1]),
+        )
+        y_prev = y
+    return q
+
+
+def test_compiled_simulation_matches_a_numpy_loop() -> None:
+    q_goal = np.array([0.2, -0.3, 0.25, 0.1, 0.4, -0.2])
+    plan = JointTrajectory(np.zeros(6), q_goal, 0.15, forward_kinematics(q_goal))
+    n = math.ceil(0.15 / ct.CONTROL_PERIOD) + 60  # crosses a chunk boundary
+    noise = np.random.default_rng(3).normal(0, math.sqrt(ct.NOISE_VARIANCE), (n + 1, 6))
+    reference = plan.sample(np.arange(n) * ct.CONTROL_PERIOD)
+    simulated = ct.simulate_moves(plan.q_start[None], [reference], [noise], kp=100, kv=10)
+    np.testing.assert_allclose(simulated[0], _numpy_reference(plan, noise, 100, 10), atol=1e-10)
+
+
+def test_run_without_plan_gives_nan_and_keeps_the_world() -> None:
+    batch = _batch(range(2))
+    batch.worlds[0].plan = None
+    error = ct.computed_torque(batch, kp=100, kv=10)["final_error"]
+    assert np.isnan(error[0]) and np.isfinite(error[1])
+    np.testing.assert_array_equal(batch.worlds[0].q, np.zeros(6))
+
+
+def test_bad_parameters_are_rejected() -> None:
+    batch = _batch(range(1))
+    with pytest.raises(HgdlRuntimeError, match="kv"):
+        ct.computed_torque(batch, kp=100, kv=-1)
+    with pytest.raises(HgdlRuntimeError, match="non-negative"):
+        ct.computed_torque(batch, kp=100, kv=8, settle_time=-0.1)
+    with pytest.raises(TypeError):
+        ct.computed_torque(batch, kp=100, kv=8, settle=0.1)  # type: ignore[call-arg]
+
+
+def test_calibrated_reliabilities_near_table_7_3() -> None:
+    # 400 executions per algorithm in the optimal task's context (a32 stereo, a41 plan); the
+    # e1 specification final_error^2 < 1e-6 m^2.  Tolerance: 4 standard errors of a Bernoulli
+    # mean around Table 7.3's 0.77 (a11) and 0.90 (a12); a12 must beat a11.
+    n = 400
+    rates = {}
+    for name, kv, target in (("a11", 10.0, 0.77), ("a12", 8.0, 0.90)):
+        errors = ct.computed_torque(_batch(range(n), seed=5, stereo=True), kp=100, kv=kv)
+        rates[name] = float(np.mean(errors["final_error"] ** 2 < 1e-6))
+        assert abs(rates[name] - target) < 4 * math.sqrt(target * (1 - target) / n), rates
+    assert rates["a12"] > rates["a11"]
+
+
+@pytest.fixture
+def interpreted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
+    monkeypatch.setattr(codegen, "_WARNED", set())
+    ct.simulator.cache_clear()
+    yield
+    ct.simulator.cache_clear()
+
+
+def test_interpreted_fallback_agrees_with_compiled(interpreted: None) -> None:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        slow = ct.computed_torque(_batch(range(2)), kp=100, kv=10)["final_error"]
+        ct.computed_torque(_batch(range(2)), kp=100, kv=10)
+    assert sum("interpreted" in str(w.message) for w in caught) == 1
+    ct.simulator.cache_clear()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setenv("CC", "gcc")
+        fast = ct.computed_torque(_batch(range(2)), kp=100, kv=10)["final_error"]
+    np.testing.assert_allclose(slow, fast, rtol=1e-12)
