@@ -131,3 +131,57 @@ def test_w2_tends_to_w2_inf_and_separates_faster_from_slower() -> None:
     assert B.estimator_variance(n, r, r0, root) == pytest.approx(sample_mean)
     # Few observations: the denominator is negative and any W > 0 helps.
     assert float(B.w2(10.0, r, r0)) == np.inf
+
+
+def test_variances_replace_the_bernoulli_ones() -> None:
+    got = B.convergence_bounds([0.5, 0.97], 0.9, variances=[0.0, 0.97 * 0.03])
+    assert got.per_action[0] == 0.0
+    assert got.per_action[1] == pytest.approx(4 * 0.97 * 0.03 / (got.epsilon * 0.47**2))
+    with pytest.raises(HgdlUsageError, match="2 reliabilities but 1 variances"):
+        B.convergence_bounds([0.5, 0.97], 0.9, variances=[0.0])
+
+
+def _machine_rows():
+    from .machines import robot
+
+    return B.machine_bounds(robot(), 0.9, curve=50)
+
+
+def test_machine_bounds_cover_events_and_subsets() -> None:
+    rows = _machine_rows()
+    e1 = next(r for r in rows if r.kind == "event" and r.name == "e1")
+    direct = B.convergence_bounds([0.70, 0.95], 0.9, costs=[0.5556, 0.4444])
+    assert e1.bounds == direct
+    assert e1.curve is not None and len(e1.curve) == 50
+    e4 = next(r for r in rows if r.name == "e4")
+    assert e4.bounds is None and e4.note == "one algorithm: nothing to learn"
+    s_on = next(r for r in rows if r.kind == "subset" and r.state == "lights=on")
+    assert s_on.name == "grab_strut/S" and s_on.actions == ("0", "1")
+    assert s_on.reliabilities == pytest.approx((0.97, 0.5))
+    assert s_on.bounds is not None
+    # production 1 has no events: its R is fixed (variance 0), so n_1,min = 0
+    assert s_on.bounds.per_action[1] == 0.0
+    assert s_on.bounds.per_action[0] == pytest.approx(
+        4 * 0.97 * 0.03 / (s_on.bounds.epsilon * (0.5 - 0.38) ** 2)
+    )
+    json_row = s_on.to_json()
+    assert json_row["subset"] == "grab_strut/S" and json_row["best"] == 0
+
+
+def test_machine_bounds_use_priors_and_report_unknowns() -> None:
+    import dataclasses
+
+    from .machines import robot
+
+    m = robot()
+    e1 = m.events[0]
+    a11 = dataclasses.replace(e1.algorithms[0], reliability=None, prior=0.77)
+    a12 = dataclasses.replace(e1.algorithms[1], reliability=None)
+    m = dataclasses.replace(
+        m, events=(dataclasses.replace(e1, algorithms=(a11, a12)),) + m.events[1:]
+    )
+    rows = B.machine_bounds(m, 0.9)
+    row = rows[0]
+    assert row.sources == ("prior", None)
+    assert row.bounds is None and row.note == "reliability unknown for a12"
+    assert all(r.kind == "event" for r in rows)  # no subsets without every reliability

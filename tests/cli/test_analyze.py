@@ -111,3 +111,27 @@ def test_missing_file_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
 def test_bad_samples(capsys: pytest.CaptureFixture[str], machine_file) -> None:
     code, _, err = run(capsys, "analyze", machine_file(robot()), "--samples", "0")
     assert code == 2 and "--samples needs N >= 1" in err
+
+
+ROOT = Path(__file__).resolve().parents[2]
+FURNACE = ROOT / "examples" / "furnace.hgd"
+ROBOT = ROOT / "tests" / "models" / "good" / "robot.hgd"
+
+
+@pytest.mark.skipif(not FURNACE.exists(), reason="furnace example not present")
+def test_furnace_file_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:
+    start = time.perf_counter()
+    code, out, err = run(capsys, "analyze", str(FURNACE), "--json")
+    elapsed = time.perf_counter() - start
+    assert code == 0, err
+    assert elapsed < 1.0
+    data = json.loads(out)
+    opt = {c["state"]: c["optimal_task"]["events"] for c in data["commands"]}
+    assert opt == {"fuel=methane": ["e1", "e2", "e4"], "fuel=methane_n2": ["e1", "e2", "e3"]}
+
+
+@pytest.mark.skipif(not ROBOT.exists(), reason="robot description not present")
+def test_robot_file_with_implementations(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, err = run(capsys, "analyze", str(ROBOT))
+    assert code == 2 and out == ""
+    assert "implemented algorithms need --samples (not available yet)" in err

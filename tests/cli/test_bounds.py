@@ -78,3 +78,29 @@ def test_bad_options_exit_2_with_one_line(
     assert out == ""
     assert message in err
     assert len(err.strip().splitlines()) == 1
+
+
+ROOT = Path(__file__).resolve().parents[2]
+ROBOT = ROOT / "tests" / "models" / "good" / "robot.hgd"
+FURNACE = ROOT / "examples" / "furnace.hgd"
+
+
+@pytest.mark.skipif(not ROBOT.exists(), reason="robot description not present")
+def test_machine_file_text_and_json(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "bounds", str(ROBOT))
+    assert code == 0
+    assert "event e3" in out and "subset grab_strut/S" in out
+    code, out, _ = run(capsys, "bounds", str(ROBOT), "--json", "--curve", "10")
+    data = json.loads(out)
+    e3 = next(e for e in data["events"] if e["event"] == "e3" and e["state"] == "lights=on")
+    assert e3["best"] == "a32" and len(e3["curve"]) == 10
+    assert e3["n_min"] == pytest.approx(sum(e3["per_action"]))
+    assert any(s["subset"] == "grab_strut/B" for s in data["subsets"])
+
+
+@pytest.mark.skipif(not FURNACE.exists(), reason="furnace example not present")
+def test_machine_file_plot(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    target = tmp_path / "furnace.png"
+    code, _, err = run(capsys, "bounds", str(FURNACE), "--plot", str(target))
+    assert code == 0, err
+    assert target.read_bytes()[:4] == b"\x89PNG"

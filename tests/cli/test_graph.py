@@ -90,3 +90,17 @@ def test_bad_results_file_is_one_line(capsys, robot_file: str, tmp_path: Path) -
 def test_unwritable_output(capsys, robot_file: str, tmp_path: Path) -> None:
     code, _, err = run(capsys, "graph", robot_file, "-o", str(tmp_path / "no" / "g.dot"))
     assert code == 2 and "cannot write" in err
+
+
+FURNACE = Path(__file__).resolve().parents[2] / "examples" / "furnace.hgd"
+
+
+@pytest.mark.skipif(not FURNACE.exists(), reason="furnace example not present")
+def test_furnace_file_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, out, err = run(capsys, "graph", str(FURNACE))
+    assert code == 0, err
+    assert '"p:1" [label="1: S -> e1 e2 e4\\np(0)=0.5", shape=box];' in out
+    target = tmp_path / "furnace.svg"
+    code, _, err = run(capsys, "graph", str(FURNACE), "-o", str(target))
+    assert code == 0, err
+    assert "<svg" in target.read_text()
