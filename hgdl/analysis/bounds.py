@@ -47,6 +47,8 @@ __all__ = [
     "describe_reliabilities",
     "AutomatonBounds",
     "machine_bounds",
+    "PriorCheck",
+    "prior_checks",
 ]
 
 #: Decimals the thesis kept in eps when it computed Tables 6.1-6.2.
@@ -469,4 +471,59 @@ def machine_bounds(
                 plb, thesis_rounding, curve, variances,
             )
         )
+    return out
+
+
+@dataclass(frozen=True)
+class PriorCheck:
+    """How an algorithm's initial estimate R^(0) with confidence W affects convergence (6.10).
+
+    ``w2_inf = 2 sigma^2 / (R - R^(0))^2``; ``0 < W < w2_inf`` speeds the estimate up (for large
+    n), ``W > w2_inf`` slows it down.  ``reliability`` is None when the true R is unknown.
+    """
+
+    event: str
+    algorithm: str
+    state: str | None
+    prior: float
+    confidence: float
+    reliability: float | None
+    w2_inf: float | None
+
+    @property
+    def verdict(self) -> str:
+        if self.w2_inf is None:
+            return "true reliability unknown"
+        if self.confidence == 0:
+            return "W = 0: the prior is not used"
+        return "faster" if self.confidence < self.w2_inf else "slower"
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "event": self.event, "algorithm": self.algorithm, "state": self.state,
+            "prior": self.prior, "confidence": self.confidence, "reliability": self.reliability,
+            "w2_inf": None if self.w2_inf is None or math.isinf(self.w2_inf) else self.w2_inf,
+            "verdict": self.verdict,
+        }
+
+
+def prior_checks(
+    machine: Machine, estimates: ReliabilityEstimates | None = None
+) -> list[PriorCheck]:
+    """:class:`PriorCheck` for every algorithm with a prior, in every state its event sees."""
+    out = []
+    for event in machine.events:
+        for key in state_keys(machine.environment, event.sees):
+            for a in event.algorithms:
+                if a.prior is None:
+                    continue
+                known = known_reliability(event.name, a, key, estimates)
+                r = None if known is None else known[0]
+                out.append(
+                    PriorCheck(
+                        event.name, a.name, state_label(event.sees, key), float(a.prior),
+                        float(a.confidence), r,
+                        None if r is None else float(w2_inf(r, a.prior)),
+                    )
+                )
     return out

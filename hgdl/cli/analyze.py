@@ -96,8 +96,11 @@ def print_optimum(result: Optimum, out: TextIO) -> None:
     """The optimum as readable tables."""
     scen = result.scenario or "none"
     print(f"{result.machine}: exact optimum (scenario: {scen})", file=out)
-    occ = ", ".join(f"{k or '-'}: {v:.3f}" for k, v in result.state_probabilities.items())
-    print(f"state occupancy Pr{{x}}: {occ}", file=out)
+    if any(k is not None for k in result.state_probabilities):
+        occ = ", ".join(f"{k}: {v:.3f}" for k, v in result.state_probabilities.items())
+        print(f"state occupancy Pr{{x}} (fraction of task runs): {occ}", file=out)
+    else:
+        print("one environment state", file=out)
 
     print("\nBottom stage: algorithms per event and state, J = 1 - R + C (5.19)", file=out)
     rows = [["event", "state", "algorithm", "R", "C", "J", "p(0)", "optimal"]]

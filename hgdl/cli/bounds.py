@@ -18,6 +18,7 @@ from hgdl.analysis.bounds import (
     convergence_bounds,
     describe_reliabilities,
     machine_bounds,
+    prior_checks,
     probability_lower_bound,
 )
 from hgdl.analysis.text import table
@@ -143,11 +144,13 @@ def _run_file(args: argparse.Namespace, path: str, n_curve: int | None) -> int:
             "subsets": [
                 _row_json(r, args.curve is not None) for r in rows if r.kind == "subset"
             ],
+            "priors": [c.to_json() for c in prior_checks(machine)],
         }
         json.dump(out, sys.stdout, indent=2)
         print()
         return EXIT_OK
     _print_rows(machine.name, args.plb, rows, args.thesis_rounding, sys.stdout)
+    _print_priors(machine, sys.stdout)
     if args.curve is not None:
         for r in rows:
             if r.curve is not None:
@@ -197,3 +200,20 @@ def _note(row: AutomatonBounds) -> str:
     if row.bounds is None:
         return row.note or ""
     return "R from priors" if "prior" in row.sources else ""
+
+
+def _print_priors(machine, out: TextIO) -> None:  # type: ignore[no-untyped-def]
+    checks = prior_checks(machine)
+    if not checks:
+        return
+    print("\nInitial estimates (6.10): W below w2_inf = 2 R(1-R) / (R - R^(0))^2 speeds "
+          "convergence up", file=out)
+    cells = [["event", "state", "algorithm", "R", "R^(0)", "W", "w2_inf", "effect"]]
+    for c in checks:
+        w2 = "-" if c.w2_inf is None else ("inf" if c.w2_inf == float("inf") else f"{c.w2_inf:.1f}")
+        cells.append([
+            c.event, c.state or "-", c.algorithm,
+            "?" if c.reliability is None else f"{c.reliability:.4f}",
+            f"{c.prior:.4f}", f"{c.confidence:g}", w2, c.verdict,
+        ])
+    print(table(cells, align="lllrrrrl"), file=out)

@@ -185,3 +185,27 @@ def test_machine_bounds_use_priors_and_report_unknowns() -> None:
     assert row.sources == ("prior", None)
     assert row.bounds is None and row.note == "reliability unknown for a12"
     assert all(r.kind == "event" for r in rows)  # no subsets without every reliability
+
+
+def test_prior_checks_reproduce_section_6_2_3() -> None:
+    from hgdl.model.machine import Command, Environment, Machine, PrimitiveEvent, Production
+
+    from .machines import algorithm
+
+    algs = tuple(
+        algorithm(f"a{i + 1}", 0.0, {(): r}, 0.25, prior=r0, confidence=w)
+        for i, (r, r0, w) in enumerate(
+            [(0.80, 0.90, 2), (0.85, 0.70, 0), (0.90, 0.75, 0), (0.95, 0.90, 20)]
+        )
+    )
+    m = Machine(
+        name="four", description="", file="four.hgd", environment=Environment(),
+        events=(PrimitiveEvent("e1", algs),), commands=(Command("c", "S", (0,)),),
+        productions=(Production(0, "c", "S", ("e1",), None, 1.0),),
+    )
+    checks = {c.algorithm: c for c in B.prior_checks(m)}
+    assert checks["a1"].w2_inf == pytest.approx(32.0) and checks["a1"].verdict == "faster"
+    assert checks["a4"].w2_inf == pytest.approx(38.0) and checks["a4"].verdict == "faster"
+    assert checks["a2"].verdict == "W = 0: the prior is not used"
+    slow = B.PriorCheck("e1", "a1", None, 0.9, 50.0, 0.8, 32.0)
+    assert slow.verdict == "slower"

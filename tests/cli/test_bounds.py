@@ -104,3 +104,15 @@ def test_machine_file_plot(capsys: pytest.CaptureFixture[str], tmp_path: Path) -
     code, _, err = run(capsys, "bounds", str(FURNACE), "--plot", str(target))
     assert code == 0, err
     assert target.read_bytes()[:4] == b"\x89PNG"
+
+
+FOUR = ROOT / "examples" / "four_algorithms.hgd"
+
+
+@pytest.mark.skipif(not FOUR.exists(), reason="four-algorithm example not present")
+def test_four_algorithm_priors(capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run(capsys, "bounds", str(FOUR), "--json")
+    assert code == 0
+    priors = {p["algorithm"]: p for p in json.loads(out)["priors"]}
+    assert priors["a1"]["w2_inf"] == pytest.approx(32.0)
+    assert priors["a4"]["w2_inf"] == pytest.approx(38.0)
