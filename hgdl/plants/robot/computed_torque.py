@@ -73,14 +73,15 @@ MAP_RUNS = 4
 _N = puma.N_JOINTS
 _STATE = 3 * _N  # q, qd, previous measurement y_{k-1}
 _PARAMETERS = _N + 3  # diag M0, Kp, Kv, Ts
-_INPUT = 4 * _N  # q_d, qd_d, qdd_d, n_k
+_INPUT = 4 * _N + 1  # q_d, qd_d, qdd_d, n_k, active
 
 
 def step_function() -> Any:
     """One control sample as a CasADi SX function ``e1_step(x, p, u) -> x_next``.
 
     ``x = (q, qd, y_prev)`` (18,), ``p = (diag M0, Kp, Kv, Ts)`` (9,),
-    ``u = (q_d, qd_d, qdd_d, n)`` (24,); SI units.
+    ``u = (q_d, qd_d, qdd_d, n, active)`` (25,); SI units.  With ``active = 0`` the state is
+    held (the run's move is over), so runs of different lengths share one call.
     """
     import casadi
 
@@ -89,7 +90,8 @@ def step_function() -> Any:
     u = casadi.SX.sym("u", _INPUT)
     q, qd, y_prev = x[:_N], x[_N : 2 * _N], x[2 * _N :]
     m0, kp, kv, ts = p[:_N], p[_N], p[_N + 1], p[_N + 2]
-    q_d, qd_d, qdd_d, noise = u[:_N], u[_N : 2 * _N], u[2 * _N : 3 * _N], u[3 * _N :]
+    q_d, qd_d, qdd_d = u[:_N], u[_N : 2 * _N], u[2 * _N : 3 * _N]
+    noise, active = u[3 * _N : 4 * _N], u[4 * _N]
     y = q + noise
     velocity = (y - y_prev) / ts
     tau = m0 * (qdd_d + kv * (qd_d - velocity) + kp * (q_d - y)) + puma.gravity_torque(y)
@@ -103,19 +105,18 @@ def step_function() -> Any:
     k4 = rate(q + ts * k3[0], qd + ts * k3[1])
     q_next = q + ts / 6 * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
     qd_next = qd + ts / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-    return casadi.Function(
-        "e1_step", [x, p, u], [casadi.vertcat(q_next, qd_next, y)], ["x", "p", "u"], ["x_next"]
-    )
+    x_next = casadi.if_else(active, casadi.vertcat(q_next, qd_next, y), x)
+    return casadi.Function("e1_step", [x, p, u], [x_next], ["x", "p", "u"], ["x_next"])
 
 
 @lru_cache(maxsize=1)
 def simulator() -> Any:
     """The compiled simulator of :data:`MAP_RUNS` runs over one chunk of samples.
 
-    Signature ``(x0 (18, R), p (9, R), u (24, R * CHUNK_STEPS)) -> xs (18, R * CHUNK_STEPS)``
-    with ``R = MAP_RUNS``; run ``r`` owns columns ``r * CHUNK_STEPS ...`` of ``u`` and
-    ``xs``, and ``xs`` holds the state after each sample.  Built and compiled once per process
-    (the compiled library is cached on disk).
+    Signature ``(x0 (18, R), p (9, R), u (25, R * CHUNK_STEPS)) -> x (18, R)`` with
+    ``R = MAP_RUNS``: run ``r`` owns column ``r`` of ``x0``, ``p`` and ``x`` and columns
+    ``r * CHUNK_STEPS ... (r + 1) * CHUNK_STEPS - 1`` of ``u``; ``x`` is the state after the
+    chunk.  Built and compiled once per process (the compiled library is cached on disk).
     """
     import casadi
 
@@ -126,7 +127,7 @@ def simulator() -> Any:
     p = casadi.MX.sym("p", _PARAMETERS)
     u = casadi.MX.sym("u", _INPUT, CHUNK_STEPS)
     states = step.mapaccum("e1_steps", CHUNK_STEPS)(x0, casadi.repmat(p, 1, CHUNK_STEPS), u)
-    chunk = casadi.Function("e1_chunk", [x0, p, u], [states])
+    chunk = casadi.Function("e1_chunk", [x0, p, u], [states[:, CHUNK_STEPS - 1]])
     return compiled(chunk.map(MAP_RUNS, "serial"))
 
 
@@ -168,12 +169,11 @@ def simulate_moves(
     for r, source in enumerate(sources):
         q_d, qd_d, qdd_d = references[source]
         n = steps[source]
-        inputs[r, :n] = np.concatenate([q_d, qd_d, qdd_d, noises[source][1:]], axis=1)
-        inputs[r, n:, : 3 * _N] = np.concatenate([q_d[-1], np.zeros(2 * _N)])
+        inputs[r, :n, : 4 * _N] = np.concatenate([q_d, qd_d, qdd_d, noises[source][1:]], axis=1)
+        inputs[r, :n, 4 * _N] = 1.0
         start = q_start[source]
         state[r] = np.concatenate([start, np.zeros(_N), start + noises[source][0]])
         parameters[r] = np.concatenate([m0[source], [kp, kv, control_period]])
-    final = np.full((b, _N), np.nan)
     run = simulator()
     for first in range(0, padded, width):
         group = slice(first, first + width)
@@ -181,14 +181,9 @@ def simulate_moves(
         p = parameters[group].T
         for c in range(chunks):
             window = inputs[group, c * CHUNK_STEPS : (c + 1) * CHUNK_STEPS]
-            u = window.reshape(width * CHUNK_STEPS, _INPUT).T
-            xs = np.asarray(run(x, p, u)).T.reshape(width, CHUNK_STEPS, _STATE)
-            for r in range(first, min(first + width, b)):
-                k = steps[r] - 1 - c * CHUNK_STEPS  # index of the run's last sample in the chunk
-                if 0 <= k < CHUNK_STEPS:
-                    final[r] = xs[r - first, k, :_N]
-            x = xs[:, -1, :].T
-    return final
+            x = run(x, p, window.reshape(width * CHUNK_STEPS, _INPUT).T)
+        state[group] = np.asarray(x).T
+    return state[:b, :_N]
 
 
 def _check_gain(name: str, value: float) -> float:
