@@ -20,6 +20,7 @@ import numpy as np
 from hgdl.environment.protocol import Batch
 from hgdl.errors import HgdlRuntimeError
 from hgdl.model.machine import Algorithm, PrimitiveEvent
+from hgdl.runtime.arrays import groups
 from hgdl.runtime.program import Program
 
 
@@ -131,8 +132,7 @@ class Executor:
         """
         y = np.zeros(len(runs), dtype=bool)
         ev = self.program.machine.events[event]
-        for j in np.unique(algorithms):
-            sel = np.flatnonzero(algorithms == j)
+        for j, sel in groups(algorithms):
             self.executions[event, j] += len(sel)
             if self.use_table[event, j]:
                 y[sel] = u[sel] < self.table[event, j, true_state[sel]]

@@ -78,6 +78,35 @@ def choose(p: np.ndarray, mask: np.ndarray, u: np.ndarray, actions: np.ndarray) 
     return np.minimum(k, actions - 1)
 
 
+def event_estimates_of(
+    p: np.ndarray, reliability: np.ndarray, cost: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.1)/(5.2) for arrays of any leading shape: (..., A, K) -> (R, C) of shape (..., A)."""
+    return np.sum(p * reliability, axis=-1), np.sum(p * cost, axis=-1)
+
+
+def production_estimates_of(
+    program: Program, r_e: np.ndarray, c_e: np.ndarray, own: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.3)/(5.5) for every top automaton, any leading shape.
+
+    Args:
+        r_e, c_e: event estimates, (..., A_bottom).
+        own: the top stage's own reliability estimates (direct reinforcement), (..., A_top, K).
+
+    Returns:
+        (R, C), each (..., A_top, K).
+    """
+    idx = program.top_event_automata  # (A_top, K, L)
+    valid = idx >= 0
+    safe = np.where(valid, idx, 0)
+    r_ev = np.where(valid, np.take(r_e, safe, axis=-1), 1.0)
+    c = np.where(valid, np.take(c_e, safe, axis=-1), 0.0).sum(axis=-1)
+    r = np.where(valid.any(axis=-1), r_ev.prod(axis=-1), program.empty_reliability[:, None])
+    r = np.where(program.direct[:, None], own, r)
+    return r, c
+
+
 class HLSA:
     """Learning state and updates of a compiled machine for ``runs`` sample functions.
 
@@ -122,10 +151,9 @@ class HLSA:
         Returns:
             (R, C), each of shape (n, A_bottom).
         """
-        p = self.bottom.p[runs]
-        r = np.sum(p * self.bottom.reliability[runs], axis=-1)
-        c = np.sum(p * self.program.bottom.cost, axis=-1)
-        return r, c
+        return event_estimates_of(
+            self.bottom.p[runs], self.bottom.reliability[runs], self.program.bottom.cost
+        )
 
     def production_estimates(
         self, runs: np.ndarray | slice = slice(None), automata: np.ndarray | None = None
@@ -154,17 +182,13 @@ class HLSA:
                 return self.top.reliability[runs, automata], c
             r = np.where(valid.any(axis=-1), r_ev.prod(axis=-1), prog.empty_reliability[automata])
             return r, c
-        n = r_e.shape[0]
         if automata is None:
-            idx = np.broadcast_to(prog.top_event_automata, (n,) + prog.top_event_automata.shape)
-            direct = np.broadcast_to(prog.direct[:, None], idx.shape[1:3])
-            empty_r = prog.empty_reliability[:, None]
-            own = self.top.reliability[runs]
-        else:
-            idx = prog.top_event_automata[automata]  # (n, K, L)
-            direct = prog.direct[automata][:, None]
-            empty_r = prog.empty_reliability[automata][:, None]
-            own = self.top.reliability[runs, automata]
+            return production_estimates_of(prog, r_e, c_e, self.top.reliability[runs])
+        n = r_e.shape[0]
+        idx = prog.top_event_automata[automata]  # (n, K, L)
+        direct = prog.direct[automata][:, None]
+        empty_r = prog.empty_reliability[automata][:, None]
+        own = self.top.reliability[runs, automata]
         valid = idx >= 0
         rows = np.arange(n).reshape((n,) + (1,) * (idx.ndim - 1))
         safe = np.where(valid, idx, 0)

@@ -35,7 +35,8 @@ from hgdl.environment.dynamics import StateDynamics
 from hgdl.environment.outcomes import Executor
 from hgdl.errors import HgdlRuntimeError, HgdlUsageError
 from hgdl.runtime import estimators as est
-from hgdl.runtime.hlsa import HLSA
+from hgdl.runtime.arrays import groups
+from hgdl.runtime.hlsa import HLSA, event_estimates_of, production_estimates_of
 from hgdl.runtime.program import Program
 
 #: Values are summed as integers in units of QUANTUM, so sums are exact and associative.
@@ -159,6 +160,7 @@ class Lockstep:
             ] = pid
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self._block: np.ndarray | None = None
+        self._task_table: dict[tuple[int, ...], int] = {}
         self._block_start = 0
 
     def _make_world(self) -> Any:
@@ -248,8 +250,9 @@ class Lockstep:
             todo = (column >= 0) & alive
             if not todo.any():
                 continue
-            for e in np.unique(column[todo]):
-                runs = np.flatnonzero(todo & (column == e))
+            active = np.flatnonzero(todo)
+            for e, where in groups(column[active]):
+                runs = active[where]
                 a = prog.event_automaton[e, believed[runs]]
                 alg = self.hlsa.choose_algorithm(runs, a, u[runs, lay.choice(l)])
                 y = self.executor.execute(
@@ -280,29 +283,68 @@ class Lockstep:
             )
         return tasks, met
 
-    def statistics(self) -> dict[str, np.ndarray]:
-        """Per-run values of every recorded series after the current task run."""
-        prog, h = self.program, self.hlsa
-        b = h.bottom
-        r_e, c_e = h.event_estimates()
-        r_p, c_p = h.production_estimates()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ent = event_entropy(b.p, b.reliability)
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """Copies of the raw learning arrays after the current task run (runs first)."""
+        b, t = self.hlsa.bottom, self.hlsa.top
         return {
-            "algorithm_probability": b.p,
-            "algorithm_reliability": b.reliability,
-            "algorithm_cost_function": est.cost_function(b.reliability, prog.bottom.cost),
+            "bp": b.p.copy(),
+            "br": b.reliability.copy(),
+            "bn": b.observations.copy(),
+            "bu": b.updates.copy(),
+            "tp": t.p.copy(),
+            "tr": t.reliability.copy(),
+            "tu": t.updates.copy(),
+        }
+
+    def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Every recorded series from raw snapshots of any leading shape (e.g. (block, runs))."""
+        prog = self.program
+        p, r = raw["bp"], raw["br"]
+        r_e, c_e = event_estimates_of(p, r, prog.bottom.cost)
+        r_p, c_p = production_estimates_of(prog, r_e, c_e, raw["tr"])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ent = event_entropy(p, r)
+        return {
+            "algorithm_probability": p,
+            "algorithm_reliability": r,
+            "algorithm_cost_function": est.cost_function(r, prog.bottom.cost),
             "event_reliability": r_e,
             "event_cost": c_e,
             "event_entropy": ent,
-            "production_probability": h.top.p,
+            "production_probability": raw["tp"],
             "production_reliability": r_p,
             "production_cost": c_p,
             "production_cost_function": est.cost_function(r_p, c_p),
-            "algorithm_observations": b.observations,
-            "event_updates": b.updates,
-            "subset_updates": h.top.updates,
+            "algorithm_observations": raw["bn"],
+            "event_updates": raw["bu"],
+            "subset_updates": raw["tu"],
         }
+
+    def task_codes(self, tasks: np.ndarray) -> np.ndarray:
+        """An integer per run naming its task (its event string), shape (n,).
+
+        Short tasks are numbered arithmetically (digits = event index + 1); long ones through a
+        table of the tasks seen so far.
+        """
+        base = len(self.program.machine.events) + 1
+        if base ** tasks.shape[1] < 2**62:
+            return (tasks + 1) @ (base ** np.arange(tasks.shape[1], dtype=np.int64))
+        table = self._task_table
+        return np.array(
+            [table.setdefault(tuple(row), len(table)) for row in tasks.tolist()], dtype=np.int64
+        )
+
+    def decode_task(self, code: int) -> tuple[int, ...]:
+        """The event indices of the task numbered ``code`` by :meth:`task_codes`."""
+        if self._task_table:
+            row = next(k for k, v in self._task_table.items() if v == code)
+            return tuple(e for e in row if e >= 0)
+        base = len(self.program.machine.events) + 1
+        events = []
+        while code:
+            code, digit = divmod(code, base)
+            events.append(digit - 1)
+        return tuple(e for e in events if e >= 0)
 
     def run(
         self,
@@ -310,35 +352,53 @@ class Lockstep:
         progress: Callable[[int], None] | None = None,
         stop: Callable[[], bool] | None = None,
     ) -> Partial:
-        """Simulate ``iterations`` task runs (fewer if interrupted) and return the statistics."""
+        """Simulate ``iterations`` task runs (fewer if interrupted) and return the statistics.
+
+        Raw learning arrays are buffered for blocks of iterations and reduced block-wise, so the
+        statistics cost a few vectorized operations per block, not per task run.
+        """
         sums: dict[str, np.ndarray] = {}
-        tasks: dict[tuple[int, ...], np.ndarray] = {}
+        codes = np.zeros((iterations, self.n), dtype=np.int64)
         success = np.zeros(iterations, dtype=np.int64)
+        block: list[dict[str, np.ndarray]] = []
         done = 0
+
+        def flush() -> None:
+            if not block:
+                return
+            first = done - len(block)
+            raw = {k: np.stack([b[k] for b in block]) for k in block[0]}
+            for name, values in self.statistics(raw).items():
+                if name not in sums:
+                    sums[name] = np.zeros((iterations,) + values.shape[2:], dtype=np.int64)
+                sums[name][first:done] = quantize_sum(np.swapaxes(values, 0, 1))
+            block.clear()
+
         try:
             for it in range(iterations):
                 if stop is not None and stop():
                     break
                 task_rows, met = self.step(it)
-                stats = self.statistics()
-                for name, values in stats.items():
-                    if name not in sums:
-                        sums[name] = np.zeros((iterations,) + values.shape[1:], dtype=np.int64)
-                    sums[name][it] = quantize_sum(values)
-                keys, counts = np.unique(task_rows, axis=0, return_counts=True)
-                for key, count in zip(keys, counts, strict=True):
-                    t = tuple(int(x) for x in key if x >= 0)
-                    if t not in tasks:
-                        tasks[t] = np.zeros(iterations, dtype=np.int64)
-                    tasks[t][it] = count
+                block.append(self.snapshot())
+                codes[it] = self.task_codes(task_rows)
                 success[it] = int(met.sum())
                 done = it + 1
+                if len(block) == _CHUNK:
+                    flush()
                 if progress is not None:
                     progress(1)
-        except KeyboardInterrupt:
+        except KeyboardInterrupt:  # keep what the completed task runs produced
             if done == 0:
                 raise
-        final = {k: v.copy() for k, v in self.statistics().items()}
+        flush()
+        tasks: dict[tuple[int, ...], np.ndarray] = {}
+        if done:
+            values, inverse = np.unique(codes[:done], return_inverse=True)
+            inverse = inverse.reshape(done, self.n)
+            for u, code in enumerate(values):
+                tasks[self.decode_task(int(code))] = (inverse == u).sum(axis=1)
+        final = {k: v[None].copy() for k, v in self.snapshot().items()}
+        final = {k: v[0] for k, v in self.statistics(final).items()}
         part = Partial(
             self.n,
             iterations,
