@@ -386,12 +386,13 @@ def _bounded(
             a for a, r in zip(actions, rel, strict=True) if r is None
         )
     else:
+        known = [float(r) for r in rel if r is not None]
         try:
             result = convergence_bounds(
-                rel, plb, costs=costs, thesis_rounding=thesis_rounding, variances=variances
+                known, plb, costs=costs, thesis_rounding=thesis_rounding, variances=variances
             )
             if curve is not None:
-                values = probability_lower_bound(rel, curve, costs=costs, variances=variances)
+                values = probability_lower_bound(known, curve, costs=costs, variances=variances)
         except HgdlUsageError as err:
             note = err.message
     return AutomatonBounds(kind, name, state, actions, rel, costs, sources, result, values, note)

@@ -338,7 +338,8 @@ def _events(
     for event in machine.events:
         for key in state_keys(machine.environment, event.sees):
             label = state_label(event.sees, key)
-            r, src = [], []
+            r: list[float] = []
+            src: list[str] = []
             for alg in event.algorithms:
                 use_table = alg.implementation is None or (
                     outcomes == "table" and alg.reliability is not None
@@ -446,15 +447,20 @@ def _grammar(
                     h_ev, machine.max_derivation_steps)
 
 
+def _after(nonterminal: str | None, v: Mapping[str, float]) -> float:
+    """V of the nonterminal a production ends in (1 when it ends the task)."""
+    return 1.0 if nonterminal is None else v[nonterminal]
+
+
 def _suffix_success(g: _Grammar, policy: Mapping[int, float], which: int) -> dict[str, float]:
     """V(A): probability that everything derived from A succeeds (derivations of <= steps)."""
     v = dict.fromkeys(g.subsets, 0.0)
     for _ in range(g.steps):
         v = {
             nt: sum(
-                policy[pid] * g.r_events[pid][which]
-                * (1.0 if g.by_id(pid).next is None else v[g.by_id(pid).next])  # type: ignore[index]
-                for pid in ids
+                (policy[pid] * g.r_events[pid][which] * _after(g.by_id(pid).next, v)
+                 for pid in ids),
+                0.0,
             )
             for nt, ids in g.subsets.items()
         }
