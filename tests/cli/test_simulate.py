@@ -1,0 +1,98 @@
+"""``hgdl simulate``: outputs, their schema, exit codes, interruption."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import jsonschema
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+FURNACE = ROOT / "examples" / "furnace.hgd"
+SCHEMA = json.loads((ROOT / "tests" / "schemas" / "results.schema.json").read_text())
+HGDL = [sys.executable, "-m", "hgdl.cli.main"]
+
+
+def hgdl(*args, **kwargs):
+    return subprocess.run([*HGDL, *map(str, args)], capture_output=True, text=True, cwd=ROOT,
+                          **kwargs)
+
+
+def thesis(args):
+    """The table-driven run of the thesis (a scenario once the furnace has plant models)."""
+    return [*args, "--scenario", "thesis"] if "scenario thesis" in FURNACE.read_text() else args
+
+
+def test_outputs_validate_and_jobs_do_not_change_them(tmp_path):
+    out1, out2 = tmp_path / "a.json", tmp_path / "b.json"
+    r = hgdl(*thesis(["simulate", FURNACE, "--runs", "8", "--iterations", "60", "--out", out1,
+                      "--csv", tmp_path / "csv", "--plot", tmp_path / "f.png", "--quiet"]))
+    assert r.returncode == 0, r.stderr
+    assert "Traceback" not in r.stderr
+    assert "most frequent tasks" in r.stdout
+    doc = json.loads(out1.read_text())
+    jsonschema.validate(doc, SCHEMA)
+    assert doc["runs"] == 8 and doc["iterations"] == 60 and doc["complete"] is True
+    assert all(len(p["probability"]) == 60 for p in doc["productions"])
+    assert sorted({p["id"] for p in doc["productions"]}) == [0, 1]
+    assert (tmp_path / "f.png").stat().st_size > 10_000
+    header = (tmp_path / "csv" / "productions.csv").read_text().splitlines()[0]
+    assert header.startswith("iteration,p0[fuel=methane].probability")
+    r = hgdl(*thesis(["simulate", FURNACE, "--runs", "8", "--iterations", "60", "--out", out2,
+                      "--jobs", "2", "--quiet"]))
+    assert r.returncode == 0, r.stderr
+    doc2 = json.loads(out2.read_text())
+    for key in ("productions", "algorithms", "events", "tasks", "success_rate"):
+        assert doc[key] == doc2[key]
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--runs", "0"], "must be at least 1"),
+        (["--iterations", "-3"], "must be at least 1"),
+        (["--jobs", "zero"], "expected a whole number"),
+        (["--scenario", "nope"], "unknown scenario 'nope'"),
+        (["--out", "/nonexistent/dir/r.json"], "does not exist"),
+        (["--plot", "/"], "is a directory"),
+        (["--bogus"], "unrecognized arguments"),
+    ],
+)
+def test_impossible_requests_exit_2_before_any_work(args, message):
+    r = hgdl("simulate", FURNACE, *args)
+    assert r.returncode == 2, r.stderr
+    assert message in r.stderr
+    assert "Traceback" not in r.stderr
+    assert r.stdout == ""
+
+
+def test_missing_file_exit_2():
+    r = hgdl("simulate", ROOT / "no_such.hgd")
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr
+
+
+def test_ctrl_c_stops_quickly_writes_partial_results_and_exits_130(tmp_path):
+    out = tmp_path / "partial.json"
+    proc = subprocess.Popen(
+        [*HGDL, *thesis(["simulate", str(FURNACE), "--runs", "50", "--iterations", "400000",
+                         "--out", str(out), "--quiet"])],
+        cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    time.sleep(3.0)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=30)
+    stopped = time.monotonic() - sent
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr
+    assert stopped < 5.0  # the loop stops within one task run; writing the JSON takes the rest
+    doc = json.loads(out.read_text())
+    assert doc["complete"] is False
+    assert 0 < doc["iterations"] < 400000
+    assert len(doc["success_rate"]) == doc["iterations"]
+    jsonschema.validate(doc, SCHEMA)
+    assert "INCOMPLETE" in stdout
