@@ -441,7 +441,8 @@ class _Analyzer:
         dims: dict[str, units.Dimension] = {}
         p_item = single[sx.Parameters]
         if p_item is not None:
-            ck.check_unique((p.name for p in p_item.parameters), "parameter", self.d, f"algorithm {owner}")
+            ck.check_unique((p.name for p in p_item.parameters), "parameter", self.d,
+                            f"algorithm {owner}")
             for p in p_item.parameters:
                 if p.name.text in params:
                     continue
@@ -678,14 +679,13 @@ class _Analyzer:
                     kinds.append("nonterminal")
                 else:
                     kinds.append("unknown")
-                    known = list(self.event_names) + list(first)
-                    if i == len(p.symbols) - 1 and sym.text not in self.event_names:
+                    as_event = ck.suggest(sym.text, self.event_names)
+                    if i == len(p.symbols) - 1 and not as_event:
                         self.d.error(f"'{sym.text}' is neither an event nor a nonterminal of "
                                      f"{owner} (no production has premise '{sym.text}')"
-                                     f"{ck.suggest(sym.text, known)}", sym.span)
+                                     f"{ck.suggest(sym.text, first)}", sym.span)
                     else:
-                        self.d.error(f"unknown event '{sym.text}'"
-                                     f"{ck.suggest(sym.text, known)}", sym.span)
+                        self.d.error(f"unknown event '{sym.text}'{as_event}", sym.span)
                     ok = False
             ok &= ck.check_regular(p.symbols, kinds, self.d)
             events = tuple(s.text for s, k in zip(p.symbols, kinds, strict=True) if k == "event")

@@ -15,7 +15,8 @@ from tests.conftest import EXAMPLES
 
 parse_module = importlib.import_module("hgdl.language.parse")
 
-MINIMAL = 'machine m "one event"\nevent e1 { algorithm a1 { reliability 1 } }\ncommand c { S -> e1 }\n'
+MINIMAL = ('machine m "one event"\nevent e1 { algorithm a1 { reliability 1 } }\n'
+           "command c { S -> e1 }\n")
 
 
 def syntax_error(text: str) -> HgdlSyntaxError:
