@@ -183,7 +183,13 @@ def machine_graph(machine: Machine, learned: LearnedProbabilities | None = None)
                 edges.append(Edge(f"p:{pid}", f"e:{e}", str(k + 1) if len(p.events) > 1 else ""))
             if p.next is not None:
                 edges.append(Edge(f"p:{pid}", f"n:{command.name}/{p.next}", style="dashed"))
-    for event in machine.events:
+    # events in order of first appearance in the grammar (keeps consequents left to right)
+    first: dict[str, int] = {}
+    for p in machine.productions:
+        for e in p.events:
+            first.setdefault(e, len(first))
+    events = sorted(machine.events, key=lambda ev: first.get(ev.name, len(first)))
+    for event in events:
         title = f"{event.name}" + (f"\n{event.title}" if event.title else "")
         nodes.append(Node(f"e:{event.name}", "event", title))
         for a in event.algorithms:

@@ -204,16 +204,21 @@ def _note(row: AutomatonBounds) -> str:
 
 def _print_priors(machine, out: TextIO) -> None:  # type: ignore[no-untyped-def]
     checks = prior_checks(machine)
+    known = [c for c in checks if c.reliability is not None]
     if not checks:
         return
     print("\nInitial estimates (6.10): W below w2_inf = 2 R(1-R) / (R - R^(0))^2 speeds "
           "convergence up", file=out)
-    cells = [["event", "state", "algorithm", "R", "R^(0)", "W", "w2_inf", "effect"]]
-    for c in checks:
-        w2 = "-" if c.w2_inf is None else ("inf" if c.w2_inf == float("inf") else f"{c.w2_inf:.1f}")
-        cells.append([
-            c.event, c.state or "-", c.algorithm,
-            "?" if c.reliability is None else f"{c.reliability:.4f}",
-            f"{c.prior:.4f}", f"{c.confidence:g}", w2, c.verdict,
-        ])
-    print(table(cells, align="lllrrrrl"), file=out)
+    if known:
+        cells = [["event", "state", "algorithm", "R", "R^(0)", "W", "w2_inf", "effect"]]
+        for c in known:
+            assert c.w2_inf is not None
+            w2 = "inf" if c.w2_inf == float("inf") else f"{c.w2_inf:.1f}"
+            cells.append([
+                c.event, c.state or "-", c.algorithm, f"{c.reliability:.4f}",
+                f"{c.prior:.4f}", f"{c.confidence:g}", w2, c.verdict,
+            ])
+        print(table(cells, align="lllrrrrl"), file=out)
+    if len(known) < len(checks):
+        print(f"  ({len(checks) - len(known)} prior(s) of algorithms without a known true "
+              "reliability: they need Monte Carlo estimates)", file=out)
