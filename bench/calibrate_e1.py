@@ -33,6 +33,8 @@ from hgdl.plants.robot.world import StrutWorld
 
 #: e1's specification: final_error^2 < TOLERANCE [m^2] (a 1 mm tip position error).
 TOLERANCE = 1e-6
+#: The thesis's printed threshold, natural reading (1e-5 m^2, about 3.2 mm), for comparison.
+THESIS_READING = 1e-5
 #: The two computed-torque algorithms (Kp, Kv) and Table 7.3's estimates.
 ALGORITHMS = {"a11": (100.0, 10.0, 0.77), "a12": (100.0, 8.0, 0.90)}
 #: a32's parameters (closed-loop stereo).
@@ -49,7 +51,13 @@ def wilson(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
 
 
 def final_errors(
-    kp: float, kv: float, samples: int, seed: int, settle_time: float, control_period: float
+    kp: float,
+    kv: float,
+    samples: int,
+    seed: int,
+    settle_time: float,
+    control_period: float,
+    noise_variance: float = ct.NOISE_VARIANCE,
 ) -> np.ndarray:
     """e1's ``final_error`` [m] for ``samples`` executions in the context above."""
     errors = np.empty(samples)
@@ -64,7 +72,12 @@ def final_errors(
         locate_object(batch, **A32)
         plan_trajectory(batch)
         out = ct.computed_torque(
-            batch, kp=kp, kv=kv, settle_time=settle_time, control_period=control_period
+            batch,
+            kp=kp,
+            kv=kv,
+            settle_time=settle_time,
+            control_period=control_period,
+            noise_variance=noise_variance,
         )
         errors[index] = out["final_error"]
     return errors
@@ -81,11 +94,16 @@ def report(samples: int, seed: int, settle_time: float, control_period: float) -
         elapsed = time.perf_counter() - start
         ok = int(np.sum(errors**2 < TOLERANCE))
         low, high = wilson(ok, samples)
+        thesis_reading = float(np.mean(errors**2 < THESIS_READING))
+        noise_free = final_errors(kp, kv, 1, seed, settle_time, control_period, 0.0)[0]
         print(
             f"  {name} (Kp={kp:g}, Kv={kv:g}): R = {ok / samples:.3f} "
             f"95% CI [{low:.3f}, {high:.3f}]  (Table 7.3: {thesis:.2f});  "
             f"error median {np.median(errors) * 1e3:.3f} mm, "
-            f"90% {np.quantile(errors, 0.9) * 1e3:.3f} mm; {elapsed:.1f} s for the whole context"
+            f"90% {np.quantile(errors, 0.9) * 1e3:.3f} mm; "
+            f"without joint noise {noise_free * 1e3:.3f} mm; "
+            f"R at final_error^2 < {THESIS_READING:g} m^2: {thesis_reading:.3f}; "
+            f"{elapsed:.1f} s for the whole context"
         )
 
 
