@@ -63,7 +63,7 @@ def _key(source: str, cc: str) -> str:
     import casadi
 
     digest = hashlib.sha256()
-    for part in (source, cc, " ".join(FLAGS), casadi.__version__):
+    for part in (source, cc, " ".join(FLAGS), casadi.CasadiMeta.version()):
         digest.update(part.encode())
         digest.update(b"\0")
     return digest.hexdigest()[:20]

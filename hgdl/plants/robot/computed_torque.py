@@ -43,6 +43,7 @@ from hgdl.environment.protocol import Batch, batched
 from hgdl.errors import HgdlRuntimeError
 from hgdl.plants.robot import puma
 from hgdl.plants.robot.kinematics import forward_kinematics
+from hgdl.plants.robot.trajectory import positive_parameter
 
 __all__ = [
     "CONTROL_PERIOD",
@@ -186,13 +187,6 @@ def simulate_moves(
     return state[:b, :_N]
 
 
-def _check_gain(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise HgdlRuntimeError(f"computed_torque: {name} must be a positive number, got {value!r}")
-    return value
-
-
 @batched
 def computed_torque(
     batch: Batch,
@@ -217,8 +211,9 @@ def computed_torque(
         ``final_error``: tip position error at ``t_f`` [m], shape (len(batch),); NaN for a run
         without a plan (e4 did not produce one) or whose simulation did not stay finite.
     """
-    kp, kv = _check_gain("kp", kp), _check_gain("kv", kv)
-    control_period = _check_gain("control_period", control_period)
+    kp = positive_parameter("computed_torque", "kp", kp)
+    kv = positive_parameter("computed_torque", "kv", kv)
+    control_period = positive_parameter("computed_torque", "control_period", control_period)
     noise_variance = float(noise_variance)
     if not np.isfinite(noise_variance) or noise_variance < 0.0 or settle_time < 0.0:
         raise HgdlRuntimeError(

@@ -33,6 +33,7 @@ __all__ = [
     "JointTrajectory",
     "plan_minimum_jerk",
     "plan_trajectory",
+    "positive_parameter",
     "PATH_SAMPLES",
 ]
 
@@ -125,11 +126,12 @@ def plan_minimum_jerk(
     return JointTrajectory(q_start, q_goal, duration, goal_pose)
 
 
-def _check_positive(name: str, value: float) -> float:
-    value = float(value)
-    if not np.isfinite(value) or value <= 0.0:
-        raise HgdlRuntimeError(f"plan_trajectory: {name} must be a positive number, got {value!r}")
-    return value
+def positive_parameter(implementation: str, name: str, value: float) -> float:
+    """``value`` as a float, or an :class:`HgdlRuntimeError` naming the parameter if not > 0."""
+    number = float(value)
+    if not np.isfinite(number) or number <= 0.0:
+        raise HgdlRuntimeError(f"{implementation}: {name} must be a positive number, got {value!r}")
+    return number
 
 
 @batched
@@ -149,7 +151,7 @@ def plan_trajectory(
     Returns:
         ``reachable`` (1.0 or 0.0) and ``duration`` [s] (NaN if unreachable), shape (len(batch),).
     """
-    tip_speed = _check_positive("tip_speed", tip_speed)
+    tip_speed = positive_parameter("plan_trajectory", "tip_speed", tip_speed)
     approach = trans(0.0, 0.0, float(approach_height))
     reachable = np.zeros(len(batch))
     duration = np.full(len(batch), np.nan)
