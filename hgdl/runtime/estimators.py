@@ -103,9 +103,8 @@ def winners(j: np.ndarray, mask: np.ndarray) -> np.ndarray:
         delta, shape (..., K), summing to 1 over the real actions.
     """
     big = np.where(mask, j, np.inf)
-    best = big.min(axis=-1, keepdims=True)
-    is_min = mask & (big <= best + TIE_TOLERANCE)
-    return is_min / is_min.sum(axis=-1, keepdims=True)
+    is_min = big <= big.min(axis=-1, keepdims=True) + TIE_TOLERANCE
+    return is_min / np.count_nonzero(is_min, axis=-1, keepdims=True)
 
 
 def probability_update(

@@ -74,6 +74,8 @@ def choose(p: np.ndarray, mask: np.ndarray, u: np.ndarray, actions: np.ndarray) 
     """
     del mask  # padded slots hold p = 0 and are never chosen
     cdf = np.cumsum(p, axis=-1)
+    if cdf.ndim == 1:  # one run: the same rule, without the array overhead
+        return min(int(np.searchsorted(cdf, u, side="right")), int(actions) - 1)
     k = (cdf <= np.asarray(u)[..., None]).sum(axis=-1)
     return np.minimum(k, actions - 1)
 
