@@ -23,15 +23,19 @@ steps-to-settle Ns depend on B only.
 the free MSD first reaches ``x = D`` after Nc = 25, 19, 21, 30 samples for Table A.1's (B, K) =
 (50, 10), (30, 10), (30, 50), (50, 50) - exactly (theory.md 4.3; any J in [5.85, 6.23] does).
 
-**Contact model** (the thesis's is lost; hgdl's choice, see docs/robot.md).  The strut (through
-the fingers and the wrist's force sensor) is a unilateral spring ``f = Ke max(0, x - D_true)``,
-``Ke = 3 kN/m`` by default, where ``D_true`` is the true distance to the strut top along Z_tip
-(it differs from D by the errors of the pose estimate and of e1).  Contact is detected at the
-first sample with ``x >= D_true``; the accommodation controller then re-anchors its spring at the
-contact position (``x_0 = x_contact``; before contact ``x_0 = 0``: a guarded move).  The steady
-contact force is then ``Ke (f_d + K (x_contact - D_true)) / (Ke + K)``: the stiffer the virtual
-spring K, the more the penetration at the detecting sample biases the force - this is what makes
-the K = 50 algorithms fail the force test more often.
+**Contact model** (the thesis's is lost; hgdl's choice, see docs/robot.md).  The strut, through
+the fingers and the wrist's force sensor, is a unilateral Kelvin-Voigt contact
+``f = max(0, Ke (x - D_true) + Be x')`` while ``x > D_true`` (0 otherwise), where ``D_true`` is
+the true distance to the strut top along Z_tip (it differs from D by the errors of the pose
+estimate and of e1).  Contact is detected at the first sample with ``x >= D_true``; the
+accommodation controller then moves its spring's rest point from the start to the planned contact
+depth ``D`` (before contact ``x_0 = 0``: a guarded move, which is what the Nc fit needs; after it
+``x_0 = D``: the tool is held where the estimate says the strut is).  The steady contact force is
+then ``Ke (f_d - K (D_true - D)) / (Ke + K)``: a stiffer virtual spring K turns both the contact
+compliance and the height error of the estimate into force error - this is what makes the
+K = 50 algorithms fail the force test more often.  ``Ke = 5 kN/m`` and ``Be = 20 N s/m`` are
+calibrated: with them the noise-free steps-to-settle come out as 23, 42, 41, 22 against Table
+A.1's Ns = 24, 40, 40, 24, and the K = 50 algorithms meet the force test about half the time.
 
 **Tests** (Appendix A): T = (T_tip)^-1 T_s^w with the tool after the fine approach (the
 position-controller error ignored); ``dy`` within ``Delta Y_max (1 + pc)`` and the yaw ``delta_z``
@@ -66,6 +70,7 @@ __all__ = [
     "APPROACH_DISTANCE",
     "FORCE_NOISE_VARIANCE",
     "CONTACT_STIFFNESS",
+    "CONTACT_DAMPING",
     "FORCE_WINDOW",
     "MsdModel",
     "msd_model",
@@ -86,7 +91,8 @@ VIRTUAL_MASS = 6.0  # J [kg]
 DESIRED_FORCE = 10.0  # f_d [N]
 APPROACH_DISTANCE = 0.1  # D [m]: e1 stops 10 cm above the estimated strut
 FORCE_NOISE_VARIANCE = 0.01  # [N^2]
-CONTACT_STIFFNESS = 3000.0  # Ke [N/m], hgdl's calibrated choice (docs/robot.md)
+CONTACT_STIFFNESS = 5000.0  # Ke [N/m], hgdl's calibrated choice (docs/robot.md)
+CONTACT_DAMPING = 20.0  # Be [N s/m], hgdl's calibrated choice (docs/robot.md)
 FORCE_WINDOW = 10  # the force test averages samples N2 - 10 .. N2
 
 
@@ -157,7 +163,9 @@ def accommodate(
     force_noise: ArrayLike,
     *,
     contact_stiffness: float = CONTACT_STIFFNESS,
+    contact_damping: float = CONTACT_DAMPING,
     desired_force: float = DESIRED_FORCE,
+    approach_distance: float = APPROACH_DISTANCE,
     mass: float = VIRTUAL_MASS,
 ) -> GraspResponse:
     """Run the position-accommodation loop for a batch, vectorized (module docstring).
@@ -165,11 +173,17 @@ def accommodate(
     Args:
         damping, stiffness: the MSD's B [N s/m] and K [N/m].
         contact_distance: D_true, distance to the strut top along Z_tip [m], shape (b,).
-        force_noise: force-sensor noise n_k [N], shape (b, N2 + 1).
-        contact_stiffness: Ke [N/m].
+        force_noise: force-sensor noise n_k [N], shape (b, samples); samples = N2 + 1 for e2.
+        contact_stiffness, contact_damping: Ke [N/m] and Be [N s/m] of the contact.
         desired_force: f_d [N].
+        approach_distance: D, the planned contact depth [m] (the spring's rest point in contact).
         mass: J [kg].
     """
+    if contact_stiffness < 0 or contact_damping < 0:
+        raise HgdlRuntimeError(
+            f"contact stiffness and damping must be >= 0, got Ke={contact_stiffness}, "
+            f"Be={contact_damping}"
+        )
     model = msd_model(float(damping), float(stiffness), float(mass))
     distance = np.asarray(contact_distance, dtype=float)
     noise = np.asarray(force_noise, dtype=float)
@@ -183,15 +197,19 @@ def accommodate(
     in_contact = np.zeros(b, dtype=bool)
     a, bu = model.A, model.B
     for k in range(samples):
-        touching = x >= distance
-        new = touching & ~in_contact
+        new = (x >= distance) & ~in_contact
         contact_step[new] = k
-        anchor[new] = x[new]
+        anchor[new] = approach_distance
         in_contact |= new
-        f = contact_stiffness * np.maximum(x - distance, 0.0)
+        penetration = x - distance
+        f = np.where(
+            penetration > 0,
+            np.maximum(contact_stiffness * penetration + contact_damping * v, 0.0),
+            0.0,
+        )
         position[:, k] = x
         force[:, k] = f
-        # the spring re-anchored at contact: K (x - x_0) = K x - K x_0, so u = f_d - f_s + K x_0
+        # the spring about its rest point: K (x - x_0) = K x - K x_0, so u = f_d - f_s + K x_0
         u = desired_force - (f + noise[:, k]) + stiffness * anchor
         x, v = a[0, 0] * x + a[0, 1] * v + bu[0] * u, a[1, 0] * x + a[1, 1] * v + bu[1] * u
     return GraspResponse(position, force, force + noise, contact_step)
@@ -210,15 +228,18 @@ def steps_to_settle(
     stiffness: float,
     *,
     contact_stiffness: float = CONTACT_STIFFNESS,
+    contact_damping: float = CONTACT_DAMPING,
     tolerance: float = 0.05,
 ) -> int:
-    """Ns: samples from contact until the force stays within ``tolerance`` f_d, no noise."""
+    """Ns: samples from contact until the force stays within ``tolerance`` f_d, no noise
+    (Table A.1), with the strut exactly where it was estimated."""
     response = accommodate(
         damping,
         stiffness,
         [APPROACH_DISTANCE],
         np.zeros((1, 4 * TIMEOUT_STEPS)),
         contact_stiffness=contact_stiffness,
+        contact_damping=contact_damping,
     )
     outside = np.nonzero(np.abs(response.force[0] - DESIRED_FORCE) > tolerance * DESIRED_FORCE)[0]
     return int(outside[-1] + 1 - response.contact_step[0])
@@ -281,6 +302,7 @@ def grasp_with_compliance(
     orientation_widening: float,
     Nc: float | None = None,  # noqa: N803
     contact_stiffness: float = CONTACT_STIFFNESS,
+    contact_damping: float = CONTACT_DAMPING,
 ) -> Mapping[str, FloatArray]:
     """e2, grasp object with compliance (a21-a24): position accommodation, then the three tests.
 
@@ -290,7 +312,7 @@ def grasp_with_compliance(
         B, K: the MSD's damper [N s/m] and spring [N/m] (Table A.1).
         position_widening, orientation_widening: pc and oc, the clearances' compliance widening.
         Nc: the steps-to-contact the file's cost uses; checked against the model if given.
-        contact_stiffness: Ke [N/m].
+        contact_stiffness, contact_damping: Ke [N/m] and Be [N s/m] of the contact.
 
     Returns:
         ``position_margin`` [m], ``orientation_margin`` [rad] and ``force_error`` =
@@ -305,7 +327,9 @@ def grasp_with_compliance(
     sigma = float(np.sqrt(FORCE_NOISE_VARIANCE))
     noise = np.stack([rng.normal(0.0, sigma, TIMEOUT_STEPS + 1) for rng in batch.rngs])
     tips, struts, distance = _approach(batch)
-    response = accommodate(B, K, distance, noise, contact_stiffness=contact_stiffness)
+    response = accommodate(
+        B, K, distance, noise, contact_stiffness=contact_stiffness, contact_damping=contact_damping
+    )
     window = response.sensed_force[:, TIMEOUT_STEPS - FORCE_WINDOW :]
     force_error = np.abs(DESIRED_FORCE - window.mean(axis=1))
     position_margin, orientation_margin = clearance_margins(

@@ -38,11 +38,13 @@ def test_steps_to_contact_reproduce_table_a1(damping: float, stiffness: float, n
 def test_model_is_built_once_per_parameter_set_and_stable_in_contact() -> None:
     model = c.msd_model(50.0, 10.0)
     assert c.msd_model(50.0, 10.0) is model
-    # in contact the loop matrix has determinant 1 - Ts B / J whatever K and Ke (Fig. A.4 scheme)
+    # in contact the loop matrix has determinant 1 - Ts (B + Be) / J whatever K and Ke
+    # (Fig. A.4's scheme): the decay per sample depends on the dampers only
     for damping, stiffness, _ in TABLE_A1:
         m = c.msd_model(float(damping), float(stiffness))
-        loop = m.A - np.outer(m.B, [c.CONTACT_STIFFNESS + stiffness, 0.0])
-        assert np.linalg.det(loop) == pytest.approx(1 - c.SAMPLE_TIME * damping / c.VIRTUAL_MASS)
+        loop = m.A - np.outer(m.B, [c.CONTACT_STIFFNESS, c.CONTACT_DAMPING])
+        total = damping + c.CONTACT_DAMPING
+        assert np.linalg.det(loop) == pytest.approx(1 - c.SAMPLE_TIME * total / c.VIRTUAL_MASS)
         assert np.max(np.abs(np.linalg.eigvals(loop))) < 1
         assert m.system.isdtime() and m.system.dt == c.SAMPLE_TIME
 
@@ -59,15 +61,27 @@ def test_free_motion_matches_the_continuous_model() -> None:
 
 
 @pytest.mark.parametrize(("damping", "stiffness", "nc"), TABLE_A1)
-def test_noise_free_force_settles_near_fd(damping: float, stiffness: float, nc: int) -> None:
-    ns = c.steps_to_settle(damping, stiffness)
-    assert nc + ns < c.TIMEOUT_STEPS - c.FORCE_WINDOW
-    response = c.accommodate(damping, stiffness, [c.APPROACH_DISTANCE], np.zeros((1, 400)))
-    contact = response.contact_step[0]
-    penetration = response.position[0, contact] - c.APPROACH_DISTANCE
+@pytest.mark.parametrize("height_error", [0.0, 0.002, -0.002])
+def test_steady_contact_force(damping: float, stiffness: float, nc: int,
+                              height_error: float) -> None:
+    # Ke (f_d - K (D_true - D)) / (Ke + K): the spring rests at the planned depth D in contact
+    response = c.accommodate(damping, stiffness, [c.APPROACH_DISTANCE + height_error],
+                             np.zeros((1, 400)))
     ke = c.CONTACT_STIFFNESS
-    steady = ke * (c.DESIRED_FORCE + stiffness * penetration) / (ke + stiffness)
-    assert response.force[0, -1] == pytest.approx(steady, abs=1e-3)
+    steady = ke * (c.DESIRED_FORCE - stiffness * height_error) / (ke + stiffness)
+    assert response.force[0, -1] == pytest.approx(steady, abs=1e-6)
+
+
+# Table A.1's Ns column; Ke and Be were calibrated so that the model comes within 3 samples
+TABLE_A1_NS = [(50, 10, 24), (30, 10, 40), (30, 50, 40), (50, 50, 24)]
+
+
+@pytest.mark.parametrize(("damping", "stiffness", "ns"), TABLE_A1_NS)
+def test_steps_to_settle_close_to_table_a1(damping: float, stiffness: float, ns: int) -> None:
+    settle = c.steps_to_settle(damping, stiffness)
+    assert abs(settle - ns) <= 3
+    # settled before the force test's window opens
+    assert c.steps_to_contact(damping, stiffness) + settle < c.TIMEOUT_STEPS - c.FORCE_WINDOW
 
 
 def test_perfect_grasp_passes_and_outputs_have_units() -> None:
@@ -77,8 +91,8 @@ def test_perfect_grasp_passes_and_outputs_have_units() -> None:
     )
     np.testing.assert_allclose(out["position_margin"], 0.002 * 1.2)
     np.testing.assert_allclose(out["orientation_margin"], g.ORIENTATION_CLEARANCE * 1.5)
-    # mean of 11 noisy samples: standard deviation 0.1 / sqrt(11) N, plus the loop's bias
-    assert np.all(out["force_error"] < 0.1)
+    # bias f_d K / (Ke + K) = 0.02 N plus the mean of 11 noisy samples (0.1 / sqrt(11) N)
+    assert np.mean(out["force_error"]) < 0.02 + 3 * 0.1 / math.sqrt(11)
     # the tool ended on the strut
     for world in worlds:
         assert world.tip[2, 3] == pytest.approx(world.true_pose[2, 3], abs=0.005)
@@ -101,8 +115,8 @@ def test_clearances_decide_position_and_yaw_errors() -> None:
 
 
 def test_force_test_is_stricter_for_the_stiffer_spring() -> None:
-    # same contact phases for K = 10 and K = 50: the re-anchored spring biases the force by
-    # about K x penetration, so K = 50 fails the 0.1 N test far more often (1000 runs each)
+    # same height errors for K = 10 and K = 50: the steady force is short of f_d by about
+    # f_d K / (Ke + K) + K (D_true - D), so K = 50 fails the 0.1 N test far more often
     rng = np.random.default_rng(4)
     distance = c.APPROACH_DISTANCE + rng.uniform(-0.003, 0.003, 1000)
     noise = rng.normal(0, 0.1, (1000, 101))
