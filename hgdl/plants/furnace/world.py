@@ -1,0 +1,307 @@
+"""The furnace's world model: the true plant, the machine's on-line estimators, the set points.
+
+One :class:`FurnaceWorld` is built per sample function (``world hgdl.plants.furnace:FurnaceWorld``
+in ``examples/furnace.hgd``).  It holds what the four events share - the thesis's global
+variables: the true fuel composition, the current fuel-flow and excess-air set points, the state
+of the recursive least-squares estimators of (M1)-(M3) (they persist across task runs: they are
+on-line estimators), and the measurements of the current task run's window.
+
+A task run covers ``samples`` sensor samples ``sample_period`` apart while the set points are
+held (with a small identification dither) and the air preheat follows the regenerator cycle; the
+estimators (e1, e2) learn from that window; an optimizer (e3 or e4) then moves the set points and
+the plant settles at the new ones.  Randomness comes only from each run's own generator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from hgdl.errors import HgdlRuntimeError
+from hgdl.plants.furnace.estimators import (
+    MW,
+    PPM,
+    RecursiveLeastSquares,
+    design_models,
+    energy_regressors,
+    flame_regressors,
+    no_regressors,
+)
+from hgdl.plants.furnace.model import (
+    DESIGN,
+    STEFAN_BOLTZMANN,
+    FurnaceDesign,
+    FurnaceState,
+    steady_state,
+)
+
+#: Standard normals drawn per window sample: flame offset, T_gas, T_crown, T_glass, flame length,
+#: O2, NO analyzer.
+_SAMPLE_NOISES = 7
+
+
+@dataclass(frozen=True)
+class Window:
+    """One task run's window of samples for a batch of runs; arrays (b, N) unless stated.
+
+    ``truth`` is the plant's true state at each sample; the other fields are what the machine
+    measures or sets.
+    """
+
+    fuel_flow: np.ndarray
+    excess_air: np.ndarray
+    preheat: np.ndarray
+    truth: FurnaceState
+    gas_temperature: np.ndarray
+    crown_temperature: np.ndarray
+    glass_temperature: np.ndarray
+    flame_length: np.ndarray
+    oxygen: np.ndarray
+    nitric_oxide: np.ndarray
+
+
+class FurnaceWorld:
+    """World model of the glass-furnace case (thesis section 7.1), one per sample function.
+
+    Args:
+        nitrogen_fraction: N2 mole fraction of the fuel in state ``methane_n2``.
+        preheat_low, preheat_high: air preheat at the end and start of a regenerator firing
+            period, K.
+        demand_low, demand_high: range of the heat-to-glass demand Qg_d of a task run (the pull
+            schedule), W.
+        samples: sensor samples per task run (the estimators' window).
+        sample_period, reversal_period: s.
+        dither_flow: relative fuel-flow dither during the window.  dither_air: excess-air dither.
+        flame_noise: standard deviation of the flame-zone temperature offset (burner turbulence), K.
+        exchange_noise: standard deviation of ln kappa per task run (batch-blanket coverage).
+        temperature_noise: thermocouple / pyrometer standard deviation, K.
+        length_noise: relative standard deviation of the vision system's flame length.
+        oxygen_noise: standard deviation of the O2 probe (mole fraction).
+        analyzer_noise: relative standard deviation of the NO analyzer.
+        forgetting: forgetting factor of the three RLS estimators (per sample).
+        initial_covariance: P(0) = this times the identity, for each estimator.
+    """
+
+    def __init__(
+        self,
+        *,
+        nitrogen_fraction: float = 0.2,
+        preheat_low: float = 1250.0,
+        preheat_high: float = 1450.0,
+        demand_low: float = 3.0e6,
+        demand_high: float = 4.5e6,
+        samples: int = 20,
+        sample_period: float = 30.0,
+        reversal_period: float = 1200.0,
+        dither_flow: float = 0.03,
+        dither_air: float = 0.01,
+        flame_noise: float = 3.0,
+        exchange_noise: float = 0.02,
+        temperature_noise: float = 5.0,
+        length_noise: float = 0.03,
+        oxygen_noise: float = 5e-4,
+        analyzer_noise: float = 0.03,
+        forgetting: float = 0.97,
+        initial_covariance: float = 1.0,
+    ) -> None:
+        checks = {
+            "nitrogen_fraction": 0.0 <= nitrogen_fraction < 1.0,
+            "preheat_high": DESIGN.glass_temperature > preheat_high > preheat_low > 300.0,
+            "demand_high": demand_high > demand_low > 0.0,
+            "samples": int(samples) == samples and samples >= 4,
+            "forgetting": 0.0 < forgetting <= 1.0,
+            "initial_covariance": initial_covariance > 0.0,
+        }
+        for name, ok in checks.items():
+            if not ok:
+                raise HgdlRuntimeError(f"FurnaceWorld: parameter {name} out of range")
+        self.design: FurnaceDesign = DESIGN
+        self.nitrogen_fraction = float(nitrogen_fraction)
+        self.preheat_range = (float(preheat_low), float(preheat_high))
+        self.demand_range = (float(demand_low), float(demand_high))
+        self.samples = int(samples)
+        self.sample_period = float(sample_period)
+        self.reversal_period = float(reversal_period)
+        self.dither = (float(dither_flow), float(dither_air))
+        self.flame_noise = float(flame_noise)
+        self.exchange_noise = float(exchange_noise)
+        self.temperature_noise = float(temperature_noise)
+        self.length_noise = float(length_noise)
+        self.oxygen_noise = float(oxygen_noise)
+        self.analyzer_noise = float(analyzer_noise)
+        models = design_models(*self.preheat_range)
+
+        def rls(theta: np.ndarray) -> RecursiveLeastSquares:
+            n = theta.size
+            return RecursiveLeastSquares(
+                theta[None, :].copy(), initial_covariance * np.eye(n)[None], forgetting
+            )
+
+        self.energy = rls(models.theta)
+        self.flame = rls(models.gamma)
+        self.pollutant = rls(models.beta)
+        # The plant starts at the nominal point.
+        self.fuel_flow = DESIGN.fuel_flow_ref
+        self.excess_air = 1.05
+        self.nitrogen = 0.0
+        # Per task run (set by begin_task).
+        self.phase = 0.0
+        self.exchange = 1.0
+        self.demand = 0.5 * (demand_low + demand_high)
+        self.window: Window | None = None
+
+    # ------------------------------------------------------------------ runtime hooks
+    def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
+        """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor."""
+        fuel = state.get("fuel", "methane")
+        if fuel not in ("methane", "methane_n2"):
+            raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
+        self.nitrogen = self.nitrogen_fraction if fuel == "methane_n2" else 0.0
+        self.phase = float(rng.random())
+        self.demand = float(rng.uniform(*self.demand_range))
+        self.exchange = float(np.exp(self.exchange_noise * rng.standard_normal()))
+        self.window = None
+
+    # ------------------------------------------------------------------ plant
+    def preheat_at(self, sample: np.ndarray | float) -> np.ndarray:
+        """Air preheat at a sample index of the current window: the regenerator cools linearly
+        from ``preheat_high`` to ``preheat_low`` over each firing period, then reverses."""
+        low, high = self.preheat_range
+        t = self.phase + np.asarray(sample, dtype=float) * self.sample_period / self.reversal_period
+        return high - (high - low) * np.mod(t, 1.0)
+
+    @property
+    def application_preheat(self) -> float:
+        """Air preheat when the optimizer's set points are applied (end of the window), K."""
+        return float(self.preheat_at(self.samples))
+
+    def glass_radiation(self, gas: np.ndarray, crown: np.ndarray, glass: np.ndarray) -> np.ndarray:
+        """Heat-to-glass soft sensor from the gas, crown and glass temperatures, W.
+
+        Inverts (F6)-(F7) with the design exchange area: the gas temperature's fourth power is
+        taken as the mean of the gas reading's and the one implied by the crown reading.
+        """
+        a = self.design.crown_weight
+        g4 = glass**4
+        te4 = 0.5 * (gas**4 + (crown**4 - (1.0 - a) * g4) / a)
+        return STEFAN_BOLTZMANN * self.design.exchange_area * (te4 - g4)
+
+
+def measure_windows(worlds: Sequence[FurnaceWorld], rngs: Sequence[np.random.Generator]) -> None:
+    """Make sure every world has its current task run's :class:`Window` (vectorized over runs).
+
+    Each run's noise is drawn from its own generator, in a fixed order, so the result does not
+    depend on which runs share the call.  Worlds that already have a window keep it.
+    """
+    todo = [i for i, w in enumerate(worlds) if w.window is None]
+    if not todo:
+        return
+    ws = [worlds[i] for i in todo]
+    n = ws[0].samples
+    if any(w.samples != n for w in ws):  # pragma: no cover - one machine, one world setting
+        for i in todo:
+            measure_windows([worlds[i]], [rngs[i]])
+        return
+    noise = np.stack([rngs[i].standard_normal((n, _SAMPLE_NOISES)) for i in todo])
+    signs = np.stack([2.0 * rngs[i].integers(0, 2, (n, 2)) - 1.0 for i in todo])
+    col = np.array
+    v0 = col([w.fuel_flow for w in ws])[:, None]
+    lam0 = col([w.excess_air for w in ws])[:, None]
+    dv = col([w.dither[0] for w in ws])[:, None]
+    dl = col([w.dither[1] for w in ws])[:, None]
+    design = ws[0].design
+    v = np.clip(v0 * (1.0 + dv * signs[..., 0]), design.fuel_flow_min, design.fuel_flow_max)
+    lam = np.clip(lam0 + dl * signs[..., 1], design.excess_air_min, design.excess_air_max)
+    k = np.arange(n)
+    ta = np.stack([w.preheat_at(k) for w in ws])
+    z = col([w.nitrogen for w in ws])[:, None]
+    kappa = col([w.exchange for w in ws])[:, None]
+    flame_sd = col([w.flame_noise for w in ws])[:, None]
+    truth = steady_state(v, lam, ta, z, kappa, flame_sd * noise[..., 0], design)
+    t_sd = col([w.temperature_noise for w in ws])[:, None]
+    window = Window(
+        fuel_flow=v,
+        excess_air=lam,
+        preheat=ta,
+        truth=truth,
+        gas_temperature=truth.gas_temperature + t_sd * noise[..., 1],
+        crown_temperature=truth.crown_temperature + t_sd * noise[..., 2],
+        glass_temperature=design.glass_temperature + t_sd * noise[..., 3],
+        flame_length=truth.flame_length
+        * (1.0 + col([w.length_noise for w in ws])[:, None] * noise[..., 4]),
+        oxygen=truth.oxygen + col([w.oxygen_noise for w in ws])[:, None] * noise[..., 5],
+        nitric_oxide=truth.nitric_oxide
+        * (1.0 + col([w.analyzer_noise for w in ws])[:, None] * noise[..., 6]),
+    )
+    for j, w in enumerate(ws):
+        w.window = _row(window, j)
+
+
+def _row(window: Window, j: int) -> Window:
+    """Run j's part of a batched window, kept with a leading axis of length 1."""
+    def take(a: np.ndarray) -> np.ndarray:
+        return a[j : j + 1]
+
+    truth = FurnaceState(**{f: take(getattr(window.truth, f))
+                            for f in window.truth.__dataclass_fields__})
+    return Window(**{f: (truth if f == "truth" else take(getattr(window, f)))
+                     for f in window.__dataclass_fields__})
+
+
+def stacked(worlds: Sequence[FurnaceWorld], field: str) -> np.ndarray:
+    """A window field of several worlds, shape (b, N)."""
+    return np.concatenate([getattr(w.window, field) for w in worlds])
+
+
+def stacked_truth(worlds: Sequence[FurnaceWorld], field: str) -> np.ndarray:
+    """A field of the windows' true plant states, shape (b, N)."""
+    return np.concatenate([getattr(w.window.truth, field) for w in worlds])
+
+
+def gather(worlds: Sequence[FurnaceWorld], name: str) -> RecursiveLeastSquares:
+    """The named estimator of several worlds as one batched RLS (copies)."""
+    parts = [getattr(w, name) for w in worlds]
+    return RecursiveLeastSquares(
+        np.concatenate([p.theta for p in parts]),
+        np.concatenate([p.covariance for p in parts]),
+        parts[0].forgetting,
+        parts[0].trace_limit,
+    )
+
+
+def scatter(worlds: Sequence[FurnaceWorld], name: str, rls: RecursiveLeastSquares) -> None:
+    """Store a batched RLS back into the worlds, row by row."""
+    for j, w in enumerate(worlds):
+        est = getattr(w, name)
+        est.theta = rls.theta[j : j + 1].copy()
+        est.covariance = rls.covariance[j : j + 1].copy()
+
+
+def window_regressors(worlds: Sequence[FurnaceWorld]) -> dict[str, np.ndarray]:
+    """Regressors of (M1)-(M3) over the windows, shapes (b, N, n)."""
+    v = stacked(worlds, "fuel_flow")
+    lam = stacked(worlds, "excess_air")
+    ta = stacked(worlds, "preheat")
+    o2 = np.maximum(stacked(worlds, "oxygen"), 1e-4)
+    length = np.maximum(stacked(worlds, "flame_length"), 0.1)
+    return {
+        "energy": np.stack(energy_regressors(v, lam, ta), axis=-1),
+        "flame": np.stack(flame_regressors(v, lam), axis=-1),
+        "pollutant": np.stack(no_regressors(o2, length, ta), axis=-1),
+    }
+
+
+__all__ = [
+    "FurnaceWorld",
+    "MW",
+    "PPM",
+    "Window",
+    "gather",
+    "measure_windows",
+    "scatter",
+    "stacked",
+    "stacked_truth",
+    "window_regressors",
+]
