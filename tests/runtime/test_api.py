@@ -1,0 +1,78 @@
+"""The public API end to end: load / loads with implementations, simulate, the example script."""
+
+import runpy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+
+ROOT = Path(__file__).resolve().parents[2]
+
+TEXT = """
+machine tiny "two algorithms, one implemented in the embedding code"
+event e1 act {
+    outputs { error [m] }
+    spec abs(error) < 1 mm
+    algorithm a1 { cost 0.1 }
+    algorithm a2 { cost 0.2 }
+}
+command go { S -> e1 }
+simulation { runs 4 iterations 30 seed 3 }
+"""
+
+
+def precise(run, **parameters):
+    return {"error": float(run.rng.normal(0.0, 0.5e-3))}  # meets 1 mm about 95 % of the time
+
+
+@hgdl.batched
+def sloppy(batch, **parameters):
+    return {"error": np.array([rng.normal(0.0, 2e-3) for rng in batch.rngs])}
+
+
+def test_loads_with_implementations_and_simulate():
+    machine = hgdl.loads(TEXT, implementations={"e1.a1": precise, "e1.a2": sloppy})
+    res = machine.simulate()
+    assert (res.runs, res.iterations) == (4, 30)
+    assert res.executions.sum() == 4 * 30
+    again = machine.simulate()
+    assert np.array_equal(res.means["algorithm_probability"], again.means["algorithm_probability"])
+    other = machine.simulate(seed=4)
+    assert not np.array_equal(res.means["algorithm_reliability"],
+                              other.means["algorithm_reliability"])
+
+
+def test_report_outputs_are_judged_by_the_specification():
+    machine = hgdl.loads(TEXT, implementations={"e1.a1": precise, "e1.a2": sloppy})
+    learner = machine.learner()
+    ep = learner.start()
+    step = ep.next_step()
+    assert step.report(outputs={"error": 0.0005}) is True
+    ep.finish()
+    ep = learner.start()
+    assert ep.next_step().report(outputs={"error": float("nan")}) is False
+    ep.finish()
+
+
+def test_failing_implementation_is_a_clear_error():
+    def broken(run, **parameters):
+        raise ValueError("sensor offline")
+
+    machine = hgdl.loads(TEXT, implementations={"e1.a1": broken, "e1.a2": broken})
+    with pytest.raises(hgdl.HgdlError, match="raised ValueError: sensor offline"):
+        machine.simulate()
+
+
+def test_missing_output_is_a_clear_error():
+    machine = hgdl.loads(TEXT, implementations={"e1.a1": lambda run: {"err": 0.0},
+                                                "e1.a2": lambda run: {"err": 0.0}})
+    with pytest.raises(hgdl.HgdlError, match="did not return output 'error'"):
+        machine.simulate()
+
+
+def test_embedding_example_runs(capsys):
+    runpy.run_path(str(ROOT / "examples" / "embed_furnace.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "after 250 tasks" in out and "after 500 tasks" in out
