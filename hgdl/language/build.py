@@ -272,18 +272,20 @@ class Builder(Transformer_NonRecursive):
     def compare_op(self, meta: Any, c: list[Any]) -> str:
         return str(c[0])
 
-    def _binary(op: str):  # type: ignore[no-untyped-def]  # noqa: N805
-        def method(self: Builder, meta: Any, c: list[Any]) -> ex.Binary:
-            return ex.Binary(op, c[0], c[1], self._span(meta))
+    def add(self, meta: Any, c: list[Any]) -> ex.Binary:
+        return ex.Binary("+", c[0], c[1], self._span(meta))
 
-        return method
+    def sub(self, meta: Any, c: list[Any]) -> ex.Binary:
+        return ex.Binary("-", c[0], c[1], self._span(meta))
 
-    add = _binary("+")
-    sub = _binary("-")
-    mul = _binary("*")
-    div = _binary("/")
-    power = _binary("^")
-    del _binary
+    def mul(self, meta: Any, c: list[Any]) -> ex.Binary:
+        return ex.Binary("*", c[0], c[1], self._span(meta))
+
+    def div(self, meta: Any, c: list[Any]) -> ex.Binary:
+        return ex.Binary("/", c[0], c[1], self._span(meta))
+
+    def power(self, meta: Any, c: list[Any]) -> ex.Binary:
+        return ex.Binary("^", c[0], c[1], self._span(meta))
 
     def neg(self, meta: Any, c: list[Any]) -> ex.Unary:
         return ex.Unary("-", c[0], self._span(meta))

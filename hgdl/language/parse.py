@@ -40,13 +40,18 @@ def grammar_text() -> str:
 
 @functools.cache
 def parser() -> lark.Lark:
-    """The LALR parser of the language (built once, then cached)."""
+    """The LALR parser of the language (built once per process, then cached).
+
+    Lark also caches the analysed parse tables on disk (in the temporary directory, keyed by a
+    hash of the grammar and options), which makes a cold ``hgdl check`` two to three times faster.
+    """
     return lark.Lark(
         grammar_text(),
         parser="lalr",
         lexer="contextual",
         propagate_positions=True,
         maybe_placeholders=True,
+        cache=True,
     )
 
 

@@ -6,7 +6,7 @@ Angles (``rad``, ``deg``) are dimensionless, as in SI.  A unit written in a file
 :func:`resolve` turns it into a scale factor to SI and a dimension.
 
 >>> resolve_factors((("mm", 1),))
-(0.001, Dimension(m=1))
+Resolved(scale=0.001, dimension=Dimension(m=1))
 >>> resolve_factors((("N", 1), ("m", -1))).dimension
 Dimension(kg=1, s=-2)
 """

@@ -298,8 +298,8 @@ class _Analyzer:
             chains = tuple(out)
         observed = None
         if obs is not None:
-            c = ck.check_choice(obs.value, ("yes", "no"), "observed", self.d)
-            observed = None if c is None else c == "yes"
+            choice = ck.check_choice(obs.value, ("yes", "no"), "observed", self.d)
+            observed = None if choice is None else choice == "yes"
         return schedule, chains, observed
 
     def _unknown_variable(self, name: sx.Name) -> None:
@@ -368,8 +368,6 @@ class _Analyzer:
                     self.sees_broken = True
                 elif n.text not in sees:
                     sees.append(n.text)
-        order = list(self.domains)
-        sees.sort(key=order.index)
         outputs: list[m.Output] = []
         dims: dict[str, units.Dimension] = {}
         if outs_item is not None:
@@ -410,8 +408,8 @@ class _Analyzer:
             [g.value if g is not None else None for g in given],
             [g.span for g in given if g is not None], f"the algorithms of {owner}", e.name.span,
             self.d) if algorithms else ()
-        for a, p in zip(algorithms, probs or (1.0,) * len(algorithms), strict=False):
-            a["probability"] = p
+        for draft, p in zip(algorithms, probs or (1.0,) * len(algorithms), strict=False):
+            draft["probability"] = p
         event_learning = None
         if learn_item is not None:
             event_learning = self._learning(learn_item, learning, owner)
@@ -432,14 +430,15 @@ class _Analyzer:
 
     def _algorithm(self, e: sx.Event, a: sx.Algorithm, sees: tuple[str, ...]) -> dict[str, Any]:
         owner = f"'{e.name.text}.{a.name.text}'"
-        single = {cls: ck.check_single(a.items, cls, what, f"algorithm {owner}", self.d)
-                  for cls, what in ((sx.Parameters, "parameters"), (sx.Cost, "cost"),
-                                    (sx.Reliability, "reliability"),
-                                    (sx.ImportRef, "implementation"), (sx.Prior, "prior"),
-                                    (sx.Probability, "probability"))}
+        where = f"algorithm {owner}"
+        p_item = ck.check_single(a.items, sx.Parameters, "parameters", where, self.d)
+        c_item = ck.check_single(a.items, sx.Cost, "cost", where, self.d)
+        r_item = ck.check_single(a.items, sx.Reliability, "reliability", where, self.d)
+        i_item = ck.check_single(a.items, sx.ImportRef, "implementation", where, self.d)
+        pr = ck.check_single(a.items, sx.Prior, "prior", where, self.d)
+        prob = ck.check_single(a.items, sx.Probability, "probability", where, self.d)
         params: dict[str, float] = {}
         dims: dict[str, units.Dimension] = {}
-        p_item = single[sx.Parameters]
         if p_item is not None:
             ck.check_unique((p.name for p in p_item.parameters), "parameter", self.d,
                             f"algorithm {owner}")
@@ -451,22 +450,19 @@ class _Analyzer:
                 params[p.name.text] = p.value.value * scale
                 dims[p.name.text] = dim or units.DIMENSIONLESS
         raw, raw_dim, cost_span = 0.0, units.DIMENSIONLESS, a.name.span
-        c_item = single[sx.Cost]
         if c_item is not None:
             cost_span = c_item.span
             value, dim = self._value(c_item.expr, params, dims, f"algorithm {owner}", "cost")
             raw = value if value is not None else math.nan
             raw_dim = dim or units.DIMENSIONLESS
         reliability = None
-        r_item = single[sx.Reliability]
         if r_item is not None and not self.sees_broken:
             reliability = ck.check_reliability_table(r_item, sees, self.domains, owner, self.d)
-        implementation = self._implementation(e, a, single[sx.ImportRef], params, dims)
-        if r_item is None and implementation is None and single[sx.ImportRef] is None:
+        implementation = self._implementation(e, a, i_item, params, dims)
+        if r_item is None and implementation is None and i_item is None:
             self.d.error(f"algorithm {owner} has neither a reliability table nor an "
                          "implementation", a.name.span)
         prior, confidence = None, 0.0
-        pr = single[sx.Prior]
         if pr is not None:
             prior = ck.check_fraction(pr.value, f"prior reliability of {owner}", self.d)
             if pr.confidence.value < 0 or not math.isfinite(pr.confidence.value):
@@ -474,7 +470,6 @@ class _Analyzer:
                              pr.confidence.span)
             else:
                 confidence = pr.confidence.value
-        prob = single[sx.Probability]
         if prob is not None:
             ck.check_fraction(prob.value, f"probability of {owner}", self.d)
         return dict(
@@ -741,8 +736,8 @@ class _Analyzer:
         command = m.Command(name, start, tuple(p.id for p in out), c.name.span)
         if not ok:
             return command, out, 0, 0
-        s, n = _derivation_bounds(start, resolved, cycle is not None, bound)
-        return command, out, s, n
+        steps, length = _derivation_bounds(start, resolved, cycle is not None, bound)
+        return command, out, steps, length
 
     # ------------------------------------------------------------------ scenarios
     def _scenarios(self, items: list[sx.Scenario], learning: m.Learning,

@@ -98,3 +98,13 @@ def test_describe_dimension() -> None:
     assert ex.describe_dimension(M**2) == "m^2"
     assert ex.describe_dimension(units.DIMENSIONLESS) == "no unit"
     assert str(Diagnostic("x", Span("f", 1, 2))) == "f:1:2: error: x"
+
+
+def test_doctests() -> None:
+    import doctest
+
+    import hgdl.testing
+
+    for module in (units, hgdl.testing):
+        result = doctest.testmod(module)
+        assert result.attempted > 0 and result.failed == 0, module.__name__

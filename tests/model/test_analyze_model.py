@@ -190,3 +190,23 @@ def test_unreadable_files_are_usage_errors(tmp_path, content, message) -> None: 
         analyze_file(path)
     with pytest.raises(HgdlUsageError, match="directory"):
         analyze_file(tmp_path)
+
+
+def test_tables_over_two_variables_are_keyed_in_sees_order() -> None:
+    text = """machine m
+environment { lights in {on, off}  fuel in {methane, nitrogen} = nitrogen }
+event e1 {
+    sees fuel, lights
+    algorithm a { reliability { (methane, on): 0.9, (methane, off): 0.8,
+                                (nitrogen, on): 0.7, (nitrogen, off): 0.6 } }
+}
+command c { S -> e1 A  A -> }
+"""
+    m = analyze_text(text)
+    assert m.event("e1").sees == ("fuel", "lights")
+    assert m.event("e1").algorithms[0].reliability == {
+        ("methane", "on"): 0.9, ("methane", "off"): 0.8, ("nitrogen", "on"): 0.7,
+        ("nitrogen", "off"): 0.6}
+    assert m.environment.initial == {"lights": "on", "fuel": "nitrogen"}
+    assert m.productions[1].events == () and m.productions[1].next is None
+    assert m.subset_sees("c", "S") == ("lights", "fuel")   # declaration order
