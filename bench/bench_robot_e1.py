@@ -46,20 +46,25 @@ def prepared_batch(size: int, seed: int) -> Batch:
     return batch
 
 
-def time_executions(executions: int, batch_size: int) -> float:
-    """Seconds per e1 execution, amortized over batches."""
-    total = 0.0
+def time_executions(executions: int, batch_size: int) -> tuple[float, float]:
+    """Wall-clock and CPU seconds per e1 execution, amortized over batches.
+
+    The CPU time (``time.process_time``) is less sensitive than the wall clock to other
+    processes sharing the machine.
+    """
+    wall = cpu = 0.0
     done = 0
     seed = 0
     while done < executions:
         size = min(batch_size, executions - done)
         batch = prepared_batch(size, seed)
-        start = time.perf_counter()
+        start, start_cpu = time.perf_counter(), time.process_time()
         ct.computed_torque(batch, kp=100.0, kv=8.0)
-        total += time.perf_counter() - start
+        wall += time.perf_counter() - start
+        cpu += time.process_time() - start_cpu
         done += size
         seed += 1
-    return total / executions
+    return wall / executions, cpu / executions
 
 
 def one_time_cost() -> float:
@@ -80,7 +85,7 @@ def main() -> None:
         os.environ["HGDL_CACHE_DIR"] = cache
         cold = one_time_cost()
         warm = one_time_cost()
-        per_run = time_executions(args.executions, args.batch)
+        wall, cpu = time_executions(args.executions, args.batch)
         print(
             f"Ts = {ct.CONTROL_PERIOD * 1e3:g} ms, settle {ct.SETTLE_TIME * 1e3:g} ms, "
             f"{ct.MAP_RUNS} runs per compiled call, {ct.CHUNK_STEPS} samples per chunk"
@@ -90,21 +95,21 @@ def main() -> None:
             f"warm cache {warm:.3f} s"
         )
         print(
-            f"e1 compiled: {per_run * 1e3:.3f} ms per execution over {args.executions} "
-            f"executions in batches of {args.batch}"
+            f"e1 compiled: {wall * 1e3:.3f} ms per execution (CPU {cpu * 1e3:.3f} ms) over "
+            f"{args.executions} executions in batches of {args.batch}"
         )
         if args.interpreted:
             os.environ["CC"] = "/nonexistent/cc"
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 one_time_cost()
-                slow = time_executions(args.interpreted, args.batch)
+                wall, cpu = time_executions(args.interpreted, args.batch)
             print(
-                f"e1 interpreted (no C compiler): {slow * 1e3:.1f} ms per execution over "
-                f"{args.interpreted} executions"
+                f"e1 interpreted (no C compiler): {wall * 1e3:.1f} ms per execution "
+                f"(CPU {cpu * 1e3:.1f} ms) over {args.interpreted} executions"
             )
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"peak resident memory: {peak:.0f} MiB")
+    print(f"peak resident memory: {peak:.0f} MiB; load average {os.getloadavg()[0]:.2f}")
 
 
 if __name__ == "__main__":
