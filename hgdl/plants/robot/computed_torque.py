@@ -13,8 +13,11 @@ cancelled"), noise of variance 1e-5 added to the measured joint positions, gains
 
 and the plant is the full rigid-body model of :mod:`hgdl.plants.robot.puma` (armature included,
 no friction), integrated by one fixed-step RK4 step per control sample.  The derivative gain acts
-on a velocity differenced from noisy positions (noise standard deviation ``sqrt(2) sigma_p / Ts``),
-so the larger Kv of a11 injects more noise than a12 does: a12, less damped, ends closer to the goal.
+on a velocity differenced from noisy positions.  The stationary noise-driven error is nearly the
+same for both controllers (its variance goes as ``(Kp + Kv^2) / (2 Kv)``: 10 and 10.25); a12
+ends closer to the goal because, less damped, it removes faster the tracking error left when the
+trajectory stops (by the constant diagonal M0 and the uncancelled Coriolis and centrifugal
+terms).  See docs/robot_dynamics.md.
 
 The output is ``final_error`` [m], the distance from the tool tip to the desired position
 ``TRANS((0, 0, 0.1)) . T_tip,final`` at ``t_f = T + settle_time`` (T the planned duration);
