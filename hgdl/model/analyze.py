@@ -122,6 +122,7 @@ class _Analyzer:
         self.source = source
         self.d = ck.Diagnostics()
         self.used_impls: set[str] = set()
+        self.subset_overrides: dict[tuple[str, str], dict[str, Any]] = {}
 
     # ------------------------------------------------------------------ driver
     def run(self) -> m.Machine:
@@ -174,6 +175,7 @@ class _Analyzer:
             max_derivation_steps=steps,
             outcomes=outcomes,  # type: ignore[arg-type]
             subset_learning=subset_learning,
+            subset_learning_overrides=self.subset_overrides,
         )
 
     # ------------------------------------------------------------------ small settings
@@ -410,13 +412,15 @@ class _Analyzer:
             self.d) if algorithms else ()
         for draft, p in zip(algorithms, probs or (1.0,) * len(algorithms), strict=False):
             draft["probability"] = p
-        event_learning = None
+        event_learning, overrides = None, {}
         if learn_item is not None:
-            event_learning = self._learning(learn_item, learning, owner)
+            overrides = self._learning_values(learn_item, owner)
+            event_learning = dataclasses.replace(learning, **overrides)
         return dict(
             name=e.name.text, title=e.title.text if e.title else "", description=e.description,
             outputs=tuple(outputs), specification=spec, sees=tuple(sees),
             on_failure=on_failure, learning=event_learning, span=e.name.span,
+            learning_overrides=overrides,
             algorithms=algorithms,
         )
 
@@ -731,8 +735,9 @@ class _Analyzer:
                 self.d.error(f"'{s.premise.text}' is not a nonterminal of {owner}"
                              f"{ck.suggest(s.premise.text, first)}", s.premise.span)
             else:
-                subset_learning[(name, s.premise.text)] = self._learning(
-                    s.learning, learning, f"subset '{s.premise.text}'")
+                chosen = self._learning_values(s.learning, f"subset '{s.premise.text}'")
+                self.subset_overrides[(name, s.premise.text)] = chosen
+                subset_learning[(name, s.premise.text)] = dataclasses.replace(learning, **chosen)
         command = m.Command(name, start, tuple(p.id for p in out), c.name.span)
         if not ok:
             return command, out, 0, 0

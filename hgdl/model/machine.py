@@ -192,6 +192,9 @@ class PrimitiveEvent:
     on_failure: OnFailure = "continue"
     learning: Learning | None = None
     span: Span | None = None
+    #: Only the settings the event's own ``learning`` block sets (Learning field -> value), so
+    #: that a scenario's learning settings can be applied first and these on top.
+    learning_overrides: Mapping[str, Any] = field(default_factory=dict)
 
     def algorithm(self, name: str) -> Algorithm:
         for a in self.algorithms:
@@ -283,6 +286,10 @@ class Machine:
     max_derivation_steps: int = 64
     outcomes: Outcomes = "implementation"
     subset_learning: Mapping[tuple[str, str], Learning] = field(default_factory=dict)
+    #: Only the settings each subset's ``learning PREMISE { ... }`` block sets, by (command,
+    #: premise), to apply on top of a scenario's learning settings.
+    subset_learning_overrides: Mapping[tuple[str, str], Mapping[str, Any]] = field(
+        default_factory=dict)
 
     def event(self, name: str) -> PrimitiveEvent:
         for e in self.events:

@@ -15,7 +15,8 @@ ROBOT = MODELS / "good" / "robot.hgd"
 
 def test_furnace_is_case_study_one() -> None:
     m = analyze_file(EXAMPLES / "furnace.hgd")
-    assert m.outcomes == "table"
+    # plant models by default; the thesis's table-driven run is a scenario
+    assert m.outcomes == "implementation" and m.scenario("thesis").outcomes == "table"
     assert [e.name for e in m.events] == ["e1", "e2", "e3", "e4"]
     names = [[a.name for a in e.algorithms] for e in m.events]
     assert names == [["a11"], ["a21"], ["a31"], ["a41"]]
@@ -94,6 +95,9 @@ def test_robot_implementations_world_and_scenarios() -> None:
     assert tables.outcomes == "table" and tables.initial == {"lights": "off"} and tables.observed
     assert m.scenario("markov").chains[0].matrix == ((0.99, 0.01), (0.10, 0.90))  # type: ignore[index]
     assert m.subset_learning[("grab_strut", "B")].forgetting_production == 0.99
+    assert m.subset_learning_overrides == {("grab_strut", "B"): {"forgetting_production": 0.99}}
+    assert m.event("e5").learning_overrides == {"forgetting_reliability": 0.99}
+    assert m.event("e1").learning is None and m.event("e1").learning_overrides == {}
     assert m.event("e5").learning.forgetting_reliability == 0.99  # type: ignore[union-attr]
     assert m.event("e5").on_failure == "abort"
     assert m.event("e3").algorithm("a32").prior == 0.93
