@@ -1,8 +1,9 @@
 """``hgdl analyze FILE``: the exact optimum of a machine, with entropies (docs/analysis.md).
 
 For table-driven algorithms everything is exact (:func:`hgdl.analysis.optimum.optimum`).
-Implemented algorithms need reliability estimates from Monte Carlo runs (``--samples N``); that
-estimation plugs in through :func:`estimate_reliabilities`, which the runtime does not provide yet.
+Implemented algorithms need reliability estimates: ``--samples N`` runs each of them at least N
+times inside whole tasks (:mod:`hgdl.analysis.estimation`) and analyzes the machine with those
+estimates; ``--write-priors FILE`` also writes them as initial estimates (6.10).
 """
 
 from __future__ import annotations
@@ -10,14 +11,15 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Mapping, Sequence
 from typing import TextIO
 
+from hgdl.analysis.estimation import Estimate, as_reliabilities
 from hgdl.analysis.optimum import Optimum, ReliabilityUnknownError, optimum
-from hgdl.analysis.reliabilities import ReliabilityEstimates
 from hgdl.analysis.text import table
 from hgdl.errors import EXIT_OK, HgdlUsageError
-from hgdl.model.machine import Machine
+from hgdl.model.machine import Machine, StateKey
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,27 +29,47 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", action="store_true", help="print everything as JSON")
     parser.add_argument(
         "--samples", type=int, metavar="N",
-        help="estimate implemented algorithms' reliabilities from N runs each (not available yet)",
+        help="estimate implemented algorithms' reliabilities from at least N runs of each, "
+             "in every state, inside whole tasks",
     )
+    parser.add_argument("--seed", type=int, help="seed of the estimation (default: the file's)")
     parser.add_argument(
         "--write-priors", metavar="FILE",
-        help="write the estimated reliabilities as priors (needs --samples; not available yet)",
+        help="write the estimates as priors R^(0) with confidence W = trials (needs --samples)",
     )
 
 
-def estimate_reliabilities(
-    machine: Machine, scenario: str | None, samples: int, seed: int
-) -> ReliabilityEstimates:
-    """Monte Carlo estimates of R(a|x) for implemented algorithms (the extension point).
+def _progress(stream: TextIO) -> Callable[[int, int], None]:
+    """A one-line progress report on ``stream`` (a terminal), at most ten times a second."""
+    started = time.monotonic()
+    last = [0.0]
 
-    Must return ``(event, algorithm, state key) -> R`` for every implemented algorithm in every
-    state its event sees, from ``samples`` executions each inside whole tasks (an event's
-    outcome depends on what earlier events left in the world model).  Not available yet.
-    """
-    raise HgdlUsageError(
-        "implemented algorithms need --samples, which is not available yet "
-        "(Monte Carlo estimation will come with the runtime)"
-    )
+    def show(done: int, total: int) -> None:
+        now = time.monotonic()
+        if now - last[0] < 0.1 and done < total:
+            return
+        last[0] = now
+        stream.write(f"\restimating reliabilities: {done}/{total} trials, "
+                     f"{now - started:.1f} s ")
+        stream.flush()
+
+    return show
+
+
+def _write_priors(path: str, machine: Machine, samples: int, seed: int,
+                  estimates: Mapping[tuple[str, str, StateKey], Estimate]) -> None:
+    """The estimates as priors: R^(0) = the sample mean, confidence W = the trials (6.10)."""
+    from hgdl.analysis.files import write_text_atomic
+
+    rows = []
+    for e in estimates.values():
+        row = e.to_json()
+        row["prior"] = row["reliability"]
+        row["confidence"] = e.trials
+        rows.append(row)
+    doc = {"schema": "hgdl.priors/1", "machine": machine.name, "file": machine.file,
+           "samples": samples, "seed": seed, "estimates": rows}
+    write_text_atomic(path, json.dumps(doc, indent=2) + "\n")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -59,24 +81,54 @@ def run(args: argparse.Namespace) -> int:
     if args.write_priors and args.samples is None:
         raise HgdlUsageError("--write-priors needs --samples")
     machine = load_machine(args.file)
-    estimates: ReliabilityEstimates | None = None
+    estimates: dict[tuple[str, str, StateKey], Estimate] = {}
     if args.samples is not None:
+        from hgdl.analysis.estimation import estimate_reliabilities
+
+        seed = machine.simulation.seed if args.seed is None else args.seed
+        show = _progress(sys.stderr) if sys.stderr.isatty() else None
         estimates = estimate_reliabilities(
-            machine, args.scenario, args.samples, machine.simulation.seed
+            machine, args.samples, scenario=args.scenario, seed=seed, progress=show
         )
+        if show is not None:
+            sys.stderr.write("\n")
+        if args.write_priors:
+            _write_priors(args.write_priors, machine, args.samples, seed, estimates)
     try:
-        result = optimum(machine, scenario=args.scenario, reliabilities=estimates)
+        result = optimum(
+            machine, scenario=args.scenario, reliabilities=as_reliabilities(estimates)
+        )
     except ReliabilityUnknownError as err:
-        raise HgdlUsageError(
-            f"{args.file}: {err.message.split(';')[0]}; implemented algorithms need --samples "
-            "(not available yet)"
-        ) from err
+        hint = (
+            "implemented algorithms need --samples N"
+            if args.samples is None
+            else "they were never reached by the sampled tasks"
+        )
+        raise HgdlUsageError(f"{args.file}: {err.message.split(';')[0]}; {hint}") from err
     if args.json:
-        json.dump(result.to_json(), sys.stdout, indent=2)
+        doc = result.to_json()
+        doc["estimates"] = [e.to_json() for e in estimates.values()]
+        json.dump(doc, sys.stdout, indent=2)
         print()
     else:
+        if estimates:
+            _print_estimates(estimates, args.samples, sys.stdout)
         print_optimum(result, sys.stdout)
     return EXIT_OK
+
+
+def _print_estimates(
+    estimates: Mapping[tuple[str, str, StateKey], Estimate], samples: int, out: TextIO
+) -> None:
+    print(f"Monte Carlo reliabilities of implemented algorithms (>= {samples} trials each, "
+          "inside whole tasks at the initial probabilities)", file=out)
+    rows = [["event", "state", "algorithm", "R", "std. error", "trials"]]
+    for e in estimates.values():
+        rows.append([e.event, e.state or "-", e.algorithm,
+                     "-" if not e.trials else _f(e.reliability),
+                     "-" if not e.trials else _f(e.standard_error), str(e.trials)])
+    _table(rows, out)
+    print(file=out)
 
 
 # --------------------------------------------------------------------------- text output

@@ -96,11 +96,57 @@ def test_implemented_algorithms_say_samples_are_needed(
         alg, e1.algorithms[1])}),) + m.events[1:]})
     code, out, err = run(capsys, "analyze", machine_file(m))
     assert code == 2 and out == ""
-    assert "implemented algorithms need --samples (not available yet)" in err
+    assert "implemented algorithms need --samples N" in err
     assert "e1.a11" in err
-    code, _, err = run(capsys, "analyze", machine_file(m), "--samples", "100")
-    assert code == 2 and "not available yet" in err
     assert len(err.strip().splitlines()) == 1
+
+
+def _succeeds_with(run, *, r: float) -> dict[str, float]:
+    return {"success": float(run.rng.random() < r)}
+
+
+def _implemented_robot():
+    """The robot with e1's algorithms implemented (R = 0.70 and 0.95 as in the tables)."""
+    m = robot()
+    e1 = m.events[0]
+    algs = tuple(
+        type(a)(**{**a.__dict__, "reliability": None, "implementation": Implementation(
+            "tests:succeeds_with", _succeeds_with, False, {"r": r})})
+        for a, r in zip(e1.algorithms, (0.70, 0.95), strict=True)
+    )
+    return type(m)(**{**m.__dict__, "events": (type(e1)(**{**e1.__dict__, "algorithms": algs}),)
+                      + m.events[1:]})
+
+
+def test_samples_estimate_and_write_priors(
+    capsys: pytest.CaptureFixture[str], machine_file, tmp_path: Path
+) -> None:
+    priors = tmp_path / "priors.json"
+    path = machine_file(_implemented_robot())
+    code, out, err = run(capsys, "analyze", path, "--samples", "200", "--seed", "3",
+                         "--write-priors", str(priors), "--json")
+    assert code == 0, err
+    data = json.loads(out)
+    est = {(e["algorithm"], e["state"]): e for e in data["estimates"]}
+    assert set(est) == {("a11", None), ("a12", None)}
+    for name, r in (("a11", 0.70), ("a12", 0.95)):
+        e = est[(name, None)]
+        assert e["trials"] >= 200
+        assert abs(e["reliability"] - r) < 4 * (r * (1 - r) / e["trials"]) ** 0.5
+    e1 = next(e for e in data["events"] if e["event"] == "e1")
+    assert e1["optimal"] == ["a12"] and e1["algorithms"][0]["source"] == "estimate"
+    written = json.loads(priors.read_text())
+    assert written["schema"] == "hgdl.priors/1"
+    assert {r["algorithm"]: r["confidence"] for r in written["estimates"]} == {
+        name: est[(name, None)]["trials"] for name in ("a11", "a12")
+    }
+    code, out2, _ = run(capsys, "analyze", path, "--samples", "200", "--seed", "3", "--json")
+    assert json.loads(out2)["estimates"] == data["estimates"]  # reproducible
+
+
+def test_write_priors_needs_samples(capsys: pytest.CaptureFixture[str], machine_file) -> None:
+    code, _, err = run(capsys, "analyze", machine_file(robot()), "--write-priors", "p.json")
+    assert code == 2 and "--write-priors needs --samples" in err
 
 
 def test_missing_file_exits_2(capsys: pytest.CaptureFixture[str]) -> None:
@@ -114,11 +160,11 @@ def test_bad_samples(capsys: pytest.CaptureFixture[str], machine_file) -> None:
 
 
 ROOT = Path(__file__).resolve().parents[2]
-FURNACE = ROOT / "examples" / "furnace.hgd"
+FURNACE = ROOT / "tests" / "analysis" / "models" / "furnace_table.hgd"
 ROBOT = ROOT / "tests" / "models" / "good" / "robot.hgd"
 
 
-@pytest.mark.skipif(not FURNACE.exists(), reason="furnace example not present")
+@pytest.mark.skipif(not FURNACE.exists(), reason="furnace fixture not present")
 def test_furnace_file_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:
     start = time.perf_counter()
     code, out, err = run(capsys, "analyze", str(FURNACE), "--json")
@@ -134,4 +180,4 @@ def test_furnace_file_end_to_end(capsys: pytest.CaptureFixture[str]) -> None:
 def test_robot_file_with_implementations(capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run(capsys, "analyze", str(ROBOT))
     assert code == 2 and out == ""
-    assert "implemented algorithms need --samples (not available yet)" in err
+    assert "implemented algorithms need --samples N" in err

@@ -82,7 +82,7 @@ def test_bad_options_exit_2_with_one_line(
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = ROOT / "tests" / "models" / "good" / "robot.hgd"
-FURNACE = ROOT / "examples" / "furnace.hgd"
+FURNACE = ROOT / "tests" / "analysis" / "models" / "furnace_table.hgd"
 
 
 @pytest.mark.skipif(not ROBOT.exists(), reason="robot description not present")
@@ -98,7 +98,7 @@ def test_machine_file_text_and_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert any(s["subset"] == "grab_strut/B" for s in data["subsets"])
 
 
-@pytest.mark.skipif(not FURNACE.exists(), reason="furnace example not present")
+@pytest.mark.skipif(not FURNACE.exists(), reason="furnace fixture not present")
 def test_machine_file_plot(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     target = tmp_path / "furnace.png"
     code, _, err = run(capsys, "bounds", str(FURNACE), "--plot", str(target))

@@ -92,10 +92,10 @@ def test_unwritable_output(capsys, robot_file: str, tmp_path: Path) -> None:
     assert code == 2 and "cannot write" in err
 
 
-FURNACE = Path(__file__).resolve().parents[2] / "examples" / "furnace.hgd"
+FURNACE = Path(__file__).resolve().parents[1] / "analysis" / "models" / "furnace_table.hgd"
 
 
-@pytest.mark.skipif(not FURNACE.exists(), reason="furnace example not present")
+@pytest.mark.skipif(not FURNACE.exists(), reason="furnace fixture not present")
 def test_furnace_file_end_to_end(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
     code, out, err = run(capsys, "graph", str(FURNACE))
     assert code == 0, err

@@ -1,0 +1,173 @@
+"""Monte Carlo estimates of R(a|x) for implemented algorithms (``hgdl analyze --samples N``).
+
+An implemented algorithm's reliability is the probability that its outputs meet its event's
+specification (Def. 3.1.2, 4.2) in a state of the environment.  It is not known until the
+algorithm runs, and it can depend on what earlier events of the task left in the world model
+(the thesis's events are "not always" independent, section 7.2.2).  So each sample is one run
+of the algorithm *inside a whole task*:
+
+* for every state of the environment (every value combination of its variables), episodes are
+  run on the on-line learner (:mod:`hgdl.runtime.learner`), each on a *fresh* sample function,
+  so tasks and algorithms are drawn with the initial probabilities (uniform by default, Jaynes)
+  and nothing learned biases the choice; the machine observes the state and every step executes
+  for real (``Step.execute``: the implementation, or the table where the outcome mode says so);
+* a step's verdict is one Bernoulli trial of its (event, algorithm, state of the variables the
+  event sees); trials of states that look the same to the event are pooled;
+* episodes continue until every algorithm that needs an estimate has at least ``samples``
+  trials in every state, or until ``max_episodes`` per state.
+
+The estimate is the sample mean (5.16), with standard error ``sqrt(R (1 - R) / n)``.  The
+contexts follow the initial probabilities, not the optimum's; where events interact (e1 after
+e3 or without it) that is the approximation the propagation (5.5) makes anyway.  Seeds derive
+from ``(seed, state, episode)``, so results do not depend on anything else.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hgdl.analysis.states import project, state_label
+from hgdl.errors import HgdlUsageError
+from hgdl.model.machine import Machine, StateKey
+
+__all__ = ["Estimate", "needs_estimate", "estimate_reliabilities", "as_reliabilities"]
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Successes over trials of one (event, algorithm, state key)."""
+
+    event: str
+    algorithm: str
+    key: StateKey
+    state: str | None
+    successes: int
+    trials: int
+
+    @property
+    def reliability(self) -> float:
+        """The sample mean (5.16); NaN without trials."""
+        return self.successes / self.trials if self.trials else math.nan
+
+    @property
+    def standard_error(self) -> float:
+        """``sqrt(R (1 - R) / n)``; NaN without trials."""
+        if not self.trials:
+            return math.nan
+        r = self.reliability
+        return math.sqrt(r * (1.0 - r) / self.trials)
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "event": self.event,
+            "algorithm": self.algorithm,
+            "state": self.state,
+            "reliability": None if not self.trials else self.reliability,
+            "trials": self.trials,
+            "successes": self.successes,
+            "standard_error": None if not self.trials else self.standard_error,
+        }
+
+
+def needs_estimate(machine: Machine, outcomes: str) -> set[tuple[str, str]]:
+    """The (event, algorithm) pairs whose outcomes come from an implementation."""
+    return {
+        (e.name, a.name)
+        for e in machine.events
+        for a in e.algorithms
+        if not (a.implementation is None or (outcomes == "table" and a.reliability is not None))
+    }
+
+
+def _seed(seed: int, state: int, episode: int) -> int:
+    return int(np.random.SeedSequence([seed, state, episode]).generate_state(1)[0])
+
+
+def estimate_reliabilities(
+    machine: Machine,
+    samples: int,
+    *,
+    scenario: str | None = None,
+    seed: int = 0,
+    command: str | None = None,
+    max_episodes: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> dict[tuple[str, str, StateKey], Estimate]:
+    """Estimate R(a|x) of the implemented algorithms by running them inside tasks.
+
+    Args:
+        machine: the checked machine.
+        samples: trials wanted per algorithm and state (>= 1).
+        scenario: the scenario whose outcome mode and settings apply.
+        seed: base seed.
+        command: the command whose tasks are run (default: the first).
+        max_episodes: cap on episodes per environment state (default ``200 * samples``).
+        progress: called as ``progress(done, total)`` with trials collected so far.
+
+    Returns:
+        ``(event, algorithm, state key) -> Estimate`` for every implemented algorithm.
+
+    Raises:
+        HgdlUsageError: ``samples < 1``.
+        HgdlRuntimeError: an implementation failed.
+    """
+    if samples < 1:
+        raise HgdlUsageError(f"--samples needs N >= 1, got {samples}")
+    from hgdl.runtime.compiled import Machine as Compiled
+
+    compiled: Any = Compiled(machine, scenario)
+    outcomes = compiled.program.outcomes
+    wanted = needs_estimate(machine, outcomes)
+    env = machine.environment
+    names = [v.name for v in env.variables]
+    full_states = list(itertools.product(*[v.values for v in env.variables]))
+    counts: dict[tuple[str, str, StateKey], list[int]] = {}
+    for ev in machine.events:
+        for alg in ev.algorithms:
+            if (ev.name, alg.name) in wanted:
+                for full in full_states:
+                    counts.setdefault((ev.name, alg.name, project(names, full, ev.sees)), [0, 0])
+    total = samples * len(counts)
+    cap = 200 * samples if max_episodes is None else max_episodes
+
+    def collected() -> int:
+        return sum(min(n, samples) for _, n in counts.values())
+
+    for s_index, full in enumerate(full_states):
+        state = dict(zip(names, full, strict=True))
+        own = {k for k in counts if project(names, full, machine.event(k[0]).sees) == k[2]}
+        for episode_number in range(cap):
+            if all(counts[k][1] >= samples for k in own):
+                break
+            learner = compiled.learner(seed=_seed(seed, s_index, episode_number))
+            episode = learner.start(command, state=state)
+            for step in episode:
+                verdict = step.execute()
+                seen = project(names, full, machine.event(step.event).sees)
+                if (step.event, step.algorithm, seen) in counts:
+                    tally = counts[(step.event, step.algorithm, seen)]
+                    tally[0] += int(verdict)
+                    tally[1] += 1
+            episode.finish()
+            if progress is not None:
+                progress(collected(), total)
+    out = {}
+    for (event_name, algorithm_name, state_key), (ok, n) in counts.items():
+        label = state_label(machine.event(event_name).sees, state_key)
+        out[(event_name, algorithm_name, state_key)] = Estimate(
+            event_name, algorithm_name, state_key, label, ok, n
+        )
+    return out
+
+
+def as_reliabilities(
+    estimates: Mapping[tuple[str, str, StateKey], Estimate],
+) -> dict[tuple[str, str, StateKey], float]:
+    """The estimates with trials, as ``optimum(..., reliabilities=...)`` takes them."""
+    return {k: v.reliability for k, v in estimates.items() if v.trials}
