@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import time
+from pathlib import Path
 
 import lark
 import pytest
@@ -11,7 +12,7 @@ import pytest
 from hgdl.errors import HgdlSyntaxError
 from hgdl.language import parse, parse_document
 from hgdl.language import syntax as sx
-from tests.conftest import EXAMPLES
+from tests.conftest import EXAMPLES, REPO
 
 parse_module = importlib.import_module("hgdl.language.parse")
 
@@ -118,3 +119,22 @@ def test_redundant_parentheses_do_not_count_as_depth() -> None:
     text = ("machine m\nevent e1 { outputs { x } spec " + "(" * 3000 + "x < 1" + ")" * 3000
             + "\n algorithm a { reliability 1 } }\ncommand c { S -> e1 }\n")
     assert parse(text).data == "start"
+
+
+def test_grammar_loads_from_package_data_when_installed(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """A wheel carries the grammar as hgdl/grammars/hgd.lark (pyproject force-include)."""
+    import shutil
+    import subprocess
+    import sys
+
+    site = tmp_path / "site"
+    shutil.copytree(Path(parse_module.__file__).parents[1], site / "hgdl",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    (site / "hgdl" / "grammars").mkdir()
+    shutil.copy(REPO / "grammars" / "hgd.lark", site / "hgdl" / "grammars" / "hgd.lark")
+    code = ("import importlib; p = importlib.import_module('hgdl.language.parse'); "
+            "print(p.__file__); print(p.parse('machine m\\nevent e { }').data)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            cwd=tmp_path, env={"PYTHONPATH": str(site)}, timeout=60)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.splitlines() == [str(site / "hgdl" / "language" / "parse.py"), "start"]
