@@ -157,6 +157,8 @@ def simulate_moves(
 
     Returns:
         the final joint angles of each run (after its own n_r samples) [rad], shape (b, 6).
+        Each group of :data:`MAP_RUNS` runs is simulated for as many chunks as its longest move
+        needs; a run whose move is over holds its state.
     """
     b = len(references)
     steps = np.array([len(ref[0]) for ref in references])
@@ -183,7 +185,7 @@ def simulate_moves(
         group = slice(first, first + width)
         x = state[group].T
         p = parameters[group].T
-        for c in range(chunks):
+        for c in range(math.ceil(int(steps[sources[group]].max()) / CHUNK_STEPS)):
             window = inputs[group, c * CHUNK_STEPS : (c + 1) * CHUNK_STEPS]
             x = run(x, p, window.reshape(width * CHUNK_STEPS, _INPUT).T)
         state[group] = np.asarray(x).T

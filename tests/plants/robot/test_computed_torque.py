@@ -158,3 +158,18 @@ def test_interpreted_fallback_agrees_with_compiled(interpreted: None) -> None:
         patch.setenv("CC", "gcc")
         fast = ct.computed_torque(_batch(range(2)), kp=100, kv=10)["final_error"]
     np.testing.assert_allclose(slow, fast, rtol=1e-12)
+
+
+def test_moves_of_different_lengths_share_a_call() -> None:
+    def shortened(indices: list[int]) -> Batch:
+        b = _batch(indices)
+        for i, world in zip(indices, b.worlds, strict=True):
+            if i == 2:
+                plan = world.plan
+                world.plan = JointTrajectory(plan.q_start, plan.q_goal, 0.3, plan.goal_pose)
+        return b
+
+    together = ct.computed_torque(shortened([0, 1, 2, 3, 4]), kp=100, kv=8)["final_error"]
+    alone = ct.computed_torque(shortened([2]), kp=100, kv=8)["final_error"]
+    assert together[2] == alone[0]
+    assert together[2] > together[[0, 1, 3, 4]].max()  # a 0.3 s move of about 1 m lags badly
