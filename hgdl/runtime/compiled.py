@@ -122,9 +122,15 @@ class Machine:
         outcome = run_simulation(
             prog, runs, iterations, jobs=jobs, command=c_idx, progress=progress
         )
-        return Results.from_partial(
+        results = Results.from_partial(
             prog, outcome.partial, iterations, outcome.completed, outcome.elapsed
         )
+        from hgdl.runtime.optimality import optimality, summary_lines
+
+        report = optimality(results)
+        results.extra["optimality"] = report
+        results.extra["summary_lines"] = summary_lines(report)
+        return results
 
     def learner(self, seed: int = 0):  # -> Learner
         """One on-line sample function (see :mod:`hgdl.runtime.learner`)."""

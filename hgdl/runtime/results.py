@@ -86,6 +86,10 @@ class Results:
     def machine(self):  # type: ignore[no-untyped-def]
         return self.program.machine
 
+    def _first_state(self, event: str) -> str | None:
+        prog = self.program
+        return prog.bottom.state_labels[prog.bottom.names.index(event)]
+
     def visited(self, stage: str) -> np.ndarray:
         """(A,) whether each automaton of ``stage`` ("top"/"bottom") was updated in some run."""
         key = "subset_updates" if stage == "top" else "event_updates"
@@ -190,8 +194,21 @@ class Results:
             "events": clean(self.event_entries()),
             "tasks": [{"events": list(k), "frequency": _series(v)} for k, v in self.tasks.items()],
             "success_rate": _series(self.success_rate),
+            "task_cost": _series(self.means["task_cost"]),
+            "task_cost_function": _series(self.means["task_cost_function"]),
+            "task_entropy": _series(self.means["task_entropy"]),
+            "invalid_outputs": [
+                {
+                    "event": e["event"],
+                    "algorithm": e["algorithm"],
+                    "count": e["invalid_outputs"],
+                    "executions": e["executions"],
+                }
+                for e in self.algorithm_entries()
+                if e["state"] == self._first_state(e["event"])
+            ],
         }
-        doc.update(self.extra)
+        doc.update({k: v for k, v in self.extra.items() if k != "summary_lines"})
         return doc
 
     def to_json(self, path: str | Path) -> None:

@@ -161,6 +161,11 @@ class Lockstep:
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self._block: np.ndarray | None = None
         self._task_table: dict[tuple[int, ...], int] = {}
+        self._last_task = (
+            np.full((self.n, 1), -1, dtype=np.int64),
+            self.believed_fixed,
+            np.zeros(self.n),
+        )
         self._block_start = 0
 
     def _make_world(self) -> Any:
@@ -245,6 +250,7 @@ class Lockstep:
         tasks, _, automata, slots = self.derive(believed, u)
         met = np.ones(self.n, dtype=bool)
         alive = np.ones(self.n, dtype=bool)
+        spent = np.zeros(self.n)
         for l in range(lay.positions):
             column = tasks[:, l]
             todo = (column >= 0) & alive
@@ -265,6 +271,7 @@ class Lockstep:
                     u[runs, lay.outcome(l)],
                 )
                 self.hlsa.update_event(runs, a, alg, y.astype(float))
+                spent[runs] += prog.bottom.cost[a, alg]
                 met[runs] &= y
                 if self.on_failure_abort[e]:
                     alive[runs] &= y
@@ -281,7 +288,27 @@ class Lockstep:
             self.hlsa.update_subset(
                 runs, automata[runs, d], slots[runs, d], y_task[runs].astype(float)
             )
+        self._last_task = (tasks, believed, spent)
         return tasks, met
+
+    def task_measures(self) -> dict[str, np.ndarray]:
+        """Per run, for the task it just ran: the cost spent, and J and entropy of that task.
+
+        J = 1 - prod R(e|x) + sum C(e|x) and H = sum H(e|x) over the task's events (as (5.5),
+        (5.3) and (5.13) for a whole task), from the estimates after the task's updates.
+        """
+        tasks, believed, spent = self._last_task
+        prog, b = self.program, self.hlsa.bottom
+        valid = tasks >= 0
+        ea = prog.event_automaton[np.where(valid, tasks, 0), believed[:, None]]
+        r_e, c_e = event_estimates_of(b.p, b.reliability, prog.bottom.cost)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            h_e = event_entropy(b.p, b.reliability)
+        rows = np.arange(self.n)[:, None]
+        r = np.where(valid, r_e[rows, ea], 1.0).prod(axis=1)
+        c = np.where(valid, c_e[rows, ea], 0.0).sum(axis=1)
+        h = np.where(valid, h_e[rows, ea], 0.0).sum(axis=1)
+        return {"task_cost": spent, "task_cost_function": 1.0 - r + c, "task_entropy": h}
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """Copies of the raw learning arrays after the current task run (runs first)."""
@@ -294,6 +321,7 @@ class Lockstep:
             "tp": t.p.copy(),
             "tr": t.reliability.copy(),
             "tu": t.updates.copy(),
+            **self.task_measures(),
         }
 
     def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -318,6 +346,9 @@ class Lockstep:
             "algorithm_observations": raw["bn"],
             "event_updates": raw["bu"],
             "subset_updates": raw["tu"],
+            "task_cost": raw["task_cost"],
+            "task_cost_function": raw["task_cost_function"],
+            "task_entropy": raw["task_entropy"],
         }
 
     def task_codes(self, tasks: np.ndarray) -> np.ndarray:

@@ -30,6 +30,8 @@ def slot_of(results, pid: int, state: str | None):
 def test_furnace_fig_7_1_switch_of_strategy():
     """Production 1 (e1 e2 e4) leads before the switch at 200; production 0 leads by 500."""
     machine = compiled.load(EXAMPLES / "furnace.hgd")
+    if any(s.name == "thesis" for s in machine.model.scenarios):
+        machine = machine.with_scenario("thesis")  # Table 7.1 outcomes, as the thesis ran it
     before = machine.simulate(iterations=200)
     a, k1 = slot_of(before, 1, "fuel=methane")
     assert mean_exceeds(before.final["production_probability"][:, a, k1], 0.5)

@@ -1,0 +1,98 @@
+"""``hgdl compare A.hgd B.hgd ...``: designs simulated with the same seeds, side by side."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from hgdl.analysis.files import atomic_path, write_text_atomic
+from hgdl.cli.common import load_or_report, positive, writable_file
+from hgdl.cli.progress import ProgressBar
+from hgdl.errors import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, HgdlUsageError
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "files",
+        metavar="FILE",
+        nargs="+",
+        help="machine descriptions; FILE:SCENARIO applies a scenario",
+    )
+    parser.add_argument(
+        "--runs", type=positive, help="sample functions (default: the first file's)"
+    )
+    parser.add_argument(
+        "--iterations",
+        type=positive,
+        help="task runs per sample function (default: the first file's)",
+    )
+    parser.add_argument(
+        "--seed", type=int, help="seed for every design (default: the first file's)"
+    )
+    parser.add_argument("--command", help="command to issue (default: each file's first)")
+    parser.add_argument("--jobs", type=positive, default=1, help="processes per simulation")
+    parser.add_argument("--out", metavar="FILE.json", help="write the comparison as JSON")
+    parser.add_argument("--plot", metavar="FILE.png", help="draw the designs' curves together")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+
+
+def _split(spec: str) -> tuple[str, str | None]:
+    path, sep, scenario = spec.rpartition(":")
+    if sep and path and not scenario.endswith((".hgd", "/")) and "/" not in scenario:
+        return path, scenario
+    return spec, None
+
+
+def run(args: argparse.Namespace) -> int:
+    from hgdl.runtime.compare import format_table, plot_comparison, summarize
+
+    if len(args.files) < 2:
+        raise HgdlUsageError("compare needs at least two designs")
+    writable_file(args.out, "--out")
+    writable_file(args.plot, "--plot")
+    machines = []
+    for spec in args.files:
+        path, scenario = _split(spec)
+        machine = load_or_report(path, scenario)
+        if machine is None:
+            return EXIT_INVALID
+        machines.append(machine)
+    first = machines[0].program
+    runs = args.runs or first.runs
+    iterations = args.iterations or first.iterations
+    seed = first.seed if args.seed is None else args.seed
+    results = []
+    for machine in machines:
+        bar = None if args.quiet else ProgressBar(machine.name)
+        try:
+            res = machine.simulate(
+                runs=runs,
+                iterations=iterations,
+                seed=seed,
+                jobs=args.jobs,
+                command=args.command,
+                progress=bar.update if bar else None,
+            )
+        finally:
+            if bar:
+                bar.close()
+        results.append(res)
+        if not res.completed:
+            print("hgdl: interrupted", file=sys.stderr)
+            return EXIT_INTERRUPTED
+    designs = [summarize(r) for r in results]
+    print(format_table(designs))
+    if args.out:
+        doc = {
+            "schema": "hgdl.compare/1",
+            "seed": seed,
+            "runs": runs,
+            "iterations": iterations,
+            "designs": [d.to_dict() for d in designs],
+        }
+        write_text_atomic(args.out, json.dumps(doc, indent=1) + "\n")
+    if args.plot:
+        with atomic_path(args.plot) as tmp:
+            plot_comparison(results, str(tmp))
+    return EXIT_OK

@@ -1,0 +1,141 @@
+"""Comparing differently designed machines (the thesis's "comparison between differently designed
+HGDIMs"): the same command simulated with the same seeds, side by side.
+
+For each design: the final mean J of the task each run chose (1 - prod R + sum C over the task's
+events, from the learned estimates), the cumulative success rate, the cumulative cost actually
+spent (sum of the costs of the algorithms executed, per task run), the final entropy of the chosen
+task (sum of its events' entropies, (5.13)), and the iterations to converge: the first task run at
+which every learning automaton's optimal action has mean probability 0.95 or more (per the exact
+analysis), or ``None`` if that was not reached or the optimum is not known.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hgdl.runtime.results import Results
+
+
+@dataclass(frozen=True)
+class DesignSummary:
+    """One design's figures of merit after a simulation."""
+
+    name: str
+    file: str
+    scenario: str | None
+    runs: int
+    iterations: int
+    final_task_cost_function: float
+    cumulative_success_rate: float
+    cumulative_cost: float
+    final_task_entropy: float
+    iterations_to_converge: int | None
+    most_frequent_task: tuple[str, ...]
+    most_frequent_task_share: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "machine": self.name,
+            "file": self.file,
+            "scenario": self.scenario,
+            "runs": self.runs,
+            "iterations": self.iterations,
+            "final_task_cost_function": self.final_task_cost_function,
+            "cumulative_success_rate": self.cumulative_success_rate,
+            "cumulative_cost": self.cumulative_cost,
+            "final_task_entropy": self.final_task_entropy,
+            "iterations_to_converge": self.iterations_to_converge,
+            "most_frequent_task": list(self.most_frequent_task),
+            "most_frequent_task_share": self.most_frequent_task_share,
+        }
+
+
+def summarize(results: Results) -> DesignSummary:
+    """The figures of merit of one simulation (see the module docstring)."""
+    report = results.extra.get("optimality") or {}
+    converge: int | None = None
+    if report.get("available") and report.get("automata"):
+        firsts = [e["first_iteration_at_threshold"] for e in report["automata"]]
+        converge = None if any(f is None for f in firsts) else max(firsts)
+    task, share = next(iter(results.tasks.items()), ((), np.zeros(1)))
+    scen = results.program.scenario
+    return DesignSummary(
+        name=results.machine.name,
+        file=results.machine.file,
+        scenario=scen.name if scen is not None else None,
+        runs=results.runs,
+        iterations=results.iterations,
+        final_task_cost_function=float(results.means["task_cost_function"][-1]),
+        cumulative_success_rate=float(np.mean(results.success_rate)),
+        cumulative_cost=float(np.sum(results.means["task_cost"])),
+        final_task_entropy=float(results.means["task_entropy"][-1]),
+        iterations_to_converge=converge,
+        most_frequent_task=task,
+        most_frequent_task_share=float(share[-1]),
+    )
+
+
+def format_table(designs: list[DesignSummary]) -> str:
+    """The designs side by side, one column each."""
+    heads = [f"{d.name}" + (f" [{d.scenario}]" if d.scenario else "") for d in designs]
+    width = max(16, *(len(h) + 2 for h in heads))
+    rows = [
+        ("final J of the chosen task", [f"{d.final_task_cost_function:.3f}" for d in designs]),
+        ("cumulative success rate", [f"{d.cumulative_success_rate:.3f}" for d in designs]),
+        ("cumulative cost", [f"{d.cumulative_cost:.1f}" for d in designs]),
+        ("final task entropy [bit]", [f"{d.final_task_entropy:.3f}" for d in designs]),
+        (
+            "iterations to converge",
+            [str(d.iterations_to_converge or "not reached") for d in designs],
+        ),
+        ("most frequent task", [" ".join(d.most_frequent_task) or "(empty)" for d in designs]),
+        ("  its share at the end", [f"{d.most_frequent_task_share:.2f}" for d in designs]),
+    ]
+    lines = [f"{'':<28}" + "".join(f"{h:>{width}}" for h in heads)]
+    for label, cells in rows:
+        lines.append(f"{label:<28}" + "".join(f"{c:>{width}}" for c in cells))
+    runs = {(d.runs, d.iterations) for d in designs}
+    lines.append("")
+    lines.append(
+        "same seeds for every design; "
+        + ", ".join(f"{r} runs x {i} task runs" for r, i in sorted(runs))
+    )
+    return "\n".join(lines)
+
+
+def plot_comparison(results: list[Results], path: str) -> None:
+    """Cumulative success rate, task J, cumulative cost and task entropy against the iteration."""
+    from hgdl.runtime.plot import _pyplot
+
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    styles = ["-", "--", "-.", ":"]
+    for k, res in enumerate(results):
+        n = np.arange(1, res.iterations + 1)
+        label = res.machine.name + (
+            f" [{res.program.scenario.name}]" if res.program.scenario else ""
+        )
+        style = dict(linestyle=styles[k % 4], linewidth=1.2, label=label)
+        axes[0][0].plot(n, np.cumsum(res.success_rate) / n, **style)
+        axes[0][1].plot(n, res.means["task_cost_function"], **style)
+        axes[1][0].plot(n, np.cumsum(res.means["task_cost"]), **style)
+        axes[1][1].plot(n, res.means["task_entropy"], **style)
+    titles = [
+        "cumulative success rate",
+        "J of the chosen task",
+        "cumulative cost",
+        "entropy of the chosen task [bit]",
+    ]
+    for ax, title in zip(axes.flat, titles, strict=True):
+        ax.set_title(title, fontsize=9)
+        ax.grid(True, linewidth=0.3, alpha=0.5)
+        ax.tick_params(labelsize=8)
+    for ax in axes[1]:
+        ax.set_xlabel("iteration", fontsize=8)
+    axes[0][0].legend(fontsize=8, frameon=False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
