@@ -284,6 +284,12 @@ class _Analyzer:
                 for a in sw.assignments:
                     if self._assignment(a) and it is not None:
                         switches.append(m.Switch(it, a.variable.text, a.value.text, a.span))
+            seen_at: dict[tuple[int, str], m.Switch] = {}
+            for w in switches:
+                if (w.iteration, w.variable) in seen_at:
+                    self.d.error(f"'{w.variable}' is switched twice at iteration {w.iteration}",
+                                 w.span)
+                seen_at.setdefault((w.iteration, w.variable), w)
             schedule = tuple(sorted(switches, key=lambda s: s.iteration))
         chain_items = [i for i in item.items if isinstance(i, sx.ChainDecl)]
         chains = None
@@ -741,7 +747,14 @@ class _Analyzer:
         command = m.Command(name, start, tuple(p.id for p in out), c.name.span)
         if not ok:
             return command, out, 0, 0
+        if cycle is not None and bound is None:  # an invalid bound, already reported
+            return command, out, 0, 0
         steps, length = _derivation_bounds(start, resolved, cycle is not None, bound)
+        if length < 0:
+            assert bound_item is not None
+            self.d.error(f"bound {bound} is too small: no task of {owner} can be derived in "
+                         f"{bound} production{'s' if bound != 1 else ''}", bound_item.value.span)
+            return command, out, 0, 0
         return command, out, steps, length
 
     # ------------------------------------------------------------------ scenarios
@@ -803,7 +816,8 @@ def _derivation_bounds(start: str, resolved: _Resolved, recursive: bool,
     """(most productions in one derivation, most events in one task) from ``start``.
 
     Exact for a non-recursive grammar (longest paths in the DAG of nonterminals, in reverse
-    topological order); for a recursive one, the declared bound and the longest task within it.
+    topological order); for a recursive one, the declared bound and the longest task within it
+    (-1 when no derivation fits in the bound).
     """
     by_premise: dict[str, list[tuple[int, str | None]]] = {}
     for p, events, nxt in resolved:
@@ -819,7 +833,7 @@ def _derivation_bounds(start: str, resolved: _Resolved, recursive: bool,
                           if nxt is None or best[nxt] > neg]
                 new[nt] = max(values, default=neg)
             best = new
-        return bound, max(best[start], 0)
+        return bound, best[start] if best[start] > neg else -1
     # iterative post-order over the DAG
     steps: dict[str, int] = {}
     length: dict[str, int] = {}

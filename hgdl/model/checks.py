@@ -403,7 +403,12 @@ def check_signature(function: Callable[..., Any], kwargs: Mapping[str, float], p
         accepted = [p.name for p in sig.parameters.values()
                     if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)][positional:]
         extra = [k for k in kwargs if k not in accepted]
-        if extra and not any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
+        takes = [p for p in sig.parameters.values()
+                 if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD, p.VAR_POSITIONAL)]
+        if positional and not takes:
+            diags.error(f"'{path}' takes no positional argument, but an implementation receives "
+                        "the Run (or Batch) it runs for as its first argument", span)
+        elif extra and not any(p.kind == p.VAR_KEYWORD for p in sig.parameters.values()):
             diags.error(f"'{path}' does not accept parameter '{extra[0]}'"
                         f"{suggest(extra[0], accepted)}; it accepts: "
                         + (", ".join(accepted) or "none"), span)
