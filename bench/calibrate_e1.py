@@ -15,6 +15,7 @@ Usage::
     .venv/bin/python bench/calibrate_e1.py                       # 2000 executions per algorithm
     .venv/bin/python bench/calibrate_e1.py --samples 4000 --seed 1
     .venv/bin/python bench/calibrate_e1.py --scan-settle 0.03,0.04,0.05,0.06   # the calibration
+    .venv/bin/python bench/calibrate_e1.py --rough      # production 1's context (no stereo)
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ def final_errors(
     settle_time: float,
     control_period: float,
     noise_variance: float = ct.NOISE_VARIANCE,
+    stereo: bool = True,
 ) -> np.ndarray:
     """e1's ``final_error`` [m] for ``samples`` executions in the context above."""
     errors = np.empty(samples)
@@ -69,7 +71,8 @@ def final_errors(
         batch = Batch(index, 0, worlds, rngs, states)
         for world, rng, state in zip(worlds, rngs, states, strict=True):
             world.begin_task(state, rng)
-        locate_object(batch, **A32)
+        if stereo:
+            locate_object(batch, **A32)
         plan_trajectory(batch)
         out = ct.computed_torque(
             batch,
@@ -83,19 +86,24 @@ def final_errors(
     return errors
 
 
-def report(samples: int, seed: int, settle_time: float, control_period: float) -> None:
+def report(
+    samples: int, seed: int, settle_time: float, control_period: float, stereo: bool = True
+) -> None:
     print(
         f"e1 spec final_error^2 < {TOLERANCE:g} m^2; Ts = {control_period * 1e3:g} ms, "
-        f"settle {settle_time * 1e3:g} ms, {samples} executions per algorithm, seed {seed}"
+        f"settle {settle_time * 1e3:g} ms, {samples} executions per algorithm, seed {seed}, "
+        f"estimate: {'stereo (a32)' if stereo else 'rough a-priori (production 1)'}"
     )
     for name, (kp, kv, thesis) in ALGORITHMS.items():
         start = time.perf_counter()
-        errors = final_errors(kp, kv, samples, seed, settle_time, control_period)
+        errors = final_errors(
+            kp, kv, samples, seed, settle_time, control_period, ct.NOISE_VARIANCE, stereo
+        )
         elapsed = time.perf_counter() - start
         ok = int(np.sum(errors**2 < TOLERANCE))
         low, high = wilson(ok, samples)
         thesis_reading = float(np.mean(errors**2 < THESIS_READING))
-        noise_free = final_errors(kp, kv, 1, seed, settle_time, control_period, 0.0)[0]
+        noise_free = final_errors(kp, kv, 1, seed, settle_time, control_period, 0.0, stereo)[0]
         print(
             f"  {name} (Kp={kp:g}, Kv={kv:g}): R = {ok / samples:.3f} "
             f"95% CI [{low:.3f}, {high:.3f}]  (Table 7.3: {thesis:.2f});  "
@@ -114,10 +122,13 @@ def main() -> None:
     parser.add_argument("--settle", type=float, default=ct.SETTLE_TIME, help="settle time [s]")
     parser.add_argument("--period", type=float, default=ct.CONTROL_PERIOD, help="Ts [s]")
     parser.add_argument("--scan-settle", default="", help="comma-separated settle times [s]")
+    parser.add_argument(
+        "--rough", action="store_true", help="skip e3: plan to the rough a-priori estimate"
+    )
     args = parser.parse_args()
     settles = [float(v) for v in args.scan_settle.split(",")] if args.scan_settle else [args.settle]
     for settle in settles:
-        report(args.samples, args.seed, settle, args.period)
+        report(args.samples, args.seed, settle, args.period, stereo=not args.rough)
 
 
 if __name__ == "__main__":
