@@ -70,7 +70,7 @@ class FurnaceDesign:
     fuel_flow_min: float = 0.16  #: lowest fuel flow the glass tolerates, m^3/s
     fuel_flow_max: float = 0.28  #: burner and gas-train capacity, m^3/s
     excess_air_min: float = 1.02  #: lowest excess air (CO / unburnt limit)
-    excess_air_max: float = 1.10  #: highest excess air of the valid range (NO and Qg monotone)
+    excess_air_max: float = 1.075  #: highest excess air of the valid range (NO and Qg monotone)
 
 
 DESIGN = FurnaceDesign()

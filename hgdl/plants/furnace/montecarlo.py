@@ -1,79 +1,89 @@
 """Monte Carlo of the furnace case's primitive algorithms in their task context.
 
-Runs the tasks ``e1 e2 e3`` / ``e1 e2 e4`` (each task run picks e3 or e4 with probability 1/2,
-as the machine does before it has learned) on many sample functions, with the true fuel switching
-from methane to methane + N2 at a given task run, and scores every algorithm's outputs with the
-event specifications.  The estimators' state is thus exactly what it would be in a run.
+Runs the tasks ``e1 e2 e3`` / ``e1 e2 e4`` of a furnace machine description (each task run picks
+e3 or e4 with probability 1/2, as the machine does before it has learned) on many sample
+functions, with the true fuel switching from methane to methane + N2 at a given task run, and
+scores every algorithm's outputs with its event's specification - the world model, the
+implementations, their parameters and the specifications all come from the machine (e.g.
+``examples/furnace.hgd``).  The estimators' state is thus exactly what it would be in a run.
 Used by ``bench/calibrate_furnace.py`` and by the tests.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from hgdl.environment.protocol import Batch
-from hgdl.plants.furnace.algorithms import (
-    estimate_energy_balance,
-    estimate_pollutant_levels,
-    max_thermal_efficiency,
-    min_pollutant_levels,
-)
-from hgdl.plants.furnace.world import FurnaceWorld
+from hgdl.errors import HgdlRuntimeError
+from hgdl.model.machine import Machine, PrimitiveEvent
 
-ALGORITHMS = ("a11", "a21", "a31", "a41")
+#: The furnace's events in task order (e1 and e2 always, then e3 or e4).
+ESTIMATORS = ("e1", "e2")
+OPTIMIZERS = ("e3", "e4")
 STATES = ("methane", "methane_n2")
-
-
-@dataclass(frozen=True)
-class Tolerances:
-    """The specifications' tolerances eps1..eps4 (SI) and [NO]_d, as in ``examples/furnace.hgd``.
-
-    Attributes:
-        qg_variance: eps1, W^2.  no_variance: eps2, (mol/mol)^2.
-        no_error: eps3, mol/mol.  qg_error: eps4, W.  no_desired: [NO]_d, mol/mol.
-    """
-
-    qg_variance: float = 0.09e12
-    no_variance: float = (250e-6) ** 2
-    no_error: float = 75e-6
-    qg_error: float = 0.14e6
-    no_desired: float = 485e-6
 
 
 @dataclass
 class Tally:
-    """The specification quantity of every trial, per (algorithm, true state).
+    """Successes and invalid outputs of every trial, per (algorithm, true state)."""
 
-    The quantity is what the event's specification compares with its tolerance: the window
-    variance for a11 / a21, |[NO]^ - [NO]_d| for a31, |Qg^ - Qg_d| for a41 (NaN: invalid output).
-    Keeping the quantities lets any tolerance be scored without rerunning the plant.
-    """
+    outcomes: dict[tuple[str, str], list[np.ndarray]] = field(default_factory=dict)
+    run_ids: dict[tuple[str, str], list[np.ndarray]] = field(default_factory=dict)
+    invalid_outputs: dict[tuple[str, str], int] = field(default_factory=dict)
 
-    values: dict[tuple[str, str], list[np.ndarray]] = field(default_factory=dict)
-    limits: dict[str, float] = field(default_factory=dict)
+    def add(self, alg: str, state: str, success: np.ndarray, invalid: np.ndarray,
+            runs: np.ndarray) -> None:
+        key = (alg, state)
+        self.outcomes.setdefault(key, []).append(np.asarray(success, dtype=bool))
+        self.run_ids.setdefault(key, []).append(np.asarray(runs, dtype=int))
+        self.invalid_outputs[key] = self.invalid_outputs.get(key, 0) + int(np.sum(invalid))
 
-    def add(self, alg: str, state: str, value: np.ndarray) -> None:
-        self.values.setdefault((alg, state), []).append(np.asarray(value, dtype=float))
-
-    def quantities(self, alg: str, state: str) -> np.ndarray:
-        """All trials' specification quantities, shape (n,)."""
-        parts = self.values.get((alg, state), [])
-        return np.concatenate(parts) if parts else np.zeros(0)
+    def successes(self, alg: str, state: str) -> np.ndarray:
+        """Every trial's outcome in order, shape (n,)."""
+        parts = self.outcomes.get((alg, state), [])
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
 
     def trials(self, alg: str, state: str) -> int:
-        return int(self.quantities(alg, state).size)
+        return int(self.successes(alg, state).size)
 
     def invalid(self, alg: str, state: str) -> int:
-        return int(np.sum(np.isnan(self.quantities(alg, state))))
+        return self.invalid_outputs.get((alg, state), 0)
 
-    def reliability(self, alg: str, state: str, limit: float | None = None) -> float:
-        """Fraction of trials meeting ``quantity < limit`` (NaN fails); default the tolerance."""
-        q = self.quantities(alg, state)
-        bound = self.limits[alg] if limit is None else limit
-        return float(np.mean(np.nan_to_num(q, nan=np.inf) < bound)) if q.size else float("nan")
+    def reliability(self, alg: str, state: str) -> float:
+        y = self.successes(alg, state)
+        return float(np.mean(y)) if y.size else float("nan")
+
+    def run_interval(self, alg: str, state: str, z: float = 1.959964) -> tuple[float, float]:
+        """95 % interval with the sample functions as clusters (ratio-estimator variance).
+
+        Trials of one sample function are correlated (its estimators and set points carry over
+        from task run to task run), so this interval is wider than :meth:`interval`.
+        """
+        y = self.successes(alg, state).astype(float)
+        parts = self.run_ids.get((alg, state), [])
+        if y.size == 0:
+            return (float("nan"), float("nan"))
+        runs = np.concatenate(parts)
+        ids, which = np.unique(runs, return_inverse=True)
+        k = ids.size
+        r = float(np.mean(y))
+        hits = np.bincount(which, weights=y, minlength=k)
+        sizes = np.bincount(which, minlength=k).astype(float)
+        se = np.sqrt(np.sum((hits - r * sizes) ** 2) / (k * (k - 1))) / np.mean(sizes)
+        return (r - z * se, r + z * se)
+
+    def interval(self, alg: str, state: str, z: float = 1.959964) -> tuple[float, float]:
+        """Wilson score interval of the reliability (95 % by default), trials independent."""
+        n = self.trials(alg, state)
+        if n == 0:
+            return (float("nan"), float("nan"))
+        r = self.reliability(alg, state)
+        centre = (r + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * np.sqrt(r * (1 - r) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return (float(centre - half), float(centre + half))
 
 
 def plant_generator(seed: int, run: int) -> np.random.Generator:
@@ -82,56 +92,61 @@ def plant_generator(seed: int, run: int) -> np.random.Generator:
 
 
 def run_tasks(
+    machine: Machine,
     runs: int,
     tasks: int,
     switch: int,
     seed: int = 0,
-    tolerances: Tolerances = Tolerances(),
-    world: Mapping[str, float] | None = None,
     split: int | None = None,
 ) -> Tally:
     """Simulate ``runs`` sample functions x ``tasks`` task runs and tally every outcome.
 
     Args:
+        machine: the furnace machine (frozen model) with its world and implementations.
         runs, tasks: sample functions and task runs.  switch: first task run with methane + N2.
-        seed: base seed.  tolerances: the specifications.  world: FurnaceWorld parameters.
+        seed: base seed.
         split: if given, call each algorithm on sub-batches of at most this many runs (the
             results must not change).
     """
-    worlds = [FurnaceWorld(**(world or {})) for _ in range(runs)]
+    if machine.world is None:
+        raise HgdlRuntimeError(f"machine {machine.name} declares no world model")
+    worlds = [machine.world.factory(**machine.world.parameters) for _ in range(runs)]
     plant = [plant_generator(seed, r) for r in range(runs)]
     choice = np.random.default_rng([seed, 2]).random((tasks, runs)) < 0.5  # True: e3
-    tally = Tally(limits={"a11": tolerances.qg_variance, "a21": tolerances.no_variance,
-                          "a31": tolerances.no_error, "a41": tolerances.qg_error})
+    events = {name: machine.event(name) for name in ESTIMATORS + OPTIMIZERS}
+    tally = Tally()
     step = split or runs
+    everyone = np.arange(runs)
     for it in range(tasks):
         state = STATES[1] if it >= switch else STATES[0]
         for w, g in zip(worlds, plant, strict=True):
             w.begin_task({"fuel": state}, g)
-        everyone = np.arange(runs)
-        for alg, fn, key in (
-            ("a11", estimate_energy_balance, "qg_error_var"),
-            ("a21", estimate_pollutant_levels, "no_error_var"),
-        ):
-            tally.add(alg, state, _call(fn, everyone, it, worlds, plant, state, step, {})[key])
-        e3 = np.flatnonzero(choice[it])
-        e4 = np.flatnonzero(~choice[it])
-        if e3.size:
-            out = _call(max_thermal_efficiency, e3, it, worlds, plant, state, step,
-                        {"no_desired": tolerances.no_desired})
-            tally.add("a31", state, np.abs(out["no_hat"] - out["no_d"]))
-        if e4.size:
-            out = _call(min_pollutant_levels, e4, it, worlds, plant, state, step, {})
-            tally.add("a41", state, np.abs(out["qg_hat"] - out["qg_d"]))
+        chosen = {"e1": everyone, "e2": everyone,
+                  "e3": np.flatnonzero(choice[it]), "e4": np.flatnonzero(~choice[it])}
+        for name, event in events.items():
+            idx = chosen[name]
+            if idx.size:
+                success, invalid = _execute(event, idx, it, worlds, plant, state, step)
+                tally.add(event.algorithms[0].name, state, success, invalid, idx)
     return tally
 
 
-def _call(fn, runs, iteration, worlds, rngs, state, step, params):  # type: ignore[no-untyped-def]
-    """Call a batched algorithm on ``runs`` in sub-batches of ``step``; concatenate outputs."""
+def _execute(
+    event: PrimitiveEvent, runs: np.ndarray, iteration: int, worlds: list[Any],
+    rngs: list[np.random.Generator], state: str, step: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Run the event's (only) algorithm on ``runs`` in sub-batches of ``step``; score the spec."""
+    algorithm = event.algorithms[0]
+    impl = algorithm.implementation
+    if impl is None or event.specification is None:
+        raise HgdlRuntimeError(f"event {event.name} has no implementation or no specification")
     parts: list[dict[str, np.ndarray]] = []
     for start in range(0, runs.size, step):
         idx = runs[start : start + step]
         batch = Batch(idx, iteration, tuple(worlds[i] for i in idx),
                       tuple(rngs[i] for i in idx), tuple({"fuel": state} for _ in idx))
-        parts.append({k: np.asarray(v, dtype=float) for k, v in fn(batch, **params).items()})
-    return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        raw = impl.function(batch, **impl.parameters)
+        parts.append({o.name: np.asarray(raw[o.name], dtype=float) for o in event.outputs})
+    outputs = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+    invalid = np.any(np.isnan(np.stack(list(outputs.values()))), axis=0)
+    return np.asarray(event.specification.evaluate(outputs), dtype=bool) & ~invalid, invalid
