@@ -214,3 +214,15 @@ command c { S -> e1 A  A -> }
     assert m.environment.initial == {"lights": "on", "fuel": "nitrogen"}
     assert m.productions[1].events == () and m.productions[1].next is None
     assert m.subset_sees("c", "S") == ("lights", "fuel")   # declaration order
+
+
+def test_recursive_model_with_two_commands_and_a_chain() -> None:
+    m = analyze_file(MODELS / "good" / "recursive.hgd")
+    assert [c.productions for c in m.commands] == [(0, 1, 2, 3), (4,)]
+    assert [p.probability for p in m.productions] == [0.7, 0.3, 0.5, 0.5, 1.0]
+    # bound 12: S -> look R, ten times R -> look R, then R -> judge
+    assert (m.max_derivation_steps, m.max_task_length) == (12, 12)
+    assert m.environment.observed and m.environment.chains[0].matrix == ((0.95, 0.05),
+                                                                          (0.20, 0.80))
+    assert m.event("look").algorithm("laser").reliability == {
+        ("on", "slow"): 0.9, ("on", "fast"): 0.9, ("off", "slow"): 0.9, ("off", "fast"): 0.9}
