@@ -75,7 +75,8 @@ class Plant:
             self.world_parameters["rough_joint_noise"] = rough_joint_noise
 
     def run(self, batch: Batch, event: str, algorithm: str,
-            function: Implementation | None = None) -> np.ndarray:
+            function: Implementation | None = None,
+            judge: Callable[[Mapping[str, np.ndarray]], np.ndarray] | None = None) -> np.ndarray:
         e = self.machine.event(event)
         implementation = e.algorithm(algorithm).implementation
         assert implementation is not None and e.specification is not None
@@ -87,7 +88,8 @@ class Plant:
                           batch.rngs[part], batch.states[part])
             outputs = call(chunk, **implementation.parameters, **self.extra.get(event, {}))
             values = {k: np.asarray(v, dtype=float) for k, v in outputs.items()}
-            verdicts.append(np.asarray(e.specification.evaluate(values), dtype=bool))
+            verdict = (judge or e.specification.evaluate)(values)
+            verdicts.append(np.asarray(verdict, dtype=bool))
         return np.concatenate(verdicts)
 
     def e1_threshold(self) -> float:
@@ -168,11 +170,16 @@ def measure(plant: Plant, n: int, seed: int, tip_error_model: bool,
     rows: list[dict[str, object]] = []
     threshold = tip_error_threshold or plant.e1_threshold()
 
-    def move(name: str) -> Implementation | None:
+    def move(name: str) -> dict[str, object]:
+        """e1's implementation and judge: the file's, or the tip-error model judged by its
+        own threshold."""
         if not tip_error_model:
-            return None
+            return {}
         sigma = tip_error_sigma(threshold, THESIS[name])
-        return lambda batch, **_: modelled_move(batch, sigma=sigma)
+        return {
+            "function": lambda batch, **_: modelled_move(batch, sigma=sigma),
+            "judge": lambda out: np.asarray(out["final_error"]) < threshold,
+        }
 
     def record(algorithm: str, state: str, context: str, ok: np.ndarray) -> None:
         k = int(np.sum(ok))
@@ -194,10 +201,10 @@ def measure(plant: Plant, n: int, seed: int, tip_error_model: bool,
             record("a41", lights, "after e3(a32)", reach)
             start = ctx.snapshot()
             record("a11", lights, "after e3(a32) e4",
-                   plant.run(ctx.batch(5), "e1", "a11", move("a11")))
+                   plant.run(ctx.batch(5), "e1", "a11", **move("a11")))
             ctx.restore(start)
         record("a12", lights, "after e3(a32) e4" if use_stereo else "after e4, rough estimate",
-               plant.run(ctx.batch(6), "e1", "a12", move("a12")))
+               plant.run(ctx.batch(6), "e1", "a12", **move("a12")))
         after_e1 = ctx.snapshot()
         for stream, name in enumerate(("a21", "a22", "a23", "a24"), start=7):
             ctx.restore(after_e1)

@@ -192,25 +192,24 @@ def accommodate(
     force = np.zeros((b, samples))
     x = np.zeros(b)
     v = np.zeros(b)
-    anchor = np.zeros(b)
     contact_step = np.full(b, samples, dtype=np.int64)
     in_contact = np.zeros(b, dtype=bool)
     a, bu = model.A, model.B
+    drive = desired_force - noise  # u_k = f_d - (f_k + n_k) + K x_0
+    spring_rest = np.zeros(b)  # K x_0
     for k in range(samples):
-        new = (x >= distance) & ~in_contact
-        contact_step[new] = k
-        anchor[new] = approach_distance
-        in_contact |= new
+        new = x >= distance
+        new &= ~in_contact
+        if new.any():
+            contact_step[new] = k
+            spring_rest[new] = stiffness * approach_distance
+            in_contact |= new
         penetration = x - distance
-        f = np.where(
-            penetration > 0,
-            np.maximum(contact_stiffness * penetration + contact_damping * v, 0.0),
-            0.0,
-        )
+        f = contact_stiffness * penetration + contact_damping * v
+        f = np.where(penetration > 0, np.maximum(f, 0.0), 0.0)
         position[:, k] = x
         force[:, k] = f
-        # the spring about its rest point: K (x - x_0) = K x - K x_0, so u = f_d - f_s + K x_0
-        u = desired_force - (f + noise[:, k]) + stiffness * anchor
+        u = drive[:, k] - f + spring_rest
         x, v = a[0, 0] * x + a[0, 1] * v + bu[0] * u, a[1, 0] * x + a[1, 1] * v + bu[1] * u
     return GraspResponse(position, force, force + noise, contact_step)
 
