@@ -8,11 +8,29 @@ prints for a valid file.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
-from hgdl.model.machine import Algorithm, Learning, Machine, PrimitiveEvent, Scenario
+from hgdl.model.machine import (
+    Algorithm,
+    Learning,
+    Machine,
+    MarkovChain,
+    PrimitiveEvent,
+    Scenario,
+    Switch,
+)
 
 __all__ = ["format_summary", "machine_to_dict"]
+
+
+def _schedule(switches: Sequence[Switch]) -> list[dict[str, Any]]:
+    return [{"iteration": w.iteration, "variable": w.variable, "value": w.value}
+            for w in switches]
+
+
+def _chains(chains: Sequence[MarkovChain]) -> list[dict[str, Any]]:
+    return [{"variable": c.variable, "matrix": [list(r) for r in c.matrix]} for c in chains]
 
 
 def _learning(lr: Learning) -> dict[str, Any]:
@@ -70,13 +88,8 @@ def _scenario(s: Scenario) -> dict[str, Any]:
         "iterations": s.iterations,
         "seed": s.seed,
         "learning": _learning(s.learning) if s.learning is not None else None,
-        "schedule": None if s.schedule is None else [
-            {"iteration": w.iteration, "variable": w.variable, "value": w.value}
-            for w in s.schedule
-        ],
-        "chains": None if s.chains is None else [
-            {"variable": c.variable, "matrix": [list(r) for r in c.matrix]} for c in s.chains
-        ],
+        "schedule": None if s.schedule is None else _schedule(s.schedule),
+        "chains": None if s.chains is None else _chains(s.chains),
         "observed": s.observed,
         "initial": dict(s.initial) if s.initial is not None else None,
         "outcomes": s.outcomes,
@@ -95,13 +108,8 @@ def machine_to_dict(machine: Machine) -> dict[str, Any]:
             for v in env.variables
         ],
         "observed": env.observed,
-        "schedule": [
-            {"iteration": w.iteration, "variable": w.variable, "value": w.value}
-            for w in env.schedule
-        ],
-        "chains": [
-            {"variable": c.variable, "matrix": [list(r) for r in c.matrix]} for c in env.chains
-        ],
+        "schedule": _schedule(env.schedule),
+        "chains": _chains(env.chains),
         "world": None if machine.world is None else {
             "path": machine.world.path, "parameters": dict(machine.world.parameters),
         },
