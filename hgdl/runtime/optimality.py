@@ -144,8 +144,8 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
         return ["", f"optimality: not available ({report.get('reason', '')})"]
     lines = [
         "",
-        f"{'optimality':<22} {'state':<18} {'optimal':<12} {'runs at optimum':>15} "
-        f"{'p >= 0.95 at':>13}",
+        f"{'optimality':<22} {'state (judged in)':<34} {'optimal':<10} "
+        f"{'runs at optimum':>15} {'p >= 0.95 at':>13}",
     ]
     for e in report["automata"]:
         first = e["first_iteration_at_threshold"]
@@ -153,7 +153,7 @@ def summary_lines(report: dict[str, Any]) -> list[str]:
         if e["analysis_state"] != e["state"]:
             state += f" ({e['analysis_state']})"
         lines.append(
-            f"{e['automaton']:<22} {state:<18} {','.join(map(str, e['optimal'])):<12} "
+            f"{e['automaton']:<22} {state:<34} {','.join(map(str, e['optimal'])):<10} "
             f"{e['fraction_optimal_at_end']:>15.2f} {first if first else 'not reached':>13}"
         )
     return lines
