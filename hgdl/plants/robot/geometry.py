@@ -57,13 +57,13 @@ TRANS = trans
 def ROT(axis: str, angle: float) -> FloatArray:  # noqa: N802 - the thesis's name
     """The homogeneous rotation ROT(axis, angle) about ``"x"``, ``"y"`` or ``"z"``, shape (4, 4)."""
     c, s = float(np.cos(angle)), float(np.sin(angle))
-    rotation = {
+    rotations: dict[str, list[list[float]]] = {
         "x": [[1, 0, 0], [0, c, -s], [0, s, c]],
         "y": [[c, 0, s], [0, 1, 0], [-s, 0, c]],
         "z": [[c, -s, 0], [s, c, 0], [0, 0, 1]],
-    }[axis.lower()]
+    }
     out = np.eye(4)
-    out[:3, :3] = rotation
+    out[:3, :3] = rotations[axis.lower()]
     return out
 
 

@@ -183,12 +183,12 @@ def image_noise(
     run's stream does not depend on the outcome.
     """
     resolution = rng.uniform(-PIXEL_WIDTH / 2, PIXEL_WIDTH / 2, N_IMAGE_COORDINATES)
-    spot = rng.random() < spot_fraction
+    spot = float(rng.random() < spot_fraction)
     signs = 2.0 * rng.integers(0, 2, N_IMAGE_COORDINATES) - 1.0
     noise = spot * PIXEL_WIDTH * signs
     if not closed_loop:
         noise = noise + resolution
-    return noise.reshape(2, 4)
+    return np.asarray(noise, dtype=np.float64).reshape(2, 4)
 
 
 def _fraction(name: str, value: float) -> float:
