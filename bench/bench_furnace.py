@@ -1,0 +1,101 @@
+"""Benchmark of the furnace case: optimizer cost per call, plant work per task, whole simulation.
+
+Measures, on this machine:
+
+1. the amortized cost of one optimizer call (one run's NLP, including the reachability test,
+   the fallback when needed and the optimality check) for (O1) and (O2), over parameter sets taken
+   from estimators in the state they reach in a run - target <= 2 ms;
+2. the plant work per task run and per run (e1, e2, then e3 or e4), from the Monte Carlo of
+   ``hgdl.plants.furnace.montecarlo`` - target about 1 ms;
+3. ``hgdl simulate examples/furnace.hgd`` (50 runs x 500 task runs) as a child process: wall time
+   and peak resident memory (``resource.getrusage(RUSAGE_CHILDREN)``) - targets 60 s and 300 MB.
+
+Run:  .venv/bin/python bench/bench_furnace.py [--skip-simulate]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import hgdl
+from hgdl.environment.protocol import Batch
+from hgdl.model.machine import Machine as Model
+from hgdl.plants.furnace import estimate_energy_balance, estimate_pollutant_levels, optimizers
+from hgdl.plants.furnace.algorithms import _model_parameters, _start
+from hgdl.plants.furnace.estimators import MW, PPM
+from hgdl.plants.furnace.montecarlo import plant_generator, run_tasks
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "furnace.hgd"
+
+
+def optimizer_cost(machine: Model, runs: int = 50) -> None:
+    """Time (O1) and (O2) on parameter sets from worlds after 100 task runs of learning."""
+    assert machine.world is not None
+    worlds = [machine.world.factory(**machine.world.parameters) for _ in range(runs)]
+    rngs = [plant_generator(9, r) for r in range(runs)]
+    for it in range(100):
+        for w, g in zip(worlds, rngs, strict=True):
+            w.begin_task({"fuel": "methane" if it < 50 else "methane_n2"}, g)
+        b = Batch(np.arange(runs), it, tuple(worlds), tuple(rngs), ({},) * runs)
+        estimate_energy_balance(b)
+        estimate_pollutant_levels(b)
+    optimizers.solver("max_efficiency")  # build outside the timing (once per process)
+    optimizers.solver("min_no")
+    for problem, target in (("max_efficiency", np.full(runs, np.log(485e-6 / PPM))),
+                            ("min_no", np.array([w.demand for w in worlds]) / MW)):
+        params, start = _model_parameters(worlds, target), _start(worlds)
+        optimizers.solve(problem, params, start)  # warm caches
+        reps = 10
+        t = time.perf_counter()
+        for _ in range(reps):
+            s = optimizers.solve(problem, params, start)
+        per_call = (time.perf_counter() - t) / (reps * runs) * 1e3
+        print(f"optimizer {problem:15s}: {per_call:.3f} ms per call (amortized over {reps} x "
+              f"{runs} runs); target reachable in {s.reached.mean():.0%}, certified in "
+              f"{s.converged.mean():.0%}")
+
+
+def task_cost(machine: Model) -> None:
+    runs, tasks = 50, 200
+    run_tasks(machine, 2, 2, 0, seed=0)  # build solvers, warm caches
+    t = time.perf_counter()
+    run_tasks(machine, runs, tasks, switch=100, seed=0)
+    dt = time.perf_counter() - t
+    print(f"plant work (e1, e2, e3|e4), {runs} runs x {tasks} task runs: {dt:.2f} s = "
+          f"{dt / tasks * 1e3:.1f} ms per task run = {dt / (runs * tasks) * 1e3:.3f} ms per run "
+          f"and task run")
+
+
+def whole_simulation() -> None:
+    cmd = [str(ROOT / ".venv" / "bin" / "hgdl"), "simulate", str(EXAMPLE), "--quiet"]
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    dt = time.perf_counter() - t
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024  # kB -> MB (Linux)
+    print(f"hgdl simulate examples/furnace.hgd (50 x 500): {dt:.1f} s wall, peak RSS "
+          f"{peak:.0f} MB (targets: 60 s, 300 MB)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--skip-simulate", action="store_true")
+    args = parser.parse_args()
+    machine = hgdl.load(EXAMPLE).model
+    optimizer_cost(machine)
+    task_cost(machine)
+    if not args.skip_simulate:
+        whole_simulation()
+    own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    print(f"this benchmark's own peak RSS: {own:.0f} MB (python {sys.version.split()[0]})")
+
+
+if __name__ == "__main__":
+    main()
