@@ -156,3 +156,21 @@ def test_bad_parameters_are_rejected() -> None:
         c.grasp_hard(batch, position_widening=-0.1)
     with pytest.raises(TypeError):
         c.grasp_hard(batch, orientation_widenning=0.2)
+
+
+def test_hard_grasp_reliability_matches_the_gaussian_clearance_probability() -> None:
+    # tool displaced across the strut by N(0, sigma^2): R(a51) = P(|dy| < 2 mm) = 2 Phi(2/sigma) - 1
+    sigma, n = 0.0015, 4000
+    rng = np.random.default_rng(12)
+    template = StrutWorld()
+    worlds = []
+    for offset in rng.normal(0.0, sigma, n):
+        world = StrutWorld.__new__(StrutWorld)
+        world.__dict__.update(template.__dict__)
+        world.tip = g.TRANS(0, 0, 0.1) @ template.true_pose @ g.TRANS(0, offset, 0)
+        world.q = template.grasp_configuration.copy()
+        worlds.append(world)
+    out = c.grasp_hard(batch_of(worlds, 3))
+    measured = float(np.mean((out["position_margin"] > 0) & (out["orientation_margin"] > 0)))
+    expected = math.erf(g.POSITION_CLEARANCE / sigma / math.sqrt(2))
+    assert abs(measured - expected) < 4 * math.sqrt(expected * (1 - expected) / n)
