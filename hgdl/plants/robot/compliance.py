@@ -13,11 +13,11 @@ integrators with their feedback taken from the previous sample, i.e.::
 
 (semi-implicit Euler), Ts = 25 ms, N2 = 100 samples (timeout).  It is built once per (B, K) with
 python-control as a discrete state-space system (:func:`msd_model`, cached).  Why not
-``control.c2d``: none of its methods is this scheme, and with the zero-order-hold or forward-Euler
-discretisations the sampled contact loop is unstable for contact stiffnesses above about 4 kN/m
-(B = 50) and 2.5 kN/m (B = 30); Fig. A.4's scheme has, in contact, the per-sample decay
-``sqrt(1 - Ts B / J)`` whatever K and Ke, which is the thesis's observation that the
-steps-to-settle Ns depend on B only.
+``control.c2d``: none of its methods is this scheme, and with its zero-order-hold discretisation
+the sampled contact loop (J = 6 kg, Be = 20 N s/m) is unstable from Ke = 4.1 kN/m (B = 30) or
+5.9 kN/m (B = 50), with forward Euler from 2.0 or 2.8 kN/m; Fig. A.4's scheme has, in contact,
+the per-sample decay ``sqrt(1 - Ts (B + Be) / J)`` whatever K and Ke, which is the thesis's
+observation that the steps-to-settle Ns depend on B only.
 
 **Free motion.** ``J = 6 kg``, ``f_d = 10 N``, nominal approach ``D = 0.1 m``: started at rest,
 the free MSD first reaches ``x = D`` after Nc = 25, 19, 21, 30 samples for Table A.1's (B, K) =
