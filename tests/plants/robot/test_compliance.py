@@ -174,3 +174,21 @@ def test_hard_grasp_reliability_matches_the_gaussian_clearance_probability() -> 
     measured = float(np.mean((out["position_margin"] > 0) & (out["orientation_margin"] > 0)))
     expected = math.erf(g.POSITION_CLEARANCE / sigma / math.sqrt(2))
     assert abs(measured - expected) < 4 * math.sqrt(expected * (1 - expected) / n)
+
+
+def test_zero_order_hold_would_make_the_calibrated_contact_unstable() -> None:
+    # why msd_model does not use control.c2d: at Ke = 5 kN/m, Be = 20 N s/m and B = 30 the
+    # sampled contact loop of the ZOH discretisation diverges; Fig. A.4's scheme decays
+    import control
+
+    gain = np.array([[c.CONTACT_STIFFNESS, c.CONTACT_DAMPING]])
+    model = c.msd_model(30.0, 50.0)
+    zoh = control.c2d(control.ss(*_continuous(30.0, 50.0)), c.SAMPLE_TIME, "zoh")
+    radius_zoh = np.max(np.abs(np.linalg.eigvals(np.asarray(zoh.A) - np.asarray(zoh.B) @ gain)))
+    radius_a4 = np.max(np.abs(np.linalg.eigvals(model.A - np.outer(model.B, gain[0]))))
+    assert radius_zoh > 1 > radius_a4
+
+
+def _continuous(damping: float, stiffness: float) -> tuple:
+    j = c.VIRTUAL_MASS
+    return ([[0.0, 1.0], [-stiffness / j, -damping / j]], [[0.0], [1.0 / j]], [[1.0, 0.0]], 0)
