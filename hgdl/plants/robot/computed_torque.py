@@ -76,7 +76,7 @@ MAP_RUNS = 4
 
 _N = puma.N_JOINTS
 _STATE = 3 * _N  # q, qd, previous measurement y_{k-1}
-_PARAMETERS = _N + 3  # diag M0, Kp, Kv, Ts
+_PARAMETERS = _N + 3  # diag M0 (per chunk: q_start), Kp, Kv, Ts
 _INPUT = 4 * _N + 1  # q_d, qd_d, qdd_d, n_k, active
 
 
@@ -117,21 +117,26 @@ def step_function() -> Any:
 def simulator() -> Any:
     """The compiled simulator of :data:`MAP_RUNS` runs over one chunk of samples.
 
-    Signature ``(x0 (18, R), p (9, R), u (25, R * CHUNK_STEPS)) -> x (18, R)`` with
-    ``R = MAP_RUNS``: run ``r`` owns column ``r`` of ``x0``, ``p`` and ``x`` and columns
-    ``r * CHUNK_STEPS ... (r + 1) * CHUNK_STEPS - 1`` of ``u``; ``x`` is the state after the
-    chunk.  Built and compiled once per process (the compiled library is cached on disk).
+    Signature ``(x0 (18, R), c (9, R), u (25, R * CHUNK_STEPS)) -> x (18, R)`` with
+    ``R = MAP_RUNS`` and ``c = (q_start, Kp, Kv, Ts)``: run ``r`` owns column ``r`` of ``x0``,
+    ``c`` and ``x`` and columns ``r * CHUNK_STEPS ... (r + 1) * CHUNK_STEPS - 1`` of ``u``; ``x``
+    is the state after the chunk.  The chunk computes ``M0 = diag M(q_start)`` itself (once per
+    call, negligible next to the samples).  Built and compiled once per process (the compiled
+    library is cached on disk).
     """
     import casadi
 
     from hgdl.plants.codegen import compiled
 
     step = step_function()
+    q = casadi.SX.sym("q", _N)
+    diagonal_mass = casadi.Function("e1_m0", [q], [casadi.diag(puma.mass_matrix(q))])
     x0 = casadi.MX.sym("x0", _STATE)
-    p = casadi.MX.sym("p", _PARAMETERS)
+    c = casadi.MX.sym("c", _PARAMETERS)
     u = casadi.MX.sym("u", _INPUT, CHUNK_STEPS)
+    p = casadi.vertcat(diagonal_mass(c[:_N]), c[_N:])
     states = step.mapaccum("e1_steps", CHUNK_STEPS)(x0, casadi.repmat(p, 1, CHUNK_STEPS), u)
-    chunk = casadi.Function("e1_chunk", [x0, p, u], [states[:, CHUNK_STEPS - 1]])
+    chunk = casadi.Function("e1_chunk", [x0, c, u], [states[:, CHUNK_STEPS - 1]])
     return compiled(chunk.map(MAP_RUNS, "serial"))
 
 
@@ -171,7 +176,6 @@ def simulate_moves(
     parameters = np.zeros((padded, _PARAMETERS))
     sources = np.where(np.arange(padded) < b, np.arange(padded), 0)
     # padding rows repeat run 0 (valid numbers; their results are discarded)
-    m0 = np.diagonal(puma.mass_matrix(q_start), axis1=-2, axis2=-1)
     for r, source in enumerate(sources):
         q_d, qd_d, qdd_d = references[source]
         n = steps[source]
@@ -179,7 +183,7 @@ def simulate_moves(
         inputs[r, :n, 4 * _N] = 1.0
         start = q_start[source]
         state[r] = np.concatenate([start, np.zeros(_N), start + noises[source][0]])
-        parameters[r] = np.concatenate([m0[source], [kp, kv, control_period]])
+        parameters[r] = np.concatenate([start, [kp, kv, control_period]])
     run = simulator()
     for first in range(0, padded, width):
         group = slice(first, first + width)
