@@ -19,11 +19,14 @@ from __future__ import annotations
 
 import numpy as np
 
+#: scalars or arrays: every function here broadcasts elementwise
+Numeric = np.ndarray | float
+
 #: Two values of J closer than this are a tie in (5.22)/(5.26).
 TIE_TOLERANCE = 1e-12
 
 
-def initial_reliability(prior: np.ndarray, confidence: np.ndarray) -> np.ndarray:
+def initial_reliability(prior: Numeric, confidence: Numeric) -> np.ndarray:
     """R^(0): the prior where its confidence W > 0, else 1.
 
     With W = 0 the thesis's implementation estimated the complement 1 - R starting from 0, so an
@@ -35,12 +38,12 @@ def initial_reliability(prior: np.ndarray, confidence: np.ndarray) -> np.ndarray
 
 
 def reliability_update(
-    estimate: np.ndarray,
-    count: np.ndarray,
-    y: np.ndarray,
-    prior: np.ndarray,
-    confidence: np.ndarray,
-    forgetting: np.ndarray | float = 1.0,
+    estimate: Numeric,
+    count: Numeric,
+    y: Numeric,
+    prior: Numeric,
+    confidence: Numeric,
+    forgetting: Numeric = 1.0,
 ) -> np.ndarray:
     """One step of the forgetting-factor estimator, exact recursion (7.2) of (7.1).
 
@@ -82,14 +85,14 @@ def reliability_batch(
     return float((np.dot(weights, y) + confidence * prior) / (n + confidence))
 
 
-def running_mean_update(mean: np.ndarray, count: np.ndarray, y: np.ndarray) -> np.ndarray:
+def running_mean_update(mean: Numeric, count: Numeric, y: Numeric) -> np.ndarray:
     """Fu's acceleration (6.2.1): ybar(n+1) = ybar(n) + (y(n+1) - ybar(n)) / (n+1)."""
     return mean + (y - mean) / (np.asarray(count, dtype=float) + 1.0)
 
 
-def cost_function(reliability: np.ndarray, cost: np.ndarray) -> np.ndarray:
+def cost_function(reliability: Numeric, cost: Numeric) -> np.ndarray:
     """J = 1 - R + C, eqs. (5.19) and (5.23) (also (4.7))."""
-    return 1.0 - reliability + cost
+    return 1.0 - reliability + cost  # type: ignore[return-value]
 
 
 def winners(j: np.ndarray, mask: np.ndarray) -> np.ndarray:

@@ -17,11 +17,17 @@ run driven from outside), so there is one implementation of the scheme.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from hgdl.runtime import estimators as est
 from hgdl.runtime.program import Program, Stage
+
+#: run / automaton / action indices: equal-length integer arrays, or plain integers (one run)
+Index = np.ndarray | int
+#: outcomes or uniforms: an array (many runs) or a float (one run)
+Values = np.ndarray | float
 
 
 @dataclass
@@ -65,7 +71,7 @@ class StageState:
         }
 
 
-def choose(p: np.ndarray, mask: np.ndarray, u: np.ndarray, actions: np.ndarray) -> np.ndarray:
+def choose(p: np.ndarray, mask: np.ndarray, u: Values, actions: Any) -> Any:
     """Random choice of one action per row by inverse CDF: the first k with u < sum_{j<=k} p_j.
 
     Args:
@@ -130,7 +136,7 @@ class HLSA:
         """Bottom automaton index of each (event, full-state index) pair."""
         return self.program.event_automaton[events, states]
 
-    def choose_algorithm(self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray) -> np.ndarray:
+    def choose_algorithm(self, runs: Index, automata: Index, u: Values) -> Any:
         """Step 5(a): each run picks an algorithm of its event's automaton by random choice."""
         st = self.program.bottom
         return choose(
@@ -267,9 +273,7 @@ class HLSA:
             return True
         return False
 
-    def update_event(
-        self, runs: np.ndarray, automata: np.ndarray, algorithms: np.ndarray, y: np.ndarray
-    ) -> None:
+    def update_event(self, runs: Index, automata: Index, algorithms: Index, y: Values) -> None:
         """Step 5(c): the applied algorithm's R by (5.18), then the automaton's p by (5.19)-(5.22).
 
         ``runs`` must not repeat within one call.
@@ -281,9 +285,7 @@ class HLSA:
         j = est.cost_function(self.bottom.reliability[runs, automata], st.cost[automata])
         self._reinforce(self.bottom, st, runs, automata, j)
 
-    def update_subset(
-        self, runs: np.ndarray, automata: np.ndarray, slots: np.ndarray, y_task: np.ndarray
-    ) -> None:
+    def update_subset(self, runs: Index, automata: Index, slots: Index, y_task: Values) -> None:
         """Steps 6-7 for one expanded subset per run: (5.5), (5.3)-(5.4), (5.23), (5.24), (5.26).
 
         Under direct reinforcement the applied production first observes ``y_task``.
