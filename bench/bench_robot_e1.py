@@ -6,7 +6,8 @@ Measures, in one process:
   with a warm cache (load the cached library), each in a fresh cache state;
 * e1 per execution, amortized over batches of ``--batch`` runs (default 25, the size of a
   batch when 50 runs split between a11 and a12), timing only ``computed_torque``: the worlds are
-  prepared (begin_task, a41 plan to the true pose) outside the timed region;
+  prepared (begin_task, a41 plan to the rough estimate) outside the timed region; fastest of
+  ``--repeat`` passes;
 * optionally (``--interpreted N``) the interpreted fallback on N executions;
 * peak resident memory of the process (``ru_maxrss``).
 
@@ -46,25 +47,23 @@ def prepared_batch(size: int, seed: int) -> Batch:
     return batch
 
 
-def time_executions(executions: int, batch_size: int) -> tuple[float, float]:
+def time_executions(executions: int, batch_size: int, repeat: int = 1) -> tuple[float, float]:
     """Wall-clock and CPU seconds per e1 execution, amortized over batches.
 
-    The CPU time (``time.process_time``) is less sensitive than the wall clock to other
-    processes sharing the machine.
+    The batches are prepared once; the timed pass over all of them is repeated ``repeat`` times
+    and the fastest pass is reported (the CPU time, ``time.process_time``, and the minimum over
+    passes are less sensitive than one wall-clock pass to other processes sharing the machine).
     """
-    wall = cpu = 0.0
-    done = 0
-    seed = 0
-    while done < executions:
-        size = min(batch_size, executions - done)
-        batch = prepared_batch(size, seed)
+    sizes = [min(batch_size, executions - done) for done in range(0, executions, batch_size)]
+    batches = [prepared_batch(size, seed) for seed, size in enumerate(sizes)]
+    best_wall = best_cpu = float("inf")
+    for _ in range(repeat):
         start, start_cpu = time.perf_counter(), time.process_time()
-        ct.computed_torque(batch, kp=100.0, kv=8.0)
-        wall += time.perf_counter() - start
-        cpu += time.process_time() - start_cpu
-        done += size
-        seed += 1
-    return wall / executions, cpu / executions
+        for batch in batches:
+            ct.computed_torque(batch, kp=100.0, kv=8.0)
+        best_wall = min(best_wall, time.perf_counter() - start)
+        best_cpu = min(best_cpu, time.process_time() - start_cpu)
+    return best_wall / executions, best_cpu / executions
 
 
 def one_time_cost() -> float:
@@ -79,13 +78,14 @@ def main() -> None:
     parser.add_argument("--executions", type=int, default=2000)
     parser.add_argument("--batch", type=int, default=25)
     parser.add_argument("--interpreted", type=int, default=0, help="executions, interpreted")
+    parser.add_argument("--repeat", type=int, default=3, help="timed passes (fastest reported)")
     args = parser.parse_args()
 
     with tempfile.TemporaryDirectory() as cache:
         os.environ["HGDL_CACHE_DIR"] = cache
         cold = one_time_cost()
         warm = one_time_cost()
-        wall, cpu = time_executions(args.executions, args.batch)
+        wall, cpu = time_executions(args.executions, args.batch, args.repeat)
         print(
             f"Ts = {ct.CONTROL_PERIOD * 1e3:g} ms, settle {ct.SETTLE_TIME * 1e3:g} ms, "
             f"{ct.MAP_RUNS} runs per compiled call, {ct.CHUNK_STEPS} samples per chunk"
@@ -96,7 +96,7 @@ def main() -> None:
         )
         print(
             f"e1 compiled: {wall * 1e3:.3f} ms per execution (CPU {cpu * 1e3:.3f} ms) over "
-            f"{args.executions} executions in batches of {args.batch}"
+            f"{args.executions} executions in batches of {args.batch}, fastest of {args.repeat}"
         )
         if args.interpreted:
             os.environ["CC"] = "/nonexistent/cc"
