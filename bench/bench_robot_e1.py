@@ -26,25 +26,8 @@ import tempfile
 import time
 import warnings
 
-import numpy as np
-
-from hgdl.environment.protocol import Batch
 from hgdl.plants.robot import computed_torque as ct
-from hgdl.plants.robot.trajectory import plan_trajectory
-from hgdl.plants.robot.world import StrutWorld
-
-
-def prepared_batch(size: int, seed: int) -> Batch:
-    """A batch of fresh task runs with a41's plan to 10 cm above the rough estimate."""
-    index = np.arange(size)
-    worlds = tuple(StrutWorld() for _ in index)
-    rngs = tuple(np.random.default_rng([seed, int(i)]) for i in index)
-    states = tuple({"lights": "on"} for _ in index)
-    for world, rng, state in zip(worlds, rngs, states, strict=True):
-        world.begin_task(state, rng)
-    batch = Batch(index, 0, worlds, rngs, states)
-    plan_trajectory(batch)
-    return batch
+from hgdl.plants.robot.sampling import fresh_batch
 
 
 def time_executions(executions: int, batch_size: int, repeat: int = 1) -> tuple[float, float]:
@@ -55,7 +38,7 @@ def time_executions(executions: int, batch_size: int, repeat: int = 1) -> tuple[
     passes are less sensitive than one wall-clock pass to other processes sharing the machine).
     """
     sizes = [min(batch_size, executions - done) for done in range(0, executions, batch_size)]
-    batches = [prepared_batch(size, seed) for seed, size in enumerate(sizes)]
+    batches = [fresh_batch(range(size), seed) for seed, size in enumerate(sizes)]
     best_wall = best_cpu = float("inf")
     for _ in range(repeat):
         start, start_cpu = time.perf_counter(), time.process_time()

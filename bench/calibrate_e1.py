@@ -26,11 +26,8 @@ import time
 
 import numpy as np
 
-from hgdl.environment.protocol import Batch
 from hgdl.plants.robot import computed_torque as ct
-from hgdl.plants.robot.stereo import locate_object
-from hgdl.plants.robot.trajectory import plan_trajectory
-from hgdl.plants.robot.world import StrutWorld
+from hgdl.plants.robot.sampling import fresh_batch
 
 #: e1's specification: final_error^2 < TOLERANCE [m^2] (a 1 mm tip position error).
 TOLERANCE = 1e-6
@@ -65,15 +62,7 @@ def final_errors(
     errors = np.empty(samples)
     for first in range(0, samples, BATCH):
         index = np.arange(first, min(first + BATCH, samples))
-        worlds = tuple(StrutWorld() for _ in index)
-        rngs = tuple(np.random.default_rng([seed, int(i)]) for i in index)
-        states = tuple({"lights": "on"} for _ in index)
-        batch = Batch(index, 0, worlds, rngs, states)
-        for world, rng, state in zip(worlds, rngs, states, strict=True):
-            world.begin_task(state, rng)
-        if stereo:
-            locate_object(batch, **A32)
-        plan_trajectory(batch)
+        batch = fresh_batch(index, seed, stereo=A32 if stereo else None)
         out = ct.computed_torque(
             batch,
             kp=kp,

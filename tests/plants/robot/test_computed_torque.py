@@ -16,26 +16,15 @@ from hgdl.plants import codegen
 from hgdl.plants.robot import computed_torque as ct
 from hgdl.plants.robot import puma
 from hgdl.plants.robot.kinematics import forward_kinematics
-from hgdl.plants.robot.stereo import locate_object
-from hgdl.plants.robot.trajectory import JointTrajectory, plan_trajectory
-from hgdl.plants.robot.world import StrutWorld
+from hgdl.plants.robot.sampling import fresh_batch
+from hgdl.plants.robot.trajectory import JointTrajectory
 
 A32 = {"closed_loop": 1, "spot_noise_on": 0.05, "spot_noise_off": 0.30}
 
 
 def _batch(indices: range | list[int], seed: int = 11, stereo: bool = False) -> Batch:
-    """Fresh task runs; sample i always uses the generator default_rng([seed, i])."""
-    index = np.array(list(indices))
-    worlds = tuple(StrutWorld() for _ in index)
-    rngs = tuple(np.random.default_rng([seed, int(i)]) for i in index)
-    states = tuple({"lights": "on"} for _ in index)
-    for world, rng, state in zip(worlds, rngs, states, strict=True):
-        world.begin_task(state, rng)
-    batch = Batch(index, 0, worlds, rngs, states)
-    if stereo:
-        locate_object(batch, **A32)
-    plan_trajectory(batch)
-    return batch
+    """Fresh task runs after e4; sample i always uses the generator default_rng([seed, i])."""
+    return fresh_batch(indices, seed, stereo=A32 if stereo else None)
 
 
 def test_same_seeds_same_outputs_whatever_the_batch_split() -> None:
