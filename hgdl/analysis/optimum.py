@@ -52,6 +52,7 @@ from hgdl.model.machine import (
     Production,
     Scenario,
     StateKey,
+    effective_learning,
 )
 
 __all__ = [
@@ -395,7 +396,7 @@ def _event_optimum(
 
 def _learning(machine: Machine, scenario: Scenario | None, command: str, premise: str) -> Learning:
     base = scenario.learning if scenario is not None and scenario.learning else machine.learning
-    return machine.subset_learning.get((command, premise), base)
+    return effective_learning(base, machine.subset_learning_overrides.get((command, premise), {}))
 
 
 # --------------------------------------------------------------------------- one command

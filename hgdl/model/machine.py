@@ -10,6 +10,7 @@ alternative :class:`Algorithm` objects.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal, Protocol
@@ -331,3 +332,9 @@ class Machine:
                         seen.append(v)
         order = [v.name for v in self.environment.variables]
         return tuple(sorted(seen, key=order.index))
+
+
+def effective_learning(base: Learning, overrides: Mapping[str, Any]) -> Learning:
+    """``base`` (the machine's settings, or a scenario's) with an event's or a subset's own
+    settings on top: the more specific setting wins, field by field."""
+    return dataclasses.replace(base, **overrides) if overrides else base

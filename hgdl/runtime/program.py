@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hgdl.errors import HgdlUsageError
-from hgdl.model.machine import Learning, Machine, Scenario, StateKey
+from hgdl.model.machine import Learning, Machine, Scenario, StateKey, effective_learning
 
 
 @dataclass(frozen=True)
@@ -134,10 +134,6 @@ def _label(variables: tuple[str, ...], key: StateKey) -> str | None:
     return ",".join(f"{v}={x}" for v, x in zip(variables, key, strict=True))
 
 
-def _learning_for(base: Learning, override: Learning | None) -> Learning:
-    return override if override is not None else base
-
-
 def resolve_scenario(machine: Machine, scenario: str | None) -> Scenario | None:
     """The named scenario, or a usage error naming the choices."""
     if scenario is None:
@@ -174,7 +170,7 @@ def compile_machine(
     b_names, b_states, b_labels, b_rows = [], [], [], []
     event_automaton = np.zeros((len(machine.events), len(full_states)), dtype=np.int64)
     for e_idx, event in enumerate(machine.events):
-        lrn = _learning_for(learning, event.learning)
+        lrn = effective_learning(learning, event.learning_overrides)
         keys: dict[StateKey, int] = {}
         for s_idx, full in enumerate(full_states):
             key = key_of(full, event.sees)
@@ -244,7 +240,9 @@ def compile_machine(
     subset_automaton = np.full((len(nonterminals), len(full_states)), -1, dtype=np.int64)
     for nt_i, (command, premise) in enumerate(nonterminals):
         sees = machine.subset_sees(command, premise)
-        lrn = _learning_for(learning, machine.subset_learning.get((command, premise)))
+        lrn = effective_learning(
+            learning, machine.subset_learning_overrides.get((command, premise), {})
+        )
         keys = {}
         for s_idx, full in enumerate(full_states):
             key = key_of(full, sees)
