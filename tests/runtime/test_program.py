@@ -13,7 +13,7 @@ def automaton(stage, name):
 
 
 def test_scenario_settings_reach_subsets_with_their_own_overrides():
-    """A scenario replaces the machine's settings; a subset's own block still wins field by field."""
+    """A scenario replaces the machine's settings; a subset's own block wins field by field."""
     model = analyze_file(GOOD)
     plain = compile_machine(model)
     (b,) = automaton(plain.top, "grab_strut/B")
