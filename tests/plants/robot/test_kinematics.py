@@ -37,9 +37,7 @@ def test_link_transform_is_modified_dh() -> None:
     # RotX(alpha) TransX(a) RotZ(q) TransZ(d) written out for link 4 at q4 = 0.3.
     q = np.array([0.0, 0.0, 0.0, 0.3, 0.0, 0.0])
     c, s = np.cos(0.3), np.sin(0.3)
-    expected = np.array(
-        [[c, -s, 0, -0.0203], [0, 0, -1, -0.4331], [s, c, 0, 0], [0, 0, 0, 1.0]]
-    )
+    expected = np.array([[c, -s, 0, -0.0203], [0, 0, -1, -0.4331], [s, c, 0, 0], [0, 0, 0, 1.0]])
     np.testing.assert_allclose(link_transforms(q)[3], expected, atol=1e-15)
 
 
