@@ -19,9 +19,25 @@ import numpy as np
 
 from hgdl.environment.protocol import Batch
 from hgdl.errors import HgdlRuntimeError
-from hgdl.model.machine import Algorithm, PrimitiveEvent
+from hgdl.model.machine import Algorithm, PrimitiveEvent, WorldModel
 from hgdl.runtime.arrays import groups
 from hgdl.runtime.program import Program
+
+
+def build_world(world: WorldModel | None) -> Any:
+    """A new instance of the machine's world model (None if it declares none).
+
+    A failing constructor is reported as the file's problem, at the line naming the model.
+    """
+    if world is None:
+        return None
+    try:
+        return world.factory(**world.parameters)
+    except Exception as exc:
+        where = f"{world.span}: " if world.span else ""
+        raise HgdlRuntimeError(
+            f"{where}world model {world.path} raised {type(exc).__name__}: {exc}"
+        ) from exc
 
 
 def _describe(event: PrimitiveEvent, alg: Algorithm) -> str:

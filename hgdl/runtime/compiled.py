@@ -13,7 +13,8 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from hgdl.errors import HgdlRuntimeError, HgdlUsageError
+from hgdl.environment.outcomes import build_world
+from hgdl.errors import HgdlUsageError
 from hgdl.model import machine as model_types
 from hgdl.runtime.program import Program, compile_machine
 
@@ -74,16 +75,7 @@ class Machine:
 
     def make_world(self) -> Any:
         """A new world model instance (None if the machine declares none)."""
-        world = self.model.world
-        if world is None:
-            return None
-        try:
-            return world.factory(**world.parameters)
-        except Exception as exc:
-            where = f"{world.span}: " if world.span else ""
-            raise HgdlRuntimeError(
-                f"{where}world model {world.path} raised {type(exc).__name__}: {exc}"
-            ) from exc
+        return build_world(self.model.world)
 
     def simulate(
         self,

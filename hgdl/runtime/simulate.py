@@ -32,7 +32,7 @@ import numpy as np
 
 from hgdl.analysis.entropy import event_entropy
 from hgdl.environment.dynamics import StateDynamics
-from hgdl.environment.outcomes import Executor
+from hgdl.environment.outcomes import Executor, build_world
 from hgdl.errors import HgdlRuntimeError, HgdlUsageError
 from hgdl.runtime import estimators as est
 from hgdl.runtime.arrays import groups
@@ -148,7 +148,7 @@ class Lockstep:
         seed = program.seed
         self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
-        self.worlds: list[Any] = [self._make_world() for _ in range(n)]
+        self.worlds: list[Any] = [build_world(m.world) for _ in range(n)]
         self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
         self.state = self.dynamics.initial(n)
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
@@ -167,18 +167,6 @@ class Lockstep:
             np.zeros(self.n),
         )
         self._block_start = 0
-
-    def _make_world(self) -> Any:
-        world = self.program.machine.world
-        if world is None:
-            return None
-        try:
-            return world.factory(**world.parameters)
-        except Exception as exc:
-            where = f"{world.span}: " if world.span else ""
-            raise HgdlRuntimeError(
-                f"{where}world model {world.path} raised {type(exc).__name__}: {exc}"
-            ) from exc
 
     def uniforms(self, iteration: int) -> np.ndarray:
         """This task run's uniforms, shape (n, layout.size); drawn per run in blocks."""
