@@ -13,7 +13,7 @@ import importlib.util
 import sys
 from collections.abc import Sequence
 
-from hgdl.errors import EXIT_INTERRUPTED, EXIT_USAGE, HgdlError
+from hgdl.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, HgdlError
 
 #: subcommand -> one-line help
 SUBCOMMANDS: dict[str, str] = {
@@ -74,6 +74,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("hgdl: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `hgdl simulate ... | head`: the reader left, nothing to report
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except HgdlError as err:
         print(f"hgdl: {err}", file=sys.stderr)
         return err.exit_code
