@@ -27,12 +27,14 @@ def _pyplot() -> Any:
 
 
 def _cells(results: Results) -> list[tuple[str, list[tuple[str, np.ndarray, np.ndarray]]]]:
-    """One cell per automaton that learned at all (never-believed states are left out)."""
+    """One cell per automaton that learned at all (never-believed states are left out), except
+    production subsets with a single production (there is nothing to choose)."""
     used_top = results.visited("top")
     used_bottom = results.visited("bottom")
     cells: dict[tuple[str, str | None], list[tuple[str, np.ndarray, np.ndarray]]] = {}
+    single = results.program.top.single
     for e in results.production_entries():
-        if not used_top[e["automaton"]]:
+        if not used_top[e["automaton"]] or single[e["automaton"]]:
             continue
         key = (f"subset {e['premise']}", e["state"])
         cells.setdefault(key, []).append((f"prod {e['id']}", e["probability"], e["cost_function"]))
