@@ -1,8 +1,9 @@
 """Monte Carlo of the furnace case's primitive algorithms in their task context.
 
-Runs the tasks ``e1 e2 e3`` / ``e1 e2 e4`` of a furnace machine description (each task run picks
-e3 or e4 with probability 1/2, as the machine does before it has learned) on many sample
-functions, with the true fuel switching from methane to methane + N2 at a given task run, and
+Runs the tasks ``e1 e2 e3`` / ``e1 e2 e4`` of a furnace machine description on many sample
+functions (each task run picks e3 with a given probability - 1/2, as the machine does before it
+has learned, or a schedule such as the learning machine's mean production probability -, else
+e4), with the true fuel switching from methane to methane + N2 at a given task run, and
 scores every algorithm's outputs with its event's specification - the world model, the
 implementations, their parameters and the specifications all come from the machine (e.g.
 ``examples/furnace.hgd``).  The estimators' state is thus exactly what it would be in a run.
@@ -86,6 +87,19 @@ class Tally:
         return (float(centre - half), float(centre + half))
 
 
+def learning_schedule(compiled: Any, tasks: int, scenario: str = "thesis") -> np.ndarray:
+    """Mean probability of production 0 (S -> e1 e2 e3) before each task run, shape (tasks,).
+
+    From a simulation of the compiled machine (``hgdl.load(...)``) in its table-driven
+    ``scenario``: the context in which the learning machine runs the algorithms.
+    """
+    results = compiled.simulate(scenario=scenario, iterations=tasks)
+    entry = next(e for e in results.production_entries()
+                 if e["id"] == 0 and e["state"] == "fuel=methane")
+    after = np.asarray(entry["probability"], dtype=float)
+    return np.concatenate([[0.5], after[:-1]])
+
+
 def plant_generator(seed: int, run: int) -> np.random.Generator:
     """Each sample function's own plant generator."""
     return np.random.default_rng([seed, run, 1])
@@ -98,6 +112,7 @@ def run_tasks(
     switch: int,
     seed: int = 0,
     split: int | None = None,
+    e3_probability: float | np.ndarray = 0.5,
 ) -> Tally:
     """Simulate ``runs`` sample functions x ``tasks`` task runs and tally every outcome.
 
@@ -107,12 +122,15 @@ def run_tasks(
         seed: base seed.
         split: if given, call each algorithm on sub-batches of at most this many runs (the
             results must not change).
+        e3_probability: probability that a task run does e3 (else e4): a number, or one per task
+            run, shape (tasks,).
     """
     if machine.world is None:
         raise HgdlRuntimeError(f"machine {machine.name} declares no world model")
     worlds = [machine.world.factory(**machine.world.parameters) for _ in range(runs)]
     plant = [plant_generator(seed, r) for r in range(runs)]
-    choice = np.random.default_rng([seed, 2]).random((tasks, runs)) < 0.5  # True: e3
+    p_e3 = np.broadcast_to(np.asarray(e3_probability, dtype=float), (tasks,))
+    choice = np.random.default_rng([seed, 2]).random((tasks, runs)) < p_e3[:, None]  # True: e3
     events = {name: machine.event(name) for name in ESTIMATORS + OPTIMIZERS}
     tally = Tally()
     step = split or runs

@@ -1,5 +1,6 @@
 """Emergent reliabilities of the furnace's algorithms on a moderate sample, against the values
-calibrated in docs/furnace.md (bench/calibrate_furnace.py: 200 runs x 500 task runs, seed 1)."""
+calibrated in docs/furnace.md (bench/calibrate_furnace.py: 200 runs x 500 task runs, seed 1,
+learning context: e3 chosen with the mean production-0 probability of the thesis scenario)."""
 
 from __future__ import annotations
 
@@ -9,23 +10,24 @@ import numpy as np
 import pytest
 
 import hgdl
-from hgdl.plants.furnace.montecarlo import run_tasks
+from hgdl.plants.furnace.montecarlo import learning_schedule, run_tasks
 
 ROOT = Path(__file__).resolve().parents[3]
 
 #: (algorithm, state) -> (calibrated reliability, its sample size), from docs/furnace.md.
 CALIBRATED = {
-    ("a31", "methane"): (0.595, 19955),
-    ("a31", "methane_n2"): (0.788, 30051),
-    ("a41", "methane"): (0.703, 20045),
-    ("a41", "methane_n2"): (0.552, 29949),
+    ("a31", "methane"): (0.617, 9815),
+    ("a31", "methane_n2"): (0.811, 31015),
+    ("a41", "methane"): (0.714, 30185),
+    ("a41", "methane_n2"): (0.549, 28985),
 }
 
 
 @pytest.fixture(scope="module")
 def tally():  # type: ignore[no-untyped-def]
-    machine = hgdl.load(ROOT / "examples" / "furnace.hgd").model
-    return run_tasks(machine, runs=12, tasks=500, switch=200, seed=7)
+    compiled = hgdl.load(ROOT / "examples" / "furnace.hgd")
+    return run_tasks(compiled.model, runs=12, tasks=500, switch=200, seed=7,
+                     e3_probability=learning_schedule(compiled, 500))
 
 
 @pytest.mark.parametrize("key", sorted(CALIBRATED))
