@@ -57,8 +57,8 @@ def estimate_energy_balance(batch: Batch) -> dict[str, np.ndarray]:
     measure_windows(worlds, batch.rngs)
     phi = window_regressors(worlds)["energy"]
     measured = np.concatenate([
-        w.glass_radiation(w.window.gas_temperature, w.window.crown_temperature,
-                          w.window.glass_temperature) for w in worlds
+        w.glass_radiation(w.measured().gas_temperature, w.measured().crown_temperature,
+                          w.measured().glass_temperature) for w in worlds
     ])
     rls = gather(worlds, "energy")
     rls.run(phi, measured / MW)

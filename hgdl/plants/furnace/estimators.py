@@ -144,13 +144,13 @@ def design_models(preheat_low: float, preheat_high: float,
 
     This is the commissioning model the estimators start from: they were "tuned on methane".
     """
-    v, lam, ta = np.meshgrid(
+    grid = np.meshgrid(
         np.linspace(design.fuel_flow_min, design.fuel_flow_max, 7),
         np.linspace(design.excess_air_min, design.excess_air_max, 7),
         np.linspace(preheat_low, preheat_high, 5),
         indexing="ij",
     )
-    v, lam, ta = v.ravel(), lam.ravel(), ta.ravel()
+    v, lam, ta = (g.ravel() for g in grid)
     s = steady_state(v, lam, ta, design=design)
     phi = np.stack(energy_regressors(v, lam, ta, np, design), axis=1)
     theta = np.linalg.lstsq(phi, s.heat_to_glass / MW, rcond=None)[0]

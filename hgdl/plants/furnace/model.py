@@ -24,6 +24,7 @@ generators (one per run).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -220,7 +221,7 @@ def flame_length(
     ) ** -1.5
 
 
-def believed_oxygen(excess_air: np.ndarray) -> np.ndarray:
+def believed_oxygen(excess_air: Any) -> Any:
     """Dry exit O2 the machine expects for excess air lambda when burning pure methane (F4, z=0).
 
     Works on numpy arrays and on CasADi symbols.
@@ -229,15 +230,17 @@ def believed_oxygen(excess_air: np.ndarray) -> np.ndarray:
     return excess / (O2_PER_METHANE * AIR_PER_O2 * excess_air - 1.0)
 
 
-def believed_fuel_power(fuel_flow: np.ndarray) -> np.ndarray:
-    """Fuel power the machine computes from the fuel flow, believing pure methane, W."""
+def believed_fuel_power(fuel_flow: Any) -> Any:
+    """Fuel power the machine computes from the fuel flow, believing pure methane, W.
+
+    Works on numpy arrays and on CasADi symbols.
+    """
     return fuel_flow / MOLAR_VOLUME * METHANE_LHV
 
 
 def believed_air_heat(
-    fuel_flow: np.ndarray, excess_air: np.ndarray, preheat: np.ndarray,
-    design: FurnaceDesign = DESIGN,
-) -> np.ndarray:
-    """Air sensible heat the machine computes (methane stoichiometry), W."""
+    fuel_flow: Any, excess_air: Any, preheat: Any, design: FurnaceDesign = DESIGN,
+) -> Any:
+    """Air sensible heat the machine computes (methane stoichiometry), W (numpy or CasADi)."""
     air = O2_PER_METHANE * AIR_PER_O2 * excess_air * fuel_flow / MOLAR_VOLUME
     return air * design.cp_air * (preheat - REFERENCE_TEMPERATURE)

@@ -121,7 +121,7 @@ def nearest(problem: str, method: str = "sqpmethod") -> Any:
     import casadi as ca
 
     x, p, _, h = _expressions(problem)
-    options = _OPTIONS if method == "sqpmethod" else {
+    options: dict[str, Any] = _OPTIONS if method == "sqpmethod" else {
         "ipopt.print_level": 0, "ipopt.sb": "yes", "ipopt.tol": 1e-10, "ipopt.max_iter": 200,
         "print_time": False, "error_on_fail": False, "show_eval_warnings": False}
     return ca.nlpsol(f"furnace_{problem}_nearest_{method}", method,

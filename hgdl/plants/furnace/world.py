@@ -164,6 +164,12 @@ class FurnaceWorld:
         self.exchange = float(np.exp(self.exchange_noise * rng.standard_normal()))
         self.window = None
 
+    def measured(self) -> Window:
+        """The current task run's window (after :func:`measure_windows`)."""
+        if self.window is None:
+            raise HgdlRuntimeError("FurnaceWorld: no measurements yet in this task run")
+        return self.window
+
     # ------------------------------------------------------------------ plant
     def preheat_at(self, sample: np.ndarray | float) -> np.ndarray:
         """Air preheat at a sample index of the current window: the regenerator cools linearly
@@ -246,18 +252,18 @@ def _row(window: Window, j: int) -> Window:
 
     truth = FurnaceState(**{f: take(getattr(window.truth, f))
                             for f in window.truth.__dataclass_fields__})
-    return Window(**{f: (truth if f == "truth" else take(getattr(window, f)))
-                     for f in window.__dataclass_fields__})
+    fields = {f: take(getattr(window, f)) for f in window.__dataclass_fields__ if f != "truth"}
+    return Window(truth=truth, **fields)
 
 
 def stacked(worlds: Sequence[FurnaceWorld], field: str) -> np.ndarray:
     """A window field of several worlds, shape (b, N)."""
-    return np.concatenate([getattr(w.window, field) for w in worlds])
+    return np.concatenate([getattr(w.measured(), field) for w in worlds])
 
 
 def stacked_truth(worlds: Sequence[FurnaceWorld], field: str) -> np.ndarray:
     """A field of the windows' true plant states, shape (b, N)."""
-    return np.concatenate([getattr(w.window.truth, field) for w in worlds])
+    return np.concatenate([getattr(w.measured().truth, field) for w in worlds])
 
 
 def gather(worlds: Sequence[FurnaceWorld], name: str) -> RecursiveLeastSquares:
