@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 #: Stefan-Boltzmann constant, W/(m^2 K^4).
 STEFAN_BOLTZMANN = 5.670374419e-8
@@ -111,9 +112,10 @@ class FurnaceState:
         return self.heat_to_glass / self.energy_input
 
 
-def combustion_completeness(excess_air: np.ndarray, design: FurnaceDesign = DESIGN) -> np.ndarray:
+def combustion_completeness(excess_air: ArrayLike, design: FurnaceDesign = DESIGN) -> np.ndarray:
     """eta_c of (F2): fraction of the fuel burnt in the combustion space (mixing-limited)."""
-    return 1.0 - design.unburnt_fraction * np.exp(-(excess_air - 1.0) / design.unburnt_scale)
+    lam = np.asarray(excess_air, dtype=float)
+    return 1.0 - design.unburnt_fraction * np.exp(-(lam - 1.0) / design.unburnt_scale)
 
 
 def thermal_no_rate(
@@ -134,12 +136,12 @@ def thermal_no_rate(
 
 
 def steady_state(
-    fuel_flow: np.ndarray,
-    excess_air: np.ndarray,
-    preheat: np.ndarray,
-    nitrogen: np.ndarray | float = 0.0,
-    exchange: np.ndarray | float = 1.0,
-    flame_offset: np.ndarray | float = 0.0,
+    fuel_flow: ArrayLike,
+    excess_air: ArrayLike,
+    preheat: ArrayLike,
+    nitrogen: ArrayLike = 0.0,
+    exchange: ArrayLike = 1.0,
+    flame_offset: ArrayLike = 0.0,
     design: FurnaceDesign = DESIGN,
 ) -> FurnaceState:
     """Solve the furnace's steady state (F1)-(F12); vectorized over any broadcast shape.
@@ -207,7 +209,7 @@ def steady_state(
 
 
 def flame_length(
-    fuel_flow: np.ndarray, excess_air: np.ndarray, nitrogen: np.ndarray | float = 0.0,
+    fuel_flow: ArrayLike, excess_air: ArrayLike, nitrogen: ArrayLike = 0.0,
     design: FurnaceDesign = DESIGN,
 ) -> np.ndarray:
     """Visible flame length (F10), m: L_0 ((1 - z) V_f / V_0)^0.4 (lambda / lambda_0)^-1.5.
