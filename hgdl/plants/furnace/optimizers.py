@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.plants.furnace.estimators import design_models, predicted_heat, predicted_log_no
+from hgdl.plants.furnace.estimators import predicted_heat, predicted_log_no
 from hgdl.plants.furnace.model import DESIGN, believed_air_heat, believed_fuel_power
 
 #: Scale of the efficiency objective (efficiency differences are of order 1e-2).
@@ -260,14 +260,3 @@ def _run(nlp: Any, x0: np.ndarray, p: np.ndarray, lower: np.ndarray, upper: np.n
     x = np.clip(x, lower, upper)
     lam_g = float(r["lam_g"].full().ravel()[0]) if constrained else 0.0
     return x, lam_g, r["lam_x"].full().ravel()
-
-
-def start_point() -> np.ndarray:
-    """The nominal set points (2,), fuel flow (m^3/s) and excess air: a default start."""
-    return np.array([DESIGN.fuel_flow_ref, 1.05])
-
-
-def design_parameters(problem: str, preheat: float, target: float) -> np.ndarray:
-    """NLP parameters (13,) from the methane design models: for tests and benchmarks."""
-    m = design_models(1250.0, 1450.0)
-    return np.concatenate([m.theta, m.beta, m.gamma, [preheat, target]])
