@@ -119,3 +119,15 @@ def test_importing_the_furnace_does_not_import_casadi() -> None:
     code = "import sys, hgdl.plants.furnace; print('casadi' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_the_example_simulates_with_the_models() -> None:
+    from pathlib import Path
+
+    import hgdl
+
+    machine = hgdl.load(Path(__file__).resolve().parents[3] / "examples" / "furnace.hgd")
+    results = machine.simulate(runs=3, iterations=6, seed=2)
+    entries = {(e["event"], e["state"]): e for e in results.algorithm_entries()}
+    assert np.asarray(entries["e1", None]["reliability"])[-1] == 1.0
+    assert all(np.all(np.asarray(e["invalid_outputs"]) == 0) for e in entries.values())

@@ -25,19 +25,13 @@ GRID = np.meshgrid(FLOWS, AIRS, PREHEATS, indexing="ij")
 
 
 @pytest.mark.parametrize("nitrogen", [0.0, 0.2])
-def test_less_excess_air_lowers_no_and_heat(nitrogen: float) -> None:
+@pytest.mark.parametrize("axis", [1, 2], ids=["less excess air lowers", "preheating raises"])
+def test_no_and_heat_grow_with_excess_air_and_preheat(nitrogen: float, axis: int) -> None:
+    # Carvalho et al. (thesis 7.1.1): less excess air lowers [NO] and Qg; preheat raises both.
     v, lam, ta = GRID
     s = steady_state(v, lam, ta, nitrogen)
-    assert np.all(np.diff(s.nitric_oxide, axis=1) > 0)
-    assert np.all(np.diff(s.heat_to_glass, axis=1) > 0)
-
-
-@pytest.mark.parametrize("nitrogen", [0.0, 0.2])
-def test_preheating_raises_no_and_heat(nitrogen: float) -> None:
-    v, lam, ta = GRID
-    s = steady_state(v, lam, ta, nitrogen)
-    assert np.all(np.diff(s.nitric_oxide, axis=2) > 0)
-    assert np.all(np.diff(s.heat_to_glass, axis=2) > 0)
+    assert np.all(np.diff(s.nitric_oxide, axis=axis) > 0)
+    assert np.all(np.diff(s.heat_to_glass, axis=axis) > 0)
 
 
 def test_methane_with_nitrogen_lowers_no_and_heat() -> None:
