@@ -194,23 +194,26 @@ def accommodate(
     v = np.zeros(b)
     contact_step = np.full(b, samples, dtype=np.int64)
     in_contact = np.zeros(b, dtype=bool)
-    a, bu = model.A, model.B
+    a00, a01, a10, a11 = (float(c) for c in np.asarray(model.A).ravel())
+    b0, b1 = (float(c) for c in np.asarray(model.B).ravel())
     drive = desired_force - noise  # u_k = f_d - (f_k + n_k) + K x_0
     spring_rest = np.zeros(b)  # K x_0
+    all_in_contact = False
     for k in range(samples):
-        new = x >= distance
-        new &= ~in_contact
-        if new.any():
-            contact_step[new] = k
-            spring_rest[new] = stiffness * approach_distance
-            in_contact |= new
+        if not all_in_contact:
+            new = (x >= distance) & ~in_contact
+            if new.any():
+                contact_step[new] = k
+                spring_rest[new] = stiffness * approach_distance
+                in_contact |= new
+                all_in_contact = bool(in_contact.all())
         penetration = x - distance
-        f = contact_stiffness * penetration + contact_damping * v
-        f = np.where(penetration > 0, np.maximum(f, 0.0), 0.0)
+        f = np.maximum(contact_stiffness * penetration + contact_damping * v, 0.0)
+        f[penetration <= 0] = 0.0
         position[:, k] = x
         force[:, k] = f
         u = drive[:, k] - f + spring_rest
-        x, v = a[0, 0] * x + a[0, 1] * v + bu[0] * u, a[1, 0] * x + a[1, 1] * v + bu[1] * u
+        x, v = a00 * x + a01 * v + b0 * u, a10 * x + a11 * v + b1 * u
     return GraspResponse(position, force, force + noise, contact_step)
 
 
