@@ -1,0 +1,104 @@
+"""The case studies learn as the thesis reports, with the plant models (fixed seeds).
+
+Each claim is checked on per-run values at the one-sided 1 % level: a mean over R runs is taken
+to exceed a threshold only when it does so by 2.33 standard errors (std / sqrt(R)); a difference
+of two independent means likewise by 2.33 standard errors of the difference.  Per-run values at
+an early iteration come from shorter simulations with the same seed, which are exact prefixes of
+the long ones (every run has its own random streams).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+Z = 2.33
+
+
+def exceeds(values: np.ndarray, threshold: float) -> bool:
+    return values.mean() - Z * values.std(ddof=1) / np.sqrt(len(values)) > threshold
+
+
+def larger(a: np.ndarray, b: np.ndarray) -> bool:
+    se = np.sqrt(a.var(ddof=1) / len(a) + b.var(ddof=1) / len(b))
+    return a.mean() - b.mean() > Z * se
+
+
+def algorithm_p(results, event: str, algorithm: str, state: str | None = None) -> np.ndarray:
+    for e in results.algorithm_entries():
+        if (e["event"], e["algorithm"], e["state"]) == (event, algorithm, state):
+            return results.final["algorithm_probability"][:, e["automaton"], e["slot"]]
+    raise KeyError((event, algorithm, state))
+
+
+def production_p(results, pid: int, state: str | None = None) -> np.ndarray:
+    for e in results.production_entries():
+        if (e["id"], e["state"]) == (pid, state):
+            return results.final["production_probability"][:, e["automaton"], e["slot"]]
+    raise KeyError((pid, state))
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return hgdl.load(EXAMPLES / "robot.hgd")
+
+
+@pytest.fixture(scope="module")
+def robot_lights_on(robot):
+    return robot.simulate(jobs=2)
+
+
+def test_robot_lights_on_learns_the_optimal_task(robot_lights_on):
+    """Figs 7.3-7.10: task e3 e4 e1 e2; e1 -> a12, e3 -> a32, production 3 over production 4."""
+    res = robot_lights_on
+    assert (res.runs, res.iterations) == (50, 150)
+    final = {task: share[-1] for task, share in res.tasks.items()}
+    assert max(final, key=final.get) == ("e3", "e4", "e1", "e2")
+    assert exceeds(algorithm_p(res, "e1", "a12"), 0.5)
+    assert exceeds(algorithm_p(res, "e3", "a32", "lights=on"), 0.5)
+    assert exceeds(production_p(res, 3), 0.5)
+    assert exceeds(production_p(res, 0, "lights=on"), 0.5)
+
+
+def test_robot_acceleration_converges_faster(robot):
+    """Fu's acceleration with Table 7.3's estimates: the optimal choices lead much earlier."""
+    early = 20
+    plain = robot.simulate(iterations=early, jobs=2)
+    fast = robot.simulate(iterations=early, scenario="accelerated", jobs=2)
+    assert larger(algorithm_p(fast, "e1", "a12"), algorithm_p(plain, "e1", "a12"))
+    assert larger(algorithm_p(fast, "e3", "a32", "lights=on"),
+                  algorithm_p(plain, "e3", "a32", "lights=on"))
+
+
+def test_robot_lights_off_switches_to_skipping_stereo(robot):
+    """Figs 7.11-7.13: lights off at 150, unobserved, with forgetting: production 1 wins."""
+    res = robot.simulate(runs=8, scenario="lights_off", jobs=2)
+    assert res.iterations == 600
+    assert exceeds(production_p(res, 1, "lights=on"), 0.5)
+
+
+def test_robot_direct_reinforcement_starts_with_production_1(robot):
+    """Fig. 7.14: complement estimates start at 0, so J(1) = 0 < J(0) = 0.35 at first."""
+    res = robot.simulate(iterations=5, scenario="direct", jobs=2)
+    assert exceeds(production_p(res, 1, "lights=on"), 0.5)
+
+
+def test_furnace_models_reproduce_fig_7_1():
+    """With the plant models: production 1 leads before the switch, production 0 by 500.
+
+    Before the switch the lead is significant.  After it, the per-run probabilities are nearly
+    0 or 1 (each run settles on one strategy), so the claim about the mean curve of Fig. 7.1 is
+    checked as the figure shows it - the mean over the 50 runs of the fixed seed - together with
+    the significant, paired rise of production 0 in the same runs from task run 200 to 500.
+    """
+    furnace = hgdl.load(EXAMPLES / "furnace.hgd")
+    before = furnace.simulate(iterations=200, jobs=2)
+    assert exceeds(production_p(before, 1, "fuel=methane"), 0.5)
+    after = furnace.simulate(jobs=2)
+    assert after.iterations == 500
+    p0_after = production_p(after, 0, "fuel=methane")
+    assert p0_after.mean() > 0.5
+    assert exceeds(p0_after - production_p(before, 0, "fuel=methane"), 0.0)
