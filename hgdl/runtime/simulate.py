@@ -279,25 +279,6 @@ class Lockstep:
         self._last_task = (tasks, believed, spent)
         return tasks, met
 
-    def task_measures(self) -> dict[str, np.ndarray]:
-        """Per run, for the task it just ran: the cost spent, and J and entropy of that task.
-
-        J = 1 - prod R(e|x) + sum C(e|x) and H = sum H(e|x) over the task's events (as (5.5),
-        (5.3) and (5.13) for a whole task), from the estimates after the task's updates.
-        """
-        tasks, believed, spent = self._last_task
-        prog, b = self.program, self.hlsa.bottom
-        valid = tasks >= 0
-        ea = prog.event_automaton[np.where(valid, tasks, 0), believed[:, None]]
-        r_e, c_e = event_estimates_of(b.p, b.reliability, prog.bottom.cost)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h_e = event_entropy(b.p, b.reliability)
-        rows = np.arange(self.n)[:, None]
-        r = np.where(valid, r_e[rows, ea], 1.0).prod(axis=1)
-        c = np.where(valid, c_e[rows, ea], 0.0).sum(axis=1)
-        h = np.where(valid, h_e[rows, ea], 0.0).sum(axis=1)
-        return {"task_cost": spent, "task_cost_function": 1.0 - r + c, "task_entropy": h}
-
     def snapshot(self) -> dict[str, np.ndarray]:
         """Copies of the raw learning arrays after the current task run (runs first)."""
         b, t = self.hlsa.bottom, self.hlsa.top
@@ -309,7 +290,9 @@ class Lockstep:
             "tp": t.p.copy(),
             "tr": t.reliability.copy(),
             "tu": t.updates.copy(),
-            **self.task_measures(),
+            "tasks": self._last_task[0].copy(),
+            "believed": self._last_task[1].copy(),
+            "spent": self._last_task[2].copy(),
         }
 
     def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -334,10 +317,29 @@ class Lockstep:
             "algorithm_observations": raw["bn"],
             "event_updates": raw["bu"],
             "subset_updates": raw["tu"],
-            "task_cost": raw["task_cost"],
-            "task_cost_function": raw["task_cost_function"],
-            "task_entropy": raw["task_entropy"],
+            **self.task_measures(raw, r_e, c_e, ent),
         }
+
+    def task_measures(
+        self, raw: dict[str, np.ndarray], r_e: np.ndarray, c_e: np.ndarray, h_e: np.ndarray
+    ) -> dict[str, np.ndarray]:
+        """Per run, for the task it just ran: the cost spent, and J and entropy of that task.
+
+        J = 1 - prod R(e|x) + sum C(e|x) and H = sum H(e|x) over the task's events (as (5.5),
+        (5.3) and (5.13) for a whole task), from the estimates after the task's updates.
+        Arrays of any leading shape, like :meth:`statistics`.
+        """
+        tasks = raw["tasks"]
+        valid = tasks >= 0
+        ea = self.program.event_automaton[np.where(valid, tasks, 0), raw["believed"][..., None]]
+
+        def over_task(values: np.ndarray, neutral: float) -> np.ndarray:
+            return np.where(valid, np.take_along_axis(values, ea, axis=-1), neutral)
+
+        r = over_task(r_e, 1.0).prod(axis=-1)
+        c = over_task(c_e, 0.0).sum(axis=-1)
+        h = over_task(h_e, 0.0).sum(axis=-1)
+        return {"task_cost": raw["spent"], "task_cost_function": 1.0 - r + c, "task_entropy": h}
 
     def task_codes(self, tasks: np.ndarray) -> np.ndarray:
         """An integer per run naming its task (its event string), shape (n,).
