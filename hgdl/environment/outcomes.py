@@ -111,9 +111,7 @@ class Executor:
         full_states = list(itertools.product(*[range(len(v)) for v in program.values])) or [()]
         for e, event in enumerate(machine.events):
             for j, alg in enumerate(event.algorithms):
-                self.use_table[e, j] = alg.implementation is None or (
-                    program.outcomes == "table" and alg.reliability is not None
-                )
+                self.use_table[e, j] = program.uses_table(alg)
                 if alg.reliability is None:
                     continue
                 for s, full in enumerate(full_states):

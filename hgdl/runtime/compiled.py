@@ -75,7 +75,7 @@ class Machine:
 
     def make_world(self) -> Any:
         """A new world model instance (None if the machine declares none)."""
-        return build_world(self.model.world)
+        return build_world(self.program.world)
 
     def simulate(
         self,

@@ -116,6 +116,21 @@ class Program:
     def n_states(self) -> int:
         return int(np.prod([len(v) for v in self.values])) if self.values else 1
 
+    def uses_table(self, alg) -> bool:  # type: ignore[no-untyped-def]
+        """Whether algorithm ``alg`` draws its outcomes from its reliability table here."""
+        return alg.implementation is None or (
+            self.outcomes == "table" and alg.reliability is not None
+        )
+
+    @functools.cached_property
+    def world(self):  # type: ignore[no-untyped-def]
+        """The machine's world model, or None when no algorithm runs an implementation (then
+        nothing would consult it, e.g. a table-driven scenario of a machine with plant models)."""
+        implemented = any(
+            not self.uses_table(a) for e in self.machine.events for a in e.algorithms
+        )
+        return self.machine.world if implemented else None
+
     def state_index(self, values: np.ndarray) -> np.ndarray:
         """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""
         idx = np.zeros(values.shape[:-1], dtype=np.int64)

@@ -148,7 +148,7 @@ class Lockstep:
         seed = program.seed
         self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
-        self.worlds: list[Any] = [build_world(m.world) for _ in range(n)]
+        self.worlds: list[Any] = [build_world(program.world) for _ in range(n)]
         self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
         self.state = self.dynamics.initial(n)
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
@@ -231,7 +231,7 @@ class Lockstep:
         self.dynamics.advance(self.state, iteration, u[:, lay.chain()])
         true_s = prog.state_index(self.state)
         believed = true_s if prog.observed else self.believed_fixed
-        if prog.machine.world is not None:
+        if prog.world is not None:
             self._world_hook(
                 "begin_task", lambda i: (prog.state_dict(self.state[i]), self.plant_rngs[i])
             )
@@ -264,7 +264,7 @@ class Lockstep:
                 if self.on_failure_abort[e]:
                     alive[runs] &= y
         y_task = met
-        if prog.machine.world is not None and prog.direct.any():
+        if prog.world is not None and prog.direct.any():
             verdicts = self._world_hook("task_verdict", lambda i: ())
             y_task = np.array(
                 [m if v is None else bool(v) for m, v in zip(met, verdicts, strict=True)]
