@@ -91,7 +91,7 @@ VIRTUAL_MASS = 6.0  # J [kg]
 DESIRED_FORCE = 10.0  # f_d [N]
 APPROACH_DISTANCE = 0.1  # D [m]: e1 stops 10 cm above the estimated strut
 FORCE_NOISE_VARIANCE = 0.01  # [N^2]
-CONTACT_STIFFNESS = 5000.0  # Ke [N/m], hgdl's calibrated choice (docs/robot.md)
+CONTACT_STIFFNESS = 5500.0  # Ke [N/m], hgdl's calibrated choice (docs/robot.md)
 CONTACT_DAMPING = 20.0  # Be [N s/m], hgdl's calibrated choice (docs/robot.md)
 FORCE_WINDOW = 10  # the force test averages samples N2 - 10 .. N2
 
@@ -217,6 +217,7 @@ def accommodate(
     return GraspResponse(position, force, force + noise, contact_step)
 
 
+@lru_cache(maxsize=64)
 def steps_to_contact(
     damping: float, stiffness: float, distance: float = APPROACH_DISTANCE
 ) -> int:
