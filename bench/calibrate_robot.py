@@ -19,10 +19,10 @@ Run::
 
     .venv/bin/python bench/calibrate_robot.py --samples 2000 --seed 1994
 
-``--contact-stiffness`` and ``--rough-joint-noise`` override the calibrated quantities to explore
-them; ``--tip-error-model`` replaces e1's simulation by an isotropic Gaussian tip error sized so
-that e1 meets its specification as often as Table 7.3 says; ``--json FILE`` also writes the
-figures as JSON (atomically).
+``--contact-stiffness``, ``--rough-joint-noise`` and ``--camera-registration-error`` override
+the calibrated quantities to explore them; ``--tip-error-model`` replaces e1's simulation by an
+isotropic Gaussian tip error sized so that e1 meets its specification as often as Table 7.3 says;
+``--json FILE`` also writes the figures as JSON (atomically).
 """
 
 from __future__ import annotations
@@ -62,7 +62,8 @@ class Plant:
     """
 
     def __init__(self, path: Path, contact_stiffness: float | None,
-                 rough_joint_noise: float | None) -> None:
+                 rough_joint_noise: float | None,
+                 camera_registration_error: float | None = None) -> None:
         from hgdl.model.analyze import analyze_file
 
         self.machine = analyze_file(path)
@@ -73,6 +74,8 @@ class Plant:
         self.world_parameters = dict(self.machine.world.parameters)
         if rough_joint_noise is not None:
             self.world_parameters["rough_joint_noise"] = rough_joint_noise
+        if camera_registration_error is not None:
+            self.world_parameters["camera_registration_error"] = camera_registration_error
 
     def run(self, batch: Batch, event: str, algorithm: str,
             function: Implementation | None = None,
@@ -251,6 +254,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--contact-stiffness", type=float, help="override Ke [N/m]")
     parser.add_argument("--rough-joint-noise", type=float,
                         help="override the rough estimate's joint noise [rad]")
+    parser.add_argument("--camera-registration-error", type=float,
+                        help="override the cameras' registration error [rad per axis]")
     parser.add_argument("--tip-error-model", action="store_true",
                         help="replace e1's simulation by the Gaussian tip-error model")
     parser.add_argument("--tip-error-threshold", type=float,
@@ -260,7 +265,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     from hgdl.plants.robot.compliance import CONTACT_STIFFNESS
 
-    plant = Plant(args.machine, args.contact_stiffness, args.rough_joint_noise)
+    plant = Plant(args.machine, args.contact_stiffness, args.rough_joint_noise,
+                  args.camera_registration_error)
     started = time.perf_counter()
     rows = measure(plant, args.samples, args.seed, args.tip_error_model,
                    args.tip_error_threshold)

@@ -47,6 +47,7 @@ __all__ = [
     "strut_in_table",
     "strut_extremes",
     "grasp_error",
+    "small_rotation",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -176,3 +177,17 @@ def grasp_error(tip: ArrayLike, strut: ArrayLike) -> tuple[FloatArray, FloatArra
     yaw = np.arctan2(error[..., 1, 0], error[..., 0, 0])
     yaw = np.pi / 2 - np.mod(np.pi / 2 - yaw, np.pi)
     return error[..., 1, 3], yaw
+
+
+def small_rotation(rotation_vector: ArrayLike) -> FloatArray:
+    """The homogeneous rotation by a rotation vector ``phi`` (axis phi/|phi|, angle |phi|),
+    Rodrigues' formula, exact for any angle, shape (3,) [rad] -> (4, 4)."""
+    phi = np.asarray(rotation_vector, dtype=float)
+    angle = float(np.linalg.norm(phi))
+    out = np.eye(4)
+    if angle == 0.0:
+        return out
+    k = phi / angle
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    out[:3, :3] += np.sin(angle) * cross + (1.0 - np.cos(angle)) * (cross @ cross)
+    return out

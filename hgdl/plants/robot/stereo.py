@@ -106,16 +106,19 @@ def triangulate(image: ArrayLike) -> FloatArray:
     )
 
 
-def nominal_image(strut_pose: ArrayLike) -> FloatArray:
+def nominal_image(strut_pose: ArrayLike, camera_pose: ArrayLike | None = None) -> FloatArray:
     """Noise-free image coordinates of the strut's two extremes.
 
     Args:
         strut_pose: true strut pose(s) T_s^w, shape (..., 4, 4).
+        camera_pose: the cameras' true pose(s) T_c^w, shape (..., 4, 4); default the calibrated
+            (A.6).
 
     Returns:
         shape (..., 2, 4) [m]: for P_1 and P_2, ``(X^l, Y^l, X^r, Y^r)``.
     """
-    extremes = strut_extremes(_WORLD_TO_CAMERA @ np.asarray(strut_pose, dtype=float))
+    world_to_camera = _WORLD_TO_CAMERA if camera_pose is None else invert(camera_pose)
+    extremes = strut_extremes(world_to_camera @ np.asarray(strut_pose, dtype=float))
     return project(extremes)
 
 
@@ -207,9 +210,12 @@ def locate_object(
 ) -> Mapping[str, FloatArray]:
     """e3, locate object by stereo vision (a31: open loop, a32: closed loop), Appendix A.3.
 
-    Reads each run's true strut pose and lights; writes the stereo estimate to the world model's
-    ``estimate`` (T_tip,final) whether or not the specification is met (steps 4-7 follow the
-    check in the thesis).
+    Reads each run's true strut pose, the cameras' true pose ``camera_pose`` (the calibrated
+    (A.6) rotated by the task's registration error) and the lights; the images are formed from
+    the true camera pose, the estimate is computed with the calibrated one (steps 3 and 7 use
+    T_c^t and T_t^w as printed).  Writes the stereo estimate to the world model's ``estimate``
+    (T_tip,final) whether or not the specification is met (steps 4-7 follow the check in the
+    thesis).
 
     Args:
         batch: the runs that chose this algorithm; each world is a
@@ -235,7 +241,8 @@ def locate_object(
         ]
     )
     true_poses = np.stack([world.true_pose for world in worlds])
-    depth_disagreement, estimates = stereo_estimate(nominal_image(true_poses) + noise)
+    camera_poses = np.stack([world.camera_pose for world in worlds])
+    depth_disagreement, estimates = stereo_estimate(nominal_image(true_poses, camera_poses) + noise)
     for world, estimate in zip(worlds, estimates, strict=True):
         world.estimate = estimate
     return {"depth_disagreement": depth_disagreement}

@@ -4,7 +4,9 @@ One :class:`StrutWorld` is built per sample function; the runtime calls
 :meth:`StrutWorld.begin_task` before each task run with the true environment state.  The events of
 a task share it, in task order (e.g. e3 e4 e1 e2):
 
-* e3 (:func:`~hgdl.plants.robot.stereo.locate_object`) overwrites ``estimate`` (T_tip,final);
+* e3 (:func:`~hgdl.plants.robot.stereo.locate_object`) images the strut from the cameras' true
+  pose ``camera_pose`` and overwrites ``estimate`` (T_tip,final), computed with the calibrated
+  camera pose (A.6);
 * e4 (trajectory planning) sets ``plan``, the joint-space trajectory to 10 cm above ``estimate``;
 * e1 (computed-torque move) sets ``q`` and ``tip`` to the actual final state;
 * e2 / e5 (:mod:`~hgdl.plants.robot.compliance`) grasp from ``tip`` and test against
@@ -23,10 +25,10 @@ from typing import Any
 import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
-from hgdl.plants.robot.geometry import STRUT_IN_WORLD
+from hgdl.plants.robot.geometry import CAMERA_IN_WORLD, STRUT_IN_WORLD, small_rotation
 from hgdl.plants.robot.kinematics import forward_kinematics, inverse_kinematics_nearest
 
-__all__ = ["StrutWorld", "ROUGH_JOINT_NOISE", "LIGHTS"]
+__all__ = ["StrutWorld", "ROUGH_JOINT_NOISE", "CAMERA_REGISTRATION_ERROR", "LIGHTS"]
 
 ROUGH_JOINT_NOISE = float(np.sqrt(1e-5))
 """Default standard deviation [rad] of the noise added to each joint of the true grasp
@@ -34,7 +36,17 @@ configuration to make the rough a-priori pose estimate: the joint-position noise
 sensors (variance 1e-5 rad^2, Appendix A), i.e. the pose the arm would report if it had been
 taught the strut by hand; about 3.2 mrad, 1-2 mm at the strut (docs/robot.md)."""
 
+CAMERA_REGISTRATION_ERROR = 0.9e-3
+"""Default standard deviation [rad] of each of the three angles by which the cameras' true pose
+differs from the calibrated T_c^w (A.6) in a task run: the angular error of the hand-eye
+registration of the ceiling-mounted stereo head to the arm.  0.9 mrad (0.05 deg) moves the
+strut's image-derived position about 1.8 mm sideways at the 1.97 m working distance
+(docs/robot.md, where it is calibrated against Table 7.3's grasp reliabilities)."""
+
 LIGHTS = ("on", "off")
+
+_ZERO_TIP = forward_kinematics(np.zeros(6))
+_ZERO_TIP.setflags(write=False)
 
 
 class StrutWorld:
@@ -44,6 +56,9 @@ class StrutWorld:
         rough_joint_noise: standard deviation [rad] of the independent Gaussian noise added to each
             of the six joint angles of the true grasp configuration to obtain the rough estimate
             ("noise added to the joint positions corresponding to the actual pose", Appendix A).
+        camera_registration_error: standard deviation [rad] of each of the three independent
+            Gaussian angles (a rotation vector in the camera frame, about the camera origin) of
+            the cameras' true pose relative to the calibrated T_c^w (A.6), drawn every task run.
 
     Attributes:
         true_pose: the true strut pose T_s^w (A.5), shape (4, 4).
@@ -54,20 +69,32 @@ class StrutWorld:
         plan: the trajectory set by e4 (None until then).
         q: current joint angles [rad], shape (6,).
         tip: current tool pose (forward kinematics of ``q``), shape (4, 4).
+        camera_pose: the cameras' true pose T_c^w of this task run, shape (4, 4); the calibrated
+            (A.6) until the first ``begin_task``.
         lights: the true lights state, ``"on"`` or ``"off"``.
     """
 
-    def __init__(self, *, rough_joint_noise: float = ROUGH_JOINT_NOISE) -> None:
-        if not (np.isfinite(rough_joint_noise) and rough_joint_noise >= 0):
-            raise HgdlRuntimeError(
-                f"StrutWorld: rough_joint_noise must be a finite number >= 0 [rad], got "
-                f"{rough_joint_noise}"
-            )
+    def __init__(
+        self,
+        *,
+        rough_joint_noise: float = ROUGH_JOINT_NOISE,
+        camera_registration_error: float = CAMERA_REGISTRATION_ERROR,
+    ) -> None:
+        for name, value in (
+            ("rough_joint_noise", rough_joint_noise),
+            ("camera_registration_error", camera_registration_error),
+        ):
+            if not (np.isfinite(value) and value >= 0):
+                raise HgdlRuntimeError(
+                    f"StrutWorld: {name} must be a finite number >= 0 [rad], got {value}"
+                )
         self.rough_joint_noise = float(rough_joint_noise)
+        self.camera_registration_error = float(camera_registration_error)
+        self.camera_pose = CAMERA_IN_WORLD.copy()
         self.true_pose = STRUT_IN_WORLD.copy()
         self.grasp_configuration = inverse_kinematics_nearest(self.true_pose, np.zeros(6))
         self.q = np.zeros(6)
-        self.tip = forward_kinematics(self.q)
+        self.tip = _ZERO_TIP.copy()
         self.rough_estimate = self.true_pose.copy()
         self.estimate = self.true_pose.copy()
         self.plan: Any = None
@@ -76,8 +103,10 @@ class StrutWorld:
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
         """Reset for a new task run in the true ``state`` (``{"lights": "on" | "off"}``).
 
-        Draws the rough estimate from ``rng`` (six normal variates, always, so the run's stream
-        does not depend on the state): ``FK(q_grasp + noise)``.
+        Draws from ``rng``, always in this order and whatever the state (so the run's stream does
+        not depend on it): six normal variates for the rough estimate ``FK(q_grasp + noise)``,
+        then three for the cameras' registration error, ``camera_pose = T_c^w R(phi)`` with
+        ``phi ~ N(0, sigma^2 I_3)`` a rotation vector in the camera frame.
         """
         lights = state.get("lights", "on")
         if lights not in LIGHTS:
@@ -86,9 +115,14 @@ class StrutWorld:
         noise = rng.normal(0.0, 1.0, 6) * self.rough_joint_noise
         self.rough_estimate = forward_kinematics(self.grasp_configuration + noise)
         self.estimate = self.rough_estimate.copy()
+        registration = rng.normal(0.0, 1.0, 3) * self.camera_registration_error
+        self.camera_pose = CAMERA_IN_WORLD @ small_rotation(registration)
         self.plan = None
         self.q = np.zeros(6)
-        self.tip = forward_kinematics(self.q)
+        self.tip = _ZERO_TIP.copy()
 
     def __repr__(self) -> str:
-        return f"StrutWorld(rough_joint_noise={self.rough_joint_noise})"
+        return (
+            f"StrutWorld(rough_joint_noise={self.rough_joint_noise}, "
+            f"camera_registration_error={self.camera_registration_error})"
+        )

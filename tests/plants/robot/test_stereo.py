@@ -126,6 +126,34 @@ def test_estimate_written_to_world_and_close_to_truth() -> None:
                                atol=1e-12)
 
 
+def test_registration_error_moves_the_estimate_sideways_by_its_lever_arm() -> None:
+    # Images from the true camera pose T_c^w R(phi), estimate with the calibrated T_c^w: to first
+    # order the estimated strut moves by r x (R_c phi), r = strut origin - camera origin, so its
+    # offset along a horizontal unit vector n across the strut is (n x r) . (R_c phi), standard
+    # deviation sigma |n x r| (about 1.97 sigma at 1.97 m).  Closed loop, no spot noise.
+    sigma, n = 0.9e-3, 4000
+    rng = np.random.default_rng(21)
+    worlds = []
+    for _ in range(n):
+        world = StrutWorld(camera_registration_error=sigma)
+        world.begin_task({"lights": "on"}, rng)
+        worlds.append(world)
+    runs = np.arange(n)
+    batch = Batch(runs, 0, tuple(worlds), tuple(np.random.default_rng([9, int(i)]) for i in runs),
+                  tuple({"lights": "on"} for _ in runs))
+    out = locate_object(batch, closed_loop=1, spot_noise_on=0.0, spot_noise_off=0.0)
+    assert np.all(out["depth_disagreement"] < 1e-3)  # a tilt of 1 mrad barely changes the depths
+    dy, yaw = g.grasp_error(np.stack([w.estimate for w in worlds]), g.STRUT_IN_WORLD)
+    across = g.STRUT_IN_WORLD[:3, 1]  # Y_s: horizontal, across the strut
+    lever = g.STRUT_IN_WORLD[:3, 3] - g.CAMERA_IN_WORLD[:3, 3]
+    expected = sigma * float(np.linalg.norm(np.cross(across, lever)))
+    assert 1.96 * sigma < expected < 1.98 * sigma
+    # the sample standard deviation of n normal values has standard error sigma / sqrt(2 n)
+    assert float(np.std(dy)) == pytest.approx(expected, rel=4 / math.sqrt(2 * n))
+    assert abs(float(np.mean(dy))) < 4 * expected / math.sqrt(n)
+    assert float(np.max(np.abs(yaw))) < 6 * sigma  # the yaw error is the angle itself
+
+
 def test_results_do_not_depend_on_batching() -> None:
     world = StrutWorld()
     whole = locate_object(batch_of(world, 10, seed=5), **A31)["depth_disagreement"]

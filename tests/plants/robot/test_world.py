@@ -29,9 +29,31 @@ def test_begin_task_resets_and_draws_the_rough_estimate() -> None:
     np.testing.assert_allclose(world.tip, forward_kinematics(np.zeros(6)))
     np.testing.assert_array_equal(world.estimate, world.rough_estimate)
     assert world.estimate is not world.rough_estimate
-    noise = np.random.default_rng(1).normal(0.0, 1.0, 6) * 0.003
+    reference = np.random.default_rng(1)
+    noise = reference.normal(0.0, 1.0, 6) * 0.003
     np.testing.assert_allclose(world.rough_estimate,
                                forward_kinematics(world.grasp_configuration + noise))
+    # then three variates for the cameras' registration error, a rotation about the camera origin
+    registration = reference.normal(0.0, 1.0, 3) * world.camera_registration_error
+    np.testing.assert_allclose(world.camera_pose,
+                               g.CAMERA_IN_WORLD @ g.small_rotation(registration), atol=1e-15)
+    np.testing.assert_allclose(world.camera_pose[:3, 3], g.CAMERA_IN_WORLD[:3, 3], atol=1e-15)
+
+
+def test_small_rotation_is_rodrigues() -> None:
+    np.testing.assert_allclose(g.small_rotation([0.0, 0.0, 0.3]), g.ROT("z", 0.3), atol=1e-15)
+    np.testing.assert_allclose(g.small_rotation([-0.2, 0.0, 0.0]), g.ROT("x", -0.2), atol=1e-15)
+    np.testing.assert_array_equal(g.small_rotation(np.zeros(3)), np.eye(4))
+    rotation = g.small_rotation([0.1, -0.2, 0.3])[:3, :3]
+    np.testing.assert_allclose(rotation.T @ rotation, np.eye(3), atol=1e-15)
+    assert np.arccos((np.trace(rotation) - 1) / 2) == pytest.approx(np.sqrt(0.14))
+
+
+def test_camera_pose_is_calibrated_until_the_first_task_and_without_registration_error() -> None:
+    assert np.array_equal(StrutWorld().camera_pose, g.CAMERA_IN_WORLD)
+    world = StrutWorld(camera_registration_error=0.0)
+    world.begin_task({"lights": "on"}, np.random.default_rng(4))
+    np.testing.assert_array_equal(world.camera_pose, g.CAMERA_IN_WORLD)
 
 
 def test_rough_estimate_spread_scales_with_the_joint_noise() -> None:
@@ -57,6 +79,8 @@ def test_zero_noise_gives_the_true_pose() -> None:
 def test_bad_parameters_and_states() -> None:
     with pytest.raises(HgdlRuntimeError):
         StrutWorld(rough_joint_noise=-1.0)
+    with pytest.raises(HgdlRuntimeError):
+        StrutWorld(camera_registration_error=float("nan"))
     with pytest.raises(TypeError):
         StrutWorld(rough_pose_nois=0.1)  # type: ignore[call-arg]
     with pytest.raises(HgdlRuntimeError, match="lights"):
