@@ -33,9 +33,10 @@ depth ``D`` (before contact ``x_0 = 0``: a guarded move, which is what the Nc fi
 ``x_0 = D``: the tool is held where the estimate says the strut is).  The steady contact force is
 then ``Ke (f_d - K (D_true - D)) / (Ke + K)``: a stiffer virtual spring K turns both the contact
 compliance and the height error of the estimate into force error - this is what makes the
-K = 50 algorithms fail the force test more often.  ``Ke = 5 kN/m`` and ``Be = 20 N s/m`` are
-calibrated: with them the noise-free steps-to-settle come out as 23, 42, 41, 22 against Table
-A.1's Ns = 24, 40, 40, 24, and the K = 50 algorithms meet the force test about half the time.
+K = 50 algorithms fail the force test more often.  ``Ke = 5.5 kN/m`` and ``Be = 20 N s/m`` are
+calibrated: with them the noise-free steps-to-settle come out as 22, 41, 39, 21 against Table
+A.1's Ns = 24, 40, 40, 24, and the K = 50 algorithms meet the whole specification (clearances
+and force test) about half the time, as Table 7.3 says.
 
 **Tests** (Appendix A): T = (T_tip)^-1 T_s^w with the tool after the fine approach (the
 position-controller error ignored); ``dy`` within ``Delta Y_max (1 + pc)`` and the yaw ``delta_z``

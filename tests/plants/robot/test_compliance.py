@@ -177,7 +177,7 @@ def test_hard_grasp_reliability_matches_the_gaussian_clearance_probability() -> 
 
 
 def test_zero_order_hold_would_make_the_calibrated_contact_unstable() -> None:
-    # why msd_model does not use control.c2d: at Ke = 5 kN/m, Be = 20 N s/m and B = 30 the
+    # why msd_model does not use control.c2d: at Ke = 5.5 kN/m, Be = 20 N s/m and B = 30 the
     # sampled contact loop of the ZOH discretisation diverges; Fig. A.4's scheme decays
     import control
 
