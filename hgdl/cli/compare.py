@@ -31,7 +31,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--seed", type=int, help="seed for every design (default: the first file's)"
     )
     parser.add_argument("--command", help="command to issue (default: each file's first)")
-    parser.add_argument("--jobs", type=positive, default=1, help="processes per simulation")
+    parser.add_argument("--jobs", type=positive, default=None,
+                        help="processes per simulation (default: as hgdl simulate)")
     parser.add_argument("--out", metavar="FILE.json", help="write the comparison as JSON")
     parser.add_argument("--plot", metavar="FILE.png", help="draw the designs' curves together")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")

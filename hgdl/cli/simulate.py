@@ -25,8 +25,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--jobs",
         type=positive,
-        default=1,
-        help="processes to spread the runs over (results are identical)",
+        default=None,
+        help="processes to spread the runs over; results are identical whatever it is "
+        "(default: every CPU when plant models run, else 1)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import os
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
@@ -83,11 +84,15 @@ class Machine:
         iterations: int | None = None,
         seed: int | None = None,
         scenario: str | None = None,
-        jobs: int = 1,
+        jobs: int | None = None,
         command: str | None = None,
         progress: Callable[[float, int], None] | None = None,
     ):  # -> Results
         """Run the execution algorithm over ``runs`` sample functions (defaults from the file).
+
+        ``jobs`` processes share the runs; the results do not depend on it.  By default every CPU
+        is used when implementations (plant models) run, and one process otherwise (table-driven
+        machines are faster in one process than the cost of starting others).
 
         A KeyboardInterrupt stops within about one task run and returns what was completed
         (``results.completed`` is False).
@@ -111,6 +116,8 @@ class Machine:
         if command is not None and command not in names:
             raise HgdlUsageError(f"unknown command '{command}' (known: {', '.join(names)})")
         c_idx = 0 if command is None else names.index(command)
+        if jobs is None:
+            jobs = (os.cpu_count() or 1) if prog.implemented else 1
         outcome = run_simulation(
             prog, runs, iterations, jobs=jobs, command=c_idx, progress=progress
         )

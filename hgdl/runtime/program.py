@@ -123,13 +123,15 @@ class Program:
         )
 
     @functools.cached_property
+    def implemented(self) -> bool:
+        """Whether any algorithm runs an implementation (rather than its table) here."""
+        return any(not self.uses_table(a) for e in self.machine.events for a in e.algorithms)
+
+    @functools.cached_property
     def world(self):  # type: ignore[no-untyped-def]
         """The machine's world model, or None when no algorithm runs an implementation (then
         nothing would consult it, e.g. a table-driven scenario of a machine with plant models)."""
-        implemented = any(
-            not self.uses_table(a) for e in self.machine.events for a in e.algorithms
-        )
-        return self.machine.world if implemented else None
+        return self.machine.world if self.implemented else None
 
     def state_index(self, values: np.ndarray) -> np.ndarray:
         """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""
