@@ -8,17 +8,24 @@ from typing import TextIO
 
 
 class ProgressBar:
-    """``update(done, total)`` redraws at most ten times a second, after ``delay`` seconds."""
+    """``update(done, total)`` redraws at most ten times a second, after ``delay`` seconds.
+
+    Drawn only on a terminal: redirected to a file or a pipe, stderr stays free of redraws.
+    """
 
     def __init__(self, label: str, stream: TextIO | None = None, delay: float = 1.0) -> None:
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
         self.delay = delay
+        isatty = getattr(self.stream, "isatty", None)
+        self.enabled = bool(isatty and isatty())
         self.start = time.monotonic()
         self._last = 0.0
         self._shown = False
 
     def update(self, done: float, total: int) -> None:
+        if not self.enabled:
+            return
         now = time.monotonic()
         elapsed = now - self.start
         if elapsed < self.delay or (now - self._last < 0.1 and done < total):

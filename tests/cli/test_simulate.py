@@ -75,11 +75,12 @@ def test_missing_file_exit_2():
     assert "Traceback" not in r.stderr
 
 
-def test_ctrl_c_stops_quickly_writes_partial_results_and_exits_130(tmp_path):
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_ctrl_c_stops_quickly_writes_partial_results_and_exits_130(tmp_path, jobs):
     out = tmp_path / "partial.json"
     proc = subprocess.Popen(
         [*HGDL, *thesis(["simulate", str(FURNACE), "--runs", "50", "--iterations", "400000",
-                         "--out", str(out), "--quiet"])],
+                         "--out", str(out), "--quiet", "--jobs", jobs])],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     time.sleep(3.0)
