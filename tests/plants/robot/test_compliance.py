@@ -192,3 +192,26 @@ def test_zero_order_hold_would_make_the_calibrated_contact_unstable() -> None:
 def _continuous(damping: float, stiffness: float) -> tuple:
     j = c.VIRTUAL_MASS
     return ([[0.0, 1.0], [-stiffness / j, -damping / j]], [[0.0], [1.0 / j]], [[1.0, 0.0]], 0)
+
+
+def test_hard_grasp_on_the_stereo_estimate_fails_by_the_registration_error() -> None:
+    # Tool placed exactly 10 cm above a closed-loop stereo estimate without spot noise: the only
+    # lateral error is the cameras' registration error, Gaussian with standard deviation
+    # sigma |n x r| (test_stereo), so R(a51) = P(|dy| < 2 mm) = erf(2 mm / (sigma |n x r| sqrt 2)).
+    from hgdl.plants.robot.sampling import fresh_batch
+    from hgdl.plants.robot.world import CAMERA_REGISTRATION_ERROR
+
+    n = 4000
+    batch = fresh_batch(range(n), 31, stereo={"closed_loop": 1, "spot_noise_on": 0.0,
+                                               "spot_noise_off": 0.0}, plan=False)
+    for world in batch.worlds:
+        world.tip = g.TRANS(0, 0, 0.1) @ world.estimate
+        world.q = world.grasp_configuration.copy()
+    out = c.grasp_hard(batch)
+    measured = float(np.mean((out["position_margin"] > 0) & (out["orientation_margin"] > 0)))
+    lever = g.STRUT_IN_WORLD[:3, 3] - g.CAMERA_IN_WORLD[:3, 3]
+    spread = CAMERA_REGISTRATION_ERROR * float(
+        np.linalg.norm(np.cross(g.STRUT_IN_WORLD[:3, 1], lever)))
+    expected = math.erf(g.POSITION_CLEARANCE / spread / math.sqrt(2))
+    assert 0.7 < expected < 0.8  # Table 7.3's R(a51) = 0.75 before e1's own error
+    assert abs(measured - expected) < 4 * math.sqrt(expected * (1 - expected) / n)

@@ -61,3 +61,14 @@ def test_grasp_parameters_reach_the_implementations(machine) -> None:  # type: i
         "force_error": np.array([0.05, 0.05, 0.2]),
     })
     assert verdict.tolist() == [True, False, False]
+
+
+def test_world_parameters_are_the_world_models_defaults(machine) -> None:  # type: ignore[no-untyped-def]
+    # the file and StrutWorld() (used by fresh_batch and the tests) describe the same world
+    from hgdl.plants.robot.world import CAMERA_REGISTRATION_ERROR, ROUGH_JOINT_NOISE
+
+    parameters = dict(machine.world.parameters)
+    assert parameters == pytest.approx(
+        {"rough_joint_noise": ROUGH_JOINT_NOISE,
+         "camera_registration_error": CAMERA_REGISTRATION_ERROR}, rel=1e-4
+    )
