@@ -20,9 +20,11 @@ plus the gripper offset along z_6), and at a perfect grasp it coincides with the
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from hgdl.errors import HgdlRuntimeError
 from hgdl.plants.robot.geometry import CAMERA_IN_WORLD, STRUT_IN_WORLD, small_rotation
@@ -47,6 +49,15 @@ LIGHTS = ("on", "off")
 
 _ZERO_TIP = forward_kinematics(np.zeros(6))
 _ZERO_TIP.setflags(write=False)
+
+
+@lru_cache(maxsize=1)
+def _grasp_configuration() -> NDArray[np.float64]:
+    """The joints putting the tool on the strut of (A.5), IK branch nearest q = 0, shape (6,),
+    computed once per process (it costs about 0.5 ms, every world has the same strut)."""
+    q = inverse_kinematics_nearest(STRUT_IN_WORLD, np.zeros(6))
+    q.setflags(write=False)
+    return q
 
 
 class StrutWorld:
@@ -92,7 +103,7 @@ class StrutWorld:
         self.camera_registration_error = float(camera_registration_error)
         self.camera_pose = CAMERA_IN_WORLD.copy()
         self.true_pose = STRUT_IN_WORLD.copy()
-        self.grasp_configuration = inverse_kinematics_nearest(self.true_pose, np.zeros(6))
+        self.grasp_configuration = _grasp_configuration().copy()
         self.q = np.zeros(6)
         self.tip = _ZERO_TIP.copy()
         self.rough_estimate = self.true_pose.copy()
