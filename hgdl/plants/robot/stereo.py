@@ -16,9 +16,11 @@ the right image (|Y^r| = 324 pixels > 256); the simulation, like the thesis's, u
 planes.
 
 e3 (:func:`locate_object`) follows the thesis's procedure: the nominal image coordinates of the
-strut's extremes, plus (open loop only) pixel-resolution noise U[-pw/2, pw/2], plus, in a fraction
-of the runs (spot noise), +-1 pixel independently on every image coordinate; then (A.8)-(A.10),
-the estimated pose (steps 3-7) written to the world model's ``estimate``, and the output
+strut's extremes (imaged from the cameras' true pose, the calibrated (A.6) rotated by the task's
+registration error, :class:`~hgdl.plants.robot.world.StrutWorld`), plus (open loop only)
+pixel-resolution noise U[-pw/2, pw/2], plus, in a fraction of the runs (spot noise), +-1 pixel
+independently on every image coordinate; then (A.8)-(A.10), the estimated pose (steps 3-7, with
+the calibrated (A.6)) written to the world model's ``estimate``, and the output
 ``depth_disagreement = |Z_1^c - Z_2^c|`` [m] for the specification (< 5 mm in the thesis).
 """
 
