@@ -107,7 +107,7 @@ def winners(j: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """
     big = np.where(mask, j, np.inf)
     is_min = big <= big.min(axis=-1, keepdims=True) + TIE_TOLERANCE
-    return is_min / np.count_nonzero(is_min, axis=-1, keepdims=True)
+    return is_min / is_min.sum(axis=-1, keepdims=True)
 
 
 def probability_update(
