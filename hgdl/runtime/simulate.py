@@ -25,7 +25,7 @@ import multiprocessing as mp
 import signal
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -460,7 +460,6 @@ class Outcome:
     partial: Partial
     completed: bool
     elapsed: float
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def run_simulation(
@@ -514,10 +513,7 @@ def run_simulation(
             except KeyboardInterrupt:
                 interrupted = True
                 stop.set()
-        try:
-            parts = pending.get()
-        except HgdlRuntimeError:
-            raise
+        parts = pending.get()  # a worker's HgdlError is raised here, message intact
     part = merge(parts)
     return Outcome(
         part, part.iterations == iterations and not interrupted, time.perf_counter() - t0

@@ -56,13 +56,17 @@ def test_report_outputs_are_judged_by_the_specification():
     ep.finish()
 
 
-def test_failing_implementation_is_a_clear_error():
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_failing_implementation_is_a_clear_error(jobs):
     def broken(run, **parameters):
-        raise ValueError("sensor offline")
+        if run.iteration == 3:
+            raise ValueError("sensor offline")
+        return {"error": 0.0}
 
     machine = hgdl.loads(TEXT, implementations={"e1.a1": broken, "e1.a2": broken})
-    with pytest.raises(hgdl.HgdlError, match="raised ValueError: sensor offline"):
-        machine.simulate()
+    with pytest.raises(hgdl.HgdlError, match=r"<string>:\d+:\d+: implementation of e1\.a\d .*"
+                       r"raised ValueError: sensor offline"):
+        machine.simulate(jobs=jobs)
 
 
 def test_missing_output_is_a_clear_error():
