@@ -315,8 +315,8 @@ def draw(
         image_format: ``"svg"``, ``"png"`` (default: from the suffix of ``path``).
         title: the figure title (default: the machine's name).
     """
-    from hgdl.analysis.files import save_figure_atomic
     from hgdl.analysis.plots import pyplot
+    from hgdl.files import save_figure_atomic
 
     plt = pyplot()
     order = layout(graph)

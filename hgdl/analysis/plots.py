@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.analysis.files import save_figure_atomic
+from hgdl.files import save_figure_atomic
 
 __all__ = ["pyplot", "plot_probability_bounds"]
 

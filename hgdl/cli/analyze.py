@@ -59,7 +59,7 @@ def _progress(stream: TextIO) -> Callable[[int, int], None]:
 def _write_priors(path: str, machine: Machine, samples: int, seed: int,
                   estimates: Mapping[tuple[str, str, StateKey], Estimate]) -> None:
     """The estimates as priors: R^(0) = the sample mean, confidence W = the trials (6.10)."""
-    from hgdl.analysis.files import write_text_atomic
+    from hgdl.files import write_text_atomic
 
     rows = []
     for e in estimates.values():

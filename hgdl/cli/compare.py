@@ -6,10 +6,10 @@ import argparse
 import json
 import sys
 
-from hgdl.analysis.files import atomic_path, write_text_atomic
 from hgdl.cli.common import load_or_report, positive, writable_file
 from hgdl.cli.progress import ProgressBar
 from hgdl.errors import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, HgdlUsageError
+from hgdl.files import atomic_path, write_text_atomic
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

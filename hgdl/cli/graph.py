@@ -45,8 +45,8 @@ def _format(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run ``hgdl graph``; exit code 0, 1 (bad file) or 2 (usage)."""
     from hgdl.analysis import graph as g
-    from hgdl.analysis.files import write_text_atomic
     from hgdl.analysis.loading import load_machine
+    from hgdl.files import write_text_atomic
 
     fmt = _format(args)
     if fmt == "png" and not args.output:

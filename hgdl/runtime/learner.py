@@ -23,9 +23,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hgdl.analysis.files import write_text_atomic
 from hgdl.environment.outcomes import Executor
 from hgdl.errors import HgdlRuntimeError, HgdlUsageError
+from hgdl.files import write_text_atomic
 from hgdl.runtime import estimators as est
 from hgdl.runtime.hlsa import HLSA
 from hgdl.runtime.simulate import choice_generator, plant_generator

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.analysis.files import atomic_path, write_text_atomic
+from hgdl.files import atomic_path, write_text_atomic
 from hgdl.runtime.program import Program
 from hgdl.runtime.simulate import QUANTUM, Partial
 

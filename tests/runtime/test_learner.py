@@ -225,7 +225,7 @@ def test_save_is_atomic(learner, tmp_path, monkeypatch):
     """A crash while writing leaves the previous file intact."""
     path = _saved(learner, tmp_path)
     before = path.read_text()
-    import hgdl.analysis.files as files
+    import hgdl.files as files
 
     def boom(*args, **kwargs):
         raise OSError(28, "No space left on device")

@@ -1,4 +1,4 @@
-"""Atomic file writing for the analysis commands (temp file in the same folder + os.replace)."""
+"""Atomic file writing (temp file in the same folder + os.replace): every file hgdl writes."""
 
 from __future__ import annotations
 
