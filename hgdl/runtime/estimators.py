@@ -135,12 +135,14 @@ def probability_update(
     Returns:
         p(k+1); it sums to 1 whenever p(k), delta and p(0) do.
     """
-    k = np.asarray(updates, dtype=float)
-    if k.ndim:
-        lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(k))[..., None]
-        k = k[..., None]
+    counts = np.asarray(updates, dtype=float)
+    k: Numeric
+    lam: Numeric
+    if counts.ndim:
+        lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(counts))[..., None]
+        k = counts[..., None]
     else:
-        k, lam = float(k), float(forgetting)
+        k, lam = float(counts), float(forgetting)  # type: ignore[arg-type]
     scale = 1.0 / (k + 2.0)
     return (
         (lam * (k + 1.0) * scale) * p

@@ -143,17 +143,13 @@ class HLSA:
             self.bottom.p[runs, automata], st.mask[automata], u, self._actions_b[automata]
         )
 
-    def choose_production(
-        self, runs: np.ndarray, automata: np.ndarray, u: np.ndarray
-    ) -> np.ndarray:
+    def choose_production(self, runs: Index, automata: Index, u: Values) -> Any:
         """Step 4: each run picks a production of its subset's automaton by random choice."""
         st = self.program.top
         return choose(self.top.p[runs, automata], st.mask[automata], u, self._actions_t[automata])
 
     # ------------------------------------------------------------------ estimates
-    def event_estimates(
-        self, runs: np.ndarray | slice = slice(None)
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def event_estimates(self, runs: Index | slice = slice(None)) -> tuple[np.ndarray, np.ndarray]:
         """(5.1)/(5.2): event R and C as probability-weighted means over its algorithms.
 
         Returns:
@@ -164,8 +160,8 @@ class HLSA:
         )
 
     def production_estimates(
-        self, runs: np.ndarray | slice = slice(None), automata: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+        self, runs: Index | slice = slice(None), automata: Index | None = None
+    ) -> tuple[Any, Any]:
         """(5.3)/(5.5): production C as the sum and R as the product over its own events.
 
         A production with no events keeps R = ``empty_reliability`` (0.5) and C = 0; under direct
@@ -213,10 +209,10 @@ class HLSA:
         self,
         state: StageState,
         stage: Stage,
-        runs: np.ndarray,
-        automata: np.ndarray,
-        actions: np.ndarray,
-        y: np.ndarray,
+        runs: Index,
+        automata: Index,
+        actions: Index,
+        y: Values,
     ) -> None:
         """Reliability update of the applied actions: (5.18) / (6.10) / (7.2), Fu 6.2.1."""
         n = state.observations[runs, automata, actions]
@@ -239,8 +235,8 @@ class HLSA:
         self,
         state: StageState,
         stage: Stage,
-        runs: np.ndarray,
-        automata: np.ndarray,
+        runs: Index,
+        automata: Index,
         j: np.ndarray,
     ) -> None:
         """Probability update of whole automata from their actions' J: (5.20)/(5.22), (5.24)/(5.26).
@@ -262,7 +258,7 @@ class HLSA:
         state.updates[runs, automata] = state.updates[runs, automata] + 1
 
     @staticmethod
-    def _single(stage: Stage, runs: np.ndarray, automata: np.ndarray, state: StageState) -> bool:
+    def _single(stage: Stage, runs: Index, automata: Index, state: StageState) -> bool:
         """Count the update and return True when every automaton has one action (p stays 1)."""
         if isinstance(automata, int | np.integer):
             single = stage.single[automata]
@@ -297,6 +293,8 @@ class HLSA:
                 self._observe(self.top, st, runs, automata, slots, y_task)
         elif direct.any():
             d = np.flatnonzero(direct)
+            assert isinstance(runs, np.ndarray) and isinstance(automata, np.ndarray)
+            assert isinstance(slots, np.ndarray) and isinstance(y_task, np.ndarray)
             self._observe(self.top, st, runs[d], automata[d], slots[d], y_task[d])
         if self._single(st, runs, automata, self.top):
             return

@@ -17,6 +17,7 @@ from __future__ import annotations
 import functools
 import itertools
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -184,7 +185,10 @@ def compile_machine(
         return tuple(values[variables.index(s)][full[variables.index(s)]] for s in seen)
 
     # --- bottom stage: one automaton per event per state of the variables it sees
-    b_names, b_states, b_labels, b_rows = [], [], [], []
+    b_names: list[str] = []
+    b_states: list[StateKey] = []
+    b_labels: list[str | None] = []
+    b_rows: list[tuple[Any, Learning]] = []
     event_automaton = np.zeros((len(machine.events), len(full_states)), dtype=np.int64)
     for e_idx, event in enumerate(machine.events):
         lrn = effective_learning(learning, event.learning_overrides)
@@ -253,7 +257,10 @@ def compile_machine(
         for l_idx, e in enumerate(p.events):
             production_events[p.id, l_idx] = ev_index[e]
 
-    t_names, t_states, t_labels, t_rows = [], [], [], []
+    t_names: list[str] = []
+    t_states: list[StateKey] = []
+    t_labels: list[str | None] = []
+    t_rows: list[tuple[Any, Any, Learning]] = []
     subset_automaton = np.full((len(nonterminals), len(full_states)), -1, dtype=np.int64)
     for nt_i, (command, premise) in enumerate(nonterminals):
         sees = machine.subset_sees(command, premise)

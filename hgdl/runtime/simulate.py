@@ -112,21 +112,24 @@ def merge(parts: list[Partial]) -> Partial:
     """Combine groups of runs (in run order) into one; exact, so independent of the split."""
     done = min(p.iterations for p in parts)
     parts = [p.truncate(done) for p in parts]
-    sums = {k: sum(p.sums[k] for p in parts) for k in parts[0].sums}
+    def total(arrays: list[np.ndarray]) -> np.ndarray:
+        return np.sum(arrays, axis=0)  # integer sums: exact in any order
+
+    sums = {k: total([p.sums[k] for p in parts]) for k in parts[0].sums}
     tasks: dict[tuple[int, ...], np.ndarray] = {}
     for p in parts:
         for key, counts in p.tasks.items():
-            tasks[key] = tasks.get(key, 0) + counts
+            tasks[key] = tasks[key] + counts if key in tasks else counts.copy()
     final = {k: np.concatenate([p.final[k] for p in parts]) for k in parts[0].final}
     return Partial(
         sum(p.runs for p in parts),
         done,
         sums,
         tasks,
-        sum(p.success for p in parts),
+        total([p.success for p in parts]),
         final,
-        sum(p.invalid for p in parts),
-        sum(p.executions for p in parts),
+        total([p.invalid for p in parts]),
+        total([p.executions for p in parts]),
     )
 
 
