@@ -80,3 +80,40 @@ def test_embedding_example_runs(capsys):
     runpy.run_path(str(ROOT / "examples" / "embed_furnace.py"), run_name="__main__")
     out = capsys.readouterr().out
     assert "after 250 tasks" in out and "after 500 tasks" in out
+
+
+ABORT = """
+machine abort_demo "a failing first event aborts the task"
+environment {
+    door in {open, shut} = open
+    chain door { open: [0.7, 0.3], shut: [0.4, 0.6] }
+    observed yes
+}
+event e1 unlock {
+    on failure abort
+    sees door
+    algorithm a1 { cost 0  reliability { open: 1.0, shut: 0.0 } }
+}
+event e2 enter {
+    algorithm a2 { cost 0  reliability 1.0 }
+}
+command go { S -> e1 e2 }
+simulation { runs 20 iterations 200 seed 5 }
+"""
+
+
+def test_abort_on_failure_and_markov_state():
+    """e1 fails exactly when the door is shut; then e2 must not run (on failure abort)."""
+    res = hgdl.loads(ABORT).simulate()
+    e1, e2 = res.executions[0, 0], res.executions[1, 0]
+    assert e1 == 20 * 200
+    shut = e1 - e2  # every failure of e1 skipped one e2
+    # stationary Pr{shut} = 0.3 / (0.3 + 0.4) = 3/7.  The occupation fraction of a two-state
+    # chain with second eigenvalue lam = 1 - 0.3 - 0.4 has variance (1 + lam) / (1 - lam) times
+    # the binomial one; allow 4 of those standard errors (the start in 'open' biases the
+    # fraction by about (3/7) / (1 - lam) / 200 = 0.003, a third of one standard error)
+    lam = 1 - 0.3 - 0.4
+    se = np.sqrt(3 / 7 * 4 / 7 / e1 * (1 + lam) / (1 - lam))
+    assert abs(shut / e1 - 3 / 7) < 4 * se
+    assert np.all(res.success_rate <= 1.0)
+    assert float(res.success_rate.mean()) == pytest.approx(1 - shut / e1, abs=1e-12)
