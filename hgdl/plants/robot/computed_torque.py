@@ -70,7 +70,7 @@ SETTLE_TIME = 0.045
 #: Variance of the joint-position measurement noise [rad^2] (Appendix A).
 NOISE_VARIANCE = 1e-5
 #: Control samples per compiled chunk.
-CHUNK_STEPS = 50
+CHUNK_STEPS = 160
 #: Runs per compiled (serially mapped) call; batches are padded to a multiple of it.
 MAP_RUNS = 4
 
