@@ -18,7 +18,7 @@ import numpy as np
 
 from hgdl.files import atomic_path, write_text_atomic
 from hgdl.runtime.program import Program
-from hgdl.runtime.simulate import QUANTUM, Partial
+from hgdl.runtime.simulate import COUNTS, QUANTUM, Partial
 
 SCHEMA = "hgdl.results/1"
 
@@ -59,7 +59,9 @@ class Results:
         cls, program: Program, partial: Partial, requested: int, completed: bool, elapsed: float
     ) -> Results:
         runs = partial.runs
-        means = {k: v * (QUANTUM / runs) for k, v in partial.sums.items()}
+        means = {
+            k: v / runs if k in COUNTS else v * (QUANTUM / runs) for k, v in partial.sums.items()
+        }
         names = [e.name for e in program.machine.events]
         tasks = {
             tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()

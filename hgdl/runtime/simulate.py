@@ -41,6 +41,11 @@ from hgdl.runtime.program import Program
 
 #: Values are summed as integers in units of QUANTUM, so sums are exact and associative.
 QUANTUM = 2.0**-40
+#: Series that count (observations, updates): summed as plain integers, not quantized.
+COUNTS = frozenset({"algorithm_observations", "event_updates", "subset_updates"})
+#: The largest number of runs one simulation takes: sums of values up to 1 + max_task_length in
+#: units of QUANTUM must stay within int64.
+MAX_RUNS = 100_000
 _CHUNK = 64  # iterations of uniforms drawn at once per run
 
 
@@ -54,8 +59,13 @@ def plant_generator(seed: int, run: int) -> np.random.Generator:
     return np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed, spawn_key=(run, 1))))
 
 
-def quantize_sum(values: np.ndarray) -> np.ndarray:
-    """Sum over the first axis (runs) as exact int64 multiples of :data:`QUANTUM`."""
+def quantize_sum(values: np.ndarray, name: str = "") -> np.ndarray:
+    """Sum over the first axis (runs) as exact int64 multiples of :data:`QUANTUM`.
+
+    Series in :data:`COUNTS` hold whole numbers and are summed as they are.
+    """
+    if name in COUNTS:
+        return values.astype(np.int64).sum(axis=0)
     return np.rint(values / QUANTUM).astype(np.int64).sum(axis=0)
 
 
@@ -395,7 +405,7 @@ class Lockstep:
             for name, values in self.statistics(raw).items():
                 if name not in sums:
                     sums[name] = np.zeros((iterations,) + values.shape[2:], dtype=np.int64)
-                sums[name][first:done] = quantize_sum(np.swapaxes(values, 0, 1))
+                sums[name][first:done] = quantize_sum(np.swapaxes(values, 0, 1), name)
             block.clear()
 
         try:
@@ -481,6 +491,8 @@ def run_simulation(
     """
     if runs < 1 or iterations < 1:
         raise HgdlUsageError("runs and iterations must be at least 1")
+    if runs > MAX_RUNS:
+        raise HgdlUsageError(f"at most {MAX_RUNS} runs per simulation (got {runs})")
     if jobs < 1:
         raise HgdlUsageError("--jobs must be at least 1")
     t0 = time.perf_counter()
