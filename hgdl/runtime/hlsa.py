@@ -217,10 +217,11 @@ class HLSA:
         """Reliability update of the applied actions: (5.18) / (6.10) / (7.2), Fu 6.2.1."""
         n = state.observations[runs, automata, actions]
         y = np.asarray(y, dtype=float)
-        accel = stage.acceleration[automata]
-        mean = est.running_mean_update(state.mean[runs, automata, actions], n, y)
-        state.mean[runs, automata, actions] = mean
-        obs = np.where(accel, mean, y)
+        obs = y
+        if stage.accelerates:  # the running means are kept only where some automaton uses them
+            mean = est.running_mean_update(state.mean[runs, automata, actions], n, y)
+            state.mean[runs, automata, actions] = mean
+            obs = np.where(stage.acceleration[automata], mean, y)
         state.reliability[runs, automata, actions] = est.reliability_update(
             state.reliability[runs, automata, actions],
             n,

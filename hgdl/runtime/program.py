@@ -51,6 +51,11 @@ class Stage:
         return self.mask.sum(axis=1)
 
     @functools.cached_property
+    def accelerates(self) -> bool:
+        """Whether any automaton of the stage uses Fu's acceleration."""
+        return bool(self.acceleration.any())
+
+    @functools.cached_property
     def single(self) -> tuple[bool, ...]:
         """Whether each automaton has a single action (its probability stays 1)."""
         return tuple(bool(n == 1) for n in self.actions)

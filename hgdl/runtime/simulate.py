@@ -172,6 +172,7 @@ class Lockstep:
                 program.production_subset[pid], program.production_slot[pid]
             ] = pid
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
+        self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
         self._block: np.ndarray | None = None
         self._task_table: dict[tuple[int, ...], int] = {}
         self._last_task = (
@@ -261,7 +262,10 @@ class Lockstep:
             for e, where in groups(column[active]):
                 runs = active[where]
                 a = prog.event_automaton[e, believed[runs]]
-                alg = self.hlsa.choose_algorithm(runs, a, u[runs, lay.choice(l)])
+                if self.single_algorithm[e]:  # nothing to choose (the same result, cheaper)
+                    alg = np.zeros(len(runs), dtype=np.int64)
+                else:
+                    alg = self.hlsa.choose_algorithm(runs, a, u[runs, lay.choice(l)])
                 y = self.executor.execute(
                     iteration,
                     int(e),
