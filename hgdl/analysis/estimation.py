@@ -7,10 +7,12 @@ algorithm runs, and it can depend on what earlier events of the task left in the
 of the algorithm *inside a whole task*:
 
 * for every state of the environment (every value combination of its variables), episodes are
-  run on the on-line learner (:mod:`hgdl.runtime.learner`), each on a *fresh* sample function,
-  so tasks and algorithms are drawn with the initial probabilities (uniform by default, Jaynes)
-  and nothing learned biases the choice; the machine observes the state and every step executes
-  for real (``Step.execute``: the implementation, or the table where the outcome mode says so);
+  run by the simulation's lockstep execution algorithm (:class:`hgdl.runtime.simulate.Lockstep`)
+  with learning switched off and a *fresh* world model for every episode, so tasks and
+  algorithms are drawn with the initial probabilities (uniform by default, Jaynes), nothing
+  learned biases the choice, and a batch of runs shares each call of a batched implementation;
+  the machine observes the state and every step executes for real (the implementation, or the
+  table where the outcome mode says so);
 * a step's verdict is one Bernoulli trial of its (event, algorithm, state of the variables the
   event sees); trials of states that look the same to the event are pooled;
 * episodes continue until every algorithm that needs an estimate has at least ``samples``
@@ -63,6 +65,19 @@ class Estimate:
         r = self.reliability
         return math.sqrt(r * (1.0 - r) / self.trials)
 
+    @property
+    def interval(self) -> tuple[float, float]:
+        """The 95 % Wilson score interval of R (z = 1.96); NaN without trials.
+
+        Unlike R +- 1.96 SE it stays inside [0, 1] and is not empty when R is 0 or 1.
+        """
+        if not self.trials:
+            return math.nan, math.nan
+        z, n, r = 1.959964, self.trials, self.reliability
+        centre = (r + z * z / (2 * n)) / (1 + z * z / n)
+        half = z * math.sqrt(r * (1 - r) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+        return max(0.0, centre - half), min(1.0, centre + half)
+
     def to_json(self) -> dict[str, object]:
         return {
             "event": self.event,
@@ -72,6 +87,7 @@ class Estimate:
             "trials": self.trials,
             "successes": self.successes,
             "standard_error": None if not self.trials else self.standard_error,
+            "interval_95": None if not self.trials else list(self.interval),
         }
 
 
@@ -83,6 +99,10 @@ def needs_estimate(machine: Machine, outcomes: str) -> set[tuple[str, str]]:
         for a in e.algorithms
         if not (a.implementation is None or (outcomes == "table" and a.reliability is not None))
     }
+
+
+#: sample functions run in lockstep per environment state
+_BATCH = 64
 
 
 def _seed(seed: int, state: int, episode: int) -> int:
@@ -139,24 +159,47 @@ def estimate_reliabilities(
     def collected() -> int:
         return sum(min(n, samples) for _, n in counts.values())
 
+    import dataclasses
+
+    from hgdl.runtime.simulate import Lockstep
+
+    prog0 = compiled.program
+    commands = [c.name for c in machine.commands]
+    c_index = commands.index(command) if command in commands else 0
+    batch = max(1, min(samples, _BATCH))
+    events = [e.name for e in machine.events]
     for s_index, full in enumerate(full_states):
-        state = dict(zip(names, full, strict=True))
         own = {k for k in counts if project(names, full, machine.event(k[0]).sees) == k[2]}
-        for episode_number in range(cap):
-            if all(counts[k][1] >= samples for k in own):
+        if not own:
+            continue
+        values = np.array([v.values.index(x) for v, x in zip(env.variables, full, strict=True)])
+        program = dataclasses.replace(
+            prog0, initial_state=values, observed=True, schedule=(), chains=(),
+            seed=_seed(seed, s_index, 0),
+        )
+        lock = Lockstep(program, np.arange(batch), c_index, learn=False)
+        where = int(program.state_index(values[None, :])[0])
+        before = {k: list(counts[k]) for k in own}
+
+        def tally(k: tuple[str, str, StateKey], lock: Lockstep = lock, where: int = where,
+                  before: dict = before) -> tuple[int, int]:
+            e = events.index(k[0])
+            j = [a.name for a in machine.events[e].algorithms].index(k[1])
+            ok = int(lock.executor.successes[e, j, where])
+            n = int(lock.executor.trials[e, j, where])
+            return before[k][0] + ok, before[k][1] + n
+
+        for iteration in range(math.ceil(cap / batch)):
+            if all(tally(k)[1] >= samples for k in own):
                 break
-            learner = compiled.learner(seed=_seed(seed, s_index, episode_number))
-            episode = learner.start(command, state=state)
-            for step in episode:
-                verdict = step.execute()
-                seen = project(names, full, machine.event(step.event).sees)
-                if (step.event, step.algorithm, seen) in counts:
-                    tally = counts[(step.event, step.algorithm, seen)]
-                    tally[0] += int(verdict)
-                    tally[1] += 1
-            episode.finish()
+            lock.renew_worlds()  # every episode on a fresh sample function
+            lock.step(iteration)
             if progress is not None:
+                for k in own:
+                    counts[k] = list(tally(k))
                 progress(collected(), total)
+        for k in own:
+            counts[k] = list(tally(k))
     out = {}
     for (event_name, algorithm_name, state_key), (ok, n) in counts.items():
         label = state_label(machine.event(event_name).sees, state_key)

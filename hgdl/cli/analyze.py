@@ -122,10 +122,12 @@ def _print_estimates(
 ) -> None:
     print(f"Monte Carlo reliabilities of implemented algorithms (>= {samples} trials each, "
           "inside whole tasks at the initial probabilities)", file=out)
-    rows = [["event", "state", "algorithm", "R", "std. error", "trials"]]
+    rows = [["event", "state", "algorithm", "R", "95 % interval", "std. error", "trials"]]
     for e in estimates.values():
+        low, high = e.interval
         rows.append([e.event, e.state or "-", e.algorithm,
                      "-" if not e.trials else _f(e.reliability),
+                     "-" if not e.trials else f"[{_f(low)}, {_f(high)}]",
                      "-" if not e.trials else _f(e.standard_error), str(e.trials)])
     _table(rows, out)
     print(file=out)

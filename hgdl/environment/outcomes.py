@@ -92,12 +92,12 @@ class Executor:
     def __init__(
         self,
         program: Program,
-        worlds: Sequence[Any],
+        worlds: list[Any],
         rngs: Sequence[np.random.Generator],
         run_ids: np.ndarray,
     ) -> None:
         self.program = program
-        self.worlds = list(worlds)
+        self.worlds = worlds  # shared with the caller, which may renew its entries
         self.rngs = list(rngs)
         self.run_ids = run_ids
         machine = program.machine
@@ -121,6 +121,9 @@ class Executor:
                     )
                     self.table[e, j, s] = alg.reliability[key]
         self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
+        #: verdicts per (event, algorithm, true full state): Monte Carlo estimates of R(a|x)
+        self.successes = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
+        self.trials = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
         self.executions = np.zeros((len(machine.events), kb), dtype=np.int64)
 
     def execute(
@@ -158,6 +161,9 @@ class Executor:
                 bad |= np.isnan(value)
             self.invalid[event, j] += int(bad.sum())
             y[sel] = self._verdict(ev, alg, outputs) & ~bad
+        where = (np.full(len(runs), event), algorithms, true_state)
+        np.add.at(self.trials, where, 1)  # type: ignore[arg-type]
+        np.add.at(self.successes, where, y)  # type: ignore[arg-type]
         return y
 
     def verdict_of(self, ev: PrimitiveEvent, slot: int, outputs: Mapping[str, Any]) -> bool:

@@ -146,8 +146,13 @@ def merge(parts: list[Partial]) -> Partial:
 class Lockstep:
     """A group of sample functions simulated in lockstep (the runs of one process)."""
 
-    def __init__(self, program: Program, run_ids: np.ndarray, command: int = 0) -> None:
+    def __init__(
+        self, program: Program, run_ids: np.ndarray, command: int = 0, learn: bool = True
+    ) -> None:
+        """``learn=False`` executes tasks without updating anything: choices stay at the initial
+        probabilities (Monte Carlo estimation of reliabilities, ``hgdl analyze --samples``)."""
         self.program = program
+        self.learn = learn
         self.run_ids = np.asarray(run_ids, dtype=np.int64)
         self.command = command
         n = len(self.run_ids)
@@ -181,6 +186,10 @@ class Lockstep:
             np.zeros(self.n),
         )
         self._block_start = 0
+
+    def renew_worlds(self) -> None:
+        """Give every run a new world model (a fresh sample function's), in place."""
+        self.worlds[:] = [build_world(self.program.world) for _ in self.worlds]
 
     def uniforms(self, iteration: int) -> np.ndarray:
         """This task run's uniforms, shape (n, layout.size); drawn per run in blocks."""
@@ -275,7 +284,8 @@ class Lockstep:
                     self.state[runs],
                     u[runs, lay.outcome(l)],
                 )
-                self.hlsa.update_event(runs, a, alg, y.astype(float))
+                if self.learn:
+                    self.hlsa.update_event(runs, a, alg, y.astype(float))
                 spent[runs] += prog.bottom.cost[a, alg]
                 met[runs] &= y
                 if self.on_failure_abort[e]:
@@ -286,7 +296,7 @@ class Lockstep:
             y_task = np.array(
                 [m if v is None else bool(v) for m, v in zip(met, verdicts, strict=True)]
             )
-        for d in range(lay.derivation):
+        for d in range(lay.derivation if self.learn else 0):
             runs = np.flatnonzero(automata[:, d] >= 0)
             if len(runs) == 0:
                 break

@@ -62,6 +62,19 @@ def test_estimates_are_within_bernoulli_standard_errors() -> None:
         # 4 standard errors of a Bernoulli mean: fails by chance with probability ~6e-5
         assert abs(e.reliability - r) < 4 * math.sqrt(r * (1 - r) / e.trials)
         assert e.state == f"lights={state}"
+        low, high = e.interval
+        assert 0.0 <= low < e.reliability < high <= 1.0
+        # Wilson's interval is close to R +- 1.96 SE for n of several hundred
+        assert abs((high - low) / 2 - 1.96 * e.standard_error) < 0.1 * e.standard_error
+
+
+def test_wilson_interval_by_hand() -> None:
+    from hgdl.analysis.estimation import Estimate
+
+    e = Estimate("e", "a", (), None, successes=8, trials=10)
+    low, high = e.interval  # Wilson 95 % for 8/10: [0.4902, 0.9433] (tabulated)
+    assert low == pytest.approx(0.4902, abs=1e-4) and high == pytest.approx(0.9433, abs=1e-4)
+    assert Estimate("e", "a", (), None, successes=10, trials=10).interval[1] == pytest.approx(1.0)
 
 
 def test_same_seed_same_estimates_and_seed_matters() -> None:
