@@ -141,7 +141,11 @@ def _entry(
 def summary_lines(report: dict[str, Any]) -> list[str]:
     """The optimality report as lines for the simulate summary."""
     if not report.get("available"):
-        return ["", f"optimality: not available ({report.get('reason', '')})"]
+        return [
+            "",
+            f"optimality: not available ({report.get('reason', '')});",
+            "  `hgdl analyze FILE --samples N` estimates the reliabilities and the optimum",
+        ]
     lines = [
         "",
         f"{'optimality':<22} {'state (judged in)':<34} {'optimal':<10} "
