@@ -99,17 +99,21 @@ def test_save_restore_continue_equals_uninterrupted(tmp_path):
 
 
 def test_execute_uses_the_reliability_table():
+    """Step.execute draws from the table: each algorithm's success rate is its R (0.9 / 0.6)."""
     machine = Machine(two_choices())
     learner = machine.learner(seed=2)
-    successes = trials = 0
-    for _ in range(300):
+    tally = {"a1": [0, 0], "a2": [0, 0]}
+    for _ in range(3000):
         ep = learner.start()
         for step in ep:
-            trials += 1
-            successes += step.execute()
+            tally[step.algorithm][0] += step.execute()
+            tally[step.algorithm][1] += 1
         ep.finish()
-    assert trials > 0
-    assert 0.0 < successes / trials <= 1.0
+    assert tally["a1"][1] > 1000  # the learner settles on a1 (J = 0.3 against 0.5)
+    for name, r in (("a1", 0.9), ("a2", 0.6)):
+        ok, n = tally[name]
+        assert n > 0
+        assert abs(ok / n - r) < 4 * (r * (1 - r) / n) ** 0.5, (name, ok, n)
 
 
 @pytest.fixture
