@@ -121,7 +121,9 @@ class Executor:
                     )
                     self.table[e, j, s] = alg.reliability[key]
         self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
-        #: verdicts per (event, algorithm, true full state): Monte Carlo estimates of R(a|x)
+        #: verdicts per (event, algorithm, true full state), kept when ``count_verdicts`` is set
+        #: (Monte Carlo estimates of R(a|x); off by default, it costs time on the hot path)
+        self.count_verdicts = False
         self.successes = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
         self.trials = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
         self.executions = np.zeros((len(machine.events), kb), dtype=np.int64)
@@ -161,9 +163,10 @@ class Executor:
                 bad |= np.isnan(value)
             self.invalid[event, j] += int(bad.sum())
             y[sel] = self._verdict(ev, alg, outputs) & ~bad
-        where = (np.full(len(runs), event), algorithms, true_state)
-        np.add.at(self.trials, where, 1)  # type: ignore[arg-type]
-        np.add.at(self.successes, where, y)  # type: ignore[arg-type]
+        if self.count_verdicts:
+            where = (np.full(len(runs), event), algorithms, true_state)
+            np.add.at(self.trials, where, 1)  # type: ignore[arg-type]
+            np.add.at(self.successes, where, y)  # type: ignore[arg-type]
         return y
 
     def verdict_of(self, ev: PrimitiveEvent, slot: int, outputs: Mapping[str, Any]) -> bool:

@@ -168,6 +168,7 @@ class Lockstep:
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
         self.worlds: list[Any] = [build_world(program.world) for _ in range(n)]
         self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
+        self.executor.count_verdicts = not learn
         self.state = self.dynamics.initial(n)
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
         kt = program.top.width
