@@ -64,8 +64,10 @@ def check_one(file: str, as_json: bool) -> int:
     except RecursionError:  # pragma: no cover - guarded by the parser's depth limit
         print(f"{file}: error: description nested too deeply", file=sys.stderr)
         return EXIT_INVALID
+    for d in machine.warnings:
+        print(render_diagnostic(d, text), file=sys.stderr)
     if as_json:
-        print(_report(file, True, [], machine_to_dict(machine)))
+        print(_report(file, True, list(machine.warnings), machine_to_dict(machine)))
     else:
         print(format_summary(machine))
     return EXIT_OK

@@ -159,7 +159,7 @@ class _Analyzer:
                              f"{ck.suggest(key, known)}", None)
         if self.d:
             raise HgdlSemanticError(diagnostics=self.d.sorted())
-        return m.Machine(
+        machine = m.Machine(
             name=doc.header.name.text,
             description=doc.header.description,
             file=doc.file,
@@ -177,6 +177,8 @@ class _Analyzer:
             subset_learning=subset_learning,
             subset_learning_overrides=self.subset_overrides,
         )
+        ck.warn_unused(machine, {}, self.d)
+        return dataclasses.replace(machine, warnings=self.d.warnings)
 
     # ------------------------------------------------------------------ small settings
     def _outcomes(self, item: sx.Outcomes | None) -> str | None:

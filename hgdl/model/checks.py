@@ -33,7 +33,7 @@ __all__ = [
     "check_choice", "check_count", "check_forgetting", "check_fraction", "check_keywords",
     "check_markov_rows", "check_normalized_costs", "check_probabilities", "check_productive",
     "check_reachable", "check_recursion", "check_regular", "check_reliability_table",
-    "check_single", "check_unique", "import_callable", "suggest",
+    "check_single", "check_unique", "import_callable", "suggest", "warn_unused",
 ]
 
 
@@ -46,12 +46,38 @@ class Diagnostics:
     def error(self, message: str, span: Span | None) -> None:
         self.items.append(Diagnostic(message, span))
 
+    def warning(self, message: str, span: Span | None) -> None:
+        """Something legal that is probably a mistake; it does not make the file invalid."""
+        self.items.append(Diagnostic(message, span, "warning"))
+
+    @property
+    def warnings(self) -> tuple[Diagnostic, ...]:
+        return tuple(d for d in self.sorted() if d.severity == "warning")
+
     def __bool__(self) -> bool:
         return any(d.severity == "error" for d in self.items)
 
     def sorted(self) -> list[Diagnostic]:
         """By position (diagnostics without a span first), stable."""
         return sorted(self.items, key=lambda d: (d.span.line, d.span.column) if d.span else (0, 0))
+
+
+def warn_unused(machine: Any, spans: dict[str, Span | None], d: Diagnostics) -> None:
+    """Warn about events no production uses and state variables no event sees.
+
+    Neither is an error - a file can hold events for later - but both usually mean a typo or a
+    forgotten ``sees``: an unused event never runs, and a variable no event sees changes nothing
+    the machine learns.
+    """
+    used = {e for p in machine.productions for e in p.events}
+    for event in machine.events:
+        if event.name not in used:
+            d.warning(f"event '{event.name}' is used by no production: it never runs", event.span)
+    seen = {v for e in machine.events for v in e.sees}
+    for variable in machine.environment.variables:
+        if variable.name not in seen:
+            d.warning(f"state variable '{variable.name}' is seen by no event: it changes no "
+                      f"reliability the machine learns", spans.get(variable.name, variable.span))
 
 
 def suggest(name: str, known: Iterable[str]) -> str:

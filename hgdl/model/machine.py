@@ -291,6 +291,8 @@ class Machine:
     #: premise), to apply on top of a scenario's learning settings.
     subset_learning_overrides: Mapping[tuple[str, str], Mapping[str, Any]] = field(
         default_factory=dict)
+    #: Warnings of the analysis (legal but probably mistaken; see ``checks.warn_unused``).
+    warnings: tuple[Any, ...] = ()
 
     def event(self, name: str) -> PrimitiveEvent:
         for e in self.events:
