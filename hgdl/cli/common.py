@@ -12,19 +12,17 @@ from hgdl.errors import HgdlError, HgdlUsageError, render_all
 def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine | None
     """Load and compile ``path``; on diagnostics print them rendered (with carets) and return None.
 
-    Unreadable files raise :class:`HgdlUsageError` (exit 2).
+    The file is read once, for the analysis and for rendering.  Unreadable files raise
+    :class:`HgdlUsageError` (exit 2).
     """
-    from hgdl.runtime.compiled import load
+    from hgdl.model.analyze import read_source
+    from hgdl.runtime.compiled import loads
 
+    text = read_source(path)
     try:
-        machine = load(path)
-    except HgdlUsageError:
-        raise
+        machine = loads(text, filename=path)
     except HgdlError as err:
-        text = _source(path)
-        print(
-            render_all(err.diagnostics, {path: text} if text is not None else {}), file=sys.stderr
-        )
+        print(render_all(err.diagnostics, {path: text}), file=sys.stderr)
         return None
     if scenario is not None:
         from hgdl.runtime.program import resolve_scenario
@@ -32,13 +30,6 @@ def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine |
         resolve_scenario(machine.model, scenario)
         machine = machine.with_scenario(scenario)
     return machine
-
-
-def _source(path: str) -> str | None:
-    try:
-        return Path(path).read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return None
 
 
 def writable_file(path: str | None, what: str) -> None:

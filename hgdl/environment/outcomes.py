@@ -106,20 +106,13 @@ class Executor:
         # true reliability of each table-driven (event, algorithm) in every full state
         self.table = np.full((len(machine.events), kb, n_states), np.nan)
         self.use_table = np.zeros((len(machine.events), kb), dtype=bool)
-        import itertools
-
-        full_states = list(itertools.product(*[range(len(v)) for v in program.values])) or [()]
         for e, event in enumerate(machine.events):
             for j, alg in enumerate(event.algorithms):
                 self.use_table[e, j] = program.uses_table(alg)
                 if alg.reliability is None:
                     continue
-                for s, full in enumerate(full_states):
-                    key = tuple(
-                        program.values[program.variables.index(v)][full[program.variables.index(v)]]
-                        for v in event.sees
-                    )
-                    self.table[e, j, s] = alg.reliability[key]
+                for s, full in enumerate(program.full_states):
+                    self.table[e, j, s] = alg.reliability[program.project(full, event.sees)]
         self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
         #: verdicts per (event, algorithm, true full state), kept when ``count_verdicts`` is set
         #: (Monte Carlo estimates of R(a|x); off by default, it costs time on the hot path)

@@ -48,15 +48,6 @@ class Machine:
         self.scenario = scenario
         self.program: Program = compile_machine(model, scenario)
         self.fingerprint = _fingerprint(model, scenario)
-        n_nt, kt = len(self.program.nonterminals), self.program.top.width
-        self._subset_productions = [[-1] * kt for _ in range(n_nt)]
-        for pid in range(len(model.productions)):
-            nt = int(self.program.production_subset[pid])
-            self._subset_productions[nt][int(self.program.production_slot[pid])] = pid
-        self._automaton_subset = {}
-        for nt in range(n_nt):
-            for a in set(self.program.subset_automaton[nt].tolist()):
-                self._automaton_subset[a] = nt
 
     def __repr__(self) -> str:
         scen = f", scenario={self.scenario!r}" if self.scenario else ""
@@ -72,7 +63,8 @@ class Machine:
 
     def program_subset_production(self, automaton: int, slot: int) -> int:
         """The production id in action ``slot`` of top-stage automaton ``automaton``."""
-        return self._subset_productions[self._automaton_subset[automaton]][slot]
+        prog = self.program
+        return int(prog.subset_productions[prog.automaton_subset[automaton], slot])
 
     def make_world(self) -> Any:
         """A new world model instance (None if the machine declares none)."""
@@ -124,11 +116,9 @@ class Machine:
         results = Results.from_partial(
             prog, outcome.partial, iterations, outcome.completed, outcome.elapsed
         )
-        from hgdl.runtime.optimality import optimality, summary_lines
+        from hgdl.runtime.optimality import optimality
 
-        report = optimality(results)
-        results.extra["optimality"] = report
-        results.extra["summary_lines"] = summary_lines(report)
+        results.extra["optimality"] = optimality(results)
         return results
 
     def learner(self, seed: int = 0):  # -> Learner

@@ -139,6 +139,30 @@ class Program:
         nothing would consult it, e.g. a table-driven scenario of a machine with plant models)."""
         return self.machine.world if self.implemented else None
 
+    @functools.cached_property
+    def full_states(self) -> tuple[tuple[int, ...], ...]:
+        """Every full state as value indices, in mixed-radix order (index = ``state_index``)."""
+        return tuple(itertools.product(*[range(len(v)) for v in self.values]))
+
+    def project(self, full: tuple[int, ...], seen: tuple[str, ...]) -> StateKey:
+        """The values of the variables ``seen`` in the full state ``full`` (a state key)."""
+        return _project(self.variables, self.values, full, seen)
+
+    @functools.cached_property
+    def subset_productions(self) -> np.ndarray:
+        """(n_nonterminals, K) production id in each action slot of each subset, -1 padded."""
+        table = np.full((len(self.nonterminals), self.top.width), -1, dtype=np.int64)
+        table[self.production_subset, self.production_slot] = np.arange(len(self.production_slot))
+        return table
+
+    @functools.cached_property
+    def automaton_subset(self) -> np.ndarray:
+        """(A_top,) the nonterminal (subset) index of each top-stage automaton."""
+        out = np.zeros(self.top.size, dtype=np.int64)
+        for nt, row in enumerate(self.subset_automaton):
+            out[row[row >= 0]] = nt
+        return out
+
     def state_index(self, values: np.ndarray) -> np.ndarray:
         """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""
         idx = np.zeros(values.shape[:-1], dtype=np.int64)
@@ -149,6 +173,15 @@ class Program:
     def state_dict(self, values: np.ndarray) -> dict[str, str]:
         """One full state (value indices, shape (V,)) as {variable: value}."""
         return {name: self.values[v][int(values[v])] for v, name in enumerate(self.variables)}
+
+
+def _project(
+    variables: tuple[str, ...],
+    values: tuple[tuple[str, ...], ...],
+    full: tuple[int, ...],
+    seen: tuple[str, ...],
+) -> StateKey:
+    return tuple(values[variables.index(v)][full[variables.index(v)]] for v in seen)
 
 
 def _label(variables: tuple[str, ...], key: StateKey) -> str | None:
@@ -184,10 +217,10 @@ def compile_machine(
     initial_state = np.array(
         [values[i].index(initial_map[name]) for i, name in enumerate(variables)], dtype=np.int64
     )
-    full_states = list(itertools.product(*[range(len(v)) for v in values])) or [()]
+    full_states = list(itertools.product(*[range(len(v)) for v in values]))
 
     def key_of(full: tuple[int, ...], seen: tuple[str, ...]) -> StateKey:
-        return tuple(values[variables.index(s)][full[variables.index(s)]] for s in seen)
+        return _project(variables, values, full, seen)
 
     # --- bottom stage: one automaton per event per state of the variables it sees
     b_names: list[str] = []

@@ -88,10 +88,6 @@ class Results:
     def machine(self):  # type: ignore[no-untyped-def]
         return self.program.machine
 
-    def _first_state(self, event: str) -> str | None:
-        prog = self.program
-        return prog.bottom.state_labels[prog.bottom.names.index(event)]
-
     def visited(self, stage: str) -> np.ndarray:
         """(A,) whether each automaton of ``stage`` ("top"/"bottom") was updated in some run."""
         key = "subset_updates" if stage == "top" else "event_updates"
@@ -201,16 +197,16 @@ class Results:
             "task_entropy": _series(self.means["task_entropy"]),
             "invalid_outputs": [
                 {
-                    "event": e["event"],
-                    "algorithm": e["algorithm"],
-                    "count": e["invalid_outputs"],
-                    "executions": e["executions"],
+                    "event": ev.name,
+                    "algorithm": alg.name,
+                    "count": int(self.invalid[e, j]),
+                    "executions": int(self.executions[e, j]),
                 }
-                for e in self.algorithm_entries()
-                if e["state"] == self._first_state(e["event"])
+                for e, ev in enumerate(self.machine.events)
+                for j, alg in enumerate(ev.algorithms)
             ],
         }
-        doc.update({k: v for k, v in self.extra.items() if k != "summary_lines"})
+        doc.update(self.extra)
         return doc
 
     def to_json(self, path: str | Path) -> None:
@@ -302,8 +298,10 @@ class Results:
             f"success rate at the end: {_last(self.success_rate):.3f}  "
             f"(mean over all task runs {float(np.mean(self.success_rate)):.3f})"
         )
-        for text in self.extra.get("summary_lines", ()):
-            lines.append(text)
+        if "optimality" in self.extra:
+            from hgdl.runtime.optimality import summary_lines
+
+            lines.extend(summary_lines(self.extra["optimality"]))
         return "\n".join(lines)
 
     def plot(self, path: str | Path) -> None:

@@ -171,12 +171,6 @@ class Lockstep:
         self.executor.count_verdicts = not learn
         self.state = self.dynamics.initial(n)
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
-        kt = program.top.width
-        self.subset_productions = np.full((len(program.nonterminals), kt), -1, dtype=np.int64)
-        for pid in range(len(m.productions)):
-            self.subset_productions[
-                program.production_subset[pid], program.production_slot[pid]
-            ] = pid
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
         self._block: np.ndarray | None = None
@@ -237,7 +231,7 @@ class Lockstep:
                 break
             a = prog.subset_automaton[nt[act], believed[act]]
             k = self.hlsa.choose_production(act, a, u[act, d])
-            pid = self.subset_productions[nt[act], k]
+            pid = prog.subset_productions[nt[act], k]
             automata[act, d] = a
             slots[act, d] = k
             for ev in prog.production_events[pid].T:
