@@ -285,9 +285,8 @@ class Learner:
         out: dict[str, Any] = {"productions": {}, "algorithms": {}, "episodes": self.episodes}
         r_p, c_p = h.production_estimates()
         for pid in range(len(self.machine.model.productions)):
-            nt, k = prog.production_subset[pid], prog.production_slot[pid]
             per: dict[str, Any] = {}
-            for a in sorted(set(prog.subset_automaton[nt].tolist())):
+            for a, k in prog.production_automata(pid):
                 per[prog.top.state_labels[a] or "-"] = {
                     "probability": float(h.top.p[0, a, k]),
                     "reliability": float(r_p[0, a, k]),

@@ -163,6 +163,11 @@ class Program:
             out[row[row >= 0]] = nt
         return out
 
+    def production_automata(self, pid: int) -> tuple[tuple[int, int], ...]:
+        """(top automaton, action slot) of production ``pid`` in each macro-state of its subset."""
+        nt, slot = self.production_subset[pid], int(self.production_slot[pid])
+        return tuple((a, slot) for a in sorted(set(self.subset_automaton[nt].tolist())))
+
     def state_index(self, values: np.ndarray) -> np.ndarray:
         """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""
         idx = np.zeros(values.shape[:-1], dtype=np.int64)

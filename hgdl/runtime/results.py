@@ -98,9 +98,7 @@ class Results:
         prog, m = self.program, self.means
         out = []
         for pid, prod in enumerate(self.machine.productions):
-            nt = prog.production_subset[pid]
-            k = prog.production_slot[pid]
-            for a in sorted(set(prog.subset_automaton[nt].tolist())):
+            for a, k in prog.production_automata(pid):
                 out.append(
                     {
                         "id": pid,
