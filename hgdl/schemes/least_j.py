@@ -19,9 +19,12 @@ ties have probability 0).  It is computed
   skewness corrected (Cornish-Fisher, first order; made monotone beyond 1.5 / |skewness|
   standard deviations by continuing linearly), and the integral by :data:`NODES`-point
   Gauss-Hermite quadrature over action k's logit at the same corrected quantiles;
-  normalized to sum to 1.  Deterministic, no incomplete Beta function; its error is measured in
-  tests/schemes/test_least_j.py against adaptive quadrature of the exact integral (stated in
-  docs/schemes.md).
+  normalized to sum to 1.  With two real actions only the one whose posterior is the narrower
+  (least Beta variance) is integrated over, the other gets 1 minus its probability: the
+  integrand, the wider posterior's CDF, is then smooth on the scale of the nodes.  Each row is
+  computed on its real actions only (gathered, padding dropped), and the logit cumulants of
+  every action once per call.  Deterministic, no incomplete Beta function; its error bound is
+  derived in docs/schemes.md and asserted in tests/schemes/test_least_j.py.
 """
 
 from __future__ import annotations
@@ -69,8 +72,18 @@ def least_j_probabilities(
         if len(two):
             exact[two] = _two_exact(out, two, fa, fb, fc, fm)
     rest = np.flatnonzero((real > 1) & ~exact)
-    if len(rest):
-        out[rest] = _logit_normal(fa[rest], fb[rest], fc[rest], fm[rest], even[rest])
+    if len(rest):  # the logit cumulants of every real action, once
+        ra, rb = np.where(fm[rest], fa[rest], 1.0), np.where(fm[rest], fb[rest], 1.0)
+        moments = cumulants(ra, rb)
+        for r in np.unique(real[rest]):  # rows of r real actions, those gathered: no padding
+            group = np.flatnonzero(real[rest] == r)
+            slots = np.argsort(~fm[rest[group]], axis=-1, kind="stable")[:, :r]  # in order
+            at = (group[:, None], slots)
+            m = (moments[0][at], moments[1][at], moments[2][at])
+            c = fc[rest[group][:, None], slots]
+            out[rest[group][:, None], slots] = (
+                _two_logit_normal(ra[at], rb[at], c, even[rest[group]], m) if r == 2 else
+                _logit_normal(c, even[rest[group]], m))
     return out.reshape(shape)
 
 
@@ -134,7 +147,7 @@ def _greater(a_a: np.ndarray, b_a: np.ndarray, a_b: np.ndarray, b_b: np.ndarray)
 def _cornish_fisher(t: np.ndarray, skew: np.ndarray, sign: float) -> np.ndarray:
     """``t + sign skew (t^2 - 1) / 6``, continued linearly beyond 1.5 / |skew| (monotone)."""
     limit = np.minimum(3.0, 1.5 / np.maximum(np.abs(skew), 1e-12))
-    tc = np.clip(t, -limit, limit)
+    tc = np.minimum(np.maximum(t, -limit), limit)
     return tc + sign * skew * (tc**2 - 1) / 6 + (t - tc) * (1 + sign * skew * tc / 3)
 
 
@@ -159,39 +172,85 @@ def _polygammas(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return tri + inv2.sum(axis=-1), tetra - 2.0 * (inv2 * inv).sum(axis=-1)
 
 
-def _logit_normal(a: np.ndarray, b: np.ndarray, cost: np.ndarray, mask: np.ndarray,
-                  even: np.ndarray) -> np.ndarray:
-    """The quadrature of the module docstring for rows (n, K) of several real actions;
-    ``even`` (n,) marks the rows whose real actions cost the same."""
-    from scipy.special import digamma, ndtr
+def cumulants(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean, standard deviation and skewness of the logit of a Beta(a, b) variable."""
+    from scipy.special import digamma
 
     ab = np.stack([a, b])
     psi = digamma(ab)
     tri, tetra = _polygammas(ab)
-    mean = psi[0] - psi[1]
     var = tri[0] + tri[1]
     sd = np.sqrt(var)
-    skew = (tetra[0] - tetra[1]) / (var * sd)
-    width = mask.shape[-1]
-    k, j = _pairs(width)
-    # logit of R~_k at the corrected Gauss-Hermite quantiles: (n, K, G)
-    y = mean[..., None] + sd[..., None] * _cornish_fisher(_T, skew[..., None], 1.0)
-    # P(J~_j > J~_k) = P(R~_j < R~_k + shift): (n, P, 1)
-    shift = (cost[:, j] - cost[:, k])[..., None]
-    even = even[:, None, None]
-    level = 1.0 / (1.0 + np.exp(-y[:, k])) + shift  # (n, P, G)
-    inside = np.clip(level, 1e-300, 1.0 - 1e-16)
-    logit = np.where(even, y[:, k], np.log(inside) - np.log1p(-inside))
-    z = (logit - mean[:, j, None]) / sd[:, j, None]
+    return psi[0] - psi[1], sd, (tetra[0] - tetra[1]) / (var * sd)
+
+
+def quantile_logits(mean: np.ndarray, sd: np.ndarray, skew: np.ndarray, t: np.ndarray
+                    ) -> np.ndarray:
+    """The approximate logit quantiles ``mean + sd CF(t)`` at standard-normal points t (last
+    axis)."""
+    return mean[..., None] + sd[..., None] * _cornish_fisher(t, skew[..., None], 1.0)
+
+
+def approximate_cdf(level: np.ndarray, y: np.ndarray, even: np.ndarray, mean: np.ndarray,
+                    sd: np.ndarray, skew: np.ndarray) -> np.ndarray:
+    """The approximate Beta CDF ``F^(level)`` of the module docstring; ``y`` is the logit the
+    level is shifted from, which is the level's own logit where ``even`` (no cost shift)."""
+    from scipy.special import ndtr
+
+    if even.all():
+        logit = y
+    else:
+        inside = np.minimum(np.maximum(level, 1e-300), 1.0 - 1e-16)
+        logit = np.where(even, y, np.log(inside) - np.log1p(-inside))
+    z = (logit - mean) / sd
     # clamped at +-8 standard deviations (a CDF error below 1e-15): products of many tiny
     # factors would otherwise fall into the subnormal range, which is slow to compute with
-    below = ndtr(np.clip(_cornish_fisher(z, skew[:, j, None], -1.0), -_TAIL, _TAIL))
-    below = np.where(even, below, np.where(level >= 1.0, 1.0, np.where(level <= 0.0, 0.0, below)))
-    below = np.where(mask[:, j, None], below, 1.0)  # padding slots compete with nobody
-    n = len(a)
-    each = below.reshape(n, width, width - 1, NODES).prod(axis=2)  # (n, K, G)
-    p = np.where(mask, (each * _W).sum(axis=-1), 0.0)
-    total = p.sum(axis=-1, keepdims=True)
+    below = ndtr(np.minimum(np.maximum(_cornish_fisher(z, skew, -1.0), -_TAIL), _TAIL))
+    if even.all():
+        return below  # type: ignore[no-any-return]
     return np.where(  # type: ignore[no-any-return]
-        total > 0, p / np.where(total > 0, total, 1.0), mask / mask.sum(-1, keepdims=True)
-    )
+        even, below, np.where(level >= 1.0, 1.0, np.where(level <= 0.0, 0.0, below)))
+
+
+def _two_logit_normal(a: np.ndarray, b: np.ndarray, cost: np.ndarray, even: np.ndarray,
+                      moments: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """Rows (n, 2) of two real actions: ``P(n) = E[F^_w(R~_n + C_w - C_n)]`` over the action
+    n whose posterior is the narrower (least Beta variance), ``P(w) = 1 - P(n)``.
+
+    Integrating over the narrower posterior keeps the integrand (the other's CDF) smooth on
+    the scale of the quadrature's nodes; the wider one's CDF would be nearly a step there.
+    ``moments``: the logit cumulants of each action (:func:`cumulants`)."""
+    mean, sd, skew = moments
+    s = a + b
+    narrow = np.argmin(a * b / (s * s * (s + 1)), axis=-1)  # ties: the first action
+    r = np.arange(len(a))
+    n, w = (r, narrow), (r, 1 - narrow)
+    y = quantile_logits(mean[n], sd[n], skew[n], _T)  # (rows, G)
+    shift = (cost[w] - cost[n])[:, None]
+    level = 1.0 / (1.0 + np.exp(-y)) + shift
+    f = approximate_cdf(level, y, even[:, None], mean[w][:, None], sd[w][:, None],
+                        skew[w][:, None])
+    p_n = np.minimum(np.maximum((f * _W).sum(axis=-1), 0.0), 1.0)
+    out = np.empty_like(a)
+    out[n], out[w] = p_n, 1.0 - p_n
+    return out
+
+
+def _logit_normal(cost: np.ndarray, even: np.ndarray,
+                  moments: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+    """The quadrature of the module docstring for rows (n, K) of K >= 3 real actions; ``even``
+    (n,) marks the rows whose actions cost the same; ``moments``: their logit cumulants."""
+    mean, sd, skew = moments
+    n, width = cost.shape
+    k, j = _pairs(width)
+    # logit of R~_k at the corrected Gauss-Hermite quantiles: (n, K, G)
+    y = quantile_logits(mean, sd, skew, _T)
+    # P(J~_j > J~_k) = P(R~_j < R~_k + shift): (n, P, G)
+    shift = (cost[:, j] - cost[:, k])[..., None]
+    level = 1.0 / (1.0 + np.exp(-y[:, k])) + shift
+    below = approximate_cdf(level, y[:, k], even[:, None, None],
+                            mean[:, j, None], sd[:, j, None], skew[:, j, None])
+    each = below.reshape(n, width, width - 1, NODES).prod(axis=2)  # (n, K, G)
+    p = (each * _W).sum(axis=-1)
+    total = p.sum(axis=-1, keepdims=True)
+    return np.where(total > 0, p / np.where(total > 0, total, 1.0), 1.0 / width)  # type: ignore[no-any-return]

@@ -44,15 +44,23 @@ from hgdl.theory import estimators as est
 
 def posterior(r: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Beta(1 + R m, 1 + (1 - R) m)."""
-    r = np.clip(r, 0.0, 1.0)
+    r = np.minimum(np.maximum(r, 0.0), 1.0)
     return 1.0 + r * m, 1.0 + (1.0 - r) * m
 
 
-def sample_reliability(a: np.ndarray, b: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """Inverse Beta CDF at u: a Beta(a, b) sample from one uniform."""
+def sample_reliability(
+    a: np.ndarray, b: np.ndarray, u: np.ndarray, where: np.ndarray | None = None
+) -> np.ndarray:
+    """Inverse Beta CDF at u: a Beta(a, b) sample from one uniform; with ``where``, only
+    there (1 elsewhere: the inverse CDF is the costly part of a choice)."""
     from scipy.special import betaincinv
 
-    return betaincinv(a, b, u)  # type: ignore[no-any-return]
+    if where is None:
+        return betaincinv(a, b, u)  # type: ignore[no-any-return]
+    a, b, u = np.broadcast_arrays(a, b, u)
+    out = np.ones(a.shape)
+    out[where] = betaincinv(a[where], b[where], u[where])
+    return out
 
 
 def moment_beta(mean: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -180,7 +188,7 @@ class Thompson(Scheme):
         mask = st.mask[aa]
         a, b = self._posterior(state, rr, aa)
         if not self.top:
-            r_own = sample_reliability(a, b, uu[..., 0])
+            r_own = sample_reliability(a, b, uu[..., 0], mask)
             j = np.where(mask, est.cost_function(r_own, st.cost[aa]), np.inf)
             return np.argmin(j, axis=-1)  # type: ignore[no-any-return]
         prog = self.program
@@ -192,17 +200,18 @@ class Thompson(Scheme):
         rows = np.arange(len(aa))[:, None, None]
         cost = np.where(valid, c_e[rows, safe], 0.0).sum(axis=-1)
         if direct.all():
-            r_tilde = sample_reliability(a, b, uu[..., 0])
+            r_tilde = sample_reliability(a, b, uu[..., 0], mask)
             pa, pb = a, b
         else:
             bottom = context.bottom
             m_e = (bottom.state["observations"][rr] + bottom.stage.confidence).sum(axis=-1)
             ea, eb = posterior(r_e[rows, safe], m_e[rows, safe])
-            r_ev = np.where(valid, sample_reliability(ea, eb, uu), 1.0)
+            r_ev = sample_reliability(ea, eb, uu, valid & mask[..., None])
             has = valid.any(axis=-1)
             empty = prog.empty_reliability[aa][:, None]
             r_prod = np.where(has, r_ev.prod(axis=-1), empty)
-            r_tilde = (np.where(direct, sample_reliability(a, b, uu[..., 0]), r_prod)
+            r_tilde = (np.where(direct, sample_reliability(a, b, uu[..., 0], direct & mask),
+                                r_prod)
                        if direct.any() else r_prod)
             # the posterior the reported probability uses: moment-matched to the events' product
             mean_e = ea / (ea + eb)
