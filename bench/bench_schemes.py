@@ -13,9 +13,10 @@ optimum's ``least_cost_task``, :mod:`hgdl.analysis.regret_report`).  Printed per
 * to 0.95: the median over runs of the first task run at which the fraction of optimal choices
   over the preceding 20 reaches 0.95 ("-" if fewer than half the runs get there);
 * ms/task: CPU time per task run of all RUNS runs (learning and execution; no statistics),
-  the median of REPEATS measurements taken in turns (every scheme once, then again), and its
-  ratio to the thesis's scheme's median: on a shared machine CPU time and interleaving keep
-  the ratios fair.
+  the median of REPEATS measurements, and its ratio to the thesis's scheme's median.  The
+  schemes run side by side: CHUNK task runs of each in turn (every scheme's own lockstep
+  simulation, so the results are those of separate runs), so that a load which changes while
+  the benchmark runs (a shared machine) falls on every scheme alike; CPU time, not wall time.
 
 The robot's ``lights_off`` runs table-driven with the reliabilities ``hgdl analyze --samples``
 estimated (``--robot-priors FILE``, written by ``hgdl analyze examples/robot.hgd --scenario
@@ -47,6 +48,9 @@ from hgdl.runtime.override import scheme_choice, with_scheme
 from hgdl.runtime.regret import true_cost_function
 from hgdl.schemes import registry
 
+#: task runs of one scheme between turns of the others
+CHUNK = 10
+
 MACHINES = [
     ("four_algorithms", "examples/four_algorithms.hgd", None),
     ("inspection", "examples/inspection.hgd", None),
@@ -54,17 +58,37 @@ MACHINES = [
 ]
 
 
-def run(program, jstar: np.ndarray, runs: int, iterations: int):  # type: ignore[no-untyped-def]
-    lock = Lockstep(program, np.arange(runs))
-    regret = np.zeros((iterations, runs))
-    start = time.process_time()
-    for it in range(iterations):
-        tasks, _ = lock.step(it)
-        j = true_cost_function(program, lock.executor.table, tasks, lock.last_algorithms,
-                               lock.last_true_state)
-        regret[it] = j - jstar[lock.last_true_state]
-    elapsed = time.process_time() - start
-    return regret, elapsed / iterations
+class Runner:
+    """One scheme's lockstep simulation, stepped a chunk of task runs at a time."""
+
+    def __init__(self, program, jstar: np.ndarray, runs: int, iterations: int) -> None:  # type: ignore[no-untyped-def]
+        self.program, self.jstar = program, jstar
+        self.lock = Lockstep(program, np.arange(runs))
+        self.regret = np.zeros((iterations, runs))
+        self.done = 0
+        self.cpu = 0.0
+
+    def chunk(self, count: int) -> None:
+        lock, program = self.lock, self.program
+        start = time.process_time()
+        for it in range(self.done, min(self.done + count, len(self.regret))):
+            tasks, _ = lock.step(it)
+            j = true_cost_function(program, lock.executor.table, tasks, lock.last_algorithms,
+                                   lock.last_true_state)
+            self.regret[it] = j - self.jstar[lock.last_true_state]
+        self.cpu += time.process_time() - start
+        self.done = min(self.done + count, len(self.regret))
+
+
+def run_side_by_side(programs: dict, jstar: np.ndarray, runs: int, iterations: int,  # type: ignore[type-arg]
+                     chunk: int = CHUNK) -> dict[str, Runner]:
+    """Every scheme's simulation, CHUNK task runs of each in turn until all are done: a load
+    that changes while the benchmark runs falls on every scheme alike."""
+    runners = {name: Runner(p, jstar, runs, iterations) for name, p in programs.items()}
+    while any(r.done < iterations for r in runners.values()):
+        for r in runners.values():
+            r.chunk(chunk)
+    return runners
 
 
 def summary(regret: np.ndarray, runs: int) -> dict[str, str]:
@@ -135,10 +159,9 @@ def main() -> None:
         times: dict[str, list[float]] = {name: [] for name in programs}
         regrets: dict[str, np.ndarray] = {}
         for _ in range(repeats):
-            for name, program in programs.items():
-                regret, per_task = run(program, jstar, runs, iterations)
-                regrets.setdefault(name, regret)
-                times[name].append(per_task)
+            for name, r in run_side_by_side(programs, jstar, runs, iterations).items():
+                regrets.setdefault(name, r.regret)
+                times[name].append(r.cpu / iterations)
         print(f"\n## {label}\n")
         print("| scheme | R(100) | R(500) | at optimum | to 0.95 | ms/task | x thesis |")
         print("|---|---|---|---|---|---|---|")
