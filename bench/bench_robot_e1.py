@@ -8,6 +8,8 @@ Measures, in one process:
   batch when 50 runs split between a11 and a12), timing only ``computed_torque``: the worlds are
   prepared (begin_task, a41 plan to the rough estimate) outside the timed region; fastest of
   ``--repeat`` passes;
+* ``--chunk N``: N executions through CasADi's generated chunk (the kernel's fallback when
+  the lane kernel cannot be built), for comparison;
 * optionally (``--interpreted N``) the interpreted fallback on N executions;
 * peak resident memory of the process (``ru_maxrss``).
 
@@ -50,9 +52,13 @@ def time_executions(executions: int, batch_size: int, repeat: int = 1) -> tuple[
 
 
 def one_time_cost() -> float:
+    """Seconds to get e1's compiled code: the two-lane kernel and the CasADi chunks."""
     ct.simulator.cache_clear()
+    ct.moves_kernel.cache_clear()
     start = time.perf_counter()
+    ct.moves_kernel()
     ct.simulator()
+    ct.simulator(1)
     return time.perf_counter() - start
 
 
@@ -60,6 +66,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--executions", type=int, default=2000)
     parser.add_argument("--batch", type=int, default=25)
+    parser.add_argument("--chunk", type=int, default=0, help="executions, CasADi's C chunk")
     parser.add_argument("--interpreted", type=int, default=0, help="executions, interpreted")
     parser.add_argument("--repeat", type=int, default=3, help="timed passes (fastest reported)")
     args = parser.parse_args()
@@ -71,7 +78,7 @@ def main() -> None:
         wall, cpu = time_executions(args.executions, args.batch, args.repeat)
         print(
             f"Ts = {ct.CONTROL_PERIOD * 1e3:g} ms, settle {ct.SETTLE_TIME * 1e3:g} ms, "
-            f"{ct.MAP_RUNS} runs per compiled call, {ct.CHUNK_STEPS} samples per chunk"
+            "two runs per call of the lane kernel (whole moves)"
         )
         print(
             f"one-time cost: cold cache {cold:.2f} s (expressions + C + gcc), "
@@ -81,8 +88,18 @@ def main() -> None:
             f"e1 compiled: {wall * 1e3:.3f} ms per execution (CPU {cpu * 1e3:.3f} ms) over "
             f"{args.executions} executions in batches of {args.batch}, fastest of {args.repeat}"
         )
+        if args.chunk:
+            kernel = ct.moves_kernel
+            ct.moves_kernel = lambda: None  # type: ignore[assignment]
+            wall, cpu = time_executions(args.chunk, args.batch)
+            ct.moves_kernel = kernel  # type: ignore[assignment]
+            print(
+                f"e1 through CasADi's chunk: {wall * 1e3:.3f} ms per execution "
+                f"(CPU {cpu * 1e3:.3f} ms) over {args.chunk} executions"
+            )
         if args.interpreted:
             os.environ["CC"] = "/nonexistent/cc"
+            ct.moves_kernel.cache_clear()
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 one_time_cost()

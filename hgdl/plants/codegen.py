@@ -40,6 +40,10 @@ __all__ = [
     "compiled",
     "recipe_path",
     "compiled_recipe",
+    "LANES",
+    "lane_source",
+    "lane_prelude",
+    "source_library",
 ]
 
 #: Compiler flags (part of the cache key).  No ``-march=native``: results must not depend on the
@@ -192,6 +196,113 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     if library is not None:
         _alias(library, alias)
     return result
+
+
+#: Runs evaluated together by :func:`lane_source` code: one SSE2 register of doubles, which
+#: every x86-64 processor has (no ``-march``), so the same operations on every machine.
+LANES = 2
+
+_BINARY = {"OP_ADD": "+", "OP_SUB": "-", "OP_MUL": "*", "OP_DIV": "/"}
+
+
+def lane_source(function: Any, name: str) -> str:
+    """C of an SX ``function`` evaluated for :data:`LANES` runs at once (one per vector lane).
+
+    The SX algorithm's instructions (``Function.instruction_*``) are written out one by one as
+    in CasADi's own code generation, on GCC vector types (``double`` x :data:`LANES`, 16 bytes)
+    instead of ``double``: each lane performs the very IEEE operation of the scalar code
+    (no reassociation, no contraction: ``+ - * /`` elementwise; ``sin``, ``cos``, ``!`` and
+    ``x ? y : 0`` lane by lane through libm), so a run's result does not depend on the run in the
+    other lane or on the lane it is in.  Emits
+    ``static void name(const lanes* const* arg, lanes* const* res)`` where ``arg[i][k]`` is the
+    k-th nonzero of input i for both runs; the source needs :func:`lane_prelude` before it.
+
+    Raises:
+        ValueError: the function uses an operation this emitter does not know.
+    """
+    import casadi
+
+    ops = {getattr(casadi, op): op for op in dir(casadi) if op.startswith("OP_")}
+    lines = [f"static void {name}(const lanes* const* arg, lanes* const* res) {{"]
+    width = int(function.sz_w())
+    lines += [f"  lanes w{i};" for i in range(width)]
+    for k in range(function.n_instructions()):
+        op = ops.get(function.instruction_id(k), str(function.instruction_id(k)))
+        inputs = list(function.instruction_input(k))
+        outputs = list(function.instruction_output(k))
+        if op == "OP_INPUT":
+            lines.append(f"  w{outputs[0]} = arg[{inputs[0]}][{inputs[1]}];")
+        elif op == "OP_OUTPUT":
+            lines.append(f"  res[{outputs[0]}][{outputs[1]}] = w{inputs[0]};")
+        elif op == "OP_CONST":
+            value = float(function.instruction_constant(k))
+            lines.append(f"  w{outputs[0]} = (lanes){{{value!r}, {value!r}}};")
+        elif op in _BINARY:
+            a, b = inputs
+            lines.append(f"  w{outputs[0]} = w{a} {_BINARY[op]} w{b};")
+        elif op == "OP_NEG":
+            lines.append(f"  w{outputs[0]} = -w{inputs[0]};")
+        elif op == "OP_SQ":
+            lines.append(f"  w{outputs[0]} = w{inputs[0]} * w{inputs[0]};")
+        elif op == "OP_TWICE":
+            lines.append(f"  w{outputs[0]} = 2. * w{inputs[0]};")
+        elif op == "OP_INV":
+            lines.append(f"  w{outputs[0]} = 1. / w{inputs[0]};")
+        elif op in ("OP_SIN", "OP_COS", "OP_NOT"):
+            call = {"OP_SIN": "sin({})", "OP_COS": "cos({})", "OP_NOT": "(double)(!{})"}[op]
+            a = inputs[0]
+            lanes = ", ".join(call.format(f"w{a}[{j}]") for j in range(LANES))
+            lines.append(f"  w{outputs[0]} = (lanes){{{lanes}}};")
+        elif op == "OP_IF_ELSE_ZERO":
+            c, a = inputs
+            lanes = ", ".join(f"w{c}[{j}] ? w{a}[{j}] : 0." for j in range(LANES))
+            lines.append(f"  w{outputs[0]} = (lanes){{{lanes}}};")
+        else:
+            raise ValueError(f"lane_source: {function.name()} uses {op}, not supported")
+    lines.append("}")
+    return "\n".join(lines) + "\n"
+
+
+def lane_prelude() -> str:
+    """The declarations :func:`lane_source` code needs (``lanes``: GCC vector of doubles)."""
+    return (
+        "#include <math.h>\n"
+        f"typedef double lanes __attribute__((vector_size({8 * LANES}), aligned(8)));\n"
+    )
+
+
+def source_library(
+    name: str, recipe: bytes, source: Callable[[], str], *, warn_missing: bool = True
+) -> Path | None:
+    """A shared library built from C ``source()`` in the cache, found by ``recipe`` on a warm
+    cache without calling ``source`` (keys and atomicity as :func:`compiled_recipe`).
+
+    Returns:
+        the library's path, or None when it cannot be built (no C compiler, or the build failed;
+        a one-time ``RuntimeWarning`` says so - for a missing compiler only if ``warn_missing``,
+        so that a caller whose fallback warns itself gives one warning).
+    """
+    alias = recipe_path(name, recipe)
+    if alias.exists():
+        return alias
+    text = source()
+    cc = compiler()
+    library = cache_dir() / f"{name}-{_key(text, cc)}.so"
+    if not library.exists():
+        if shutil.which(cc) is None:
+            if warn_missing:
+                _warn_once(name, f"no C compiler {cc!r}")
+            return None
+        try:
+            _build(text, cc, library)
+        except subprocess.CalledProcessError as exc:
+            _warn_once(name, f"{cc} failed: {exc.stderr.strip()[:200]}")
+            return None
+        except OSError as exc:
+            _warn_once(name, str(exc)[:200])
+            return None
+    _alias(library, alias)
+    return alias if alias.exists() else library
 
 
 def _alias(library: Path, alias: Path) -> None:

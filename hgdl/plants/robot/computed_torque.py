@@ -24,12 +24,14 @@ The output is ``final_error`` [m], the distance from the tool tip to the desired
 the ``.hgd`` file's specification compares its square with the tolerance.  ``world.q`` and
 ``world.tip`` become the actual final state.
 
-Speed: the step is a CasADi SX function; ``mapaccum`` runs it over a chunk of
-:data:`CHUNK_STEPS` samples, ``map`` over :data:`MAP_RUNS` runs; the result is compiled to C once
-(:mod:`hgdl.plants.codegen`, cached on disk).  A batch is simulated in groups of
-:data:`MAP_RUNS` runs and the rest one by one; longer moves run more chunks.  (A ``'thread'``
-map over the 2 cores was slower than serial calls on a shared machine, see
-``bench/bench_robot_e1.py``, so none is used.)
+Speed: the step is a CasADi SX function.  Its instructions are written out as C on two-double
+vector lanes (:func:`hgdl.plants.codegen.lane_source`), so :func:`moves_kernel` simulates two
+runs per call, the whole move in C, called through ``ctypes`` with pointers to numpy arrays;
+the same IEEE operations as CasADi's own generated code, lane by lane, so the results are
+those of the CasADi chunk bit for bit (tested).  Where it cannot be built, the CasADi function
+(``mapaccum`` over a chunk of :data:`CHUNK_STEPS` samples, ``map`` over :data:`MAP_RUNS` runs,
+compiled to C when a compiler exists, else interpreted) is the fallback.  Both are cached on
+disk (:mod:`hgdl.plants.codegen`).
 Noise is drawn in numpy from each run's own generator (``n_0 .. n_N`` in one call, N the run's
 own number of samples), so a run's result does not depend on the batch it is simulated in.
 """
@@ -116,6 +118,14 @@ def step_function() -> Any:
     return casadi.Function("e1_step", [x, p, u], [x_next], ["x", "p", "u"], ["x_next"])
 
 
+def _recipe(width: int) -> bytes:
+    """What determines the compiled chunk of ``width`` runs: this module, the dynamics, sizes."""
+    return b"\0".join(
+        [Path(__file__).read_bytes(), Path(puma.__file__).read_bytes(),
+         f"{width} {CHUNK_STEPS}".encode()]
+    )
+
+
 @cache
 def simulator(width: int = MAP_RUNS) -> Any:
     """The compiled simulator of ``width`` runs (default :data:`MAP_RUNS`) over one chunk.
@@ -128,16 +138,87 @@ def simulator(width: int = MAP_RUNS) -> Any:
     result does not depend on the width it is simulated with.  Compiled once (the library is
     cached on disk, found on a warm cache from the bytes of this module and of
     :mod:`~hgdl.plants.robot.puma` without building the CasADi graph again), loaded once per
-    process.
+    process.  :func:`simulate_moves` calls the compiled chunk of one run directly
+    (:func:`native_chunk`); this CasADi function is its fallback.
     """
     from hgdl.plants.codegen import compiled_recipe
 
-    recipe = b"\0".join(
-        [Path(__file__).read_bytes(), Path(puma.__file__).read_bytes(),
-         f"{width} {CHUNK_STEPS}".encode()]
-    )
     name = f"map{width}_e1_chunk" if width > 1 else "e1_chunk"  # CasADi's name of the map
-    return compiled_recipe(name, recipe, lambda: _chunk_function(width))
+    return compiled_recipe(name, _recipe(width), lambda: _chunk_function(width))
+
+
+_MOVES_DRIVER = """
+/* Whole moves of two runs (one per lane): M0 = diag M(q_start), then `steps` control samples.
+   c: (9, 2) q_start, Kp, Kv, Ts; u: (steps, 25, 2) the inputs of each sample; x: (18, 2) the
+   state, read and overwritten; all row-major doubles, lanes last. */
+int e1_moves(long long steps, const double* c, const double* u, double* x) {
+  lanes p[9], state[2][18];
+  const lanes* m0_arg[1];
+  lanes* m0_res[1];
+  const lanes* step_arg[3];
+  lanes* step_res[1];
+  long long k;
+  int i, now = 0;
+  for (i = 0; i < 9; ++i) p[i] = ((const lanes*)c)[i];
+  for (i = 0; i < 18; ++i) state[0][i] = ((const lanes*)x)[i];
+  m0_arg[0] = (const lanes*)c;
+  m0_res[0] = p;
+  e1_m0(m0_arg, m0_res);
+  step_arg[1] = p;
+  for (k = 0; k < steps; ++k) {
+    step_arg[0] = state[now];
+    step_arg[2] = (const lanes*)u + 25 * k;
+    step_res[0] = state[1 - now];
+    e1_step(step_arg, step_res);
+    now = 1 - now;
+  }
+  for (i = 0; i < 18; ++i) ((lanes*)x)[i] = state[now][i];
+  return 0;
+}
+"""
+
+
+def _moves_source() -> str:
+    """C of :func:`moves_kernel`: e1's mass-matrix diagonal and step, two runs at a time."""
+    import casadi
+
+    from hgdl.plants.codegen import lane_prelude, lane_source
+
+    q = casadi.SX.sym("q", _N)
+    diagonal_mass = casadi.Function("e1_m0", [q], [casadi.diag(puma.mass_matrix(q))])
+    return (lane_prelude() + lane_source(diagonal_mass, "e1_m0")
+            + lane_source(step_function(), "e1_step") + _MOVES_DRIVER)
+
+
+@cache
+def moves_kernel() -> Any:
+    """e1's moves compiled to C, two runs at a time (``int e1_moves(steps, c, u, x)``, see
+    ``_MOVES_DRIVER``), through ``ctypes``; None where no C compiler can build it.
+
+    The same operations as the CasADi-generated chunk (:func:`simulator`), one run per SSE2
+    lane, and the whole move in one call: neither CasADi's conversion of every argument (which
+    cost more than the arithmetic) nor its chunk copies.  Cached on disk like :func:`simulator`
+    (:func:`hgdl.plants.codegen.source_library`); on a warm cache CasADi is not imported.  A
+    library that fails to load is deleted and built again, once.
+    """
+    import ctypes
+
+    from hgdl.plants.codegen import LANES, source_library
+
+    for _ in range(2):
+        # without a compiler the fallback, simulator(), gives the one warning
+        path = source_library("e1_moves", _recipe(LANES), _moves_source, warn_missing=False)
+        if path is None:
+            return None
+        try:
+            function = ctypes.CDLL(str(path)).e1_moves
+        except (OSError, AttributeError):
+            path.unlink(missing_ok=True)  # broken entry: rebuilt by the second pass
+            continue
+        function.restype = ctypes.c_int
+        function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
+        return function
+    return None
 
 
 def _chunk_function(width: int) -> Any:
@@ -198,6 +279,17 @@ def simulate_moves(
         start = q_start[r]
         state[r] = np.concatenate([start, np.zeros(_N), start + noises[r][0]])
         parameters[r] = np.concatenate([start, [kp, kv, control_period]])
+    kernel = moves_kernel()
+    if kernel is not None:
+        for first in range(0, b, 2):
+            pair = [first, min(first + 1, b - 1)]  # an odd last run fills both lanes
+            n = int(steps[pair].max())
+            u = np.ascontiguousarray(inputs[pair, :n].transpose(1, 2, 0))
+            constants = np.ascontiguousarray(parameters[pair].T)
+            lanes = np.ascontiguousarray(state[pair].T)
+            kernel(n, constants.ctypes.data, u.ctypes.data, lanes.ctypes.data)  # overwritten
+            state[pair] = lanes.T
+        return state[:, :_N]
     whole = b - b % MAP_RUNS
     groups = [(first, MAP_RUNS) for first in range(0, whole, MAP_RUNS)]
     groups += [(first, 1) for first in range(whole, b)]

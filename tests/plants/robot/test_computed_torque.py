@@ -133,8 +133,10 @@ def interpreted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[Non
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
     monkeypatch.setattr(codegen, "_WARNED", set())
     ct.simulator.cache_clear()
+    ct.moves_kernel.cache_clear()
     yield
     ct.simulator.cache_clear()
+    ct.moves_kernel.cache_clear()
 
 
 def test_interpreted_fallback_agrees_with_compiled(interpreted: None) -> None:
@@ -143,7 +145,9 @@ def test_interpreted_fallback_agrees_with_compiled(interpreted: None) -> None:
         slow = ct.computed_torque(_batch(range(2)), kp=100, kv=10)["final_error"]
         ct.computed_torque(_batch(range(2)), kp=100, kv=10)
     assert sum("interpreted" in str(w.message) for w in caught) == 1
+    assert ct.moves_kernel() is None
     ct.simulator.cache_clear()
+    ct.moves_kernel.cache_clear()
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("CC", "gcc")
         fast = ct.computed_torque(_batch(range(2)), kp=100, kv=10)["final_error"]
@@ -163,3 +167,18 @@ def test_moves_of_different_lengths_share_a_call() -> None:
     alone = ct.computed_torque(shortened([2]), kp=100, kv=8)["final_error"]
     assert together[2] == alone[0]
     assert together[2] > together[[0, 1, 3, 4]].max()  # a 0.3 s move of about 1 m lags badly
+
+
+def test_two_lane_kernel_equals_the_casadi_chunk_bit_for_bit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # The lane kernel (two runs per SSE2 register, whole moves in C) performs the operations of
+    # CasADi's generated chunk one by one, so the final joints must be equal, not just close;
+    # odd batch sizes put the last run in both lanes.
+    assert ct.moves_kernel() is not None
+    lanes = [ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]]
+    lanes_q = [w.q.copy() for w in b.worlds]
+    monkeypatch.setattr(ct, "moves_kernel", lambda: None)
+    chunk = [ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]]
+    np.testing.assert_array_equal(lanes, chunk)
+    np.testing.assert_array_equal(lanes_q, [w.q for w in b.worlds])
