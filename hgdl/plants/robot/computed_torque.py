@@ -203,11 +203,13 @@ def moves_kernel() -> Any:
     """
     import ctypes
 
+    from hgdl.plants import codegen
     from hgdl.plants.codegen import LANES, source_library
 
+    recipe = _recipe(LANES) + b"\0" + Path(codegen.__file__).read_bytes()  # + the emitter
     for _ in range(2):
         # without a compiler the fallback, simulator(), gives the one warning
-        path = source_library("e1_moves", _recipe(LANES), _moves_source, warn_missing=False)
+        path = source_library("e1_moves", recipe, _moves_source, warn_missing=False)
         if path is None:
             return None
         try:
