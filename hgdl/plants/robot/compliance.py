@@ -95,6 +95,8 @@ FORCE_NOISE_VARIANCE = 0.01  # [N^2]
 CONTACT_STIFFNESS = 6000.0  # Ke [N/m], hgdl's calibrated choice (docs/robot.md)
 CONTACT_DAMPING = 20.0  # Be [N s/m], hgdl's calibrated choice (docs/robot.md)
 FORCE_WINDOW = 10  # the force test averages samples N2 - 10 .. N2
+#: Batches of at most this many runs are simulated run by run on Python floats (same numbers).
+SCALAR_RUNS = 16
 
 
 @dataclass(frozen=True)
@@ -195,6 +197,12 @@ def accommodate(
     distance = np.asarray(contact_distance, dtype=float)
     noise = np.asarray(force_noise, dtype=float)
     b, samples = noise.shape
+    if b <= SCALAR_RUNS:
+        return _accommodate_runs(
+            model, float(stiffness), distance, noise, contact_stiffness=contact_stiffness,
+            contact_damping=contact_damping, desired_force=desired_force,
+            approach_distance=approach_distance,
+        )
     # rows are samples (each sample's values contiguous); transposed on return
     position = np.zeros((samples, b))
     force = np.zeros((samples, b))
@@ -230,6 +238,57 @@ def accommodate(
             u = drive[k] + spring_rest  # bit for bit drive - f + K x_0 with f = 0
         x, v = a00 * x + a01 * v + b0 * u, a10 * x + a11 * v + b1 * u
     position, force = position.T, force.T
+    return GraspResponse(position, force, force + noise, contact_step)
+
+
+def _accommodate_runs(
+    model: MsdModel,
+    stiffness: float,
+    distance: FloatArray,
+    noise: FloatArray,
+    *,
+    contact_stiffness: float,
+    contact_damping: float,
+    desired_force: float,
+    approach_distance: float,
+) -> GraspResponse:
+    """:func:`accommodate` run by run on Python floats, for batches of a few runs.
+
+    The same IEEE operations in the same order as the vectorized loop (so the same numbers,
+    tested), without the cost of a dozen numpy calls per sample on arrays of a few elements.
+    """
+    b, samples = noise.shape
+    position = np.zeros((b, samples))
+    force = np.zeros((b, samples))
+    contact_step = np.full(b, samples, dtype=np.int64)
+    a00, a01, a10, a11 = (float(c) for c in np.asarray(model.A).ravel())
+    b0, b1 = (float(c) for c in np.asarray(model.B).ravel())
+    rest_in_contact = stiffness * approach_distance
+    for i in range(b):
+        d = float(distance[i])
+        drive = (desired_force - noise[i]).tolist()
+        x = v = spring_rest = 0.0
+        contact = samples
+        xs = [0.0] * samples
+        fs = [0.0] * samples
+        for k in range(samples):
+            if contact == samples and x >= d:
+                contact = k
+                spring_rest = rest_in_contact
+            xs[k] = x
+            penetration = x - d
+            if penetration <= 0.0:
+                u = drive[k] + spring_rest  # bit for bit drive - f + K x_0 with f = 0
+            else:
+                f = contact_stiffness * penetration + contact_damping * v
+                if f < 0.0:  # np.maximum(f, 0): NaN stays NaN
+                    f = 0.0
+                fs[k] = f
+                u = drive[k] - f + spring_rest
+            x, v = a00 * x + a01 * v + b0 * u, a10 * x + a11 * v + b1 * u
+        position[i] = xs
+        force[i] = fs
+        contact_step[i] = contact
     return GraspResponse(position, force, force + noise, contact_step)
 
 
@@ -297,18 +356,14 @@ def _approach(batch: Batch) -> tuple[FloatArray, FloatArray, FloatArray]:
 
 
 def _finish(batch: Batch, tips: FloatArray, travel: FloatArray) -> None:
-    """Leave each world's tool where the grasp ended: ``T_tip TRANS((0, 0, x))``."""
-    from hgdl.plants.robot.kinematics import inverse_kinematics_nearest
-
+    """Leave each world's tool where the grasp ended: ``T_tip TRANS((0, 0, x))`` (the joints
+    follow by inverse kinematics, :meth:`~hgdl.plants.robot.world.StrutWorld.move_tool`)."""
     offsets = np.zeros((len(travel), 4, 4))
     offsets[:] = np.eye(4)
     offsets[:, 2, 3] = travel
     final = tips @ offsets
-    q_ref = np.stack([world.q for world in batch.worlds])
-    q = inverse_kinematics_nearest(final, q_ref)
-    for world, tip, joints in zip(batch.worlds, final, q, strict=True):
-        world.tip = tip
-        world.q = joints
+    for world, tip in zip(batch.worlds, final, strict=True):
+        world.move_tool(tip)
 
 
 @batched

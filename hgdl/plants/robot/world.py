@@ -140,7 +140,8 @@ class StrutWorld:
         self.camera_pose = CAMERA_IN_WORLD.copy()
         self.true_pose = STRUT_IN_WORLD.copy()
         self.grasp_configuration = _grasp_configuration().copy()
-        self.q = np.zeros(6)
+        self._q: NDArray[np.float64] = np.zeros(6)
+        self._q_near: NDArray[np.float64] | None = None
         self.tip = _ZERO_TIP.copy()
         self.rough_estimate = self.true_pose.copy()
         self.estimate = self.true_pose.copy()
@@ -168,6 +169,31 @@ class StrutWorld:
         self.plan = None
         self.q = np.zeros(6)
         self.tip = _ZERO_TIP.copy()
+
+    @property
+    def q(self) -> NDArray[np.float64]:
+        """Current joint angles [rad], shape (6,).
+
+        After :meth:`move_tool` they are the inverse-kinematics solution of ``tip`` nearest the
+        joints before the move, computed when first read: a grasp ends the task, and the next
+        task run starts from the zero position, so in a simulation they are seldom read.
+        """
+        if self._q_near is not None:
+            self._q = inverse_kinematics_nearest(self.tip[None], self._q_near[None])[0]
+            self._q_near = None
+        return self._q
+
+    @q.setter
+    def q(self, value: ArrayLike) -> None:
+        self._q = np.asarray(value, dtype=float)
+        self._q_near = None
+
+    def move_tool(self, tip: ArrayLike) -> None:
+        """The tool moved to the pose ``tip`` (4, 4) under Cartesian control (e2, e5); the
+        joints follow (:attr:`q`)."""
+        reference = self.q
+        self.tip = np.asarray(tip, dtype=float)
+        self._q_near = reference
 
     def __repr__(self) -> str:
         return (

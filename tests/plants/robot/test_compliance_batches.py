@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hgdl.plants.robot import compliance as c
+from hgdl.plants.robot import geometry as g
 
 
 def test_a_run_alone_and_in_a_batch_agree_bit_for_bit() -> None:
@@ -31,3 +32,41 @@ def test_the_force_is_zero_until_contact() -> None:
     assert 0 < k <= c.TIMEOUT_STEPS
     assert not response.force[0, :k].any()
     assert response.position[0, k] >= 0.1 > response.position[0, k - 1]
+
+
+@pytest.mark.parametrize("damping, stiffness", [(50.0, 10.0), (30.0, 10.0), (30.0, 50.0)])
+def test_run_by_run_loop_equals_the_vectorized_one_bit_for_bit(
+    damping: float, stiffness: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Small batches run on Python floats, large ones vectorized: the same operations in the same
+    # order, so the same numbers - including runs that never touch, touch late, start in
+    # contact, and a NaN distance.
+    rng = np.random.default_rng(7)
+    distance = np.concatenate([rng.normal(0.1, 0.01, 9), [0.0, 0.5, -0.02, np.nan]])
+    noise = rng.normal(0.0, 0.1, (len(distance), c.TIMEOUT_STEPS + 1))
+    monkeypatch.setattr(c, "SCALAR_RUNS", 0)
+    vectorized = c.accommodate(damping, stiffness, distance, noise)
+    monkeypatch.setattr(c, "SCALAR_RUNS", len(distance))
+    by_run = c.accommodate(damping, stiffness, distance, noise)
+    for name in ("position", "force", "sensed_force", "contact_step"):
+        np.testing.assert_array_equal(getattr(by_run, name), getattr(vectorized, name))
+    assert np.isnan(by_run.force[-1]).any() and (by_run.contact_step[:-1] <= c.TIMEOUT_STEPS).any()
+
+
+def test_joints_after_a_grasp_are_the_batch_inverse_kinematics() -> None:
+    # The grasps leave world.q to be computed when read (StrutWorld.move_tool): it must be the
+    # inverse-kinematics solution nearest the joints before the grasp, as for the whole batch.
+    from hgdl.plants.robot.kinematics import inverse_kinematics_nearest
+    from hgdl.plants.robot.sampling import fresh_batch
+
+    batch = fresh_batch(range(5), 4, plan=False)
+    before = []
+    for world in batch.worlds:
+        world.tip = g.TRANS(0, 0, 0.1) @ world.rough_estimate
+        world.q = world.grasp_configuration.copy()
+        before.append(world.q)
+    c.grasp_with_compliance(batch, B=30, K=10, position_widening=0.2, orientation_widening=0.5)
+    tips = np.stack([world.tip for world in batch.worlds])
+    expected = inverse_kinematics_nearest(tips, np.stack(before))
+    np.testing.assert_array_equal(np.stack([world.q for world in batch.worlds]), expected)
+    assert not np.allclose(expected, np.stack(before))  # the grasp moved the arm
