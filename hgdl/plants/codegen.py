@@ -17,6 +17,10 @@ process, load the cached shared library directly.
   CasADi function is returned instead (slower, same results) and a ``RuntimeWarning`` says so,
   once per process and function name.
 
+:func:`lane_source` writes an SX function's instructions out as C on vector lanes (several runs
+per call, the same operations as CasADi's scalar code lane by lane); :func:`source_library`
+builds and caches such C source the same way, for a caller that loads it with ``ctypes``.
+
 CasADi is imported only inside these functions.
 """
 
@@ -236,7 +240,8 @@ def lane_source(function: Any, name: str) -> str:
             lines.append(f"  res[{outputs[0]}][{outputs[1]}] = w{inputs[0]};")
         elif op == "OP_CONST":
             value = float(function.instruction_constant(k))
-            lines.append(f"  w{outputs[0]} = (lanes){{{value!r}, {value!r}}};")
+            lanes = ", ".join([repr(value)] * LANES)
+            lines.append(f"  w{outputs[0]} = (lanes){{{lanes}}};")
         elif op in _BINARY:
             a, b = inputs
             lines.append(f"  w{outputs[0]} = w{a} {_BINARY[op]} w{b};")
