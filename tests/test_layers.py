@@ -115,7 +115,7 @@ def test_no_cycle_between_packages() -> None:
     assert _cycle(units) is None, units
 
 
-@pytest.mark.parametrize("low", ["errors", "files", "protocol", "theory", "schemes"])
+@pytest.mark.parametrize("low", ["errors", "files", "protocol", "native", "theory", "schemes"])
 def test_the_bottom_layers_import_no_runtime_analysis_or_cli(low: str) -> None:
     for module, deps in GRAPH.items():
         if _unit(module) == low:

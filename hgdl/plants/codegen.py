@@ -5,32 +5,24 @@ once with the C compiler and ``-O2`` (never ``-march=native``, so results are th
 machine of a kind), and loads it with ``casadi.external``.  Later calls, in this or any other
 process, load the cached shared library directly.
 
-* Cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``.
-* Key: SHA-256 of the generated C source, the compiler and its flags, and the CasADi version; the
-  library is ``<function name>-<key>.so``.  Any change to the model changes the source and so
-  the key; old entries are simply never loaded again.
-* Concurrency: each build happens in its own temporary directory inside the cache directory and
-  the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
-  runs never see a half-written file; at worst two of them build the same entry.
-* A stale or broken entry (one that fails to load) is deleted and rebuilt.
-* The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, the interpreted
-  CasADi function is returned instead (slower, same results) and a ``RuntimeWarning`` says so,
-  once per process and function name.
+The cache (directory, key, atomic build, broken entries, compiler, the one warning) is hgdl's
+one rule for compiled C, :mod:`hgdl.native`; here the key also holds the CasADi version, and when
+no library can be had the interpreted CasADi function is returned instead (slower, same results)
+with a ``RuntimeWarning``, once per process and function name.
 
 CasADi is imported only inside these functions.
 """
 
 from __future__ import annotations
 
-import hashlib
 import os
 import shutil
-import subprocess
-import tempfile
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
+
+from hgdl import native
+from hgdl.native import FLAGS, cache_dir, compiler
 
 __all__ = [
     "FLAGS",
@@ -41,23 +33,6 @@ __all__ = [
     "recipe_path",
     "compiled_recipe",
 ]
-
-#: Compiler flags (part of the cache key).  No ``-march=native``: results must not depend on the
-#: machine's instruction set.
-FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
-
-_WARNED: set[str] = set()
-
-
-def cache_dir() -> Path:
-    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``."""
-    configured = os.environ.get("HGDL_CACHE_DIR")
-    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
-
-
-def compiler() -> str:
-    """The C compiler command: ``$CC``, else ``gcc``."""
-    return os.environ.get("CC") or "gcc"
 
 
 def _source(function: Any) -> str:
@@ -71,11 +46,7 @@ def _source(function: Any) -> str:
 def _key(source: str, cc: str) -> str:
     import casadi
 
-    digest = hashlib.sha256()
-    for part in (source, cc, " ".join(FLAGS), casadi.CasadiMeta.version()):
-        digest.update(part.encode())
-        digest.update(b"\0")
-    return digest.hexdigest()[:20]
+    return native.key(source, cc, FLAGS, (casadi.CasadiMeta.version(),))
 
 
 def library_path(function: Any) -> Path:
@@ -84,31 +55,11 @@ def library_path(function: Any) -> Path:
 
 
 def _warn_once(name: str, reason: str) -> None:
-    if name in _WARNED:
-        return
-    _WARNED.add(name)
-    warnings.warn(
+    native.warn_once(
+        f"casadi:{name}",
         f"hgdl: cannot compile the CasADi function {name!r} to C ({reason}); "
         "running it interpreted (same results, slower)",
-        RuntimeWarning,
-        stacklevel=3,
     )
-
-
-def _build(source: str, cc: str, target: Path) -> None:
-    """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
-        c_file = Path(work) / "source.c"
-        c_file.write_text(source)
-        library = Path(work) / target.name
-        subprocess.run(
-            [cc, *FLAGS, str(c_file), "-o", str(library), "-lm"],
-            check=True,
-            capture_output=True,
-            text=True,
-        )
-        os.replace(library, target)
 
 
 def _load(name: str, path: Path) -> Any:
@@ -133,26 +84,14 @@ def compiled(function: Any) -> Any:
 
 def _compiled(function: Any) -> tuple[Any, Path | None]:
     """:func:`compiled`, and the cached library's path (None for the interpreted fallback)."""
+    import casadi
+
     name = function.name()
-    source = _source(function)
-    cc = compiler()
-    path = cache_dir() / f"{name}-{_key(source, cc)}.so"
-    if path.exists():
-        try:
-            return _load(name, path), path
-        except RuntimeError:
-            path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
-    if shutil.which(cc) is None:
-        _warn_once(name, f"no C compiler {cc!r}")
-        return function, None
-    try:
-        _build(source, cc, path)
-        return _load(name, path), path
-    except subprocess.CalledProcessError as exc:
-        _warn_once(name, f"{cc} failed: {exc.stderr.strip()[:200]}")
-    except (OSError, RuntimeError) as exc:
-        _warn_once(name, str(exc)[:200])
-    return function, None
+    found = native.library(
+        name, _source(function), _load, (RuntimeError,), lambda why: _warn_once(name, why),
+        extra=(casadi.CasadiMeta.version(),),
+    )
+    return (function, None) if found is None else found
 
 
 def recipe_path(name: str, recipe: bytes) -> Path:

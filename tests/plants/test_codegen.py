@@ -11,6 +11,7 @@ import casadi
 import numpy as np
 import pytest
 
+from hgdl import native
 from hgdl.plants import codegen
 
 
@@ -23,7 +24,7 @@ def _function(name: str, power: int = 2) -> casadi.Function:
 def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path / "cache"))
     monkeypatch.delenv("CC", raising=False)
-    monkeypatch.setattr(codegen, "_WARNED", set())
+    monkeypatch.setattr(native, "_WARNED", set())
     return tmp_path / "cache"
 
 
@@ -48,7 +49,7 @@ def test_warm_cache_does_not_rebuild(cache: Path, monkeypatch: pytest.MonkeyPatc
     def no_build(*args: object) -> None:
         raise AssertionError("rebuilt a cached entry")
 
-    monkeypatch.setattr(codegen, "_build", no_build)
+    monkeypatch.setattr(native, "build", no_build)
     assert codegen.compiled(f).is_a("External")
 
 
@@ -127,7 +128,7 @@ def test_recipe_entry_loads_without_building(cache: Path, monkeypatch: pytest.Mo
     assert alias.exists() and alias.name.startswith("cg_recipe-r")
     # the alias is a second name of the source-keyed library, not another build
     assert alias.read_bytes() == codegen.library_path(_function("cg_recipe")).read_bytes()
-    monkeypatch.setattr(codegen, "_build", lambda *args: pytest.fail("rebuilt"))
+    monkeypatch.setattr(native, "build", lambda *args: pytest.fail("rebuilt"))
     second = codegen.compiled_recipe("cg_recipe", b"recipe 1", build)
     assert built == ["x"]  # warm cache: the function was not built again
     np.testing.assert_array_equal(_value(second), _value(first))

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from hgdl import native
 from hgdl.errors import HgdlRuntimeError
-from hgdl.plants import codegen
 from hgdl.plants.robot import computed_torque as ct
 from hgdl.plants.robot import puma
 from hgdl.plants.robot.kinematics import forward_kinematics
@@ -131,7 +131,7 @@ def test_calibrated_reliabilities_near_table_7_3() -> None:
 def interpreted(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Iterator[None]:
     monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-compiler"))
-    monkeypatch.setattr(codegen, "_WARNED", set())
+    monkeypatch.setattr(native, "_WARNED", set())
     ct.simulator.cache_clear()
     yield
     ct.simulator.cache_clear()

@@ -1,0 +1,147 @@
+"""An on-disk cache of shared libraries hgdl compiles from C: one rule for every native part.
+
+hgdl compiles C in two places: the plant models' CasADi functions (:mod:`hgdl.plants.codegen`)
+and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build through
+:func:`library`:
+
+* Cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``.
+* Key: SHA-256 of the C source, the compiler, its flags and any extra part the caller names
+  (e.g. the CasADi version); the library is ``<name>-<key>.so``.  Any change to the source
+  changes the key; old entries are simply never loaded again.
+* Flags: :data:`FLAGS`, ``-O2`` and no ``-march=native`` (results must not depend on the
+  machine's instruction set) nor ``-ffast-math``; a caller adds its own (the kernel adds
+  ``-ffp-contract=off``: no fused multiply-add, every operation rounded as numpy rounds it).
+* Concurrency: each build happens in its own temporary directory inside the cache directory and
+  the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
+  processes never see a half-written file; at worst two of them build the same entry.
+* A stale or broken entry (one that fails to load) is deleted and rebuilt.
+* The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
+  returns None and the caller takes its slower path (same results); :func:`warn_once` says so
+  with one ``RuntimeWarning`` per process and name.
+
+Only the standard library is imported here.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import subprocess
+import tempfile
+import warnings
+from collections.abc import Callable, Iterable
+from pathlib import Path
+from typing import TypeVar
+
+__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "warn_once"]
+
+#: Compiler flags (part of the cache key).
+FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
+
+_WARNED: set[str] = set()
+
+Loaded = TypeVar("Loaded")
+
+
+def cache_dir() -> Path:
+    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``."""
+    configured = os.environ.get("HGDL_CACHE_DIR")
+    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
+
+
+def compiler() -> str:
+    """The C compiler command: ``$CC``, else ``gcc``."""
+    return os.environ.get("CC") or "gcc"
+
+
+def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
+    """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
+    digest = hashlib.sha256()
+    for part in (source, cc, " ".join(flags), *extra):
+        digest.update(part.encode())
+        digest.update(b"\0")
+    return digest.hexdigest()[:20]
+
+
+def entry(
+    name: str, source: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()
+) -> Path:
+    """Where the library of ``name`` built from ``source`` is (or would be) cached."""
+    return cache_dir() / f"{name}-{key(source, compiler(), flags, extra)}.so"
+
+
+def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) -> None:
+    """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
+        c_file = Path(work) / "source.c"
+        c_file.write_text(source)
+        library_file = Path(work) / target.name
+        subprocess.run(
+            [cc, *flags, str(c_file), "-o", str(library_file), "-lm"],
+            check=True,
+            capture_output=True,
+            text=True,
+        )
+        os.replace(library_file, target)
+
+
+def warn_once(name: str, message: str) -> None:
+    """One ``RuntimeWarning`` per process and ``name``."""
+    if name in _WARNED:
+        return
+    _WARNED.add(name)
+    warnings.warn(message, RuntimeWarning, stacklevel=3)
+
+
+def library(
+    name: str,
+    source: str,
+    load: Callable[[str, Path], Loaded],
+    broken: tuple[type[BaseException], ...],
+    warn: Callable[[str], None],
+    flags: tuple[str, ...] = FLAGS,
+    extra: Iterable[str] = (),
+    compile_missing: bool = True,
+) -> tuple[Loaded, Path] | None:
+    """The loaded library of ``source`` (and its path), built once and cached on disk.
+
+    Args:
+        name: the library's name (the entry's prefix; passed to ``load``).
+        source: the complete C source.
+        load: opens a library file, ``load(name, path)``; raises one of ``broken`` on a file
+            that is not a loadable library.
+        broken: the exceptions ``load`` raises on a broken entry (which is then rebuilt).
+        warn: called with the reason when the library cannot be had (no compiler, a failed
+            build); the caller words the warning (see :func:`warn_once`).
+        flags: the compiler flags (part of the key).
+        extra: further parts of the key.
+        compile_missing: False: return None on a cold cache instead of building.
+
+    Returns:
+        (loaded, path), or None when there is no compiler, the build fails, or the entry is
+        missing and ``compile_missing`` is False.
+    """
+    cc = compiler()
+    path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
+    if path.exists():
+        try:
+            return load(name, path), path
+        except broken:
+            path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+    if not compile_missing:
+        return None
+    if shutil.which(cc) is None:
+        warn(f"no C compiler {cc!r}")
+        return None
+    try:
+        build(source, cc, path, flags)
+        return load(name, path), path
+    except subprocess.CalledProcessError as exc:
+        warn(f"{cc} failed: {exc.stderr.strip()[:200]}")
+    except OSError as exc:
+        warn(str(exc)[:200])
+    except broken as exc:
+        warn(str(exc)[:200])
+    return None
