@@ -36,6 +36,7 @@ from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.estimation_report import estimation_final
 from hgdl.runtime.executor import Executor, build_world, check_verdicts
 from hgdl.runtime.hlsa import HLSA
+from hgdl.runtime.kernel import attach as attach_kernel
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
@@ -158,6 +159,8 @@ class Lockstep:
         )
         self.series = Series(program, self.executor.table if regret_known else None,
                              self.estimation, self.detection.active)
+        #: steps 4-7 compiled (hgdl.runtime.kernel), chosen by :meth:`run`; None: numpy
+        self.kernel: Any = None
 
     def renew_worlds(self) -> None:
         """Give every run a new world model (a fresh sample function's), in place."""
@@ -246,11 +249,16 @@ class Lockstep:
                 "begin_task", lambda i: (prog.state_dict(self.state[i]), self.plant_rngs[i])
             )
         believed = self.believe(iteration, true_s)
+        self.last_true_state = true_s
+        if self.kernel is not None:  # the same steps 4-7, compiled
+            tasks, self.last_algorithms, met, spent = self.kernel.task_run(
+                u, self.issued, believed[0], true_s)
+            self._last_task = (tasks, believed.T, spent)
+            return tasks, met
         event_view = self.estimation.event_view
         tasks, lengths, automata, slots = self.derive(believed, u)
         #: the algorithm applied at each position (-1: none), and the true state (regret.py)
         self.last_algorithms = np.full(tasks.shape, -1, dtype=np.int64)
-        self.last_true_state = true_s
         met = np.ones(self.n, dtype=bool)
         alive = np.ones(self.n, dtype=bool)
         spent = np.zeros(self.n)
@@ -334,6 +342,7 @@ class Lockstep:
             iterations, self.n, len(self.program.machine.events), self.series.statistics,
             self.gather,
         )
+        self.kernel = attach_kernel(self, iterations)
         try:
             for it in range(iterations):
                 if stop is not None and stop():

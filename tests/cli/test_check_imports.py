@@ -29,7 +29,8 @@ def test_check_of_every_example_does_not_load_the_runtime() -> None:
         "from hgdl.cli.main import main\n"
         f"assert main(['check', *{examples!r}]) == 0\n"
     )
-    heavy = ("hgdl.runtime", "hgdl.machine", "hgdl.plants.codegen")
+    # nor the compiled parts (hgdl.native, the simulation kernel and ctypes that loads it)
+    heavy = ("hgdl.runtime", "hgdl.machine", "hgdl.plants.codegen", "hgdl.native", "ctypes")
     loaded = [m for m in modules if m.startswith(heavy)]
     assert loaded == []
 

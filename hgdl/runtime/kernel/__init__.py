@@ -1,0 +1,251 @@
+"""The compiled kernel of the lockstep simulation: one C call per task run of every run.
+
+For table-driven machines whose two stages learn by the thesis's scheme, steps 4-7 of the
+execution algorithm (thesis 5.7: the derivation, each event's choice, its table outcome, the
+bottom-stage update (6.10)/(7.2), (5.19), (5.20)/(5.22) with Fu's acceleration, abort on
+failure, the cost spent, and the top-stage update (5.1)-(5.5), (5.23), (5.24)/(5.26)) run in C
+(``hlsa_kernel.c``), with the same operations in the same order as the numpy path of
+:mod:`hgdl.runtime.lockstep`, so the results are bit-identical.  The learning state arrays the
+stages hold are updated in place, so snapshots, statistics, the learner and state files see
+the same arrays.  Everything before the derivation (the true state's dynamics, the command
+issued, the believed state) stays in numpy.
+
+The kernel applies (:func:`unsupported` says why not) when: the machine learns (not a Monte
+Carlo estimation), every algorithm draws from its reliability table, no estimator or change
+detector runs, no world model's task verdict reinforces productions (a world model that only
+feeds command triggers or begins task runs is called in numpy before the kernel), and both
+stages use the thesis's scheme only.
+
+``HGDL_KERNEL`` chooses: ``0`` the numpy path always; ``1`` the kernel wherever it applies
+(compiled on first use); unset (or anything else) the kernel where it applies and either its
+library is already cached or the job is large enough (:data:`BUILD_AT` task runs of all runs)
+to repay the compilation, so small jobs never pay the compiler.  Without a working compiler
+the numpy path runs (same results) after one ``RuntimeWarning``.
+
+The library is cached on disk as every compiled part of hgdl is (:mod:`hgdl.native`).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import re
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from hgdl import native
+
+if TYPE_CHECKING:
+    from hgdl.runtime.lockstep import Lockstep
+
+__all__ = ["BUILD_AT", "ENVIRONMENT", "Kernel", "attach", "load", "mode", "unsupported"]
+
+#: the environment variable that forces the numpy path (0) or the kernel (1)
+ENVIRONMENT = "HGDL_KERNEL"
+#: runs x iterations from which a job compiles the kernel on a cold cache (about 0.3 s of gcc:
+#: what the numpy path spends on about 10^4 task runs of a small machine)
+BUILD_AT = 20_000
+
+_NAME = "hlsa_kernel"
+_SOURCE_FILE = Path(__file__).with_name("hlsa_kernel.c")
+_FLAGS = (*native.FLAGS, "-ffp-contract=off")
+_LOADED: dict[str, Any] = {}  # "function": the loaded kernel; "failed": a build failed
+
+
+def _enum(source: str, name: str) -> dict[str, int]:
+    """The members of the C ``enum name`` and their values (the C source is the one layout)."""
+    found = re.search(r"enum " + name + r" \{(.*?)\};", source, re.S)
+    assert found is not None, name
+    body = re.sub(r"/\*.*?\*/", "", found.group(1), flags=re.S)
+    members = [m.strip() for m in body.split(",") if m.strip()]
+    return {m: i for i, m in enumerate(members)}
+
+
+_C_SOURCE = _SOURCE_FILE.read_text(encoding="utf-8")
+DIMENSIONS = _enum(_C_SOURCE, "dimension")
+POINTERS = _enum(_C_SOURCE, "pointer")
+
+
+def mode() -> str:
+    """``"numpy"``, ``"kernel"`` or ``"auto"`` from :data:`ENVIRONMENT`."""
+    value = os.environ.get(ENVIRONMENT, "").strip()
+    return {"0": "numpy", "1": "kernel"}.get(value, "auto")
+
+
+def _open(name: str, path: Path) -> Any:
+    function = ctypes.CDLL(str(path)).hlsa_task_run
+    function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    function.restype = ctypes.c_int
+    return function
+
+
+def _warn(reason: str) -> None:
+    native.warn_once(
+        _NAME,
+        f"hgdl: cannot compile the simulation kernel ({reason}); simulating with numpy "
+        "(same results, slower)",
+    )
+
+
+def load(build: bool) -> Any:
+    """The kernel's C function, or None (not cached and ``build`` False; no compiler)."""
+    if "function" in _LOADED:
+        return _LOADED["function"]
+    if build and "failed" in _LOADED:
+        return None  # tried (and warned) once in this process
+    found = native.library(_NAME, _C_SOURCE, _open, (OSError, AttributeError), _warn,
+                           flags=_FLAGS, compile_missing=build)
+    if found is not None:
+        _LOADED["function"] = found[0]
+        return found[0]
+    if build:
+        _LOADED["failed"] = True
+    return None
+
+
+def unsupported(lockstep: Lockstep) -> str | None:
+    """Why the kernel does not run this lockstep group (None: it does)."""
+    program = lockstep.program
+    if not lockstep.learn:
+        return "no learning (Monte Carlo estimation)"
+    if program.world is not None and program.direct.any():
+        return "a world model's task verdicts reinforce productions"
+    machine = program.machine
+    if not machine.events:
+        return "no events"
+    table = lockstep.executor.use_table
+    if not all(table[e, j] for e, ev in enumerate(machine.events)
+               for j in range(len(ev.algorithms))):
+        return "an algorithm runs its implementation"
+    if lockstep.estimation.active or len(lockstep.estimation.views) != 1:
+        return "estimators"
+    if lockstep.detection.active:
+        return "change detection"
+    for name, stage in (("bottom", lockstep.hlsa.bottom), ("top", lockstep.hlsa.top)):
+        if [s.name for s in stage.schemes] != ["thesis"]:
+            return f"the {name} stage's scheme is not the thesis's"
+    return None
+
+
+def attach(lockstep: Lockstep, iterations: int) -> Kernel | None:
+    """The kernel for ``lockstep`` (about to simulate ``iterations`` task runs), or None."""
+    chosen = mode()
+    if chosen == "numpy" or unsupported(lockstep) is not None:
+        return None
+    build = chosen == "kernel" or lockstep.n * iterations >= BUILD_AT
+    function = load(build)
+    return None if function is None else Kernel(lockstep, function)
+
+
+class Kernel:
+    """The C kernel bound to one lockstep group's program, learning state and executor."""
+
+    def __init__(self, lockstep: Lockstep, function: Any) -> None:
+        self.lockstep = lockstep
+        self.function = function
+        program, lay, hlsa = lockstep.program, lockstep.layout, lockstep.hlsa
+        bottom, top = program.bottom, program.top
+        n = lockstep.n
+        self.n = n
+        dims = {
+            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lay.positions,
+            "DERIVATION": lay.derivation, "PRODUCTION_WIDTH": program.production_events.shape[1],
+            "BOTTOM_SIZE": bottom.size, "BOTTOM_WIDTH": bottom.width, "TOP_SIZE": top.size,
+            "TOP_WIDTH": top.width, "UNIFORMS": lay.size, "CHOICE_AT": lay.derivation,
+            "OUTCOME_AT": lay.derivation + lay.positions,
+            "BOTTOM_ACCELERATES": int(bottom.accelerates),
+            "TOP_ACCELERATES": int(top.accelerates),
+        }
+        self.dims = np.zeros(len(DIMENSIONS), dtype=np.int64)
+        for key, value in dims.items():
+            self.dims[DIMENSIONS[key]] = value
+        i64, f64, b8 = np.int64, np.float64, np.bool_
+        single = np.array(lockstep.single_algorithm, dtype=b8)
+        constants = {
+            "SUBSET_AUTOMATON": (program.subset_automaton, i64),
+            "SUBSET_PRODUCTIONS": (program.subset_productions, i64),
+            "PRODUCTION_NEXT": (program.production_next, i64),
+            "PRODUCTION_EVENTS": (program.production_events, i64),
+            "START": (program.start, i64),
+            "EVENT_AUTOMATON": (program.event_automaton, i64),
+            "SINGLE_EVENT": (single, b8),
+            "ABORT": (lockstep.on_failure_abort, b8),
+            "TABLE": (lockstep.executor.table, f64),
+            "T_EVENT_AUTOMATA": (program.top_event_automata, i64),
+            "T_EMPTY": (program.empty_reliability, f64),
+            "T_DIRECT": (program.direct, b8),
+        }
+        for prefix, stage in (("B_", bottom), ("T_", top)):
+            constants.update({
+                prefix + "ACTIONS": (stage.actions, i64),
+                prefix + "MASK": (stage.mask, b8),
+                prefix + "INITIAL": (stage.initial, f64),
+                prefix + "PRIOR": (stage.prior, f64),
+                prefix + "CONFIDENCE": (stage.confidence, f64),
+                prefix + "FORGET_R": (stage.forgetting_reliability, f64),
+                prefix + "FORGET_P": (stage.forgetting_probability, f64),
+                prefix + "ACCELERATION": (stage.acceleration, b8),
+            })
+        constants["B_COST"] = (bottom.cost, f64)
+        self.pointers = np.zeros(len(POINTERS), dtype=np.uintp)
+        self._keep: list[np.ndarray] = []
+        for key, (array, dtype) in constants.items():
+            self._set(key, np.ascontiguousarray(array, dtype=dtype))
+        self._scratch = np.zeros(bottom.width + 2 * program.production_events.shape[1]
+                                 + top.width)
+        self._set("SCRATCH", self._scratch)
+        self._executions = lockstep.executor.executions
+        self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
+        self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
+                       ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
+
+    def _set(self, key: str, array: np.ndarray) -> None:
+        self.pointers[POINTERS[key]] = array.ctypes.data
+        self._keep.append(array)
+
+    def _point(self, key: str, array: np.ndarray, dtype: Any) -> None:
+        """Point ``key`` at ``array`` itself (written in place: never a copy)."""
+        if array.dtype != dtype or not array.flags.c_contiguous or not array.flags.writeable:
+            raise ValueError(f"simulation kernel: {key} is not a contiguous {dtype} array")
+        self.pointers[POINTERS[key]] = array.ctypes.data
+
+    def task_run(
+        self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)).
+
+        Args:
+            u: this task run's uniforms, (n, layout.size).
+            issued: each run's command, (n,).
+            believed: each run's believed full state, (n,).
+            true_state: each run's true full state, (n,).
+        """
+        lay, n = self.lockstep.layout, self.n
+        keep = (
+            np.ascontiguousarray(u, dtype=np.float64),
+            np.ascontiguousarray(issued, dtype=np.int64),
+            np.ascontiguousarray(believed, dtype=np.int64),
+            np.ascontiguousarray(true_state, dtype=np.int64),
+        )
+        tasks = np.empty((n, lay.positions), dtype=np.int64)
+        applied = np.empty((n, lay.positions), dtype=np.int64)
+        lengths = np.empty(n, dtype=np.int64)
+        automata = np.empty((n, lay.derivation), dtype=np.int64)
+        slots = np.empty((n, lay.derivation), dtype=np.int64)
+        met = np.empty(n, dtype=np.bool_)
+        spent = np.empty(n)
+        arrays: tuple[tuple[str, np.ndarray], ...] = (
+            *zip(("U", "ISSUED", "BELIEVED", "TRUE_STATE"), keep, strict=True),
+            ("TASKS", tasks), ("APPLIED", applied), ("LENGTHS", lengths),
+            ("AUTOMATA", automata), ("SLOTS", slots), ("MET", met), ("SPENT", spent),
+        )
+        for key, array in arrays:
+            self.pointers[POINTERS[key]] = array.ctypes.data
+        for prefix, state in self._states:
+            for key, name in self._names:
+                self._point(prefix + key, state[name], np.float64)
+        self._point("EXECUTIONS", self._executions, np.int64)
+        self.function(self.dims.ctypes.data, self.pointers.ctypes.data)
+        return tasks, applied, met, spent

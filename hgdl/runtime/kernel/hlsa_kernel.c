@@ -1,0 +1,332 @@
+/* One task run of the execution algorithm (thesis 5.7) for every run of a lockstep group, for
+ * table-driven machines whose two stages learn by the thesis's scheme.
+ *
+ * The same arithmetic as the numpy path (hgdl/runtime/lockstep.py, hlsa.py, schemes/thesis.py,
+ * theory/estimators.py), operation for operation, so that results are bit-identical:
+ *   step 4   random leftmost derivation, choice by inverse CDF (choose_by_cdf);
+ *   step 5   choice by inverse CDF, table outcome u < R(a|x), reliability (6.10)/(7.2) with Fu's
+ *            running mean (6.2.1), J of (5.19), delta of (5.22), p by (5.20) with gain 1/(k+1)
+ *            and forgetting; abort on failure; cost spent;
+ *   steps 6-7 direct observation of task success, production estimates (5.1)-(5.5), J of
+ *            (5.23), delta of (5.26), p by (5.24).
+ * Sums of numpy's np.sum are computed with numpy's pairwise summation (pairwise_sum below);
+ * cumulative sums and products are sequential, as numpy's are.  Build with -ffp-contract=off.
+ *
+ * Arrays are C-contiguous; int64 for indices, double for reals, one byte for booleans.  The
+ * learning state arrays are updated in place.  See hgdl/runtime/kernel/__init__.py for the
+ * order of the dimensions and pointers.
+ */
+#include <stdint.h>
+#include <math.h>
+
+enum dimension {
+    N_RUNS, N_STATES, POSITIONS, DERIVATION, PRODUCTION_WIDTH, BOTTOM_SIZE, BOTTOM_WIDTH,
+    TOP_SIZE, TOP_WIDTH, UNIFORMS, CHOICE_AT, OUTCOME_AT, BOTTOM_ACCELERATES, TOP_ACCELERATES,
+    N_DIMENSIONS
+};
+
+enum pointer {
+    /* the grammar and the tables */
+    SUBSET_AUTOMATON, SUBSET_PRODUCTIONS, PRODUCTION_NEXT, PRODUCTION_EVENTS, START,
+    EVENT_AUTOMATON, SINGLE_EVENT, ABORT, TABLE,
+    /* the bottom stage's constants */
+    B_ACTIONS, B_MASK, B_COST, B_INITIAL, B_PRIOR, B_CONFIDENCE, B_FORGET_R, B_FORGET_P,
+    B_ACCELERATION,
+    /* the top stage's constants */
+    T_ACTIONS, T_MASK, T_INITIAL, T_PRIOR, T_CONFIDENCE, T_FORGET_R, T_FORGET_P, T_ACCELERATION,
+    T_EVENT_AUTOMATA, T_EMPTY, T_DIRECT,
+    /* the learning state, updated in place */
+    B_P, B_RELIABILITY, B_MEAN, B_OBSERVATIONS, B_UPDATES,
+    T_P, T_RELIABILITY, T_MEAN, T_OBSERVATIONS, T_UPDATES,
+    /* this task run */
+    U, ISSUED, BELIEVED, TRUE_STATE,
+    TASKS, LENGTHS, AUTOMATA, SLOTS, APPLIED, MET, SPENT, EXECUTIONS, SCRATCH,
+    N_POINTERS
+};
+
+#define TIE_TOLERANCE 1e-12
+
+/* numpy's pairwise summation of a contiguous double array (numpy/_core/src/umath/loops_utils.h),
+ * what np.sum(..., axis=-1) computes for each row. */
+static double pairwise_sum(const double *a, int64_t n)
+{
+    if (n < 8) {
+        double res = 0.;
+        for (int64_t i = 0; i < n; i++) {
+            res += a[i];
+        }
+        return res;
+    }
+    if (n <= 128) {
+        double r[8];
+        int64_t i;
+        for (int k = 0; k < 8; k++) {
+            r[k] = a[k];
+        }
+        for (i = 8; i < n - (n % 8); i += 8) {
+            for (int k = 0; k < 8; k++) {
+                r[k] += a[i + k];
+            }
+        }
+        double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
+        for (; i < n; i++) {
+            res += a[i];
+        }
+        return res;
+    }
+    int64_t n2 = n / 2;
+    n2 -= n2 % 8;
+    return pairwise_sum(a, n2) + pairwise_sum(a + n2, n - n2);
+}
+
+/* choose_by_cdf: the number of slots whose cumulative probability is <= u, at most actions-1. */
+static int64_t choose_by_cdf(const double *p, int64_t width, double u, int64_t actions)
+{
+    double cdf = 0.;
+    int64_t k = 0;
+    for (int64_t j = 0; j < width; j++) {
+        cdf = j == 0 ? p[0] : cdf + p[j];
+        k += cdf <= u;
+    }
+    return k < actions - 1 ? k : actions - 1;
+}
+
+/* estimators.reliability_update (7.2), with Fu's running mean (6.2.1) when the stage keeps it. */
+static void observe(double *reliability, double *mean, double *observations, int64_t at,
+                    double y, int keeps_means, int accelerates, double prior, double w,
+                    double lam)
+{
+    double n = observations[at];
+    double obs = y;
+    if (keeps_means) {
+        double m = mean[at];
+        m = m + (y - m) / (n + 1.0);
+        mean[at] = m;
+        if (accelerates) {
+            obs = m;
+        }
+    }
+    reliability[at] = (lam * (n + w) * reliability[at] + (n * (1.0 - lam) + 1.0) * obs
+                       + (1.0 - lam) * w * prior) / (n + 1.0 + w);
+    observations[at] = n + 1.0;
+}
+
+/* estimators.winners (5.22)/(5.26) then estimators.probability_update (5.20)/(5.24). */
+static void reinforce(double *p, const double *j, const uint8_t *mask, const double *initial,
+                      int64_t width, double k, double lam)
+{
+    double least = INFINITY;
+    for (int64_t i = 0; i < width; i++) {
+        double big = mask[i] ? j[i] : INFINITY;
+        if (big < least) {
+            least = big;
+        }
+    }
+    int64_t winners = 0;
+    for (int64_t i = 0; i < width; i++) {
+        winners += (mask[i] ? j[i] : INFINITY) <= least + TIE_TOLERANCE;
+    }
+    double scale = 1.0 / (k + 2.0);
+    double keep = lam * (k + 1.0) * scale;
+    double gain = (k * (1.0 - lam) + 1.0) * scale;
+    double back = (1.0 - lam) * scale;
+    for (int64_t i = 0; i < width; i++) {
+        int wins = (mask[i] ? j[i] : INFINITY) <= least + TIE_TOLERANCE;
+        double delta = wins ? 1.0 / (double)winners : 0.0;
+        p[i] = keep * p[i] + gain * delta + back * initial[i];
+    }
+}
+
+int hlsa_task_run(const int64_t *dim, void *const *ptr)
+{
+    const int64_t n = dim[N_RUNS], S = dim[N_STATES], L = dim[POSITIONS], D = dim[DERIVATION];
+    const int64_t LP = dim[PRODUCTION_WIDTH], AB = dim[BOTTOM_SIZE], KB = dim[BOTTOM_WIDTH];
+    const int64_t AT = dim[TOP_SIZE], KT = dim[TOP_WIDTH], US = dim[UNIFORMS];
+    const int64_t choice_at = dim[CHOICE_AT], outcome_at = dim[OUTCOME_AT];
+    const int b_means = (int)dim[BOTTOM_ACCELERATES], t_means = (int)dim[TOP_ACCELERATES];
+
+    const int64_t *subset_automaton = ptr[SUBSET_AUTOMATON];
+    const int64_t *subset_productions = ptr[SUBSET_PRODUCTIONS];
+    const int64_t *production_next = ptr[PRODUCTION_NEXT];
+    const int64_t *production_events = ptr[PRODUCTION_EVENTS];
+    const int64_t *start = ptr[START];
+    const int64_t *event_automaton = ptr[EVENT_AUTOMATON];
+    const uint8_t *single_event = ptr[SINGLE_EVENT];
+    const uint8_t *abort_event = ptr[ABORT];
+    const double *table = ptr[TABLE];
+
+    const int64_t *b_actions = ptr[B_ACTIONS];
+    const uint8_t *b_mask = ptr[B_MASK];
+    const double *b_cost = ptr[B_COST], *b_initial = ptr[B_INITIAL], *b_prior = ptr[B_PRIOR];
+    const double *b_confidence = ptr[B_CONFIDENCE];
+    const double *b_forget_r = ptr[B_FORGET_R], *b_forget_p = ptr[B_FORGET_P];
+    const uint8_t *b_acceleration = ptr[B_ACCELERATION];
+
+    const int64_t *t_actions = ptr[T_ACTIONS];
+    const uint8_t *t_mask = ptr[T_MASK];
+    const double *t_initial = ptr[T_INITIAL], *t_prior = ptr[T_PRIOR];
+    const double *t_confidence = ptr[T_CONFIDENCE];
+    const double *t_forget_r = ptr[T_FORGET_R], *t_forget_p = ptr[T_FORGET_P];
+    const uint8_t *t_acceleration = ptr[T_ACCELERATION];
+    const int64_t *t_event_automata = ptr[T_EVENT_AUTOMATA];
+    const double *t_empty = ptr[T_EMPTY];
+    const uint8_t *t_direct = ptr[T_DIRECT];
+
+    double *b_p = ptr[B_P], *b_rel = ptr[B_RELIABILITY], *b_mean = ptr[B_MEAN];
+    double *b_obs = ptr[B_OBSERVATIONS], *b_upd = ptr[B_UPDATES];
+    double *t_p = ptr[T_P], *t_rel = ptr[T_RELIABILITY], *t_mean = ptr[T_MEAN];
+    double *t_obs = ptr[T_OBSERVATIONS], *t_upd = ptr[T_UPDATES];
+
+    const double *u_all = ptr[U];
+    const int64_t *issued = ptr[ISSUED], *believed = ptr[BELIEVED], *true_state = ptr[TRUE_STATE];
+    int64_t *tasks = ptr[TASKS], *lengths = ptr[LENGTHS], *automata = ptr[AUTOMATA];
+    int64_t *slots = ptr[SLOTS], *applied = ptr[APPLIED], *executions = ptr[EXECUTIONS];
+    uint8_t *met = ptr[MET];
+    double *spent = ptr[SPENT];
+    /* scratch: KB + 2 LP + KT doubles */
+    double *scratch = ptr[SCRATCH];
+    double *row = scratch, *r_ev = scratch + KB, *c_ev = scratch + KB + LP;
+    double *j = scratch + KB + 2 * LP;
+
+    for (int64_t r = 0; r < n; r++) {
+        const double *u = u_all + r * US;
+        const int64_t x = believed[r];
+        int64_t *task = tasks + r * L;
+        int64_t length = 0;
+        /* step 4: the derivation */
+        int64_t nt = start[issued[r]];
+        for (int64_t d = 0; d < D; d++) {
+            automata[r * D + d] = -1;
+            slots[r * D + d] = -1;
+        }
+        for (int64_t l = 0; l < L; l++) {
+            task[l] = -1;
+            applied[r * L + l] = -1;
+        }
+        for (int64_t d = 0; d < D && nt >= 0; d++) {
+            int64_t a = subset_automaton[nt * S + x];
+            int64_t k = choose_by_cdf(t_p + (r * AT + a) * KT, KT, u[d], t_actions[a]);
+            int64_t pid = subset_productions[nt * KT + k];
+            automata[r * D + d] = a;
+            slots[r * D + d] = k;
+            for (int64_t c = 0; c < LP; c++) {
+                int64_t e = production_events[pid * LP + c];
+                if (e >= 0 && length < L) {
+                    task[length++] = e;
+                }
+            }
+            nt = production_next[pid];
+        }
+        lengths[r] = length;
+        /* step 5: choose, execute, observe, reinforce, position by position */
+        uint8_t success = 1, alive = 1;
+        double cost = 0.0;
+        for (int64_t l = 0; l < length && alive; l++) {
+            int64_t e = task[l];
+            int64_t a = event_automaton[e * S + x];
+            int64_t at = (r * AB + a) * KB;
+            int64_t alg = single_event[e] ? 0 : choose_by_cdf(b_p + at, KB, u[choice_at + l],
+                                                               b_actions[a]);
+            applied[r * L + l] = alg;
+            executions[e * KB + alg] += 1;
+            uint8_t y = u[outcome_at + l] < table[(e * KB + alg) * S + true_state[r]];
+            observe(b_rel, b_mean, b_obs, at + alg, y ? 1.0 : 0.0, b_means, b_acceleration[a],
+                    b_prior[a * KB + alg], b_confidence[a * KB + alg], b_forget_r[a]);
+            if (b_actions[a] == 1) {
+                b_upd[r * AB + a] = b_upd[r * AB + a] + 1;
+            } else {
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = 1.0 - b_rel[at + i] + b_cost[a * KB + i];
+                }
+                double k = b_upd[r * AB + a];
+                reinforce(b_p + at, row, b_mask + a * KB, b_initial + a * KB, KB, k,
+                          b_forget_p[a]);
+                b_upd[r * AB + a] = k + 1;
+            }
+            cost += b_cost[a * KB + alg];
+            success &= y;
+            if (abort_event[e]) {
+                alive &= y;
+            }
+        }
+        met[r] = success;
+        spent[r] = cost;
+    }
+
+    /* steps 6-7, depth by depth as the numpy path (a depth whose automata all have a single
+     * production only counts its updates) */
+    for (int64_t d = 0; d < D; d++) {
+        int any = 0, all_single = 1;
+        for (int64_t r = 0; r < n; r++) {
+            int64_t a = automata[r * D + d];
+            if (a >= 0) {
+                any = 1;
+                all_single &= t_actions[a] == 1;
+            }
+        }
+        if (!any) {
+            break;
+        }
+        for (int64_t r = 0; r < n; r++) {
+            int64_t a = automata[r * D + d];
+            if (a < 0) {
+                continue;
+            }
+            int64_t at = (r * AT + a) * KT;
+            int64_t k_slot = slots[r * D + d];
+            if (t_direct[a]) {
+                observe(t_rel, t_mean, t_obs, at + k_slot, met[r] ? 1.0 : 0.0, t_means,
+                        t_acceleration[a], t_prior[a * KT + k_slot],
+                        t_confidence[a * KT + k_slot], t_forget_r[a]);
+            }
+            if (all_single) {
+                t_upd[r * AT + a] = t_upd[r * AT + a] + 1;
+                continue;
+            }
+            for (int64_t s = 0; s < KT; s++) {
+                const int64_t *events = t_event_automata + (a * KT + s) * LP;
+                int has_events = 0;
+                for (int64_t c = 0; c < LP; c++) {
+                    int64_t b = events[c];
+                    if (b >= 0) {
+                        const double *pb = b_p + (r * AB + b) * KB;
+                        const double *rb = b_rel + (r * AB + b) * KB;
+                        for (int64_t i = 0; i < KB; i++) {
+                            row[i] = pb[i] * rb[i];
+                        }
+                        r_ev[c] = pairwise_sum(row, KB);
+                        for (int64_t i = 0; i < KB; i++) {
+                            row[i] = pb[i] * b_cost[b * KB + i];
+                        }
+                        c_ev[c] = pairwise_sum(row, KB);
+                        has_events = 1;
+                    } else {
+                        r_ev[c] = 1.0;
+                        c_ev[c] = 0.0;
+                    }
+                }
+                double rel = r_ev[0];
+                for (int64_t c = 1; c < LP; c++) {
+                    rel *= r_ev[c];
+                }
+                if (!has_events) {
+                    rel = t_empty[a];
+                }
+                if (t_direct[a]) {
+                    rel = t_rel[at + s];
+                }
+                j[s] = 1.0 - rel + pairwise_sum(c_ev, LP);
+            }
+            double k = t_upd[r * AT + a];
+            if (t_actions[a] == 1) {
+                for (int64_t s = 0; s < KT; s++) {
+                    t_p[at + s] = t_initial[a * KT + s];
+                }
+            } else {
+                reinforce(t_p + at, j, t_mask + a * KT, t_initial + a * KT, KT, k, t_forget_p[a]);
+            }
+            t_upd[r * AT + a] = k + 1;
+        }
+    }
+    return 0;
+}
