@@ -1,0 +1,323 @@
+"""The compiled lockstep kernel (hgdl.runtime.kernel) against the numpy path it replaces.
+
+The kernel must give bit-identical results: every output of every table-driven example and
+scenario, every step's tasks, choices and outcomes and the learning state after every step of
+machines that use each learning setting; whatever the number of jobs; with the prefix property.
+Without a compiler the numpy path runs after one warning; a small job never pays the compiler.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+from hgdl import native
+from hgdl.runtime import kernel
+from hgdl.runtime.lockstep import Lockstep
+from hgdl.runtime.program import compile_machine
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+
+pytestmark = pytest.mark.xdist_group("kernel")
+
+#: every learning setting the kernel implements, in one machine: two state variables (a schedule
+#: and a Markov chain), observed; an event of ten algorithms with ties and priors (pairwise sums
+#: over more than 8 slots), one of a single algorithm, one that aborts; a production of ten
+#: events (a production-cost sum over more than 8 events); empty productions; recursion with a
+#: bound; a directly reinforced subset; forgetting of all three kinds, Fu's acceleration; a
+#: second command issued by Pr{c|x}.
+FEATURES = """
+machine features "every learning setting of the thesis's scheme"
+environment {
+    light in {on, off} = on
+    fuel in {gas, oil} = gas
+    schedule { at 7: fuel = oil  at 15: fuel = gas }
+    chain light { on: [0.8, 0.2], off: [0.3, 0.7] }
+    observed yes
+}
+simulation { runs 7  iterations 40  seed 3 }
+learning {
+    forgetting { reliability 0.97  algorithm 0.98  production 0.95 }
+    acceleration fu
+    priors yes
+    empty_reliability 0.4
+}
+event wide {
+    sees light
+    algorithm w0 { cost 0.1  reliability { on: 0.6, off: 0.3 }  prior 0.5 confidence 3 }
+    algorithm w1 { cost 0.1  reliability { on: 0.6, off: 0.3 } }
+    algorithm w2 { cost 0.2  reliability { on: 0.7, off: 0.5 }  prior 0.9 confidence 1 }
+    algorithm w3 { cost 0.3  reliability { on: 0.8, off: 0.2 } }
+    algorithm w4 { cost 0.0  reliability { on: 0.3, off: 0.9 } }
+    algorithm w5 { cost 0.1  reliability { on: 0.9, off: 0.1 } }
+    algorithm w6 { cost 0.1  reliability { on: 0.5, off: 0.5 } }
+    algorithm w7 { cost 0.2  reliability { on: 0.4, off: 0.6 } }
+    algorithm w8 { cost 0.4  reliability { on: 0.95, off: 0.05 } }
+    algorithm w9 { cost 0.0  reliability { on: 0.2, off: 0.8 } }
+}
+event one {
+    sees fuel
+    algorithm only { cost 0.2  reliability { gas: 0.9, oil: 0.4 } }
+}
+event gate {
+    sees fuel
+    on failure abort
+    learning { acceleration none  forgetting { reliability 1 } }
+    algorithm g0 { cost 0  reliability { gas: 0.7, oil: 0.9 } }
+    algorithm g1 { cost 0.05  reliability { gas: 0.85, oil: 0.6 } }
+}
+event tail {
+    algorithm t0 { cost 0  reliability 0.6 }
+    algorithm t1 { cost 0.1  reliability 0.75 }
+    algorithm t2 { cost 0.1  reliability 0.75 }
+}
+command main {
+    S -> gate A      [0.4]
+    S -> A           [0.3]
+    S -> tail tail tail tail tail tail tail tail tail tail  [0.3]
+    A -> wide one R
+    A -> one
+    A ->
+    R -> tail R
+    R -> wide
+    bound 6
+    learning A { reinforcement direct }
+}
+command other {
+    T -> one T2
+    T2 -> tail
+    T2 -> gate wide
+}
+commands {
+    issue { main: 0.7, other: 0.3 }
+    issue { main: 0.2, other: 0.8 } when light = off
+}
+"""
+
+
+@pytest.fixture
+def cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """A fresh cache directory and a fresh process state of the loader."""
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("CC", raising=False)
+    monkeypatch.setattr(native, "_WARNED", set())
+    monkeypatch.setattr(kernel, "_LOADED", {})
+    return tmp_path / "cache"
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache directory holding the kernel (built once for the module)."""
+    where = tmp_path_factory.mktemp("kernel-cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("HGDL_CACHE_DIR", str(where))
+    mp.setattr(kernel, "_LOADED", {})
+    assert kernel.load(build=True) is not None, "the C compiler must work for these tests"
+    mp.undo()
+    return where
+
+
+@pytest.fixture
+def compiled(built: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(built))
+    monkeypatch.setattr(kernel, "_LOADED", {})
+
+
+def _table_driven_cases() -> list[tuple[str, str | None]]:
+    cases = []
+    for path in sorted(EXAMPLES.glob("*.hgd")):
+        model = hgdl.load(path).model
+        for scenario in [None, *(s.name for s in model.scenarios)]:
+            lock = Lockstep(compile_machine(model, scenario), np.arange(1))
+            if kernel.unsupported(lock) is None:
+                cases.append((path.name, scenario))
+    return cases
+
+
+CASES = _table_driven_cases()
+
+
+def _document(results: hgdl.Results) -> str:
+    doc = results.to_dict()
+    doc.pop("elapsed_seconds", None)
+    return json.dumps(doc, sort_keys=True)  # floats by repr: equal strings are equal bits
+
+
+def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, machine: hgdl.Machine,
+              **options: int) -> hgdl.Results:
+    monkeypatch.setenv(kernel.ENVIRONMENT, use)
+    return machine.simulate(**options)
+
+
+def test_the_examples_have_table_driven_cases() -> None:
+    names = {name for name, _ in CASES}
+    assert {"four_algorithms.hgd", "inspection.hgd", "furnace.hgd"} <= names
+    assert ("furnace.hgd", "thesis") in CASES
+
+
+@pytest.mark.parametrize(("name", "scenario"), CASES)
+def test_every_table_driven_example_is_bit_identical(
+    name: str, scenario: str | None, compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    machine = hgdl.load(EXAMPLES / name, scenario=scenario)
+    numpy_path = _simulate(monkeypatch, "0", machine, runs=12, iterations=120)
+    kernel_path = _simulate(monkeypatch, "1", machine, runs=12, iterations=120)
+    assert _document(kernel_path) == _document(numpy_path)
+    for key, series in numpy_path.means.items():
+        np.testing.assert_array_equal(kernel_path.means[key], series, err_msg=key)
+
+
+def _locksteps(text: str, runs: int, monkeypatch: pytest.MonkeyPatch) -> tuple[Lockstep, ...]:
+    program = compile_machine(hgdl.loads(text).model, None)
+    ids = np.arange(runs)
+    numpy_lock, kernel_lock = Lockstep(program, ids, None), Lockstep(program, ids, None)
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    kernel_lock.kernel = kernel.attach(kernel_lock, 1)
+    assert kernel_lock.kernel is not None and numpy_lock.kernel is None
+    return numpy_lock, kernel_lock
+
+
+def _state(lock: Lockstep) -> dict[str, np.ndarray]:
+    out = {f"bottom.{k}": v for k, v in lock.hlsa.bottom.state.items()}
+    out.update({f"top.{k}": v for k, v in lock.hlsa.top.state.items()})
+    out["executions"] = lock.executor.executions
+    return out
+
+
+def test_every_step_and_the_state_are_bit_identical(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    numpy_lock, kernel_lock = _locksteps(FEATURES, 25, monkeypatch)
+    kernel_state = _state(kernel_lock)
+    arrays = {k: id(v) for k, v in kernel_state.items()}
+    seen = {"abort": False, "empty": False, "ten events": False}
+    for it in range(60):
+        tasks, met = numpy_lock.step(it)
+        k_tasks, k_met = kernel_lock.step(it)
+        np.testing.assert_array_equal(k_tasks, tasks)
+        np.testing.assert_array_equal(k_met, met)
+        np.testing.assert_array_equal(kernel_lock.last_algorithms, numpy_lock.last_algorithms)
+        a, b = numpy_lock.snapshot(), kernel_lock.snapshot()
+        assert a.keys() == b.keys()
+        for key in a:
+            np.testing.assert_array_equal(b[key], a[key], err_msg=f"{key} at {it}")
+        for key, value in _state(numpy_lock).items():
+            np.testing.assert_array_equal(kernel_state[key], value, err_msg=f"{key} at {it}")
+        seen["abort"] |= bool(((numpy_lock.last_algorithms < 0) & (tasks >= 0)).any())
+        seen["empty"] |= bool((tasks < 0).all(axis=1).any())
+        seen["ten events"] |= bool((tasks >= 0).sum(axis=1).max() == 10)
+    # the state was updated in place: the stages still hold the arrays the kernel wrote
+    assert {k: id(v) for k, v in _state(kernel_lock).items()} == arrays
+    assert (kernel_lock.hlsa.top.state["observations"] > 0).any()  # direct reinforcement
+    assert all(seen.values()), seen
+
+
+def test_jobs_and_prefix(compiled: None, monkeypatch: pytest.MonkeyPatch) -> None:
+    machine = hgdl.loads(FEATURES)
+    one = _simulate(monkeypatch, "1", machine, runs=9, iterations=50)
+    two = _simulate(monkeypatch, "1", machine, runs=9, iterations=50, jobs=2)
+    assert _document(two) == _document(one)
+    assert _document(one) == _document(_simulate(monkeypatch, "0", machine, runs=9,
+                                                 iterations=50))
+    shorter = _simulate(monkeypatch, "1", machine, runs=9, iterations=30)
+    for key, series in shorter.means.items():
+        np.testing.assert_array_equal(one.means[key][:30], series, err_msg=key)
+
+
+def test_numpy_path_when_forced_or_not_applicable(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    lock = Lockstep(program, np.arange(3))
+    monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    assert kernel.attach(lock, 10**6) is None
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    assert kernel.attach(lock, 1) is not None
+    estimating = Lockstep(program, np.arange(3), learn=False)
+    assert kernel.unsupported(estimating) == "no learning (Monte Carlo estimation)"
+    pursuit = compile_machine(hgdl.loads(FEATURES.replace(
+        "    priors yes\n", "    priors yes\n    bottom_scheme ucb1\n")).model)
+    assert kernel.unsupported(Lockstep(pursuit, np.arange(3))) == (
+        "the bottom stage's scheme is not the thesis's")
+    furnace = hgdl.load(EXAMPLES / "furnace.hgd").model
+    assert kernel.unsupported(Lockstep(compile_machine(furnace, None), np.arange(1))) == (
+        "an algorithm runs its implementation")
+    detected = compile_machine(furnace, "thesis_detected")
+    assert kernel.unsupported(Lockstep(detected, np.arange(1))) == "change detection"
+
+
+def test_without_a_compiler_the_numpy_path_runs_after_one_warning(
+    cache: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setenv("CC", "/nonexistent")
+    machine = hgdl.loads(FEATURES)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        first = _simulate(monkeypatch, "1", machine, runs=5, iterations=30)
+        second = _simulate(monkeypatch, "1", machine, runs=5, iterations=30)
+    messages = [str(w.message) for w in caught if issubclass(w.category, RuntimeWarning)]
+    assert len(messages) == 1 and "simulating with numpy" in messages[0], messages
+    assert "/nonexistent" in messages[0]
+    assert not list(cache.glob("*.so"))
+    reference = _simulate(monkeypatch, "0", machine, runs=5, iterations=30)
+    assert _document(first) == _document(reference) == _document(second)
+
+
+def test_a_failing_build_falls_back(cache: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CC", "false")  # exists, always fails
+    with pytest.warns(RuntimeWarning, match="false failed"):
+        assert kernel.load(build=True) is None
+    assert not list(cache.glob("*.so"))
+
+
+def test_a_small_job_does_not_build_and_a_large_one_does(
+    cache: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.delenv(kernel.ENVIRONMENT, raising=False)
+    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    lock = Lockstep(program, np.arange(10))
+    assert kernel.attach(lock, 50) is None  # 10 x 50: the numpy path, nothing compiled
+    assert not cache.exists() or not list(cache.glob("*.so"))
+    assert kernel.attach(lock, kernel.BUILD_AT // 10) is not None
+    assert len(list(cache.glob("hlsa_kernel-*.so"))) == 1
+    monkeypatch.setattr(kernel, "_LOADED", {})
+    monkeypatch.setattr(native, "build", lambda *a: pytest.fail("rebuilt a cached kernel"))
+    assert kernel.attach(lock, 50) is not None  # cached: even a small job uses it
+
+
+def test_a_broken_entry_is_rebuilt(cache: Path) -> None:
+    path = native.entry("hlsa_kernel", kernel._C_SOURCE, kernel._FLAGS)
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"not a shared library")
+    assert kernel.load(build=True) is not None
+    assert path.stat().st_size > 1000
+
+
+def test_the_command_line_without_a_compiler(tmp_path: Path) -> None:
+    """``hgdl simulate`` with CC=/nonexistent and a fresh cache: same output, one warning."""
+    source = tmp_path / "features.hgd"
+    source.write_text(FEATURES.replace("runs 7  iterations 40", "runs 30  iterations 700"))
+    outputs = []
+    for cc, use in (("/nonexistent", ""), ("/nonexistent", "0")):
+        env = {"PATH": "/usr/bin:/bin", "HGDL_CACHE_DIR": str(tmp_path / f"cache{use}"),
+               "CC": cc, "HGDL_KERNEL": use, "PYTHONPATH": str(ROOT)}
+        out = tmp_path / f"out{use}.json"
+        done = subprocess.run(
+            [sys.executable, "-m", "hgdl.cli.main", "simulate", str(source), "--quiet",
+             "--out", str(out)], env=env, capture_output=True, text=True, timeout=300)
+        assert done.returncode == 0, done.stderr
+        outputs.append((json.loads(out.read_text()), done.stderr))
+    (auto, warned), (forced, quiet) = outputs
+    auto.pop("elapsed_seconds")
+    forced.pop("elapsed_seconds")
+    assert auto == forced
+    assert warned.count("cannot compile the simulation kernel") == 1, warned
+    assert "cannot compile" not in quiet
