@@ -11,10 +11,13 @@ from __future__ import annotations
 
 import random
 
-from hgdl.model.machine import Machine
+from hgdl.model.machine import MachineModel
+from hgdl.model.states import subset_sees
 
 
-def simulate_baseline(machine: Machine, runs: int, iterations: int, seed: int = 0) -> list[float]:
+def simulate_baseline(
+    machine: MachineModel, runs: int, iterations: int, seed: int = 0
+) -> list[float]:
     """Simulate ``runs`` x ``iterations`` task runs; returns the mean series of p(production 0)."""
     env = machine.environment
     learning = machine.learning
@@ -39,7 +42,7 @@ def simulate_baseline(machine: Machine, runs: int, iterations: int, seed: int = 
             return bottom[key]
 
         def subset_automaton(nt, state, top=top):
-            sees = machine.subset_sees(*nt)
+            sees = subset_sees(machine, *nt)
             key = (nt, tuple(state[v] for v in sees))
             if key not in top:
                 ids = subsets[nt]

@@ -2,9 +2,11 @@
 
 Rows (goals of the speed work; "before" is the figure measured before it, on this machine kind):
 
-* furnace, thesis scenario, 50 x 500, whole process - and the pure-Python implementation of the
-  same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s and 3.5x;
-* inspection, 1000 x 500, in process: goal 1 s;
+* furnace, thesis scenario, 50 x 500, whole process, with the compiled kernel
+  (:mod:`hgdl.runtime.kernel`) and on the numpy path (``HGDL_KERNEL=0``) - and the pure-Python
+  implementation of the same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s
+  and 3.5x;
+* inspection, 1000 x 500, in process, kernel and numpy path: goal 1 s;
 * a generated 7-event machine over a 2-state Markov variable, 1000 x 600, whole process: goal
   2 s and 150 MB;
 * the on-line learner, one episode of a four-event task (``bench/bench_learner.py``): 50 us;
@@ -93,19 +95,30 @@ def _median_time(fn: Callable[[], object], repeat: int) -> float:
     return statistics.median(times)
 
 
+def _warm_kernel() -> None:
+    """Build the simulation kernel into the cache (once) so that no row pays the compiler."""
+    subprocess.run([PYTHON, "-c", "from hgdl.runtime import kernel\n"
+                    "assert kernel.load(build=True) is not None, 'no C compiler'"],
+                   cwd=ROOT, env=_env(), check=True)
+
+
 def furnace(repeat: int) -> list[Row]:
     from baseline_hlsa import simulate_baseline
 
     import hgdl
 
+    _warm_kernel()
     path = ROOT / "examples" / "furnace.hgd"
-    wall, cpu, peak, _ = _whole([*HGDL, "simulate", str(path), "--scenario", "thesis", "--quiet"],
-                                repeat)
+    argv = [*HGDL, "simulate", str(path), "--scenario", "thesis", "--quiet"]
+    wall, cpu, peak, _ = _whole(argv, repeat)
+    wall_np, cpu_np, peak_np, _ = _whole(argv, repeat, env=_env(HGDL_KERNEL="0"))
     model = hgdl.load(path, scenario="thesis").model
     reference = _median_time(lambda: simulate_baseline(model, 50, 500), max(1, repeat // 2))
     return [
         Row("furnace thesis 50 x 500, whole process", "<= 0.35 s",
             f"{wall:.2f} s (CPU {cpu:.2f} s, {peak:.0f} MB)", "0.68 s", wall <= 0.35),
+        Row("  the same, numpy path (HGDL_KERNEL=0)", "-",
+            f"{wall_np:.2f} s (CPU {cpu_np:.2f} s, {peak_np:.0f} MB)", "0.68 s", None),
         Row("  pure-Python reference (in process) / hgdl", ">= 3.5 x",
             f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x", "1.29 s, 1.9 x",
             reference / wall >= 3.5),
@@ -115,13 +128,25 @@ def furnace(repeat: int) -> list[Row]:
 def inspection(repeat: int) -> list[Row]:
     import hgdl
 
+    _warm_kernel()
     machine = hgdl.load(ROOT / "examples" / "inspection.hgd")
     elapsed = _median_time(lambda: machine.simulate(runs=1000, iterations=500), repeat)
+    before = os.environ.get("HGDL_KERNEL")
+    os.environ["HGDL_KERNEL"] = "0"
+    try:
+        numpy_path = _median_time(lambda: machine.simulate(runs=1000, iterations=500), 1)
+    finally:
+        os.environ.pop("HGDL_KERNEL")
+        if before is not None:
+            os.environ["HGDL_KERNEL"] = before
     return [Row("inspection 1000 x 500, in process", "<= 1 s", f"{elapsed:.2f} s", "3.75 s",
-                elapsed <= 1.0)]
+                elapsed <= 1.0),
+            Row("  the same, numpy path (HGDL_KERNEL=0)", "-", f"{numpy_path:.2f} s", "3.75 s",
+                None)]
 
 
 def markov(repeat: int, work: Path) -> list[Row]:
+    _warm_kernel()
     path = work / "markov7.hgd"
     path.write_text(generated.markov_machine(1000, 600))
     wall, cpu, peak, _ = _whole([*HGDL, "simulate", str(path), "--quiet"], repeat)
