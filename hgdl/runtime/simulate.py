@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hgdl.errors import HgdlUsageError
-from hgdl.runtime import memory, workers
+from hgdl.runtime import kernel, memory, workers
 from hgdl.runtime.accumulation import Partial, merge
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import Program
@@ -73,6 +73,7 @@ def run_simulation(
     if jobs < 1:
         raise HgdlUsageError("--jobs must be at least 1")
     memory.check_simulation(program, runs, iterations)
+    kernel.prepare(program, runs, iterations)  # before any fork: one build, one warning
     timeout = workers.check_timeout(timeout)
     t0 = time.perf_counter()
     jobs = min(jobs, runs)

@@ -136,8 +136,7 @@ def _table_driven_cases() -> list[tuple[str, str | None]]:
     for path in sorted(EXAMPLES.glob("*.hgd")):
         model = hgdl.load(path).model
         for scenario in [None, *(s.name for s in model.scenarios)]:
-            lock = Lockstep(compile_machine(model, scenario), np.arange(1))
-            if kernel.unsupported(lock) is None:
+            if kernel.unsupported(compile_machine(model, scenario)) is None:
                 cases.append((path.name, scenario))
     return cases
 
@@ -242,16 +241,19 @@ def test_numpy_path_when_forced_or_not_applicable(
     monkeypatch.setenv(kernel.ENVIRONMENT, "1")
     assert kernel.attach(lock, 1) is not None
     estimating = Lockstep(program, np.arange(3), learn=False)
-    assert kernel.unsupported(estimating) == "no learning (Monte Carlo estimation)"
-    pursuit = compile_machine(hgdl.loads(FEATURES.replace(
+    assert kernel.attach(estimating, 1) is None
+    assert kernel.unsupported(program, learn=False) == "no learning (Monte Carlo estimation)"
+    ucb1 = compile_machine(hgdl.loads(FEATURES.replace(
         "    priors yes\n", "    priors yes\n    bottom_scheme ucb1\n")).model)
-    assert kernel.unsupported(Lockstep(pursuit, np.arange(3))) == (
+    assert kernel.unsupported(ucb1) == (
         "the bottom stage's scheme is not the thesis's")
     furnace = hgdl.load(EXAMPLES / "furnace.hgd").model
-    assert kernel.unsupported(Lockstep(compile_machine(furnace, None), np.arange(1))) == (
+    assert kernel.unsupported(compile_machine(furnace, None)) == (
         "an algorithm runs its implementation")
     detected = compile_machine(furnace, "thesis_detected")
-    assert kernel.unsupported(Lockstep(detected, np.arange(1))) == "change detection"
+    assert kernel.unsupported(detected) == "change detection"
+    tracked = compile_machine(furnace, "thesis_tracked")
+    assert kernel.unsupported(tracked) == "estimators"
 
 
 def test_without_a_compiler_the_numpy_path_runs_after_one_warning(
@@ -302,7 +304,8 @@ def test_a_broken_entry_is_rebuilt(cache: Path) -> None:
 
 
 def test_the_command_line_without_a_compiler(tmp_path: Path) -> None:
-    """``hgdl simulate`` with CC=/nonexistent and a fresh cache: same output, one warning."""
+    """``hgdl simulate`` with CC=/nonexistent and a fresh cache, over two processes: the same
+    output as the numpy path, and one warning."""
     source = tmp_path / "features.hgd"
     source.write_text(FEATURES.replace("runs 7  iterations 40", "runs 30  iterations 700"))
     outputs = []
@@ -312,7 +315,8 @@ def test_the_command_line_without_a_compiler(tmp_path: Path) -> None:
         out = tmp_path / f"out{use}.json"
         done = subprocess.run(
             [sys.executable, "-m", "hgdl.cli.main", "simulate", str(source), "--quiet",
-             "--out", str(out)], env=env, capture_output=True, text=True, timeout=300)
+             "--jobs", "2", "--out", str(out)],
+            env=env, capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, done.stderr
         outputs.append((json.loads(out.read_text()), done.stderr))
     (auto, warned), (forced, quiet) = outputs

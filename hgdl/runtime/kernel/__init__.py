@@ -36,11 +36,13 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hgdl import native
+from hgdl.runtime.estimation import Estimation
+from hgdl.runtime.program import Program
 
 if TYPE_CHECKING:
     from hgdl.runtime.lockstep import Lockstep
 
-__all__ = ["BUILD_AT", "ENVIRONMENT", "Kernel", "attach", "load", "mode", "unsupported"]
+__all__ = ["BUILD_AT", "ENVIRONMENT", "Kernel", "attach", "load", "mode", "prepare", "unsupported"]
 
 #: the environment variable that forces the numpy path (0) or the kernel (1)
 ENVIRONMENT = "HGDL_KERNEL"
@@ -105,37 +107,44 @@ def load(build: bool) -> Any:
     return None
 
 
-def unsupported(lockstep: Lockstep) -> str | None:
-    """Why the kernel does not run this lockstep group (None: it does)."""
-    program = lockstep.program
-    if not lockstep.learn:
+def unsupported(program: Program, learn: bool = True) -> str | None:
+    """Why the kernel does not simulate ``program`` (None: it does)."""
+    if not learn:
         return "no learning (Monte Carlo estimation)"
     if program.world is not None and program.direct.any():
         return "a world model's task verdicts reinforce productions"
-    machine = program.machine
-    if not machine.events:
+    if not program.machine.events:
         return "no events"
-    table = lockstep.executor.use_table
-    if not all(table[e, j] for e, ev in enumerate(machine.events)
-               for j in range(len(ev.algorithms))):
+    if program.implemented:
         return "an algorithm runs its implementation"
-    if lockstep.estimation.active or len(lockstep.estimation.views) != 1:
+    estimation = Estimation(program, np.zeros(0, dtype=np.int64))
+    if estimation.active or len(estimation.views) != 1:
         return "estimators"
-    if lockstep.detection.active:
+    if any(lrn.detector is not None for lrn in program.settings.event_learning):
         return "change detection"
-    for name, stage in (("bottom", lockstep.hlsa.bottom), ("top", lockstep.hlsa.top)):
+    for name, stage in (("bottom", program.bottom), ("top", program.top)):
         if [s.name for s in stage.schemes] != ["thesis"]:
             return f"the {name} stage's scheme is not the thesis's"
     return None
 
 
+def _build(runs: int, iterations: int) -> bool:
+    """Whether a job of ``runs`` x ``iterations`` compiles the kernel on a cold cache."""
+    return mode() == "kernel" or runs * iterations >= BUILD_AT
+
+
+def prepare(program: Program, runs: int, iterations: int) -> None:
+    """Load (or, for a large job, build) the kernel before the runs are split over processes,
+    so that the worker processes inherit it, or the one warning that it cannot be had."""
+    if mode() != "numpy" and unsupported(program) is None:
+        load(_build(runs, iterations))
+
+
 def attach(lockstep: Lockstep, iterations: int) -> Kernel | None:
     """The kernel for ``lockstep`` (about to simulate ``iterations`` task runs), or None."""
-    chosen = mode()
-    if chosen == "numpy" or unsupported(lockstep) is not None:
+    if mode() == "numpy" or unsupported(lockstep.program, lockstep.learn) is not None:
         return None
-    build = chosen == "kernel" or lockstep.n * iterations >= BUILD_AT
-    function = load(build)
+    function = load(_build(lockstep.n, iterations))
     return None if function is None else Kernel(lockstep, function)
 
 
