@@ -152,8 +152,22 @@ def _document(results: hgdl.Results) -> str:
 
 def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, machine: hgdl.Machine,
               **options: int) -> hgdl.Results:
+    """Simulate with ``HGDL_KERNEL=use``, checking in process which path ran."""
     monkeypatch.setenv(kernel.ENVIRONMENT, use)
-    return machine.simulate(**options)
+    calls = [0]
+    task_run = kernel.Kernel.task_run
+
+    def counted(self: kernel.Kernel, *args: np.ndarray) -> tuple[np.ndarray, ...]:
+        calls[0] += 1
+        return task_run(self, *args)
+
+    monkeypatch.setattr(kernel.Kernel, "task_run", counted)
+    results = machine.simulate(**options)
+    monkeypatch.setattr(kernel.Kernel, "task_run", task_run)
+    if options.get("jobs", 1) == 1:  # workers count in their own processes
+        expected = options["iterations"] if use == "1" and kernel.load(False) else 0
+        assert calls[0] == expected, (use, calls[0])
+    return results
 
 
 def test_the_examples_have_table_driven_cases() -> None:
