@@ -209,6 +209,11 @@ class Kernel:
         self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
         self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
                        ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
+        per_call = {"U", "ISSUED", "BELIEVED", "TRUE_STATE", "TASKS", "APPLIED", "LENGTHS",
+                    "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS"}
+        per_call |= {prefix + key for prefix, _ in self._states for key, _ in self._names}
+        # every pointer of the C layout is set, here or at every call (never a null one)
+        assert set(constants) | {"SCRATCH"} | per_call == set(POINTERS), set(POINTERS)
 
     def _set(self, key: str, array: np.ndarray) -> None:
         self.pointers[POINTERS[key]] = array.ctypes.data
