@@ -57,12 +57,14 @@ _LOADED: dict[str, Any] = {}  # "function": the loaded kernel; "failed": a build
 
 
 def _enum(source: str, name: str) -> dict[str, int]:
-    """The members of the C ``enum name`` and their values (the C source is the one layout)."""
+    """The members of the C ``enum name`` and their values (the C source is the one layout),
+    without the last one, which counts them."""
     found = re.search(r"enum " + name + r" \{(.*?)\};", source, re.S)
     assert found is not None, name
     body = re.sub(r"/\*.*?\*/", "", found.group(1), flags=re.S)
     members = [m.strip() for m in body.split(",") if m.strip()]
-    return {m: i for i, m in enumerate(members)}
+    assert members[-1] == f"N_{name.upper()}S", members[-1]
+    return {m: i for i, m in enumerate(members[:-1])}
 
 
 _C_SOURCE = _SOURCE_FILE.read_text(encoding="utf-8")
