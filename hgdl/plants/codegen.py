@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -238,7 +239,7 @@ def source_library(
                 _warn_once(name, f"no C compiler {cc!r}")
             return None
         try:
-            _build(text, cc, library)
+            native.build(text, cc, library)
         except subprocess.CalledProcessError as exc:
             _warn_once(name, f"{cc} failed: {exc.stderr.strip()[:200]}")
             return None
