@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 from hgdl.errors import HgdlUsageError
 from hgdl.model import machine as model_types
 from hgdl.model.machine import MachineModel
+from hgdl.model.observation import Estimator, Sensor
 from hgdl.model.settings import effective_settings
 from hgdl.runtime.executor import build_world
 from hgdl.runtime.program import Program, compile_machine
@@ -40,12 +41,28 @@ def _fingerprint(model: MachineModel, scenario: str | None) -> str:
         [(p.id, p.command, p.premise, p.events, p.next, p.probability) for p in model.productions]
     )
     parts.append(_learning_key(model.learning))
-    chosen = dict(effective_settings(model, scenario).environment.estimates)
+    environment = effective_settings(model, scenario).environment
+    chosen = dict(environment.estimates)
     own = [dict(e.estimates) for e in model.events]
     if chosen or any(own):  # the estimated state (docs/state.md) shapes the learner's state too
         parts.append([chosen, own])
+        used = set(chosen.values()).union(*(o.values() for o in own))
+        parts.append([_estimator_key(e) for e in environment.estimators if e.name in used])
     text = json.dumps(parts, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:32]
+
+
+def _estimator_key(estimator: Estimator) -> list[Any]:
+    """What an estimator in use contributes to the fingerprint: a sensor's confusion table and
+    filter (its model and what the machine acts on), a monitor's implementation and classifier
+    (paths and parameters), so a state file saved under one is refused by a machine with
+    another (its estimates and beliefs were formed by it)."""
+    if isinstance(estimator, Sensor):
+        return [estimator.name, estimator.variable, estimator.confusion, estimator.model,
+                estimator.act]
+    classifier = None if estimator.classifier is None else dict(estimator.classifier[1])
+    return [estimator.name, estimator.variable, estimator.path, dict(estimator.parameters),
+            estimator.classifier_path, classifier]
 
 
 def _learning_key(learning: model_types.Learning) -> dict[str, Any]:

@@ -113,10 +113,13 @@ class Builder(Transformer_NonRecursive):
         return sx.Initial(tuple(c), self._span(meta))
 
     def sensor(self, meta: Any, c: list[Any]) -> sx.Sensor:
-        rows = tuple(r for r in c[2:-1] if r is not None)
-        model = c[-1]
+        rows = tuple(r for r in c[2:-2] if r is not None)
+        model = c[-2]
         return sx.Sensor(self._name(c[0]), self._name(c[1]), rows, model is not None,  # type: ignore[arg-type]
-                         None if model is None else model or None, self._span(meta))
+                         None if model is None else model or None, self._span(meta), c[-1])
+
+    def sensor_act(self, meta: Any, c: list[Any]) -> sx.Name | None:
+        return self._name(c[0])
 
     def sensor_filter(self, meta: Any, c: list[Any]) -> tuple[sx.ChainRow, ...]:
         return tuple(r for r in c if r is not None)

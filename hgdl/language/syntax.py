@@ -150,7 +150,8 @@ class Initial:
 
 @dataclass(frozen=True)
 class Sensor:
-    """``sensor NAME of VARIABLE { value: [Pr{reading | value}, ...], ... } [filter [{ rows }]]``.
+    """``sensor NAME of VARIABLE { value: [Pr{reading | value}, ...], ... } [filter [{ rows }]]
+    [act by most_probable|belief]``.
 
     ``filtered`` says whether ``filter`` is written; ``model`` holds the rows of the machine's own
     chain model written after it (None: the variable's declared chain).
@@ -162,6 +163,8 @@ class Sensor:
     filtered: bool
     model: tuple[ChainRow, ...] | None
     span: Span
+    #: the NAME of ``act by NAME``, None when not written
+    act: Name | None = None
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 Checked here, each problem reported at its place in the file: a sensor of an unknown variable,
 a confusion row that is not a distribution or names a value outside the domain, a ``filter`` on
-a variable with no Markov chain (and no model of its own), a monitor that does not import or
+a variable with no Markov chain (and no model of its own), ``act by belief`` on a sensor with no
+filter, a monitor that does not import or
 does not accept its parameters, an ``estimate`` naming an unknown variable or estimator or an
 estimator of another variable, an event estimating a variable it does not see, a subset taking a
 variable from an event that is not in it; a detector's method and parameters.
@@ -23,6 +24,9 @@ __all__ = ["bind_detector", "bind_estimates", "bind_estimators", "bind_subset_es
 
 #: resolves a monitor's import reference (label, positional parameters: 2 for the monitor, 1 for
 #: its classifier) to (callable, keyword parameters), or None (reported)
+#: what a sensor's machine acts on (``act by NAME``)
+ACTS = ("most_probable", "belief")
+
 Resolver = Callable[[sx.ImportRef, str, int],
                     tuple[Callable[..., Any], dict[str, float]] | None]
 
@@ -60,8 +64,10 @@ def bind_estimators(
                                      f"the classifier of monitor '{item.name.text}'", 1)
             if got is not None and (item.classify is None or classifier is not None):
                 function, parameters = got
-                out.append(ob.Monitor(item.name.text, variable, item.ref.path or "", function,
-                                      parameters, item.name.span, classifier))
+                out.append(ob.Monitor(
+                    item.name.text, variable, item.ref.path or "", function, parameters,
+                    item.name.span, classifier,
+                    "" if item.classify is None else item.classify.path or ""))
     return tuple(out)
 
 
@@ -89,10 +95,22 @@ def _sensor(
                         f"Markov chain: declare 'chain {item.variable.text} {{ ... }}' or give the "
                         "machine's model after 'filter' ({ value: [...], ... })", item.span)
             ok = False
+    act = "most_probable"
+    if item.act is not None:
+        chosen = ck.check_choice(item.act, ACTS, "act by", diags)
+        if chosen is None:
+            ok = False
+        elif chosen == "belief" and not item.filtered:
+            diags.error(f"sensor '{item.name.text}' acts by its belief, but it keeps none: "
+                        "'act by belief' needs 'filter' (the HMM belief over the variable's "
+                        "chain)", item.act.span)
+            ok = False
+        else:
+            act = chosen
     if not ok:
         return None
     assert confusion is not None
-    return ob.Sensor(item.name.text, item.variable.text, confusion, model, item.name.span)
+    return ob.Sensor(item.name.text, item.variable.text, confusion, model, item.name.span, act)
 
 
 def bind_estimates(

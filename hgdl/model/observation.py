@@ -7,8 +7,8 @@ the estimates of the events it depends on.  A state variable is seen in one of f
 * the true value (``observed yes``), or the initial value forever (``observed no``);
 * a :class:`Sensor`: a noisy reading drawn from a confusion table Pr{reading | true value},
   taken as the value, or (``filter``) fed to a hidden-Markov-model filter over the machine's own
-  model of the variable's chain, the machine acting on the most probable value
-  (:mod:`hgdl.theory.filtering`);
+  model of the variable's chain, the machine acting on the most probable value or (``act by
+  belief``) on a value drawn from the belief (:mod:`hgdl.theory.filtering`);
 * a :class:`Monitor`: a Python callable (the thesis's monitoring algorithm, design step 9) that
   receives the run's world model and returns the estimated value.
 
@@ -32,7 +32,7 @@ __all__ = ["Estimator", "Monitor", "Sensor", "Source", "TRUE", "INITIAL", "sourc
 
 @dataclass(frozen=True)
 class Sensor:
-    """``sensor NAME of VARIABLE { value: [...], ... } [filter [{ ... }]]``.
+    """``sensor NAME of VARIABLE { value: [...], ... } [filter [{ ... }]] [act by belief]``.
 
     ``confusion[i][k]`` = Pr{reading = value k | true value i}, in the variable's value order.
     ``model`` is the machine's own transition matrix for the HMM filter (the variable's declared
@@ -44,6 +44,9 @@ class Sensor:
     confusion: tuple[tuple[float, ...], ...]
     model: tuple[tuple[float, ...], ...] | None = None
     span: Span | None = None
+    #: what the machine acts on (filtered sensors): ``most_probable`` argmax_j b_n(j), or
+    #: ``belief`` a state drawn from b_n with one uniform of the sensor stream (docs/state.md)
+    act: str = "most_probable"
 
     @property
     def filtered(self) -> bool:
@@ -76,6 +79,8 @@ class Monitor:
     parameters: Mapping[str, float] = field(default_factory=dict)
     span: Span | None = None
     classifier: tuple[Callable[..., Any], Mapping[str, float]] | None = None
+    #: the classifier's import path (``package.module:function``), "" without one
+    classifier_path: str = ""
 
 
 Estimator = Sensor | Monitor

@@ -7,7 +7,9 @@ Before every task run (after the true state has advanced) each estimator of the 
   stream (:func:`hgdl.runtime.streams.sensor_generator`, so the machine's choices are the same
   draws as without the sensor: an identity table gives exactly ``observed yes``); unfiltered, the
   reading is the estimate; filtered, the HMM forward recursion updates the run's belief
-  (:mod:`hgdl.theory.filtering`) and the estimate is its most probable value;
+  (:mod:`hgdl.theory.filtering`) and the estimate is its most probable value, or (``act by
+  belief``) a value drawn from it with one more uniform of the sensor stream, so that every
+  automaton that depends on the variable acts, and is reinforced, in the state drawn;
 * a monitor is called with the run's world model and plant stream; a call that raises or returns
   a value outside the variable's domain is counted (per estimator and run) and the estimate keeps
   its previous value.
@@ -120,6 +122,11 @@ class Estimation:
             self.cdf[k], self.confusion[k] = cdf, table
             if sensor.model is not None:
                 self.model[k] = np.asarray(sensor.model, dtype=float)
+        #: filtered sensors acting by their belief: a value drawn from b_n per task run, with
+        #: one more uniform of the sensor stream each (after the readings' uniforms)
+        self.sampled = [k for k in self.model
+                        if getattr(self.estimators[k], "act", "") == "belief"]
+        self._width = len(self.sensors) + len(self.sampled)
         initial = program.initial_state
         #: the current estimate of every estimator, (estimators, runs) value indices
         self.estimate = np.array(
@@ -156,11 +163,11 @@ class Estimation:
         blocks of task runs; one run alone, the on-line learner, draws one task run at a time
         so that its stream's state is exact between episodes)."""
         if self.n == 1 and len(self.rngs) == 1:
-            return self.rngs[0].random((1, len(self.sensors)))
+            return self.rngs[0].random((1, self._width))
         if self._block is None or iteration - self._block_start >= _CHUNK:
             self._block_start = iteration
             self._block = np.stack(
-                [g.random((_CHUNK, len(self.sensors))) for g in self.rngs], axis=1
+                [g.random((_CHUNK, self._width)) for g in self.rngs], axis=1
             )
         return self._block[iteration - self._block_start]
 
@@ -175,6 +182,8 @@ class Estimation:
                     continue
                 readings = flt.draw_readings(self.cdf[k], state[:, self.variable[k]], u[:, c])
                 self.observe(k, readings, iteration)
+            for c, k in enumerate(self.sampled, start=len(self.sensors)):  # act by belief
+                self.estimate[k] = flt.sample_belief(self.belief[k], u[:, c])
         for k in self.monitors:
             if k not in given:
                 self._monitor(k, worlds, plant_rngs)

@@ -13,8 +13,10 @@ recursion of a hidden Markov model (normalized forward variables, Rabiner 1989, 
     update:   b_n(j)   = O[j, z(n)] b^-_n(j) / sum_l O[l, z(n)] b^-_n(l)
 
 and acts on the most probable value argmax_j b_n(j) (ties to the lowest index, the declaration
-order).  A reading the model gives probability zero (the denominator is 0: the machine's chain or
-table excludes what it just saw) restarts the belief from that reading alone,
+order), or on a value drawn from the belief itself, Pr{ x^(n) = j } = b_n(j) (a randomized
+state estimate: the automata of every state act, and are reinforced, in proportion to the
+belief in that state).  A reading the model gives probability zero (the denominator is 0: the
+machine's chain or table excludes what it just saw) restarts the belief from that reading alone,
 b_n(j) = O[j, z(n)] / sum_l O[l, z(n)].
 
 This module is pure: every function takes and returns arrays with the runs first, so one call
@@ -25,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["draw_readings", "filter_update", "most_probable", "predict"]
+__all__ = ["draw_readings", "filter_update", "most_probable", "predict", "sample_belief"]
 
 
 def draw_readings(cdf: np.ndarray, true_values: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -74,3 +76,10 @@ def filter_update(
 def most_probable(belief: np.ndarray) -> np.ndarray:
     """argmax_j b(j) per run (the lowest index among ties), (n, d) -> (n,)."""
     return np.argmax(belief, axis=1)
+
+
+def sample_belief(belief: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """A value drawn from each run's belief by the inverse CDF: the first j with
+    ``u < sum_{l <= j} b(l)``, so Pr{j} = b(j); beliefs (n, d), one uniform per run (n,)."""
+    cdf = np.cumsum(belief, axis=1)
+    return np.minimum((cdf <= u[:, None]).sum(axis=1), belief.shape[1] - 1)

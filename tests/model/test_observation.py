@@ -80,6 +80,11 @@ def test_monitor_is_resolved() -> None:
          "5:5: the confusion table of sensor 's' is not square: no row for 'off'"),
         ({"env": "sensor s of lights { on: [0.9, 0.1], off: [0.2, 0.8] } filter"},
          "5:5: sensor 's' filters 'lights', which has no Markov chain: declare 'chain lights"),
+        ({"env": SENSOR + " act by belief"},
+         "5:72: sensor 'camera' acts by its belief, but it keeps none: 'act by belief' needs "
+         "'filter'"),
+        ({"env": SENSOR + " filter { on: [0.9, 0.1], off: [0.1, 0.9] } act by beleif"},
+         "act by must be 'most_probable' or 'belief', not 'beleif' (did you mean 'belief'?)"),
         ({"env": "sensor s of light { on: [0.9, 0.1], off: [0.2, 0.8] }"},
          "5:17: unknown state variable 'light' (did you mean 'lights'?)"),
         ({"env": SENSOR + " estimate lights by camra"},
@@ -124,3 +129,12 @@ def test_detector_is_bound_per_event() -> None:
     assert det is not None and (det.method, det.delta, det.threshold, det.warmup) == (
         "cusum", 0.05, 4.0, 10)
     assert det.reset_probabilities
+
+
+def test_sensor_acts_by_what_the_file_says() -> None:
+    model = " filter { on: [0.9, 0.1], off: [0.1, 0.9] }"
+    for clause, act in (("", "most_probable"), (" act by most_probable", "most_probable"),
+                        (" act by belief", "belief")):
+        machine = bind_text(text(SENSOR + model + clause), "m.hgd")
+        (camera,) = machine.environment.estimators
+        assert isinstance(camera, Sensor) and camera.act == act

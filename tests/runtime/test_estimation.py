@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 import types
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -226,3 +227,41 @@ def test_results_sections_follow_the_schema() -> None:
     doc = m.simulate(scenario="both", runs=3, iterations=150).to_dict()
     jsonschema.validate(doc, schema)
     assert "state_estimation" in doc and "change_detection" in doc
+
+
+def test_classifier_is_part_of_the_learner_fingerprint(tmp_path: Path) -> None:
+    """A state file saved under one classifier (path or parameters), or one way of acting on a
+    filter, is refused by a machine with another: the saved estimates were formed by it."""
+    sys.modules["state_test_monitors"] = MONITORS
+    MONITORS.classify_again = _classify  # type: ignore[attr-defined]
+    try:
+        text = ("monitor eye of fuel state_test_monitors:features\n"
+                "    classify state_test_monitors:{c}(threshold = {t})")
+        world = "world state_test_monitors:World"
+        scen = "scenario eye { environment { estimate fuel by eye } }"
+
+        def learner_of(c: str = "classify", t: float = 0.1) -> hgdl.Machine:
+            m = machine(more=text.format(c=c, t=t), world=world, scenarios=scen)
+            return m.with_scenario("eye")
+
+        saved = learner_of().learner(seed=1)
+        ep = saved.start(state={"fuel": "n2"})
+        for step in ep:
+            step.report(success=True)
+        ep.finish()
+        path = tmp_path / "state.json"
+        saved.save(path)
+        assert learner_of().restore(path).episodes == 1  # the same classifier: accepted
+        for other in (learner_of(t=0.15), learner_of(c="classify_again")):
+            with pytest.raises(HgdlError, match="saved from a different machine"):
+                other.restore(path)
+        hmm = ("sensor hmm of fuel { methane: [0.8, 0.2], n2: [0.3, 0.7] } "
+               "filter { methane: [0.95, 0.05], n2: [0.1, 0.9] }")
+        filtered = "scenario hmm { environment { estimate fuel by hmm } }"
+        by_mode = [machine(more=hmm + act, scenarios=filtered).with_scenario("hmm")
+                   for act in ("", " act by belief")]
+        by_mode[0].learner(seed=1).save(path)
+        with pytest.raises(HgdlError, match="saved from a different machine"):
+            by_mode[1].restore(path)
+    finally:
+        del sys.modules["state_test_monitors"]
