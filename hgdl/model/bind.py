@@ -40,6 +40,7 @@ from hgdl.model.binders.grammar import GrammarBinder
 from hgdl.model.binders.implementations import ImplementationBinder, Implementations
 from hgdl.model.binders.scenarios import ScenarioBinder
 from hgdl.model.cost import warn_if_beyond
+from hgdl.model.detector_checks import check_subset_detectors
 from hgdl.model.scheme_checks import check_constant_steps
 from hgdl.model.source import MAX_FILE_BYTES, read_source
 
@@ -153,6 +154,7 @@ def _bind(doc: sx.Document, impls: dict[str, Callable[..., Any]],
     )
     ck.warn_unused(machine, {}, d)
     check_constant_steps(doc, machine, d)
+    check_subset_detectors(doc, machine, d)
     if d:
         raise HgdlSemanticError(diagnostics=d.sorted())
     beyond = warn_if_beyond(machine)

@@ -44,7 +44,8 @@ class Settings:
         event_learning: the learning settings of each event's automata, in the order of
             ``MachineModel.events`` (``learning`` with the event's own block on top).
         subset_learning: the learning settings of each production subset's automata, by
-            (command, premise) (``learning`` with the subset's own block on top).
+            (command, premise) (``learning`` with the subset's own block on top; change
+            detection only from its own block).
     """
 
     scenario: Scenario | None
@@ -123,8 +124,11 @@ def effective_settings(
         event_learning=tuple(
             effective_learning(learning, e.learning_overrides) for e in machine.events
         ),
+        # change detection of the machine's or scenario's learning watches the events'
+        # automata; a subset's automata are watched only where its own block says ``detect``
         subset_learning={
-            key: effective_learning(learning, machine.subset_learning_overrides.get(key, {}))
+            key: effective_learning(dataclasses.replace(learning, detector=None),
+                                    machine.subset_learning_overrides.get(key, {}))
             for key in machine.subsets()
         },
     )

@@ -1,8 +1,10 @@
-"""Change detection in the runtime: a detector per bottom-stage automaton on its success stream.
+"""Change detection in the runtime: a detector per automaton on its success stream.
 
 Beyond the thesis (docs/state.md): an event whose learning settings say ``detect page_hinkley``
 or ``detect cusum`` (:mod:`hgdl.theory.change_detection`) feeds every outcome y of its automata
-to a detector of that automaton.  On an alarm the automaton's estimates restart from their priors
+to a detector of that automaton; a production subset whose own ``learning`` block says so feeds
+the task verdict y of every task its automata derived (steps 6-7) to a detector of that top
+automaton.  On an alarm the automaton's estimates restart from their priors
 (R^(0) of (6.10), no observations, Fu's running means 0); with ``restart all`` its probabilities
 restart from p(0) too, with the update count 0 (so (5.20) moves them at gain 1/2 again).  A
 scheme whose probabilities are not an array of its own (derived from its estimates) restarts
@@ -22,23 +24,33 @@ from hgdl.runtime.program import Program
 from hgdl.theory import change_detection as cd
 
 
-class Detection:
-    """The detectors of a program's bottom stage for ``runs`` sample functions."""
-
-    def __init__(self, program: Program, learning: StageLearning, runs: int) -> None:
-        self.learning = learning
+def detectors_of(program: Program, stage: str) -> list[cd.Detector | None]:
+    """The detector of every automaton of ``stage`` ("bottom": its event's learning settings;
+    "top": its subset's own), None where it has none."""
+    if stage == "bottom":
         events = {e.name: i for i, e in enumerate(program.machine.events)}
-        per_automaton = [
-            program.settings.event_learning[events[name]].detector
-            for name in program.bottom.names
-        ]
+        return [program.settings.event_learning[events[name]].detector
+                for name in program.bottom.names]
+    subsets = {f"{c}/{p}": (c, p) for c, p in program.nonterminals}
+    return [program.settings.subset_learning[subsets[name]].detector
+            for name in program.top.names]
+
+
+class Detection:
+    """The detectors of one stage of a program ("bottom" or "top") for ``runs`` sample
+    functions."""
+
+    def __init__(self, program: Program, learning: StageLearning, runs: int,
+                 stage: str = "bottom") -> None:
+        self.learning = learning
+        per_automaton = detectors_of(program, stage)
         self.detectors = list(dict.fromkeys(d for d in per_automaton if d is not None))
         #: index into ``detectors`` of each bottom automaton, -1 where none
         self.of = np.array(
             [-1 if d is None else self.detectors.index(d) for d in per_automaton], dtype=np.int64
         )
         self.active = bool(self.detectors)
-        size = program.bottom.size
+        size = learning.stage.size
         self.stats = {
             g: cd.initial(d.method, (runs, size)) for g, d in enumerate(self.detectors)
         }

@@ -33,7 +33,8 @@ __all__ = ["belief_measures", "estimation_final", "state_fields", "summary_lines
 
 
 def belief_measures(prog: Program, est: Estimation | None, detecting: bool,
-                    raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+                    raw: dict[str, np.ndarray],
+                    subset_detecting: bool = False) -> dict[str, np.ndarray]:
     """The series of the module docstring from raw snapshots of any leading shape."""
     out: dict[str, np.ndarray] = {}
     if est is not None and est.active:
@@ -50,6 +51,8 @@ def belief_measures(prog: Program, est: Estimation | None, detecting: bool,
         ).astype(float)
     if detecting:
         out["detector_alarms"] = raw["alarms"]
+    if subset_detecting:
+        out["subset_detector_alarms"] = raw["subset_alarms"]
     return out
 
 
@@ -63,6 +66,10 @@ def estimation_final(lockstep: Lockstep) -> dict[str, np.ndarray]:
     if det.active:
         out["detection_first_alarm"] = det.first_alarm.copy()
         out["detection_false_alarms"] = det.false_alarms.copy()
+    top = lockstep.subset_detection
+    if top.active:
+        out["subset_detection_first_alarm"] = top.first_alarm.copy()
+        out["subset_detection_false_alarms"] = top.false_alarms.copy()
     return out
 
 
@@ -104,23 +111,32 @@ def state_fields(results: Results, doc: dict[str, Any]) -> None:
                 for k, e in enumerate(estimators)
             ],
         }
-    if "detection_false_alarms" in final:
-        switches = sorted({s.iteration for s in prog.schedule})
-        first = final["detection_first_alarm"]
-        delays = []
-        for s, at in enumerate(switches):
-            hit = first[:, s] >= 0
-            delays.append({"switch": at, "detected_runs": int(hit.sum()),
-                           "delay": _interval((first[hit, s] - at).astype(float))})
-        before = switches[0] if switches else results.iterations
-        false = final["detection_false_alarms"]
-        doc["change_detection"] = {
-            "alarms_per_run": _series(means["detector_alarms"].sum(axis=-1)),
-            "false_alarms": int(false.sum()),
-            "false_alarms_per_1000_tasks": (1000.0 * float(false.mean()) / before
-                                            if before else None),
-            "switches": delays,
-        }
+    for section, prefix, series in (("change_detection", "", "detector_alarms"),
+                                    ("subset_change_detection", "subset_",
+                                     "subset_detector_alarms")):
+        if f"{prefix}detection_false_alarms" in final:
+            doc[section] = _detection_fields(results, final[f"{prefix}detection_first_alarm"],
+                                             final[f"{prefix}detection_false_alarms"],
+                                             means[series])
+
+
+def _detection_fields(results: Results, first: np.ndarray, false: np.ndarray,
+                      alarms: np.ndarray) -> dict[str, Any]:
+    """One stage's detectors: alarms per run, false alarms, each switch's detection delay."""
+    switches = sorted({s.iteration for s in results.program.schedule})
+    delays = []
+    for s, at in enumerate(switches):
+        hit = first[:, s] >= 0
+        delays.append({"switch": at, "detected_runs": int(hit.sum()),
+                       "delay": _interval((first[hit, s] - at).astype(float))})
+    before = switches[0] if switches else results.iterations
+    return {
+        "alarms_per_run": _series(alarms.sum(axis=-1)),
+        "false_alarms": int(false.sum()),
+        "false_alarms_per_1000_tasks": (1000.0 * float(false.mean()) / before
+                                        if before else None),
+        "switches": delays,
+    }
 
 
 def summary_lines(results: Results) -> list[str]:
@@ -142,11 +158,15 @@ def summary_lines(results: Results) -> list[str]:
                     f"{k['out_of_domain']} returned a value outside '{k['variable']}' "
                     "(the estimate kept its previous value)"
                 )
-    det = doc.get("change_detection")
-    if det is not None:
-        lines += ["", f"change detection: {det['false_alarms']} false alarms before the first "
-                      "switch" + (f" ({det['false_alarms_per_1000_tasks']:.2f} per 1000 tasks)"
-                                  if det["false_alarms_per_1000_tasks"] is not None else "")]
+    for section, whose in (("change_detection", ""),
+                           ("subset_change_detection", " of the subsets' automata")):
+        det = doc.get(section)
+        if det is None:
+            continue
+        lines += ["", f"change detection{whose}: {det['false_alarms']} false alarms before the "
+                      "first switch" + (f" ({det['false_alarms_per_1000_tasks']:.2f} per 1000 "
+                                        "tasks)" if det["false_alarms_per_1000_tasks"]
+                                        is not None else "")]
         for sw in det["switches"]:
             d = sw["delay"]
             mean = "-" if d["mean"] is None else f"{d['mean']:.1f}"

@@ -200,8 +200,11 @@ class Episode:
         met = all(bool(s.success) for s in self._steps) and not self._aborted
         y = met if task_success is None else bool(task_success)
         h = self.learner._hlsa
+        top = self.learner._subset_detection
         for a, k in self._derivation:
             h.update_subset(0, a, k, float(y))
+            if top.active:
+                top.observe(self.number, _ONE, np.array([a]), np.array([float(y)]))
         self.finished = True
         self.learner._episode = None
         self.learner.episodes += 1
@@ -231,6 +234,7 @@ class Learner:
         #: steps 8-9 (docs/state.md): sensors draw from the learner's own sensor stream
         self._estimation = Estimation(prog, [0], seed=seed)
         self._detection = Detection(prog, self._hlsa.bottom, 1)
+        self._subset_detection = Detection(prog, self._hlsa.top, 1, "top")
 
     def __repr__(self) -> str:
         state = "episode open" if self._episode is not None else "no episode open"

@@ -123,6 +123,7 @@ class Lockstep:
         self.dynamics = StateDynamics(program)
         self.estimation = Estimation(program, self.run_ids)  # steps 8-9 (docs/state.md)
         self.detection = Detection(program, self.hlsa.bottom, n)
+        self.subset_detection = Detection(program, self.hlsa.top, n, "top")
         m = program.machine
         self.layout = Layout(
             m.max_derivation_steps,
@@ -157,7 +158,8 @@ class Lockstep:
             and known_table(program, self.executor.table)
         )
         self.series = Series(program, self.executor.table if regret_known else None,
-                             self.estimation, self.detection.active)
+                             self.estimation, self.detection.active,
+                             self.subset_detection.active)
 
     def renew_worlds(self) -> None:
         """Give every run a new world model (a fresh sample function's), in place."""
@@ -299,6 +301,9 @@ class Lockstep:
             self.hlsa.update_subset(
                 runs, automata[runs, d], slots[runs, d], y_task[runs].astype(float)
             )
+            if self.subset_detection.active:
+                self.subset_detection.observe(iteration, runs, automata[runs, d],
+                                              y_task[runs].astype(float))
         self._last_task = (tasks, believed.T, spent)
         return tasks, met
 
@@ -319,6 +324,8 @@ class Lockstep:
             "applied": self.last_algorithms.copy(),
             "true": self.last_true_state.copy(),
             **({"alarms": self.detection.alarms.astype(float)} if self.detection.active else {}),
+            **({"subset_alarms": self.subset_detection.alarms.astype(float)}
+               if self.subset_detection.active else {}),
             "command": self.issued.copy(),
         }
 

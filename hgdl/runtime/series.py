@@ -25,16 +25,19 @@ class Series:
 
     ``regret_table``: the true reliabilities (:attr:`hgdl.runtime.executor.Executor.table`) when
     regret is recorded, else None.  ``estimation``: the views of the believed state
-    (:mod:`hgdl.runtime.estimation`; None: one view), ``detecting``: whether change detection
-    runs (then the raw arrays hold its alarms).
+    (:mod:`hgdl.runtime.estimation`; None: one view), ``detecting`` / ``subset_detecting``:
+    whether change detection watches the events' / the subsets' automata (then the raw arrays
+    hold their alarms).
     """
 
     def __init__(self, program: Program, regret_table: np.ndarray | None = None,
-                 estimation: Estimation | None = None, detecting: bool = False) -> None:
+                 estimation: Estimation | None = None, detecting: bool = False,
+                 subset_detecting: bool = False) -> None:
         self.program = program
         self.regret_table = regret_table
         self.estimation = estimation
         self.detecting = detecting
+        self.subset_detecting = subset_detecting
         self.entropy_layout = EntropyLayout.of(program)
 
     def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -65,7 +68,8 @@ class Series:
             **entropy_measures(prog, self.entropy_layout,
                                {**raw, "believed": raw["believed"][..., 0]}, ent, r_e),
             **self.regret_measures(raw),
-            **belief_measures(prog, self.estimation, self.detecting, raw),
+            **belief_measures(prog, self.estimation, self.detecting, raw,
+                              self.subset_detecting),
         }
 
     def regret_measures(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

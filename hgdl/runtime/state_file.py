@@ -13,7 +13,8 @@ learning scheme can produce:
 * where the machine estimates a state or detects changes (docs/state.md), ``estimation``: the
   estimators' current estimates (value indices in their domains), each filter's belief (a
   distribution), the monitors' error counts, the sensor stream's state, and the detectors'
-  statistics, alarm counts and first alarms;
+  statistics, alarm counts and first alarms (the events' automata's, and the subsets'
+  under ``subset_``);
 * the schemes the file was saved under are the machine's (a file from before schemes were
   recorded was saved under the thesis's), and each scheme accepts its part of the state
   (:meth:`hgdl.schemes.base.Scheme.problem`); arrays of other schemes are checked to be finite.
@@ -183,19 +184,23 @@ def restore(cls: type[Learner], machine: Machine, data: Any, source: str) -> Lea
 def state_extras(learner: Learner) -> dict[str, Any]:
     """The ``estimation`` record of a learner that estimates or detects (else nothing, so the
     files of other machines are unchanged)."""
-    est, det = learner._estimation, learner._detection
-    if not est.active and not det.active:
+    est, det, top = learner._estimation, learner._detection, learner._subset_detection
+    if not est.active and not det.active and not top.active:
         return {}
     out: dict[str, Any] = {k: v.tolist() for k, v in est.state_arrays().items()}
     if est.rngs:
         out["sensor_rng"] = est.rngs[0].bit_generator.state
-    if det.active:
-        out["detectors"] = {str(g): {k: v.tolist() for k, v in st.items()}
-                            for g, st in det.stats.items()}
-        out["alarms"] = det.alarms.tolist()
-        out["first_alarm"] = det.first_alarm.tolist()
-        out["false_alarms"] = det.false_alarms.tolist()
+    for prefix, d in (("", det), ("subset_", top)):
+        if d.active:
+            out[f"{prefix}detectors"] = {str(g): {k: v.tolist() for k, v in st.items()}
+                                         for g, st in d.stats.items()}
+            for k in _DETECTION_COUNTS:
+                out[f"{prefix}{k}"] = getattr(d, k).tolist()
     return {"estimation": out}
+
+
+#: the per-run counts of a stage's detectors a state file keeps
+_DETECTION_COUNTS = ("alarms", "first_alarm", "false_alarms")
 
 
 def _saved_array(saved: dict[str, Any], section: str, key: str, current: np.ndarray,
@@ -207,6 +212,8 @@ def _saved_array(saved: dict[str, Any], section: str, key: str, current: np.ndar
         arr = np.asarray(saved[key], dtype=float)
     except (TypeError, ValueError, OverflowError):
         raise bad(f"{section}.{key} is not an array of numbers") from None
+    if arr.size == 0 and current.size == 0:  # JSON keeps no shape of an empty array
+        arr = arr.reshape(current.shape)
     if arr.shape != current.shape:
         raise bad(f"{section}.{key} has shape {arr.shape}, expected {current.shape}")
     return arr
@@ -245,16 +252,18 @@ def _restore_extras(learner: Learner, data: dict[str, Any], bad: Any) -> None:
     if est.rngs:
         _check_generator(saved.get("sensor_rng"), "estimation.sensor_rng", bad)
         est.rngs[0].bit_generator.state = saved["sensor_rng"]
-    if det.active:
-        detectors = saved.get("detectors")
+    for prefix, d in (("", det), ("subset_", learner._subset_detection)):
+        if not d.active:
+            continue
+        detectors = saved.get(f"{prefix}detectors")
         if not isinstance(detectors, dict):
-            raise bad("estimation.detectors must be an object")
-        for g, stats in det.stats.items():
+            raise bad(f"estimation.{prefix}detectors must be an object")
+        for g, stats in d.stats.items():
             got = detectors.get(str(g))
             if not isinstance(got, dict):
-                raise bad(f"estimation.detectors.{g} is missing")
+                raise bad(f"estimation.{prefix}detectors.{g} is missing")
             for k, current in stats.items():
                 current[...] = _array(got, k, current, bad)
-        for k in ("alarms", "first_alarm", "false_alarms"):
-            current = getattr(det, k)
-            current[...] = _array(saved, k, current, bad).astype(current.dtype)
+        for k in _DETECTION_COUNTS:
+            current = getattr(d, k)
+            current[...] = _array(saved, f"{prefix}{k}", current, bad).astype(current.dtype)

@@ -138,3 +138,23 @@ def test_sensor_acts_by_what_the_file_says() -> None:
         machine = bind_text(text(SENSOR + model + clause), "m.hgd")
         (camera,) = machine.environment.estimators
         assert isinstance(camera, Sensor) and camera.act == act
+
+
+def test_subset_detector_must_restart_something() -> None:
+    """Under indirect reinforcement a subset's productions have no estimates of their own
+    (5.23): ``detect`` there must restart its probabilities (or the subset reinforce
+    directly), under every scenario."""
+    detect = "learning A {{ {r} detect cusum {{ threshold 4 }} {a} }}"
+    found = errors(text(command=detect.format(r="", a="")))
+    assert any("detect in subset 'A' of command 'c' restarts its estimates, "
+               "but under indirect reinforcement its productions' estimates are its events'"
+               in f for f in found), found
+    assert found[0].startswith("13:28:"), found  # at the subset's detect
+    for ok in (detect.format(r="", a="restart all"),
+               detect.format(r="reinforcement direct", a="")):
+        machine = bind_text(text(command=ok), "m.hgd")
+        assert machine.subset_learning_overrides[("c", "A")]["detector"].threshold == 4.0
+    scenario = "scenario s { learning { reinforcement indirect } }"
+    found = errors(text(command=detect.format(r="", a=""), scenario=scenario,
+                        learning="learning { reinforcement direct }"))
+    assert any("under indirect reinforcement under scenario 's'" in f for f in found), found
