@@ -268,6 +268,11 @@ class Estimation:
             out[w] = prog.state_index(values)
         return out
 
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The raw arrays the results record (:mod:`hgdl.runtime.estimation_report`): every
+        estimator's current estimate per run, (runs, estimators); nothing when none is in use."""
+        return {"estimates": self.estimate.T.copy()} if self.active else {}
+
     # ------------------------------------------------------------------ state (learner)
     def state_arrays(self) -> dict[str, np.ndarray]:
         """What continues exactly after a restore: estimates, beliefs, error counts."""

@@ -7,7 +7,11 @@ over runs per iteration:
   the variables it sees, as its estimators gave them) equals the true one;
 * ``subset_state_correct`` (iterations, subsets): the same for each production subset's
   macro-state;
-* ``detector_alarms`` (iterations, bottom automata): alarms so far per run.
+* ``estimate_frequency`` (iterations, estimators, values): how often each estimator returned
+  each value of its variable (a sensor's reading or its filter's estimate, a monitor's value or
+  its classifier's; thesis design step 9, what the monitoring algorithms give the World Model);
+* ``detector_alarms`` (iterations, bottom automata) and ``subset_detector_alarms``
+  (iterations, top automata): alarms so far per run.
 
 Per run (``final``): monitor calls that raised or returned a value outside the domain, per
 estimator; the first alarm at or after each scheduled switch; the alarms before the first
@@ -49,6 +53,10 @@ def belief_measures(prog: Program, est: Estimation | None, detecting: bool,
         out["subset_state_correct"] = (
             prog.subset_automaton[subsets, macro] == prog.subset_automaton[subsets, true]
         ).astype(float)
+        if est.estimators:  # what each estimator returned: its values' frequencies
+            width = max(len(prog.values[v]) for v in est.variable)
+            out["estimate_frequency"] = (
+                raw["estimates"][..., None] == np.arange(width)).astype(float)
     if detecting:
         out["detector_alarms"] = raw["alarms"]
     if subset_detecting:
@@ -107,7 +115,11 @@ def state_fields(results: Results, doc: dict[str, Any]) -> None:
             "estimators": [
                 {"name": e.name, "variable": e.variable, "kind": type(e).__name__.lower(),
                  "errors": int(errors[:, k].sum()) if errors is not None else 0,
-                 "out_of_domain": int(odd[:, k].sum()) if odd is not None else 0}
+                 "out_of_domain": int(odd[:, k].sum()) if odd is not None else 0,
+                 "frequency": {
+                     value: _series(means["estimate_frequency"][:, k, j])
+                     for j, value in enumerate(prog.values[prog.variables.index(e.variable)])
+                 }}
                 for k, e in enumerate(estimators)
             ],
         }

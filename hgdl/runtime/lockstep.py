@@ -326,6 +326,7 @@ class Lockstep:
             **({"alarms": self.detection.alarms.astype(float)} if self.detection.active else {}),
             **({"subset_alarms": self.subset_detection.alarms.astype(float)}
                if self.subset_detection.active else {}),
+            **self.estimation.snapshot(),
             "command": self.issued.copy(),
         }
 

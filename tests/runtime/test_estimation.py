@@ -265,3 +265,29 @@ def test_classifier_is_part_of_the_learner_fingerprint(tmp_path: Path) -> None:
             by_mode[1].restore(path)
     finally:
         del sys.modules["state_test_monitors"]
+
+
+def test_results_record_what_each_estimator_returned() -> None:
+    """Per iteration, the frequency of each value an estimator returned: the noisy sensor
+    reads n2 with probability 0.1 before the switch and 0.8 after it (12 runs x 100 task runs
+    per phase, 4 binomial standard errors); the classifying monitor reads the truth."""
+    res = machine().simulate(scenario="noisy")
+    (entry,) = res.to_dict()["state_estimation"]["estimators"]
+    freq = entry["frequency"]
+    assert set(freq) == {"methane", "n2"}
+    assert np.allclose(np.add(freq["methane"], freq["n2"]), 1.0)
+    before, after = np.mean(freq["n2"][:100]), np.mean(freq["n2"][100:])
+    assert abs(before - 0.1) < 4 * math.sqrt(0.09 / 1200)
+    assert abs(after - 0.8) < 4 * math.sqrt(0.16 / 1200)
+    # with one sensor seen by e3, believing the truth is reading the true value
+    assert np.allclose(freq["methane"][:100], res.means["event_state_correct"][:100, 1])
+    sys.modules["state_test_monitors"] = MONITORS
+    try:
+        m = machine(more="monitor eye of fuel state_test_monitors:features\n"
+                         "    classify state_test_monitors:classify(threshold = 0.1)",
+                    world="world state_test_monitors:World",
+                    scenarios="scenario eye { environment { estimate fuel by eye } }")
+        (entry,) = m.simulate(scenario="eye").to_dict()["state_estimation"]["estimators"]
+        assert entry["frequency"]["n2"] == [0.0] * 100 + [1.0] * 100
+    finally:
+        del sys.modules["state_test_monitors"]
