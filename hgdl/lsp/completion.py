@@ -36,7 +36,7 @@ BLOCK_KEYWORDS: dict[str, tuple[str, ...]] = {
 
 #: Every keyword of the language (names that completion offers as keywords; not new names).
 KEYWORDS = frozenset({"machine", "in", "confidence", "failure", "over", "and", "or", "not",
-                      "of", "filter", "by", "from", "restart", "classify", "when"}
+                      "of", "filter", "by", "from", "restart", "classify", "when", "act"}
                      | {k for ks in BLOCK_KEYWORDS.values() for k in ks})
 
 #: The values a setting takes.
@@ -166,6 +166,11 @@ def complete(text_before: str, index: Index, has_header: bool) -> list[Candidate
     first = words[0] if words else ""
     if last in CHOICES and (last != "normalize" or not stack):
         return [Candidate(c, "value") for c in CHOICES[last]]
+    if words[-2:] == ["act", "by"]:  # a filtered sensor's decision (docs/state.md)
+        return [Candidate(c, "value") for c in ("most_probable", "belief")]
+    if first == "estimate" and block.kind != "command" and len(words) in (1, 3):
+        return _names(index, "variable") if len(words) == 1 else (
+            _names(index, "estimator") if last == "by" else [])
     if not stack:
         if not has_header and not words:
             return [Candidate("machine", "keyword")]

@@ -4,7 +4,9 @@ With a checked machine (the file has no error) the texts give the model's values
 normalized cost C (Appendix A), its reliability table, its initial probability and its cost
 function at the priors, J = 1 - R^(0) + C (5.19) with R^(0) of eq. (6.10) (the prior where the
 priors are in effect and W > 0, else 1); a production's id and initial probability; a state
-variable's domain and who sees it.  Without one (the file has errors) they show what the syntax
+variable's domain and who sees it; a sensor's confusion table and filter, a monitor's
+implementation and classifier (with their parameters) and who estimates by them; what an import
+path is used for.  Without one (the file has errors) they show what the syntax
 says.
 """
 
@@ -131,6 +133,54 @@ def _variable(machine: Any, name: str) -> str:
     return "\n".join(lines)
 
 
+def _arguments(parameters: Any) -> str:
+    return "(" + ", ".join(f"{k} = {_f(v)}" for k, v in parameters.items()) + ")" \
+        if parameters else ""
+
+
+def _estimator_users(machine: Any, name: str) -> str:
+    users = [f"the environment ({v})" for v, k in machine.environment.estimates if k == name]
+    users += [f"scenario `{s.name}` ({v})" for s in machine.scenarios
+              for v, k in (s.estimates or ()) if k == name]
+    users += [f"event `{e.name}` ({v})" for e in machine.events
+              for v, k in e.estimates.items() if k == name]
+    return "- estimates for " + (", ".join(users) if users else "no one (no `estimate ... by` "
+                                 f"names `{name}`)")
+
+
+def _estimator(machine: Any, name: str) -> str:
+    from hgdl.model.observation import Sensor
+
+    e = machine.environment.estimator(name)
+    values = machine.environment.variable(e.variable).values
+    if isinstance(e, Sensor):
+        lines = [f"**sensor `{name}`** of `{e.variable}`", "",
+                 "| true value | " + " | ".join(f"Pr{{{v}}}" for v in values) + " |",
+                 "|---|" + "---|" * len(values)]
+        lines += [f"| {v} | " + " | ".join(_f(x) for x in row) + " |"
+                  for v, row in zip(values, e.confusion, strict=True)]
+        if e.model is not None:
+            act = ("a value drawn from the belief" if e.act == "belief"
+                   else "the most probable value")
+            lines += ["", f"- HMM filter over the machine's chain model; acts on {act}"]
+    else:
+        lines = [f"**monitor `{name}`** of `{e.variable}`", "",
+                 f"- monitoring algorithm `{e.path}`{_arguments(e.parameters)}"]
+        if e.classifier is not None:
+            lines.append(f"- returns features, classified by `{e.classifier_path}`"
+                         f"{_arguments(e.classifier[1])}")
+    return "\n".join(lines + ["", _estimator_users(machine, name)])
+
+
+def _path(machine: Any, path: str) -> str:
+    uses = [f"- the monitoring algorithm of monitor `{e.name}`{_arguments(e.parameters)}"
+            for e in machine.environment.estimators if getattr(e, "path", None) == path]
+    uses += [f"- the classifier of monitor `{e.name}`{_arguments(e.classifier[1])}"
+             for e in machine.environment.estimators
+             if getattr(e, "classifier_path", "") == path and e.classifier is not None]
+    return "\n".join([f"**import path `{path}`** (Python code)", ""] + uses)
+
+
 def _command(machine: Any, name: str) -> str:
     c = machine.command(name)
     return "\n".join([f"**command `{name}`**, start symbol `{c.start}`", ""]
@@ -187,6 +237,10 @@ def hover_text(occ: Occurrence, index: Index, machine: Any | None) -> str:
             return _command(machine, key.name)
         if key.kind == "scenario":
             return _scenario(machine, key.name)
+        if key.kind == "estimator":
+            return _estimator(machine, key.name)
+        if key.kind == "path":
+            return _path(machine, key.name)
     except KeyError:  # a name the machine does not have (only possible with a stale index)
         pass
     return _from_syntax(occ, index)

@@ -9,7 +9,13 @@ recover while it has syntax errors.  Names and their scopes follow the language:
 * an event is used in productions, ``normalize`` lines and a subset's ``estimate``; a state
   variable in ``sees``, schedules, ``chain``, ``initial``, sensors, monitors and ``estimate``;
   a nonterminal as a premise (its declaration), at the end
-  of a consequent, in ``start`` and in a subset's ``learning``.
+  of a consequent, in ``start`` and in a subset's ``learning``;
+* an estimator (a ``sensor`` or ``monitor``, docs/state.md) is global, used in ``estimate
+  VARIABLE by NAME`` (environment, scenario, event);
+* the import paths of monitors and their classifiers (``monitor ... package.module:function``,
+  ``classify package.module:function``) are indexed as ``path`` names: every use of the same
+  path is a reference to it (it is declared in Python, not in the file, so it has no
+  declaration here and is not renamed).
 
 Positions are 0-based (line, character in code points); the server converts them for the client.
 """
@@ -28,7 +34,8 @@ __all__ = ["Index", "Occurrence", "Symbol", "build_index", "span_range"]
 Range = tuple[tuple[int, int], tuple[int, int]]
 
 #: Kinds of names, as shown in hovers and symbols.
-KINDS = ("event", "algorithm", "nonterminal", "variable", "scenario", "command")
+KINDS = ("event", "algorithm", "nonterminal", "variable", "scenario", "command", "estimator",
+         "path")
 
 
 def span_range(span: Span) -> Range:
@@ -130,6 +137,20 @@ def _environment(index: Index, env: sx.Environment, declares: bool) -> None:
                 index.add("variable", "", a.variable, False)
         elif isinstance(item, sx.Sensor | sx.Monitor | sx.Estimate):  # docs/state.md
             index.add("variable", "", item.variable, False)
+            if isinstance(item, sx.Estimate):
+                index.add("estimator", "", item.estimator, False)
+            else:
+                index.add("estimator", "", item.name, declares, item)
+            if isinstance(item, sx.Monitor):
+                for ref in (item.ref, item.classify):
+                    if ref is not None and ref.path is not None:
+                        index.add("path", "", sx.Name(ref.path, _path_span(ref)), False)
+
+
+def _path_span(ref: sx.ImportRef) -> Span:
+    """The span of a monitor's or classifier's import path (its token: one line)."""
+    span = ref.span
+    return Span(span.file, span.line, span.column, span.line, span.column + len(ref.path or ""))
 
 
 def _command(index: Index, command: sx.Command, events: set[str]) -> None:
@@ -169,6 +190,7 @@ def build_index(document: sx.Document) -> Index:
                         index.add("variable", "", v, False)
                 elif isinstance(e, sx.Estimate):
                     index.add("variable", "", e.variable, False)
+                    index.add("estimator", "", e.estimator, False)
                 elif isinstance(e, sx.Algorithm):
                     index.add("algorithm", item.name.text, e.name, True, e)
         elif isinstance(item, sx.Normalize):

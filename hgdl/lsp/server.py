@@ -179,7 +179,8 @@ def _symbol_kind(kind: str) -> lsp.SymbolKind:
         "event": lsp.SymbolKind.Event, "algorithm": lsp.SymbolKind.Method,
         "command": lsp.SymbolKind.Function, "nonterminal": lsp.SymbolKind.Class,
         "scenario": lsp.SymbolKind.Module, "variable": lsp.SymbolKind.Variable,
-        "environment": lsp.SymbolKind.Namespace,
+        "environment": lsp.SymbolKind.Namespace, "estimator": lsp.SymbolKind.Field,
+        "path": lsp.SymbolKind.Module,
     }.get(kind, lsp.SymbolKind.Object)
 
 
@@ -308,7 +309,8 @@ def _document_symbols(ls: HgdlLanguageServer,
             out.append(lsp.DocumentSymbol(
                 name="environment", kind=_symbol_kind("environment"), range=rng,
                 selection_range=lsp.Range(rng.start, rng.start),
-                children=_children(state, doc, "variable", "")))
+                children=_children(state, doc, "variable", "")
+                + _children(state, doc, "estimator", "")))
         elif isinstance(item, sx.Event | sx.Command | sx.Scenario):
             kind = {sx.Event: "event", sx.Command: "command", sx.Scenario: "scenario"}[type(item)]
             children = (_children(state, doc, "algorithm", item.name.text) if kind == "event"
@@ -321,6 +323,8 @@ def _document_symbols(ls: HgdlLanguageServer,
 
 
 def _rename_problem(index: Index, key: Key, new_name: str) -> str | None:
+    if key.kind == "path":
+        return "an import path names Python code: rename the function there"
     if not _IDENTIFIER.match(new_name):
         return f"'{new_name}' is not a name (letters, digits and _, not starting with a digit)"
     if new_name in KEYWORDS:
@@ -340,6 +344,8 @@ def _prepare_rename(ls: HgdlLanguageServer,
                     params: lsp.PrepareRenameParams) -> lsp.Range | None:
     found = ls.lookup(params.text_document.uri, params.position)
     if found is None:
+        return None
+    if found[1].key.kind == "path":  # Python code, not a name of the file
         return None
     doc = ls.workspace.get_text_document(params.text_document.uri)
     return _client_range(doc, found[1].range)

@@ -182,3 +182,34 @@ def test_no_completion_in_comments_and_texts() -> None:
     assert _labels(head + "event e9 {\n    sees lights  # the li") == set()
     assert _labels(head + 'event e9 "a text with sees ') == set()
     assert _labels(head + 'event e9 "a text" {\n  sees ') == {"lights"}
+
+
+def test_estimators_and_classify_paths_are_indexed() -> None:
+    """Estimators are declared by sensor/monitor and used by 'estimate ... by'; a monitor's
+    and its classifier's import paths are 'path' names, referenced and hovered."""
+    furnace = (REPO / "examples" / "furnace.hgd").read_text(encoding="utf-8")
+    index = build_index(parse_document(furnace, "f.hgd"))
+    analyser = index.symbols[Key("estimator", "", "analyser")]
+    assert len(analyser.declarations) == 1 and len(analyser.references) == 1  # thesis_analyser
+    residuals = index.symbols[Key("estimator", "", "residuals")]
+    assert len(residuals.references) == 1  # fuel_monitored
+    path = "hgdl.plants.furnace.monitors:classify_fuel"
+    classify = index.symbols[Key("path", "", path)]
+    assert classify.declarations == [] and len(classify.references) == 1
+    (span,) = classify.references
+    line = furnace.splitlines()[span.line - 1]
+    assert line[span.column - 1:span.end_column - 1] == path  # exactly the path
+    assert index.symbols[Key("path", "", "hgdl.plants.furnace.monitors:residual_features")]
+    assert index.names("estimator") == ["analyser", "tracked_analyser", "residuals"]
+    hover = _hover("examples/furnace.hgd", Key("path", "", path))
+    assert "the classifier of monitor `residuals`" in hover
+    monitor = _hover("examples/furnace.hgd", Key("estimator", "", "residuals"))
+    assert f"classified by `{path}`" in monitor and "scenario `fuel_monitored` (fuel)" in monitor
+    sensor = _hover("examples/furnace.hgd", Key("estimator", "", "tracked_analyser"))
+    assert "| methane | 0.9 | 0.1 |" in sensor and "the most probable value" in sensor
+    labels = {c.label for c in complete(furnace[:furnace.index("event e1")]
+                                        + "event e9 { sees fuel\n estimate fuel by ", index, True)}
+    assert labels == {"analyser", "tracked_analyser", "residuals"}
+    labels = {c.label for c in complete("machine m\nenvironment {\n sensor s of x { } filter "
+                                        "act by ", index, True)}
+    assert labels == {"most_probable", "belief"}

@@ -387,3 +387,33 @@ def test_positions_are_utf16_code_units(client: LspClient) -> None:
     assert d["range"]["end"] == {"line": 3, "character": column + 1 + len("indirekt")}
     hover = _hover(client, uri, {"line": 3, "character": line.index(" s ") + 1})
     assert "scenario `s`" in hover
+
+
+def test_estimators_and_classify_paths(client: LspClient) -> None:
+    furnace = REPO / "examples" / "furnace.hgd"
+    uri, text, diags = _open(client, furnace)
+    assert [d for d in diags if d["severity"] == 1] == []
+    use = _pos(text, r"estimate fuel by (analyser)")
+    locations = client.request("textDocument/definition", {"textDocument": _doc(uri),
+                                                           "position": use})
+    assert [loc["range"]["start"] for loc in locations] == [_pos(text, r"sensor (analyser)")]
+    assert "**sensor `analyser`** of `fuel`" in _hover(client, uri, use)
+    edit = client.request("textDocument/rename", {
+        "textDocument": _doc(uri), "position": use, "newName": "gas_analyser"})
+    assert len(edit["changes"][uri]) == 2  # the declaration and the scenario's estimate
+    with pytest.raises(LspError):  # another estimator's name
+        client.request("textDocument/rename", {
+            "textDocument": _doc(uri), "position": use, "newName": "residuals"})
+    path = _pos(text, r"classify (hgdl\.plants)")
+    assert "the classifier of monitor `residuals`" in _hover(client, uri, path)
+    refs = client.request("textDocument/references", {
+        "textDocument": _doc(uri), "position": path, "context": {"includeDeclaration": True}})
+    assert [r["range"]["start"] for r in refs] == [path]
+    assert client.request("textDocument/prepareRename", {"textDocument": _doc(uri),
+                                                         "position": path}) is None
+    with pytest.raises(LspError):
+        client.request("textDocument/rename", {
+            "textDocument": _doc(uri), "position": path, "newName": "x"})
+    symbols = client.request("textDocument/documentSymbol", {"textDocument": _doc(uri)})
+    env = next(s for s in symbols if s["name"] == "environment")
+    assert {"analyser", "residuals"} <= {c["name"] for c in env["children"]}
