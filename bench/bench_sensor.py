@@ -2,7 +2,8 @@
 
 Run: ``.venv/bin/python bench/bench_sensor.py``.  The furnace's thesis scenario (outcomes from
 Table 7.1, 50 runs x 500 task runs) simulated four ways, in process, side by side: ``observed
-yes``, ``observed no``, a noisy sensor read as the value, the same sensor through the HMM filter.
+yes``, ``observed no``, a noisy sensor read as the value, the same sensor through the HMM filter
+(acting on the most probable value, and by its belief).
 Prints the median of seven timings (taken round-robin, so a loaded machine slows every variant
 alike), the ratio to ``observed yes``, and each variant's peak traced memory (tracemalloc, one
 extra run).  The time is the runtime's alone (``hgdl.runtime.simulate.run_simulation``), not the
@@ -27,10 +28,13 @@ scenario bench_yes { outcomes table  environment { observed yes } }
 scenario bench_no { outcomes table }
 scenario bench_sensor { outcomes table  environment { estimate fuel by bench_analyser } }
 scenario bench_filter { outcomes table  environment { estimate fuel by bench_tracker } }
+scenario bench_belief { outcomes table  environment { estimate fuel by bench_sampler } }
 """
 SENSORS = """    sensor bench_analyser of fuel { methane: [0.9, 0.1], methane_n2: [0.15, 0.85] }
     sensor bench_tracker of fuel { methane: [0.9, 0.1], methane_n2: [0.15, 0.85] }
         filter { methane: [0.995, 0.005], methane_n2: [0.0, 1.0] }
+    sensor bench_sampler of fuel { methane: [0.9, 0.1], methane_n2: [0.15, 0.85] }
+        filter { methane: [0.995, 0.005], methane_n2: [0.0, 1.0] } act by belief
     observed no"""
 
 
@@ -41,7 +45,8 @@ def machine() -> hgdl.Machine:
 
 
 VARIANTS = (("observed yes", "bench_yes"), ("observed no", "bench_no"),
-            ("table-driven sensor", "bench_sensor"), ("sensor + HMM filter", "bench_filter"))
+            ("table-driven sensor", "bench_sensor"), ("sensor + HMM filter", "bench_filter"),
+            ("filter, act by belief", "bench_belief"))
 
 
 def main(repeat: int = 7) -> None:
@@ -62,7 +67,7 @@ def main(repeat: int = 7) -> None:
         run_simulation(programs[scen], 50, 500)
         peak = tracemalloc.get_traced_memory()[1]
         tracemalloc.stop()
-        if scen in ("bench_sensor", "bench_filter"):
+        if scen in ("bench_sensor", "bench_filter", "bench_belief"):
             worst = max(worst, t / base)
         print(f"{label:<24} {t * 1e3:7.1f} ms {t / base:7.2f} {peak / 2**20:9.1f} MB")
     verdict = "meets" if worst <= TARGET else "MISSES"

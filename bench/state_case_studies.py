@@ -2,8 +2,8 @@
 
 Run: ``.venv/bin/python bench/state_case_studies.py [--robot-runs N]`` (nice it on a shared
 machine).  Furnace (Table 7.1 outcomes, 50 runs x 500 task runs, fuel switch at 200): forgetting
-alone (``thesis``), the gas analyser through the HMM filter (``thesis_tracked``), read as it is
-(``thesis_analyser``), and Page-Hinkley change detection (``thesis_detected``).  Robot (plant
+alone (``thesis``), the gas analyser through the HMM filter (``thesis_tracked``; acting by its
+belief, ``thesis_belief``), read as it is (``thesis_analyser``), and Page-Hinkley change detection (``thesis_detected``).  Robot (plant
 models, lights off at 150): forgetting alone (``lights_off``) against the spot-noise monitor
 (``lights_off_monitored``), a few runs of 400 task runs (the plant simulation is slow).
 
@@ -110,6 +110,7 @@ def furnace(runs: int = 50, iterations: int = 500) -> tuple[list[str], dict[str,
     optimum = optimum_series(machine, "thesis", iterations)
     rows, kept = [], {}
     for scen, label in (("thesis", "forgetting alone"), ("thesis_tracked", "analyser + HMM filter"),
+                        ("thesis_belief", "analyser + HMM filter, acting by its belief"),
                         ("thesis_analyser", "analyser read as it is"),
                         ("thesis_detected", "Page-Hinkley detection")):
         m, kept[scen] = adaptation(machine, scen, runs, iterations, switch, optimum)

@@ -32,6 +32,7 @@ EXAMPLES = ROOT / "examples"
 TABLE = ("four_algorithms", "inspection")
 PLANT = ("furnace", "robot")
 PLANT_TABLE_SCENARIOS = {("furnace", "thesis"), ("furnace", "thesis_tracked"),
+                         ("furnace", "thesis_belief"),
                          ("furnace", "thesis_analyser"), ("furnace", "thesis_detected")}
 
 
