@@ -3,9 +3,10 @@
 Run: ``.venv/bin/python bench/state_case_studies.py [--robot-runs N]`` (nice it on a shared
 machine).  Furnace (Table 7.1 outcomes, 50 runs x 500 task runs, fuel switch at 200): forgetting
 alone (``thesis``), the gas analyser through the HMM filter (``thesis_tracked``; acting by its
-belief, ``thesis_belief``), read as it is (``thesis_analyser``), and Page-Hinkley change detection (``thesis_detected``).  Robot (plant
-models, lights off at 150): forgetting alone (``lights_off``) against the spot-noise monitor
-(``lights_off_monitored``), a few runs of 400 task runs (the plant simulation is slow).
+belief, ``thesis_belief``), read as it is (``thesis_analyser``), and Page-Hinkley change
+detection (``thesis_detected``).  Robot (plant models, lights off at 150): forgetting alone
+(``lights_off``) against the spot-noise monitor (``lights_off_monitored``), a few runs of 400
+task runs (the plant simulation is slow).
 
 Measures, per run, then the mean with a 95 % interval over runs (1.96 standard errors):
 

@@ -229,6 +229,8 @@ def format_summary(machine: MachineModel) -> str:
     for est in env.estimators:
         kind = type(est).__name__.lower()
         hmm = " (HMM filter)" if getattr(est, "model", None) is not None else ""
+        if hmm and getattr(est, "act", "") == "belief":
+            hmm = " (HMM filter, acting by its belief)"
         if getattr(est, "classifier", None) is not None:
             hmm = " (features, classified)"
         lines.append(f"  {kind} {est.name} of {est.variable}{hmm}")
