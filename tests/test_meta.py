@@ -39,6 +39,7 @@ command c {{
     S -> A       [0.5]
     A -> pick    [0.5]
     A ->         [0.5]
+    {command}
 }}
 {world}
 {scenario}
@@ -49,6 +50,7 @@ DETECTOR = "page_hinkley { delta 0.05 threshold 1 }"
 SENSOR = "sensor s of light { bright: [0.8, 0.2], dim: [0.2, 0.8] }"
 WORLD = "world tests.meta_monitors:World"
 MONITOR = "monitor eye of light tests.meta_monitors:truthful"
+FILTERED = SENSOR + " filter { bright: [0.9, 0.1], dim: [0.1, 0.9] }"
 
 #: key -> (base fields, variant fields): the variant differs from its base by that key alone
 VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
@@ -79,6 +81,15 @@ VARIANTS: dict[str, tuple[dict[str, str], dict[str, str]]] = {
     "detect": ({"env": SCHEDULE}, {"env": SCHEDULE, "learning": f"detect {DETECTOR}"}),
     "detect.restart": ({"env": SCHEDULE, "learning": f"detect {DETECTOR}"},
                        {"env": SCHEDULE, "learning": f"detect {DETECTOR} restart all"}),
+    # a production subset's own detector (its task verdicts; restart all: (5.23) takes the
+    # events' estimates under indirect reinforcement)
+    "subset.detect": ({"env": SCHEDULE},
+                      {"env": SCHEDULE,
+                       "command": f"learning S {{ detect {DETECTOR} restart all }}"}),
+    # acting by the filter's belief instead of its most probable value
+    "environment.sensor.act": ({"env": f"{SCHEDULE}  {FILTERED}  estimate light by s"},
+                               {"env": f"{SCHEDULE}  {FILTERED} act by belief  "
+                                       "estimate light by s"}),
     "environment.sensor": ({"env": SCHEDULE},
                            {"env": f"{SCHEDULE}  {SENSOR}  estimate light by s"}),
     "environment.estimate": ({"env": f"{SCHEDULE}  {SENSOR}"},
@@ -106,6 +117,10 @@ def _grammar_keys() -> set[str]:
                 if k not in ("setting", "forgetting", "scheme_setting"))
     if re.search(r'^detect: .*"restart"', GRAMMAR, re.M):
         keys.add("detect.restart")
+    if re.search(r"^subset_learning: ", GRAMMAR, re.M) and "detect" in keys:
+        keys.add("subset.detect")
+    if re.search(r"^sensor_act: ", GRAMMAR, re.M):
+        keys.add("environment.sensor.act")
     env = re.search(r"^_env_item: (.*)$", GRAMMAR, re.M)
     assert env
     keys.update(f"environment.{k}" for k in env.group(1).replace(" ", "").split("|")
@@ -115,7 +130,7 @@ def _grammar_keys() -> set[str]:
 
 def _results(fields: dict[str, str]) -> dict[str, object]:
     values = {"env": "", "learning": "", "sim": "runs 4  iterations 60  seed 1",
-              "scenario": "", "world": ""} | fields
+              "scenario": "", "world": "", "command": ""} | fields
     machine = hgdl.loads(BASE.format(**values), scenario="s" if values["scenario"] else None)
     doc = machine.simulate().to_dict()
     return {k: doc[k] for k in ("runs", "iterations", "seed", "productions", "algorithms",
