@@ -200,16 +200,19 @@ def test_estimators_and_classify_paths_are_indexed() -> None:
     line = furnace.splitlines()[span.line - 1]
     assert line[span.column - 1:span.end_column - 1] == path  # exactly the path
     assert index.symbols[Key("path", "", "hgdl.plants.furnace.monitors:residual_features")]
-    assert index.names("estimator") == ["analyser", "tracked_analyser", "residuals"]
+    assert index.names("estimator") == ["analyser", "tracked_analyser", "sampled_analyser",
+                                        "residuals"]
     hover = _hover("examples/furnace.hgd", Key("path", "", path))
     assert "the classifier of monitor `residuals`" in hover
     monitor = _hover("examples/furnace.hgd", Key("estimator", "", "residuals"))
     assert f"classified by `{path}`" in monitor and "scenario `fuel_monitored` (fuel)" in monitor
     sensor = _hover("examples/furnace.hgd", Key("estimator", "", "tracked_analyser"))
     assert "| methane | 0.9 | 0.1 |" in sensor and "the most probable value" in sensor
+    sampled = _hover("examples/furnace.hgd", Key("estimator", "", "sampled_analyser"))
+    assert "acts on a value drawn from the belief" in sampled
     labels = {c.label for c in complete(furnace[:furnace.index("event e1")]
                                         + "event e9 { sees fuel\n estimate fuel by ", index, True)}
-    assert labels == {"analyser", "tracked_analyser", "residuals"}
+    assert labels == {"analyser", "tracked_analyser", "sampled_analyser", "residuals"}
     labels = {c.label for c in complete("machine m\nenvironment {\n sensor s of x { } filter "
                                         "act by ", index, True)}
     assert labels == {"most_probable", "belief"}
