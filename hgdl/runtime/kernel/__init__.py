@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hgdl import native
+from hgdl.runtime.detection import detectors_of
 from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.program import Program
 
@@ -122,7 +123,7 @@ def unsupported(program: Program, learn: bool = True) -> str | None:
     estimation = Estimation(program, np.zeros(0, dtype=np.int64))
     if estimation.active or len(estimation.views) != 1:
         return "estimators"
-    if any(lrn.detector is not None for lrn in program.settings.event_learning):
+    if any(d is not None for stage in ("bottom", "top") for d in detectors_of(program, stage)):
         return "change detection"
     for name, stage in (("bottom", program.bottom), ("top", program.top)):
         if [s.name for s in stage.schemes] != ["thesis"]:
