@@ -30,6 +30,7 @@ from hgdl.runtime.detection import Detection
 from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.executor import Executor
 from hgdl.runtime.hlsa import HLSA
+from hgdl.runtime.single_run import single_run
 from hgdl.runtime.state_file import STATE_SCHEMA, scheme_record, state_extras
 from hgdl.runtime.streams import choice_generator, plant_generator
 from hgdl.theory import estimators as est
@@ -38,6 +39,52 @@ if TYPE_CHECKING:
     from hgdl.machine import Machine
 
 _ONE = np.zeros(1, dtype=np.int64)
+_BLOCK = 64  # uniforms drawn from the choice stream at once
+
+
+class UniformBlock:
+    """A learner's choice stream read one uniform at a time, drawn in blocks.
+
+    ``Generator.random(n)`` gives the same doubles as ``n`` calls of ``random()``, so the
+    learner's choices are those of drawing one by one; :attr:`state` is the generator's state
+    after the uniforms taken so far (what a state file saves), not after the block.
+    """
+
+    def __init__(self, generator: np.random.Generator) -> None:
+        self.generator = generator
+        self._values: list[float] = []
+        self._next = 0
+        self._start: dict[str, Any] = generator.bit_generator.state
+
+    def one(self) -> float:
+        """The next uniform."""
+        i = self._next
+        if i >= len(self._values):
+            self._start = self.generator.bit_generator.state
+            self._values = self.generator.random(_BLOCK).tolist()
+            i = 0
+        self._next = i + 1
+        return self._values[i]
+
+    def take(self, count: int) -> Any:
+        """``count`` uniforms: a float for one, an array for several, None for none."""
+        if count == 1:
+            return self.one()
+        return None if count == 0 else np.array([self.one() for _ in range(count)])
+
+    @property
+    def state(self) -> dict[str, Any]:
+        """The generator's state after the uniforms taken."""
+        replay = np.random.Generator(type(self.generator.bit_generator)())
+        replay.bit_generator.state = self._start
+        replay.random(self._next)
+        return replay.bit_generator.state  # type: ignore[no-any-return]
+
+    @state.setter
+    def state(self, value: dict[str, Any]) -> None:
+        self.generator.bit_generator.state = value
+        self._start = self.generator.bit_generator.state
+        self._values, self._next = [], 0
 
 
 class Step:
@@ -47,9 +94,12 @@ class Step:
         index: position in the task (0-based).
         event: the event's name.
         algorithm: the chosen algorithm's name.
-        parameters: the algorithm's keyword parameters from the file (SI units).
+        parameters: the algorithm's keyword parameters from the file (SI units; a new dict at
+            each reading).
         success: the verdict once reported (None before).
     """
+
+    __slots__ = ("_episode", "index", "_event", "_automaton", "_slot", "success")
 
     def __init__(self, episode: Episode, index: int, event: int, automaton: int, slot: int) -> None:
         self._episode = episode
@@ -57,12 +107,19 @@ class Step:
         self._event = event
         self._automaton = automaton
         self._slot = slot
-        ev = episode.learner.machine.model.events[event]
-        alg = ev.algorithms[slot]
-        self.event = ev.name
-        self.algorithm = alg.name
-        self.parameters: dict[str, float] = dict(alg.parameters)
         self.success: bool | None = None
+
+    @property
+    def event(self) -> str:
+        return self._episode.learner._event_names[self._event]
+
+    @property
+    def algorithm(self) -> str:
+        return self._episode.learner._algorithms[self._event][self._slot][0]
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        return dict(self._episode.learner._algorithms[self._event][self._slot][1])
 
     def __repr__(self) -> str:
         return f"Step({self.index}: {self.event} -> {self.algorithm}, success={self.success})"
@@ -81,18 +138,20 @@ class Step:
             raise HgdlRuntimeError("the episode is finished; start a new one")
         if (success is None) == (outputs is None):
             raise HgdlRuntimeError("report either success=... or outputs=..., not both or neither")
+        lr = ep.learner
         if outputs is not None:
-            ev = ep.learner.machine.model.events[self._event]
-            verdict = bool(ep.learner._executor.verdict_of(ev, self._slot, outputs))
+            ev = lr.machine.model.events[self._event]
+            verdict = bool(lr._executor.verdict_of(ev, self._slot, outputs))
         else:
             verdict = bool(success)
         self.success = verdict
-        ep.learner._hlsa.update_event(0, self._automaton, self._slot, float(verdict))
-        detection = ep.learner._detection
+        lr._core.update_event(0, self._automaton, self._slot, 1.0 if verdict else 0.0)
+        detection = lr._detection
         if detection.active:
             detection.observe(ep.number, _ONE, np.array([self._automaton]),
                               np.array([float(verdict)]))
-        ep._reported(self)
+        if not verdict and lr._aborts[self._event]:
+            ep._aborted = True
         return verdict
 
     def execute(self) -> bool:
@@ -106,8 +165,8 @@ class Step:
             _ONE,
             np.array([self._slot]),
             np.array([s]),
-            lr._true_values[None, :],
-            np.array([lr._rng.random()]),
+            np.array(lr._true_values, dtype=np.int64)[None, :],
+            np.array([lr._stream.one()]),
         )
         return self.report(success=bool(y[0]))
 
@@ -115,13 +174,16 @@ class Step:
 class Episode:
     """One task run: the derived task, its steps in order, and the top-stage update at the end."""
 
+    __slots__ = ("learner", "number", "_events", "_derivation", "_believed", "_steps",
+                 "_aborted", "finished", "_task")
+
     def __init__(
         self,
         learner: Learner,
         number: int,
         events: list[int],
         derivation: list[tuple[int, int]],
-        believed: np.ndarray,
+        believed: list[int],
     ) -> None:
         """``believed``: the full state of each view (hgdl.runtime.estimation), (views,)."""
         self.learner = learner
@@ -132,18 +194,29 @@ class Episode:
         self._steps: list[Step] = []
         self._aborted = False
         self.finished = False
-        machine = learner.machine.model
-        self.task: tuple[str, ...] = tuple(machine.events[e].name for e in events)
-        self.productions: tuple[int, ...] = tuple(
-            int(learner.machine.program_subset_production(a, k)) for a, k in derivation
-        )
+        self._task: tuple[str, ...] | None = None
+
+    @property
+    def task(self) -> tuple[str, ...]:
+        """The derived task: its events' names, in order."""
+        if self._task is None:
+            names = self.learner._event_names
+            self._task = tuple([names[e] for e in self._events])
+        return self._task
+
+    @property
+    def productions(self) -> tuple[int, ...]:
+        """The ids of the productions of the derivation, in order."""
+        machine = self.learner.machine
+        return tuple(int(machine.program_subset_production(a, k)) for a, k in self._derivation)
 
     def __repr__(self) -> str:
         return f"Episode({self.number}: {' '.join(self.task) or '(empty)'})"
 
     def __iter__(self) -> Iterator[Step]:
+        next_step = self.next_step
         while True:
-            step = self.next_step()
+            step = next_step()
             if step is None:
                 return
             yield step
@@ -152,26 +225,21 @@ class Episode:
         """The next step (its algorithm chosen now, as in 5.7), or None when the task is done."""
         if self.finished:
             raise HgdlRuntimeError("the episode is finished; start a new one")
-        if self._steps and self._steps[-1].success is None:
+        steps = self._steps
+        if steps and steps[-1].success is None:
             raise HgdlRuntimeError(
-                f"report step {self._steps[-1].index} ({self._steps[-1].event}) before the next one"
+                f"report step {steps[-1].index} ({steps[-1].event}) before the next one"
             )
-        i = len(self._steps)
+        i = len(steps)
         if self._aborted or i >= len(self._events):
             return None
         lr = self.learner
         e = self._events[i]
-        view = lr._estimation.event_view[e]
-        a = int(lr.machine.program.event_automaton[e, self._believed[view]])
-        slot = int(lr._hlsa.choose_algorithm(0, a, lr._uniforms(lr._hlsa.bottom.uniforms)))
-        step = Step(self, i, e, a, slot)
-        self._steps.append(step)
+        a = lr._event_automaton[e][self._believed[lr._event_view[e]]]
+        slot = lr._core.choose_algorithm(0, a, lr._stream.take(lr._bottom_uniforms))
+        step = Step(self, i, e, a, int(slot))
+        steps.append(step)
         return step
-
-    def _reported(self, step: Step) -> None:
-        ev = self.learner.machine.model.events[step._event]
-        if not step.success and ev.on_failure == "abort":
-            self._aborted = True
 
     @property
     def steps(self) -> tuple[Step, ...]:
@@ -197,11 +265,11 @@ class Episode:
             raise HgdlRuntimeError(
                 f"event {name} of the task was not reported; report every step before finish()"
             )
-        met = all(bool(s.success) for s in self._steps) and not self._aborted
+        met = not self._aborted and all([s.success for s in self._steps])
         y = met if task_success is None else bool(task_success)
-        h = self.learner._hlsa
+        update = self.learner._core.update_subset
         for a, k in self._derivation:
-            h.update_subset(0, a, k, float(y))
+            update(0, a, k, 1.0 if y else 0.0)
         self.finished = True
         self.learner._episode = None
         self.learner.episodes += 1
@@ -215,7 +283,10 @@ class Learner:
         self.machine = machine
         self.seed = seed
         self._hlsa = HLSA(machine.program, 1)
+        #: the HLSA's one-run path on Python numbers where every scheme has it (same results)
+        self._core = single_run(self._hlsa)
         self._rng = choice_generator(seed, 0)
+        self._stream = UniformBlock(self._rng)
         self._plant_rng = plant_generator(seed, 0)
         self._world = machine.make_world()
         self._executor = Executor(
@@ -226,11 +297,32 @@ class Learner:
         self._lock = threading.Lock()
         self.episodes = 0
         prog = machine.program
-        self._true_values = prog.initial_state.copy()
-        self._true_index = int(prog.state_index(self._true_values[None, :])[0])
+        model = machine.model
+        #: the state variables: name -> (position, value -> index); the initial values
+        self._variables = {name: (v, {x: i for i, x in enumerate(prog.values[v])})
+                           for v, name in enumerate(prog.variables)}
+        self._initial: list[int] = prog.initial_state.tolist()
+        self._true_values = list(self._initial)
+        self._true_index = self._index_of(self._true_values)
         #: steps 8-9 (docs/state.md): sensors draw from the learner's own sensor stream
         self._estimation = Estimation(prog, [0], seed=seed)
         self._detection = Detection(prog, self._hlsa.bottom, 1)
+        # the compiled tables the episodes read, as Python lists
+        self._commands = {c.name: i for i, c in enumerate(model.commands)}
+        self._start_symbol: list[int] = prog.start.tolist()
+        self._event_names = [e.name for e in model.events]
+        self._algorithms = [[(a.name, dict(a.parameters)) for a in e.algorithms]
+                            for e in model.events]
+        self._aborts = [e.on_failure == "abort" for e in model.events]
+        self._event_automaton: list[list[int]] = prog.event_automaton.tolist()
+        self._event_view: list[int] = self._estimation.event_view.tolist()
+        self._subset_view: list[int] = self._estimation.subset_view.tolist()
+        self._production_events: list[list[int]] = [
+            [e for e in row if e >= 0] for row in prog.production_events.tolist()
+        ]
+        self._top_uniforms = self._hlsa.top.uniforms
+        self._bottom_uniforms = self._hlsa.bottom.uniforms
+        self._has_begin_task = self._world is not None and hasattr(self._world, "begin_task")
 
     def __repr__(self) -> str:
         state = "episode open" if self._episode is not None else "no episode open"
@@ -240,28 +332,32 @@ class Learner:
         )
 
     # ------------------------------------------------------------------ episodes
-    def _uniforms(self, count: int) -> Any:
-        """The uniforms of one choice from the learner's stream: a float for the thesis's
-        scheme (one per choice), an array for schemes that draw several, None for none."""
-        if count == 1:
-            return self._rng.random()
-        return None if count == 0 else self._rng.random(count)
+    def _index_of(self, values: list[int]) -> int:
+        """The full state's mixed-radix index (:func:`hgdl.model.states.state_index`)."""
+        index = 0
+        for v, allowed in zip(values, self.machine.program.values, strict=True):
+            index = index * len(allowed) + v
+        return index
 
-    def _state_values(self, state: Mapping[str, str] | None) -> np.ndarray:
-        prog = self.machine.program
-        values = prog.initial_state.copy()
-        for name, value in (state or {}).items():
-            if name not in prog.variables:
+    def _state_values(self, state: Mapping[str, str] | None) -> list[int]:
+        values = list(self._initial)
+        if not state:
+            return values
+        known = self._variables
+        for name, value in state.items():
+            got = known.get(name)
+            if got is None:
                 raise HgdlRuntimeError(
                     f"unknown state variable '{name}' "
-                    f"(known: {', '.join(prog.variables) or 'none'})"
+                    f"(known: {', '.join(known) or 'none'})"
                 )
-            allowed = prog.values[prog.variables.index(name)]
-            if value not in allowed:
+            v, allowed = got
+            i = allowed.get(value) if isinstance(value, str) else None
+            if i is None:
                 raise HgdlRuntimeError(
                     f"unknown value '{value}' of {name} (known: {', '.join(allowed)})"
                 )
-            values[prog.variables.index(name)] = allowed.index(value)
+            values[v] = i
         return values
 
     def start(
@@ -284,52 +380,53 @@ class Learner:
         with self._lock:
             return self._start(command, state, readings)
 
-    def _believe(self, values: np.ndarray, true_index: int,
-                 readings: Mapping[str, str | Mapping[str, float]] | None) -> np.ndarray:
+    def _believe(self, values: list[int], true_index: int,
+                 readings: Mapping[str, str | Mapping[str, float]] | None) -> list[int]:
         """Steps 8-9 for this episode: the full state of every view, (views,)."""
         est = self._estimation
         if not est.active:
             if readings:
                 raise HgdlRuntimeError("readings given, but this machine estimates no variable")
-            return np.array([true_index], dtype=np.int64)
+            return [true_index]
         given = [est.give(name, value, self.episodes) for name, value in (readings or {}).items()]
-        est.read(self.episodes, values[None, :], [self._world], [self._plant_rng], given)
-        return est.believe(values[None, :], np.array([true_index]))[:, 0]
+        row = np.array(values, dtype=np.int64)[None, :]
+        est.read(self.episodes, row, [self._world], [self._plant_rng], given)
+        return est.believe(row, np.array([true_index]))[:, 0].tolist()  # type: ignore[no-any-return]
 
     def _start(self, command: str | None, state: Mapping[str, str] | None,
                readings: Mapping[str, str | Mapping[str, float]] | None = None) -> Episode:
         if self._episode is not None:
             raise HgdlRuntimeError("the previous episode was not finished; call finish() first")
-        prog = self.machine.program
-        model = self.machine.model
-        names = [c.name for c in model.commands]
         if command is None:
             c_idx = 0
-        elif command in names:
-            c_idx = names.index(command)
         else:
-            raise HgdlRuntimeError(f"unknown command '{command}' (known: {', '.join(names)})")
+            got = self._commands.get(command)
+            if got is None:
+                raise HgdlRuntimeError(
+                    f"unknown command '{command}' (known: {', '.join(self._commands)})")
+            c_idx = got
         values = self._state_values(state)
-        believed = int(prog.state_index(values[None, :])[0])
+        believed = self._index_of(values)
         self._true_values = values
         self._true_index = believed
-        if self._world is not None and hasattr(self._world, "begin_task"):
-            self._world.begin_task(prog.state_dict(values), self._plant_rng)
+        if self._has_begin_task:
+            self._world.begin_task(self.machine.program.state_dict(values), self._plant_rng)
         views = self._believe(values, believed, readings)
-        nt = int(prog.start[c_idx])
+        model = self.machine.model
+        derive, take, count = self._core.derive_production, self._stream.take, self._top_uniforms
+        subset_view, production_events = self._subset_view, self._production_events
+        nt = self._start_symbol[c_idx]
         events: list[int] = []
         derivation: list[tuple[int, int]] = []
         for _ in range(model.max_derivation_steps):
             if nt < 0:
                 break
-            a, k, pid, nxt = self._hlsa.derive_production(
-                0, nt, int(views[self._estimation.subset_view[nt]]),
-                self._uniforms(self._hlsa.top.uniforms),
-            )
+            a, k, pid, nt = derive(0, nt, views[subset_view[nt]], take(count))
             derivation.append((int(a), int(k)))
-            events.extend(int(e) for e in prog.production_events[pid] if e >= 0)
-            nt = int(nxt)
-        events = events[: model.max_task_length]
+            events += production_events[pid]
+            nt = int(nt)
+        if len(events) > model.max_task_length:
+            events = events[: model.max_task_length]
         self._episode = Episode(self, self.episodes, events, derivation, views)
         return self._episode
 
@@ -390,7 +487,7 @@ class Learner:
             },
             "bottom": {k: v.tolist() for k, v in self._hlsa.bottom.state.items()},
             "top": {k: v.tolist() for k, v in self._hlsa.top.state.items()},
-            "rng": self._rng.bit_generator.state,
+            "rng": self._stream.state,
             "plant_rng": self._plant_rng.bit_generator.state,
             **state_extras(self),
         }

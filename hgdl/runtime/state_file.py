@@ -169,7 +169,7 @@ def restore(cls: type[Learner], machine: Machine, data: Any, source: str) -> Lea
                 why = scheme.problem(stage.state, np.flatnonzero(stage.scheme_of == g))
                 if why is not None:
                     raise bad(f"{stage_name} {why}")
-        learner._rng.bit_generator.state = data["rng"]
+        learner._stream.state = data["rng"]
         learner._plant_rng.bit_generator.state = data["plant_rng"]
         _restore_extras(learner, data, bad)
     except HgdlRuntimeError:

@@ -124,6 +124,11 @@ class Scheme(ABC):
     #: uniforms in [0, 1) one choice consumes (0: a deterministic choice); a scheme may set it
     #: per stage in :meth:`attach`
     uniforms_per_choice: int = 1
+    #: whether the methods also accept, in place of the state, one run's view of it on Python
+    #: floats (:class:`hgdl.schemes.one_run.OneRunState`; ``runs`` 0, automata and actions plain
+    #: integers, ``j`` a list): the on-line learner's fast path.  A scheme without it runs in the
+    #: learner on arrays of one run, through the same methods (slower, same results).
+    one_run: ClassVar[bool] = False
     #: whether ``forgetting { algorithm / production }`` means something to the scheme (a
     #: machine that sets it for a scheme that does not is refused)
     forgets_probabilities: ClassVar[bool] = True

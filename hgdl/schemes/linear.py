@@ -43,6 +43,7 @@ class LinearRewardInaction(Thesis):
         "observed": "automaton",
     }
     forgets_probabilities: ClassVar[bool] = False
+    one_run: ClassVar[bool] = False  # its update runs on arrays in the learner too
 
     def initial(self, runs: int) -> State:
         out = super().initial(runs)

@@ -20,8 +20,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hgdl.schemes.base import Index, Parameter, State
+from hgdl.schemes.one_run import OneRunState
 from hgdl.schemes.thesis import Thesis
 from hgdl.theory import estimators as est
+
+
+def pursue(p: Any, delta: Any, lam: float) -> Any:
+    """The constant-step move toward delta, elementwise (arrays, or one float each)."""
+    return (1.0 - lam) * p + lam * delta
 
 
 class Pursuit(Thesis):
@@ -38,10 +44,19 @@ class Pursuit(Thesis):
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
         """p <- (1 - lambda) p + lambda delta; an automaton with one action keeps p = 1."""
-        st = self.stage
         lam = self.values["lambda"]
+        if isinstance(state, OneRunState):
+            a, lists = automata, state.lists
+            if lists.actions[a] == 1:  # type: ignore[index]
+                return
+            delta = est.winners(j, lists.mask[a])  # type: ignore[index]
+            p_row = state.row("p", a)  # type: ignore[arg-type]
+            state.set_row("p", a, [pursue(x, d, lam)  # type: ignore[arg-type]
+                                   for x, d in zip(p_row, delta, strict=True)])
+            return
+        st = self.stage
         delta = est.winners(j, st.mask[automata])
-        p = (1.0 - lam) * state["p"][runs, automata] + lam * delta
+        p = pursue(state["p"][runs, automata], delta, lam)
         single = st.actions[automata] == 1
         if np.ndim(single) and single.any():
             p = np.where(single[:, None], st.initial[automata], p)

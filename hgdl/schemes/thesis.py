@@ -14,6 +14,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hgdl.schemes.base import Index, Scheme, State, Uniforms, Values
+from hgdl.schemes.one_run import OneRunState
 from hgdl.theory import estimators as est
 
 
@@ -24,6 +25,13 @@ def choose_by_cdf(p: np.ndarray, u: Values, actions: Any) -> Any:
         p: probabilities, shape (..., K) (padded slots hold 0 and are never chosen);
             u: uniforms in [0, 1), shape (...); actions: number of real actions, shape (...).
     """
+    if isinstance(p, list):  # one run on Python floats: np.cumsum's sequential sums
+        c = 0.0
+        for k, x in enumerate(p):
+            c += x
+            if u < c:  # type: ignore[operator]
+                return min(k, actions - 1)
+        return actions - 1
     cdf = np.cumsum(p, axis=-1)
     if cdf.ndim == 1:  # one run: the same rule, without the array overhead
         return min(int(np.searchsorted(cdf, u, side="right")), int(actions) - 1)
@@ -38,6 +46,7 @@ class Thesis(Scheme):
     title: ClassVar[str] = "Fu's generalized learning automaton, gain 1/(k+1) (Lima 1994)"
     arrays: ClassVar[dict[str, str]] = {"p": "action", "reliability": "action", "mean": "action"}
     uniforms_per_choice: int = 1
+    one_run: ClassVar[bool] = True
 
     def initial(self, runs: int) -> State:
         """p(0), R^(0) of (6.10) (1 where W = 0), running means 0."""
@@ -60,12 +69,18 @@ class Thesis(Scheme):
         self, state: State, runs: Index, automata: Index, u: Uniforms, context: Any
     ) -> Any:
         assert u is not None  # one uniform per choice
+        if isinstance(state, OneRunState):
+            return choose_by_cdf(state.row("p", automata), u,  # type: ignore[arg-type]
+                                 state.lists.actions[automata])  # type: ignore[index]
         return choose_by_cdf(state["p"][runs, automata], u, self.stage.actions[automata])
 
     def observe(
         self, state: State, runs: Index, automata: Index, actions: Index, y: Values, n: Any
     ) -> None:
         """(5.18) / (6.10) / (7.2) on the applied actions, Fu's running mean 6.2.1."""
+        if isinstance(state, OneRunState):
+            _observe_one(state, automata, actions, y, n)  # type: ignore[arg-type]
+            return
         st = self.stage
         y = np.asarray(y, dtype=float)
         obs = y
@@ -87,6 +102,15 @@ class Thesis(Scheme):
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
         """(5.20)/(5.22) at the bottom, (5.24)/(5.26) at the top."""
+        if isinstance(state, OneRunState):
+            a, lists = automata, state.lists
+            if lists.actions[a] == 1:  # type: ignore[index]
+                return
+            delta = est.winners(j, lists.mask[a])  # type: ignore[index]
+            state.set_row("p", a, est.probability_update(  # type: ignore[arg-type]
+                state.row("p", a), k, delta, lists.initial[a],  # type: ignore[arg-type, index]
+                lists.forgetting_probability[a]))  # type: ignore[index]
+            return
         st = self.stage
         single = st.actions[automata] == 1
         delta = est.winners(j, st.mask[automata])
@@ -100,3 +124,18 @@ class Thesis(Scheme):
         if np.ndim(single) and single.any():
             p = np.where(single[:, None], st.initial[automata], p)
         state["p"][runs, automata] = p
+
+
+def _observe_one(state: OneRunState, a: int, k: int, y: float, n: float) -> None:
+    """:meth:`Thesis.observe` for one run on Python floats (same functions, same order)."""
+    lists, o = state.lists, a * state.width + k
+    obs = y
+    if lists.accelerates:
+        means = state["mean"]
+        means[o] = mean = est.running_mean_update(means[o], n, y)
+        if lists.acceleration[a]:
+            obs = mean
+    reliability = state["reliability"]
+    reliability[o] = est.reliability_update(
+        reliability[o], n, obs, lists.prior[a][k], lists.confidence[a][k],
+        lists.forgetting_reliability[a])

@@ -1,7 +1,11 @@
 """The stochastic-approximation updates of the thesis's generalized learning automata.
 
 All functions are pure and vectorized: arguments broadcast elementwise (one entry per run, or per
-run and action), so one call updates every sample function at once.
+run and action), so one call updates every sample function at once.  The same functions serve
+one run on Python numbers (the on-line learner's path, :mod:`hgdl.runtime.single_run`): the
+elementwise ones take floats as they are, and the per-action ones (:func:`winners`,
+:func:`probability_update`) take lists for one automaton's actions, with the same operations in
+the same order, so both give the same bits.
 
 Equations (numbers as in Lima 1994; the reconstructed forms are those of the "Binding choices"):
 
@@ -16,6 +20,8 @@ Equations (numbers as in Lima 1994; the reconstructed forms are those of the "Bi
 """
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
@@ -44,7 +50,7 @@ def reliability_update(
     prior: Numeric,
     confidence: Numeric,
     forgetting: Numeric = 1.0,
-) -> np.ndarray:
+) -> Numeric:
     """One step of the forgetting-factor estimator, exact recursion (7.2) of (7.1).
 
     ``R(n+1) = [lambda (n+W) R(n) + (n(1-lambda) + 1) y(n+1) + (1-lambda) W R0] / (n+1+W)``
@@ -60,9 +66,7 @@ def reliability_update(
     Returns:
         R(n+1), same shape as the broadcast arguments.
     """
-    n = np.asarray(count, dtype=float)
-    lam = np.asarray(forgetting, dtype=float)
-    w = np.asarray(confidence, dtype=float)
+    n, lam, w = count, forgetting, confidence  # floats or arrays: no conversion (one run's path)
     return (lam * (n + w) * estimate + (n * (1.0 - lam) + 1.0) * y + (1.0 - lam) * w * prior) / (
         n + 1.0 + w
     )
@@ -85,17 +89,20 @@ def reliability_batch(
     return float((np.dot(weights, y) + confidence * prior) / (n + confidence))
 
 
-def running_mean_update(mean: Numeric, count: Numeric, y: Numeric) -> np.ndarray:
+def running_mean_update(mean: Numeric, count: Numeric, y: Numeric) -> Numeric:
     """Fu's acceleration (6.2.1): ybar(n+1) = ybar(n) + (y(n+1) - ybar(n)) / (n+1)."""
-    return mean + (y - mean) / (np.asarray(count, dtype=float) + 1.0)
+    return mean + (y - mean) / (count + 1.0)
 
 
-def cost_function(reliability: Numeric, cost: Numeric) -> np.ndarray:
-    """J = 1 - R + C, eqs. (5.19) and (5.23) (also (4.7))."""
-    return 1.0 - reliability + cost  # type: ignore[return-value]
+def cost_function(reliability: Any, cost: Any) -> Any:
+    """J = 1 - R + C, eqs. (5.19) and (5.23) (also (4.7)); lists (one automaton of one run)
+    elementwise."""
+    if isinstance(reliability, list):
+        return [1.0 - r + c for r, c in zip(reliability, cost)]
+    return 1.0 - reliability + cost
 
 
-def winners(j: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def winners(j: Any, mask: Any) -> Any:
     """delta of (5.22)/(5.26) along the last axis: 1/|argmin| on every minimiser of J, else 0.
 
     Args:
@@ -103,20 +110,26 @@ def winners(j: np.ndarray, mask: np.ndarray) -> np.ndarray:
         mask: which of the K slots are real actions, shape broadcastable to ``j``.
 
     Returns:
-        delta, shape (..., K), summing to 1 over the real actions.
+        delta, shape (..., K), summing to 1 over the real actions (a list for list arguments:
+        one automaton of one run).
     """
+    if isinstance(j, list):
+        low = min([x for x, real in zip(j, mask) if real]) + TIE_TOLERANCE
+        is_min = [real and x <= low for x, real in zip(j, mask)]
+        share = 1.0 / is_min.count(True)
+        return [share if w else 0.0 for w in is_min]
     big = np.where(mask, j, np.inf)
     is_min = big <= big.min(axis=-1, keepdims=True) + TIE_TOLERANCE
     return is_min / is_min.sum(axis=-1, keepdims=True)
 
 
 def probability_update(
-    p: np.ndarray,
-    updates: np.ndarray,
-    delta: np.ndarray,
-    initial: np.ndarray,
-    forgetting: np.ndarray | float = 1.0,
-) -> np.ndarray:
+    p: Any,
+    updates: Any,
+    delta: Any,
+    initial: Any,
+    forgetting: Any = 1.0,
+) -> Any:
     """One update of an automaton's probabilities, (5.20)/(5.24) with the gain of (6.6).
 
     After k updates p = (p(0) + delta_1 + ... + delta_k) / (k+1) (binding choice 1); with a
@@ -133,8 +146,14 @@ def probability_update(
         forgetting: lambda in (0, 1], shape (...) or scalar.
 
     Returns:
-        p(k+1); it sums to 1 whenever p(k), delta and p(0) do.
+        p(k+1); it sums to 1 whenever p(k), delta and p(0) do (a list for a list ``p``: one
+        automaton of one run, ``updates`` and ``forgetting`` then numbers).
     """
+    if isinstance(p, list):
+        k, lam = float(updates), float(forgetting)
+        scale = 1.0 / (k + 2.0)
+        a, b, c = lam * (k + 1.0) * scale, (k * (1.0 - lam) + 1.0) * scale, (1.0 - lam) * scale
+        return [a * x + b * d + c * i for x, d, i in zip(p, delta, initial)]
     counts = np.asarray(updates, dtype=float)
     k: Numeric
     lam: Numeric
