@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import json
 import threading
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -66,11 +66,14 @@ class UniformBlock:
         self._next = i + 1
         return self._values[i]
 
-    def take(self, count: int) -> Any:
-        """``count`` uniforms: a float for one, an array for several, None for none."""
+    def draw(self, count: int) -> Callable[[], Any]:
+        """A function giving ``count`` uniforms a call: a float for one, an array for
+        several, None for none."""
         if count == 1:
-            return self.one()
-        return None if count == 0 else np.array([self.one() for _ in range(count)])
+            return self.one
+        if count == 0:
+            return lambda: None
+        return lambda: np.array([self.one() for _ in range(count)])
 
     @property
     def state(self) -> dict[str, Any]:
@@ -236,8 +239,8 @@ class Episode:
         lr = self.learner
         e = self._events[i]
         a = lr._event_automaton[e][self._believed[lr._event_view[e]]]
-        slot = lr._core.choose_algorithm(0, a, lr._stream.take(lr._bottom_uniforms))
-        step = Step(self, i, e, a, int(slot))
+        slot = lr._core.choose_algorithm(0, a, lr._draw_bottom())
+        step = Step(self, i, e, a, slot)
         steps.append(step)
         return step
 
@@ -320,8 +323,9 @@ class Learner:
         self._production_events: list[list[int]] = [
             [e for e in row if e >= 0] for row in prog.production_events.tolist()
         ]
-        self._top_uniforms = self._hlsa.top.uniforms
-        self._bottom_uniforms = self._hlsa.bottom.uniforms
+        #: the uniforms of one choice at each stage (a float for one, as the thesis's draws)
+        self._draw_top = self._stream.draw(self._hlsa.top.uniforms)
+        self._draw_bottom = self._stream.draw(self._hlsa.bottom.uniforms)
         self._has_begin_task = self._world is not None and hasattr(self._world, "begin_task")
 
     def __repr__(self) -> str:
@@ -413,7 +417,7 @@ class Learner:
             self._world.begin_task(self.machine.program.state_dict(values), self._plant_rng)
         views = self._believe(values, believed, readings)
         model = self.machine.model
-        derive, take, count = self._core.derive_production, self._stream.take, self._top_uniforms
+        derive, draw = self._core.derive_production, self._draw_top
         subset_view, production_events = self._subset_view, self._production_events
         nt = self._start_symbol[c_idx]
         events: list[int] = []
@@ -421,10 +425,9 @@ class Learner:
         for _ in range(model.max_derivation_steps):
             if nt < 0:
                 break
-            a, k, pid, nt = derive(0, nt, views[subset_view[nt]], take(count))
+            a, k, pid, nt = derive(0, nt, views[subset_view[nt]], draw())
             derivation.append((int(a), int(k)))
             events += production_events[pid]
-            nt = int(nt)
         if len(events) > model.max_task_length:
             events = events[: model.max_task_length]
         self._episode = Episode(self, self.episodes, events, derivation, views)

@@ -74,10 +74,7 @@ class _Stage:
         o = a * self.width
         return values[o:o + self.width].tolist()  # type: ignore[no-any-return]
 
-    def reliabilities(self, a: int) -> list[float]:
-        values = self.scheme[a].reliabilities(self.view)  # type: ignore[arg-type]
-        o = a * self.width
-        return values[o:o + self.width].tolist()  # type: ignore[no-any-return]
+
 
 
 class SingleRun:
@@ -107,8 +104,9 @@ class SingleRun:
         """Step 5(a) (:meth:`HLSA.choose_algorithm`)."""
         b = self.bottom
         scheme = b.scheme[automata]
-        return int(scheme.choose(b.view, 0, automata, b.uniforms(u, scheme),  # type: ignore[arg-type]
-                                 self.hlsa))
+        if b.shared:
+            u = b.uniforms(u, scheme)
+        return scheme.choose(b.view, 0, automata, u, self.hlsa)  # type: ignore[no-any-return, arg-type]
 
     def derive_production(self, runs: int, nonterminals: int, states: int,
                           u: Any) -> tuple[int, int, int, int]:
@@ -116,19 +114,30 @@ class SingleRun:
         t = self.top
         a = self.subset_automaton[nonterminals][states]
         scheme = t.scheme[a]
-        k = int(scheme.choose(t.view, 0, a, t.uniforms(u, scheme), self.hlsa))  # type: ignore[arg-type]
+        if t.shared:
+            u = t.uniforms(u, scheme)
+        k = scheme.choose(t.view, 0, a, u, self.hlsa)  # type: ignore[arg-type]
         pid = self.subset_productions[nonterminals][k]
         return a, k, pid, self.production_next[pid]
 
     # ------------------------------------------------------------------ updates
     def update_event(self, runs: int, automata: int, algorithms: int, y: float) -> None:
-        """Step 5(c): observation, then J of (5.19) to the scheme (:meth:`HLSA.update_event`)."""
-        b, a = self.bottom, automata
-        b.observe(a, algorithms, y)
-        if b.single[a]:
-            b.updates[a] = b.updates[a] + 1
-            return
-        b.reinforce(a, algorithms, est.cost_function(b.reliabilities(a), self.bottom_cost[a]))
+        """Step 5(c): observation, then J of (5.19) to the scheme (:meth:`HLSA.update_event`)
+        (:meth:`StageLearning.observe` and :meth:`StageLearning.reinforce` for one run)."""
+        b, a, k = self.bottom, automata, algorithms
+        scheme, view = b.scheme[a], b.view
+        observations, o = b.observations, a * b.width + k
+        n = observations[o]
+        scheme.observe(view, 0, a, k, y, n)  # type: ignore[arg-type]
+        observations[o] = n + 1
+        updates = b.updates
+        count = updates[a]
+        if not b.single[a]:
+            o = a * b.width
+            r = scheme.reliabilities(view)[o:o + b.width].tolist()  # type: ignore[arg-type]
+            j = est.cost_function(r, self.bottom_cost[a])
+            scheme.reinforce(view, 0, a, k, j, count)  # type: ignore[arg-type]
+        updates[a] = count + 1
 
     def update_subset(self, runs: int, automata: int, slots: int, y_task: float) -> None:
         """Steps 6-7 for one expanded subset (:meth:`HLSA.update_subset`)."""

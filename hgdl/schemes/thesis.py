@@ -78,8 +78,19 @@ class Thesis(Scheme):
         self, state: State, runs: Index, automata: Index, actions: Index, y: Values, n: Any
     ) -> None:
         """(5.18) / (6.10) / (7.2) on the applied actions, Fu's running mean 6.2.1."""
-        if isinstance(state, OneRunState):
-            _observe_one(state, automata, actions, y, n)  # type: ignore[arg-type]
+        if isinstance(state, OneRunState):  # one run on Python floats
+            lists, o = state.lists, automata * state.width + actions  # type: ignore[operator]
+            obs = y
+            if lists.accelerates:
+                means = state["mean"]
+                means[o] = obs = est.running_mean_update(means[o], n, y)  # type: ignore[assignment]
+                if not lists.acceleration[automata]:  # type: ignore[index]
+                    obs = y
+            r = state["reliability"]
+            r[o] = est.reliability_update(  # type: ignore[assignment]
+                r[o], n, obs, lists.prior[automata][actions],  # type: ignore[index]
+                lists.confidence[automata][actions],  # type: ignore[index]
+                lists.forgetting_reliability[automata])  # type: ignore[index]
             return
         st = self.stage
         y = np.asarray(y, dtype=float)
@@ -125,17 +136,3 @@ class Thesis(Scheme):
             p = np.where(single[:, None], st.initial[automata], p)
         state["p"][runs, automata] = p
 
-
-def _observe_one(state: OneRunState, a: int, k: int, y: float, n: float) -> None:
-    """:meth:`Thesis.observe` for one run on Python floats (same functions, same order)."""
-    lists, o = state.lists, a * state.width + k
-    obs = y
-    if lists.accelerates:
-        means = state["mean"]
-        means[o] = mean = est.running_mean_update(means[o], n, y)
-        if lists.acceleration[a]:
-            obs = mean
-    reliability = state["reliability"]
-    reliability[o] = est.reliability_update(
-        reliability[o], n, obs, lists.prior[a][k], lists.confidence[a][k],
-        lists.forgetting_reliability[a])
