@@ -15,13 +15,13 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass
 from fractions import Fraction
 from typing import TYPE_CHECKING, Union
 
 from hgdl.errors import Diagnostic, Span
 from hgdl.language import units
 from hgdl.language.units import DIMENSIONLESS, Dimension, UnitRef
+from hgdl.records import frozen
 
 if TYPE_CHECKING:
     import numpy as np
@@ -32,7 +32,7 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
+@frozen
 class Num:
     """A number literal, with an optional unit (``5 mm``)."""
 
@@ -41,7 +41,7 @@ class Num:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Ref:
     """A name: an event output (specifications) or an algorithm parameter (costs)."""
 
@@ -49,7 +49,7 @@ class Ref:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Unary:
     """``-x`` or ``+x``."""
 
@@ -58,7 +58,7 @@ class Unary:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Binary:
     """``a + b``, ``a - b``, ``a * b``, ``a / b``, ``a ^ b``."""
 
@@ -68,7 +68,7 @@ class Binary:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Compare:
     """``a < b`` or a chain ``a < b <= c`` (meaning ``a < b and b <= c``)."""
 
@@ -77,7 +77,7 @@ class Compare:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Logic:
     """``a and b`` / ``a or b``."""
 
@@ -87,7 +87,7 @@ class Logic:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Not:
     """``not a``."""
 
@@ -95,7 +95,7 @@ class Not:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Call:
     """``abs(x)``, ``sqrt(x)``, ``min(a, b, ...)``, ``max(a, b, ...)``, ``exp``, ``log``, ..."""
 
@@ -129,7 +129,7 @@ def _call(function: str, args: list[np.ndarray]) -> np.ndarray:
 
 
 # ----------------------------------------------------------------------------- type checking
-@dataclass(frozen=True)
+@frozen
 class Type:
     """The type of a node: a condition (``dimension`` None) or a number of some dimension.
 
@@ -416,7 +416,7 @@ _COMPARE: dict[str, str] = {
 }
 
 
-@dataclass(frozen=True)
+@frozen
 class CompiledSpecification:
     """An event's specification, ready to evaluate (the ``Specification`` protocol of the model).
 

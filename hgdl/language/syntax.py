@@ -8,11 +8,10 @@ Expression nodes live in :mod:`hgdl.language.expressions`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from hgdl.errors import Span
 from hgdl.language.expressions import Expr
 from hgdl.language.units import UnitRef
+from hgdl.records import frozen
 
 __all__ = [
     "Algorithm", "Argument", "Assignment", "Bound", "ChainDecl", "ChainRow", "Command", "Cost",
@@ -24,7 +23,7 @@ __all__ = [
 ]
 
 
-@dataclass(frozen=True)
+@frozen
 class Name:
     """An identifier as written."""
 
@@ -32,7 +31,7 @@ class Name:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Number:
     """A (possibly negative) number literal as written, with its span."""
 
@@ -41,7 +40,7 @@ class Number:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Header:
     """``machine NAME "description"``."""
 
@@ -50,7 +49,7 @@ class Header:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Outcomes:
     """``outcomes table|implementation``."""
 
@@ -58,7 +57,7 @@ class Outcomes:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Argument:
     """A keyword argument ``name = expr``; ``value`` None passes the parameter ``name``."""
 
@@ -67,7 +66,7 @@ class Argument:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class ImportRef:
     """``world PATH(args)`` or ``implementation PATH(args)``: a callable by import path; without
     a path (``implementation (args)``), the callable is given from Python (``implementations=``)."""
@@ -78,7 +77,7 @@ class ImportRef:
 
 
 # ----------------------------------------------------------------------------- environment
-@dataclass(frozen=True)
+@frozen
 class Variable:
     """``NAME in {v1, v2} = initial``."""
 
@@ -88,7 +87,7 @@ class Variable:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Assignment:
     """``variable = value``."""
 
@@ -97,7 +96,7 @@ class Assignment:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Switch:
     """``at ITERATION: var = value, ...``."""
 
@@ -106,7 +105,7 @@ class Switch:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Schedule:
     """``schedule { at ...: ... }``."""
 
@@ -114,7 +113,7 @@ class Schedule:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class ChainRow:
     """``value: [p1, p2, ...]``: one row of a transition matrix."""
 
@@ -123,7 +122,7 @@ class ChainRow:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class ChainDecl:
     """``chain VARIABLE { row, ... }``."""
 
@@ -132,7 +131,7 @@ class ChainDecl:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Observed:
     """``observed yes|no``."""
 
@@ -140,7 +139,7 @@ class Observed:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Initial:
     """``initial var = value, ...`` (scenarios)."""
 
@@ -148,7 +147,7 @@ class Initial:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Sensor:
     """``sensor NAME of VARIABLE { value: [Pr{reading | value}, ...], ... } [filter [{ rows }]]``.
 
@@ -164,7 +163,7 @@ class Sensor:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Monitor:
     """``monitor NAME of VARIABLE package.module:function(args)``, optionally followed by
     ``classify package.module:function(args)``."""
@@ -176,7 +175,7 @@ class Monitor:
     classify: ImportRef | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Estimate:
     """``estimate VARIABLE by ESTIMATOR`` (environment or event)."""
 
@@ -188,7 +187,7 @@ class Estimate:
 EnvItem = Variable | Schedule | ChainDecl | Observed | Initial | Sensor | Monitor | Estimate
 
 
-@dataclass(frozen=True)
+@frozen
 class Environment:
     """``environment { ... }``."""
 
@@ -197,7 +196,7 @@ class Environment:
 
 
 # ----------------------------------------------------------------------------- learning
-@dataclass(frozen=True)
+@frozen
 class Setting:
     """One keyword setting: ``key value``.  Forgetting factors have keys ``forgetting.<which>``;
     a scheme setting (``scheme NAME { key value }``) carries its parameters."""
@@ -208,7 +207,7 @@ class Setting:
     parameters: tuple[Setting, ...] = ()
 
 
-@dataclass(frozen=True)
+@frozen
 class Learning:
     """``learning { ... }``."""
 
@@ -216,7 +215,7 @@ class Learning:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Simulation:
     """``simulation { runs N iterations N seed N }``."""
 
@@ -225,7 +224,7 @@ class Simulation:
 
 
 # ----------------------------------------------------------------------------- events
-@dataclass(frozen=True)
+@frozen
 class Sees:
     """``sees var, ...``."""
 
@@ -233,7 +232,7 @@ class Sees:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Output:
     """``name [unit]``."""
 
@@ -242,7 +241,7 @@ class Output:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Outputs:
     """``outputs { ... }``."""
 
@@ -250,7 +249,7 @@ class Outputs:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Spec:
     """``spec EXPR``; ``source`` is the expression's text."""
 
@@ -259,7 +258,7 @@ class Spec:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class OnFailure:
     """``on failure continue|abort``."""
 
@@ -267,7 +266,7 @@ class OnFailure:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Parameter:
     """``name = number unit``."""
 
@@ -277,7 +276,7 @@ class Parameter:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Parameters:
     """``parameters { ... }``."""
 
@@ -285,7 +284,7 @@ class Parameters:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Cost:
     """``cost EXPR`` (raw cost, before any normalization)."""
 
@@ -293,7 +292,7 @@ class Cost:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class TableEntry:
     """``state: reliability``; ``key`` are the values in the event's ``sees`` order."""
 
@@ -302,7 +301,7 @@ class TableEntry:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Reliability:
     """``reliability R`` (every state; ``entries`` None) or ``reliability { state: R, ... }``."""
 
@@ -311,7 +310,7 @@ class Reliability:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Prior:
     """``prior R0 confidence W``."""
 
@@ -320,7 +319,7 @@ class Prior:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Probability:
     """``probability p`` (initial choice probability of an algorithm)."""
 
@@ -331,7 +330,7 @@ class Probability:
 AlgorithmItem = Parameters | Cost | Reliability | ImportRef | Prior | Probability
 
 
-@dataclass(frozen=True)
+@frozen
 class Algorithm:
     """``algorithm NAME "description" { ... }``."""
 
@@ -344,7 +343,7 @@ class Algorithm:
 EventItem = Sees | Outputs | Spec | OnFailure | Learning | Algorithm | Estimate
 
 
-@dataclass(frozen=True)
+@frozen
 class Event:
     """``event NAME title "description" { ... }``."""
 
@@ -355,7 +354,7 @@ class Event:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Normalize:
     """``normalize cost over e2, e5``."""
 
@@ -364,7 +363,7 @@ class Normalize:
 
 
 # ----------------------------------------------------------------------------- commands
-@dataclass(frozen=True)
+@frozen
 class Production:
     """``PREMISE -> sym sym ... [p]``; symbols are unresolved (events or a nonterminal)."""
 
@@ -374,7 +373,7 @@ class Production:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class StartSymbol:
     """``start NAME``."""
 
@@ -382,7 +381,7 @@ class StartSymbol:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Bound:
     """``bound N``: at most N productions per derivation (recursive grammars)."""
 
@@ -390,7 +389,7 @@ class Bound:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class SubsetLearning:
     """``learning PREMISE { ... }``: overrides for one production subset."""
 
@@ -399,7 +398,7 @@ class SubsetLearning:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class SubsetEstimate:
     """``estimate PREMISE VARIABLE from EVENT``: the subset's macro-state value of a variable."""
 
@@ -412,7 +411,7 @@ class SubsetEstimate:
 CommandItem = Production | StartSymbol | Bound | SubsetLearning | SubsetEstimate
 
 
-@dataclass(frozen=True)
+@frozen
 class Command:
     """``command NAME "description" { ... }``."""
 
@@ -422,7 +421,7 @@ class Command:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Issue:
     """``issue NAME`` (``fixed``) or ``issue { NAME: p, ... } [when var = value, ...]``."""
 
@@ -432,7 +431,7 @@ class Issue:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class CommandSwitch:
     """``at ITERATION: COMMAND`` in a command schedule."""
 
@@ -441,7 +440,7 @@ class CommandSwitch:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class CommandSchedule:
     """``schedule { at ...: COMMAND ... }`` inside ``commands``."""
 
@@ -449,7 +448,7 @@ class CommandSchedule:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Features:
     """``features { name [unit], ... }``: what the world model's ``features()`` returns."""
 
@@ -457,7 +456,7 @@ class Features:
     span: Span
 
 
-@dataclass(frozen=True)
+@frozen
 class Trigger:
     """``trigger COMMAND when EXPR``; ``source`` is the condition's text."""
 
@@ -470,7 +469,7 @@ class Trigger:
 ProcessItem = Issue | CommandSchedule | Features | Trigger
 
 
-@dataclass(frozen=True)
+@frozen
 class CommandProcess:
     """``commands { ... }``: how the machine's commands are issued."""
 
@@ -481,7 +480,7 @@ class CommandProcess:
 ScenarioItem = Simulation | Learning | Environment | Outcomes
 
 
-@dataclass(frozen=True)
+@frozen
 class Scenario:
     """``scenario NAME "description" { ... }``."""
 
@@ -497,7 +496,7 @@ Item = (
 )
 
 
-@dataclass(frozen=True)
+@frozen
 class Document:
     """A whole ``.hgd`` file: its header and top-level items in file order.
 

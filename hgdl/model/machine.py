@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
 
 from hgdl.errors import HgdlUsageError, Span
 from hgdl.model.observation import Estimator
+from hgdl.records import frozen
 from hgdl.theory.change_detection import Detector
 
 if TYPE_CHECKING:
@@ -45,7 +46,7 @@ class Specification(Protocol):
     def evaluate(self, outputs: Mapping[str, np.ndarray]) -> np.ndarray: ...
 
 
-@dataclass(frozen=True)
+@frozen
 class StateVariable:
     """A factored environment state variable, e.g. ``lights in {on, off} = on``."""
 
@@ -55,7 +56,7 @@ class StateVariable:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Switch:
     """At the start of task run ``iteration`` (0-based), the true ``variable`` becomes ``value``."""
 
@@ -65,7 +66,7 @@ class Switch:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class MarkovChain:
     """Between task runs the true ``variable`` moves by ``matrix[i][j]`` = Pr{value j | value i}."""
 
@@ -74,7 +75,7 @@ class MarkovChain:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Environment:
     """The environment (Def. 3.1.2): state variables and how the true state evolves.
 
@@ -108,7 +109,7 @@ class Environment:
         return {v.name: v.initial for v in self.variables}
 
 
-@dataclass(frozen=True)
+@frozen
 class Output:
     """An output an algorithm reports for its event; ``unit`` is the declared unit text or None."""
 
@@ -117,7 +118,7 @@ class Output:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Implementation:
     """A Python callable that runs an algorithm (see :mod:`hgdl.protocol`).
 
@@ -133,7 +134,7 @@ class Implementation:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class WorldModel:
     """The world model class (thesis's global variables), built once per sample function."""
 
@@ -143,7 +144,7 @@ class WorldModel:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Algorithm:
     """A primitive algorithm a^k_j of one event.
 
@@ -168,7 +169,7 @@ class Algorithm:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class SchemeChoice:
     """The learning scheme of a stage's automata: a registered name (:mod:`hgdl.schemes`) and
     its parameters as written (``scheme pursuit { lambda 0.05 }``), checked against the scheme's
@@ -178,7 +179,7 @@ class SchemeChoice:
     parameters: tuple[tuple[str, float], ...] = ()
 
 
-@dataclass(frozen=True)
+@frozen
 class Learning:
     """Learning settings (per machine, overridable per scenario).
 
@@ -204,7 +205,7 @@ class Learning:
     detector: Detector | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class PrimitiveEvent:
     """A primitive event e_k: a sub-problem with a specification and alternative algorithms.
 
@@ -236,7 +237,7 @@ class PrimitiveEvent:
         raise KeyError(name)
 
 
-@dataclass(frozen=True)
+@frozen
 class Production:
     """A production ``premise -> events next`` of a stochastic regular grammar (Def. 3.2.1).
 
@@ -253,7 +254,7 @@ class Production:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Command:
     """A command c_i with its grammar's start symbol and its productions' ids."""
 
@@ -263,7 +264,7 @@ class Command:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class Simulation:
     """Simulation defaults: sample functions, task runs per sample function, seed."""
 
@@ -272,7 +273,7 @@ class Simulation:
     seed: int = 0
 
 
-@dataclass(frozen=True)
+@frozen
 class Scenario:
     """A named variant of the machine's setting: overrides of simulation, learning, environment.
 
@@ -295,7 +296,7 @@ class Scenario:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class MachineModel:
     """One HGDIM, checked and frozen.
 

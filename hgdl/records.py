@@ -1,0 +1,95 @@
+"""``@frozen``: a frozen dataclass whose methods are shared functions, not generated source.
+
+``dataclasses.dataclass(frozen=True)`` writes the source of ``__init__``, ``__repr__``,
+``__eq__``, ``__hash__``, ``__setattr__`` and ``__delattr__`` for every class and compiles it
+with ``exec``: about 1-2 ms a class on a quiet machine, a large part of the start-up of
+``hgdl check`` for the front end's hundred-odd node and model classes.  :func:`frozen` gives the
+same classes (``dataclasses.fields``, ``replace``, ``asdict`` and ``__match_args__`` work as
+for a dataclass, since the class *is* a dataclass without generated methods) with the methods
+below, written once: same arguments (positional or keyword, defaults and default factories),
+same ``repr``, equality and hash over the fields (honouring ``field(repr=..., compare=...,
+hash=...)``), and :class:`dataclasses.FrozenInstanceError` on assignment.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import MISSING, FrozenInstanceError
+from typing import Any, TypeVar
+
+T = TypeVar("T")
+
+
+def frozen(cls: type[T]) -> type[T]:
+    """Make ``cls`` a frozen dataclass (see the module docstring)."""
+    cls = dataclasses.dataclass(init=False, repr=False, eq=False)(cls)
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+    spec = tuple((f.name, f.default, f.default_factory) for f in fields if f.init)
+    later = tuple((f.name, f.default, f.default_factory) for f in fields if not f.init)
+    shown = tuple(f.name for f in fields if f.repr)
+    compared = tuple(f.name for f in fields if f.compare)
+    hashed = tuple(f.name for f in fields if (f.compare if f.hash is None else f.hash))
+    post_init = getattr(cls, "__post_init__", None)
+    setter = object.__setattr__
+    name = cls.__name__
+
+    def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        if len(args) > len(spec):
+            raise TypeError(f"{name}.__init__() takes {len(spec) + 1} positional arguments "
+                            f"but {len(args) + 1} were given")
+        for i, (field, default, factory) in enumerate(spec):
+            if i < len(args):
+                if field in kwargs:
+                    raise TypeError(f"{name}.__init__() got multiple values for argument "
+                                    f"'{field}'")
+                value = args[i]
+            elif field in kwargs:
+                value = kwargs.pop(field)
+            elif default is not MISSING:
+                value = default
+            elif factory is not MISSING:
+                value = factory()
+            else:
+                raise TypeError(f"{name}.__init__() missing 1 required positional argument: "
+                                f"'{field}'")
+            setter(self, field, value)
+        if kwargs:
+            raise TypeError(f"{name}.__init__() got an unexpected keyword argument "
+                            f"'{next(iter(kwargs))}'")
+        for field, default, factory in later:
+            if default is not MISSING:
+                setter(self, field, default)
+            elif factory is not MISSING:
+                setter(self, field, factory())
+        if post_init is not None:
+            post_init(self)
+
+    def __repr__(self: Any) -> str:
+        inner = ", ".join(f"{f}={getattr(self, f)!r}" for f in shown)
+        return f"{type(self).__qualname__}({inner})"
+
+    def __eq__(self: Any, other: object) -> bool:
+        if other.__class__ is not self.__class__:
+            return NotImplemented
+        return tuple([getattr(self, f) for f in compared]) == tuple(
+            [getattr(other, f) for f in compared])
+
+    def __hash__(self: Any) -> int:
+        return hash(tuple(getattr(self, f) for f in hashed))
+
+    def __setattr__(self: Any, field: str, value: Any) -> None:
+        raise FrozenInstanceError(f"cannot assign to field {field!r}")
+
+    def __delattr__(self: Any, field: str) -> None:
+        raise FrozenInstanceError(f"cannot delete field {field!r}")
+
+    own = cls.__dict__
+    explicit_hash = "__hash__" in own and not (own["__hash__"] is None and "__eq__" in own)
+    for method in (__init__, __repr__, __eq__, __hash__, __setattr__, __delattr__):
+        if method.__name__ in ("__setattr__", "__delattr__") and method.__name__ in own:
+            raise TypeError(f"cannot overwrite attribute {method.__name__} in class {name}")
+        if method.__name__ in own and (method.__name__ != "__hash__" or explicit_hash):
+            continue  # written in the class body (as dataclass keeps it)
+        method.__qualname__ = f"{cls.__qualname__}.{method.__name__}"
+        setattr(cls, method.__name__, method)
+    return cls
