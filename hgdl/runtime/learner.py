@@ -54,7 +54,7 @@ class UniformBlock:
         self.generator = generator
         self._values: list[float] = []
         self._next = 0
-        self._start: dict[str, Any] = generator.bit_generator.state
+        self._start: Any = generator.bit_generator.state
 
     def one(self) -> float:
         """The next uniform."""
@@ -76,7 +76,7 @@ class UniformBlock:
         return lambda: np.array([self.one() for _ in range(count)])
 
     @property
-    def state(self) -> dict[str, Any]:
+    def state(self) -> Any:
         """The generator's state after the uniforms taken."""
         replay = np.random.Generator(type(self.generator.bit_generator)())
         replay.bit_generator.state = self._start
@@ -84,7 +84,7 @@ class UniformBlock:
         return replay.bit_generator.state  # type: ignore[no-any-return]
 
     @state.setter
-    def state(self, value: dict[str, Any]) -> None:
+    def state(self, value: Any) -> None:
         self.generator.bit_generator.state = value
         self._start = self.generator.bit_generator.state
         self._values, self._next = [], 0
@@ -414,7 +414,8 @@ class Learner:
         self._true_values = values
         self._true_index = believed
         if self._has_begin_task:
-            self._world.begin_task(self.machine.program.state_dict(values), self._plant_rng)
+            self._world.begin_task(self.machine.program.state_dict(np.array(values)),
+                                  self._plant_rng)
         views = self._believe(values, believed, readings)
         model = self.machine.model
         derive, draw = self._core.derive_production, self._draw_top

@@ -155,10 +155,10 @@ class SingleRun:
         b = self.bottom
         p, rel, cost = b.row("probabilities", e), b.row("reliabilities", e), self.bottom_cost[e]
         if b.width >= _PAIRWISE:
-            return (ordered_sum([x * y for x, y in zip(p, rel)]),
-                    ordered_sum([x * y for x, y in zip(p, cost)]))
+            return (ordered_sum([x * y for x, y in zip(p, rel, strict=True)]),
+                    ordered_sum([x * y for x, y in zip(p, cost, strict=True)]))
         r_sum = c_sum = 0.0
-        for x, y, z in zip(p, rel, cost):
+        for x, y, z in zip(p, rel, cost, strict=True):
             r_sum += x * y
             c_sum += x * z
         return r_sum, c_sum
@@ -166,7 +166,6 @@ class SingleRun:
     def production_estimates(self, a: int) -> tuple[list[float], list[float]]:
         """(5.3)/(5.5) of top automaton ``a``'s productions from the event estimates (5.1)/(5.2)
         (:meth:`HLSA.production_estimates` with one run and one automaton)."""
-        b = self.bottom
         estimates: dict[int, tuple[float, float]] = {}
         r_out: list[float] = []
         c_out: list[float] = []

@@ -36,7 +36,7 @@ class StageLists:
         self.forgetting_reliability: list[float] = stage.forgetting_reliability.tolist()
         self.forgetting_probability: list[float] = stage.forgetting_probability.tolist()
         self.acceleration: list[bool] = stage.acceleration.tolist()
-        self.actions: list[int] = stage.actions.tolist()
+        self.actions: list[int] = [int(n) for n in stage.actions.tolist()]
         self.accelerates: bool = bool(stage.accelerates)
 
 
@@ -60,7 +60,8 @@ class OneRunState(dict[str, memoryview]):
     def row(self, key: str, a: int) -> list[float]:
         """Automaton ``a``'s values of the action array ``key``."""
         o = a * self.width
-        return self[key][o:o + self.width].tolist()  # type: ignore[no-any-return]
+        values: list[float] = self[key][o:o + self.width].tolist()  # type: ignore[assignment]
+        return values
 
     def set_row(self, key: str, a: int, values: list[float]) -> None:
         """Write automaton ``a``'s values of the action array ``key``."""

@@ -98,7 +98,7 @@ def cost_function(reliability: Any, cost: Any) -> Any:
     """J = 1 - R + C, eqs. (5.19) and (5.23) (also (4.7)); lists (one automaton of one run)
     elementwise."""
     if isinstance(reliability, list):
-        return [1.0 - r + c for r, c in zip(reliability, cost)]
+        return [1.0 - r + c for r, c in zip(reliability, cost, strict=True)]
     return 1.0 - reliability + cost
 
 
@@ -114,8 +114,8 @@ def winners(j: Any, mask: Any) -> Any:
         one automaton of one run).
     """
     if isinstance(j, list):
-        low = min([x for x, real in zip(j, mask) if real]) + TIE_TOLERANCE
-        is_min = [real and x <= low for x, real in zip(j, mask)]
+        low = min([x for x, real in zip(j, mask, strict=True) if real]) + TIE_TOLERANCE
+        is_min = [real and x <= low for x, real in zip(j, mask, strict=True)]
         share = 1.0 / is_min.count(True)
         return [share if w else 0.0 for w in is_min]
     big = np.where(mask, j, np.inf)
@@ -150,21 +150,18 @@ def probability_update(
         automaton of one run, ``updates`` and ``forgetting`` then numbers).
     """
     if isinstance(p, list):
-        k, lam = float(updates), float(forgetting)
-        scale = 1.0 / (k + 2.0)
-        a, b, c = lam * (k + 1.0) * scale, (k * (1.0 - lam) + 1.0) * scale, (1.0 - lam) * scale
-        return [a * x + b * d + c * i for x, d, i in zip(p, delta, initial)]
+        a, b, c = _gains(float(updates), float(forgetting))
+        return [a * x + b * d + c * i for x, d, i in zip(p, delta, initial, strict=True)]
     counts = np.asarray(updates, dtype=float)
-    k: Numeric
-    lam: Numeric
     if counts.ndim:
         lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(counts))[..., None]
-        k = counts[..., None]
+        a, b, c = _gains(counts[..., None], lam)
     else:
-        k, lam = float(counts), float(forgetting)  # type: ignore[arg-type]
+        a, b, c = _gains(float(counts), float(forgetting))  # type: ignore[arg-type]
+    return a * p + b * delta + c * initial
+
+
+def _gains(k: Any, lam: Any) -> tuple[Any, Any, Any]:
+    """The weights of p(k), delta and p(0) in :func:`probability_update`."""
     scale = 1.0 / (k + 2.0)
-    return (
-        (lam * (k + 1.0) * scale) * p
-        + ((k * (1.0 - lam) + 1.0) * scale) * delta
-        + ((1.0 - lam) * scale) * initial
-    )
+    return lam * (k + 1.0) * scale, (k * (1.0 - lam) + 1.0) * scale, (1.0 - lam) * scale
