@@ -16,11 +16,11 @@ from __future__ import annotations
 import difflib
 import functools
 import math
-from dataclasses import dataclass
 from fractions import Fraction
 from typing import NamedTuple
 
 from hgdl.errors import Span
+from hgdl.records import frozen
 
 BASE = ("m", "kg", "s", "A", "K", "mol", "cd")
 
@@ -95,7 +95,7 @@ UNITS: dict[str, tuple[float, Dimension]] = {
 }
 
 
-@dataclass(frozen=True)
+@frozen
 class UnitRef:
     """A unit as written: factors ``(name, exponent)``; ``text`` as in the file."""
 

@@ -16,14 +16,14 @@ Without a ``commands`` block the machine issues its first command at every task 
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 from hgdl.errors import Span
 from hgdl.language.expressions import CompiledSpecification
 from hgdl.model.machine import Output
+from hgdl.records import frozen
 
 
-@dataclass(frozen=True)
+@frozen
 class IssueRow:
     """``Pr{c|x}`` for the states where ``when`` holds (all states when it is empty)."""
 
@@ -35,7 +35,7 @@ class IssueRow:
         return all(state.get(v) == x for v, x in self.when)
 
 
-@dataclass(frozen=True)
+@frozen
 class Trigger:
     """``trigger COMMAND when CONDITION`` over the world's features."""
 
@@ -45,7 +45,7 @@ class Trigger:
     span: Span | None = None
 
 
-@dataclass(frozen=True)
+@frozen
 class CommandProcess:
     """How commands are issued (module docstring)."""
 

@@ -27,10 +27,10 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
 
 from hgdl.model.machine import MachineModel
 from hgdl.model.states import subset_sees
+from hgdl.records import frozen
 
 __all__ = [
     "BLOCK", "SHARE", "CostEstimate", "estimate", "gigabytes", "physical_bytes", "series_bytes",
@@ -65,7 +65,7 @@ def gigabytes(n: float) -> str:
     return f"{n / 1e9:.1f} GB" if n >= 1e8 else f"{n / 1e6:.0f} MB"
 
 
-@dataclass(frozen=True)
+@frozen
 class CostEstimate:
     """The sizes a simulation of the machine is built from, and the bytes they need.
 

@@ -22,15 +22,16 @@ This module holds the frozen declarations; :mod:`hgdl.model.bind_observation` ch
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 from hgdl.errors import Span
+from hgdl.records import frozen
 
 __all__ = ["Estimator", "Monitor", "Sensor", "Source", "TRUE", "INITIAL", "source_of"]
 
 
-@dataclass(frozen=True)
+@frozen
 class Sensor:
     """``sensor NAME of VARIABLE { value: [...], ... } [filter [{ ... }]]``.
 
@@ -57,7 +58,7 @@ class Sensor:
         )
 
 
-@dataclass(frozen=True)
+@frozen
 class Monitor:
     """``monitor NAME of VARIABLE package.module:function(parameters)``.
 

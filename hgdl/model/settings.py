@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping
-from dataclasses import dataclass
 
 from hgdl.model.machine import (
     Environment,
@@ -25,11 +24,12 @@ from hgdl.model.machine import (
     effective_learning,
     resolve_scenario,
 )
+from hgdl.records import frozen
 
 __all__ = ["Settings", "effective_settings"]
 
 
-@dataclass(frozen=True)
+@frozen
 class Settings:
     """What is in force for one machine under one scenario (or none).
 

@@ -27,8 +27,9 @@ statistics and the alarms.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
+
+from hgdl.records import frozen
 
 if TYPE_CHECKING:  # numpy is imported where the statistics are computed: a description that
     import numpy as np  # declares a detector is checked without it (hgdl check stays light)
@@ -43,7 +44,7 @@ FIELDS: dict[str, tuple[str, ...]] = {
 }
 
 
-@dataclass(frozen=True)
+@frozen
 class Detector:
     """One detector's method and parameters.
 
