@@ -226,6 +226,12 @@ def _stand_ins(document: sx.Document) -> dict[str, Callable[..., Any]]:
     for item in document.items:
         if isinstance(item, sx.ImportRef):
             out["world"] = _accept_anything
+        elif isinstance(item, sx.Environment):  # monitors and their classifiers
+            for m in item.items:
+                if isinstance(m, sx.Monitor):
+                    out[f"monitor:{m.name.text}"] = _accept_anything
+                    if m.classify is not None:
+                        out[f"classify:{m.name.text}"] = _accept_anything
         elif isinstance(item, sx.Event):
             for a in item.items:
                 if isinstance(a, sx.Algorithm) and any(
@@ -235,11 +241,16 @@ def _stand_ins(document: sx.Document) -> dict[str, Callable[..., Any]]:
 
 
 def import_refs(document: sx.Document) -> list[sx.ImportRef]:
-    """Every ``world`` and ``implementation`` path of the document, in file order."""
+    """Every ``world``, ``implementation``, monitor and classifier path of the document, in
+    file order."""
     refs: list[sx.ImportRef] = []
     for item in document.items:
         if isinstance(item, sx.ImportRef):
             refs.append(item)
+        elif isinstance(item, sx.Environment):
+            for m in item.items:
+                if isinstance(m, sx.Monitor):
+                    refs.extend(r for r in (m.ref, m.classify) if r is not None)
         elif isinstance(item, sx.Event):
             for a in item.items:
                 if isinstance(a, sx.Algorithm):

@@ -22,12 +22,13 @@ from hgdl.theory import change_detection as cd
 
 __all__ = ["bind_detector", "bind_estimates", "bind_estimators", "bind_subset_estimates"]
 
-#: resolves a monitor's import reference (label, positional parameters: 2 for the monitor, 1 for
-#: its classifier) to (callable, keyword parameters), or None (reported)
 #: what a sensor's machine acts on (``act by NAME``)
 ACTS = ("most_probable", "belief")
 
-Resolver = Callable[[sx.ImportRef, str, int],
+#: resolves a monitor's import reference (label, positional parameters: 2 for the monitor, 1 for
+#: its classifier, the ``implementations`` key that may give the callable) to (callable, keyword
+#: parameters), or None (reported)
+Resolver = Callable[[sx.ImportRef, str, int, str],
                     tuple[Callable[..., Any], dict[str, float]] | None]
 
 
@@ -57,11 +58,13 @@ def bind_estimators(
             if sensor is not None:
                 out.append(sensor)
         else:
-            got = resolve(item.ref, f"monitor '{item.name.text}'", 2)
+            got = resolve(item.ref, f"monitor '{item.name.text}'", 2,
+                          f"monitor:{item.name.text}")
             classifier = None
             if item.classify is not None:
                 classifier = resolve(item.classify,
-                                     f"the classifier of monitor '{item.name.text}'", 1)
+                                     f"the classifier of monitor '{item.name.text}'", 1,
+                                     f"classify:{item.name.text}")
             if got is not None and (item.classify is None or classifier is not None):
                 function, parameters = got
                 out.append(ob.Monitor(

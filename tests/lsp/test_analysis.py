@@ -216,3 +216,26 @@ def test_estimators_and_classify_paths_are_indexed() -> None:
     labels = {c.label for c in complete("machine m\nenvironment {\n sensor s of x { } filter "
                                         "act by ", index, True)}
     assert labels == {"most_probable", "belief"}
+
+
+def test_editing_imports_no_monitor_or_classifier(tmp_path: Path,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without ``importImplementations`` the editor runs no user code: a monitor's and its
+    classifier's modules are not imported (they would leave a marker); with it, they are."""
+    marker = tmp_path / "imported"
+    (tmp_path / "marking_monitors.py").write_text(
+        f"open({str(marker)!r}, 'w').close()\n"
+        "def eye(world, rng):\n    return 'bright'\n"
+        "def classify(features, threshold):\n    return 'bright'\n", encoding="utf-8")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    text = ROBOT.replace(
+        "monitor spots of lights hgdl.plants.robot.monitors:spot_level(frames = 10, threshold = 2)",
+        "monitor spots of lights marking_monitors:eye\n"
+        "    classify marking_monitors:classify(threshold = 2)")
+    assert "marking_monitors:classify" in text
+    quiet = analyze_source(text, "robot.hgd")
+    assert quiet.machine is not None, quiet.diagnostics
+    assert not marker.exists()
+    imported = analyze_source(text, "robot.hgd", import_implementations=True)
+    assert marker.exists()
+    assert not [d for d in imported.diagnostics if "marking_monitors" in d.message]

@@ -291,3 +291,31 @@ def test_results_record_what_each_estimator_returned() -> None:
         assert entry["frequency"]["n2"] == [0.0] * 100 + [1.0] * 100
     finally:
         del sys.modules["state_test_monitors"]
+
+
+def test_implementations_give_a_monitor_and_its_classifier() -> None:
+    """``implementations={"monitor:NAME": f, "classify:NAME": g}`` stands for the import paths
+    (as ``"event.algorithm"`` does for algorithms): the paths are never imported, the given
+    callables run; a key naming no monitor is an error."""
+    calls: list[str] = []
+
+    def eye(world: object, rng: object) -> dict[str, float]:
+        calls.append("eye")
+        return {"n2": 0.0}
+
+    def classify(features: dict[str, float], threshold: float) -> str:
+        calls.append("classify")
+        return "n2" if features["n2"] > threshold else "methane"
+
+    text = MACHINE.format(
+        chain="", world="",
+        more="monitor eye of fuel no_such_package.monitors:eye\n"
+             "    classify no_such_package.monitors:classify(threshold = 0.5)",
+        scenarios="scenario eye { environment { estimate fuel by eye } }")
+    m = hgdl.loads(text, implementations={"monitor:eye": eye, "classify:eye": classify})
+    res = m.simulate(scenario="eye", runs=2, iterations=20)
+    assert calls.count("eye") == calls.count("classify") == 2 * 20
+    assert np.all(res.means["event_state_correct"][:, 1] == 1.0)  # methane all along
+    with pytest.raises(HgdlError, match="no monitor 'monitor:ear'"):
+        hgdl.loads(text, implementations={"monitor:eye": eye, "classify:eye": classify,
+                                          "monitor:ear": eye})

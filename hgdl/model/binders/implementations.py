@@ -18,7 +18,8 @@ Implementations = Mapping[str, Callable[..., Any]]
 
 
 class ImplementationBinder(Binder):
-    """Binds import paths; ``given``: ``"event.algorithm"`` -> callable, ``"world"`` -> class."""
+    """Binds import paths; ``given``: ``"event.algorithm"`` -> callable, ``"world"`` -> class,
+    ``"monitor:NAME"`` and ``"classify:NAME"`` -> a monitor's and its classifier's callables."""
 
     def __init__(self, d: ck.Diagnostics, source: str | None,
                  given: dict[str, Callable[..., Any]]) -> None:
@@ -27,11 +28,12 @@ class ImplementationBinder(Binder):
         self.used: set[str] = set()
 
     def check_used(self, events: list[m.PrimitiveEvent]) -> None:
-        """Every given implementation must name an algorithm of the machine."""
+        """Every given implementation must name an algorithm (or monitor) of the machine."""
         for key in self.given:
             if key != "world" and key not in self.used:
                 known = [f"{e.name}.{a.name}" for e in events for a in e.algorithms]
-                self.d.error(f"implementations: no algorithm '{key}' in the machine"
+                what = "monitor" if key.startswith(("monitor:", "classify:")) else "algorithm"
+                self.d.error(f"implementations: no {what} '{key}' in the machine"
                              f"{ck.suggest(key, known)}", None)
 
     def _arguments(self, ref: sx.ImportRef, params: dict[str, float],
@@ -86,16 +88,25 @@ class ImplementationBinder(Binder):
             return None
         return m.Implementation(path, function, is_batched(function), kwargs, span)
 
-    def monitor(self, ref: sx.ImportRef, owner: str, positional: int = 2,
+    def monitor(self, ref: sx.ImportRef, owner: str, positional: int = 2, key: str = "",
                 ) -> tuple[Callable[..., Any], dict[str, float]] | None:
         """A monitoring algorithm's callable, ``function(world, rng, **parameters)``, and its
         keyword arguments (docs/state.md); with ``positional`` 1, a monitor's classifier,
-        ``classify(features, **parameters)``."""
+        ``classify(features, **parameters)``.  ``key``: where ``implementations`` may give the
+        callable instead of its path (``"monitor:NAME"``, ``"classify:NAME"``)."""
         if ref.path is None:  # the grammar always writes one for a monitor
             self.d.error(f"{owner} needs an import path (package.module:function)", ref.span)
             return None
         kwargs = self._arguments(ref, {}, {}, owner)
-        function = ck.import_callable(ref.path, ref.span, self.d)
+        given = self.given.get(key) if key else None
+        if given is not None:
+            self.used.add(key)
+            if not callable(given):
+                self.d.error(f"implementations['{key}'] is not callable", ref.span)
+                return None
+            function: Callable[..., Any] | None = given
+        else:
+            function = ck.import_callable(ref.path, ref.span, self.d)  # type: ignore[assignment]
         if function is None or kwargs is None:
             return None
         if not ck.check_signature(function, kwargs, positional, ref.path, ref.span, self.d):
