@@ -404,4 +404,6 @@ def derivation_terms(
         mean_entropy = mean_entropy + np.sum(flow * h, axis=-1)
         reliability = reliability + np.sum(np.where(ends, good, 0.0), axis=-1)
         mass, succeed = flow @ moves, good @ moves
+        if not (mass.any() or succeed.any()):
+            break  # every further step adds exact zeros (a recursive grammar's mass underflows)
     return equivocation, mean_entropy, reliability
