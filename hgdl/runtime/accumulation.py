@@ -22,18 +22,31 @@ QUANTUM = 2.0**-40
 COUNTS = frozenset(
     {"algorithm_observations", "event_updates", "subset_updates", "true_state_occupancy"}
 ) | COUNTED
-#: iterations of raw learning arrays buffered before they are reduced
+#: iterations of raw learning arrays buffered before they are reduced (at most)
 BLOCK = 64
+#: bytes of raw arrays buffered at most (fewer iterations per block for wide machines; the
+#: series do not depend on the block: every statistic is per run and task run)
+BLOCK_BYTES = 32 * 2**20
+_SCALE = 1.0 / QUANTUM
 
 
-def quantize_sum(values: np.ndarray, name: str = "") -> np.ndarray:
-    """Sum over the first axis (runs) as exact int64 multiples of :data:`QUANTUM`.
+def quantize_sum(values: np.ndarray, name: str = "", axis: int = 0) -> np.ndarray:
+    """Sum over ``axis`` (runs) as exact int64 multiples of :data:`QUANTUM`.
 
-    Series in :data:`COUNTS` hold whole numbers and are summed as they are.
+    Series in :data:`COUNTS` hold whole numbers and are summed as they are.  (Scaling by
+    1 / QUANTUM, a power of two, is exact, so it is the division by QUANTUM bit for bit.)
     """
     if name in COUNTS:
-        return values.astype(np.int64).sum(axis=0)
-    return np.rint(values / QUANTUM).astype(np.int64).sum(axis=0)
+        return values.astype(np.int64).sum(axis=axis)
+    scaled = np.multiply(values, _SCALE)
+    np.rint(scaled, out=scaled)
+    return scaled.astype(np.int64).sum(axis=axis)
+
+
+def block_rows(per_task_run: int) -> int:
+    """Task runs buffered per block when one task run's raw arrays take ``per_task_run`` bytes:
+    :data:`BLOCK`, fewer beyond :data:`BLOCK_BYTES` (at least one)."""
+    return max(1, min(BLOCK, BLOCK_BYTES // max(per_task_run, 1)))
 
 
 @dataclass
@@ -127,7 +140,8 @@ class TaskCodes:
 class Accumulator:
     """The statistics of ``iterations`` task runs of ``n`` runs, summed exactly as they come.
 
-    ``statistics`` turns raw snapshots of shape (block, runs, ...) into every recorded series;
+    ``statistics`` turns raw snapshots of shape (block, runs, ...) into every recorded series
+(the raw arrays are copied into block buffers of :func:`block_rows` task runs);
     ``gather`` names series kept per run and iteration (``hgdl.runtime.spread``); when it is not
     empty, each run's task success is kept too.
     """
@@ -151,37 +165,54 @@ class Accumulator:
         self.per_run: dict[str, np.ndarray] = {}
         if gather:
             self.per_run["task_success"] = np.zeros((iterations, n), dtype=bool)
-        self.block: list[dict[str, np.ndarray]] = []
+        #: the raw arrays of the task runs since the last flush, (BLOCK, ...) each
+        self.buffers: dict[str, np.ndarray] = {}
+        self._first = 0  # the first task run in the buffers
+        self.rows = BLOCK  # task runs per block (set from the first task run's arrays)
         self.done = 0
 
     def record(self, snapshot: dict[str, np.ndarray], tasks: np.ndarray, met: np.ndarray) -> None:
-        """Add one task run: the raw learning arrays after it, its tasks (n, L), success (n,)."""
+        """Add one task run: the raw learning arrays after it (read now, may be the live arrays),
+        its tasks (n, L), success (n,).
+
+        Each raw array is copied once, into a block buffer of :data:`BLOCK` task runs allocated
+        at the first task run (a raw array keeps its shape throughout).
+        """
         it = self.done
-        self.block.append(snapshot)
+        row = it - self._first
+        buffers = self.buffers
+        if not buffers:
+            self.rows = block_rows(sum(v.nbytes for v in snapshot.values()))
+        for name, value in snapshot.items():
+            held = buffers.get(name)
+            if held is None:
+                held = buffers[name] = np.empty((self.rows,) + value.shape, dtype=value.dtype)
+            held[row] = value
         self.task_codes[it] = self.codes.encode(tasks)
         self.success[it] = int(met.sum())
         if self.gather:
             self.per_run["task_success"][it] = met
         self.done = it + 1
-        if len(self.block) == BLOCK:
+        if self.done - self._first == self.rows:
             self.flush()
 
     def flush(self) -> None:
         """Reduce the buffered task runs into the sums."""
-        block, done, sums, per_run = self.block, self.done, self.sums, self.per_run
-        if not block:
+        done, sums, per_run = self.done, self.sums, self.per_run
+        first = self._first
+        if done == first:
             return
-        first = done - len(block)
-        raw = {k: np.stack([b[k] for b in block]) for k in block[0]}
+        count = done - first
+        raw = {k: v[:count] for k, v in self.buffers.items()}
         for name, values in self.statistics(raw).items():
             if name not in sums:
                 sums[name] = np.zeros((self.iterations,) + values.shape[2:], dtype=np.int64)
-            sums[name][first:done] = quantize_sum(np.swapaxes(values, 0, 1), name)
+            sums[name][first:done] = quantize_sum(values, name, axis=1)
             if name in self.gather:
                 if name not in per_run:
                     per_run[name] = np.zeros((self.iterations,) + values.shape[1:])
                 per_run[name][first:done] = values
-        block.clear()
+        self._first = done
 
     def tasks(self) -> dict[tuple[int, ...], np.ndarray]:
         """Event indices -> (iterations,) how many runs derived exactly that task."""

@@ -30,8 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from hgdl.model.states import full_states, key_of
+from hgdl.runtime.arrays import take_rows
 from hgdl.runtime.program import Program
 from hgdl.theory import entropy as H
+from hgdl.theory.sums import prod_last, sum_last
 
 #: (state, command) pairs beyond which the occupancy is not recorded
 MAX_OCCUPANCY = 256
@@ -82,8 +84,7 @@ class EntropyLayout:
 def _believed_values(values: np.ndarray, automata: np.ndarray) -> np.ndarray:
     """``values[..., automata[...]]``: per-automaton values (..., A) at indices (..., *)."""
     lead = values.shape[:-1]
-    flat = automata.reshape(lead + (-1,))
-    return np.take_along_axis(values, flat, axis=-1).reshape(automata.shape)
+    return take_rows(values, automata.reshape(lead + (-1,))).reshape(automata.shape)
 
 
 def entropy_measures(
@@ -113,14 +114,14 @@ def entropy_measures(
     if h_believed.shape[-1] == 0:  # no events: every production derives the empty string
         h_pick = np.zeros(h_believed.shape[:-1] + (1,))
         r_pick = np.ones(r_believed.shape[:-1] + (1,))
-    h_r = np.where(valid, h_pick[..., ev], 0.0).sum(axis=-1)  # (..., P)
-    r_r = np.where(valid, r_pick[..., ev], 1.0).prod(axis=-1)
+    h_r = sum_last(np.where(valid, h_pick[..., ev], 0.0))  # (..., P)
+    r_r = prod_last(np.where(valid, r_pick[..., ev], 1.0))
     automaton = program.subset_automaton[lay.premise][:, believed]  # (P, ...)
     automaton = np.moveaxis(automaton, 0, -1)  # (..., P)
     tp = raw["tp"]
     width = tp.shape[-1]
     flat = tp.reshape(tp.shape[:-2] + (-1,))
-    p_r = np.take_along_axis(flat, automaton * width + lay.slot, axis=-1)
+    p_r = take_rows(flat, automaton * width + lay.slot)
     p_r = np.where(automaton >= 0, p_r, 0.0)
     # every command's grammar at once: a command axis before the nonterminals / productions
     eq, mean, rel = H.derivation_terms(

@@ -30,6 +30,7 @@ from hgdl.runtime.program import Program, Stage
 from hgdl.schemes.base import COUNTS, Index, Scheme, State, Uniforms, Values
 from hgdl.schemes.registry import scheme_class
 from hgdl.theory import estimators as est
+from hgdl.theory.sums import prod_last, sum_last
 
 
 class StageLearning:
@@ -153,7 +154,7 @@ def event_estimates_of(
     p: np.ndarray, reliability: np.ndarray, cost: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(5.1)/(5.2) for arrays of any leading shape: (..., A, K) -> (R, C) of shape (..., A)."""
-    return np.sum(p * reliability, axis=-1), np.sum(p * cost, axis=-1)
+    return sum_last(p * reliability), sum_last(p * cost)
 
 
 def production_estimates_of(
@@ -174,10 +175,16 @@ def production_estimates_of(
     if r_e.shape[-1] == 0:  # a machine without events: every task is empty
         r_e = np.ones(r_e.shape[:-1] + (1,))
         c_e = np.zeros(c_e.shape[:-1] + (1,))
-    r_ev = np.where(valid, np.take(r_e, safe, axis=-1), 1.0)
-    c = np.where(valid, np.take(c_e, safe, axis=-1), 0.0).sum(axis=-1)
-    r = np.where(valid.any(axis=-1), r_ev.prod(axis=-1), program.empty_reliability[:, None])
-    r = np.where(program.direct[:, None], own, r)
+    if program.direct.all():
+        r = np.array(own, dtype=float)  # a new array, as in the other cases
+    else:
+        r = prod_last(np.where(valid, np.take(r_e, safe, axis=-1), 1.0))
+        nonempty = valid.any(axis=-1)
+        if not nonempty.all():
+            r = np.where(nonempty, r, program.empty_reliability[:, None])
+        if program.direct.any():
+            r = np.where(program.direct[:, None], own, r)
+    c = sum_last(np.where(valid, np.take(c_e, safe, axis=-1), 0.0))
     return r, c
 
 

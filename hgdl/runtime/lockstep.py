@@ -302,25 +302,29 @@ class Lockstep:
         self._last_task = (tasks, believed.T, spent)
         return tasks, met
 
-    def snapshot(self) -> dict[str, np.ndarray]:
-        """Copies of the raw learning arrays after the current task run (runs first)."""
+    def snapshot(self, copy: bool = True) -> dict[str, np.ndarray]:
+        """The raw learning arrays after the current task run (runs first) that the recorded
+        series read (:class:`hgdl.runtime.series.Series`): copies, or with ``copy=False`` the
+        live arrays (read before the next task run, as the accumulator does)."""
         b, t = self.hlsa.bottom, self.hlsa.top
-        return {
-            "bp": b.probabilities().copy(),
-            "br": b.reliabilities().copy(),
-            "bn": b.state["observations"].copy(),
-            "bu": b.state["updates"].copy(),
-            "tp": t.probabilities().copy(),
-            "tr": t.reliabilities().copy(),
-            "tu": t.state["updates"].copy(),
-            "tasks": self._last_task[0].copy(),
-            "believed": self._last_task[1].copy(),
-            "spent": self._last_task[2].copy(),
-            "applied": self.last_algorithms.copy(),
-            "true": self.last_true_state.copy(),
+        raw = {
+            "bp": b.probabilities(),
+            "br": b.reliabilities(),
+            "bn": b.state["observations"],
+            "bu": b.state["updates"],
+            "tp": t.probabilities(),
+            "tr": t.reliabilities(),
+            "tu": t.state["updates"],
+            "tasks": self._last_task[0],
+            "believed": self._last_task[1],
+            "spent": self._last_task[2],
+            **({"applied": self.last_algorithms} if self.series.regret_table is not None
+               else {}),
+            "true": self.last_true_state,
             **({"alarms": self.detection.alarms.astype(float)} if self.detection.active else {}),
-            "command": self.issued.copy(),
+            "command": self.issued,
         }
+        return {k: v.copy() for k, v in raw.items()} if copy else raw
 
     def run(
         self,
@@ -339,7 +343,7 @@ class Lockstep:
                 if stop is not None and stop():
                     break
                 task_rows, met = self.step(it)
-                acc.record(self.snapshot(), task_rows, met)
+                acc.record(self.snapshot(copy=False), task_rows, met)
                 if progress is not None:
                     progress(1)
         except KeyboardInterrupt as exc:  # keep what the completed task runs produced

@@ -18,6 +18,7 @@ from hgdl.runtime.program import Program
 from hgdl.runtime.regret import true_cost_function
 from hgdl.theory import estimators as est
 from hgdl.theory.entropy import event_entropy
+from hgdl.theory.sums import prod_last, sum_last
 
 
 class Series:
@@ -95,13 +96,17 @@ class Series:
         else:
             seen = believed[..., :1]
         ea = self.program.event_automaton[safe, seen]
+        # the flat position of each (leading index, automaton) in the (..., A) estimates
+        width = r_e.shape[-1]
+        flat = ea + width * np.arange(ea.size // max(ea.shape[-1], 1)).reshape(ea.shape[:-1]
+                                                                               + (1,))
 
         def over_task(values: np.ndarray, neutral: float) -> np.ndarray:
-            return np.where(valid, np.take_along_axis(values, ea, axis=-1), neutral)
+            return np.where(valid, values.reshape(-1).take(flat), neutral)
 
-        r = over_task(r_e, 1.0).prod(axis=-1)
-        c = over_task(c_e, 0.0).sum(axis=-1)
-        h = over_task(h_e, 0.0).sum(axis=-1)
+        r = prod_last(over_task(r_e, 1.0))
+        c = sum_last(over_task(c_e, 0.0))
+        h = sum_last(over_task(h_e, 0.0))
         return {
             "task_cost": raw["spent"],
             "task_cost_function": est.cost_function(r, c),

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hgdl.theory.sums import sum_last
+
 __all__ = [
     # building blocks
     "plogp",
@@ -65,8 +67,11 @@ def plogp(p: ArrayLike) -> Array:
         An array of the same shape, values in [-1/(e ln 2), 0].
     """
     p = np.asarray(p, dtype=float)
-    positive = p > 0.0
-    return np.where(positive, p * np.log2(np.where(positive, p, 1.0)), 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = np.log2(p, out=np.empty_like(p))
+        out *= p  # p log2 p where p > 0; the rest is set to 0 below
+    np.copyto(out, 0.0, where=~(p > 0.0))
+    return out
 
 
 def binary_entropy(r: ArrayLike) -> Array:
@@ -114,6 +119,8 @@ def event_entropy(p: ArrayLike, r: ArrayLike, axis: int = -1) -> Array:
         Entropies in bits, with ``axis`` removed; in [0, log2(n_k) + 1].
     """
     p = np.asarray(p, dtype=float)
+    if axis == -1:  # the same sums, reduced slice by slice over a short axis
+        return -sum_last(plogp(p)) + sum_last(p * binary_entropy(r))
     return choice_entropy(p, axis=axis) + np.sum(p * binary_entropy(r), axis=axis)
 
 
