@@ -13,7 +13,6 @@ from typing import TYPE_CHECKING, Any
 
 from hgdl.errors import HgdlError, HgdlUsageError
 from hgdl.model.machine import MachineModel
-from hgdl.model.states import command_sees
 
 if TYPE_CHECKING:
     from hgdl.runtime.results import Results
@@ -42,20 +41,18 @@ def fixed_task(results: Results, named: tuple[str, ...] | None, command: int = 0
     prog = results.program
     machine = prog.machine
     if machine.commands:
-        from hgdl.analysis.optimum import optimum
+        from hgdl.analysis.optimum import StateOptimum
 
         scen = prog.scenario.name if prog.scenario is not None else None
-        try:
-            opt = optimum(machine, scenario=scen)
+        try:  # the optimum in the initial state only
+            opt = StateOptimum(machine, scenario=scen)
         except HgdlError:
             opt = None
         if opt is not None:
             cmd = machine.commands[command]
-            initial = prog.state_dict(prog.initial_state)
-            key = tuple(initial[v] for v in command_sees(machine, cmd))
-            for c in opt.commands:
-                if c.command == cmd.name and c.key == key and c.optimal_task is not None:
-                    return {"events": list(c.optimal_task.events), "chosen": "optimal"}
+            c = opt.command(cmd.name, prog.state_dict(prog.initial_state))
+            if c.optimal_task is not None:
+                return {"events": list(c.optimal_task.events), "chosen": "optimal"}
     if results.tasks:
         events = next(iter(results.tasks))  # sorted most frequent at the end first
         return {"events": list(events), "chosen": "most frequent"}

@@ -45,12 +45,13 @@ def optimality(results: Results) -> dict[str, Any]:
     Returns ``{"available": False, "reason": ...}`` when the analysis cannot be done exactly
     (e.g. implemented algorithms without known reliabilities).
     """
-    from hgdl.analysis.optimum import optimum
+    from hgdl.analysis.optimum import StateOptimum
+    from hgdl.model.states import subset_sees
 
     prog = results.program
     scen = prog.scenario.name if prog.scenario is not None else None
-    try:
-        opt = optimum(prog.machine, scenario=scen)
+    try:  # the optimum in the states of the automata that learned only
+        opt = StateOptimum(prog.machine, scenario=scen)
     except HgdlError as err:
         return {"available": False, "reason": err.message}
     unobserved = not prog.observed and bool(prog.schedule)
@@ -91,8 +92,12 @@ def optimality(results: Results) -> dict[str, Any]:
         command, premise = owner.split("/", 1)
         label = prog.top.state_labels[a]
         target = _relabel(label, truth) if unobserved else label
+        sees = subset_sees(prog.machine, command, premise)
+        values = dict(zip(sees, prog.top.states[a], strict=True))
+        if unobserved:
+            values.update({v: truth[v] for v in sees if v in truth})
         try:
-            sub = opt.subset(command, premise, target)
+            sub = opt.subset(command, premise, sees, values)
         except KeyError:
             continue
         ids = subsets[(command, premise)]

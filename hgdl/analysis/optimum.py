@@ -72,7 +72,7 @@ from hgdl.model.machine import (
     StateKey,
     draws_from_table,
 )
-from hgdl.model.settings import effective_settings
+from hgdl.model.settings import Settings, effective_settings
 from hgdl.model.states import (
     command_sees,
     occupancy,
@@ -85,7 +85,7 @@ from hgdl.theory import entropy as H
 from hgdl.theory import estimators as est
 
 #: the result records (:mod:`hgdl.analysis.optimum_results`) are part of this module's interface
-__all__ = ["TIE_TOLERANCE", "MAX_TASKS", *optimum_results.__all__, "optimum"]
+__all__ = ["TIE_TOLERANCE", "MAX_TASKS", *optimum_results.__all__, "optimum", "StateOptimum"]
 
 #: J values within this distance of the minimum are ties (binding choice 5): the runtime's rule.
 TIE_TOLERANCE = est.TIE_TOLERANCE
@@ -217,29 +217,18 @@ def _optimum(
 
     for command in machine.commands:
         variables = command_sees(machine, command)
-        learning = {
-            p.premise: settings.subset_learning[(command.name, p.premise)]
-            for p in (machine.productions[i] for i in command.productions)
-        }
-        initial = {i: machine.productions[i].probability for i in command.productions}
         px = occupancy(env, iterations, variables)
         seen_macro: set[tuple[str, StateKey]] = set()
         per_state: list[CommandOptimum] = []
         for key in state_keys(env, variables):
-            g = state_grammar(machine, command, table, variables, key)
-            policy, values, ok = solve_policy(g, learning, initial)
+            ok, subsets, c_opt = _at_state(machine, settings, table, command, key, seen_macro)
             converged &= ok
             if not ok:
                 notes.append(
                     f"{command.name} [{state_label(variables, key)}]: direct-reinforcement "
                     f"optimum did not settle in {MAX_ROUNDS} rounds"
                 )
-            direct_0 = direct_reliability(g, initial, initial, 0)
-            subsets_out.extend(
-                _subsets(machine, command, g, learning, policy, initial, values, direct_0,
-                         variables, key, seen_macro)
-            )
-            c_opt = _command_state(command, g, table, machine, variables, key, policy, initial)
+            subsets_out.extend(subsets)
             per_state.append(c_opt)
             command_reliability.setdefault(command.name, {})[key] = (
                 c_opt.reliability_initial, c_opt.reliability_optimal
@@ -268,6 +257,84 @@ def _optimum(
             machine, events_out, tuple(subsets_out), tuple(commands_out), env, iterations
         ),
     )
+
+
+def _at_state(
+    machine: MachineModel,
+    settings: Settings,
+    table: EventTable,
+    command: Command,
+    key: StateKey,
+    seen_macro: set[tuple[str, StateKey]],
+) -> tuple[bool, list[SubsetOptimum], CommandOptimum]:
+    """The optimum of ``command`` in one state ``key`` of its variables: whether the
+    direct-reinforcement fixed point settled, its subsets' optima (those of macro-states not in
+    ``seen_macro``, which is updated) and the command's."""
+    variables = command_sees(machine, command)
+    learning = {
+        p.premise: settings.subset_learning[(command.name, p.premise)]
+        for p in (machine.productions[i] for i in command.productions)
+    }
+    initial = {i: machine.productions[i].probability for i in command.productions}
+    g = state_grammar(machine, command, table, variables, key)
+    policy, values, ok = solve_policy(g, learning, initial)
+    direct_0 = direct_reliability(g, initial, initial, 0)
+    subsets = _subsets(machine, command, g, learning, policy, initial, values, direct_0,
+                       variables, key, seen_macro)
+    c_opt = _command_state(command, g, table, machine, variables, key, policy, initial)
+    return ok, subsets, c_opt
+
+
+class StateOptimum:
+    """The optimum of ``machine`` in the states asked for only, computed when first asked:
+    the same records as :func:`optimum` (each state's optimum depends on that state alone),
+    for a simulation's reports, so their cost follows the states its runs used rather than
+    every combination of the variables' values.
+
+    Raises (on construction) what :func:`optimum` raises.
+    """
+
+    def __init__(self, machine: MachineModel, scenario: str | Scenario | None = None) -> None:
+        self.machine = machine
+        self.settings = effective_settings(machine, scenario)
+        self.table = _events(machine, None, self.settings.outcomes)
+        self._events = {(e.event, e.state): e for e in self.table.values.values()}
+        self._states: dict[tuple[str, StateKey],
+                           tuple[CommandOptimum, dict[str, SubsetOptimum]]] = {}
+
+    def event(self, name: str, state: str | None = None) -> EventOptimum:
+        """The optimum of event ``name`` in the state labelled ``state`` (KeyError if none)."""
+        return self._events[(name, state)]
+
+    def _state(self, command: Command, key: StateKey
+               ) -> tuple[CommandOptimum, dict[str, SubsetOptimum]]:
+        if (command.name, key) not in self._states:
+            _, subsets, c_opt = _at_state(self.machine, self.settings, self.table, command, key,
+                                          set())
+            self._states[(command.name, key)] = (c_opt, {s.premise: s for s in subsets})
+        return self._states[(command.name, key)]
+
+    def command(self, name: str, values: Mapping[str, str]) -> CommandOptimum:
+        """The optimum of command ``name`` in the state of its variables given by ``values``."""
+        command = next(c for c in self.machine.commands if c.name == name)
+        key = tuple(values[v] for v in command_sees(self.machine, command))
+        return self._state(command, key)[0]
+
+    def subset(self, command: str, premise: str, sees: Sequence[str],
+               values: Mapping[str, str]) -> SubsetOptimum:
+        """The optimum of subset ``command/premise`` in the state ``values`` of the variables
+        ``sees`` (what its automata see), as :meth:`Optimum.subset` finds it by label: KeyError
+        for a directly reinforced subset whose automata see less than its command (it is
+        analysed per state of the command's variables)."""
+        cmd = next(c for c in self.machine.commands if c.name == command)
+        variables = command_sees(self.machine, cmd)
+        learning = self.settings.subset_learning[(command, premise)]
+        if learning.reinforcement == "direct" and tuple(sees) != tuple(variables):
+            raise KeyError((command, premise, tuple(values.get(v) for v in sees)))
+        # the other variables' values do not matter to an indirectly reinforced subset
+        env = self.machine.environment
+        key = tuple(values[v] if v in sees else env.variable(v).values[0] for v in variables)
+        return self._state(cmd, key)[1][premise]
 
 
 def _subsets(
