@@ -12,6 +12,7 @@ compiler, the runtime and the design-time analysis.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from typing import TYPE_CHECKING
 
@@ -27,6 +28,8 @@ __all__ = [
     "full_states",
     "state_index",
     "key_of",
+    "projected_index",
+    "seen_states",
     "subset_sees",
     "command_sees",
     "occupancy",
@@ -66,6 +69,38 @@ def state_index(values: Sequence[Sequence[str]], indices: np.ndarray) -> np.ndar
     for v, vals in enumerate(values):
         idx = idx * len(vals) + indices[..., v]
     return idx
+
+
+def projected_index(
+    variables: Sequence[str], values: Sequence[Sequence[str]], seen: Sequence[str]
+) -> np.ndarray:
+    """For every full state (in :func:`state_index` order), the mixed-radix index of its values
+    of the variables ``seen`` taken in declaration order: the order in which the states of
+    ``seen`` first occur among the full states.  Shape (n_full_states,), computed with numpy
+    (no Python loop over the full states)."""
+    import numpy as np
+
+    sizes = [len(v) for v in values]
+    full = np.arange(math.prod(sizes), dtype=np.int64)
+    out = np.zeros(full.shape, dtype=np.int64)
+    for v in sorted(variables.index(name) for name in seen):
+        after = math.prod(sizes[v + 1:])
+        out = out * sizes[v] + (full // after) % sizes[v]
+    return out
+
+
+def seen_states(
+    variables: Sequence[str], values: Sequence[Sequence[str]], seen: Sequence[str]
+) -> Iterator[tuple[StateKey, int]]:
+    """Each state of the variables ``seen`` in :func:`projected_index` order: its key (values
+    in the order of ``seen``) and the first full state in which it occurs (the other variables
+    at their first values)."""
+    order = sorted(variables.index(name) for name in seen)
+    sizes = [len(v) for v in values]
+    for digits in itertools.product(*[range(sizes[v]) for v in order]):
+        at = dict(zip(order, digits, strict=True))
+        key = tuple(values[variables.index(n)][at[variables.index(n)]] for n in seen)
+        yield key, sum(d * math.prod(sizes[v + 1:]) for v, d in at.items())
 
 
 def key_of(

@@ -16,6 +16,7 @@ import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
 from hgdl.model.commands import CommandProcess, fixed
+from hgdl.model.states import seen_states
 from hgdl.runtime.program import Program
 
 
@@ -36,10 +37,14 @@ class CommandIssuer:
         self.uniforms = 1 if self.process.draws else 0
         #: cumulative Pr{c|x} per full state, (n_states, nc)
         nc = len(program.machine.commands)
-        rows = [self.process.probabilities(program.state_dict(np.array(full)))
+        # the rows read only the variables their conditions name: one row per state of those
+        named = tuple(v for v in program.variables
+                      if any(v == w for r in self.process.rows for w, _ in r.when))
+        rows = [self.process.probabilities(dict(zip(named, key, strict=True)))
                 if self.process.rows else (1.0,) + (0.0,) * (nc - 1)  # a schedule decides
-                for full in program.full_states]
-        self.cumulative = np.cumsum(np.array(rows, dtype=float), axis=1)
+                for key, _ in seen_states(program.variables, program.values, named)]
+        self.cumulative = np.cumsum(np.array(rows, dtype=float), axis=1)[
+            program.projected_index(named)]
         self.reads_features = bool(self.process.triggers)
 
     def issue(

@@ -29,7 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hgdl.model.states import full_states, key_of
 from hgdl.runtime.arrays import take_rows
 from hgdl.runtime.program import Program
 from hgdl.theory import entropy as H
@@ -66,18 +65,13 @@ class EntropyLayout:
         named = {v for r in process.rows for v, _ in r.when} if process is not None else set()
         seen = tuple(v for v in program.variables
                      if v in named or any(v in e.sees for e in m.events))
-        keys = {key_of(program.variables, program.values, f, seen): None
-                for f in full_states(program.values)}
-        index = {k: i for i, k in enumerate(keys)}
-        state_key: np.ndarray | None = np.array(
-            [index[key_of(program.variables, program.values, f, seen)]
-             for f in full_states(program.values)], dtype=np.int64)
-        if len(index) * nc > MAX_OCCUPANCY:
-            state_key = None
+        # the seen keys in the order they first occur among the full states
+        n_keys = int(np.prod([len(program.values[program.variables.index(v)]) for v in seen]))
+        state_key = program.projected_index(seen) if n_keys * nc <= MAX_OCCUPANCY else None
         return EntropyLayout(
             nc, start, program.production_subset, program.production_slot,
             program.production_next, program.production_events, m.max_derivation_steps,
-            state_key, len(index),
+            state_key, n_keys,
         )
 
 

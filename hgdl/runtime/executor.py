@@ -19,6 +19,7 @@ import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
 from hgdl.model.machine import Algorithm, PrimitiveEvent, WorldModel
+from hgdl.model.states import seen_states
 from hgdl.protocol import Batch
 from hgdl.runtime import workers
 from hgdl.runtime.arrays import groups
@@ -130,12 +131,13 @@ class Executor:
         self.table = np.full((len(machine.events), kb, n_states), np.nan)
         self.use_table = np.zeros((len(machine.events), kb), dtype=bool)
         for e, event in enumerate(machine.events):
+            index = program.projected_index(event.sees)  # each full state's state of the event
+            keys = [key for key, _ in seen_states(program.variables, program.values, event.sees)]
             for j, alg in enumerate(event.algorithms):
                 self.use_table[e, j] = program.uses_table(alg)
                 if alg.reliability is None:
                     continue
-                for s, full in enumerate(program.full_states):
-                    self.table[e, j, s] = alg.reliability[program.project(full, event.sees)]
+                self.table[e, j] = np.array([alg.reliability[k] for k in keys])[index]
         self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
         #: verdicts per (event, algorithm, true full state), kept when ``count_verdicts`` is set
         #: (Monte Carlo estimates of R(a|x); off by default, it costs time on the hot path)

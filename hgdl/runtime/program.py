@@ -32,7 +32,15 @@ from hgdl.model.machine import (
 )
 from hgdl.model.observation import Monitor
 from hgdl.model.settings import Settings, effective_settings
-from hgdl.model.states import full_states, key_of, state_index, state_label, subset_sees
+from hgdl.model.states import (
+    full_states,
+    key_of,
+    projected_index,
+    seen_states,
+    state_index,
+    state_label,
+    subset_sees,
+)
 
 
 @dataclass(frozen=True)
@@ -213,6 +221,11 @@ class Program:
         """The values of the variables ``seen`` in the full state ``full`` (a state key)."""
         return key_of(self.variables, self.values, full, seen)
 
+    def projected_index(self, seen: tuple[str, ...]) -> np.ndarray:
+        """(n_states,) the index of each full state's state of the variables ``seen``, in the
+        order the states of ``seen`` first occur (:func:`hgdl.model.states.projected_index`)."""
+        return projected_index(self.variables, self.values, seen)
+
     @functools.cached_property
     def subset_productions(self) -> np.ndarray:
         """(n_nonterminals, K) production id in each action slot of each subset, -1 padded."""
@@ -265,7 +278,6 @@ def _stage(
     owners: list[_Owner],
     variables: tuple[str, ...],
     values: tuple[tuple[str, ...], ...],
-    fulls: list[tuple[int, ...]],
     top: bool,
 ) -> tuple[Stage, np.ndarray, list[int], list[int]]:
     """One stage: an automaton per owner per state of what the owner sees (thesis 5.5).
@@ -279,19 +291,17 @@ def _stage(
     labels: list[str | None] = []
     owner_of: list[int] = []
     first: list[int] = []
-    automaton = np.full((len(owners), len(fulls)), -1, dtype=np.int64)
+    n_full = int(np.prod([len(v) for v in values])) if values else 1
+    automaton = np.full((len(owners), n_full), -1, dtype=np.int64)
     for o_idx, owner in enumerate(owners):
-        keys: dict[StateKey, int] = {}
-        for s_idx, full in enumerate(fulls):
-            key = key_of(variables, values, full, owner.sees)
-            if key not in keys:
-                keys[key] = len(names)
-                names.append(owner.name)
-                states.append(key)
-                labels.append(state_label(owner.sees, key))
-                owner_of.append(o_idx)
-                first.append(s_idx)
-            automaton[o_idx, s_idx] = keys[key]
+        # the owner's states in the order they first occur among the full states
+        automaton[o_idx] = len(names) + projected_index(variables, values, owner.sees)
+        for key, at in seen_states(variables, values, owner.sees):
+            names.append(owner.name)
+            states.append(key)
+            labels.append(state_label(owner.sees, key))
+            owner_of.append(o_idx)
+            first.append(at)
     width = max((len(o.actions) for o in owners), default=1)
     size = len(names)
     mask = np.zeros((size, width), dtype=bool)
@@ -332,7 +342,6 @@ def compile_machine(
     env = settings.environment
     variables = tuple(v.name for v in env.variables)
     values = tuple(v.values for v in env.variables)
-    fulls = full_states(values)
 
     # --- bottom stage: one automaton per event per state of the variables it sees
     events = []
@@ -344,7 +353,7 @@ def compile_machine(
             for alg in event.algorithms
         )
         events.append(_Owner(event.name, event.sees, lrn, actions))
-    bottom, event_automaton, _, _ = _stage(events, variables, values, fulls, top=False)
+    bottom, event_automaton, _, _ = _stage(events, variables, values, top=False)
 
     # --- the grammar's tables
     subsets = machine.subsets()
@@ -376,7 +385,7 @@ def compile_machine(
         )
         for command, premise in nonterminals
     ]
-    top, subset_automaton, owner_of, first = _stage(owners, variables, values, fulls, top=True)
+    top, subset_automaton, owner_of, first = _stage(owners, variables, values, top=True)
     at, kt = top.size, top.width
     empty = np.zeros(at)
     direct = np.zeros(at, dtype=bool)

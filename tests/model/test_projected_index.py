@@ -1,0 +1,35 @@
+"""Projections of the full states computed with numpy are the enumeration's, state by state."""
+
+import itertools
+
+import numpy as np
+import pytest
+
+from hgdl.model.states import full_states, key_of, projected_index, seen_states
+
+VARIABLES = ("a", "b", "c", "d")
+VALUES = (("x", "y"), ("p", "q", "r"), ("u",), ("m", "n"))
+
+
+@pytest.mark.parametrize("seen", [
+    s for k in range(5) for c in itertools.combinations(VARIABLES, k)
+    for s in itertools.permutations(c)
+])
+def test_projected_index_numbers_states_in_the_order_they_first_occur(seen):
+    order: dict = {}
+    expected = []
+    for f in full_states(VALUES):
+        key = key_of(VARIABLES, VALUES, f, seen)
+        expected.append(order.setdefault(key, len(order)))
+    np.testing.assert_array_equal(projected_index(VARIABLES, VALUES, seen), expected)
+    listed = list(seen_states(VARIABLES, VALUES, seen))
+    assert [k for k, _ in listed] == list(order)
+    fulls = full_states(VALUES)
+    for key, first in listed:  # the first full state in which each state occurs
+        assert first == next(i for i, f in enumerate(fulls)
+                             if key_of(VARIABLES, VALUES, f, seen) == key)
+
+
+def test_no_variables_one_full_state():
+    np.testing.assert_array_equal(projected_index((), (), ()), [0])
+    assert list(seen_states((), (), ())) == [((), 0)]
