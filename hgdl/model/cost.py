@@ -7,17 +7,19 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
 * the recorded series: int64 sums of 4 series per (automaton, action), 4 per event automaton,
   1 per subset automaton and 3 per task, held again as float means and once more while merging
   (``hgdl.runtime.memory.simulation_bytes``), and one task code per run, for every iteration;
-* the blocks of :data:`BLOCK` iterations buffered per run before they are reduced: the learning
-  arrays of both stages (4 per bottom action, 3 per top action) and two records per task
-  position, kept and stacked; and, while a block is reduced, the reliability of every event
-  position of every production of every subset automaton (5.3);
-* the uniforms of those blocks: for each task run, one per derivation step, two per task position
-  (the choice and the outcome), drawn for the longest derivation and task the grammar allows,
-  drawn and stacked (two copies);
+* the raw arrays buffered per block of task runs before they are reduced (the learning arrays
+  of both stages: 3 per bottom action, 1 per bottom automaton, 2 per top action, 1 per top
+  automaton, and two records per task position), for :data:`BLOCK` task runs but at most
+  :data:`BLOCK_BYTES` (``hgdl.runtime.accumulation.block_rows``), and the series computed from
+  them while a block is reduced (about :data:`_SERIES_COPIES` times the raw arrays), among them
+  the reliability of every event position of every production of every subset automaton (5.3);
+* the uniforms of the blocks of :data:`BLOCK` task runs: for each task run, one per derivation
+  step, two per task position (the choice and the outcome), drawn for the longest derivation
+  and task the grammar allows, drawn and stacked (two copies);
 * what grows with the full states (every combination of the state variables' values): the
-  true-reliability, success and trial tables of every (event, algorithm, full state), the
-  automaton index of every event and subset in every full state, and the full states themselves
-  as Python tuples.
+  true-reliability, success and trial tables of every (event, algorithm, full state) and the
+  automaton index of every event and subset in every full state (numpy arrays; the full states
+  themselves are never listed).
 
 The automata are counted as the runtime builds them: one per event (or production subset) per
 combination of the values it sees (thesis 5.5).
@@ -33,21 +35,28 @@ from hgdl.model.machine import MachineModel
 from hgdl.model.states import subset_sees
 
 __all__ = [
-    "BLOCK", "SHARE", "CostEstimate", "estimate", "gigabytes", "physical_bytes", "series_bytes",
-    "warn_if_beyond",
+    "BLOCK", "BLOCK_BYTES", "SHARE", "CostEstimate", "block_rows", "estimate", "gigabytes",
+    "physical_bytes", "series_bytes", "warn_if_beyond",
 ]
 
 #: The share of the machine's physical memory one request may plan to use.
 SHARE = 0.8
-#: Iterations buffered per run before they are reduced (the runtime's block of uniforms).
+#: Task runs per block of uniforms, and at most per block of buffered raw arrays.
 BLOCK = 64
-#: Copies alive at once of the buffered learning arrays (kept and stacked) and of the task
-#: reliabilities of every subset automaton's productions (5.3) computed from them: fitted to the
-#: peak memory of generated machines of 8 - 10 binary state variables, each seen by one event
-#: (``bench/generated.py``; within 30 % of the measured peaks).
-_COPIES, _TASK_COPIES = 2.0, 1.5
-#: Bytes of one full state held as a Python tuple of small ints, per variable and fixed.
-_TUPLE_FIXED, _TUPLE_PER_VARIABLE = 56, 8
+#: Bytes of raw arrays buffered at most per block (``hgdl.runtime.accumulation``).
+BLOCK_BYTES = 32 * 2**20
+#: The series computed from a block (and their temporaries) alive at once, in units of the
+#: block's raw arrays; and copies of the task reliabilities of every subset automaton's
+#: productions (5.3): fitted to the peak memory of generated machines (``bench/generated.py``,
+#: 10 - 14 binary state variables each seen by one event, and 100 events of 20 algorithms;
+#: see docs/performance.md).
+_SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
+
+
+def block_rows(per_task_run: int, limit: int = BLOCK_BYTES) -> int:
+    """Task runs buffered per block when one task run's raw arrays take ``per_task_run`` bytes:
+    :data:`BLOCK`, fewer beyond ``limit`` bytes (at least one)."""
+    return max(1, min(BLOCK, limit // max(per_task_run, 1)))
 
 
 def physical_bytes() -> int | None:
@@ -121,17 +130,17 @@ def estimate(machine: MachineModel, runs: int | None = None,
         kt = max(kt, len(pids))
     length, steps = machine.max_task_length, machine.max_derivation_steps
     chains = len(machine.environment.chains)
+    per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * length + 6)
+    rows = block_rows(int(per_task_run))
     parts = (
         ("the recorded series", series_bytes(ab, kb, at, kt, runs, iterations)),
-        ("the buffered learning arrays",
-         _COPIES * BLOCK * runs * 8 * (4 * ab * kb + 3 * at * kt + 2 * length)),
+        ("the buffered learning arrays", (1 + _SERIES_COPIES) * rows * per_task_run),
         ("the task reliabilities of every production subset's automata",
-         _TASK_COPIES * BLOCK * runs * 8 * at * kt * length),
+         _TASK_COPIES * rows * runs * 8.0 * at * kt * length),
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (steps + 2 * length
                                                                       + chains)),
         ("the full states",
-         float(full) * (3 * 8 * len(events) * kb + 8 * (len(events) + len(subsets))
-                        + _TUPLE_FIXED + _TUPLE_PER_VARIABLE * len(variables))),
+         float(full) * 8 * (3 * len(events) * kb + len(events) + len(subsets))),
     )
     return CostEstimate(full, ab, at, parts)
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hgdl.model import cost
 from hgdl.runtime.entropies import COUNTED
 
 #: Values are summed as integers in units of QUANTUM, so sums are exact and associative.
@@ -22,11 +23,10 @@ QUANTUM = 2.0**-40
 COUNTS = frozenset(
     {"algorithm_observations", "event_updates", "subset_updates", "true_state_occupancy"}
 ) | COUNTED
-#: iterations of raw learning arrays buffered before they are reduced (at most)
-BLOCK = 64
-#: bytes of raw arrays buffered at most (fewer iterations per block for wide machines; the
-#: series do not depend on the block: every statistic is per run and task run)
-BLOCK_BYTES = 32 * 2**20
+#: iterations of raw learning arrays buffered before they are reduced (at most), and the bytes
+#: of raw arrays buffered at most (fewer iterations per block for wide machines; the series do
+#: not depend on the block: every statistic is per run and task run)
+BLOCK, BLOCK_BYTES = cost.BLOCK, cost.BLOCK_BYTES
 _SCALE = 1.0 / QUANTUM
 
 
@@ -44,9 +44,9 @@ def quantize_sum(values: np.ndarray, name: str = "", axis: int = 0) -> np.ndarra
 
 
 def block_rows(per_task_run: int) -> int:
-    """Task runs buffered per block when one task run's raw arrays take ``per_task_run`` bytes:
-    :data:`BLOCK`, fewer beyond :data:`BLOCK_BYTES` (at least one)."""
-    return max(1, min(BLOCK, BLOCK_BYTES // max(per_task_run, 1)))
+    """Task runs buffered per block (:func:`hgdl.model.cost.block_rows` with
+    :data:`BLOCK_BYTES`)."""
+    return cost.block_rows(per_task_run, BLOCK_BYTES)
 
 
 @dataclass

@@ -45,15 +45,15 @@ def test_counts_of_generated_state_variables() -> None:
 
 
 def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch) -> None:
-    text = generated.state_variables(16)  # about 10 GB
+    text = generated.state_variables(20)  # about 11 GB, most of it the series of 2**20 automata
     monkeypatch.setattr(cost, "physical_bytes", lambda: 8_000_000_000)
     warnings = [w for w in bind_text(text, "v.hgd").warnings if "of memory" in w.message]
     assert len(warnings) == 1
     w = warnings[0]
     assert w.message.startswith("simulating 10 runs x 50 iterations needs about ")
     assert "more than this machine's 8.0 GB allow" in w.message
-    assert "65536 full states" in w.message
-    assert w.span is not None and w.span.line == 21  # the simulation block
+    assert "1048576 full states" in w.message
+    assert w.span is not None and w.span.line == 25  # the simulation block
     monkeypatch.setattr(cost, "physical_bytes", lambda: 64_000_000_000)
     assert not [w for w in bind_text(text).warnings if "of memory" in w.message]
     monkeypatch.setattr(cost, "physical_bytes", lambda: None)
@@ -61,12 +61,12 @@ def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch)
 
 
 def test_check_warns_before_anyone_simulates(tmp_path: Path) -> None:
-    """24 binary variables (about 3.7 TB): a warning, still a valid description (exit 0)."""
+    """24 binary variables (about 184 GB): a warning, still a valid description (exit 0)."""
     path = tmp_path / "big.hgd"
     path.write_text(generated.state_variables(24))
     r = subprocess.run([sys.executable, "-m", "hgdl.cli.main", "check", str(path)],
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"{path}:29:1: warning: simulating 10 runs x 50 iterations needs about " in r.stderr
-    assert "needs about 3.7 TB of memory" in r.stderr
+    assert "needs about 183.7 GB of memory" in r.stderr
     assert "16777216 full states" in r.stderr
