@@ -41,11 +41,11 @@ def fixed_task(results: Results, named: tuple[str, ...] | None, command: int = 0
     prog = results.program
     machine = prog.machine
     if machine.commands:
-        from hgdl.analysis.optimum import StateOptimum
+        from hgdl.analysis.optimum import state_optimum
 
         scen = prog.scenario.name if prog.scenario is not None else None
         try:  # the optimum in the initial state only
-            opt = StateOptimum(machine, scenario=scen)
+            opt = state_optimum(machine, scen)
         except HgdlError:
             opt = None
         if opt is not None:

@@ -45,13 +45,13 @@ def optimality(results: Results) -> dict[str, Any]:
     Returns ``{"available": False, "reason": ...}`` when the analysis cannot be done exactly
     (e.g. implemented algorithms without known reliabilities).
     """
-    from hgdl.analysis.optimum import StateOptimum
+    from hgdl.analysis.optimum import state_optimum
     from hgdl.model.states import subset_sees
 
     prog = results.program
     scen = prog.scenario.name if prog.scenario is not None else None
     try:  # the optimum in the states of the automata that learned only
-        opt = StateOptimum(prog.machine, scenario=scen)
+        opt = state_optimum(prog.machine, scen)
     except HgdlError as err:
         return {"available": False, "reason": err.message}
     unobserved = not prog.observed and bool(prog.schedule)

@@ -85,7 +85,8 @@ from hgdl.theory import entropy as H
 from hgdl.theory import estimators as est
 
 #: the result records (:mod:`hgdl.analysis.optimum_results`) are part of this module's interface
-__all__ = ["TIE_TOLERANCE", "MAX_TASKS", *optimum_results.__all__, "optimum", "StateOptimum"]
+__all__ = ["TIE_TOLERANCE", "MAX_TASKS", *optimum_results.__all__, "optimum", "StateOptimum",
+           "state_optimum"]
 
 #: J values within this distance of the minimum are ties (binding choice 5): the runtime's rule.
 TIE_TOLERANCE = est.TIE_TOLERANCE
@@ -335,6 +336,21 @@ class StateOptimum:
         env = self.machine.environment
         key = tuple(values[v] if v in sees else env.variable(v).values[0] for v in variables)
         return self._state(cmd, key)[1][premise]
+
+
+#: The last StateOptimum made: a simulation's reports share it (and the states it computed).
+_LAST_STATES: list[tuple[MachineModel, str | Scenario | None, StateOptimum]] = []
+
+
+def state_optimum(machine: MachineModel, scenario: str | Scenario | None = None
+                  ) -> StateOptimum:
+    """The :class:`StateOptimum` of ``machine`` under ``scenario``, shared by the callers that
+    ask for the same machine object and scenario (the model is frozen)."""
+    if _LAST_STATES and _LAST_STATES[0][0] is machine and _LAST_STATES[0][1] == scenario:
+        return _LAST_STATES[0][2]
+    made = StateOptimum(machine, scenario)
+    _LAST_STATES[:] = [(machine, scenario, made)]
+    return made
 
 
 def _subsets(

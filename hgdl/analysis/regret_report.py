@@ -23,21 +23,19 @@ if TYPE_CHECKING:
 
 
 def optimal_cost_function(program: Any, command: int = 0) -> np.ndarray:
-    """J*(x) of ``command`` in every full state x, (n_states,)."""
-    from hgdl.analysis.optimum import optimum
+    """J*(x) of ``command`` in every full state x, (n_states,): the least J of its tasks in the
+    state of the command's variables in x (NaN where it has no task)."""
+    from hgdl.analysis.optimum import state_optimum
 
     scenario = program.scenario.name if program.scenario is not None else None
-    opt = optimum(program.machine, scenario=scenario)
+    opt = state_optimum(program.machine, scenario)
     name = program.machine.commands[command].name
-    by_key = {c.key: c.least_cost_task.cost_function for c in opt.commands
-              if c.command == name and c.least_cost_task is not None}
     out = np.full(program.n_states, np.nan)
     for combo in itertools.product(*[range(len(v)) for v in program.values]):
         s = int(program.state_index(np.array([combo]))[0])
-        key = tuple(program.values[i][c] for i, c in enumerate(combo))
-        sees = [k for k in by_key if len(k) <= len(key) and all(x in key for x in k)]
-        if sees:
-            out[s] = by_key[max(sees, key=len)]
+        least = opt.command(name, program.state_dict(np.array(combo))).least_cost_task
+        if least is not None:
+            out[s] = least.cost_function
     return out
 
 
