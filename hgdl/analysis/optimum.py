@@ -411,7 +411,7 @@ def _command_state(
     policy: Mapping[int, float],
     initial: Mapping[int, float],
 ) -> CommandOptimum:
-    derivations, truncated = enumerate_tasks(g)
+    derivations, truncated = enumerate_tasks(g, initial, policy)
     at = {e: table.at(machine, e, variables, key)  # each event's values, looked up once
           for pid in command.productions for e in machine.productions[pid].events}
     tasks = []

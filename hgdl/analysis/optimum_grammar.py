@@ -209,22 +209,41 @@ def solve_policy(
     return policy, values, False
 
 
-def enumerate_tasks(g: StateGrammar) -> tuple[list[tuple[tuple[str, ...], tuple[int, ...]]], bool]:
-    """Every task (events, productions) derivable within the bounds, and whether truncated."""
+def enumerate_tasks(
+    g: StateGrammar,
+    initial: Mapping[int, float] | None = None,
+    optimal: Mapping[int, float] | None = None,
+) -> tuple[list[tuple[tuple[str, ...], tuple[int, ...]]], bool]:
+    """Every task (events, productions) derivable within the bounds, and whether truncated.
+
+    With the ``initial`` and ``optimal`` production probabilities, derivations that cannot occur
+    are not followed: those whose probability under the initial probabilities has underflowed
+    to 0 (every production positive, the product below the smallest double) and is 0 at the
+    optimum (a recursive grammar's long derivations; they count as truncated).
+    """
     tasks: list[tuple[tuple[str, ...], tuple[int, ...]]] = []
     truncated = False
-    stack: list[tuple[str, tuple[str, ...], tuple[int, ...]]] = [(g.start, (), ())]
+    # (nonterminal, events, productions, their probabilities initially and at the optimum,
+    # whether every production so far has a positive initial probability)
+    stack: list[tuple[str, tuple[str, ...], tuple[int, ...], float, float, bool]] = [
+        (g.start, (), (), 1.0, 1.0, True)]
     while stack:
-        nt, events, used = stack.pop()
+        nt, events, used, p0, p1, positive = stack.pop()
         for pid in reversed(g.subsets[nt]):
             p = g.by_id(pid)
             ev, us = events + p.events, used + (pid,)
+            q0 = p0 * initial[pid] if initial is not None else 1.0
+            q1 = p1 * optimal[pid] if optimal is not None else 1.0
+            still = positive and (initial is None or initial[pid] > 0.0)
+            if initial is not None and optimal is not None and q0 == q1 == 0.0 and still:
+                truncated = True  # underflowed: no run derives it
+                continue
             if p.next is None:
                 tasks.append((ev, us))
                 if len(tasks) >= MAX_TASKS:
                     return sorted(tasks, key=lambda t: t[1]), True
             elif len(us) < g.steps:
-                stack.append((p.next, ev, us))
+                stack.append((p.next, ev, us, q0, q1, still))
             else:
                 truncated = True
     return sorted(tasks, key=lambda t: t[1]), truncated

@@ -59,3 +59,35 @@ def test_every_state_gives_the_whole_optimums_records(make, scenario):
         assert local.subset(sub.command, sub.premise, sees, values) == sub
         checked += 1
     assert checked >= len(model.commands)
+
+
+def test_derivations_that_underflow_are_not_enumerated():
+    """``S -> e0 S [0.5] | e0 [0.5]``: with a small bound every task is listed as without the
+    probabilities; with a large one the enumeration stops where 0.5**k underflows (k > 1074)
+    and the optimum (S -> e0 alone) gives 0, not at the bound or MAX_TASKS."""
+    import sys
+
+    from hgdl.analysis.optimum_grammar import MAX_TASKS, enumerate_tasks, solve_policy
+    from hgdl.model.bind import bind_text
+    from hgdl.model.settings import effective_settings
+
+    sys.path.insert(0, str(EXAMPLES[0].parents[1] / "bench"))
+    import generated
+
+    for bound, longest in ((10, 10), (10000, 1074)):
+        machine = bind_text(generated.recursive(bound))
+        state = StateOptimum(machine)
+        command = machine.commands[0]
+        from hgdl.analysis.optimum_grammar import state_grammar
+
+        g = state_grammar(machine, command, state.table, (), ())
+        initial = {i: machine.productions[i].probability for i in command.productions}
+        learning = {p.premise: effective_settings(machine).subset_learning[(command.name,
+                                                                            p.premise)]
+                    for p in machine.productions}
+        policy, _, _ = solve_policy(g, learning, initial)
+        tasks, truncated = enumerate_tasks(g, initial, policy)
+        assert max(len(t) for t, _ in tasks) == longest < MAX_TASKS
+        assert truncated  # by the bound, or by the underflow
+        if bound == 10:
+            assert (tasks, truncated) == enumerate_tasks(g)
