@@ -4,7 +4,8 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
 
 * furnace, thesis scenario, 50 x 500, whole process - and the pure-Python implementation of the
   same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s and 3.5x;
-* inspection, 1000 x 500, in process: goal 1 s;
+* inspection, 1000 x 500, in process: goal 1 s; and the CPU time of recording its statistics
+  (``Accumulator.record`` / ``flush``) within it;
 * a generated 7-event machine over a 2-state Markov variable, 1000 x 600, whole process: goal
   2 s and 150 MB;
 * the on-line learner, one episode of a four-event task (``bench/bench_learner.py``): 50 us;
@@ -121,6 +122,40 @@ def inspection(repeat: int) -> list[Row]:
                 elapsed <= 1.0)]
 
 
+def recording(repeat: int) -> list[Row]:
+    """CPU time of recording the statistics (Accumulator.record and flush: the block buffers,
+    every series, the exact sums) within inspection 1000 x 500, in process."""
+    import hgdl
+    from hgdl.runtime import accumulation
+
+    machine = hgdl.load(ROOT / "examples" / "inspection.hgd")
+    spent = [0.0]
+    record, flush = accumulation.Accumulator.record, accumulation.Accumulator.flush
+
+    def timed(method: Callable[..., None]) -> Callable[..., None]:
+        def call(*args: object) -> None:
+            start = time.process_time()
+            method(*args)
+            spent[0] += time.process_time() - start
+        return call
+
+    shares = []
+    accumulation.Accumulator.record = timed(record)  # type: ignore[method-assign]
+    accumulation.Accumulator.flush = timed(flush)  # type: ignore[method-assign]
+    try:
+        for _ in range(repeat):
+            spent[0] = 0.0
+            start = time.process_time()
+            machine.simulate(runs=1000, iterations=500)
+            shares.append((spent[0], time.process_time() - start))
+    finally:
+        accumulation.Accumulator.record, accumulation.Accumulator.flush = record, flush
+    low, high = min(s for s, _ in shares), max(s for s, _ in shares)
+    whole = statistics.median(t for _, t in shares)
+    return [Row("  statistics recording in it (CPU)", "-",
+                f"{low:.2f} - {high:.2f} s of {whole:.2f} s", "2.9 s of 6.5 s", None)]
+
+
 def markov(repeat: int, work: Path) -> list[Row]:
     path = work / "markov7.hgd"
     path.write_text(generated.markov_machine(1000, 600))
@@ -196,10 +231,11 @@ def growth(work: Path, timeout: float, full: bool) -> list[Row]:
         run = measure([*HGDL, "simulate", str(path), "--quiet"], cwd=ROOT, env=_env(),
                       timeout=timeout)
         if run.returncode == 0:
-            result = f"{run.wall:.2f} s, {run.peak_mib:.0f} MB (est. +{estimated:.0f})"
+            result = (f"{run.wall:.2f} s (CPU {run.cpu:.2f} s), {run.peak_mib:.0f} MB "
+                      f"(est. +{estimated:.0f})")
         elif run.wall >= timeout:
-            result = (f"no result in {timeout:.0f} s (peak {run.peak_mib:.0f} MB, "
-                      f"est. +{estimated:.0f})")
+            result = (f"no result in {timeout:.0f} s (CPU {run.cpu:.1f} s, peak "
+                      f"{run.peak_mib:.0f} MB, est. +{estimated:.0f})")
         else:
             last = (run.stderr.strip().splitlines() or ["?"])[-1][:60]
             result = f"exit {run.returncode} after {run.wall:.1f} s: {last}"
@@ -220,8 +256,8 @@ def main() -> None:
     parser.add_argument("--full", action="store_true",
                         help="also the large generated descriptions (16 variables, 10000 events)")
     parser.add_argument("--skip", nargs="*", default=[],
-                        choices=["furnace", "inspection", "markov", "learner", "robot", "check",
-                                 "growth"])
+                        choices=["furnace", "inspection", "recording", "markov", "learner",
+                                 "robot", "check", "growth"])
     args = parser.parse_args()
     print(f"hgdl speed figures, {os.cpu_count()} CPUs, {_load()} at the start")
     rows: list[Row] = []
@@ -230,6 +266,7 @@ def main() -> None:
         jobs: dict[str, Callable[[], list[Row]]] = {
             "furnace": lambda: furnace(args.repeat),
             "inspection": lambda: inspection(max(1, args.repeat // 2)),
+            "recording": lambda: recording(max(1, args.repeat // 2)),
             "markov": lambda: markov(max(1, args.repeat // 2), work),
             "learner": learner,
             "robot": lambda: robot(args.robot_repeat),
