@@ -97,9 +97,8 @@ class Series:
             seen = believed[..., :1]
         ea = self.program.event_automaton[safe, seen]
         # the flat position of each (leading index, automaton) in the (..., A) estimates
-        width = r_e.shape[-1]
-        flat = ea + width * np.arange(ea.size // max(ea.shape[-1], 1)).reshape(ea.shape[:-1]
-                                                                               + (1,))
+        rows = int(np.prod(ea.shape[:-1], dtype=np.int64))
+        flat = ea + r_e.shape[-1] * np.arange(rows, dtype=np.int64).reshape(ea.shape[:-1] + (1,))
 
         def over_task(values: np.ndarray, neutral: float) -> np.ndarray:
             return np.where(valid, values.reshape(-1).take(flat), neutral)
