@@ -54,6 +54,8 @@ class StageLearning:
         #: the only scheme of the stage (the common case: no dispatch), or None
         self.only: Scheme | None = self.schemes[0] if len(self.schemes) == 1 else None
         self.uniforms = max(s.uniforms_per_choice for s in self.schemes)
+        #: whether some scheme's update reads the actions' J (else it is not computed)
+        self.needs_cost_function = any(s.reinforced_by_cost_function for s in self.schemes)
         shape = (runs, stage.size, stage.width)
         self.state: State = {"observations": np.zeros(shape), "updates": np.zeros(shape[:2])}
         for g, scheme in enumerate(self.schemes):
@@ -305,6 +307,9 @@ class HLSA:
         self.bottom.observe(runs, automata, algorithms, y)
         if self._single(st, runs, automata, self.bottom):
             return
+        if not self.bottom.needs_cost_function:
+            self.bottom.reinforce(runs, automata, algorithms, None)
+            return
         j = est.cost_function(self.bottom.reliabilities()[runs, automata], st.cost[automata])
         self.bottom.reinforce(runs, automata, algorithms, j)
 
@@ -324,6 +329,9 @@ class HLSA:
             assert isinstance(slots, np.ndarray) and isinstance(y_task, np.ndarray)
             self.top.observe(runs[d], automata[d], slots[d], y_task[d])
         if self._single(st, runs, automata, self.top):
+            return
+        if not self.top.needs_cost_function:  # (5.3)-(5.5) not needed by the update
+            self.top.reinforce(runs, automata, slots, None)
             return
         r, c = self.production_estimates(runs, automata)
         self.top.reinforce(runs, automata, slots, est.cost_function(r, c))

@@ -127,6 +127,9 @@ class Scheme(ABC):
     #: whether ``forgetting { algorithm / production }`` means something to the scheme (a
     #: machine that sets it for a scheme that does not is refused)
     forgets_probabilities: ClassVar[bool] = True
+    #: whether :meth:`reinforce` reads the actions' J it is given (a scheme whose update needs
+    #: none is handed None, and the hierarchy skips computing it)
+    reinforced_by_cost_function: ClassVar[bool] = True
 
     def __init__(self, stage: StageArrays, values: Mapping[str, float] | None = None) -> None:
         self.stage = stage
@@ -172,8 +175,9 @@ class Scheme(ABC):
     def reinforce(
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
-        """Update whole automata from their actions' J (shape (n, K)); ``actions`` were applied;
-        ``k`` is the number of updates each automaton had before."""
+        """Update whole automata from their actions' J (shape (n, K); None where
+        :attr:`reinforced_by_cost_function` is false); ``actions`` were applied; ``k`` is the
+        number of updates each automaton had before."""
 
     def problem(self, state: State, automata: np.ndarray) -> str | None:
         """Why a restored ``state`` is not a state of this scheme on ``automata`` (or None)."""

@@ -29,6 +29,8 @@ ties have probability 0).  It is computed
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numpy.polynomial.hermite_e import hermegauss
 
@@ -40,6 +42,10 @@ _W = _W / _W.sum()
 MAX_TERMS = 4096
 _INTEGER = 1e-9  # a Beta parameter within this of an integer is that integer
 _TAIL = 8.0  # standardized logits beyond this are clamped (ndtr(-8) = 6e-16)
+
+
+#: one group of rows for :func:`real_least_j`: (a, b, cost), each (n, r), every action real
+Rows = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
 def least_j_probabilities(
@@ -60,40 +66,71 @@ def least_j_probabilities(
     fa, fb, fc, fm = (x.reshape(-1, width) for x in (a, b, cost, mask))
     out = fm.astype(float)
     real = fm.sum(axis=-1)
-    # equal costs of the real actions (then J~ orders as R~ does)
-    even = np.where(fm, fc, np.inf).min(axis=-1) == np.where(fm, fc, -np.inf).max(axis=-1)
-    exact = np.zeros(len(out), dtype=bool)
-    two = np.flatnonzero((real == 2) & even)
-    if len(two):  # candidates of the exact sum: also integer parameters
-        ta, tb, tm = fa[two], fb[two], fm[two]
-        whole = ((np.abs(ta - np.round(ta)) < _INTEGER) & (np.abs(tb - np.round(tb)) < _INTEGER)
-                 | ~tm).all(axis=-1)
-        two = two[whole]
-        if len(two):
-            exact[two] = _two_exact(out, two, fa, fb, fc, fm)
-    rest = np.flatnonzero((real > 1) & ~exact)
-    if len(rest):  # the logit cumulants of every real action, once
-        ra, rb = np.where(fm[rest], fa[rest], 1.0), np.where(fm[rest], fb[rest], 1.0)
-        moments = cumulants(ra, rb)
-        for r in np.unique(real[rest]):  # rows of r real actions, those gathered: no padding
-            group = np.flatnonzero(real[rest] == r)
-            slots = np.argsort(~fm[rest[group]], axis=-1, kind="stable")[:, :r]  # in order
-            at = (group[:, None], slots)
-            m = (moments[0][at], moments[1][at], moments[2][at])
-            c = fc[rest[group][:, None], slots]
-            out[rest[group][:, None], slots] = (
-                _two_logit_normal(ra[at], rb[at], c, even[rest[group]], m) if r == 2 else
-                _logit_normal(c, even[rest[group]], m))
+    places, groups = [], []
+    for r in np.unique(real[real > 1]):  # rows of r real actions, those gathered: no padding
+        rows = np.flatnonzero(real == r)
+        slots = np.argsort(~fm[rows], axis=-1, kind="stable")[:, :r]  # in order
+        at = (rows[:, None], slots)
+        places.append(at)
+        groups.append((fa[at], fb[at], fc[at]))
+    for at, p in zip(places, real_least_j(groups), strict=True):
+        out[at] = p
     return out.reshape(shape)
+
+
+def real_least_j(groups: list[Rows]) -> list[np.ndarray]:
+    """:func:`least_j_probabilities` of groups of rows whose actions are all real.
+
+    Each group is (a, b, cost) of shape (n, r), r >= 2 the same for its rows; returns each
+    group's probabilities (n, r).  The exact sum where it applies (two actions of equal cost,
+    integer parameters), the quadrature elsewhere, with the logit cumulants of every action of
+    every group in one evaluation.
+    """
+    outs: list[np.ndarray] = []
+    quadrature: list[tuple[np.ndarray, Any, np.ndarray]] = []  # (out, rows, even)
+    for a, b, c in groups:
+        n, r = a.shape
+        out = np.empty((n, r))
+        outs.append(out)
+        even = c.min(axis=-1) == c.max(axis=-1)  # equal costs (then J~ orders as R~ does)
+        rows: Any = slice(None)
+        if r == 2 and even.any():
+            whole = ((np.abs(a - np.round(a)) < _INTEGER) & (np.abs(b - np.round(b)) < _INTEGER)
+                     ).all(axis=-1)
+            two = np.flatnonzero(even & whole)
+            if len(two):
+                exact = np.zeros(n, dtype=bool)
+                exact[two] = _two_exact(out, two, a, b, c)
+                rows = np.flatnonzero(~exact)
+        quadrature.append((out, rows, even[rows]))
+    sizes = [a[rows].size for (a, _, _), (_, rows, _) in zip(groups, quadrature, strict=True)]
+    if not sum(sizes):
+        return outs
+    flat_a = np.concatenate([a[rows].ravel() for (a, _, _), (_, rows, _)
+                             in zip(groups, quadrature, strict=True)])
+    flat_b = np.concatenate([b[rows].ravel() for (_, b, _), (_, rows, _)
+                             in zip(groups, quadrature, strict=True)])
+    moments = cumulants(flat_a, flat_b)  # of every action, once
+    start = 0
+    for (a, b, c), (out, rows, even), size in zip(groups, quadrature, sizes, strict=True):
+        if not size:
+            continue
+        shape = a[rows].shape
+        m = (moments[0][start:start + size].reshape(shape),
+             moments[1][start:start + size].reshape(shape),
+             moments[2][start:start + size].reshape(shape))
+        start += size
+        out[rows] = (_two_logit_normal(a[rows], b[rows], c[rows], even, m) if shape[1] == 2
+                     else _logit_normal(c[rows], even, m))
+    return outs
 
 
 # ----------------------------------------------------------------------------- exact, two actions
 def _two_exact(out: np.ndarray, rows: np.ndarray, a: np.ndarray, b: np.ndarray,
-               cost: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Fill ``out[rows]`` by the finite sum where it applies; which of ``rows`` it did."""
-    order = np.argsort(~mask[rows], axis=-1, kind="stable")[:, :2]  # the two real actions
-    r = np.arange(len(rows))[:, None]
-    a2, b2, c2 = a[rows][r, order], b[rows][r, order], cost[rows][r, order]
+               cost: np.ndarray) -> np.ndarray:
+    """Fill ``out[rows]`` (two real actions each) by the finite sum where it applies; which of
+    ``rows`` it did."""
+    a2, b2, c2 = a[rows], b[rows], cost[rows]
     ints = np.abs(np.concatenate([a2, b2], axis=1) - np.round(np.concatenate([a2, b2], axis=1)))
     ok = (ints < _INTEGER).all(axis=1) & (c2[:, 0] == c2[:, 1])
     a2, b2 = np.round(a2), np.round(b2)
@@ -119,11 +156,8 @@ def _two_exact(out: np.ndarray, rows: np.ndarray, a: np.ndarray, b: np.ndarray,
             p1[w] = 1.0 - _greater(b_2, a_2, b_1, a_1)
     p1 = np.clip(p1, 0.0, 1.0)
     done = rows[ok]
-    row = np.zeros((len(done), out.shape[1]))
-    idx = order[ok]
-    row[np.arange(len(done)), idx[:, 0]] = p1[ok]
-    row[np.arange(len(done)), idx[:, 1]] = 1.0 - p1[ok]
-    out[done] = row
+    out[done, 0] = p1[ok]
+    out[done, 1] = 1.0 - p1[ok]
     return ok
 
 
@@ -145,31 +179,54 @@ def _greater(a_a: np.ndarray, b_a: np.ndarray, a_b: np.ndarray, b_b: np.ndarray)
 
 # ----------------------------------------------------------------------------- logit-normal
 def _cornish_fisher(t: np.ndarray, skew: np.ndarray, sign: float) -> np.ndarray:
-    """``t + sign skew (t^2 - 1) / 6``, continued linearly beyond 1.5 / |skew| (monotone)."""
+    """``t + sign skew (t^2 - 1) / 6``, continued linearly beyond 1.5 / |skew| (monotone):
+    ``tc + s (tc^2 - 1) / 6 + (t - tc) (1 + s tc / 3)`` with ``tc`` = t clipped there and
+    ``s = sign skew``, evaluated in that order in place (a fresh array of the broadcast shape)."""
     limit = np.minimum(3.0, 1.5 / np.maximum(np.abs(skew), 1e-12))
-    tc = np.minimum(np.maximum(t, -limit), limit)
-    return tc + sign * skew * (tc**2 - 1) / 6 + (t - tc) * (1 + sign * skew * tc / 3)
+    tc = np.clip(t, -limit, limit)
+    s = sign * skew
+    out = np.square(tc)
+    out -= 1.0
+    out *= s
+    out /= 6
+    out += tc
+    slope = s * tc
+    slope /= 3
+    slope += 1.0
+    beyond = t - tc
+    beyond *= slope
+    out += beyond
+    return out
 
 
 def _pairs(width: int) -> tuple[np.ndarray, np.ndarray]:
     """(k, j) for every ordered pair of distinct slots, k-major."""
-    k, j = np.nonzero(~np.eye(width, dtype=bool))
-    return k, j
+    if width not in _PAIRS:
+        _PAIRS[width] = np.nonzero(~np.eye(width, dtype=bool))  # type: ignore[assignment]
+    return _PAIRS[width]
+
+
+_PAIRS: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
 
 def _polygammas(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """psi'(x) and psi''(x), x > 0: six steps of the recurrences ``psi'(x) = psi'(x + 1) +
     1 / x^2``, ``psi''(x) = psi''(x + 1) - 2 / x^3``, then the asymptotic series at x + 6 >= 6
     (truncation error below 1e-9)."""
-    steps = x[..., None] + np.arange(6.0)
-    inv = 1.0 / steps
+    steps = x[..., None] + _STEPS
+    inv = np.divide(1.0, steps, out=steps)
     inv2 = inv * inv
     y = x + 6.0
     u = 1.0 / y
     u2 = u * u
     tri = u + u2 * (0.5 + u * (1 / 6 + u2 * (-1 / 30 + u2 * (1 / 42 - u2 / 30))))
     tetra = -u2 * (1.0 + u * (1.0 + u * (0.5 + u2 * (-1 / 6 + u2 * (1 / 6 - u2 * 0.3)))))
-    return tri + inv2.sum(axis=-1), tetra - 2.0 * (inv2 * inv).sum(axis=-1)
+    tri += inv2.sum(axis=-1)
+    inv2 *= inv
+    return tri, tetra - 2.0 * inv2.sum(axis=-1)
+
+
+_STEPS = np.arange(6.0)
 
 
 def cumulants(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -188,28 +245,61 @@ def quantile_logits(mean: np.ndarray, sd: np.ndarray, skew: np.ndarray, t: np.nd
                     ) -> np.ndarray:
     """The approximate logit quantiles ``mean + sd CF(t)`` at standard-normal points t (last
     axis)."""
-    return mean[..., None] + sd[..., None] * _cornish_fisher(t, skew[..., None], 1.0)
+    y = _cornish_fisher(t, skew[..., None], 1.0)
+    y *= sd[..., None]
+    y += mean[..., None]
+    return y
+
+
+def _sigmoid(y: np.ndarray) -> np.ndarray:
+    """``1 / (1 + exp(-y))``, in a fresh array."""
+    out = np.negative(y)
+    np.exp(out, out=out)
+    out += 1.0
+    return np.divide(1.0, out, out=out)
 
 
 def approximate_cdf(level: np.ndarray, y: np.ndarray, even: np.ndarray, mean: np.ndarray,
                     sd: np.ndarray, skew: np.ndarray) -> np.ndarray:
     """The approximate Beta CDF ``F^(level)`` of the module docstring; ``y`` is the logit the
     level is shifted from, which is the level's own logit where ``even`` (no cost shift)."""
+    return _cdf(level, y, even, mean, sd, skew)
+
+
+def _cdf(level: np.ndarray, y: np.ndarray | None, even: np.ndarray, mean: np.ndarray,
+         sd: np.ndarray, skew: np.ndarray) -> np.ndarray:
+    """:func:`approximate_cdf`; ``y`` may be None where no row is ``even``."""
     from scipy.special import ndtr
 
-    if even.all():
-        logit = y
+    some = bool(even.any())
+    every = some and bool(even.all())
+    if every:
+        z = y - mean  # type: ignore[operator]
     else:
-        inside = np.minimum(np.maximum(level, 1e-300), 1.0 - 1e-16)
-        logit = np.where(even, y, np.log(inside) - np.log1p(-inside))
-    z = (logit - mean) / sd
+        z = np.clip(level, 1e-300, 1.0 - 1e-16)
+        below_one = np.log1p(np.negative(z))
+        np.log(z, out=z)
+        z -= below_one  # the level's logit
+        if some:
+            np.copyto(z, y, where=even)  # type: ignore[arg-type]
+        z -= mean
+    z /= sd
     # clamped at +-8 standard deviations (a CDF error below 1e-15): products of many tiny
     # factors would otherwise fall into the subnormal range, which is slow to compute with
-    below = ndtr(np.minimum(np.maximum(_cornish_fisher(z, skew, -1.0), -_TAIL), _TAIL))
-    if even.all():
-        return below  # type: ignore[no-any-return]
-    return np.where(  # type: ignore[no-any-return]
-        even, below, np.where(level >= 1.0, 1.0, np.where(level <= 0.0, 0.0, below)))
+    f = _cornish_fisher(z, skew, -1.0)
+    np.clip(f, -_TAIL, _TAIL, out=f)
+    ndtr(f, out=f)
+    if every:
+        return f
+    high, low = level >= 1.0, level <= 0.0
+    if some:
+        high &= ~even
+        low &= ~even
+    if high.any():
+        f[high] = 1.0
+    if low.any():
+        f[low] = 0.0
+    return f
 
 
 def _two_logit_normal(a: np.ndarray, b: np.ndarray, cost: np.ndarray, even: np.ndarray,
@@ -226,11 +316,11 @@ def _two_logit_normal(a: np.ndarray, b: np.ndarray, cost: np.ndarray, even: np.n
     r = np.arange(len(a))
     n, w = (r, narrow), (r, 1 - narrow)
     y = quantile_logits(mean[n], sd[n], skew[n], _T)  # (rows, G)
-    shift = (cost[w] - cost[n])[:, None]
-    level = 1.0 / (1.0 + np.exp(-y)) + shift
-    f = approximate_cdf(level, y, even[:, None], mean[w][:, None], sd[w][:, None],
-                        skew[w][:, None])
-    p_n = np.minimum(np.maximum((f * _W).sum(axis=-1), 0.0), 1.0)
+    level = _sigmoid(y)
+    level += (cost[w] - cost[n])[:, None]
+    f = _cdf(level, y, even[:, None], mean[w][:, None], sd[w][:, None], skew[w][:, None])
+    f *= _W
+    p_n = np.clip(f.sum(axis=-1), 0.0, 1.0)
     out = np.empty_like(a)
     out[n], out[w] = p_n, 1.0 - p_n
     return out
@@ -246,11 +336,12 @@ def _logit_normal(cost: np.ndarray, even: np.ndarray,
     # logit of R~_k at the corrected Gauss-Hermite quantiles: (n, K, G)
     y = quantile_logits(mean, sd, skew, _T)
     # P(J~_j > J~_k) = P(R~_j < R~_k + shift): (n, P, G)
-    shift = (cost[:, j] - cost[:, k])[..., None]
-    level = 1.0 / (1.0 + np.exp(-y[:, k])) + shift
-    below = approximate_cdf(level, y[:, k], even[:, None, None],
-                            mean[:, j, None], sd[:, j, None], skew[:, j, None])
+    level = _sigmoid(y)[:, k]
+    level += (cost[:, j] - cost[:, k])[..., None]
+    below = _cdf(level, y[:, k] if even.any() else None, even[:, None, None],
+                 mean[:, j, None], sd[:, j, None], skew[:, j, None])
     each = below.reshape(n, width, width - 1, NODES).prod(axis=2)  # (n, K, G)
-    p = (each * _W).sum(axis=-1)
+    each *= _W
+    p = each.sum(axis=-1)
     total = p.sum(axis=-1, keepdims=True)
     return np.where(total > 0, p / np.where(total > 0, total, 1.0), 1.0 / width)  # type: ignore[no-any-return]

@@ -37,14 +37,14 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hgdl.schemes.base import Index, Parameter, Scheme, State, Uniforms, Values
-from hgdl.schemes.least_j import least_j_probabilities
+from hgdl.schemes.least_j import Rows, real_least_j
 from hgdl.schemes.thesis import Thesis
 from hgdl.theory import estimators as est
 
 
 def posterior(r: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Beta(1 + R m, 1 + (1 - R) m)."""
-    r = np.minimum(np.maximum(r, 0.0), 1.0)
+    r = np.clip(r, 0.0, 1.0)
     return 1.0 + r * m, 1.0 + (1.0 - r) * m
 
 
@@ -59,7 +59,8 @@ def sample_reliability(
         return betaincinv(a, b, u)  # type: ignore[no-any-return]
     a, b, u = np.broadcast_arrays(a, b, u)
     out = np.ones(a.shape)
-    out[where] = betaincinv(a[where], b[where], u[where])
+    at = np.nonzero(where)
+    out[at] = betaincinv(a[at], b[at], u[at])
     return out
 
 
@@ -87,13 +88,17 @@ class Thompson(Scheme):
         "choice_b": "action",
         "choice_cost": "action",
     }
+    #: its update needs no J (:meth:`reinforce` does nothing): the hierarchy skips computing it
+    reinforced_by_cost_function: ClassVar[bool] = False
     uniforms_per_choice: int = 1  # set per stage by attach()
     top: bool = False
     depth: int = 1
-    #: the inputs of the reported probabilities when last computed, and whether an observation
-    #: or a choice may have changed them since (a restored state is current: the learner
-    #: computes the probabilities before it saves)
-    _used: tuple[np.ndarray, ...] | None = None
+    #: the state arrays the reported probabilities are a function of, and copies of them as
+    #: they were when each row's probabilities were last computed (None: compute every row);
+    #: whether an observation or a choice may have changed them since the last reading of all
+    #: (a restored state is current: the learner computes the probabilities before it saves)
+    _inputs: tuple[str, ...] = ("reliability", "weight")
+    _seen: tuple[np.ndarray, ...] | None = None
     _dirty: bool = True
 
     @property
@@ -102,13 +107,30 @@ class Thompson(Scheme):
         return self.automata[self.stage.actions[self.automata] > 1]
 
     def attach(self, program: Any) -> None:
-        """One uniform per action, at the top stage one per action and event position."""
+        """One uniform per action, at the top stage one per action and event position; the
+        index tables of the choices and of the reported probabilities."""
+        st = self.stage
         self.top = program is not None and program.top is self.stage
         self.program = program
         depth = program.top_event_automata.shape[-1] if self.top else 1
         self.depth = max(1, int(depth))
-        self.uniforms_per_choice = self.stage.width * self.depth
-        self._used = None
+        self.uniforms_per_choice = st.width * self.depth
+        self._inputs = ("choice_a", "choice_b", "choice_cost") if self.top else (
+            "reliability", "weight")
+        self._seen = None
+        #: per automaton its real slots first, in order (the first ``actions`` columns)
+        self._slots = np.argsort(~st.mask, axis=-1, kind="stable")
+        #: whether the real slots are the leading ones (then slices replace the gathers)
+        self._leading = bool((st.mask == (np.arange(st.width) < st.actions[:, None])).all())
+        if self.top:
+            idx = program.top_event_automata
+            self._valid = idx >= 0  # (A, K, L) the event positions of each production
+            self._safe = np.where(self._valid, idx, 0)
+            self._has = self._valid.any(axis=-1)
+            # the bottom automata whose estimates (5.1)/(5.2) this scheme's choices read
+            choosing = self.reported
+            fed = np.unique(idx[choosing][self._valid[choosing]])
+            self._fed = fed[program.bottom.actions[fed] > 1]
 
     def _posterior(self, state: State, runs: Index, automata: Index) -> tuple[Any, Any]:
         st = self.stage
@@ -128,43 +150,97 @@ class Thompson(Scheme):
             "choice_b": np.zeros(shape),
             "choice_cost": np.zeros(shape),
         }
-        self._used = None
+        self._seen = None
         self.probabilities(state)
         return state
 
-    def _inputs(self, state: State, aa: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The posteriors (a, b) and costs the reported probabilities of ``aa`` depend on."""
-        if self.top:
-            return state["choice_a"][:, aa], state["choice_b"][:, aa], state["choice_cost"][:, aa]
-        st = self.stage
-        a, b = posterior(state["reliability"][:, aa], state["weight"][:, aa] + st.confidence[aa])
-        return a, b, np.broadcast_to(st.cost[aa], a.shape)
-
+    # ------------------------------------------------------------------ reported probabilities
     def probabilities(self, state: State) -> np.ndarray:
         """The least-J probabilities, recomputed for the automata whose inputs changed."""
         reported = self.reported
-        if not reported.size or (self._used is not None and not self._dirty):
+        if not reported.size or (self._seen is not None and not self._dirty):
             return state["p"]
-        a, b, c = self._inputs(state, reported)
-        used = self._used
-        if used is None or used[0].shape != a.shape:
-            changed = np.ones(a.shape[:2], dtype=bool)
+        seen = self._seen
+        runs = state[self._inputs[0]].shape[0]
+        if seen is None or seen[0].shape != state[self._inputs[0]].shape:
+            self._seen = tuple(state[key].copy() for key in self._inputs)
+            changed = np.ones((runs, len(reported)), dtype=bool)
         else:
-            changed = ((a != used[0]) | (b != used[1]) | (c != used[2])).any(axis=-1)
+            changed = self._changed(state, slice(None), reported)
         if self.top:
-            changed &= (a > 0).all(axis=-1, where=self.stage.mask[reported])  # chosen once
+            changed &= self._chosen(state, slice(None), reported)
         if changed.any():
-            runs, k = np.nonzero(changed)
-            aut = reported[k]
-            state["p"][runs, aut] = least_j_probabilities(
-                a[runs, k], b[runs, k], c[runs, k], self.stage.mask[aut])
-        self._used = (a.copy(), b.copy(), np.array(c))
+            r, k = np.nonzero(changed)
+            self._compute(state, r, reported[k])
         self._dirty = False
         return state["p"]
+
+    def current(self, state: State, runs: np.ndarray, automata: np.ndarray) -> None:
+        """Bring the reported probabilities of the rows (runs, automata) (index arrays that
+        broadcast together; rows of several actions, none twice) up to date."""
+        if self._seen is None or self._seen[0].shape != state[self._inputs[0]].shape:
+            self.probabilities(state)
+            return
+        if not self._dirty:
+            return
+        changed = self._changed(state, runs, automata)
+        if self.top:
+            changed &= self._chosen(state, runs, automata)
+        if changed.any():
+            w = np.nonzero(changed)
+            shape = changed.shape
+            self._compute(state, np.broadcast_to(runs, shape)[w],
+                          np.broadcast_to(automata, shape)[w])
+
+    def _changed(self, state: State, runs: Any, automata: np.ndarray) -> np.ndarray:
+        """Where the inputs of the rows differ from those of their last computation."""
+        assert self._seen is not None
+        at = (runs, automata)
+        diff = None
+        for key, seen in zip(self._inputs, self._seen, strict=True):
+            d = state[key][at] != seen[at]
+            diff = d if diff is None else (diff | d)
+        assert diff is not None
+        return diff.any(axis=-1)  # type: ignore[no-any-return]
+
+    def _chosen(self, state: State, runs: Any, automata: np.ndarray) -> np.ndarray:
+        """Top stage: the rows whose automaton has chosen once (posteriors recorded)."""
+        return (state["choice_a"][runs, automata] > 0).all(  # type: ignore[no-any-return]
+            axis=-1, where=self.stage.mask[automata])
+
+    def _compute(self, state: State, runs: np.ndarray, automata: np.ndarray) -> None:
+        """The least-J probabilities of rows (runs[i], automata[i]), several actions each and
+        none twice, written to ``p``; their inputs recorded as seen."""
+        st = self.stage
+        real = st.actions[automata]
+        counts = np.unique(real)
+        places: list[tuple[np.ndarray, ...]] = []
+        groups: list[Rows] = []
+        for r in counts:
+            w = slice(None) if len(counts) == 1 else np.flatnonzero(real == r)
+            rr, aa = runs[w], automata[w]
+            at = (rr[:, None], aa[:, None], self._slots[aa, :r])
+            places.append(at)
+            groups.append(self._rows(state, at))
+        p = state["p"]
+        for place, values in zip(places, real_least_j(groups), strict=True):
+            p[place] = values
+        assert self._seen is not None
+        for key, seen in zip(self._inputs, self._seen, strict=True):
+            seen[runs, automata] = state[key][runs, automata]
+
+    def _rows(self, state: State, at: tuple[np.ndarray, ...]) -> Rows:
+        """The posteriors (a, b) and costs of the gathered real actions ``at``."""
+        if self.top:
+            return state["choice_a"][at], state["choice_b"][at], state["choice_cost"][at]
+        st = self.stage
+        a, b = posterior(state["reliability"][at], state["weight"][at] + st.confidence[at[1:]])
+        return a, b, st.cost[at[1:]]
 
     def reliabilities(self, state: State) -> np.ndarray:
         return state["reliability"]
 
+    # ------------------------------------------------------------------ choice
     def choose(self, state: State, runs: Index, automata: Index, u: Uniforms, context: Any) -> Any:
         """Least sampled J; hierarchical sampling of the events at the top (indirect)."""
         st = self.stage
@@ -172,61 +248,106 @@ class Thompson(Scheme):
         rr = np.atleast_1d(np.asarray(runs))
         aa = np.atleast_1d(np.asarray(automata))
         several = st.actions[aa] > 1  # an automaton with one action has nothing to sample
-        out = np.zeros(len(aa), dtype=np.int64)
+        choose = self._choose_top if self.top else self._choose_bottom
         if several.all():
-            out = self._choose(state, rr, aa, np.asarray(u, dtype=float), context)
-        elif several.any():
-            w = np.flatnonzero(several)
-            uu = np.asarray(u, dtype=float).reshape(len(aa), -1)[w]
-            out[w] = self._choose(state, rr[w], aa[w], uu, context)
+            out = choose(state, rr, aa, np.asarray(u, dtype=float), context)
+        else:
+            out = np.zeros(len(aa), dtype=np.int64)
+            if several.any():
+                w = np.flatnonzero(several)
+                uu = np.asarray(u, dtype=float).reshape(len(aa), -1)[w]
+                out[w] = choose(state, rr[w], aa[w], uu, context)
         return int(out[0]) if one else out
 
-    def _choose(self, state: State, rr: np.ndarray, aa: np.ndarray, u: np.ndarray,
-                context: Any) -> np.ndarray:
+    def _choose_bottom(self, state: State, rr: np.ndarray, aa: np.ndarray, u: np.ndarray,
+                       context: Any) -> np.ndarray:
+        """The action of least ``1 - R~ + C``, R~ sampled from each real action's posterior."""
+        from scipy.special import betaincinv
+
         st = self.stage
-        uu = u.reshape(len(aa), st.width, self.depth)
+        uu = u.reshape(len(aa), st.width)
+        real = st.actions[aa]
+        r = int(real[0])
+        if self._leading and (real == r).all():  # the common case: one event's automata
+            rel, w = state["reliability"], state["weight"]
+            a, b = posterior(rel[rr, aa, :r], w[rr, aa, :r] + st.confidence[aa, :r])
+            j = est.cost_function(betaincinv(a, b, uu[:, :r]), st.cost[aa, :r])
+            return np.argmin(j, axis=-1)  # type: ignore[no-any-return]
         mask = st.mask[aa]
         a, b = self._posterior(state, rr, aa)
-        if not self.top:
-            r_own = sample_reliability(a, b, uu[..., 0], mask)
-            j = np.where(mask, est.cost_function(r_own, st.cost[aa]), np.inf)
-            return np.argmin(j, axis=-1)  # type: ignore[no-any-return]
+        r_own = sample_reliability(a, b, uu, mask)
+        j = np.where(mask, est.cost_function(r_own, st.cost[aa]), np.inf)
+        return np.argmin(j, axis=-1)  # type: ignore[no-any-return]
+
+    def _event_rows(self, context: Any, rr: np.ndarray, safe: np.ndarray, valid: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(5.1)/(5.2) at the event positions ``safe`` (n, K, L) of runs ``rr``: R_e and C_e,
+        and the events' observation counts plus confidences (the posteriors' m)."""
+        bottom = context.bottom
+        rows = rr[:, None, None]
+        only = bottom.only
+        if isinstance(only, Thompson):  # the probabilities this stage's choices read, only
+            only.current(bottom.state, rr[:, None], self._fed[None, :])
+            p = bottom.state["p"][rows, safe]
+        else:
+            p = bottom.probabilities()[rows, safe]
+        r_e = (p * bottom.reliabilities()[rows, safe]).sum(axis=-1)
+        c_e = (p * bottom.stage.cost[safe]).sum(axis=-1)
+        m_e = (bottom.state["observations"][rows, safe] + bottom.stage.confidence[safe]
+               ).sum(axis=-1)
+        return r_e, c_e, m_e
+
+    def _choose_top(self, state: State, rr: np.ndarray, aa: np.ndarray, u: np.ndarray,
+                    context: Any) -> np.ndarray:
+        """The production of least ``1 - R~ + C``: R~ the product (5.3) of its events' sampled
+        reliabilities (indirect), or sampled from its own posterior (direct); C by (5.5)."""
+        st = self.stage
         prog = self.program
+        uu = u.reshape(len(aa), st.width, self.depth)
+        mask = st.mask[aa]
+        real = mask.all()
         direct = prog.direct[aa][:, None]
-        r_e, c_e = context.event_estimates(rr)  # (n, A_bottom) by (5.1)/(5.2)
-        idx = prog.top_event_automata[aa]  # (n, K, L)
-        valid = idx >= 0
-        safe = np.where(valid, idx, 0)
-        rows = np.arange(len(aa))[:, None, None]
-        cost = np.where(valid, c_e[rows, safe], 0.0).sum(axis=-1)
-        if direct.all():
+        some_direct = bool(direct.any())
+        valid, safe = self._valid[aa], self._safe[aa]  # (n, K, L)
+        r_e, c_e, m_e = self._event_rows(context, rr, safe, valid)
+        cost = np.where(valid, c_e, 0.0).sum(axis=-1)
+        if some_direct:
+            a, b = self._posterior(state, rr, aa)
+        if some_direct and direct.all():
             r_tilde = sample_reliability(a, b, uu[..., 0], mask)
             pa, pb = a, b
         else:
-            bottom = context.bottom
-            m_e = (bottom.state["observations"][rr] + bottom.stage.confidence).sum(axis=-1)
-            ea, eb = posterior(r_e[rows, safe], m_e[rows, safe])
+            ea, eb = posterior(r_e, m_e)
             r_ev = sample_reliability(ea, eb, uu, valid & mask[..., None])
-            has = valid.any(axis=-1)
+            has = self._has[aa]
             empty = prog.empty_reliability[aa][:, None]
             r_prod = np.where(has, r_ev.prod(axis=-1), empty)
             r_tilde = (np.where(direct, sample_reliability(a, b, uu[..., 0], direct & mask),
                                 r_prod)
-                       if direct.any() else r_prod)
+                       if some_direct else r_prod)
             # the posterior the reported probability uses: moment-matched to the events' product
-            mean_e = ea / (ea + eb)
-            second_e = ea * (ea + 1) / ((ea + eb) * (ea + eb + 1))
+            total = ea + eb
+            mean_e = ea / total
+            second_e = ea * (ea + 1) / (total * (total + 1))
             mean = np.where(has, np.where(valid, mean_e, 1.0).prod(-1), empty)
             second = np.where(has, np.where(valid, second_e, 1.0).prod(-1), mean**2)
             pa, pb = moment_beta(mean, second)
-            pa, pb = np.where(direct, a, pa), np.where(direct, b, pb)
-        j = np.where(mask, est.cost_function(r_tilde, cost), np.inf)
-        state["choice_a"][rr, aa] = np.where(mask, pa, 1.0)
-        state["choice_b"][rr, aa] = np.where(mask, pb, 1.0)
-        state["choice_cost"][rr, aa] = np.where(mask, cost, 0.0)
+            if some_direct:
+                pa, pb = np.where(direct, a, pa), np.where(direct, b, pb)
+        j = est.cost_function(r_tilde, cost)
+        if real:
+            state["choice_a"][rr, aa] = pa
+            state["choice_b"][rr, aa] = pb
+            state["choice_cost"][rr, aa] = cost
+        else:
+            j = np.where(mask, j, np.inf)
+            state["choice_a"][rr, aa] = np.where(mask, pa, 1.0)
+            state["choice_b"][rr, aa] = np.where(mask, pb, 1.0)
+            state["choice_cost"][rr, aa] = np.where(mask, cost, 0.0)
         self._dirty = True
         return np.argmin(j, axis=-1)  # type: ignore[no-any-return]
 
+    # ------------------------------------------------------------------ learning
     def observe(
         self, state: State, runs: Index, automata: Index, actions: Index, y: Values, n: Any
     ) -> None:
@@ -235,13 +356,16 @@ class Thompson(Scheme):
         Thesis.observe(self, state, runs, automata, actions, y, n)  # type: ignore[arg-type]
         self._dirty = True
         g = st.forgetting_probability[automata]
-        w = state["weight"][runs, automata] * (np.asarray(g)[..., None] if np.ndim(g) else g)
-        state["weight"][runs, automata] = w + (
-            np.arange(st.width) == np.asarray(actions)[..., None]
-        )
+        weight = state["weight"]
+        if np.ndim(g):
+            if (g != 1.0).any():  # N <- g N, then + 1 for the applied action (g = 1: exact)
+                weight[runs, automata] = weight[runs, automata] * g[:, None]
+        elif g != 1.0:
+            weight[runs, automata] = weight[runs, automata] * g
+        weight[runs, automata, actions] += 1.0
 
     def reinforce(
-        self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
+        self, state: State, runs: Index, automata: Index, actions: Index, j: Any, k: Any
     ) -> None:
         """Nothing: the samples need only the posteriors, which :meth:`observe` updates (the
         reported probabilities follow them when read)."""
