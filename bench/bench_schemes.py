@@ -19,10 +19,14 @@ optimum's ``least_cost_task``, :mod:`hgdl.analysis.regret_report`).  Printed per
   the benchmark runs (a shared machine) falls on every scheme alike; CPU time, not wall time.
 
 The robot's ``lights_off`` runs table-driven with the reliabilities ``hgdl analyze --samples``
-estimated (``--robot-priors FILE``, written by ``hgdl analyze examples/robot.hgd --scenario
-lights_off --samples N --write-priors FILE``): each algorithm's implementation is replaced by
-its estimated reliability (per lights state for e3, which sees the lights; pooled over the
-states for the others) and the machine set to ``outcomes table``.
+estimated: each algorithm's implementation is replaced by its estimated reliability (per lights
+state for e3, which sees the lights; pooled over the states for the others) and the machine set
+to ``outcomes table``.  The estimates are those of ``bench/robot_lights_off_priors.json``
+(:data:`ROBOT_PRIORS`), written by ``hgdl analyze examples/robot.hgd --scenario lights_off
+--samples 400 --write-priors bench/robot_lights_off_priors.json`` (seed 0; at least 400 trials
+of every algorithm in every state; about a minute of CPU time with the plant models) and kept
+in the repository so that the table is the same from any checkout; ``--robot-priors FILE``
+reads another such file.
 
 Usage: ``nice -n 10 python bench/bench_schemes.py [RUNS] [ITERATIONS] [REPEATS]
 [--robot-priors FILE]`` (defaults 50, 500 and 3).
@@ -50,6 +54,8 @@ from hgdl.schemes import registry
 
 #: task runs of one scheme between turns of the others
 CHUNK = 10
+#: the robot's estimated reliabilities (``hgdl analyze --samples 400 --write-priors``)
+ROBOT_PRIORS = Path(__file__).resolve().parent / "robot_lights_off_priors.json"
 
 MACHINES = [
     ("four_algorithms", "examples/four_algorithms.hgd", None),
@@ -140,15 +146,17 @@ def robot_table_text(priors: str) -> str:
 
 
 def main() -> None:
-    args = [a for a in sys.argv[1:] if not a.startswith("--")]
+    given = sys.argv[1:]
+    named = {i + 1 for i, a in enumerate(given) if a == "--robot-priors"}  # its FILE
+    args = [a for i, a in enumerate(given) if not a.startswith("--") and i not in named]
     runs = int(args[0]) if len(args) > 0 else 50
     iterations = int(args[1]) if len(args) > 1 else 500
     repeats = int(args[2]) if len(args) > 2 else 3
     machines = [(label, hgdl.load(path, scenario=scenario)) for label, path, scenario in MACHINES]
-    if "--robot-priors" in sys.argv:
-        priors = sys.argv[sys.argv.index("--robot-priors") + 1]
-        machines.append(("robot --scenario lights_off (table-driven, estimated reliabilities)",
-                         hgdl.loads(robot_table_text(priors), scenario="lights_off")))
+    priors = (sys.argv[sys.argv.index("--robot-priors") + 1] if "--robot-priors" in sys.argv
+              else str(ROBOT_PRIORS))
+    machines.append(("robot --scenario lights_off (table-driven, estimated reliabilities)",
+                     hgdl.loads(robot_table_text(priors), scenario="lights_off")))
     print(f"{runs} runs, {iterations} task runs, seed of each file, CPU-time medians of "
           f"{repeats} interleaved repeats")
     for label, machine in machines:

@@ -44,7 +44,7 @@ from hgdl.theory import estimators as est
 
 def posterior(r: np.ndarray, m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Beta(1 + R m, 1 + (1 - R) m)."""
-    r = np.clip(r, 0.0, 1.0)
+    r = np.minimum(np.maximum(r, 0.0), 1.0)
     return 1.0 + r * m, 1.0 + (1.0 - r) * m
 
 

@@ -43,3 +43,18 @@ def test_side_by_side_runs_are_the_runs_of_each_scheme_alone() -> None:
         assert np.array_equal(together[name].regret, alone.regret), name
         regrets.append(alone.regret)
     assert len({r.tobytes() for r in regrets}) > 1  # the schemes do differ
+
+
+def test_the_robot_table_comes_from_the_priors_file_in_the_repository() -> None:
+    """The robot's table-driven machine is built from bench/robot_lights_off_priors.json alone
+    (no file outside the repository): every algorithm of every event gets its estimate, e3 one
+    per lights state, and the machine runs on tables."""
+    bench = bench_module()
+    assert bench.ROBOT_PRIORS.is_file()
+    text = bench.robot_table_text(str(bench.ROBOT_PRIORS))
+    machine = hgdl.loads(text, scenario="lights_off")
+    assert "outcomes table" in text
+    algorithms = sum(len(e.algorithms) for e in machine.model.events)
+    assert text.count("        reliability ") == algorithms
+    assert "reliability { off: " in text  # e3 sees the lights
+    assert np.isfinite(optimal_cost_function(machine.program)).all()
