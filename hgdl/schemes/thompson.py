@@ -25,9 +25,10 @@ integer posterior parameters, a logit-normal quadrature otherwise).  At the bott
 that of the current posteriors; at the top stage that of the choice the automaton made last,
 with the posteriors of that moment (under indirect reinforcement a production's posterior is the
 Beta with the mean and variance of its events' product), kept in the arrays ``choice_a``,
-``choice_b`` and ``choice_cost``.  It is computed when read (:meth:`Thompson.probabilities`),
-for the automata whose inputs changed since the last reading, never during a choice or an
-update: learning itself needs only the samples.
+``choice_b`` and ``choice_cost``.  It is computed when read (:meth:`Thompson.probabilities`;
+:meth:`Thompson.current` for the bottom automata whose estimates (5.1)/(5.2) the top stage's
+choices read), for the rows whose inputs changed since their last computation, never by a
+bottom choice or an update: learning itself needs only the samples and those estimates.
 """
 
 from __future__ import annotations
