@@ -183,7 +183,7 @@ def _cornish_fisher(t: np.ndarray, skew: np.ndarray, sign: float) -> np.ndarray:
     ``tc + s (tc^2 - 1) / 6 + (t - tc) (1 + s tc / 3)`` with ``tc`` = t clipped there and
     ``s = sign skew``, evaluated in that order in place (a fresh array of the broadcast shape)."""
     limit = np.minimum(3.0, 1.5 / np.maximum(np.abs(skew), 1e-12))
-    tc = np.clip(t, -limit, limit)
+    tc = np.minimum(np.maximum(t, -limit), limit)  # (clip is slower with array bounds)
     s = sign * skew
     out = np.square(tc)
     out -= 1.0
