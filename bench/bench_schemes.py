@@ -17,6 +17,8 @@ optimum's ``least_cost_task``, :mod:`hgdl.analysis.regret_report`).  Printed per
   schemes run side by side: CHUNK task runs of each in turn (every scheme's own lockstep
   simulation, so the results are those of separate runs), so that a load which changes while
   the benchmark runs (a shared machine) falls on every scheme alike; CPU time, not wall time.
+  Every scheme runs on the numpy path (``Lockstep.step``); the thesis's scheme's compiled
+  kernel (:mod:`hgdl.runtime.kernel`, ``bench/bench_kernel.py``) is not used here.
 
 The robot's ``lights_off`` runs table-driven with the reliabilities ``hgdl analyze --samples``
 estimated: each algorithm's implementation is replaced by its estimated reliability (per lights
