@@ -202,9 +202,11 @@ def learner() -> list[Row]:
 
 
 def robot(repeat: int) -> list[Row]:
-    # warm the compiled-code cache (builds e1's library once if it is missing)
-    subprocess.run([PYTHON, "-c", "from hgdl.plants.robot.computed_torque import simulator\n"
-                    "simulator(); simulator(1)"], cwd=ROOT, env=_env(), check=True)
+    # warm the compiled-code cache (builds e1's libraries once if they are missing: the
+    # two-lane moves kernel the job runs and the CasADi chunks it falls back to)
+    subprocess.run([PYTHON, "-c", "from hgdl.plants.robot.computed_torque import simulator, "
+                    "moves_kernel\nsimulator(); simulator(1); moves_kernel()"],
+                   cwd=ROOT, env=_env(), check=True)
     path = ROOT / "examples" / "robot.hgd"
     wall, cpu, peak, _ = _whole([*HGDL, "simulate", str(path), "--quiet"], repeat)
     return [Row("robot main job 50 x 150 (warm cache), whole", "<= 10 s, <= 250 MB",
