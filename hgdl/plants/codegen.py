@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import shutil
-import subprocess
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -230,22 +229,17 @@ def source_library(
     alias = recipe_path(name, recipe)
     if alias.exists():
         return alias
-    text = source()
-    cc = compiler()
-    library = cache_dir() / f"{name}-{_key(text, cc)}.so"
-    if not library.exists():
-        if shutil.which(cc) is None:
-            if warn_missing:
-                _warn_once(name, f"no C compiler {cc!r}")
-            return None
-        try:
-            native.build(text, cc, library)
-        except subprocess.CalledProcessError as exc:
-            _warn_once(name, f"{cc} failed: {exc.stderr.strip()[:200]}")
-            return None
-        except OSError as exc:
-            _warn_once(name, str(exc)[:200])
-            return None
+    import casadi
+
+    def warn(why: str) -> None:
+        if warn_missing or not why.startswith("no C compiler"):
+            _warn_once(name, why)
+
+    found = native.library(name, source(), lambda _name, path: path, (), warn,
+                           extra=(casadi.CasadiMeta.version(),))
+    if found is None:
+        return None
+    library = found[1]
     _alias(library, alias)
     return alias if alias.exists() else library
 
