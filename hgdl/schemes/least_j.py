@@ -87,7 +87,8 @@ def real_least_j(groups: list[Rows]) -> list[np.ndarray]:
     every group in one evaluation.
     """
     outs: list[np.ndarray] = []
-    quadrature: list[tuple[np.ndarray, Any, np.ndarray]] = []  # (out, rows, even)
+    #: (out, rows, even, a, b, cost) of the rows left to the quadrature, indexed once
+    quadrature: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     for a, b, c in groups:
         n, r = a.shape
         out = np.empty((n, r))
@@ -102,26 +103,22 @@ def real_least_j(groups: list[Rows]) -> list[np.ndarray]:
                 exact = np.zeros(n, dtype=bool)
                 exact[two] = _two_exact(out, two, a, b, c)
                 rows = np.flatnonzero(~exact)
-        quadrature.append((out, rows, even[rows]))
-    sizes = [a[rows].size for (a, _, _), (_, rows, _) in zip(groups, quadrature, strict=True)]
-    if not sum(sizes):
+        quadrature.append((out, rows, even[rows], a[rows], b[rows], c[rows]))
+    if not sum(q[3].size for q in quadrature):
         return outs
-    flat_a = np.concatenate([a[rows].ravel() for (a, _, _), (_, rows, _)
-                             in zip(groups, quadrature, strict=True)])
-    flat_b = np.concatenate([b[rows].ravel() for (_, b, _), (_, rows, _)
-                             in zip(groups, quadrature, strict=True)])
-    moments = cumulants(flat_a, flat_b)  # of every action, once
+    moments = cumulants(np.concatenate([q[3].ravel() for q in quadrature]),
+                        np.concatenate([q[4].ravel() for q in quadrature]))  # every action, once
     start = 0
-    for (a, b, c), (out, rows, even), size in zip(groups, quadrature, sizes, strict=True):
+    for out, rows, even, a, b, c in quadrature:
+        size = a.size
         if not size:
             continue
-        shape = a[rows].shape
-        m = (moments[0][start:start + size].reshape(shape),
-             moments[1][start:start + size].reshape(shape),
-             moments[2][start:start + size].reshape(shape))
+        m = (moments[0][start:start + size].reshape(a.shape),
+             moments[1][start:start + size].reshape(a.shape),
+             moments[2][start:start + size].reshape(a.shape))
         start += size
-        out[rows] = (_two_logit_normal(a[rows], b[rows], c[rows], even, m) if shape[1] == 2
-                     else _logit_normal(c[rows], even, m))
+        out[rows] = (_two_logit_normal(a, b, c, even, m) if a.shape[1] == 2
+                     else _logit_normal(c, even, m))
     return outs
 
 
