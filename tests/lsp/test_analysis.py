@@ -199,7 +199,8 @@ def test_estimators_and_classify_paths_are_indexed() -> None:
     (span,) = classify.references
     line = furnace.splitlines()[span.line - 1]
     assert line[span.column - 1:span.end_column - 1] == path  # exactly the path
-    assert index.symbols[Key("path", "", "hgdl.plants.furnace.monitors:residual_features")]
+    features = index.symbols[Key("path", "", "hgdl.plants.furnace.monitors:residual_features")]
+    assert features.declarations == [] and len(features.references) >= 1
     assert index.names("estimator") == ["analyser", "tracked_analyser", "sampled_analyser",
                                         "residuals"]
     hover = _hover("examples/furnace.hgd", Key("path", "", path))

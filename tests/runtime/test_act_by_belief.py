@@ -54,7 +54,7 @@ def test_believed_state_is_drawn_from_the_belief() -> None:
 def test_same_results_whatever_jobs() -> None:
     m = machine(r=0.8, chain="chain fuel { methane: [0.95, 0.05], n2: [0.1, 0.9] }")
     a, b = m.simulate(runs=12, jobs=1), m.simulate(runs=12, jobs=3)
-    assert set(a.means) == set(b.means)
+    assert set(a.means) == set(b.means) and a.means
     assert all(np.array_equal(a.means[k], b.means[k]) for k in a.means)
 
 
@@ -82,6 +82,7 @@ def test_learner_acts_by_belief_and_save_restore_continues(tmp_path: Path) -> No
     assert drive(resumed, range(9, 20)) == applied[9:]
     assert resumed.snapshot() == whole.snapshot()
     a, b = whole._estimation.state_arrays(), resumed._estimation.state_arrays()
+    assert a.keys() == b.keys() and a
     assert all(np.array_equal(a[k], b[k]) for k in a)
 
 

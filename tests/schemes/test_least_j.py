@@ -186,8 +186,8 @@ def test_kolmogorov_distances_of_the_logit_normal_on_the_bottom_stages_domain() 
             worst = max(worst, d)
             if min(a, b) >= 20:
                 settled = max(settled, d)
-    assert worst < 0.033
-    assert settled < 0.0025
+    assert worst < 0.0325  # 0.032 as docs/schemes.md states it (two digits)
+    assert settled < 0.00215  # 0.0021 as docs/schemes.md states it
 
 
 def test_rows_are_independent_of_the_batch_and_of_padding() -> None:
