@@ -216,32 +216,41 @@ def lane_prelude() -> str:
 
 
 def source_library(
-    name: str, recipe: bytes, source: Callable[[], str], *, warn_missing: bool = True
-) -> Path | None:
-    """A shared library built from C ``source()`` in the cache, found by ``recipe`` on a warm
-    cache without calling ``source`` (keys and atomicity as :func:`compiled_recipe`).
+    name: str,
+    recipe: bytes,
+    source: Callable[[], str],
+    load: Callable[[str, Path], Any],
+    broken: tuple[type[BaseException], ...],
+    *,
+    warn_missing: bool = True,
+) -> tuple[Any, Path] | None:
+    """A shared library built from C ``source()`` in the cache, loaded with ``load(name,
+    path)``, found by ``recipe`` on a warm cache without calling ``source`` (keys and atomicity
+    as :func:`compiled_recipe`; an entry ``load`` refuses with one of ``broken`` is deleted and
+    built again, :func:`hgdl.native.library`).
 
     Returns:
-        the library's path, or None when it cannot be built (no C compiler, or the build failed;
-        a one-time ``RuntimeWarning`` says so - for a missing compiler only if ``warn_missing``,
+        (loaded, path), or None when it cannot be built (no C compiler, or the build failed; a
+        one-time ``RuntimeWarning`` says so - for a missing compiler only if ``warn_missing``,
         so that a caller whose fallback warns itself gives one warning).
     """
     alias = recipe_path(name, recipe)
     if alias.exists():
-        return alias
+        try:
+            return load(name, alias), alias
+        except broken:
+            alias.unlink(missing_ok=True)  # broken or stale entry: rebuild it
     import casadi
 
     def warn(why: str) -> None:
         if warn_missing or not why.startswith("no C compiler"):
-            _warn_once(name, why)
+            native.warn_once(f"c:{name}", f"hgdl: cannot compile {name!r} to C ({why})")
 
-    found = native.library(name, source(), lambda _name, path: path, (), warn,
+    found = native.library(name, source(), load, broken, warn,
                            extra=(casadi.CasadiMeta.version(),))
-    if found is None:
-        return None
-    library = found[1]
-    _alias(library, alias)
-    return alias if alias.exists() else library
+    if found is not None:
+        _alias(found[1], alias)
+    return found
 
 
 def _alias(library: Path, alias: Path) -> None:

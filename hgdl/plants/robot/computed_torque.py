@@ -199,7 +199,7 @@ def moves_kernel() -> Any:
     lane, and the whole move in one call: neither CasADi's conversion of every argument (which
     cost more than the arithmetic) nor its chunk copies.  Cached on disk like :func:`simulator`
     (:func:`hgdl.plants.codegen.source_library`); on a warm cache CasADi is not imported.  A
-    library that fails to load is deleted and built again, once.
+    library that fails to load is deleted and built again.
     """
     import ctypes
 
@@ -207,20 +207,16 @@ def moves_kernel() -> Any:
     from hgdl.plants.codegen import LANES, source_library
 
     recipe = _recipe(LANES) + b"\0" + Path(codegen.__file__).read_bytes()  # + the emitter
-    for _ in range(2):
-        # without a compiler the fallback, simulator(), gives the one warning
-        path = source_library("e1_moves", recipe, _moves_source, warn_missing=False)
-        if path is None:
-            return None
-        try:
-            function = ctypes.CDLL(str(path)).e1_moves
-        except (OSError, AttributeError):
-            path.unlink(missing_ok=True)  # broken entry: rebuilt by the second pass
-            continue
-        function.restype = ctypes.c_int
-        function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
-        return function
-    return None
+    # without a compiler the fallback, simulator(), gives the one warning
+    found = source_library("e1_moves", recipe, _moves_source,
+                           lambda _name, path: ctypes.CDLL(str(path)).e1_moves,
+                           (OSError, AttributeError), warn_missing=False)
+    if found is None:
+        return None
+    function = found[0]
+    function.restype = ctypes.c_int
+    function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
+    return function
 
 
 def _chunk_function(width: int) -> Any:

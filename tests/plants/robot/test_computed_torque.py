@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import os
+import subprocess
+import sys
 import warnings
 from collections.abc import Iterator
 from pathlib import Path
@@ -182,3 +185,22 @@ def test_two_lane_kernel_equals_the_casadi_chunk_bit_for_bit(
     chunk = [ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]]
     np.testing.assert_array_equal(lanes, chunk)
     np.testing.assert_array_equal(lanes_q, [w.q for w in b.worlds])
+
+
+def test_a_broken_moves_kernel_entry_is_built_again(tmp_path: Path,
+                                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    """Both names of e1's moves library (the recipe's and the source's, hard links of one
+    file) hold junk: the kernel is deleted, built again and loaded - not given up on."""
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
+    assert ct.moves_kernel() is not None  # a cold build
+    entries = sorted(tmp_path.glob("e1_moves-*.so"))
+    assert len(entries) == 2
+    for entry in entries:
+        entry.write_bytes(b"not a shared library")
+    # a new process: this one keeps the loaded library under its path
+    loaded = subprocess.run(
+        [sys.executable, "-c", "from hgdl.plants.robot.computed_torque import moves_kernel\n"
+                               "print(moves_kernel() is not None)"],
+        capture_output=True, text=True, timeout=300, env={**os.environ})
+    assert loaded.stdout.strip() == "True", loaded.stderr
+    assert all(e.read_bytes()[:4] == b"\x7fELF" for e in tmp_path.glob("e1_moves-*.so"))
