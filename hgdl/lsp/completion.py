@@ -14,6 +14,7 @@ import re
 from dataclasses import dataclass
 
 from hgdl.lsp.index import Index, Key
+from hgdl.model.observation import ACTS
 
 __all__ = ["Candidate", "complete", "KEYWORDS"]
 
@@ -167,7 +168,7 @@ def complete(text_before: str, index: Index, has_header: bool) -> list[Candidate
     if last in CHOICES and (last != "normalize" or not stack):
         return [Candidate(c, "value") for c in CHOICES[last]]
     if words[-2:] == ["act", "by"]:  # a filtered sensor's decision (docs/state.md)
-        return [Candidate(c, "value") for c in ("most_probable", "belief")]
+        return [Candidate(c, "value") for c in ACTS]
     if first == "estimate" and block.kind != "command" and len(words) in (1, 3):
         return _names(index, "variable") if len(words) == 1 else (
             _names(index, "estimator") if last == "by" else [])

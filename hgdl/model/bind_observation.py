@@ -22,9 +22,6 @@ from hgdl.theory import change_detection as cd
 
 __all__ = ["bind_detector", "bind_estimates", "bind_estimators", "bind_subset_estimates"]
 
-#: what a sensor's machine acts on (``act by NAME``)
-ACTS = ("most_probable", "belief")
-
 #: resolves a monitor's import reference (label, positional parameters: 2 for the monitor, 1 for
 #: its classifier, the ``implementations`` key that may give the callable) to (callable, keyword
 #: parameters), or None (reported)
@@ -98,9 +95,9 @@ def _sensor(
                         f"Markov chain: declare 'chain {item.variable.text} {{ ... }}' or give the "
                         "machine's model after 'filter' ({ value: [...], ... })", item.span)
             ok = False
-    act = "most_probable"
+    act = ob.ACTS[0]
     if item.act is not None:
-        chosen = ck.check_choice(item.act, ACTS, "act by", diags)
+        chosen = ck.check_choice(item.act, ob.ACTS, "act by", diags)
         if chosen is None:
             ok = False
         elif chosen == "belief" and not item.filtered:

@@ -28,7 +28,10 @@ from typing import Any
 from hgdl.errors import Span
 from hgdl.records import frozen
 
-__all__ = ["Estimator", "Monitor", "Sensor", "Source", "TRUE", "INITIAL", "source_of"]
+__all__ = ["ACTS", "Estimator", "Monitor", "Sensor", "Source", "TRUE", "INITIAL", "source_of"]
+
+#: what a filtered sensor's machine acts on (``act by NAME``); the first is the default
+ACTS = ("most_probable", "belief")
 
 
 @frozen
@@ -47,7 +50,7 @@ class Sensor:
     span: Span | None = None
     #: what the machine acts on (filtered sensors): ``most_probable`` argmax_j b_n(j), or
     #: ``belief`` a state drawn from b_n with one uniform of the sensor stream (docs/state.md)
-    act: str = "most_probable"
+    act: str = ACTS[0]
 
     @property
     def filtered(self) -> bool:
