@@ -160,12 +160,6 @@ def _event_optimum(
 # --------------------------------------------------------------------------- entry point
 
 
-#: The last optimum computed from the tables alone: (machine, scenario, optimum).  A simulation
-#: reads it three times (optimality, regret, the fixed task); it is a pure function of the
-#: frozen model and the scenario, so it is computed once.
-_LAST: list[tuple[MachineModel, str | Scenario | None, Optimum]] = []
-
-
 def optimum(
     machine: MachineModel,
     *,
@@ -173,9 +167,6 @@ def optimum(
     reliabilities: ReliabilityEstimates | None = None,
 ) -> Optimum:
     """The exact optimum of ``machine`` (see the module docstring for what is computed).
-
-    Without ``reliabilities`` the last result is reused for the same machine object and
-    scenario (the model is frozen, so the result is the same).
 
     Args:
         machine: the checked machine.
@@ -189,13 +180,7 @@ def optimum(
         ReliabilityUnknownError: an implemented algorithm has no reliability.
         HgdlUsageError: unknown scenario.
     """
-    if reliabilities is not None:
-        return _optimum(machine, scenario, reliabilities)
-    if _LAST and _LAST[0][0] is machine and _LAST[0][1] == scenario:
-        return _LAST[0][2]
-    result = _optimum(machine, scenario, None)
-    _LAST[:] = [(machine, scenario, result)]
-    return result
+    return _optimum(machine, scenario, reliabilities)
 
 
 def _optimum(
