@@ -41,7 +41,7 @@ from hgdl.model.binders.implementations import ImplementationBinder, Implementat
 from hgdl.model.binders.scenarios import ScenarioBinder
 from hgdl.model.cost import warn_if_beyond
 from hgdl.model.detector_checks import check_subset_detectors
-from hgdl.model.scheme_checks import check_constant_steps
+from hgdl.model.scheme_checks import check_constant_steps, every_scenario
 from hgdl.model.source import MAX_FILE_BYTES, read_source
 
 __all__ = [
@@ -153,8 +153,9 @@ def _bind(doc: sx.Document, impls: dict[str, Callable[..., Any]],
         command_process=process,
     )
     ck.warn_unused(machine, {}, d)
-    check_constant_steps(doc, machine, d)
-    check_subset_detectors(doc, machine, d)
+    regimes = every_scenario(machine)  # the settings under each scenario, computed once
+    check_constant_steps(doc, machine, d, regimes)
+    check_subset_detectors(doc, d, regimes)
     if d:
         raise HgdlSemanticError(diagnostics=d.sorted())
     beyond = warn_if_beyond(machine)

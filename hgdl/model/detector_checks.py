@@ -13,32 +13,24 @@ from __future__ import annotations
 
 from hgdl.language import syntax as sx
 from hgdl.model.checks import Diagnostics
-from hgdl.model.machine import MachineModel
-from hgdl.model.settings import effective_settings
+from hgdl.model.scheme_checks import Regimes, culprit, subset_blocks
 
 __all__ = ["check_subset_detectors"]
 
 
-def check_subset_detectors(doc: sx.Document, machine: MachineModel, diags: Diagnostics) -> None:
-    """An error at each subset's ``detect`` that would restart nothing (module docstring)."""
-    blocks = {
-        (c.name.text, i.premise.text): i.learning
-        for c in doc.items if isinstance(c, sx.Command)
-        for i in c.items if isinstance(i, sx.SubsetLearning)
-    }
+def check_subset_detectors(doc: sx.Document, diags: Diagnostics, regimes: Regimes) -> None:
+    """An error at each subset's ``detect`` that would restart nothing (module docstring),
+    under every scenario (``regimes``, :func:`hgdl.model.scheme_checks.every_scenario`)."""
+    blocks = subset_blocks(doc)
     reported: set[tuple[str, str]] = set()
-    for scenario in (None, *machine.scenarios):
-        settings = effective_settings(machine, scenario)
+    for _scenario, settings, under in regimes:
         for key, lr in settings.subset_learning.items():
             if lr.detector is None or lr.detector.reset_probabilities or key in reported:
                 continue
             if lr.reinforcement == "direct":
                 continue
             reported.add(key)
-            block = blocks.get(key)
-            span = next((s.span for s in block.settings if s.key == "detect"), None) \
-                if block is not None else None
-            under = "" if scenario is None else f" under scenario '{scenario.name}'"
+            span = culprit([blocks.get(key)], ("detect",))
             command, premise = key
             diags.error(
                 f"detect in subset '{premise}' of command '{command}' restarts its estimates, "

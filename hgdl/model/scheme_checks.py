@@ -16,10 +16,29 @@ from collections.abc import Iterable, Sequence
 from hgdl.errors import Span
 from hgdl.language import syntax as sx
 from hgdl.model.checks import Diagnostics
-from hgdl.model.machine import Learning, MachineModel, SchemeChoice
-from hgdl.model.settings import effective_settings
+from hgdl.model.machine import Learning, MachineModel, Scenario, SchemeChoice
+from hgdl.model.settings import Settings, effective_settings
 
-__all__ = ["check_constant_steps"]
+__all__ = ["check_constant_steps", "culprit", "every_scenario", "subset_blocks"]
+
+#: the settings in force without a scenario and under each, with the words that say which
+Regimes = list[tuple[Scenario | None, Settings, str]]
+
+
+def every_scenario(machine: MachineModel) -> Regimes:
+    """``(scenario, effective settings, " under scenario 'NAME'" or "")`` for the machine alone
+    and for each of its scenarios (the checks of the learning settings run under all)."""
+    return [(s, effective_settings(machine, s), "" if s is None else f" under scenario '{s.name}'")
+            for s in (None, *machine.scenarios)]
+
+
+def subset_blocks(doc: sx.Document) -> dict[tuple[str, str], sx.Learning]:
+    """Each production subset's own ``learning`` block, by (command, premise)."""
+    return {
+        (c.name.text, i.premise.text): i.learning
+        for c in doc.items if isinstance(c, sx.Command)
+        for i in c.items if isinstance(i, sx.SubsetLearning)
+    }
 
 #: per stage: the keys that set its scheme, its forgetting key and the kind of automata
 _STAGES = {
@@ -32,22 +51,18 @@ def _block(items: Iterable[object]) -> sx.Learning | None:
     return next((i for i in items if isinstance(i, sx.Learning)), None)
 
 
-def check_constant_steps(doc: sx.Document, machine: MachineModel, diags: Diagnostics) -> None:
+def check_constant_steps(doc: sx.Document, machine: MachineModel, diags: Diagnostics,
+                         regimes: Regimes) -> None:
     """An error for every setting that gives an automaton a constant-step scheme and the
-    forgetting of its probabilities, under any scenario (each setting reported once)."""
+    forgetting of its probabilities, under any scenario (``regimes``, :func:`every_scenario`;
+    each setting reported once)."""
     top_block = _block(doc.items)
     events = {e.name.text: _block(e.items) for e in doc.items if isinstance(e, sx.Event)}
-    subsets = {
-        (c.name.text, i.premise.text): i.learning
-        for c in doc.items if isinstance(c, sx.Command)
-        for i in c.items if isinstance(i, sx.SubsetLearning)
-    }
+    subsets = subset_blocks(doc)
     scenarios = {s.name.text: _block(s.items) for s in doc.items if isinstance(s, sx.Scenario)}
     reported: set[tuple[int, int]] = set()
-    for scenario in (None, *machine.scenarios):
-        settings = effective_settings(machine, scenario)
+    for scenario, settings, under in regimes:
         outer = [top_block] if scenario is None else [scenarios.get(scenario.name), top_block]
-        under = "" if scenario is None else f" under scenario '{scenario.name}'"
         automata: list[tuple[str, str, Learning, sx.Learning | None]] = [
             ("bottom", f"event '{e.name}'", lr, events.get(e.name))
             for e, lr in zip(machine.events, settings.event_learning, strict=True)
@@ -61,7 +76,7 @@ def check_constant_steps(doc: sx.Document, machine: MachineModel, diags: Diagnos
             forget = lr.forgetting_algorithm if stage == "bottom" else lr.forgetting_production
             if forget == 1.0 or _forgets_probabilities(choice.name):
                 continue
-            span = _culprit([own, *outer], (*scheme_keys, forget_key))
+            span = culprit([own, *outer], (*scheme_keys, forget_key))
             where = (span.line, span.column) if span is not None else (0, 0)
             if where in reported:
                 continue
@@ -82,7 +97,7 @@ def _forgets_probabilities(scheme: str) -> bool:
     return registry.scheme_class(scheme).forgets_probabilities
 
 
-def _culprit(blocks: Sequence[sx.Learning | None], keys: tuple[str, ...]) -> Span | None:
+def culprit(blocks: Sequence[sx.Learning | None], keys: tuple[str, ...]) -> Span | None:
     """The span of the first setting among ``keys`` in the most specific block that has one."""
     for block in blocks:
         if block is None:
