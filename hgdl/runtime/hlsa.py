@@ -30,6 +30,7 @@ from hgdl.runtime.program import Program, Stage
 from hgdl.schemes.base import COUNTS, Index, Scheme, State, Uniforms, Values
 from hgdl.schemes.registry import scheme_class
 from hgdl.theory import estimators as est
+from hgdl.theory.estimators import event_estimates_of
 from hgdl.theory.sums import prod_last, sum_last
 
 
@@ -150,13 +151,6 @@ class StageLearning:
         k = updates[runs, automata]
         self._apply("reinforce", runs, automata, actions, j, k)
         updates[runs, automata] = k + 1
-
-
-def event_estimates_of(
-    p: np.ndarray, reliability: np.ndarray, cost: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(5.1)/(5.2) for arrays of any leading shape: (..., A, K) -> (R, C) of shape (..., A)."""
-    return sum_last(p * reliability), sum_last(p * cost)
 
 
 def production_estimates_of(

@@ -292,8 +292,8 @@ class Thompson(Scheme):
             p = bottom.state["p"][rows, safe]
         else:
             p = bottom.probabilities()[rows, safe]
-        r_e = (p * bottom.reliabilities()[rows, safe]).sum(axis=-1)
-        c_e = (p * bottom.stage.cost[safe]).sum(axis=-1)
+        r_e, c_e = est.event_estimates_of(p, bottom.reliabilities()[rows, safe],
+                                          bottom.stage.cost[safe])
         m_e = (bottom.state["observations"][rows, safe] + bottom.stage.confidence[safe]
                ).sum(axis=-1)
         return r_e, c_e, m_e

@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from hgdl.theory.sums import sum_last
+
 #: scalars or arrays: every function here broadcasts elementwise
 Numeric = np.ndarray | float
 
@@ -165,3 +167,11 @@ def _gains(k: Any, lam: Any) -> tuple[Any, Any, Any]:
     """The weights of p(k), delta and p(0) in :func:`probability_update`."""
     scale = 1.0 / (k + 2.0)
     return lam * (k + 1.0) * scale, (k * (1.0 - lam) + 1.0) * scale, (1.0 - lam) * scale
+
+
+def event_estimates_of(
+    p: np.ndarray, reliability: np.ndarray, cost: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.1)/(5.2) for arrays of any leading shape: (..., A, K) -> (R, C) of shape (..., A),
+    summed in numpy's own order (:func:`hgdl.theory.sums.sum_last`)."""
+    return sum_last(p * reliability), sum_last(p * cost)
