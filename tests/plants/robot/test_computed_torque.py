@@ -192,15 +192,18 @@ def test_a_broken_moves_kernel_entry_is_built_again(tmp_path: Path,
     """Both names of e1's moves library (the recipe's and the source's, hard links of one
     file) hold junk: the kernel is deleted, built again and loaded - not given up on."""
     monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
-    assert ct.moves_kernel() is not None  # a cold build
+
+    def load() -> None:  # in a new process: a loaded library stays mapped under its path
+        loaded = subprocess.run(
+            [sys.executable, "-c", "from hgdl.plants.robot.computed_torque import moves_kernel\n"
+                                   "print(moves_kernel() is not None)"],
+            capture_output=True, text=True, timeout=300, env={**os.environ})
+        assert loaded.stdout.strip() == "True", loaded.stderr
+
+    load()  # a cold build
     entries = sorted(tmp_path.glob("e1_moves-*.so"))
     assert len(entries) == 2
     for entry in entries:
         entry.write_bytes(b"not a shared library")
-    # a new process: this one keeps the loaded library under its path
-    loaded = subprocess.run(
-        [sys.executable, "-c", "from hgdl.plants.robot.computed_torque import moves_kernel\n"
-                               "print(moves_kernel() is not None)"],
-        capture_output=True, text=True, timeout=300, env={**os.environ})
-    assert loaded.stdout.strip() == "True", loaded.stderr
+    load()
     assert all(e.read_bytes()[:4] == b"\x7fELF" for e in tmp_path.glob("e1_moves-*.so"))
