@@ -92,10 +92,13 @@ def test_timeout_stops_a_sleeping_implementation(tmp_path, jobs):
 def test_ctrl_c_stops_a_blocked_implementation(tmp_path, mode, jobs):
     marker = tmp_path / "started"
     out = tmp_path / "partial.json"
+    # under --jobs 2 run 0 misbehaves only once the other worker's run 2 has 3 task runs done,
+    # so the partial results hold at least 2 whatever the load (misbehave.SYNC)
+    sync = {"HGDL_TEST_SYNC": str(tmp_path / "sync")} if jobs == "2" else {}
     proc = subprocess.Popen(
         [sys.executable, "-m", "hgdl.cli.main", "simulate", str(write(tmp_path, mode)),
          "--jobs", jobs, "--quiet", "--out", str(out)],
-        cwd=ROOT, env=env(HGDL_TEST_MARKER=str(marker)),
+        cwd=ROOT, env=env(HGDL_TEST_MARKER=str(marker), **sync),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
