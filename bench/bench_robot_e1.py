@@ -8,6 +8,8 @@ Measures, in one process:
   batch when 50 runs split between a11 and a12), timing only ``computed_torque``: the worlds are
   prepared (begin_task, a41 plan to the rough estimate) outside the timed region; fastest of
   ``--repeat`` passes;
+* the same executions on the two-lane kernel alone (SSE2), for comparison with the AVX widths
+  this processor runs;
 * ``--chunk N``: N executions through CasADi's generated chunk (the kernel's fallback when
   the lane kernel cannot be built), for comparison;
 * optionally (``--interpreted N``) the interpreted fallback on N executions;
@@ -52,7 +54,7 @@ def time_executions(executions: int, batch_size: int, repeat: int = 1) -> tuple[
 
 
 def one_time_cost() -> float:
-    """Seconds to get e1's compiled code: the two-lane kernel and the CasADi chunks."""
+    """Seconds to get e1's compiled code: the lane kernels and the CasADi chunks."""
     ct.simulator.cache_clear()
     ct.moves_kernel.cache_clear()
     start = time.perf_counter()
@@ -75,10 +77,12 @@ def main() -> None:
         os.environ["HGDL_CACHE_DIR"] = cache
         cold = one_time_cost()
         warm = one_time_cost()
+        kernels = ct.moves_kernel()
+        widths = sorted(kernels) if kernels else []
         wall, cpu = time_executions(args.executions, args.batch, args.repeat)
         print(
             f"Ts = {ct.CONTROL_PERIOD * 1e3:g} ms, settle {ct.SETTLE_TIME * 1e3:g} ms, "
-            "two runs per call of the lane kernel (whole moves)"
+            f"lane kernel widths {widths} (runs per call, whole moves)"
         )
         print(
             f"one-time cost: cold cache {cold:.2f} s (expressions + C + gcc), "
@@ -88,6 +92,15 @@ def main() -> None:
             f"e1 compiled: {wall * 1e3:.3f} ms per execution (CPU {cpu * 1e3:.3f} ms) over "
             f"{args.executions} executions in batches of {args.batch}, fastest of {args.repeat}"
         )
+        if kernels and len(kernels) > 1:
+            kernel = ct.moves_kernel
+            ct.moves_kernel = lambda: {2: kernels[2]}  # type: ignore[assignment]
+            wall2, cpu2 = time_executions(args.executions, args.batch, args.repeat)
+            ct.moves_kernel = kernel  # type: ignore[assignment]
+            print(
+                f"e1, two lanes only: {wall2 * 1e3:.3f} ms per execution "
+                f"(CPU {cpu2 * 1e3:.3f} ms)"
+            )
         if args.chunk:
             kernel = ct.moves_kernel
             ct.moves_kernel = lambda: None  # type: ignore[assignment]

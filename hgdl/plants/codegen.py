@@ -37,6 +37,9 @@ __all__ = [
     "recipe_path",
     "compiled_recipe",
     "LANES",
+    "WIDE_TARGETS",
+    "lane_type",
+    "lane_attribute",
     "lane_source",
     "lane_prelude",
     "source_library",
@@ -141,34 +144,60 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     return result
 
 
-#: Runs evaluated together by :func:`lane_source` code: one SSE2 register of doubles, which
-#: every x86-64 processor has (no ``-march``), so the same operations on every machine.
+#: Runs evaluated together by :func:`lane_source` code by default: one SSE2 register of doubles,
+#: which every x86-64 processor has (no ``-march``).
 LANES = 2
+
+#: The wider lane counts :func:`lane_source` can target, each with the instruction set its
+#: functions are compiled for (GCC ``target`` attribute) and the CPU feature the caller must find
+#: at run time (``__builtin_cpu_supports``) before calling them.  Only ``+ - * /`` and moves use
+#: the wider registers; none of these sets is given FMA, so no operation is contracted and every
+#: lane performs the very IEEE operations of the two-lane code.
+WIDE_TARGETS: dict[int, str] = {4: "avx", 8: "avx512f"}
 
 _BINARY = {"OP_ADD": "+", "OP_SUB": "-", "OP_MUL": "*", "OP_DIV": "/"}
 
 
-def lane_source(function: Any, name: str) -> str:
-    """C of an SX ``function`` evaluated for :data:`LANES` runs at once (one per vector lane).
+def lane_type(lanes: int = LANES) -> str:
+    """The C type of :data:`LANES`-wide (or ``lanes``-wide) vectors of doubles."""
+    return "lanes" if lanes == LANES else f"lanes{lanes}"
+
+
+def lane_attribute(lanes: int = LANES) -> str:
+    """The function attribute that compiles ``lanes``-wide code (empty for :data:`LANES`)."""
+    if lanes == LANES:
+        return ""
+    return f'__attribute__((target("{WIDE_TARGETS[lanes]}"))) '
+
+
+def lane_source(function: Any, name: str, lanes: int = LANES) -> str:
+    """C of an SX ``function`` evaluated for ``lanes`` runs at once (one per vector lane).
 
     The SX algorithm's instructions (``Function.instruction_*``) are written out one by one as
-    in CasADi's own code generation, on GCC vector types (``double`` x :data:`LANES`, 16 bytes)
-    instead of ``double``: each lane performs the very IEEE operation of the scalar code
-    (no reassociation, no contraction: ``+ - * /`` elementwise; ``sin``, ``cos``, ``!`` and
-    ``x ? y : 0`` lane by lane through libm), so a run's result does not depend on the run in the
-    other lane or on the lane it is in.  Emits
-    ``static void name(const lanes* const* arg, lanes* const* res)`` where ``arg[i][k]`` is the
-    k-th nonzero of input i for both runs; the source needs :func:`lane_prelude` before it.
+    in CasADi's own code generation, on GCC vector types (``double`` x ``lanes``) instead of
+    ``double``: each lane performs the very IEEE operation of the scalar code (no
+    reassociation, no contraction: ``+ - * /`` elementwise; ``sin`` and ``cos`` lane by lane
+    through libm; ``!x`` and ``x ? y : 0`` as lane masks, which give the scalar code's bits:
+    ``+0.`` or ``y``, ``1.`` or ``+0.``), so a run's result does not depend on the runs in the
+    other lanes, on the lane it is in or on the width.  Emits ``static void name(const T* const*
+    arg, T* const* res)``, T = :func:`lane_type`, where ``arg[i][k]`` is the k-th nonzero of
+    input i for every run; widths other than :data:`LANES` carry :func:`lane_attribute`.  The
+    source needs :func:`lane_prelude` before it.
 
     Raises:
         ValueError: the function uses an operation this emitter does not know.
     """
     import casadi
 
+    vector = lane_type(lanes)
+    mask = f"{vector}_mask"
     ops = {getattr(casadi, op): op for op in dir(casadi) if op.startswith("OP_")}
-    lines = [f"static void {name}(const lanes* const* arg, lanes* const* res) {{"]
+    lines = [f"static {lane_attribute(lanes)}void {name}(const {vector}* const* arg, "
+             f"{vector}* const* res) {{"]
     width = int(function.sz_w())
-    lines += [f"  lanes w{i};" for i in range(width)]
+    lines += [f"  {vector} w{i};" for i in range(width)]
+    zero = f"({vector}){{{', '.join(['0.'] * lanes)}}}"
+    one = f"({vector}){{{', '.join(['1.'] * lanes)}}}"
     for k in range(function.n_instructions()):
         op = ops.get(function.instruction_id(k), str(function.instruction_id(k)))
         inputs = list(function.instruction_input(k))
@@ -179,8 +208,7 @@ def lane_source(function: Any, name: str) -> str:
             lines.append(f"  res[{outputs[0]}][{outputs[1]}] = w{inputs[0]};")
         elif op == "OP_CONST":
             value = float(function.instruction_constant(k))
-            lanes = ", ".join([repr(value)] * LANES)
-            lines.append(f"  w{outputs[0]} = (lanes){{{lanes}}};")
+            lines.append(f"  w{outputs[0]} = ({vector}){{{', '.join([repr(value)] * lanes)}}};")
         elif op in _BINARY:
             a, b = inputs
             lines.append(f"  w{outputs[0]} = w{a} {_BINARY[op]} w{b};")
@@ -192,27 +220,34 @@ def lane_source(function: Any, name: str) -> str:
             lines.append(f"  w{outputs[0]} = 2. * w{inputs[0]};")
         elif op == "OP_INV":
             lines.append(f"  w{outputs[0]} = 1. / w{inputs[0]};")
-        elif op in ("OP_SIN", "OP_COS", "OP_NOT"):
-            call = {"OP_SIN": "sin({})", "OP_COS": "cos({})", "OP_NOT": "(double)(!{})"}[op]
+        elif op in ("OP_SIN", "OP_COS"):
+            call = "sin" if op == "OP_SIN" else "cos"
             a = inputs[0]
-            lanes = ", ".join(call.format(f"w{a}[{j}]") for j in range(LANES))
-            lines.append(f"  w{outputs[0]} = (lanes){{{lanes}}};")
-        elif op == "OP_IF_ELSE_ZERO":
+            each = ", ".join(f"{call}(w{a}[{j}])" for j in range(lanes))
+            lines.append(f"  w{outputs[0]} = ({vector}){{{each}}};")
+        elif op == "OP_NOT":  # !x: 1. where x == 0 (NaN is not), else +0.
+            a = inputs[0]
+            lines.append(f"  w{outputs[0]} = ({vector})((w{a} == {zero}) & ({mask}){one});")
+        elif op == "OP_IF_ELSE_ZERO":  # c ? a : 0.: a where c != 0 (NaN is), else +0.
             c, a = inputs
-            lanes = ", ".join(f"w{c}[{j}] ? w{a}[{j}] : 0." for j in range(LANES))
-            lines.append(f"  w{outputs[0]} = (lanes){{{lanes}}};")
+            lines.append(f"  w{outputs[0]} = ({vector})((w{c} != {zero}) & ({mask})w{a});")
         else:
             raise ValueError(f"lane_source: {function.name()} uses {op}, not supported")
     lines.append("}")
     return "\n".join(lines) + "\n"
 
 
-def lane_prelude() -> str:
-    """The declarations :func:`lane_source` code needs (``lanes``: GCC vector of doubles)."""
-    return (
-        "#include <math.h>\n"
-        f"typedef double lanes __attribute__((vector_size({8 * LANES}), aligned(8)));\n"
-    )
+def lane_prelude(widths: tuple[int, ...] = (LANES,)) -> str:
+    """The declarations :func:`lane_source` code of the given widths needs: the vector of
+    doubles :func:`lane_type` and its integer mask type ``<type>_mask`` (GCC vector extensions)."""
+    lines = ["#include <math.h>"]
+    for lanes in widths:
+        vector = lane_type(lanes)
+        lines.append(f"typedef double {vector} __attribute__((vector_size({8 * lanes}), "
+                     f"aligned(8)));")
+        lines.append(f"typedef long long {vector}_mask __attribute__((vector_size({8 * lanes}), "
+                     f"aligned(8)));")
+    return "\n".join(lines) + "\n"
 
 
 def source_library(
@@ -223,18 +258,19 @@ def source_library(
     broken: tuple[type[BaseException], ...],
     *,
     warn_missing: bool = True,
+    flags: tuple[str, ...] = FLAGS,
 ) -> tuple[Any, Path] | None:
     """A shared library built from C ``source()`` in the cache, loaded with ``load(name,
     path)``, found by ``recipe`` on a warm cache without calling ``source`` (keys and atomicity
     as :func:`compiled_recipe`; an entry ``load`` refuses with one of ``broken`` is deleted and
-    built again, :func:`hgdl.native.library`).
+    built again, :func:`hgdl.native.library`).  ``flags``: the compiler's (part of both keys).
 
     Returns:
         (loaded, path), or None when it cannot be built (no C compiler, or the build failed; a
         one-time ``RuntimeWarning`` says so - for a missing compiler only if ``warn_missing``,
         so that a caller whose fallback warns itself gives one warning).
     """
-    alias = recipe_path(name, recipe)
+    alias = recipe_path(name, recipe + b"\0" + " ".join(flags).encode())
     if alias.exists():
         try:
             return load(name, alias), alias
@@ -246,7 +282,7 @@ def source_library(
         if warn_missing or not why.startswith("no C compiler"):
             native.warn_once(f"c:{name}", f"hgdl: cannot compile {name!r} to C ({why})")
 
-    found = native.library(name, source(), load, broken, warn,
+    found = native.library(name, source(), load, broken, warn, flags=flags,
                            extra=(casadi.CasadiMeta.version(),))
     if found is not None:
         _alias(found[1], alias)

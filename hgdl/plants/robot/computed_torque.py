@@ -24,13 +24,15 @@ The output is ``final_error`` [m], the distance from the tool tip to the desired
 the ``.hgd`` file's specification compares its square with the tolerance.  ``world.q`` and
 ``world.tip`` become the actual final state.
 
-Speed: the step is a CasADi SX function.  Its instructions are written out as C on two-double
-vector lanes (:func:`hgdl.plants.codegen.lane_source`), so :func:`moves_kernel` simulates two
-runs per call, the whole move in C, called through ``ctypes`` with pointers to numpy arrays;
-the same IEEE operations as CasADi's own generated code, lane by lane, so the results are
-those of the CasADi chunk bit for bit (tested).  Where it cannot be built, the CasADi function
-(``mapaccum`` over a chunk of :data:`CHUNK_STEPS` samples, ``map`` over :data:`MAP_RUNS` runs,
-compiled to C when a compiler exists, else interpreted) is the fallback.  Both are cached on
+Speed: the step is a CasADi SX function.  Its instructions are written out as C on vector
+lanes of doubles (:func:`hgdl.plants.codegen.lane_source`): two (SSE2) everywhere, four (AVX)
+and eight (AVX-512) where the processor has them, so :func:`moves_kernel` simulates up to eight
+runs per call (:func:`lane_groups`), the whole move in C, called through ``ctypes`` with
+pointers to numpy arrays; the same IEEE operations as CasADi's own generated code, lane by
+lane, so the results are those of the CasADi chunk bit for bit at every width (tested).
+Where it cannot be built, the CasADi function (``mapaccum`` over a chunk of
+:data:`CHUNK_STEPS` samples, ``map`` over :data:`MAP_RUNS` runs, compiled to C when a compiler
+exists, else interpreted) is the fallback.  Both are cached on
 disk (:mod:`hgdl.plants.codegen`).
 Noise is drawn in numpy from each run's own generator (``n_0 .. n_N`` in one call, N the run's
 own number of samples), so a run's result does not depend on the batch it is simulated in.
@@ -75,6 +77,9 @@ SETTLE_TIME = 0.045
 NOISE_VARIANCE = 1e-5
 #: Control samples per compiled chunk.
 CHUNK_STEPS = 160
+#: Lane counts of the moves kernel (:func:`moves_kernel`): two (SSE2, every x86-64 processor)
+#: and the wider AVX widths, used where the processor has them.
+MOVE_WIDTHS = (2, 4, 8)
 #: Runs per compiled (serially mapped) call; the runs of a batch beyond a multiple of it are
 #: simulated one by one.
 MAP_RUNS = 4
@@ -148,75 +153,134 @@ def simulator(width: int = MAP_RUNS) -> Any:
 
 
 _MOVES_DRIVER = """
-/* Whole moves of two runs (one per lane): M0 = diag M(q_start), then `steps` control samples.
-   c: (9, 2) q_start, Kp, Kv, Ts; u: (steps, 25, 2) the inputs of each sample; x: (18, 2) the
-   state, read and overwritten; all row-major doubles, lanes last. */
-int e1_moves(long long steps, const double* c, const double* u, double* x) {
-  lanes p[9], state[2][18];
-  const lanes* m0_arg[1];
-  lanes* m0_res[1];
-  const lanes* step_arg[3];
-  lanes* step_res[1];
+/* Whole moves of {lanes} runs (one per lane): M0 = diag M(q_start), then `steps` control samples.
+   c: (9, {lanes}) q_start, Kp, Kv, Ts; u: (steps, 25, {lanes}) the inputs of each sample;
+   x: (18, {lanes}) the state, read and overwritten; all row-major doubles, lanes last. */
+{attribute}int e1_moves{suffix}(long long steps, const double* c, const double* u, double* x) {{
+  {vector} p[9], state[2][18];
+  const {vector}* m0_arg[1];
+  {vector}* m0_res[1];
+  const {vector}* step_arg[3];
+  {vector}* step_res[1];
   long long k;
   int i, now = 0;
-  for (i = 0; i < 9; ++i) p[i] = ((const lanes*)c)[i];
-  for (i = 0; i < 18; ++i) state[0][i] = ((const lanes*)x)[i];
-  m0_arg[0] = (const lanes*)c;
+  for (i = 0; i < 9; ++i) p[i] = ((const {vector}*)c)[i];
+  for (i = 0; i < 18; ++i) state[0][i] = ((const {vector}*)x)[i];
+  m0_arg[0] = (const {vector}*)c;
   m0_res[0] = p;
-  e1_m0(m0_arg, m0_res);
+  e1_m0{suffix}(m0_arg, m0_res);
   step_arg[1] = p;
-  for (k = 0; k < steps; ++k) {
+  for (k = 0; k < steps; ++k) {{
     step_arg[0] = state[now];
-    step_arg[2] = (const lanes*)u + 25 * k;
+    step_arg[2] = (const {vector}*)u + 25 * k;
     step_res[0] = state[1 - now];
-    e1_step(step_arg, step_res);
+    e1_step{suffix}(step_arg, step_res);
     now = 1 - now;
-  }
-  for (i = 0; i < 18; ++i) ((lanes*)x)[i] = state[now][i];
+  }}
+  for (i = 0; i < 18; ++i) (({vector}*)x)[i] = state[now][i];
   return 0;
-}
+}}
+"""
+
+_WIDTHS_FUNCTION = """
+/* The lane counts of the e1_moves functions this processor runs, as a bit set (bit w: width w). */
+int e1_moves_widths(void) {{
+  int widths = {base};
+  __builtin_cpu_init();
+{checks}  return widths;
+}}
 """
 
 
 def _moves_source() -> str:
-    """C of :func:`moves_kernel`: e1's mass-matrix diagonal and step, two runs at a time."""
+    """C of :func:`moves_kernel`: e1's mass-matrix diagonal and step on vector lanes, one
+    function ``e1_moves<w>`` per width w of :data:`MOVE_WIDTHS` (``e1_moves`` for two lanes),
+    and ``e1_moves_widths()``, the widths the processor can run."""
     import casadi
 
-    from hgdl.plants.codegen import lane_prelude, lane_source
+    from hgdl.plants.codegen import (
+        LANES,
+        WIDE_TARGETS,
+        lane_attribute,
+        lane_prelude,
+        lane_source,
+        lane_type,
+    )
 
     q = casadi.SX.sym("q", _N)
     diagonal_mass = casadi.Function("e1_m0", [q], [casadi.diag(puma.mass_matrix(q))])
-    return (lane_prelude() + lane_source(diagonal_mass, "e1_m0")
-            + lane_source(step_function(), "e1_step") + _MOVES_DRIVER)
+    step = step_function()
+    parts = [lane_prelude(MOVE_WIDTHS)]
+    for lanes in MOVE_WIDTHS:
+        suffix = "" if lanes == LANES else str(lanes)
+        parts += [lane_source(diagonal_mass, f"e1_m0{suffix}", lanes),
+                  lane_source(step, f"e1_step{suffix}", lanes),
+                  _MOVES_DRIVER.format(lanes=lanes, suffix=suffix, vector=lane_type(lanes),
+                                       attribute=lane_attribute(lanes))]
+    checks = "".join(
+        f'  if (__builtin_cpu_supports("{WIDE_TARGETS[w]}")) widths |= 1 << {w};\n'
+        for w in MOVE_WIDTHS if w != LANES)
+    parts.append(_WIDTHS_FUNCTION.format(base=f"1 << {LANES}", checks=checks))
+    return "".join(parts)
 
 
 @cache
-def moves_kernel() -> Any:
-    """e1's moves compiled to C, two runs at a time (``int e1_moves(steps, c, u, x)``, see
-    ``_MOVES_DRIVER``), through ``ctypes``; None where no C compiler can build it.
+def moves_kernel() -> dict[int, Any] | None:
+    """e1's moves compiled to C, ``{lanes: int e1_moves<lanes>(steps, c, u, x)}`` for every
+    width of :data:`MOVE_WIDTHS` this processor runs (two lanes always; see ``_MOVES_DRIVER``),
+    through ``ctypes``; None where no C compiler can build it.
 
-    The same operations as the CasADi-generated chunk (:func:`simulator`), one run per SSE2
+    The same operations as the CasADi-generated chunk (:func:`simulator`), one run per vector
     lane, and the whole move in one call: neither CasADi's conversion of every argument (which
-    cost more than the arithmetic) nor its chunk copies.  Cached on disk like :func:`simulator`
-    (:func:`hgdl.plants.codegen.source_library`); on a warm cache CasADi is not imported.  A
-    library that fails to load is deleted and built again.
+    cost more than the arithmetic) nor its chunk copies.  Built with ``-ffp-contract=off``, so
+    the AVX widths perform the two-lane code's operations (no fused multiply-add).  Cached on
+    disk like :func:`simulator` (:func:`hgdl.plants.codegen.source_library`); on a warm cache
+    CasADi is not imported.  A library that fails to load is deleted and built again.
     """
     import ctypes
 
     from hgdl.plants import codegen
-    from hgdl.plants.codegen import LANES, source_library
+    from hgdl.plants.codegen import FLAGS, LANES, source_library
+
+    def load(_name: str, path: Path) -> Any:
+        library = ctypes.CDLL(str(path))
+        return library, library.e1_moves, library.e1_moves_widths
 
     recipe = _recipe(LANES) + b"\0" + Path(codegen.__file__).read_bytes()  # + the emitter
     # without a compiler the fallback, simulator(), gives the one warning
-    found = source_library("e1_moves", recipe, _moves_source,
-                           lambda _name, path: ctypes.CDLL(str(path)).e1_moves,
-                           (OSError, AttributeError), warn_missing=False)
+    found = source_library("e1_moves", recipe, _moves_source, load, (OSError, AttributeError),
+                           warn_missing=False, flags=(*FLAGS, "-ffp-contract=off"))
     if found is None:
         return None
-    function = found[0]
-    function.restype = ctypes.c_int
-    function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
-    return function
+    library, _, widths = found[0]
+    widths.restype = ctypes.c_int
+    runnable = int(widths())
+    kernels = {}
+    for lanes in MOVE_WIDTHS:
+        if runnable & (1 << lanes):
+            function = getattr(library, "e1_moves" if lanes == LANES else f"e1_moves{lanes}")
+            function.restype = ctypes.c_int
+            function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
+            kernels[lanes] = function
+    return kernels
+
+
+def lane_groups(steps: NDArray[np.int64], widths: tuple[int, ...]) -> list[list[int]]:
+    """The runs of one :func:`moves_kernel` call each: indices into ``steps`` (each run's number
+    of control samples), longest moves first, in groups of the widest of ``widths`` while the
+    remaining runs fill it, then one group of the narrowest width that holds the rest (its
+    last run repeated in the spare lanes: a wider call costs less than two narrower ones).
+    Sorting by length keeps the samples a group spends on runs already over (held states)
+    few; no run's result depends on its group, lane or width."""
+    order = [int(r) for r in np.argsort(-steps, kind="stable")]
+    groups, first = [], 0
+    while first < len(order):
+        left = len(order) - first
+        lanes = min((w for w in widths if w >= left), default=max(widths))
+        group = order[first : first + lanes]
+        groups.append(group + [group[-1]] * (lanes - len(group)))
+        first += lanes
+    return groups
 
 
 def _chunk_function(width: int) -> Any:
@@ -257,13 +321,16 @@ def simulate_moves(
 
     Returns:
         the final joint angles of each run (after its own n_r samples) [rad], shape (b, 6).
-        The runs are simulated in groups of :data:`MAP_RUNS` and the remaining ``b mod MAP_RUNS``
-        one by one (no padding: no compiled work is spent on runs that are thrown away); each
-        group runs for as many chunks as its longest move needs, and a run whose move is over
-        holds its state.
+        With the moves kernel the runs are simulated in the groups of :func:`lane_groups`, each
+        for its longest move's samples; without it, in groups of :data:`MAP_RUNS` and the
+        remaining ``b mod MAP_RUNS`` one by one, each group for as many chunks as its longest
+        move needs.  A run whose move is over holds its state.
     """
     b = len(references)
     steps = np.array([len(ref[0]) for ref in references])
+    kernels = moves_kernel()
+    if kernels is not None:
+        return _lane_moves(kernels, q_start, references, noises, steps, (kp, kv, control_period))
     chunks = max(1, math.ceil(int(steps.max(initial=1)) / CHUNK_STEPS))
     horizon = chunks * CHUNK_STEPS
     inputs = np.zeros((b, horizon, _INPUT))
@@ -277,17 +344,6 @@ def simulate_moves(
         start = q_start[r]
         state[r] = np.concatenate([start, np.zeros(_N), start + noises[r][0]])
         parameters[r] = np.concatenate([start, [kp, kv, control_period]])
-    kernel = moves_kernel()
-    if kernel is not None:
-        for first in range(0, b, 2):
-            pair = [first, min(first + 1, b - 1)]  # an odd last run fills both lanes
-            n = int(steps[pair].max())
-            u = np.ascontiguousarray(inputs[pair, :n].transpose(1, 2, 0))
-            constants = np.ascontiguousarray(parameters[pair].T)
-            lanes = np.ascontiguousarray(state[pair].T)
-            kernel(n, constants.ctypes.data, u.ctypes.data, lanes.ctypes.data)  # overwritten
-            state[pair] = lanes.T
-        return state[:, :_N]
     whole = b - b % MAP_RUNS
     groups = [(first, MAP_RUNS) for first in range(0, whole, MAP_RUNS)]
     groups += [(first, 1) for first in range(whole, b)]
@@ -301,6 +357,40 @@ def simulate_moves(
             x = run(x, p, window.reshape(width * CHUNK_STEPS, _INPUT).T)
         state[group] = np.asarray(x).T
     return state[:, :_N]
+
+
+def _lane_moves(
+    kernels: dict[int, Any],
+    q_start: FloatArray,
+    references: list[tuple[FloatArray, FloatArray, FloatArray]],
+    noises: list[FloatArray],
+    steps: NDArray[np.int64],
+    gains: tuple[float, float, float],
+) -> FloatArray:
+    """:func:`simulate_moves` on the moves kernel: each group of :func:`lane_groups` in one
+    call, its inputs written straight into the kernel's layout (samples, inputs, lanes); after
+    a run's own samples its inputs are zero with ``active = 0`` (the state is held)."""
+    final = np.zeros((len(references), _N))
+    for group in lane_groups(steps, tuple(kernels)):
+        n = int(steps[group[0]])  # the longest of the group
+        u = np.zeros((n, _INPUT, len(group)))
+        constants = np.empty((_PARAMETERS, len(group)))
+        state = np.zeros((_STATE, len(group)))
+        for lane, r in enumerate(group):
+            q_d, qd_d, qdd_d = references[r]
+            m, start = int(steps[r]), q_start[r]
+            u[:m, :_N, lane] = q_d
+            u[:m, _N : 2 * _N, lane] = qd_d
+            u[:m, 2 * _N : 3 * _N, lane] = qdd_d
+            u[:m, 3 * _N : 4 * _N, lane] = noises[r][1:]
+            u[:m, 4 * _N, lane] = 1.0
+            constants[:_N, lane] = start
+            constants[_N:, lane] = gains
+            state[:_N, lane] = start
+            state[2 * _N :, lane] = start + noises[r][0]
+        kernels[len(group)](n, constants.ctypes.data, u.ctypes.data, state.ctypes.data)
+        final[group] = state[:_N].T  # a run repeated in several lanes: the same bits in each
+    return final
 
 
 @batched
@@ -349,11 +439,12 @@ def computed_torque(
     final = simulate_moves(
         np.array(starts), references, noises, kp=kp, kv=kv, control_period=control_period
     )
-    for row, i in enumerate(members):
-        if not np.all(np.isfinite(final[row])):
-            continue
-        world = batch.worlds[i]
+    finite = np.flatnonzero(np.all(np.isfinite(final), axis=1))
+    tips = forward_kinematics(final[finite])  # elementwise and per matrix: each run's own bits
+    for row, tip in zip(finite, tips, strict=True):
+        world = batch.worlds[members[row]]
         world.q = final[row]
-        world.tip = forward_kinematics(final[row])
-        error[i] = float(np.linalg.norm(world.tip[:3, 3] - world.plan.goal_pose[:3, 3]))
+        world.tip = tip.copy()
+        error[members[row]] = float(
+            np.linalg.norm(world.tip[:3, 3] - world.plan.goal_pose[:3, 3]))
     return {"final_error": error}

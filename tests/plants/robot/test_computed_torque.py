@@ -187,6 +187,39 @@ def test_two_lane_kernel_equals_the_casadi_chunk_bit_for_bit(
     np.testing.assert_array_equal(lanes_q, [w.q for w in b.worlds])
 
 
+def test_every_lane_width_gives_the_two_lane_bits(monkeypatch: pytest.MonkeyPatch) -> None:
+    # The AVX widths (four, eight runs per call, where this processor has them) perform the
+    # two-lane code's IEEE operations (no contraction): the same final joints and errors, bit
+    # for bit, whatever the widths the runs are grouped in.  13 runs of unequal lengths fill
+    # an eight-lane group, then a group with spare lanes.
+    kernels = ct.moves_kernel()
+    assert kernels is not None and 2 in kernels
+    results = {}
+    for widths in ({2}, {2, 4}, {2, 4, 8}):
+        usable = {w: f for w, f in kernels.items() if w in widths}
+        monkeypatch.setattr(ct, "moves_kernel", lambda usable=usable: usable)
+        batch = _batch(range(13), seed=4)
+        error = ct.computed_torque(batch, kp=100, kv=8)["final_error"]
+        results[len(usable)] = (error, np.array([w.q for w in batch.worlds]))
+    two = results[1]
+    assert np.all(np.isfinite(two[0]))
+    for error, q in results.values():
+        np.testing.assert_array_equal(error, two[0])
+        np.testing.assert_array_equal(q, two[1])
+
+
+def test_lane_groups_cover_every_run_once_longest_first() -> None:
+    steps = np.array([5, 40, 7, 40, 12, 3, 9, 1, 30, 8, 6, 2, 11])
+    groups = ct.lane_groups(steps, (2, 4, 8))
+    assert [len(g) for g in groups] == [8, 8]  # 13 runs: eight, then eight with 3 spare lanes
+    assert sorted(set(sum(groups, []))) == list(range(13))
+    assert sum(len(set(g)) for g in groups) == 13
+    assert list(steps[groups[0]]) == sorted(steps, reverse=True)[:8]
+    assert ct.lane_groups(np.array([4]), (2, 4)) == [[0, 0]]
+    assert [len(g) for g in ct.lane_groups(np.arange(3), (2, 4))] == [4]
+    assert [len(g) for g in ct.lane_groups(np.arange(5), (2,))] == [2, 2, 2]
+
+
 def test_a_broken_moves_kernel_entry_is_built_again(tmp_path: Path,
                                                       monkeypatch: pytest.MonkeyPatch) -> None:
     """Both names of e1's moves library (the recipe's and the source's, hard links of one
