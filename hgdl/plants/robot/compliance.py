@@ -55,6 +55,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hgdl.errors import HgdlRuntimeError
+from hgdl.plants.robot import accommodation
 from hgdl.plants.robot.geometry import (
     ORIENTATION_CLEARANCE,
     POSITION_CLEARANCE,
@@ -197,6 +198,15 @@ def accommodate(
     distance = np.asarray(contact_distance, dtype=float)
     noise = np.asarray(force_noise, dtype=float)
     b, samples = noise.shape
+    compiled = accommodation.kernel()
+    if compiled is not None:  # the same operations as both loops below, in C
+        a00, a01, a10, a11 = (float(c) for c in np.asarray(model.A).ravel())
+        b0, b1 = (float(c) for c in np.asarray(model.B).ravel())
+        position, force, contact_step = accommodation.accommodate_runs(
+            compiled, (a00, a01, a10, a11, b0, b1),
+            (float(stiffness) * approach_distance, contact_stiffness, contact_damping,
+             desired_force), distance, noise)
+        return GraspResponse(position, force, force + noise, contact_step)
     if b <= SCALAR_RUNS:
         return _accommodate_runs(
             model, float(stiffness), distance, noise, contact_stiffness=contact_stiffness,
