@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hgdl.plants.robot import chain
 from hgdl.plants.robot.parameters import ALPHA, TOOL_OFFSET, A, D
 
 __all__ = [
@@ -85,11 +86,26 @@ def link_transforms(q: ArrayLike) -> FloatArray:
     return out
 
 
-def _chain(links: FloatArray, count: int) -> FloatArray:
+def numpy_chain(links: FloatArray, count: int) -> FloatArray:
+    """The product of the first ``count`` link transforms, ``links[..., 0] @ links[..., 1] ...``."""
     result = links[..., 0, :, :]
     for i in range(1, count):
         result = result @ links[..., i, :, :]
     return result
+
+
+_chain = numpy_chain
+
+#: The links' constant geometry as the compiled chain reads it (:mod:`~hgdl.plants.robot.chain`):
+#: rows ``cos alpha_{i-1}``, ``sin alpha_{i-1}``, ``a_{i-1}``, ``d_i`` as :func:`link_transforms`
+#: computes them.
+GEOMETRY = np.stack([np.cos(ALPHA), np.sin(ALPHA), np.asarray(A, dtype=float),
+                     np.asarray(D, dtype=float)])
+GEOMETRY.setflags(write=False)
+
+#: From this many poses on, :func:`forward_kinematics` runs the compiled chain (where it gives
+#: numpy's bits): below it, the call costs more than it saves.
+COMPILED_POSES = 16
 
 
 def forward_kinematics(q: ArrayLike, tool: bool = True) -> FloatArray:
@@ -102,9 +118,15 @@ def forward_kinematics(q: ArrayLike, tool: bool = True) -> FloatArray:
     Returns:
         homogeneous transforms, shape (..., 4, 4), metres.
     """
-    pose = _chain(link_transforms(q), 6)
+    q = np.asarray(q, dtype=float)
+    compiled = chain.kernel() if q.size >= 6 * COMPILED_POSES else None
+    if compiled is not None:  # the same bits (chain.kernel checks it), without a BLAS call
+        pose = chain.chain(compiled, np.cos(q), np.sin(q), GEOMETRY)  # per matrix
+    else:
+        pose = numpy_chain(link_transforms(q), 6)
+        if tool:
+            pose = pose.copy()
     if tool:
-        pose = pose.copy()
         pose[..., :3, 3] += TOOL_OFFSET * pose[..., :3, 2]
     return pose
 

@@ -1,0 +1,128 @@
+"""The PUMA's forward-kinematics chain ``T_0^6 = T_0^1 T_1^2 ... T_5^6`` compiled to C.
+
+:func:`hgdl.plants.robot.kinematics.forward_kinematics` builds the six modified-DH link
+transforms (``link_transforms``) and multiplies them with numpy's ``@``, which for 4 x 4
+matrices calls the BLAS ``dgemm`` once per matrix: most of the time of e4's path lengths
+(200 poses per move) goes into those calls.  The C here builds each link transform from the
+same ``cos q_i``, ``sin q_i`` (computed by numpy, whose SIMD ``cos``/``sin`` are not libm's)
+with the same products, and multiplies 4 x 4 matrices as this machine's BLAS kernel does: each
+entry ``c_ij = fma(a_i3, b_3j, fma(a_i2, b_2j, fma(a_i1, b_1j, a_i0 b_0j)))``.
+
+Whether the BLAS numpy uses computes exactly that depends on the library and the processor, so
+:func:`kernel` checks it when it loads: the C chain of a set of random joint vectors must equal
+numpy's bit for bit, else it is not used (numpy's chain runs; same results, slower).  Built
+without contraction (``-ffp-contract=off``; the fused multiply-adds are explicit ``fma`` calls).
+Cached on disk by :mod:`hgdl.native`.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["SOURCE", "kernel", "chain"]
+
+FloatArray = NDArray[np.float64]
+
+SOURCE = """
+#include <math.h>
+
+/* c = a b for 4 x 4 row-major matrices, entry by entry as the BLAS kernel: fused multiply-adds
+   over k = 1, 2, 3 onto a_i0 b_0j. */
+#define PRODUCT(a, b, c) do { \\
+    int i_, j_; \\
+    for (i_ = 0; i_ < 4; ++i_) { \\
+      for (j_ = 0; j_ < 4; ++j_) { \\
+        double acc_ = (a)[4 * i_] * (b)[j_]; \\
+        acc_ = fma((a)[4 * i_ + 1], (b)[4 + j_], acc_); \\
+        acc_ = fma((a)[4 * i_ + 2], (b)[8 + j_], acc_); \\
+        acc_ = fma((a)[4 * i_ + 3], (b)[12 + j_], acc_); \\
+        (c)[4 * i_ + j_] = acc_; \\
+      } \\
+    } \\
+  } while (0)
+
+/* n chains of `links` links: cq, sq (n, links) cos and sin of the joint angles; geometry
+   (4, links): cos alpha_{i-1}, sin alpha_{i-1}, a_{i-1}, d_i; pose (n, 4, 4) out. */
+#define CHAIN_BODY \\
+  long long r; \\
+  int i, k; \\
+  for (r = 0; r < n; ++r) { \\
+    double result[16], next[16], link[16]; \\
+    for (i = 0; i < links; ++i) { \\
+      const double c = cq[r * links + i], s = sq[r * links + i]; \\
+      const double ca = geometry[i], sa = geometry[links + i]; \\
+      const double a = geometry[2 * links + i], d = geometry[3 * links + i]; \\
+      double* target = i == 0 ? result : link; \\
+      target[0] = c;  target[1] = -s;  target[2] = 0.0;  target[3] = a; \\
+      target[4] = s * ca;  target[5] = c * ca;  target[6] = -sa;  target[7] = -sa * d; \\
+      target[8] = s * sa;  target[9] = c * sa;  target[10] = ca;  target[11] = ca * d; \\
+      target[12] = 0.0;  target[13] = 0.0;  target[14] = 0.0;  target[15] = 1.0; \\
+      if (i > 0) { \\
+        PRODUCT(result, link, next); \\
+        for (k = 0; k < 16; ++k) result[k] = next[k]; \\
+      } \\
+    } \\
+    for (k = 0; k < 16; ++k) pose[16 * r + k] = result[k]; \\
+  }
+
+/* With the processor's FMA instruction (inlined), and without it (libm's exact fma). */
+__attribute__((target("fma"))) static void chain_fma(
+    long long n, long long links, const double* cq, const double* sq, const double* geometry,
+    double* pose) { CHAIN_BODY }
+
+static void chain_libm(long long n, long long links, const double* cq, const double* sq,
+                       const double* geometry, double* pose) { CHAIN_BODY }
+
+void fk_chain(long long n, long long links, const double* cq, const double* sq,
+              const double* geometry, double* pose) {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("fma")) chain_fma(n, links, cq, sq, geometry, pose);
+  else chain_libm(n, links, cq, sq, geometry, pose);
+}
+"""
+
+_FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
+
+
+def chain(function: Any, c: FloatArray, s: FloatArray, geometry: FloatArray) -> FloatArray:
+    """Run the compiled chain: poses (..., 4, 4) from ``cos q``, ``sin q`` of shape (..., n_links)
+    and the geometry (4, n_links) (``cos alpha``, ``sin alpha``, ``a``, ``d``)."""
+    shape = c.shape[:-1]
+    links = c.shape[-1]
+    cq = np.ascontiguousarray(c, dtype=float).reshape(-1, links)
+    sq = np.ascontiguousarray(s, dtype=float).reshape(-1, links)
+    table = np.ascontiguousarray(geometry, dtype=float)
+    pose = np.empty((len(cq), 4, 4))
+    function(len(cq), links, cq.ctypes.data, sq.ctypes.data, table.ctypes.data, pose.ctypes.data)
+    return pose.reshape(shape + (4, 4))
+
+
+@cache
+def kernel() -> Any:
+    """The compiled chain (``ctypes`` function ``fk_chain``), or None: no C compiler, or its
+    products are not this machine's BLAS products (checked on random joints, bit for bit)."""
+    import ctypes
+
+    from hgdl import native
+    from hgdl.plants.robot import kinematics
+
+    def load(_name: str, path: Path) -> Any:
+        function = ctypes.CDLL(str(path)).fk_chain
+        function.restype = None
+        function.argtypes = [ctypes.c_longlong, ctypes.c_longlong] + [ctypes.c_void_p] * 4
+        return function
+
+    found = native.library("fk_chain", SOURCE, load, (OSError, AttributeError),
+                           lambda _why: None, flags=_FLAGS)  # numpy's chain is no slower path
+    if found is None:
+        return None
+    function = found[0]
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, 6))
+    expected = kinematics.numpy_chain(kinematics.link_transforms(q), 6)
+    got = chain(function, np.cos(q), np.sin(q), kinematics.GEOMETRY)
+    return function if np.array_equal(got, expected) else None
