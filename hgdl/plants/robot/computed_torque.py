@@ -43,7 +43,7 @@ from __future__ import annotations
 import math
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from hgdl.errors import HgdlRuntimeError
 from hgdl.plants.robot import puma
 from hgdl.plants.robot.kinematics import forward_kinematics
-from hgdl.plants.robot.trajectory import positive_parameter
+from hgdl.plants.robot.trajectory import JointTrajectory, positive_parameter
 from hgdl.protocol import Batch, batched
 
 __all__ = [
@@ -63,6 +63,10 @@ __all__ = [
     "step_function",
     "simulator",
     "simulate_moves",
+    "simulate_planned_moves",
+    "lane_groups",
+    "moves_kernel",
+    "MovesKernel",
     "computed_torque",
 ]
 
@@ -182,6 +186,59 @@ _MOVES_DRIVER = """
 }}
 """
 
+_PLANNED_DRIVER = """
+/* Whole minimum-jerk moves of {lanes} runs, as e1_moves, each sample's reference computed here
+   as JointTrajectory.sample computes it (the same operations, lane by lane):
+     s = t3 ((10 - 15 t) + 6 (t t)),  ds = 30 (t t) ((1 - t)(1 - t)),
+     dds = ((60 t)(1 - t))(1 - 2 t)  (ds, dds: +0 outside 0 < t < 1),
+     q_d = q_start + s delta,  qd_d = (ds / T) delta,  qdd_d = (dds / T^2) delta.
+   plan: (8, {lanes}) delta = q_goal - q_start (6), T, T^2; u: (steps, 9, {lanes}) t = tau
+   clipped to [0, 1], t3 = t^3 (numpy's power), n_k (6), active. */
+{attribute}int e1_planned{suffix}(long long steps, const double* c, const double* plan,
+                           const double* u, double* x) {{
+  {vector} p[9], state[2][18], inputs[25];
+  const {vector}* start = (const {vector}*)c;
+  const {vector}* move = (const {vector}*)plan;
+  const {vector}* m0_arg[1];
+  {vector}* m0_res[1];
+  const {vector}* step_arg[3];
+  {vector}* step_res[1];
+  long long k;
+  int i, now = 0;
+  for (i = 0; i < 9; ++i) p[i] = start[i];
+  for (i = 0; i < 18; ++i) state[0][i] = ((const {vector}*)x)[i];
+  m0_arg[0] = start;
+  m0_res[0] = p;
+  e1_m0{suffix}(m0_arg, m0_res);
+  step_arg[1] = p;
+  step_arg[2] = inputs;
+  for (k = 0; k < steps; ++k) {{
+    const {vector}* sample = (const {vector}*)u + 9 * k;
+    const {vector} t = sample[0], t3 = sample[1];
+    const {mask} inside = (t > {zero}) & (t < {one});
+    const {vector} rest = {one} - t;
+    const {vector} s = t3 * (({ten} - {fifteen} * t) + {six} * (t * t));
+    const {vector} ds = ({vector})(inside & ({mask})(({thirty} * (t * t)) * (rest * rest)));
+    const {vector} bend = (({sixty} * t) * rest) * ({one} - {two} * t);
+    const {vector} dds = ({vector})(inside & ({mask})bend);
+    const {vector} speed = ds / move[6], acceleration = dds / move[7];
+    for (i = 0; i < 6; ++i) {{
+      inputs[i] = start[i] + s * move[i];
+      inputs[6 + i] = speed * move[i];
+      inputs[12 + i] = acceleration * move[i];
+      inputs[18 + i] = sample[2 + i];
+    }}
+    inputs[24] = sample[8];
+    step_arg[0] = state[now];
+    step_res[0] = state[1 - now];
+    e1_step{suffix}(step_arg, step_res);
+    now = 1 - now;
+  }}
+  for (i = 0; i < 18; ++i) (({vector}*)x)[i] = state[now][i];
+  return 0;
+}}
+"""
+
 _WIDTHS_FUNCTION = """
 /* The lane counts of the e1_moves functions this processor runs, as a bit set (bit w: width w). */
 int e1_moves_widths(void) {{
@@ -192,10 +249,16 @@ int e1_moves_widths(void) {{
 """
 
 
+def _splat(value: float, vector: str, lanes: int) -> str:
+    """A C vector constant of ``lanes`` copies of ``value``."""
+    return f"({vector}){{{', '.join([repr(value)] * lanes)}}}"
+
+
 def _moves_source() -> str:
     """C of :func:`moves_kernel`: e1's mass-matrix diagonal and step on vector lanes, one
-    function ``e1_moves<w>`` per width w of :data:`MOVE_WIDTHS` (``e1_moves`` for two lanes),
-    and ``e1_moves_widths()``, the widths the processor can run."""
+    function ``e1_moves<w>`` (any references) and one ``e1_planned<w>`` (minimum-jerk plans)
+    per width w of :data:`MOVE_WIDTHS` (no suffix for two lanes), and ``e1_moves_widths()``,
+    the widths the processor can run."""
     import casadi
 
     from hgdl.plants.codegen import (
@@ -216,7 +279,14 @@ def _moves_source() -> str:
         parts += [lane_source(diagonal_mass, f"e1_m0{suffix}", lanes),
                   lane_source(step, f"e1_step{suffix}", lanes),
                   _MOVES_DRIVER.format(lanes=lanes, suffix=suffix, vector=lane_type(lanes),
-                                       attribute=lane_attribute(lanes))]
+                                       attribute=lane_attribute(lanes)),
+                  _PLANNED_DRIVER.format(
+                      lanes=lanes, suffix=suffix, vector=lane_type(lanes),
+                      mask=f"{lane_type(lanes)}_mask", attribute=lane_attribute(lanes),
+                      **{name: _splat(value, lane_type(lanes), lanes) for name, value in (
+                          ("zero", 0.0), ("one", 1.0), ("two", 2.0), ("six", 6.0),
+                          ("ten", 10.0), ("fifteen", 15.0), ("thirty", 30.0),
+                          ("sixty", 60.0))})]
     checks = "".join(
         f'  if (__builtin_cpu_supports("{WIDE_TARGETS[w]}")) widths |= 1 << {w};\n'
         for w in MOVE_WIDTHS if w != LANES)
@@ -224,11 +294,19 @@ def _moves_source() -> str:
     return "".join(parts)
 
 
+class MovesKernel(NamedTuple):
+    """The compiled moves of one lane width (``ctypes`` functions, see ``_MOVES_DRIVER`` and
+    ``_PLANNED_DRIVER``)."""
+
+    moves: Any  #: int e1_moves(steps, c, u, x): any references, u (steps, 25, lanes)
+    planned: Any  #: int e1_planned(steps, c, plan, u, x): minimum-jerk plans, u (steps, 9, lanes)
+
+
 @cache
-def moves_kernel() -> dict[int, Any] | None:
-    """e1's moves compiled to C, ``{lanes: int e1_moves<lanes>(steps, c, u, x)}`` for every
-    width of :data:`MOVE_WIDTHS` this processor runs (two lanes always; see ``_MOVES_DRIVER``),
-    through ``ctypes``; None where no C compiler can build it.
+def moves_kernel() -> dict[int, MovesKernel] | None:
+    """e1's moves compiled to C, ``{lanes: MovesKernel}`` for every width of
+    :data:`MOVE_WIDTHS` this processor runs (two lanes always), through ``ctypes``; None where
+    no C compiler can build it.
 
     The same operations as the CasADi-generated chunk (:func:`simulator`), one run per vector
     lane, and the whole move in one call: neither CasADi's conversion of every argument (which
@@ -244,7 +322,7 @@ def moves_kernel() -> dict[int, Any] | None:
 
     def load(_name: str, path: Path) -> Any:
         library = ctypes.CDLL(str(path))
-        return library, library.e1_moves, library.e1_moves_widths
+        return library, library.e1_planned, library.e1_moves_widths
 
     recipe = _recipe(LANES) + b"\0" + Path(codegen.__file__).read_bytes()  # + the emitter
     # without a compiler the fallback, simulator(), gives the one warning
@@ -258,10 +336,13 @@ def moves_kernel() -> dict[int, Any] | None:
     kernels = {}
     for lanes in MOVE_WIDTHS:
         if runnable & (1 << lanes):
-            function = getattr(library, "e1_moves" if lanes == LANES else f"e1_moves{lanes}")
-            function.restype = ctypes.c_int
-            function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3
-            kernels[lanes] = function
+            suffix = "" if lanes == LANES else str(lanes)
+            moves = getattr(library, f"e1_moves{suffix}")
+            planned = getattr(library, f"e1_planned{suffix}")
+            for function, pointers in ((moves, 3), (planned, 4)):
+                function.restype = ctypes.c_int
+                function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * pointers
+            kernels[lanes] = MovesKernel(moves, planned)
     return kernels
 
 
@@ -360,7 +441,7 @@ def simulate_moves(
 
 
 def _lane_moves(
-    kernels: dict[int, Any],
+    kernels: dict[int, MovesKernel],
     q_start: FloatArray,
     references: list[tuple[FloatArray, FloatArray, FloatArray]],
     noises: list[FloatArray],
@@ -388,8 +469,66 @@ def _lane_moves(
             constants[_N:, lane] = gains
             state[:_N, lane] = start
             state[2 * _N :, lane] = start + noises[r][0]
-        kernels[len(group)](n, constants.ctypes.data, u.ctypes.data, state.ctypes.data)
+        kernels[len(group)].moves(n, constants.ctypes.data, u.ctypes.data, state.ctypes.data)
         final[group] = state[:_N].T  # a run repeated in several lanes: the same bits in each
+    return final
+
+
+def simulate_planned_moves(
+    plans: list[JointTrajectory],
+    counts: list[int],
+    noises: list[FloatArray],
+    *,
+    kp: float,
+    kv: float,
+    control_period: float = CONTROL_PERIOD,
+) -> FloatArray:
+    """:func:`simulate_moves` of minimum-jerk plans followed for ``counts[r]`` control samples
+    ``t_k = k Ts``: on the moves kernel each sample's reference is computed in C
+    (``_PLANNED_DRIVER``) by the operations of :meth:`JointTrajectory.sample` (the normalized
+    time, its clipping and cube by numpy here, as there), so the same bits as
+    ``simulate_moves(..., [plan.sample(t) ...], ...)``, which runs where there is no kernel.
+
+    Args:
+        plans: one minimum-jerk trajectory per run (``q_start`` the initial joints, at rest).
+        counts: control samples per run (n_r).
+        noises: per run, the position noise ``n_0 .. n_{n_r}``, shape (n_r + 1, 6) [rad].
+        kp, kv, control_period: as :func:`simulate_moves`.
+
+    Returns:
+        the final joint angles of each run [rad], shape (len(plans), 6).
+    """
+    kernels = moves_kernel()
+    if kernels is None:
+        references = [plan.sample(np.arange(n) * control_period)
+                      for plan, n in zip(plans, counts, strict=True)]
+        return simulate_moves(np.array([plan.q_start for plan in plans]), references, noises,
+                              kp=kp, kv=kv, control_period=control_period)
+    steps = np.asarray(counts, dtype=np.int64)
+    final = np.zeros((len(plans), _N))
+    gains = (kp, kv, control_period)
+    for group in lane_groups(steps, tuple(kernels)):
+        n = int(steps[group[0]])  # the longest of the group
+        u = np.zeros((n, 9, len(group)))
+        constants = np.empty((_PARAMETERS, len(group)))
+        move = np.empty((8, len(group)))
+        state = np.zeros((_STATE, len(group)))
+        for lane, r in enumerate(group):
+            plan, m = plans[r], int(steps[r])
+            t = np.clip((np.arange(m) * control_period) / plan.duration, 0.0, 1.0)
+            u[:m, 0, lane] = t
+            u[:m, 1, lane] = t**3  # numpy's power, as minimum_jerk's
+            u[:m, 2:8, lane] = noises[r][1:]
+            u[:m, 8, lane] = 1.0
+            constants[:_N, lane] = plan.q_start
+            constants[_N:, lane] = gains
+            move[:_N, lane] = plan.q_goal - plan.q_start
+            move[_N:, lane] = (plan.duration, plan.duration**2)
+            state[:_N, lane] = plan.q_start
+            state[2 * _N :, lane] = plan.q_start + noises[r][0]
+        kernels[len(group)].planned(n, constants.ctypes.data, move.ctypes.data, u.ctypes.data,
+                                    state.ctypes.data)
+        final[group] = state[:_N].T
     return final
 
 
@@ -429,15 +568,15 @@ def computed_torque(
     members = [i for i, world in enumerate(batch.worlds) if world.plan is not None]
     if not members:
         return {"final_error": error}
-    starts, references, noises = [], [], []
+    plans, counts, noises = [], [], []
     for i in members:
         plan = batch.worlds[i].plan
         n = max(1, math.ceil((plan.duration + settle_time) / control_period - 1e-9))
-        references.append(plan.sample(np.arange(n) * control_period))
+        plans.append(plan)
+        counts.append(n)
         noises.append(batch.rngs[i].normal(0.0, math.sqrt(noise_variance), size=(n + 1, _N)))
-        starts.append(plan.q_start)
-    final = simulate_moves(
-        np.array(starts), references, noises, kp=kp, kv=kv, control_period=control_period
+    final = simulate_planned_moves(
+        plans, counts, noises, kp=kp, kv=kv, control_period=control_period
     )
     finite = np.flatnonzero(np.all(np.isfinite(final), axis=1))
     tips = forward_kinematics(final[finite])  # elementwise and per matrix: each run's own bits

@@ -208,6 +208,27 @@ def test_every_lane_width_gives_the_two_lane_bits(monkeypatch: pytest.MonkeyPatc
         np.testing.assert_array_equal(q, two[1])
 
 
+def test_planned_moves_equal_moves_along_the_sampled_plans_bit_for_bit() -> None:
+    # e1_planned computes each sample's reference in C by JointTrajectory.sample's operations:
+    # the same final joints as the kernel fed with plan.sample's arrays, at every lane width
+    # (9 runs: eight lanes, then two); moves shorter and longer than their plans included.
+    kernels = ct.moves_kernel()
+    assert kernels is not None
+    batch = _batch(range(9), seed=6)
+    plans = [w.plan for w in batch.worlds]
+    counts = [max(1, round(p.duration / ct.CONTROL_PERIOD) + 15 - 5 * i)
+              for i, p in enumerate(plans)]
+    rng = np.random.default_rng(2)
+    noises = [rng.normal(0, math.sqrt(ct.NOISE_VARIANCE), (n + 1, 6)) for n in counts]
+    planned = ct.simulate_planned_moves(plans, counts, noises, kp=100, kv=8)
+    references = [p.sample(np.arange(n) * ct.CONTROL_PERIOD)
+                  for p, n in zip(plans, counts, strict=True)]
+    sampled = ct.simulate_moves(np.array([p.q_start for p in plans]), references, noises,
+                                kp=100, kv=8)
+    assert np.all(np.isfinite(planned))
+    np.testing.assert_array_equal(planned, sampled)
+
+
 def test_lane_groups_cover_every_run_once_longest_first() -> None:
     steps = np.array([5, 40, 7, 40, 12, 3, 9, 1, 30, 8, 6, 2, 11])
     groups = ct.lane_groups(steps, (2, 4, 8))
