@@ -9,8 +9,9 @@ with the same products, and multiplies 4 x 4 matrices as this machine's BLAS ker
 entry ``c_ij = fma(a_i3, b_3j, fma(a_i2, b_2j, fma(a_i1, b_1j, a_i0 b_0j)))``.
 
 Whether the BLAS numpy uses computes exactly that depends on the library and the processor, so
-:func:`kernel` checks it when it loads: the C chain of a set of random joint vectors must equal
-numpy's bit for bit, else it is not used (numpy's chain runs; same results, slower).  Built
+:func:`hgdl.plants.robot.kinematics.compiled_chain` checks it once per process: the C chain of
+a set of random joint vectors must equal numpy's bit for bit, else it is not used (numpy's
+chain runs; same results, slower).  Built
 without contraction (``-ffp-contract=off``; the fused multiply-adds are explicit ``fma`` calls).
 Cached on disk by :mod:`hgdl.native`.
 """
@@ -104,12 +105,13 @@ def chain(function: Any, c: FloatArray, s: FloatArray, geometry: FloatArray) -> 
 
 @cache
 def kernel() -> Any:
-    """The compiled chain (``ctypes`` function ``fk_chain``), or None: no C compiler, or its
-    products are not this machine's BLAS products (checked on random joints, bit for bit)."""
+    """The compiled chain (``ctypes`` function ``fk_chain``, see :func:`chain`), or None without
+    a C compiler (numpy's chain is then the path, no slower than before: no warning).  Whether
+    its products are numpy's is for the caller to check
+    (:func:`hgdl.plants.robot.kinematics.compiled_chain`)."""
     import ctypes
 
     from hgdl import native
-    from hgdl.plants.robot import kinematics
 
     def load(_name: str, path: Path) -> Any:
         function = ctypes.CDLL(str(path)).fk_chain
@@ -118,11 +120,5 @@ def kernel() -> Any:
         return function
 
     found = native.library("fk_chain", SOURCE, load, (OSError, AttributeError),
-                           lambda _why: None, flags=_FLAGS)  # numpy's chain is no slower path
-    if found is None:
-        return None
-    function = found[0]
-    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, 6))
-    expected = kinematics.numpy_chain(kinematics.link_transforms(q), 6)
-    got = chain(function, np.cos(q), np.sin(q), kinematics.GEOMETRY)
-    return function if np.array_equal(got, expected) else None
+                           lambda _why: None, flags=_FLAGS)
+    return None if found is None else found[0]

@@ -20,6 +20,9 @@ Everything is numpy, vectorized over leading axes, in metres and radians.
 
 from __future__ import annotations
 
+from functools import cache
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -29,6 +32,8 @@ from hgdl.plants.robot.parameters import ALPHA, TOOL_OFFSET, A, D
 __all__ = [
     "link_transforms",
     "forward_kinematics",
+    "numpy_chain",
+    "compiled_chain",
     "inverse_kinematics",
     "inverse_kinematics_nearest",
     "wrist_center",
@@ -103,6 +108,18 @@ GEOMETRY = np.stack([np.cos(ALPHA), np.sin(ALPHA), np.asarray(A, dtype=float),
                      np.asarray(D, dtype=float)])
 GEOMETRY.setflags(write=False)
 
+@cache
+def compiled_chain() -> Any:
+    """:func:`hgdl.plants.robot.chain.kernel` if its poses are :func:`numpy_chain`'s bit for bit
+    on random joints (checked once per process), else None."""
+    function = chain.kernel()
+    if function is None:
+        return None
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, 6))
+    got = chain.chain(function, np.cos(q), np.sin(q), GEOMETRY)
+    return function if np.array_equal(got, numpy_chain(link_transforms(q), 6)) else None
+
+
 #: From this many poses on, :func:`forward_kinematics` runs the compiled chain (where it gives
 #: numpy's bits): below it, the call costs more than it saves.
 COMPILED_POSES = 16
@@ -119,8 +136,8 @@ def forward_kinematics(q: ArrayLike, tool: bool = True) -> FloatArray:
         homogeneous transforms, shape (..., 4, 4), metres.
     """
     q = np.asarray(q, dtype=float)
-    compiled = chain.kernel() if q.size >= 6 * COMPILED_POSES else None
-    if compiled is not None:  # the same bits (chain.kernel checks it), without a BLAS call
+    compiled = compiled_chain() if q.size >= 6 * COMPILED_POSES else None
+    if compiled is not None:  # the same bits (compiled_chain checks it), without a BLAS call
         pose = chain.chain(compiled, np.cos(q), np.sin(q), GEOMETRY)  # per matrix
     else:
         pose = numpy_chain(link_transforms(q), 6)

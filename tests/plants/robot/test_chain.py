@@ -19,6 +19,7 @@ def test_the_compiled_chain_is_used_on_this_machine() -> None:
     # gcc is part of the set-up, and numpy's BLAS here multiplies 4 x 4 matrices by fused
     # multiply-adds: the load-time check must pass (else e4 silently runs the slower chain)
     assert chain.kernel() is not None
+    assert k.compiled_chain() is chain.kernel()
 
 
 @pytest.mark.parametrize("shape", [(16,), (3, 200), (1, 17)])
@@ -32,18 +33,18 @@ def test_forward_kinematics_gives_numpy_bits(shape: tuple[int, ...]) -> None:
 
 def test_a_chain_unlike_numpy_is_not_used(monkeypatch: pytest.MonkeyPatch) -> None:
     # the load-time check compares with numpy's chain: a different product is refused
-    chain.kernel.cache_clear()
+    k.compiled_chain.cache_clear()
     monkeypatch.setattr(k, "numpy_chain", lambda links, count: np.zeros(links.shape[:-3] + (4, 4)))
     try:
-        assert chain.kernel() is None
+        assert k.compiled_chain() is None
     finally:
         monkeypatch.undo()
-        chain.kernel.cache_clear()
-    assert chain.kernel() is not None
+        k.compiled_chain.cache_clear()
+    assert k.compiled_chain() is not None
 
 
 def test_without_the_compiled_chain_the_same_poses(monkeypatch: pytest.MonkeyPatch) -> None:
     q = np.random.default_rng(9).uniform(-2.0, 2.0, (40, 6))
     fast = k.forward_kinematics(q)
-    monkeypatch.setattr(chain, "kernel", lambda: None)
+    monkeypatch.setattr(k, "compiled_chain", lambda: None)
     np.testing.assert_array_equal(k.forward_kinematics(q), fast)
