@@ -71,19 +71,26 @@ SOURCE = """
     for (k = 0; k < 16; ++k) pose[16 * r + k] = result[k]; \\
   }
 
-/* With the processor's FMA instruction (inlined), and without it (libm's exact fma). */
+/* With the processor's FMA instruction (inlined, x86-64), and without it (libm's exact fma). */
+#if defined(__x86_64__)
 __attribute__((target("fma"))) static void chain_fma(
     long long n, long long links, const double* cq, const double* sq, const double* geometry,
     double* pose) { CHAIN_BODY }
+#endif
 
 static void chain_libm(long long n, long long links, const double* cq, const double* sq,
                        const double* geometry, double* pose) { CHAIN_BODY }
 
 void fk_chain(long long n, long long links, const double* cq, const double* sq,
               const double* geometry, double* pose) {
+#if defined(__x86_64__)
   __builtin_cpu_init();
-  if (__builtin_cpu_supports("fma")) chain_fma(n, links, cq, sq, geometry, pose);
-  else chain_libm(n, links, cq, sq, geometry, pose);
+  if (__builtin_cpu_supports("fma")) {
+    chain_fma(n, links, cq, sq, geometry, pose);
+    return;
+  }
+#endif
+  chain_libm(n, links, cq, sq, geometry, pose);
 }
 """
 

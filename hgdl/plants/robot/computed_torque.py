@@ -243,8 +243,10 @@ _WIDTHS_FUNCTION = """
 /* The lane counts of the e1_moves functions this processor runs, as a bit set (bit w: width w). */
 int e1_moves_widths(void) {{
   int widths = {base};
+#if defined(__x86_64__)
   __builtin_cpu_init();
-{checks}  return widths;
+{checks}#endif
+  return widths;
 }}
 """
 
@@ -276,6 +278,8 @@ def _moves_source() -> str:
     parts = [lane_prelude(MOVE_WIDTHS)]
     for lanes in MOVE_WIDTHS:
         suffix = "" if lanes == LANES else str(lanes)
+        if lanes != LANES:  # the AVX widths exist on x86-64 only
+            parts.append("#if defined(__x86_64__)\n")
         parts += [lane_source(diagonal_mass, f"e1_m0{suffix}", lanes),
                   lane_source(step, f"e1_step{suffix}", lanes),
                   _MOVES_DRIVER.format(lanes=lanes, suffix=suffix, vector=lane_type(lanes),
@@ -287,6 +291,8 @@ def _moves_source() -> str:
                           ("zero", 0.0), ("one", 1.0), ("two", 2.0), ("six", 6.0),
                           ("ten", 10.0), ("fifteen", 15.0), ("thirty", 30.0),
                           ("sixty", 60.0))})]
+        if lanes != LANES:
+            parts.append("#endif\n")
     checks = "".join(
         f'  if (__builtin_cpu_supports("{WIDE_TARGETS[w]}")) widths |= 1 << {w};\n'
         for w in MOVE_WIDTHS if w != LANES)
