@@ -30,7 +30,7 @@ from hgdl.runtime.detection import Detection
 from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.executor import Executor
 from hgdl.runtime.hlsa import HLSA
-from hgdl.runtime.single_run import single_run
+from hgdl.runtime.single_run import SingleRun, single_run
 from hgdl.runtime.state_file import STATE_SCHEMA, scheme_record, state_extras
 from hgdl.runtime.streams import choice_generator, plant_generator
 from hgdl.theory import estimators as est
@@ -40,6 +40,7 @@ if TYPE_CHECKING:
 
 _ONE = np.zeros(1, dtype=np.int64)
 _BLOCK = 64  # uniforms drawn from the choice stream at once
+_STATES_KEPT = 256  # state mappings remembered as checked
 
 
 class UniformBlock:
@@ -134,27 +135,33 @@ class Step:
 
         Returns the verdict.  Updates the event's automaton at once (step 5(c)).
         """
-        ep = self._episode
         if self.success is not None:
             raise HgdlRuntimeError(f"step {self.index} ({self.event}) was already reported")
+        ep = self._episode
         if ep.finished:
             raise HgdlRuntimeError("the episode is finished; start a new one")
-        if (success is None) == (outputs is None):
-            raise HgdlRuntimeError("report either success=... or outputs=..., not both or neither")
         lr = ep.learner
-        if outputs is not None:
+        if outputs is None:
+            if success is None:
+                raise HgdlRuntimeError(
+                    "report either success=... or outputs=..., not both or neither")
+            verdict = bool(success)
+        elif success is not None:
+            raise HgdlRuntimeError("report either success=... or outputs=..., not both or neither")
+        else:
             ev = lr.machine.model.events[self._event]
             verdict = bool(lr._executor.verdict_of(ev, self._slot, outputs))
-        else:
-            verdict = bool(success)
         self.success = verdict
-        lr._core.update_event(0, self._automaton, self._slot, 1.0 if verdict else 0.0)
-        detection = lr._detection
-        if detection.active:
-            detection.observe(ep.number, _ONE, np.array([self._automaton]),
-                              np.array([float(verdict)]))
-        if not verdict and lr._aborts[self._event]:
-            ep._aborted = True
+        ep._open = False
+        lr._update_event(0, self._automaton, self._slot, 1.0 if verdict else 0.0)
+        if lr._detection.active:
+            lr._detection.observe(ep.number, _ONE, np.array([self._automaton]),
+                                  np.array([float(verdict)]))
+            lr._restarted()
+        if not verdict:
+            ep._met = False
+            if lr._aborts[self._event]:
+                ep._aborted = True
         return verdict
 
     def execute(self) -> bool:
@@ -178,7 +185,7 @@ class Episode:
     """One task run: the derived task, its steps in order, and the top-stage update at the end."""
 
     __slots__ = ("learner", "number", "_events", "_derivation", "_believed", "_steps",
-                 "_aborted", "finished", "_task")
+                 "_aborted", "finished", "_task", "_open", "_met")
 
     def __init__(
         self,
@@ -198,6 +205,9 @@ class Episode:
         self._aborted = False
         self.finished = False
         self._task: tuple[str, ...] | None = None
+        #: a step was handed out and not reported yet; every step reported so far succeeded
+        self._open = False
+        self._met = True
 
     @property
     def task(self) -> tuple[str, ...]:
@@ -226,22 +236,21 @@ class Episode:
 
     def next_step(self) -> Step | None:
         """The next step (its algorithm chosen now, as in 5.7), or None when the task is done."""
-        if self.finished:
-            raise HgdlRuntimeError("the episode is finished; start a new one")
+        if self._open or self.finished:
+            if self.finished:
+                raise HgdlRuntimeError("the episode is finished; start a new one")
+            last = self._steps[-1]
+            raise HgdlRuntimeError(f"report step {last.index} ({last.event}) before the next one")
         steps = self._steps
-        if steps and steps[-1].success is None:
-            raise HgdlRuntimeError(
-                f"report step {steps[-1].index} ({steps[-1].event}) before the next one"
-            )
         i = len(steps)
-        if self._aborted or i >= len(self._events):
+        if i >= len(self._events) or self._aborted:
             return None
         lr = self.learner
         e = self._events[i]
         a = lr._event_automaton[e][self._believed[lr._event_view[e]]]
-        slot = lr._core.choose_algorithm(0, a, lr._draw_bottom())
-        step = Step(self, i, e, a, slot)
+        step = Step(self, i, e, a, lr._choose_algorithm(0, a, lr._draw_bottom()))
         steps.append(step)
+        self._open = True
         return step
 
     @property
@@ -259,26 +268,28 @@ class Episode:
     def _finish(self, task_success: bool | None) -> bool:
         if self.finished:
             raise HgdlRuntimeError("the episode was already finished")
-        done = len(self._steps)
-        if not self._aborted and (
-            done < len(self._events) or (done and self._steps[-1].success is None)
-        ):
+        if self._open or (not self._aborted and len(self._steps) < len(self._events)):
+            done = len(self._steps)
             missing = self._events[done] if done < len(self._events) else self._steps[-1]._event
             name = self.learner.machine.model.events[missing].name
             raise HgdlRuntimeError(
                 f"event {name} of the task was not reported; report every step before finish()"
             )
-        met = not self._aborted and all([s.success for s in self._steps])
-        y = met if task_success is None else bool(task_success)
-        update = self.learner._core.update_subset
-        top = self.learner._subset_detection
-        for a, k in self._derivation:
-            update(0, a, k, 1.0 if y else 0.0)
-            if top.active:
-                top.observe(self.number, _ONE, np.array([a]), np.array([float(y)]))
+        y = self._met if task_success is None else bool(task_success)
+        learner = self.learner
+        update = learner._update_subset
+        top = learner._subset_detection
+        value = 1.0 if y else 0.0
+        if top.active:
+            for a, k in self._derivation:
+                update(0, a, k, value)
+                top.observe(self.number, _ONE, np.array([a]), np.array([value]))
+        else:
+            for a, k in self._derivation:
+                update(0, a, k, value)
         self.finished = True
-        self.learner._episode = None
-        self.learner.episodes += 1
+        learner._episode = None
+        learner.episodes += 1
         return y
 
 
@@ -309,7 +320,7 @@ class Learner:
                            for v, name in enumerate(prog.variables)}
         self._initial: list[int] = prog.initial_state.tolist()
         self._true_values = list(self._initial)
-        self._true_index = self._index_of(self._true_values)
+        self._true_index = self._initial_index = self._index_of(self._true_values)
         #: steps 8-9 (docs/state.md): sensors draw from the learner's own sensor stream
         self._estimation = Estimation(prog, [0], seed=seed)
         self._detection = Detection(prog, self._hlsa.bottom, 1)
@@ -331,6 +342,20 @@ class Learner:
         self._draw_top = self._stream.draw(self._hlsa.top.uniforms)
         self._draw_bottom = self._stream.draw(self._hlsa.bottom.uniforms)
         self._has_begin_task = self._world is not None and hasattr(self._world, "begin_task")
+        #: the core's methods an episode calls (integers in and out on either path)
+        core = self._core
+        self._choose_algorithm = core.choose_algorithm
+        self._update_event = core.update_event
+        self._update_subset = core.update_subset
+        #: after a change detector may have restarted automata in the arrays
+        self._restarted: Callable[[], None] = (
+            core.forget if isinstance(core, SingleRun) else lambda: None)
+        self._derive: Callable[[int, int, int, Any], tuple[int, int, int, int]] = (
+            core.derive_production if isinstance(core, SingleRun) else self._derive_on_arrays)
+        self._max_derivation = model.max_derivation_steps
+        self._max_task_length = model.max_task_length
+        #: the state mappings ``start`` was given, checked once: items -> (values, index)
+        self._states: dict[tuple[Any, ...], tuple[list[int], int]] = {}
 
     def __repr__(self) -> str:
         state = "episode open" if self._episode is not None else "no episode open"
@@ -340,6 +365,12 @@ class Learner:
         )
 
     # ------------------------------------------------------------------ episodes
+    def _derive_on_arrays(self, runs: int, nonterminal: int, state: int,
+                          u: Any) -> tuple[int, int, int, int]:
+        """:meth:`HLSA.derive_production` on arrays of one run, as Python integers."""
+        a, k, pid, nt = self._hlsa.derive_production(runs, nonterminal, state, u)
+        return int(a), int(k), int(pid), int(nt)
+
     def _index_of(self, values: list[int]) -> int:
         """The full state's mixed-radix index (:func:`hgdl.model.states.state_index`)."""
         index = 0
@@ -413,30 +444,44 @@ class Learner:
                 raise HgdlRuntimeError(
                     f"unknown command '{command}' (known: {', '.join(self._commands)})")
             c_idx = got
-        values = self._state_values(state)
-        believed = self._index_of(values)
+        if not state:
+            values, believed = list(self._initial), self._initial_index
+        else:
+            try:
+                key = tuple(state.items())
+                known = self._states.get(key)
+            except TypeError:  # an unhashable value: refused below with the usual message
+                key, known = None, None
+            if known is None:
+                values = self._state_values(state)
+                known = (values, self._index_of(values))
+                if key is not None:
+                    if len(self._states) >= _STATES_KEPT:
+                        self._states.clear()
+                    self._states[key] = known
+            values, believed = known
         self._true_values = values
         self._true_index = believed
         if self._has_begin_task:
             self._world.begin_task(self.machine.program.state_dict(np.array(values)),
                                   self._plant_rng)
-        views = self._believe(values, believed, readings)
-        model = self.machine.model
-        derive, draw = self._core.derive_production, self._draw_top
+        views = (self._believe(values, believed, readings)
+                 if readings or self._estimation.active else [believed])
+        derive, draw = self._derive, self._draw_top
         subset_view, production_events = self._subset_view, self._production_events
         nt = self._start_symbol[c_idx]
         events: list[int] = []
         derivation: list[tuple[int, int]] = []
-        for _ in range(model.max_derivation_steps):
-            if nt < 0:
-                break
+        left = self._max_derivation
+        while nt >= 0 and left > 0:
             a, k, pid, nt = derive(0, nt, views[subset_view[nt]], draw())
-            derivation.append((int(a), int(k)))
+            derivation.append((a, k))
             events += production_events[pid]
-        if len(events) > model.max_task_length:
-            events = events[: model.max_task_length]
-        self._episode = Episode(self, self.episodes, events, derivation, views)
-        return self._episode
+            left -= 1
+        if len(events) > self._max_task_length:
+            events = events[: self._max_task_length]
+        episode = self._episode = Episode(self, self.episodes, events, derivation, views)
+        return episode
 
     # ------------------------------------------------------------------ state
     def snapshot(self) -> dict[str, Any]:

@@ -24,6 +24,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from hgdl.schemes.base import Index, Parameter, State, Values
+from hgdl.schemes.one_run import OneRunState
 from hgdl.schemes.thesis import Thesis
 
 
@@ -43,7 +44,7 @@ class LinearRewardInaction(Thesis):
         "observed": "automaton",
     }
     forgets_probabilities: ClassVar[bool] = False
-    one_run: ClassVar[bool] = False  # its update runs on arrays in the learner too
+    one_run: ClassVar[bool] = True
 
     def initial(self, runs: int) -> State:
         out = super().initial(runs)
@@ -56,6 +57,10 @@ class LinearRewardInaction(Thesis):
     ) -> None:
         """The thesis's estimators, and the trial's outcome kept for the response."""
         super().observe(state, runs, automata, actions, y, n)
+        if isinstance(state, OneRunState):  # one run: automaton arrays indexed by automaton
+            state["outcome"][automata] = y
+            state["observed"][automata] = 1.0
+            return
         state["outcome"][runs, automata] = y
         state["observed"][runs, automata] = 1.0
 
@@ -66,6 +71,9 @@ class LinearRewardInaction(Thesis):
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
         """The linear update on the applied action's response beta."""
+        if isinstance(state, OneRunState):
+            self._reinforce_one(state, automata, actions, j)  # type: ignore[arg-type]
+            return
         st = self.stage
         r_hat = state["reliability"][runs, automata, actions]
         j_applied = np.take_along_axis(
@@ -95,6 +103,31 @@ class LinearRewardInaction(Thesis):
             new = new[0]
         state["p"][runs, automata] = new
         state["observed"][runs, automata] = 0.0
+
+    def _reinforce_one(self, state: OneRunState, a: int, i: int, j: list[float]) -> None:
+        """:meth:`reinforce` for one run on Python floats (``j`` and p: the real actions), the
+        array path's operations in its order."""
+        observed = state["observed"]
+        actions = state.lists.actions[a]
+        if actions == 1:
+            state.set_row("p", a, state.lists.initial[a])
+            observed[a] = 0.0
+            return
+        trial = j[i]
+        if observed[a] > 0:
+            trial = trial + state["reliability"][state.offset[a] + i] - state["outcome"][a]
+        beta = 1.0 - (trial if trial < 1.0 else 1.0)
+        p = state.row("p", a)
+        rate, penalty = self._rates()
+        gain = rate * beta
+        new = [x + gain * ((1.0 if k == i else 0.0) - x) for k, x in enumerate(p)]
+        if penalty:
+            loss = penalty * (1.0 - beta)
+            share = 1.0 / max(actions - 1.0, 1.0)
+            new = [y + loss * ((0.0 if k == i else share) - x)
+                   for k, (x, y) in enumerate(zip(p, new, strict=True))]
+        state.set_row("p", a, new)
+        observed[a] = 0.0
 
 
 class LinearRewardPenalty(LinearRewardInaction):

@@ -10,60 +10,116 @@ same bits.  The view reads and writes the arrays themselves (flat memoryviews of
 nothing is copied back: the arrays stay the learning state of record for snapshots, state files
 and change detection.
 
+A row of the view is one automaton's *real* actions: a compiled stage puts them first in its
+slots (:func:`leading`), and the padded slots after them hold p = 0 and are never chosen, so
+the elementwise updates of (5.18)-(5.26) leave them as they are on arrays and a choice by the
+inverse CDF ends within the real actions.  Sums over the actions
+(:func:`ordered_sum`) add them in order from +0.0 below eight slots, as numpy does; from eight
+slots numpy sums pairwise over the whole padded row, and :meth:`OneRunState.full` gives that
+row.
+
 :class:`StageLists` holds a compiled stage's constants (prior, confidence, costs, ...) as
-Python lists, built once per view.
+Python lists cut to those rows, built once per view.
 """
 
 from __future__ import annotations
 
-from array import array
+import struct
 from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
 
+#: numpy adds fewer terms than this one after the other (pairwise summation from here)
+PAIRWISE = 8
+
+
+def ordered_sum(values: list[float]) -> float:
+    """The sum ``np.sum`` gives for these values (in order from +0.0 below :data:`PAIRWISE`
+    terms, else numpy's own)."""
+    if len(values) < PAIRWISE:
+        total = 0.0
+        for x in values:
+            total += x
+        return total
+    return float(np.sum(np.array(values)))
+
+
+def leading(stage: Any) -> bool:
+    """Whether every automaton's real actions are its first slots (as compiled)."""
+    mask = np.asarray(stage.mask, dtype=bool)
+    actions = mask.sum(axis=1)
+    return bool((mask == (np.arange(mask.shape[1]) < actions[:, None])).all())
+
 
 class StageLists:
-    """A compiled stage's per-automaton constants as Python lists (row a: automaton a)."""
+    """A compiled stage's per-automaton constants as Python lists (row a: automaton a's real
+    actions; per automaton: one number)."""
 
     def __init__(self, stage: Any) -> None:
         self.width: int = int(stage.width)
-        self.mask: list[list[bool]] = stage.mask.tolist()
-        self.cost: list[list[float]] = stage.cost.tolist()
-        self.initial: list[list[float]] = stage.initial.tolist()
-        self.prior: list[list[float]] = stage.prior.tolist()
-        self.confidence: list[list[float]] = stage.confidence.tolist()
+        self.actions: list[int] = [int(n) for n in np.asarray(stage.mask).sum(axis=1).tolist()]
+
+        def rows(table: np.ndarray) -> list[list[Any]]:
+            return [row[:n] for row, n in zip(table.tolist(), self.actions, strict=True)]
+
+        self.cost: list[list[float]] = rows(stage.cost)
+        self.initial: list[list[float]] = rows(stage.initial)
+        self.prior: list[list[float]] = rows(stage.prior)
+        self.confidence: list[list[float]] = rows(stage.confidence)
         self.forgetting_reliability: list[float] = stage.forgetting_reliability.tolist()
         self.forgetting_probability: list[float] = stage.forgetting_probability.tolist()
         self.acceleration: list[bool] = stage.acceleration.tolist()
-        self.actions: list[int] = [int(n) for n in stage.actions.tolist()]
         self.accelerates: bool = bool(stage.accelerates)
+        #: the whole padded cost rows, for sums over eight slots or more (numpy's pairwise order)
+        self.full_cost: list[list[float]] = stage.cost.tolist()
 
 
-class OneRunState(dict[str, memoryview]):
+class OneRunState(dict[str, Any]):
     """Run 0 of a stage's state arrays: name -> flat memoryview of floats.
 
-    An action array (runs, A, K) is indexed ``a * width + k``, an automaton array (runs, A) by
-    ``a``.  Reading gives Python floats; writing goes into the arrays.
+    An action array (runs, A, K) is indexed ``a * width + k`` (:attr:`offset` ``[a] + k``), an
+    automaton array (runs, A) by ``a``.  Reading gives Python floats; writing goes into the
+    arrays.  The stage's real actions must lead its slots (:func:`leading`).
     """
 
     def __init__(self, state: Mapping[str, np.ndarray], stage: Any) -> None:
         super().__init__()
+        if not leading(stage):
+            raise ValueError("the stage's real actions do not lead its slots")
         self.arrays = state
         self.lists = StageLists(stage)
-        self.width = self.lists.width
+        self.width = w = self.lists.width
+        #: the same memory as bytes, for writing a row at once
+        self.bytes: dict[str, memoryview] = {}
         for key, values in state.items():
             if values.dtype != np.float64 or not values.flags.c_contiguous:
                 raise ValueError(f"state array {key!r} is not a contiguous float array")
             self[key] = memoryview(values[0].reshape(-1))
+            self.bytes[key] = self[key].cast("B")
+        #: where automaton a's row starts in an action array
+        self.offset: list[int] = [a * w for a in range(len(self.lists.actions))]
+        #: automaton a's real actions in an action array
+        self.rows: list[slice] = [slice(o, o + n)
+                                  for o, n in zip(self.offset, self.lists.actions, strict=True)]
+        #: automaton a's whole padded row
+        self.full_rows: list[slice] = [slice(o, o + w) for o in self.offset]
+        #: writes automaton a's real actions' doubles at their byte offset
+        packs = {n: struct.Struct(f"={n}d").pack_into for n in set(self.lists.actions)}
+        self._packs: list[tuple[Any, int]] = [
+            (packs[n], o * 8) for n, o in zip(self.lists.actions, self.offset, strict=True)]
 
     def row(self, key: str, a: int) -> list[float]:
-        """Automaton ``a``'s values of the action array ``key``."""
-        o = a * self.width
-        values: list[float] = self[key][o:o + self.width].tolist()  # type: ignore[assignment]
+        """Automaton ``a``'s values of the action array ``key``, one per real action."""
+        values: list[float] = self[key][self.rows[a]].tolist()
+        return values
+
+    def full(self, key: str, a: int) -> list[float]:
+        """Automaton ``a``'s whole padded row of the action array ``key``."""
+        values: list[float] = self[key][self.full_rows[a]].tolist()
         return values
 
     def set_row(self, key: str, a: int, values: list[float]) -> None:
-        """Write automaton ``a``'s values of the action array ``key``."""
-        o = a * self.width
-        self[key][o:o + self.width] = array("d", values)
+        """Write automaton ``a``'s real actions' values of the action array ``key``."""
+        pack, at = self._packs[a]
+        pack(self.bytes[key], at, *values)

@@ -15,6 +15,8 @@ constant step already forgets) and is refused.
 
 from __future__ import annotations
 
+from itertools import repeat
+from operator import add, mul
 from typing import Any, ClassVar
 
 import numpy as np
@@ -26,7 +28,10 @@ from hgdl.theory import estimators as est
 
 
 def pursue(p: Any, delta: Any, lam: float) -> Any:
-    """The constant-step move toward delta, elementwise (arrays, or one float each)."""
+    """The constant-step move toward delta, elementwise (arrays, or lists: one automaton of one
+    run)."""
+    if isinstance(p, list):  # (1 - lambda) p + lambda delta, in C loops
+        return list(map(add, map(mul, repeat(1.0 - lam), p), map(mul, repeat(lam), delta)))
     return (1.0 - lam) * p + lam * delta
 
 
@@ -49,10 +54,8 @@ class Pursuit(Thesis):
             a, lists = automata, state.lists
             if lists.actions[a] == 1:  # type: ignore[index]
                 return
-            delta = est.winners(j, lists.mask[a])  # type: ignore[index]
-            p_row = state.row("p", a)  # type: ignore[arg-type]
-            state.set_row("p", a, [pursue(x, d, lam)  # type: ignore[arg-type]
-                                   for x, d in zip(p_row, delta, strict=True)])
+            state.set_row("p", a, pursue(state.row("p", a),  # type: ignore[arg-type]
+                                         est.winners(j, None), lam))
             return
         st = self.stage
         delta = est.winners(j, st.mask[automata])

@@ -25,12 +25,12 @@ def choose_by_cdf(p: np.ndarray, u: Values, actions: Any) -> Any:
         p: probabilities, shape (..., K) (padded slots hold 0 and are never chosen);
             u: uniforms in [0, 1), shape (...); actions: number of real actions, shape (...).
     """
-    if isinstance(p, list):  # one run on Python floats: np.cumsum's sequential sums
+    if isinstance(p, list):  # one run's real actions on Python floats: np.cumsum's order
         c = 0.0
         for k, x in enumerate(p):
             c += x
             if u < c:  # type: ignore[operator]
-                return min(k, actions - 1)
+                return k
         return actions - 1
     cdf = np.cumsum(p, axis=-1)
     if cdf.ndim == 1:  # one run: the same rule, without the array overhead
@@ -113,14 +113,13 @@ class Thesis(Scheme):
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
         """(5.20)/(5.22) at the bottom, (5.24)/(5.26) at the top."""
-        if isinstance(state, OneRunState):
+        if isinstance(state, OneRunState):  # one run: j and p lists of the real actions
             a, lists = automata, state.lists
             if lists.actions[a] == 1:  # type: ignore[index]
                 return
-            delta = est.winners(j, lists.mask[a])  # type: ignore[index]
             state.set_row("p", a, est.probability_update(  # type: ignore[arg-type]
-                state.row("p", a), k, delta, lists.initial[a],  # type: ignore[arg-type, index]
-                lists.forgetting_probability[a]))  # type: ignore[index]
+                state.row("p", a), k, est.winners(j, None),  # type: ignore[arg-type]
+                lists.initial[a], lists.forgetting_probability[a]))  # type: ignore[index]
             return
         st = self.stage
         single = st.actions[automata] == 1

@@ -20,11 +20,13 @@ now (1 on the action it will choose, 0 elsewhere); no uniforms are drawn.
 
 from __future__ import annotations
 
+import math
 from typing import Any, ClassVar
 
 import numpy as np
 
 from hgdl.schemes.base import Index, Parameter, Scheme, State, Uniforms, Values
+from hgdl.schemes.one_run import PAIRWISE, OneRunState, ordered_sum
 from hgdl.schemes.thesis import Thesis
 from hgdl.theory import estimators as est
 
@@ -58,6 +60,7 @@ class UCB1(Scheme):
         "pulls": "action",
     }
     uniforms_per_choice: int = 0
+    one_run: ClassVar[bool] = True
 
     def initial(self, runs: int) -> State:
         st = self.stage
@@ -83,6 +86,9 @@ class UCB1(Scheme):
 
     def choose(self, state: State, runs: Index, automata: Index, u: Uniforms, context: Any) -> Any:
         """The action p points at (computed at the last update)."""
+        if isinstance(state, OneRunState):  # one run: the first largest, as argmax
+            p = state.row("p", automata)  # type: ignore[arg-type]
+            return p.index(max(p))
         return np.argmax(state["p"][runs, automata], axis=-1)
 
     def observe(
@@ -95,6 +101,9 @@ class UCB1(Scheme):
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
         """Counts discounted and the applied action counted, J^ stored, the choice recomputed."""
+        if isinstance(state, OneRunState):
+            self._reinforce_one(state, automata, actions, j)  # type: ignore[arg-type]
+            return
         st = self.stage
         g = st.forgetting_probability[automata]
         pulls = state["pulls"][runs, automata] * (np.asarray(g)[..., None] if np.ndim(g) else g)
@@ -106,6 +115,25 @@ class UCB1(Scheme):
         state["pulls"][runs, automata] = pulls
         state["estimate"][runs, automata] = jj
         state["p"][runs, automata] = np.arange(st.width) == np.asarray(first)[..., None]
+
+    def _reinforce_one(self, state: OneRunState, a: int, i: int, j: list[float]) -> None:
+        """:meth:`reinforce` for one run on Python floats (``j`` and the rows: the real
+        actions): :func:`lower_bound_choice`'s operations in its order, n summed as numpy sums
+        the padded row, its logarithm by numpy."""
+        g = state.lists.forgetting_probability[a]
+        pulls = [x * g + (1.0 if k == i else 0.0) for k, x in enumerate(state.row("pulls", a))]
+        width = state.width
+        n = ordered_sum(pulls if width < PAIRWISE else pulls + [0.0] * (width - len(pulls)))
+        scale = 2.0 * float(np.log(n if n > 1.0 else 1.0))
+        c = self.values["c"]
+        first, low = 0, math.inf
+        for k, (x, m) in enumerate(zip(j, pulls, strict=True)):
+            index = -math.inf if m <= 0 else x - c * math.sqrt(scale / m)
+            if index < low or k == 0:
+                first, low = k, index
+        state.set_row("pulls", a, pulls)
+        state.set_row("estimate", a, j)
+        state.set_row("p", a, [1.0 if k == first else 0.0 for k in range(len(j))])
 
     def problem(self, state: State, automata: np.ndarray) -> str | None:
         why = super().problem(state, automata)

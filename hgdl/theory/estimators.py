@@ -21,6 +21,8 @@ Equations (numbers as in Lima 1994; the reconstructed forms are those of the "Bi
 
 from __future__ import annotations
 
+from itertools import repeat
+from operator import add, le, mul, sub
 from typing import Any
 
 import numpy as np
@@ -99,8 +101,8 @@ def running_mean_update(mean: Numeric, count: Numeric, y: Numeric) -> Numeric:
 def cost_function(reliability: Any, cost: Any) -> Any:
     """J = 1 - R + C, eqs. (5.19) and (5.23) (also (4.7)); lists (one automaton of one run)
     elementwise."""
-    if isinstance(reliability, list):
-        return [1.0 - r + c for r, c in zip(reliability, cost, strict=True)]
+    if isinstance(reliability, list):  # (1 - R) + C, in C loops
+        return list(map(add, map(sub, repeat(1.0), reliability), cost))
     return 1.0 - reliability + cost
 
 
@@ -112,14 +114,12 @@ def winners(j: Any, mask: Any) -> Any:
         mask: which of the K slots are real actions, shape broadcastable to ``j``.
 
     Returns:
-        delta, shape (..., K), summing to 1 over the real actions (a list for list arguments:
-        one automaton of one run).
+        delta, shape (..., K), summing to 1 over the real actions (a list for a list ``j``: one
+        automaton of one run, its real actions only, ``mask`` not read).
     """
-    if isinstance(j, list):
-        low = min([x for x, real in zip(j, mask, strict=True) if real]) + TIE_TOLERANCE
-        is_min = [real and x <= low for x, real in zip(j, mask, strict=True)]
-        share = 1.0 / is_min.count(True)
-        return [share if w else 0.0 for w in is_min]
+    if isinstance(j, list):  # True / ties and False / ties, in C loops
+        is_min = list(map(le, j, repeat(min(j) + TIE_TOLERANCE)))
+        return list(map(mul, is_min, repeat(1.0 / is_min.count(True))))
     big = np.where(mask, j, np.inf)
     is_min = big <= big.min(axis=-1, keepdims=True) + TIE_TOLERANCE
     return is_min / is_min.sum(axis=-1, keepdims=True)
@@ -151,9 +151,10 @@ def probability_update(
         p(k+1); it sums to 1 whenever p(k), delta and p(0) do (a list for a list ``p``: one
         automaton of one run, ``updates`` and ``forgetting`` then numbers).
     """
-    if isinstance(p, list):
-        a, b, c = _gains(float(updates), float(forgetting))
-        return [a * x + b * d + c * i for x, d, i in zip(p, delta, initial, strict=True)]
+    if isinstance(p, list):  # (a p + b delta) + c p(0), in C loops
+        a, b, c = _gains(updates, forgetting)
+        return list(map(add, map(add, map(mul, repeat(a), p), map(mul, repeat(b), delta)),
+                        map(mul, repeat(c), initial)))
     counts = np.asarray(updates, dtype=float)
     if counts.ndim:
         lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(counts))[..., None]

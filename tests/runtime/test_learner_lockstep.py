@@ -30,11 +30,14 @@ LEARNING = {
     "thesis, direct reinforcement": "learning { reinforcement direct }",
     "pursuit": "learning { scheme pursuit { lambda 0.2 } }",
     "lri": "learning { scheme lri }",
+    "lri, direct reinforcement": "learning { scheme lri  reinforcement direct }",
+    "lrp": "learning { scheme lrp { reward 0.1  penalty 0.02 } }",
     "ucb1": "learning { scheme ucb1 }",
+    "ucb1, discounted": "learning { scheme ucb1 { c 0.5 }  forgetting { algorithm 0.9  "
+                        "production 0.95 } }",
     "thompson": "learning { scheme thompson }",
 }
-FAST = {"thesis", "thesis, priors and Fu's acceleration", "thesis, forgetting",
-        "thesis, direct reinforcement", "pursuit"}
+SLOW = {"thompson"}  # the schemes the learner runs on arrays of one run
 
 
 class _Outcomes:
@@ -59,7 +62,7 @@ def test_learner_makes_the_lockstep_runs_choices(name: str) -> None:
     machine = hgdl.loads(text)
     lock = Lockstep(machine.program, np.arange(1))
     learner = machine.learner(seed=7)
-    assert isinstance(learner._core, SingleRun) == (name in FAST)
+    assert isinstance(learner._core, SingleRun) == (name not in SLOW)
     lay = lock.layout
     for it in range(60):
         tasks, _ = lock.step(it)
@@ -98,3 +101,38 @@ def test_ordered_sum_gives_numpys_sum() -> None:
         for _ in range(20):
             x = rng.random((2, n)) * rng.random()
             assert ordered_sum(x[1].tolist()) == np.sum(x, axis=-1)[1], n
+
+
+@pytest.mark.parametrize("name", sorted(set(LEARNING) - SLOW))
+def test_one_run_path_matches_the_array_path(name: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The learner on Python numbers and the same learner on arrays of one run (the HLSA's
+    plain-integer path), driven alike for 300 episodes in both environment states: the same
+    choices and identical arrays."""
+    import hgdl.runtime.learner as learner_module
+
+    text = ROBOT.replace('"case study 2, table-driven (for benchmarks)"',
+                         '"case study 2, table-driven (for benchmarks)"\n' + LEARNING[name])
+    machine = hgdl.loads(text)
+    fast = machine.learner(seed=3)
+    monkeypatch.setattr(learner_module, "single_run", lambda hlsa: hlsa)
+    slow = machine.learner(seed=3)
+    assert isinstance(fast._core, SingleRun) and not isinstance(slow._core, SingleRun)
+    verdicts = (np.random.default_rng(11).random(300 * 8) < 0.7).tolist()
+    k = 0
+    for it in range(300):
+        state = {"lights": "on" if it % 3 else "off"}
+        trails = []
+        for learner in (fast, slow):
+            j = k
+            episode = learner.start(state=state)
+            for step in episode:
+                step.report(success=verdicts[j])
+                j += 1
+            episode.finish()
+            trails.append((episode.task, [s.algorithm for s in episode.steps]))
+        k = j
+        assert trails[0] == trails[1], (name, it)
+    for stage in ("bottom", "top"):
+        a, b = getattr(fast._hlsa, stage).state, getattr(slow._hlsa, stage).state
+        for key in a:
+            assert np.array_equal(a[key], b[key]), (name, stage, key)
