@@ -227,12 +227,8 @@ class Episode:
         return f"Episode({self.number}: {' '.join(self.task) or '(empty)'})"
 
     def __iter__(self) -> Iterator[Step]:
-        next_step = self.next_step
-        while True:
-            step = next_step()
-            if step is None:
-                return
-            yield step
+        """The steps, each from :meth:`next_step` when the loop asks for it."""
+        return iter(self.next_step, None)
 
     def next_step(self) -> Step | None:
         """The next step (its algorithm chosen now, as in 5.7), or None when the task is done."""

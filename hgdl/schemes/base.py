@@ -126,8 +126,11 @@ class Scheme(ABC):
     uniforms_per_choice: int = 1
     #: whether the methods also accept, in place of the state, one run's view of it on Python
     #: floats (:class:`hgdl.schemes.one_run.OneRunState`; ``runs`` 0, automata and actions plain
-    #: integers, ``j`` a list): the on-line learner's fast path.  A scheme without it runs in the
-    #: learner on arrays of one run, through the same methods (slower, same results).
+    #: integers, ``j`` a list of the automaton's real actions): the on-line learner's fast path.
+    #: Where :meth:`probabilities` and :meth:`reliabilities` return one of the view's own flat
+    #: arrays, the hierarchy reads it in place (else it asks at each reading).  A scheme without
+    #: it runs in the learner on arrays of one run, through the same methods (slower, same
+    #: results).
     one_run: ClassVar[bool] = False
     #: whether ``forgetting { algorithm / production }`` means something to the scheme (a
     #: machine that sets it for a scheme that does not is refused)

@@ -24,7 +24,6 @@ Python lists cut to those rows, built once per view.
 
 from __future__ import annotations
 
-import struct
 from collections.abc import Mapping
 from typing import Any
 
@@ -90,13 +89,10 @@ class OneRunState(dict[str, Any]):
         self.arrays = state
         self.lists = StageLists(stage)
         self.width = w = self.lists.width
-        #: the same memory as bytes, for writing a row at once
-        self.bytes: dict[str, memoryview] = {}
         for key, values in state.items():
             if values.dtype != np.float64 or not values.flags.c_contiguous:
                 raise ValueError(f"state array {key!r} is not a contiguous float array")
             self[key] = memoryview(values[0].reshape(-1))
-            self.bytes[key] = self[key].cast("B")
         #: where automaton a's row starts in an action array
         self.offset: list[int] = [a * w for a in range(len(self.lists.actions))]
         #: automaton a's real actions in an action array
@@ -104,10 +100,6 @@ class OneRunState(dict[str, Any]):
                                   for o, n in zip(self.offset, self.lists.actions, strict=True)]
         #: automaton a's whole padded row
         self.full_rows: list[slice] = [slice(o, o + w) for o in self.offset]
-        #: writes automaton a's real actions' doubles at their byte offset
-        packs = {n: struct.Struct(f"={n}d").pack_into for n in set(self.lists.actions)}
-        self._packs: list[tuple[Any, int]] = [
-            (packs[n], o * 8) for n, o in zip(self.lists.actions, self.offset, strict=True)]
 
     def row(self, key: str, a: int) -> list[float]:
         """Automaton ``a``'s values of the action array ``key``, one per real action."""
@@ -121,5 +113,8 @@ class OneRunState(dict[str, Any]):
 
     def set_row(self, key: str, a: int, values: list[float]) -> None:
         """Write automaton ``a``'s real actions' values of the action array ``key``."""
-        pack, at = self._packs[a]
-        pack(self.bytes[key], at, *values)
+        target = self[key]
+        o = self.offset[a]
+        for x in values:
+            target[o] = x
+            o += 1

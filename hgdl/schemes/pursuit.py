@@ -15,8 +15,6 @@ constant step already forgets) and is refused.
 
 from __future__ import annotations
 
-from itertools import repeat
-from operator import add, mul
 from typing import Any, ClassVar
 
 import numpy as np
@@ -30,8 +28,12 @@ from hgdl.theory import estimators as est
 def pursue(p: Any, delta: Any, lam: float) -> Any:
     """The constant-step move toward delta, elementwise (arrays, or lists: one automaton of one
     run)."""
-    if isinstance(p, list):  # (1 - lambda) p + lambda delta, in C loops
-        return list(map(add, map(mul, repeat(1.0 - lam), p), map(mul, repeat(lam), delta)))
+    if isinstance(p, list):
+        keep = 1.0 - lam
+        out = []
+        for x, d in zip(p, delta, strict=True):
+            out.append(keep * x + lam * d)
+        return out
     return (1.0 - lam) * p + lam * delta
 
 

@@ -22,7 +22,7 @@ Equations (numbers as in Lima 1994; the reconstructed forms are those of the "Bi
 from __future__ import annotations
 
 from itertools import repeat
-from operator import add, le, mul, sub
+from operator import add, sub
 from typing import Any
 
 import numpy as np
@@ -117,9 +117,17 @@ def winners(j: Any, mask: Any) -> Any:
         delta, shape (..., K), summing to 1 over the real actions (a list for a list ``j``: one
         automaton of one run, its real actions only, ``mask`` not read).
     """
-    if isinstance(j, list):  # True / ties and False / ties, in C loops
-        is_min = list(map(le, j, repeat(min(j) + TIE_TOLERANCE)))
-        return list(map(mul, is_min, repeat(1.0 / is_min.count(True))))
+    if isinstance(j, list):
+        low = min(j) + TIE_TOLERANCE
+        ties = 0
+        for x in j:
+            if x <= low:
+                ties += 1
+        share = 1.0 / ties
+        out = []
+        for x in j:
+            out.append(share if x <= low else 0.0)
+        return out
     big = np.where(mask, j, np.inf)
     is_min = big <= big.min(axis=-1, keepdims=True) + TIE_TOLERANCE
     return is_min / is_min.sum(axis=-1, keepdims=True)
@@ -151,10 +159,12 @@ def probability_update(
         p(k+1); it sums to 1 whenever p(k), delta and p(0) do (a list for a list ``p``: one
         automaton of one run, ``updates`` and ``forgetting`` then numbers).
     """
-    if isinstance(p, list):  # (a p + b delta) + c p(0), in C loops
+    if isinstance(p, list):
         a, b, c = _gains(updates, forgetting)
-        return list(map(add, map(add, map(mul, repeat(a), p), map(mul, repeat(b), delta)),
-                        map(mul, repeat(c), initial)))
+        out = []
+        for x, d, i in zip(p, delta, initial, strict=True):
+            out.append(a * x + b * d + c * i)
+        return out
     counts = np.asarray(updates, dtype=float)
     if counts.ndim:
         lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(counts))[..., None]
