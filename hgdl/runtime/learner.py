@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import json
 import threading
+import weakref
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -103,10 +104,15 @@ class Step:
         success: the verdict once reported (None before).
     """
 
-    __slots__ = ("_episode", "index", "_event", "_automaton", "_slot", "success")
+    __slots__ = ("_episode", "_learner", "index", "_event", "_automaton", "_slot", "success")
 
-    def __init__(self, episode: Episode, index: int, event: int, automaton: int, slot: int) -> None:
+    def __init__(self, episode: weakref.ref[Episode], learner: Learner, index: int, event: int,
+                 automaton: int, slot: int) -> None:
+        #: the episode by a weak reference (it holds its steps: no reference cycle, so steps
+        #: and episodes are freed when dropped, without the cycle collector); it is gone only
+        #: once finished and dropped, as the learner holds it while open
         self._episode = episode
+        self._learner = learner
         self.index = index
         self._event = event
         self._automaton = automaton
@@ -115,15 +121,15 @@ class Step:
 
     @property
     def event(self) -> str:
-        return self._episode.learner._event_names[self._event]
+        return self._learner._event_names[self._event]
 
     @property
     def algorithm(self) -> str:
-        return self._episode.learner._algorithms[self._event][self._slot][0]
+        return self._learner._algorithms[self._event][self._slot][0]
 
     @property
     def parameters(self) -> dict[str, float]:
-        return dict(self._episode.learner._algorithms[self._event][self._slot][1])
+        return dict(self._learner._algorithms[self._event][self._slot][1])
 
     def __repr__(self) -> str:
         return f"Step({self.index}: {self.event} -> {self.algorithm}, success={self.success})"
@@ -137,10 +143,10 @@ class Step:
         """
         if self.success is not None:
             raise HgdlRuntimeError(f"step {self.index} ({self.event}) was already reported")
-        ep = self._episode
-        if ep.finished:
+        ep = self._episode()
+        if ep is None or ep.finished:
             raise HgdlRuntimeError("the episode is finished; start a new one")
-        lr = ep.learner
+        lr = self._learner
         if outputs is None:
             if success is None:
                 raise HgdlRuntimeError(
@@ -166,8 +172,10 @@ class Step:
 
     def execute(self) -> bool:
         """Run the algorithm as the file defines it (table or implementation) and report it."""
-        ep = self._episode
-        lr = ep.learner
+        ep = self._episode()
+        if ep is None:  # finished and dropped: report() raises, naming the misuse
+            return self.report(success=False)
+        lr = self._learner
         s = lr._true_index
         y = lr._executor.execute(
             ep.number,
@@ -185,7 +193,7 @@ class Episode:
     """One task run: the derived task, its steps in order, and the top-stage update at the end."""
 
     __slots__ = ("learner", "number", "_events", "_derivation", "_believed", "_steps",
-                 "_aborted", "finished", "_task", "_open", "_met")
+                 "_aborted", "finished", "_task", "_open", "_met", "_ref", "__weakref__")
 
     def __init__(
         self,
@@ -208,6 +216,8 @@ class Episode:
         #: a step was handed out and not reported yet; every step reported so far succeeded
         self._open = False
         self._met = True
+        #: what its steps hold it by
+        self._ref = weakref.ref(self)
 
     @property
     def task(self) -> tuple[str, ...]:
@@ -244,7 +254,7 @@ class Episode:
         lr = self.learner
         e = self._events[i]
         a = lr._event_automaton[e][self._believed[lr._event_view[e]]]
-        step = Step(self, i, e, a, lr._choose_algorithm(0, a, lr._draw_bottom()))
+        step = Step(self._ref, lr, i, e, a, lr._choose_algorithm(0, a, lr._draw_bottom()))
         steps.append(step)
         self._open = True
         return step

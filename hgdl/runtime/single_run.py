@@ -195,8 +195,10 @@ class SingleRun:
             cost = b.view.lists.full_cost[e]
             got = (ordered_sum([x * y for x, y in zip(p, rel, strict=True)]),
                    ordered_sum([x * y for x, y in zip(p, cost, strict=True)]))
-        else:
-            p, rel = b.row("probabilities", e), b.row("reliabilities", e)
+        else:  # the real actions' rows, read in place where the scheme reports arrays
+            p_of, r_of, rows = b.p_of[e], b.r_of[e], b.view.rows[e]
+            p = (p_of[rows].tolist() if p_of is not None else b.row("probabilities", e))
+            rel = (r_of[rows].tolist() if r_of is not None else b.row("reliabilities", e))
             r_sum = c_sum = 0.0
             for x, y, z in zip(p, rel, self.bottom_cost[e], strict=True):
                 r_sum += x * y

@@ -69,9 +69,9 @@ class Thesis(Scheme):
         self, state: State, runs: Index, automata: Index, u: Uniforms, context: Any
     ) -> Any:
         assert u is not None  # one uniform per choice
-        if isinstance(state, OneRunState):
-            return choose_by_cdf(state.row("p", automata), u,  # type: ignore[arg-type]
-                                 state.lists.actions[automata])  # type: ignore[index]
+        if isinstance(state, OneRunState):  # the real actions' p, read in place
+            return choose_by_cdf(state["p"][state.rows[automata]].tolist(),  # type: ignore[index]
+                                 u, state.lists.actions[automata])  # type: ignore[index]
         return choose_by_cdf(state["p"][runs, automata], u, self.stage.actions[automata])
 
     def observe(
@@ -117,9 +117,13 @@ class Thesis(Scheme):
             a, lists = automata, state.lists
             if lists.actions[a] == 1:  # type: ignore[index]
                 return
-            state.set_row("p", a, est.probability_update(  # type: ignore[arg-type]
-                state.row("p", a), k, est.winners(j, None),  # type: ignore[arg-type]
-                lists.initial[a], lists.forgetting_probability[a]))  # type: ignore[index]
+            row, target = state.rows[a], state["p"]  # type: ignore[index]
+            o = row.start
+            for x in est.probability_update(target[row].tolist(), k, est.winners(j, None),
+                                            lists.initial[a],  # type: ignore[index]
+                                            lists.forgetting_probability[a]):  # type: ignore[index]
+                target[o] = x
+                o += 1
             return
         st = self.stage
         single = st.actions[automata] == 1

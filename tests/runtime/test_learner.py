@@ -1,6 +1,8 @@
 """On-line use: hand-computed updates, save/restore continuity, misuse errors."""
 
+import gc
 import json
+import weakref
 
 import numpy as np
 import pytest
@@ -150,6 +152,30 @@ def test_finish_twice(learner):
     ep.finish()
     with pytest.raises(HgdlError, match="already finished"):
         ep.finish()
+
+
+def test_finished_episodes_are_freed_without_the_cycle_collector(learner):
+    """An episode and its steps hold no reference cycle: dropped, they are freed at once."""
+    gc.disable()
+    try:
+        ep = learner.start()
+        kept = []
+        for step in ep:
+            step.report(success=True)
+            kept.append(step)
+        assert kept
+        ep.finish()
+        gone = weakref.ref(ep)
+        del ep, step
+        assert gone() is None
+        for step in kept:  # the steps outlive their episode and still refuse a second report
+            with pytest.raises(HgdlError, match="already reported"):
+                step.report(success=True)
+            with pytest.raises(HgdlError, match="already reported"):
+                step.execute()
+            assert step.event and step.algorithm
+    finally:
+        gc.enable()
 
 
 def test_start_while_open(learner):
