@@ -31,6 +31,18 @@ from hgdl.theory import estimators as est
 __all__ = ["SingleRun", "ordered_sum", "single_run"]
 
 
+def _learn_one(scheme: Scheme) -> Any:
+    """The scheme's ``learn_one`` (its :meth:`~Scheme.observe` and :meth:`~Scheme.reinforce` in
+    one call on one run's view) where the class that defines each of those two defines it too
+    (a subclass that changes either without it goes through the two methods), else None."""
+    mro = type(scheme).__mro__
+    for method in ("observe", "reinforce"):
+        owner = next(c for c in mro if method in c.__dict__)
+        if "learn_one" not in owner.__dict__:
+            return None
+    return scheme.learn_one  # type: ignore[attr-defined]
+
+
 class _Stage:
     """One stage of the run: its view, its counts and each automaton's scheme."""
 
@@ -46,6 +58,9 @@ class _Stage:
         self.shared = len(learning.schemes) > 1  # uniforms split between the schemes
         #: whether automaton a's scheme reads its actions' J (else it is handed None)
         self.needs_j: list[bool] = [s.reinforced_by_cost_function for s in self.scheme]
+        #: automaton a's scheme's observation and reinforcement in one call, J of (5.19) from
+        #: its reliabilities (:meth:`hgdl.schemes.thesis.Thesis.learn_one`), or None
+        self.learn_one: list[Any] = [_learn_one(s) for s in self.scheme]
         #: automaton a's probabilities and reliabilities: the view's own array its scheme
         #: reports them in (read in place), or None where the scheme computes them when asked
         self.p_of = [self._own(s, "probabilities") for s in self.scheme]
@@ -150,6 +165,15 @@ class SingleRun:
         scheme, view = b.scheme[a], b.view
         observations, o = b.observations, b.offset[a] + k
         n = observations[o]
+        learn = b.learn_one[a]
+        if learn is not None:  # the scheme's step 5(c) in one call (the same equations)
+            updates = b.updates
+            count = updates[a]
+            learn(view, a, k, y, n, count, None, self.bottom_cost[a])
+            observations[o] = n + 1
+            self.estimates[a] = None
+            updates[a] = count + 1
+            return
         scheme.observe(view, 0, a, k, y, n)  # type: ignore[arg-type]
         observations[o] = n + 1
         self.estimates[a] = None
@@ -180,7 +204,11 @@ class SingleRun:
         r, c = self.production_estimates(a)
         updates = t.updates
         count = updates[a]
-        t.scheme[a].reinforce(t.view, 0, a, slots, est.cost_function(r, c), count)  # type: ignore[arg-type]
+        learn = t.learn_one[a]
+        if learn is not None:
+            learn(t.view, a, slots, None, None, count, est.cost_function(r, c))
+        else:
+            t.scheme[a].reinforce(t.view, 0, a, slots, est.cost_function(r, c), count)  # type: ignore[arg-type]
         updates[a] = count + 1
 
     def event_estimates(self, e: int) -> tuple[float, float]:

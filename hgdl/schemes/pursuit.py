@@ -51,14 +51,10 @@ class Pursuit(Thesis):
         self, state: State, runs: Index, automata: Index, actions: Index, j: np.ndarray, k: Any
     ) -> None:
         """p <- (1 - lambda) p + lambda delta; an automaton with one action keeps p = 1."""
-        lam = self.values["lambda"]
         if isinstance(state, OneRunState):
-            a, lists = automata, state.lists
-            if lists.actions[a] == 1:  # type: ignore[index]
-                return
-            state.set_row("p", a, pursue(state.row("p", a),  # type: ignore[arg-type]
-                                         est.winners(j, None), lam))
+            self.learn_one(state, automata, actions, None, None, k, j)  # type: ignore[arg-type]
             return
+        lam = self.values["lambda"]
         st = self.stage
         delta = est.winners(j, st.mask[automata])
         p = pursue(state["p"][runs, automata], delta, lam)
@@ -66,3 +62,15 @@ class Pursuit(Thesis):
         if np.ndim(single) and single.any():
             p = np.where(single[:, None], st.initial[automata], p)
         state["p"][runs, automata] = p
+
+    def learn_one(self, state: OneRunState, a: int, k: int, y: float | None, n: float | None,
+                  updates: float | None = None, j: list[float] | None = None,
+                  cost: list[float] | None = None) -> None:
+        """:meth:`Thesis.learn_one` with the pursuit move as its reinforcement."""
+        super().learn_one(state, a, k, y, n)  # the thesis's observation
+        if updates is None or state.lists.actions[a] == 1:
+            return
+        if j is None:  # J of (5.19) from the reliabilities just updated
+            j = est.cost_function(state.row("reliability", a), cost)
+        state.set_row("p", a, pursue(state.row("p", a), est.winners(j, None),
+                                     self.values["lambda"]))

@@ -79,18 +79,8 @@ class Thesis(Scheme):
     ) -> None:
         """(5.18) / (6.10) / (7.2) on the applied actions, Fu's running mean 6.2.1."""
         if isinstance(state, OneRunState):  # one run on Python floats
-            lists, o = state.lists, automata * state.width + actions  # type: ignore[operator]
-            obs = y
-            if lists.accelerates:
-                means = state["mean"]
-                means[o] = obs = est.running_mean_update(means[o], n, y)  # type: ignore[assignment]
-                if not lists.acceleration[automata]:  # type: ignore[index]
-                    obs = y
-            r = state["reliability"]
-            r[o] = est.reliability_update(  # type: ignore[assignment]
-                r[o], n, obs, lists.prior[automata][actions],  # type: ignore[index]
-                lists.confidence[automata][actions],  # type: ignore[index]
-                lists.forgetting_reliability[automata])  # type: ignore[index]
+            # the thesis's observation, also for schemes that borrow this method
+            Thesis.learn_one(self, state, automata, actions, y, n)  # type: ignore[arg-type]
             return
         st = self.stage
         y = np.asarray(y, dtype=float)
@@ -114,16 +104,7 @@ class Thesis(Scheme):
     ) -> None:
         """(5.20)/(5.22) at the bottom, (5.24)/(5.26) at the top."""
         if isinstance(state, OneRunState):  # one run: j and p lists of the real actions
-            a, lists = automata, state.lists
-            if lists.actions[a] == 1:  # type: ignore[index]
-                return
-            row, target = state.rows[a], state["p"]  # type: ignore[index]
-            o = row.start
-            for x in est.probability_update(target[row].tolist(), k, est.winners(j, None),
-                                            lists.initial[a],  # type: ignore[index]
-                                            lists.forgetting_probability[a]):  # type: ignore[index]
-                target[o] = x
-                o += 1
+            self.learn_one(state, automata, actions, None, None, k, j)  # type: ignore[arg-type]
             return
         st = self.stage
         single = st.actions[automata] == 1
@@ -139,3 +120,38 @@ class Thesis(Scheme):
             p = np.where(single[:, None], st.initial[automata], p)
         state["p"][runs, automata] = p
 
+    def learn_one(self, state: OneRunState, a: int, k: int, y: float | None, n: float | None,
+                  updates: float | None = None, j: list[float] | None = None,
+                  cost: list[float] | None = None) -> None:
+        """One run on Python floats: :meth:`observe` and :meth:`reinforce` in one call.
+
+        With ``y``: the observation of action ``k`` of automaton ``a`` ((5.18)/(6.10)/(7.2),
+        Fu's running mean), ``n`` its count.  With ``updates`` (the automaton's count of
+        updates): then the reinforcement (5.20)/(5.22) ((5.24)/(5.26) at the top) on the
+        cost functions ``j`` of the real actions, or, given their ``cost`` instead, on J of
+        (5.19) from the reliabilities just updated: step 5(c) of the learner in one call.
+        :meth:`observe` and :meth:`reinforce` on a :class:`OneRunState` are this method.
+        """
+        lists = state.lists
+        if y is not None:
+            o = state.offset[a] + k
+            obs = y
+            if lists.accelerates:
+                means = state["mean"]
+                means[o] = obs = est.running_mean_update(means[o], n, y)  # type: ignore[arg-type, assignment]
+                if not lists.acceleration[a]:
+                    obs = y
+            r = state["reliability"]
+            r[o] = est.reliability_update(r[o], n, obs,  # type: ignore[arg-type]
+                                          lists.prior[a][k], lists.confidence[a][k],
+                                          lists.forgetting_reliability[a])
+        if updates is None or lists.actions[a] == 1:  # one action keeps p = 1
+            return
+        row, target = state.rows[a], state["p"]
+        if j is None:
+            j = est.cost_function(state["reliability"][row].tolist(), cost)
+        o = row.start
+        for x in est.probability_update(target[row].tolist(), updates, est.winners(j, None),
+                                        lists.initial[a], lists.forgetting_probability[a]):
+            target[o] = x
+            o += 1

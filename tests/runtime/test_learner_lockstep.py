@@ -136,3 +136,21 @@ def test_one_run_path_matches_the_array_path(name: str, monkeypatch: pytest.Monk
         a, b = getattr(fast._hlsa, stage).state, getattr(slow._hlsa, stage).state
         for key in a:
             assert np.array_equal(a[key], b[key]), (name, stage, key)
+
+
+def test_one_call_step_only_where_the_scheme_defines_it() -> None:
+    """Observation and reinforcement fused (``learn_one``) only where the classes defining the
+    scheme's observe and reinforce define it: never another scheme's reinforcement."""
+    from hgdl.runtime.single_run import _learn_one
+    from hgdl.schemes.linear import LinearRewardInaction, LinearRewardPenalty
+    from hgdl.schemes.pursuit import Pursuit
+    from hgdl.schemes.thesis import Thesis
+    from hgdl.schemes.ucb import UCB1
+
+    for cls, fused in ((Thesis, True), (Pursuit, True), (LinearRewardInaction, False),
+                       (LinearRewardPenalty, False), (UCB1, False)):
+        scheme = cls.__new__(cls)
+        got = _learn_one(scheme)
+        assert (got is not None) == fused, cls
+        if fused:
+            assert got.__func__ is cls.learn_one
