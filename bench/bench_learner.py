@@ -9,6 +9,9 @@ the scheme path the learner takes, and the load average; next to them the time o
 pure-Python loop (one million additions), to compare figures taken at different loads of a
 shared machine.  With ``--schemes`` the same episodes for every registered scheme (or the named
 ones, comma-separated) at both stages, one line each, after the file's own (the thesis's).
+``--counts N`` counts instead the Python opcodes and calls of N episodes (deterministic, whatever
+the machine's load; for instructions run the script under ``valgrind --tool=callgrind`` with two
+values of ``--episodes`` and subtract).
 """
 
 from __future__ import annotations
@@ -16,8 +19,10 @@ from __future__ import annotations
 import argparse
 import os
 import statistics
+import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +55,34 @@ def episodes(machine: hgdl.Machine, count: int) -> tuple[str, dict[int, list[flo
     return path, times
 
 
+def counts(machine: hgdl.Machine, count: int) -> tuple[float, float]:
+    """Python opcodes and Python calls per episode over ``count`` episodes (``sys.settrace``;
+    deterministic, unlike the times: the loop of :func:`episodes` without the clock)."""
+    learner = machine.learner(seed=0)
+    verdicts: list[bool] = (np.random.default_rng(0).random(count * 8) < 0.85).tolist()
+    tally = {"opcode": 0, "call": 0}
+
+    def trace(frame: Any, event: str, arg: Any) -> Any:
+        frame.f_trace_opcodes = True
+        if event in tally:
+            tally[event] += 1
+        return trace
+
+    state = {"lights": "on"}
+    k = 0
+    sys.settrace(trace)
+    try:
+        for _ in range(count):
+            episode = learner.start(state=state)
+            for step in episode:
+                step.report(success=verdicts[k])
+                k += 1
+            episode.finish()
+    finally:
+        sys.settrace(None)
+    return tally["opcode"] / count, tally["call"] / count
+
+
 def reference() -> float:
     """CPU seconds of a pure-Python loop of one million additions."""
     t = time.process_time()
@@ -66,8 +99,16 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=6000, help="episodes of the file's scheme")
     parser.add_argument("--scheme-episodes", type=int, default=2000,
                         help="episodes of each scheme of --schemes")
+    parser.add_argument("--counts", type=int, default=0, metavar="N",
+                        help="instead of timing, count Python opcodes and calls per episode "
+                             "over N episodes of the file's scheme")
     args = parser.parse_args()
     text = (ROOT / "bench" / "robot_tables.hgd").read_text()
+    if args.counts:
+        ops, calls = counts(hgdl.loads(text), args.counts)
+        print(f"per episode ({args.counts} episodes, the mix of three- and four-event tasks): "
+              f"{ops:.0f} Python opcodes, {calls:.1f} Python calls")
+        return
     path, times = episodes(hgdl.loads(text), args.episodes)
     print(f"load average {os.getloadavg()[0]:.1f}; learner path: {path}")
     print(f"reference: a pure-Python loop of one million additions takes "

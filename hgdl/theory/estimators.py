@@ -159,12 +159,9 @@ def probability_update(
         p(k+1); it sums to 1 whenever p(k), delta and p(0) do (a list for a list ``p``: one
         automaton of one run, ``updates`` and ``forgetting`` then numbers).
     """
-    if isinstance(p, list):
+    if isinstance(p, list):  # one automaton's real actions: three rows of one length
         a, b, c = _gains(updates, forgetting)
-        out = []
-        for x, d, i in zip(p, delta, initial, strict=True):
-            out.append(a * x + b * d + c * i)
-        return out
+        return [a * x + b * d + c * i for x, d, i in zip(p, delta, initial)]  # noqa: B905
     counts = np.asarray(updates, dtype=float)
     if counts.ndim:
         lam = (np.asarray(forgetting, dtype=float) + np.zeros_like(counts))[..., None]
