@@ -28,6 +28,10 @@ COUNTS = frozenset(
 #: not depend on the block: every statistic is per run and task run)
 BLOCK, BLOCK_BYTES = cost.BLOCK, cost.BLOCK_BYTES
 _SCALE = 1.0 / QUANTUM
+#: a block's raw arrays and the gathered names -> (name -> sums over runs (rows, ...) as
+#: :func:`quantize_sum` gives them, name -> per-run values of the gathered series)
+BlockSums = Callable[[dict[str, np.ndarray], tuple[str, ...]],
+                     tuple[dict[str, np.ndarray], dict[str, np.ndarray]]]
 
 
 def quantize_sum(values: np.ndarray, name: str = "", axis: int = 0) -> np.ndarray:
@@ -143,7 +147,9 @@ class Accumulator:
     ``statistics`` turns raw snapshots of shape (block, runs, ...) into every recorded series
 (the raw arrays are copied into block buffers of :func:`block_rows` task runs);
     ``gather`` names series kept per run and iteration (``hgdl.runtime.spread``); when it is not
-    empty, each run's task success is kept too.
+    empty, each run's task success is kept too.  ``block``, when given, reduces a block instead
+    of ``statistics`` and :func:`quantize_sum` (the same sums, in C:
+    :mod:`hgdl.runtime.kernel.statistics`).
     """
 
     def __init__(
@@ -153,10 +159,12 @@ class Accumulator:
         events: int,
         statistics: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
         gather: tuple[str, ...] = (),
+        block: BlockSums | None = None,
     ) -> None:
         self.iterations = iterations
         self.n = n
         self.statistics = statistics
+        self.block = block
         self.gather = gather
         self.codes = TaskCodes(events)
         self.sums: dict[str, np.ndarray] = {}
@@ -204,14 +212,20 @@ class Accumulator:
             return
         count = done - first
         raw = {k: v[:count] for k, v in self.buffers.items()}
-        for name, values in self.statistics(raw).items():
+        if self.block is not None:  # the same sums, computed in C
+            block_sums, gathered = self.block(raw, self.gather)
+        else:
+            computed = self.statistics(raw)
+            block_sums = {name: quantize_sum(v, name, axis=1) for name, v in computed.items()}
+            gathered = {name: computed[name] for name in self.gather if name in computed}
+        for name, total in block_sums.items():
             if name not in sums:
-                sums[name] = np.zeros((self.iterations,) + values.shape[2:], dtype=np.int64)
-            sums[name][first:done] = quantize_sum(values, name, axis=1)
-            if name in self.gather:
-                if name not in per_run:
-                    per_run[name] = np.zeros((self.iterations,) + values.shape[1:])
-                per_run[name][first:done] = values
+                sums[name] = np.zeros((self.iterations,) + total.shape[1:], dtype=np.int64)
+            sums[name][first:done] = total
+        for name, values in gathered.items():
+            if name not in per_run:
+                per_run[name] = np.zeros((self.iterations,) + values.shape[1:])
+            per_run[name][first:done] = values
         self._first = done
 
     def tasks(self) -> dict[tuple[int, ...], np.ndarray]:

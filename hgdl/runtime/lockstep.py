@@ -37,6 +37,7 @@ from hgdl.runtime.estimation_report import estimation_final
 from hgdl.runtime.executor import Executor, build_world, check_verdicts
 from hgdl.runtime.hlsa import HLSA
 from hgdl.runtime.kernel import attach as attach_kernel
+from hgdl.runtime.kernel.statistics import block_series
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
@@ -350,11 +351,11 @@ class Lockstep:
     ) -> Partial:
         """Simulate ``iterations`` task runs (fewer if interrupted) and return the statistics,
         accumulated exactly (:class:`hgdl.runtime.accumulation.Accumulator`)."""
+        self.kernel = attach_kernel(self, iterations)
         acc = Accumulator(
             iterations, self.n, len(self.program.machine.events), self.series.statistics,
-            self.gather,
+            self.gather, block_series(self.kernel, self.series, self.n),
         )
-        self.kernel = attach_kernel(self, iterations)
         try:
             for it in range(iterations):
                 if stop is not None and stop():

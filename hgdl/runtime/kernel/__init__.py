@@ -30,6 +30,7 @@ from __future__ import annotations
 import ctypes
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -52,7 +53,10 @@ ENVIRONMENT = "HGDL_KERNEL"
 BUILD_AT = 20_000
 
 _NAME = "hlsa_kernel"
-_SOURCE_FILE = Path(__file__).with_name("hlsa_kernel.c")
+#: the C sources, compiled as one library: steps 4-7 and then the block series (which uses the
+#: first's pairwise summation)
+_SOURCE_FILES = (Path(__file__).with_name("hlsa_kernel.c"),
+                 Path(__file__).with_name("series_kernel.c"))
 _FLAGS = (*native.FLAGS, "-ffp-contract=off")
 _LOADED: dict[str, Any] = {}  # "function": the loaded kernel; "failed": a build failed
 
@@ -68,7 +72,7 @@ def _enum(source: str, name: str) -> dict[str, int]:
     return {m: i for i, m in enumerate(members[:-1])}
 
 
-_C_SOURCE = _SOURCE_FILE.read_text(encoding="utf-8")
+_C_SOURCE = "\n".join(f.read_text(encoding="utf-8") for f in _SOURCE_FILES)
 DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
 
@@ -79,11 +83,21 @@ def mode() -> str:
     return {"0": "numpy", "1": "kernel"}.get(value, "auto")
 
 
-def _open(name: str, path: Path) -> Any:
-    function = ctypes.CDLL(str(path)).hlsa_task_run
-    function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    function.restype = ctypes.c_int
-    return function
+@dataclass(frozen=True)
+class Library:
+    """The kernel's two C functions: one task run of every run, and a block's series."""
+
+    task_run: Any
+    block_series: Any
+
+
+def _open(name: str, path: Path) -> Library:
+    library = ctypes.CDLL(str(path))
+    task_run, block_series = library.hlsa_task_run, library.hlsa_block_series
+    task_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    block_series.argtypes = [ctypes.c_void_p] * 4
+    task_run.restype = block_series.restype = ctypes.c_int
+    return Library(task_run, block_series)
 
 
 def _warn(reason: str) -> None:
@@ -94,8 +108,8 @@ def _warn(reason: str) -> None:
     )
 
 
-def load(build: bool) -> Any:
-    """The kernel's C function, or None (not cached and ``build`` False; no compiler)."""
+def load(build: bool) -> Library | None:
+    """The kernel's C functions, or None (not cached and ``build`` False; no compiler)."""
     if "function" in _LOADED:
         return _LOADED["function"]
     if build and "failed" in _LOADED:
@@ -154,9 +168,10 @@ def attach(lockstep: Lockstep, iterations: int) -> Kernel | None:
 class Kernel:
     """The C kernel bound to one lockstep group's program, learning state and executor."""
 
-    def __init__(self, lockstep: Lockstep, function: Any) -> None:
+    def __init__(self, lockstep: Lockstep, library: Library) -> None:
         self.lockstep = lockstep
-        self.function = function
+        self.library = library
+        self.function = library.task_run
         program, lay, hlsa = lockstep.program, lockstep.layout, lockstep.hlsa
         bottom, top = program.bottom, program.top
         n = lockstep.n

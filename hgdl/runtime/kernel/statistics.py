@@ -1,0 +1,220 @@
+"""The recorded series of a block of task runs in C, summed exactly over the runs.
+
+For the machines the lockstep kernel simulates (:func:`hgdl.runtime.kernel.unsupported`), every
+series of :meth:`hgdl.runtime.series.Series.statistics` is computed from the block's raw arrays
+by ``hlsa_block_series`` (``series_kernel.c``), operation for operation as numpy computes it, and
+added straight into the exact integer sums of :func:`hgdl.runtime.accumulation.quantize_sum`
+(values at multiples of 2^-40, counts as integers): no series array of the block is ever made,
+and Python touches the block once.  numpy computes the base-2 logarithms the entropies need
+(four ``np.log2`` calls per block: the logarithms are numpy's own, so ``p log2 p`` is
+:func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary entropy of the issued command's
+reliability (``issued_command_entropy``) from the reliabilities the C returns.
+
+The step of the derivation's mass in :func:`hgdl.theory.entropy.derivation_terms` is a product
+with a 0/1 matrix (``flow @ moves``) whose summation order is the linear-algebra library's; with at
+most two productions leading to any nonterminal the order cannot matter, so the C applies to those
+grammars only (:func:`unsupported`); the others keep numpy's series (same results, slower).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hgdl.runtime.accumulation import quantize_sum
+from hgdl.theory.entropy import binary_entropy
+
+if TYPE_CHECKING:
+    from hgdl.runtime.entropies import EntropyLayout
+    from hgdl.runtime.kernel import Kernel, Library
+    from hgdl.runtime.program import Program
+    from hgdl.runtime.series import Series
+
+__all__ = ["BlockSeries", "block_series", "unsupported"]
+
+#: the series numpy computes from what the C returns
+_ISSUED = "issued_command_entropy"
+#: the largest number of productions leading to one nonterminal the C sums in any order
+_MOST_INCOMING = 2
+
+
+def _enums() -> tuple[dict[str, int], dict[str, int], dict[str, int]]:
+    from hgdl.runtime.kernel import _C_SOURCE, _enum
+
+    return (_enum(_C_SOURCE, "block_dimension"), _enum(_C_SOURCE, "block_pointer"),
+            _enum(_C_SOURCE, "statistic"))
+
+
+DIMENSIONS, POINTERS, STATISTICS = _enums()
+
+
+def unsupported(series: Series) -> str | None:
+    """Why the C does not compute ``series``' statistics (None: it does); the machine must be
+    one the kernel simulates."""
+    following = series.program.production_next
+    incoming = np.bincount(following[following >= 0], minlength=1)
+    if incoming.max(initial=0) > _MOST_INCOMING:
+        return (f"more than {_MOST_INCOMING} productions lead to one nonterminal (the order "
+                "of their sum is the linear-algebra library's)")
+    return None
+
+
+def _sequential(program: Program, lay: EntropyLayout) -> int:
+    """Which of numpy's sums are made in order rather than pairwise (bits of ``D_SEQUENTIAL``).
+
+    ``np.sum`` over the last axis is pairwise when that axis is innermost in the array's memory
+    layout, in order otherwise, and the layout of a product of fancy-indexed arrays is numpy's
+    choice: asked of numpy here, with the expressions of
+    :func:`hgdl.theory.entropy.derivation_terms` (bits 0-2: ``mass[..., premise] * choice``,
+    ``flow * h``, ``np.where(ends, good, 0.0)``), of :func:`hgdl.runtime.entropies.
+    entropy_measures` (bit 3: the events of each production) and of
+    :func:`hgdl.runtime.hlsa.production_estimates_of` (bit 4: the production's event costs) on
+    a small block of the same shapes.
+    """
+    lead = (2, 3)
+    n_nt, n_p = lay.start.shape[-1], len(lay.premise)
+    mass = np.ones(lead + lay.start.shape) @ np.eye(n_nt)
+    p = np.ones(lead + (1, n_p))
+    flow = mass[..., lay.premise] * p
+    good = mass[..., lay.premise] * p * p
+    valid = lay.events >= 0
+    h_pick = np.ones(lead + (max(len(program.machine.events), 1),))
+    ev = np.where(valid, lay.events, 0)
+    idx = program.top_event_automata
+    c_e = np.ones(lead + (program.bottom.mask.shape[0],))
+    terms = (
+        mass[..., lay.premise] * -p, flow * p, np.where(lay.following < 0, good, 0.0),
+        np.where(valid, h_pick[..., ev], 0.0),
+        np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0),
+    )
+    return sum(1 << bit for bit, term in enumerate(terms)
+               if term.shape[-1] > 1 and not term.flags.c_contiguous)
+
+
+class BlockSeries:
+    """``hlsa_block_series`` bound to one lockstep group's series (:class:`Series`)."""
+
+    def __init__(self, library: Library, series: Series, runs: int) -> None:
+        self.function = library.block_series
+        self.series = series
+        prog, lay = series.program, series.entropy_layout
+        self.runs = runs
+        ab, kb = prog.bottom.mask.shape
+        at, kt = prog.top.mask.shape
+        events, commands = len(prog.machine.events), len(prog.machine.commands)
+        keys = lay.keys if lay.state_key is not None else 0
+        self.regret = series.regret_table is not None
+        shapes: dict[str, tuple[int, ...]] = {
+            "ALGORITHM_PROBABILITY": (ab, kb), "ALGORITHM_RELIABILITY": (ab, kb),
+            "ALGORITHM_COST_FUNCTION": (ab, kb), "EVENT_RELIABILITY": (ab,),
+            "EVENT_COST": (ab,), "EVENT_ENTROPY": (ab,), "PRODUCTION_PROBABILITY": (at, kt),
+            "PRODUCTION_RELIABILITY": (at, kt), "PRODUCTION_COST": (at, kt),
+            "PRODUCTION_COST_FUNCTION": (at, kt), "ALGORITHM_OBSERVATIONS": (ab, kb),
+            "EVENT_UPDATES": (ab,), "SUBSET_UPDATES": (at,), "TASK_COST": (),
+            "TASK_COST_FUNCTION": (), "TASK_ENTROPY": (), "EVENT_ENTROPY_BELIEVED": (events,),
+            "COMMAND_TASK_EQUIVOCATION": (commands,), "COMMAND_MEAN_TASK_ENTROPY": (commands,),
+            "COMMAND_RELIABILITY": (commands,),
+        }
+        if keys:
+            shapes["STATE_COMMAND_OCCUPANCY"] = (keys, commands)
+        if self.regret:
+            shapes["TASK_TRUE_COST_FUNCTION"] = ()
+            shapes["TRUE_STATE_OCCUPANCY"] = (prog.n_states,)
+        assert set(shapes) <= set(STATISTICS), set(shapes) - set(STATISTICS)
+        #: name -> (C index or -1 for numpy's, shape per run), in Series.statistics' order
+        self.shapes: dict[str, tuple[int, tuple[int, ...]]] = {}
+        for key in sorted(shapes, key=STATISTICS.__getitem__):
+            self.shapes[key.lower()] = (STATISTICS[key], shapes[key])
+            if key == "COMMAND_RELIABILITY":
+                self.shapes[_ISSUED] = (-1, ())
+        self.dims = np.zeros(len(DIMENSIONS), dtype=np.int64)
+        for key, value in {
+            "D_RUNS": runs, "D_AB": ab, "D_KB": kb, "D_AT": at, "D_KT": kt,
+            "D_LP": prog.production_events.shape[1], "D_E": events, "D_S": prog.n_states,
+            "D_NC": commands, "D_NN": len(prog.nonterminals), "D_P": len(prog.production_slot),
+            "D_STEPS": lay.steps, "D_KEYS": keys, "D_REGRET": int(self.regret),
+            "D_ALL_DIRECT": int(prog.direct.all()),
+            "D_SEQUENTIAL": _sequential(prog, lay),
+        }.items():
+            self.dims[DIMENSIONS[key]] = value
+        i64, f64 = np.int64, np.float64
+        table = series.regret_table if self.regret else np.zeros(1)
+        state_key = lay.state_key if lay.state_key is not None else np.zeros(1, dtype=i64)
+        self._constants = {
+            "K_EVENT_AUTOMATON": np.ascontiguousarray(prog.event_automaton, dtype=i64),
+            "K_COST": np.ascontiguousarray(prog.bottom.cost, dtype=f64),
+            "K_TOP_EVENT_AUTOMATA": np.ascontiguousarray(prog.top_event_automata, dtype=i64),
+            "K_EMPTY": np.ascontiguousarray(prog.empty_reliability, dtype=f64),
+            "K_DIRECT": np.ascontiguousarray(prog.direct, dtype=np.bool_),
+            "K_PRODUCTION_EVENTS": np.ascontiguousarray(lay.events, dtype=i64),
+            "K_PREMISE": np.ascontiguousarray(lay.premise, dtype=i64),
+            "K_SLOT": np.ascontiguousarray(lay.slot, dtype=i64),
+            "K_FOLLOWING": np.ascontiguousarray(lay.following, dtype=i64),
+            "K_SUBSET_AUTOMATON": np.ascontiguousarray(prog.subset_automaton, dtype=i64),
+            "K_START": np.ascontiguousarray(prog.start, dtype=i64),
+            "K_STATE_KEY": np.ascontiguousarray(state_key, dtype=i64),
+            "K_TABLE": np.ascontiguousarray(table, dtype=f64),
+        }
+
+    def __call__(
+        self, raw: dict[str, np.ndarray], gather: tuple[str, ...] = ()
+    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The sums over runs of every series of a block (``raw``: the snapshots' arrays, shape
+        (rows, runs, ...)) as :func:`quantize_sum` gives them, (rows, ...) int64 each, and the
+        per-run values (rows, runs, ...) of the series named in ``gather``."""
+        rows = len(raw["bp"])
+        i64, f64 = np.int64, np.float64
+        arrays: dict[str, np.ndarray] = dict(self._constants)
+        for key, name, dtype in (
+            ("K_BP", "bp", f64), ("K_BR", "br", f64), ("K_BN", "bn", f64), ("K_BU", "bu", f64),
+            ("K_TP", "tp", f64), ("K_TR", "tr", f64), ("K_TU", "tu", f64),
+            ("K_TASKS", "tasks", i64), ("K_SPENT", "spent", f64), ("K_TRUE", "true", i64),
+            ("K_COMMAND", "command", i64),
+        ):
+            arrays[key] = np.ascontiguousarray(raw[name], dtype=dtype)
+        arrays["K_BELIEVED"] = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
+        arrays["K_APPLIED"] = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
+                               else arrays["K_TASKS"])
+        with np.errstate(divide="ignore", invalid="ignore"):  # numpy's logarithms (plogp)
+            arrays["K_LOG_BP"] = np.log2(arrays["K_BP"])
+            arrays["K_LOG_BR"] = np.log2(arrays["K_BR"])
+            arrays["K_LOG_BQ"] = np.log2(1.0 - arrays["K_BR"])
+            arrays["K_LOG_TP"] = np.log2(arrays["K_TP"])
+        issued = arrays["K_ISSUED_RELIABILITY"] = np.empty((rows, self.runs))
+        pointers = np.zeros(len(POINTERS), dtype=np.uintp)
+        for key, array in arrays.items():
+            pointers[POINTERS[key]] = array.ctypes.data
+        sums_at = np.zeros(len(STATISTICS), dtype=np.uintp)
+        values_at = np.zeros(len(STATISTICS), dtype=np.uintp)
+        sums: dict[str, np.ndarray] = {}
+        values: dict[str, np.ndarray] = {}
+        for name, (index, shape) in self.shapes.items():
+            if index < 0:
+                continue
+            sums[name] = np.zeros((rows, *shape), dtype=i64)
+            sums_at[index] = sums[name].ctypes.data
+            if name in gather:
+                values[name] = np.empty((rows, self.runs, *shape))
+                values_at[index] = values[name].ctypes.data
+        dims = self.dims.copy()
+        dims[DIMENSIONS["D_ROWS"]] = rows
+        dims[DIMENSIONS["D_L"]] = arrays["K_TASKS"].shape[-1]
+        failed = self.function(dims.ctypes.data, pointers.ctypes.data, sums_at.ctypes.data,
+                               values_at.ctypes.data)
+        if failed:
+            raise MemoryError("simulation kernel: no memory for the block series' scratch")
+        entropy = binary_entropy(issued)
+        ordered = {}
+        for name in self.shapes:
+            ordered[name] = quantize_sum(entropy, name, axis=1) if name == _ISSUED else sums[name]
+        if _ISSUED in gather:
+            values[_ISSUED] = entropy
+        return ordered, values
+
+
+def block_series(kernel: Kernel | None, series: Series, runs: int) -> BlockSeries | None:
+    """The C series for a lockstep group simulated by ``kernel`` (None: numpy's)."""
+    if kernel is None or unsupported(series) is not None:
+        return None
+    return BlockSeries(kernel.library, series, runs)

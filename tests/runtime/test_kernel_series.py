@@ -1,0 +1,137 @@
+"""The recorded series computed in C (hgdl.runtime.kernel.statistics) against numpy's definition.
+
+Every series of ``Series.statistics`` of a block of task runs, value by value and bit for bit
+(signed zeros included), and its exact sums over runs as ``quantize_sum`` gives them: on every
+table-driven example and scenario and on the machine of every learning setting of
+tests/runtime/test_kernel.py; and the C's limits (a grammar it leaves to numpy).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+from hgdl.runtime import kernel
+from hgdl.runtime.accumulation import quantize_sum
+from hgdl.runtime.kernel import statistics
+from hgdl.runtime.lockstep import Lockstep
+from hgdl.runtime.program import compile_machine
+from tests.runtime.test_kernel import CASES, EXAMPLES, FEATURES
+
+pytestmark = pytest.mark.xdist_group("kernel")
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory: pytest.TempPathFactory) -> kernel.Library:
+    mp = pytest.MonkeyPatch()
+    mp.setenv("HGDL_CACHE_DIR", str(tmp_path_factory.mktemp("kernel-cache")))
+    mp.setattr(kernel, "_LOADED", {})
+    found = kernel.load(build=True)
+    mp.undo()
+    assert found is not None, "the C compiler must work for these tests"
+    return found
+
+
+def _blocks(program: object, runs: int, iterations: int, monkeypatch: pytest.MonkeyPatch,
+            command: int | None = 0) -> tuple[Lockstep, dict[str, np.ndarray]]:
+    """A kernel lockstep group and the raw arrays of ``iterations`` task runs, stacked."""
+    lock = Lockstep(program, np.arange(runs), command)  # type: ignore[arg-type]
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    snapshots = []
+    for it in range(iterations):
+        lock.step(it)
+        snapshots.append(lock.snapshot())
+    return lock, {k: np.stack([s[k] for s in snapshots]) for k in snapshots[0]}
+
+
+def _bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.int64)
+
+
+def _compare(lock: Lockstep, raw: dict[str, np.ndarray], library: kernel.Library) -> int:
+    """Assert C == numpy for every series of ``raw``; the number of series compared."""
+    assert statistics.unsupported(lock.series) is None
+    block = statistics.BlockSeries(library, lock.series, lock.n)
+    expected = lock.series.statistics(raw)
+    sums, values = block(raw, tuple(expected))
+    assert list(sums) == list(expected)  # every series, in the same order
+    for name, series in expected.items():
+        assert values[name].shape == series.shape, name
+        np.testing.assert_array_equal(_bits(values[name]), _bits(series), err_msg=name)
+        np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
+                                      err_msg=name)
+    return len(expected)
+
+
+@pytest.mark.parametrize(("name", "scenario"), CASES)
+def test_every_series_of_every_table_driven_example(
+    name: str, scenario: str | None, library: kernel.Library, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    program = compile_machine(hgdl.load(EXAMPLES / name).model, scenario)
+    lock, raw = _blocks(program, 9, 70, monkeypatch)
+    assert _compare(lock, raw, library) >= 20
+
+
+def test_every_learning_setting(library: kernel.Library,
+                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """The machine of every setting (ten-algorithm and ten-event sums, empty productions,
+    recursion, direct reinforcement, two commands issued by Pr{c|x}, regret)."""
+    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    lock, raw = _blocks(program, 13, 45, monkeypatch, command=None)
+    assert lock.series.regret_table is not None
+    assert len(set(raw["command"].ravel().tolist())) == 2
+    names = _compare(lock, raw, library)
+    assert names >= 24  # with both occupancies and the true J
+    # a block of one task run, and a single run
+    _compare(lock, {k: v[:1] for k, v in raw.items()}, library)
+    single = Lockstep(program, np.arange(1), None)
+    _compare(single, {k: v[:, :1] for k, v in raw.items()}, library)
+
+
+def test_every_direct_subset(library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+    direct = "".join(f"    learning {s} {{ reinforcement direct }}\n" for s in "SAR")
+    text = FEATURES.replace("    learning A { reinforcement direct }\n", direct).replace(
+        "    T2 -> gate wide\n", "    T2 -> gate wide\n    learning T { reinforcement direct }\n"
+        "    learning T2 { reinforcement direct }\n")
+    program = compile_machine(hgdl.loads(text).model, None)
+    assert program.direct.all()
+    lock, raw = _blocks(program, 6, 30, monkeypatch)
+    _compare(lock, raw, library)
+
+
+def test_a_grammar_whose_sums_are_left_to_numpy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Three productions leading to one nonterminal: the order of flow @ moves is the
+    linear-algebra library's, so numpy's series run (and a simulation still uses the kernel)."""
+    text = FEATURES.replace("    A -> one\n", "    A -> one\n    A -> one R\n    A -> tail R\n")
+    program = compile_machine(hgdl.loads(text).model, None)
+    assert kernel.unsupported(program) is None
+    lock = Lockstep(program, np.arange(3))
+    assert "productions lead to one nonterminal" in str(statistics.unsupported(lock.series))
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    assert statistics.block_series(kernel.attach(lock, 1), lock.series, 3) is None
+
+
+def test_simulations_use_the_c_series(monkeypatch: pytest.MonkeyPatch,
+                                      tmp_path: Path) -> None:
+    """A kernel simulation reduces its blocks in C, and the numpy path does not."""
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(kernel, "_LOADED", {})
+    calls = [0]
+    reduce = statistics.BlockSeries.__call__
+
+    def counted(self: statistics.BlockSeries, *args: object) -> object:
+        calls[0] += 1
+        return reduce(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(statistics.BlockSeries, "__call__", counted)
+    machine = hgdl.load(EXAMPLES / "inspection.hgd")
+    for use, expected in (("1", True), ("0", False)):
+        calls[0] = 0
+        monkeypatch.setenv(kernel.ENVIRONMENT, use)
+        machine.simulate(runs=4, iterations=150)
+        assert (calls[0] > 0) is expected, use
