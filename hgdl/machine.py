@@ -181,7 +181,7 @@ class Machine:
             outcome = run_simulation(
                 prog, runs, iterations, jobs=jobs,
                 command=None if command is None else c_idx, progress=progress,
-                gather=gather, isolated=isolated, timeout=timeout,
+                gather=gather, isolated=isolated, timeout=timeout, samples=samples,
             )
         except WorkerFailure as failure:
             if failure.partial is not None:

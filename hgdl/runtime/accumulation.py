@@ -16,6 +16,7 @@ import numpy as np
 
 from hgdl.model import cost
 from hgdl.runtime.entropies import COUNTED
+from hgdl.runtime.spread import CUMULATIVE_SUCCESS, SUCCESS, Spread, spread_of
 
 #: Values are summed as integers in units of QUANTUM, so sums are exact and associative.
 QUANTUM = 2.0**-40
@@ -67,8 +68,17 @@ class Partial:
     executions: np.ndarray  # (events, K)
     #: gathered series (see hgdl.runtime.spread): name -> (iterations, runs, ...) per-run values
     per_run: dict[str, np.ndarray] = field(default_factory=dict)
+    #: when one group held every run: the gathered series already reduced block by block,
+    #: (name -> spread, name -> the first runs' values), what spread.reduce gives (else None)
+    reduced: tuple[dict[str, Spread], dict[str, np.ndarray]] | None = None
 
     def truncate(self, iterations: int) -> Partial:
+        reduced = None
+        if self.reduced is not None:
+            spreads, kept = self.reduced
+            reduced = ({k: Spread(v.std[:iterations], v.quantiles[:, :iterations])
+                        for k, v in spreads.items()},
+                       {k: v[:iterations] for k, v in kept.items()})
         return Partial(
             self.runs,
             iterations,
@@ -79,11 +89,14 @@ class Partial:
             self.invalid,
             self.executions,
             {k: v[:iterations] for k, v in self.per_run.items()},
+            reduced,
         )
 
 
 def merge(parts: list[Partial]) -> Partial:
     """Combine groups of runs (in run order) into one; exact, so independent of the split."""
+    if any(p.reduced is not None for p in parts):
+        raise ValueError("a group reduced as the whole simulation cannot merge")
     done = min(p.iterations for p in parts)
     parts = [p.truncate(done) for p in parts]
     def total(arrays: list[np.ndarray]) -> np.ndarray:
@@ -160,11 +173,17 @@ class Accumulator:
         statistics: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
         gather: tuple[str, ...] = (),
         block: BlockSums | None = None,
+        whole: int | None = None,
     ) -> None:
         self.iterations = iterations
         self.n = n
         self.statistics = statistics
         self.block = block
+        #: the runs are every run of the simulation: the spread of the gathered series is
+        #: reduced block by block and only the first ``whole`` runs' values are kept
+        self.whole = whole
+        self._successes = np.zeros(n, dtype=np.int64)  # each run's successes so far
+        self._spreads: dict[str, Spread] = {}
         self.gather = gather
         self.codes = TaskCodes(events)
         self.sums: dict[str, np.ndarray] = {}
@@ -217,16 +236,47 @@ class Accumulator:
         else:
             computed = self.statistics(raw)
             block_sums = {name: quantize_sum(v, name, axis=1) for name, v in computed.items()}
-            gathered = {name: computed[name] for name in self.gather if name in computed}
+            gathered = {name: v for name, v in computed.items() if name in self.gather}
         for name, total in block_sums.items():
             if name not in sums:
                 sums[name] = np.zeros((self.iterations,) + total.shape[1:], dtype=np.int64)
             sums[name][first:done] = total
-        for name, values in gathered.items():
-            if name not in per_run:
-                per_run[name] = np.zeros((self.iterations,) + values.shape[1:])
-            per_run[name][first:done] = values
+        if self.whole is not None:
+            self._reduce_spread(gathered, first, done)
+        else:
+            for name, values in gathered.items():
+                if name not in per_run:
+                    per_run[name] = np.zeros((self.iterations,) + values.shape[1:])
+                per_run[name][first:done] = values
         self._first = done
+
+    def _reduce_spread(self, gathered: dict[str, np.ndarray], first: int, done: int) -> None:
+        """The spread over runs of task runs ``first``..``done`` - 1 and the first runs' values
+        (:func:`hgdl.runtime.spread.reduce`, one block at a time: every figure is per task
+        run)."""
+        series = dict(gathered)
+        if self.gather:
+            success = self.per_run[SUCCESS][first:done]
+            counts = self._successes + np.cumsum(success, axis=0, dtype=np.int64)
+            self._successes = counts[-1].copy()
+            series[CUMULATIVE_SUCCESS] = counts / np.arange(first + 1, done + 1,
+                                                             dtype=float)[:, None]
+        keep = min(self.whole or 0, self.n)
+        for name, values in series.items():
+            block = spread_of(values)
+            held = self._spreads.get(name)
+            if held is None:
+                shape = values.shape[2:]
+                held = self._spreads[name] = Spread(
+                    np.zeros((self.iterations, *shape)),
+                    np.zeros((len(block.quantiles), self.iterations, *shape)))
+            held.std[first:done] = block.std
+            held.quantiles[:, first:done] = block.quantiles
+            if keep:
+                kept = self.per_run.get(name)
+                if kept is None:
+                    kept = self.per_run[name] = np.zeros((self.iterations, keep, *values.shape[2:]))
+                kept[first:done] = values[:, :keep]
 
     def tasks(self) -> dict[tuple[int, ...], np.ndarray]:
         """Event indices -> (iterations,) how many runs derived exactly that task."""
@@ -245,6 +295,10 @@ class Accumulator:
         """Everything recorded (after a last flush), with the runs' final values and counts."""
         self.flush()
         tasks = self.tasks()
+        per_run, reduced = self.per_run, None
+        if self.whole is not None:
+            kept = {k: v for k, v in per_run.items() if k != SUCCESS}
+            per_run, reduced = {}, (self._spreads, kept)
         part = Partial(
             self.n,
             self.iterations,
@@ -254,6 +308,7 @@ class Accumulator:
             final,
             invalid,
             executions,
-            self.per_run,
+            per_run,
+            reduced,
         )
         return part.truncate(self.done)

@@ -107,15 +107,19 @@ class Lockstep:
         command: int | None = 0,
         learn: bool = True,
         gather: tuple[str, ...] = (),
+        whole: int | None = None,
     ) -> None:
         """``learn=False`` executes tasks without updating anything: choices stay at the initial
         probabilities (Monte Carlo estimation of reliabilities, ``hgdl analyze --samples``).
         ``gather`` names series kept per run and iteration (``hgdl.runtime.spread``); when it is
         not empty, each run's task success is kept too.  ``command`` is issued at every task run;
-        None issues from the machine's command process (:mod:`hgdl.runtime.commands`)."""
+        None issues from the machine's command process (:mod:`hgdl.runtime.commands`).
+        ``whole``: these are all the simulation's runs; the gathered series are reduced to their
+        spread block by block, keeping the first ``whole`` runs' values (``Partial.reduced``)."""
         self.program = program
         self.learn = learn
         self.gather = gather
+        self.whole = whole
         self.run_ids = np.asarray(run_ids, dtype=np.int64)
         self.issuer = CommandIssuer(program, command)
         n = len(self.run_ids)
@@ -354,7 +358,7 @@ class Lockstep:
         self.kernel = attach_kernel(self, iterations)
         acc = Accumulator(
             iterations, self.n, len(self.program.machine.events), self.series.statistics,
-            self.gather, block_series(self.kernel, self.series, self.n),
+            self.gather, block_series(self.kernel, self.series, self.n), self.whole,
         )
         try:
             for it in range(iterations):

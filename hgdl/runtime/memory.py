@@ -6,7 +6,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from hgdl.errors import HgdlUsageError
-from hgdl.model.cost import SHARE, physical_bytes, series_bytes
+from hgdl.model.cost import BLOCK, SHARE, physical_bytes, series_bytes
 from hgdl.model.cost import gigabytes as _gb
 
 if TYPE_CHECKING:
@@ -41,21 +41,28 @@ def spread_bytes(program: Program, runs: int, iterations: int, gather: tuple[str
                  samples: int = 0, processes: bool = False) -> float:
     """Bytes the spread across runs needs (:mod:`hgdl.runtime.spread`) at its peak.
 
-    ``gather`` names the series gathered per run (none: nothing is needed).  Their per-run values
-    (:func:`~hgdl.runtime.spread.gather_bytes`: 8 bytes per value, run and iteration, plus one
-    byte of success) are held once, twice when worker ``processes`` ran the runs (the parts
-    received and their concatenation).  Reducing them adds each run's cumulative success rate
-    (an int64 and a float64 per run and iteration); the results keep the standard deviation and
-    five quantiles (6 floats per gathered value and iteration) and the ``samples`` runs' series.
+    ``gather`` names the series gathered per run (none: nothing is needed).  When worker
+    ``processes`` ran the runs, their per-run values (:func:`~hgdl.runtime.spread.gather_bytes`:
+    8 bytes per value, run and iteration, plus one byte of success) are held twice (the parts
+    received and their concatenation) and reducing them adds each run's cumulative success rate
+    (an int64 and a float64 per run and iteration).  In this process they are reduced block by
+    block as they come (``hgdl.runtime.accumulation``): one byte of success per run and
+    iteration, and for one block of at most ``BLOCK`` task runs the values, numpy's copy of them
+    for the quantiles and the cumulative success rate.  The results keep the standard deviation
+    and five quantiles (6 floats per gathered value and iteration) and the ``samples`` runs'
+    series.
     """
     if not gather:
         return 0.0
     from hgdl.runtime import spread as spr
 
     width = sum(spr.width(program, name) for name in gather)
-    held = spr.gather_bytes(program, runs, iterations, gather) * (2 if processes else 1)
     kept = 8 * iterations * width * (6 + min(samples, runs))
-    return float(held + 16 * runs * iterations + kept)
+    if processes:
+        held = spr.gather_bytes(program, runs, iterations, gather) * 2
+        return float(held + 16 * runs * iterations + kept)
+    block = min(iterations, BLOCK) * runs
+    return float(runs * iterations + block * (2 * 8 * width + 16) + kept)
 
 
 def check_simulation(program: Program, runs: int, iterations: int, gather: tuple[str, ...] = (),

@@ -85,7 +85,8 @@ class Results:
             tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()
         }
         tasks = dict(sorted(tasks.items(), key=lambda kv: (-kv[1][-1] if len(kv[1]) else 0, kv[0])))
-        spreads, kept = spr.reduce(partial.per_run, min(samples, runs))
+        spreads, kept = (partial.reduced if partial.reduced is not None
+                         else spr.reduce(partial.per_run, min(samples, runs)))
         return cls(
             program,
             runs,

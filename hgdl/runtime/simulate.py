@@ -56,6 +56,7 @@ def run_simulation(
     gather: tuple[str, ...] = (),
     isolated: bool = False,
     timeout: float | None = None,
+    samples: int = 0,
 ) -> Outcome:
     """Simulate ``runs`` sample functions for ``iterations`` task runs over ``jobs`` processes.
 
@@ -64,7 +65,8 @@ def run_simulation(
     task run; what was completed is returned with ``completed`` False.  ``gather``: series kept
     per run (see :class:`Lockstep`).  ``isolated`` runs even a single job in a worker process,
     so foreign code that ends its process is reported (:mod:`hgdl.runtime.workers`);
-    ``timeout`` bounds every call into foreign code (seconds).
+    ``timeout`` bounds every call into foreign code (seconds).  In this process the gathered
+    series are reduced as they come, keeping the first ``samples`` runs' values.
     """
     if runs < 1 or iterations < 1:
         raise HgdlUsageError("runs and iterations must be at least 1")
@@ -87,7 +89,8 @@ def run_simulation(
                 progress(done[0], iterations)
 
         part = workers.run_in_process(
-            lambda: Lockstep(program, groups[0], command, gather=gather).run(iterations, tick)
+            lambda: Lockstep(program, groups[0], command, gather=gather,
+                             whole=samples).run(iterations, tick)
         )
         return Outcome(part, part.iterations == iterations, time.perf_counter() - t0)
 

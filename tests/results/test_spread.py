@@ -171,10 +171,14 @@ def test_memory_estimate_counts_the_spread(machine):
     from hgdl.runtime import memory
 
     prog = machine.program
-    # inspection: W = 13 gathered floats and one byte of success per run and iteration; the
-    # reduction's cumulative success (16 B per run and iteration); std and five quantiles kept
+    # inspection: W = 13 gathered floats; in process one byte of success per run and
+    # iteration, and for one block (here the 20 task runs) the values, their copy for the
+    # quantiles and the cumulative success (16 B per run); std and five quantiles kept
     assert memory.spread_bytes(prog, 10, 20, spr.SPREAD_SERIES) == (
-        10 * 20 * (8 * 13 + 1) + 16 * 10 * 20 + 8 * 20 * 13 * 6)
+        10 * 20 + 10 * 20 * (2 * 8 * 13 + 16) + 8 * 20 * 13 * 6)
+    # over worker processes: every run's values, twice, and every run's cumulative success
+    assert memory.spread_bytes(prog, 10, 20, spr.SPREAD_SERIES, processes=True) == (
+        2 * 10 * 20 * (8 * 13 + 1) + 16 * 10 * 20 + 8 * 20 * 13 * 6)
     assert memory.spread_bytes(prog, 10, 20, spr.SPREAD_SERIES, samples=3, processes=True) == (
         2 * 10 * 20 * (8 * 13 + 1) + 16 * 10 * 20 + 8 * 20 * 13 * (6 + 3))
     assert memory.spread_bytes(prog, 10, 20, ()) == 0
@@ -196,7 +200,9 @@ def test_a_spread_that_does_not_fit_is_refused_before_simulating(machine, monkey
 
 def test_memory_estimate_bounds_what_the_spread_allocates(machine):
     """tracemalloc (numpy reports its buffers to it) sees the extra peak of keeping the spread;
-    the estimate must cover it without overstating it more than half again."""
+    the estimate must cover it without overstating it more than half again, give or take the one
+    block of values the simulation reduces at a time (whether the block's series exist anyway,
+    numpy's, or only for the spread, the compiled kernel's)."""
     import tracemalloc
 
     from hgdl.runtime import memory
@@ -214,4 +220,9 @@ def test_memory_estimate_bounds_what_the_spread_allocates(machine):
     machine.simulate(runs=2, iterations=2)  # imports and caches outside the measurement
     extra = peak() - peak(spread=False)
     estimate = memory.spread_bytes(machine.program, runs, its, spr.SPREAD_SERIES)
-    assert extra <= estimate <= 1.5 * extra, (extra, estimate)
+    width = sum(spr.width(machine.program, name) for name in spr.SPREAD_SERIES)
+    block = min(its, memory.BLOCK) * runs * (2 * 8 * width + 16)
+    assert extra <= estimate <= 1.5 * extra + block, (extra, estimate)
+    # and it does not grow with the iterations: ten times as many cost the kept series only
+    longer = memory.spread_bytes(machine.program, runs, 10 * its, spr.SPREAD_SERIES)
+    assert longer - estimate == 9 * (runs * its + 8 * its * width * 6)
