@@ -55,7 +55,26 @@ enum statistic {
  * all-negative-zero row sums to +0.0 */
 static inline double np_sum(const double *a, int64_t n)
 {
+    if (n < 8) { /* pairwise_sum's first case, inline */
+        double res = 0.;
+        for (int64_t i = 0; i < n; i++) {
+            res += a[i];
+        }
+        return res;
+    }
     return 0.0 + pairwise_sum(a, n);
+}
+
+/* rint(x) (np.rint: to nearest, ties to even) as an int64: below 2^51 in magnitude, adding and
+ * subtracting 1.5 * 2^52 rounds exactly so (the current rounding mode is to nearest, as numpy
+ * assumes), without a call into libm */
+static inline int64_t quantized(double x)
+{
+    const double shift = 6755399441055744.0; /* 1.5 * 2^52 */
+    if (fabs(x) < 2251799813685248.0) {      /* 2^51 */
+        return (int64_t)((x + shift) - shift); /* not reassociated: no -ffast-math */
+    }
+    return (int64_t)rint(x);
 }
 
 /* np.sum over an axis that is not the innermost of its array's layout: in order */
@@ -89,7 +108,7 @@ static void emit(int64_t *const *sums, double *const *values, int which, int cou
             }
         } else {
             for (int64_t j = 0; j < width; j++) {
-                sum[j] += (int64_t)rint(v[j] * SCALE);
+                sum[j] += quantized(v[j] * SCALE);
             }
         }
     }

@@ -98,6 +98,7 @@ class BlockSeries:
     def __init__(self, library: Library, series: Series, runs: int) -> None:
         self.function = library.block_series
         self.series = series
+        self._held: dict[str, np.ndarray] = {}
         prog, lay = series.program, series.entropy_layout
         self.runs = runs
         ab, kb = prog.bottom.mask.shape
@@ -157,12 +158,21 @@ class BlockSeries:
             "K_TABLE": np.ascontiguousarray(table, dtype=f64),
         }
 
+    def _work(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
+        """A float64 work array of ``shape`` (rows first), reused from block to block (no new
+        pages to clear at every block)."""
+        held = self._held.get(key)
+        if held is None or held.shape[1:] != shape[1:] or len(held) < shape[0]:
+            held = self._held[key] = np.empty(shape)
+        return held[: shape[0]]
+
     def __call__(
         self, raw: dict[str, np.ndarray], gather: tuple[str, ...] = ()
     ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The sums over runs of every series of a block (``raw``: the snapshots' arrays, shape
         (rows, runs, ...)) as :func:`quantize_sum` gives them, (rows, ...) int64 each, and the
-        per-run values (rows, runs, ...) of the series named in ``gather``."""
+        per-run values (rows, runs, ...) of the series named in ``gather`` (valid until the next
+        call: their arrays are reused)."""
         rows = len(raw["bp"])
         i64, f64 = np.int64, np.float64
         arrays: dict[str, np.ndarray] = dict(self._constants)
@@ -177,11 +187,12 @@ class BlockSeries:
         arrays["K_APPLIED"] = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
                                else arrays["K_TASKS"])
         with np.errstate(divide="ignore", invalid="ignore"):  # numpy's logarithms (plogp)
-            arrays["K_LOG_BP"] = np.log2(arrays["K_BP"])
-            arrays["K_LOG_BR"] = np.log2(arrays["K_BR"])
-            arrays["K_LOG_BQ"] = np.log2(1.0 - arrays["K_BR"])
-            arrays["K_LOG_TP"] = np.log2(arrays["K_TP"])
-        issued = arrays["K_ISSUED_RELIABILITY"] = np.empty((rows, self.runs))
+            for key, of in (("K_LOG_BP", "K_BP"), ("K_LOG_BR", "K_BR"), ("K_LOG_TP", "K_TP")):
+                arrays[key] = np.log2(arrays[of], out=self._work(key, arrays[of].shape))
+            q = np.subtract(1.0, arrays["K_BR"], out=self._work("K_LOG_BQ", arrays["K_BR"].shape))
+            arrays["K_LOG_BQ"] = np.log2(q, out=q)
+        issued = arrays["K_ISSUED_RELIABILITY"] = self._work("K_ISSUED_RELIABILITY",
+                                                             (rows, self.runs))
         pointers = np.zeros(len(POINTERS), dtype=np.uintp)
         for key, array in arrays.items():
             pointers[POINTERS[key]] = array.ctypes.data
@@ -195,7 +206,7 @@ class BlockSeries:
             sums[name] = np.zeros((rows, *shape), dtype=i64)
             sums_at[index] = sums[name].ctypes.data
             if name in gather:
-                values[name] = np.empty((rows, self.runs, *shape))
+                values[name] = self._work(name, (rows, self.runs, *shape))
                 values_at[index] = values[name].ctypes.data
         dims = self.dims.copy()
         dims[DIMENSIONS["D_ROWS"]] = rows
