@@ -93,6 +93,22 @@ def test_every_learning_setting(library: kernel.Library,
     _compare(single, {k: v[:, :1] for k, v in raw.items()}, library)
 
 
+def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+    """One BlockSeries over consecutive blocks (what changed is found against the previous
+    block's last task run) gives numpy's series for each."""
+    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    lock, raw = _blocks(program, 11, 50, monkeypatch, command=None)
+    block = statistics.BlockSeries(library, lock.series, lock.n)
+    for start, stop in ((0, 17), (17, 18), (18, 19), (19, 50)):
+        part = {k: v[start:stop] for k, v in raw.items()}
+        expected = lock.series.statistics(part)
+        sums, values = block(part, tuple(expected))
+        for name, series in expected.items():
+            np.testing.assert_array_equal(_bits(values[name]), _bits(series), err_msg=name)
+            np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
+                                          err_msg=name)
+
+
 def test_every_direct_subset(library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
     direct = "".join(f"    learning {s} {{ reinforcement direct }}\n" for s in "SAR")
     text = FEATURES.replace("    learning A { reinforcement direct }\n", direct).replace(

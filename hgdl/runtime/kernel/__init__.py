@@ -85,19 +85,22 @@ def mode() -> str:
 
 @dataclass(frozen=True)
 class Library:
-    """The kernel's two C functions: one task run of every run, and a block's series."""
+    """The kernel's C functions: one task run of every run; a block's changes and series."""
 
     task_run: Any
     block_series: Any
+    block_changes: Any
 
 
 def _open(name: str, path: Path) -> Library:
     library = ctypes.CDLL(str(path))
     task_run, block_series = library.hlsa_task_run, library.hlsa_block_series
-    task_run.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    block_changes = library.hlsa_block_changes
+    task_run.argtypes = block_changes.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
     block_series.argtypes = [ctypes.c_void_p] * 4
     task_run.restype = block_series.restype = ctypes.c_int
-    return Library(task_run, block_series)
+    block_changes.restype = ctypes.c_int64
+    return Library(task_run, block_series, block_changes)
 
 
 def _warn(reason: str) -> None:

@@ -8,8 +8,11 @@
  *   (5.23), the event entropy of Def. 5.3.11, the task's J, cost and entropy (5.13), the entropies
  *   in the believed state and the command terms of (5.15) summed over the derivations
  *   (theory/entropy.py derivation_terms), the occupancies, and the true J of regret.py.
- * Base-2 logarithms are numpy's (passed in: LOG_* arrays), so that p log2 p (entropy.plogp: 0
- * where p is not > 0) is numpy's bit for bit.  Sums over a last axis are numpy's pairwise
+ * Base-2 logarithms are numpy's, so that p log2 p (entropy.plogp: 0 where p is not > 0) is
+ * numpy's bit for bit: hlsa_block_changes lists the values whose logarithm is needed, those of
+ * the automata whose p or R changed since the previous task run (the others' R(e|x), C(e|x),
+ * H(e|x) and p log2 p are kept from it, in K_EVENT_* and K_TOP_PLOGP), numpy takes their log2,
+ * and hlsa_block_series computes the series.  Sums over a last axis are numpy's pairwise
  * summation (np.sum, sums.sum_last), products are sequential (np.prod, sums.prod_last), the
  * step of the derivation's mass (flow @ moves, a 0/1 matrix) adds the productions in order.
  * (np.sum starts from +0.0: np_sum.)
@@ -19,10 +22,11 @@
  * written out into VALUE pointers (b, r, ...), or both; a null pointer skips it.
  */
 #include <stdlib.h>
+#include <string.h>
 
 enum block_dimension {
     D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
-    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, N_BLOCK_DIMENSIONS
+    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_CACHED, N_BLOCK_DIMENSIONS
 };
 
 enum block_pointer {
@@ -31,7 +35,17 @@ enum block_pointer {
     K_PREMISE, K_SLOT, K_FOLLOWING, K_SUBSET_AUTOMATON, K_START, K_STATE_KEY, K_TABLE,
     /* the block's raw arrays, (rows, runs, ...) */
     K_BP, K_BR, K_BN, K_BU, K_TP, K_TR, K_TU, K_TASKS, K_BELIEVED, K_SPENT, K_APPLIED, K_TRUE,
-    K_COMMAND, K_LOG_BP, K_LOG_BR, K_LOG_BQ, K_LOG_TP,
+    K_COMMAND,
+    /* what changed: each (row, run, automaton)'s offset in the compact values (-1: its row is
+     * the previous task run's), (rows, runs, A_bottom) and (rows, runs, A_top); the compact
+     * values (p, R, 1 - R of a bottom automaton, p of a top one), then numpy's log2 of them */
+    K_CHANGED_BOTTOM, K_CHANGED_TOP, K_COMPACT,
+    /* kept from block to block, (runs, ...): the last task run's p and R, and what follows from
+     * them: R(e|x), C(e|x), H(e|x) and each top action's p log2 p */
+    K_LAST_BP, K_LAST_BR, K_LAST_TP, K_EVENT_R, K_EVENT_C, K_EVENT_H, K_TOP_PLOGP,
+    /* ... and the last task run's n and updates, (runs, ...); each run's quantized values of the
+     * bottom automata's own series and their totals over the runs (see LOCAL below) */
+    K_LAST_BN, K_LAST_BU, K_LAST_Q, K_TOTALS,
     /* out: R(c|x) of the command each run issued, (rows, runs) */
     K_ISSUED_RELIABILITY,
     N_BLOCK_POINTERS
@@ -120,6 +134,100 @@ static void emit(int64_t *const *sums, double *const *values, int which, int cou
     }
 }
 
+/* The series of each bottom automaton alone (p, R, J and n of its algorithms; R(e|x), C(e|x),
+ * H(e|x) and its updates) change only when its row does: their totals over the runs are kept
+ * (K_TOTALS) and moved by the change of a run's quantized values (K_LAST_Q), so that an
+ * unchanged automaton costs nothing (integer sums: exact in any order).  LOCAL_* are the
+ * series' offsets in units of wb = A_bottom * K_bottom and A_bottom (see local_at). */
+enum local { LOCAL_P, LOCAL_R, LOCAL_J, LOCAL_N, LOCAL_RE, LOCAL_CE, LOCAL_HE, LOCAL_U };
+
+static const int local_series[] = {
+    ALGORITHM_PROBABILITY, ALGORITHM_RELIABILITY, ALGORITHM_COST_FUNCTION,
+    ALGORITHM_OBSERVATIONS, EVENT_RELIABILITY, EVENT_COST, EVENT_ENTROPY, EVENT_UPDATES,
+};
+
+/* where series `which` (enum local) starts among a run's local values */
+static inline int64_t local_at(int which, int64_t wb, int64_t ab)
+{
+    return which < LOCAL_RE ? which * wb : 4 * wb + (which - LOCAL_RE) * ab;
+}
+
+/* move the totals by run `last`'s change to the values v (n of them) at offset `at` */
+static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const double *v,
+                              int64_t n, int counted)
+{
+    for (int64_t j = 0; j < n; j++) {
+        int64_t q = counted ? (int64_t)v[j] : quantized(v[j] * SCALE);
+        totals[at + j] += q - last[at + j];
+        last[at + j] = q;
+    }
+}
+
+/* whether n doubles are the same bits */
+static int same(const double *a, const double *b, int64_t n)
+{
+    return memcmp(a, b, sizeof(double) * (size_t)n) == 0;
+}
+
+/* Mark the automata whose row changed since the previous task run (in the block, or the last
+ * one kept when D_CACHED) and copy their values into K_COMPACT; returns how many values. */
+int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
+{
+    const int64_t B = dim[D_ROWS], R = dim[D_RUNS], AB = dim[D_AB], KB = dim[D_KB];
+    const int64_t AT = dim[D_AT], KT = dim[D_KT];
+    const int cached = (int)dim[D_CACHED];
+    const double *bp_all = ptr[K_BP], *br_all = ptr[K_BR], *tp_all = ptr[K_TP];
+    const double *last_bp = ptr[K_LAST_BP], *last_br = ptr[K_LAST_BR];
+    const double *last_tp = ptr[K_LAST_TP], *bn_all = ptr[K_BN], *bu_all = ptr[K_BU];
+    const double *last_bn = ptr[K_LAST_BN], *last_bu = ptr[K_LAST_BU];
+    int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
+    double *compact = ptr[K_COMPACT];
+    const int64_t wb = AB * KB, wt = AT * KT;
+    int64_t count = 0;
+    for (int64_t b = 0; b < B; b++) {
+        for (int64_t r = 0; r < R; r++) {
+            const int64_t at = b * R + r;
+            const double *bp = bp_all + at * wb, *br = br_all + at * wb;
+            const double *tp = tp_all + at * wt;
+            const double *before_p = b > 0 ? bp - R * wb : cached ? last_bp + r * wb : 0;
+            const double *before_r = b > 0 ? br - R * wb : cached ? last_br + r * wb : 0;
+            const double *before_t = b > 0 ? tp - R * wt : cached ? last_tp + r * wt : 0;
+            const double *bn = bn_all + at * wb, *bu = bu_all + at * AB;
+            const double *before_n = b > 0 ? bn - R * wb : cached ? last_bn + r * wb : 0;
+            const double *before_u = b > 0 ? bu - R * AB : cached ? last_bu + r * AB : 0;
+            for (int64_t a = 0; a < AB; a++) {
+                const int64_t o = a * KB;
+                if (before_p != 0 && same(bp + o, before_p + o, KB)
+                    && same(br + o, before_r + o, KB) && same(bn + o, before_n + o, KB)
+                    && same(bu + a, before_u + a, 1)) {
+                    changed_bottom[at * AB + a] = -1;
+                    continue;
+                }
+                changed_bottom[at * AB + a] = count;
+                for (int64_t i = 0; i < KB; i++) {
+                    compact[count + i] = bp[o + i];
+                    compact[count + KB + i] = br[o + i];
+                    compact[count + 2 * KB + i] = 1.0 - br[o + i];
+                }
+                count += 3 * KB;
+            }
+            for (int64_t a = 0; a < AT; a++) {
+                const int64_t o = a * KT;
+                if (before_t != 0 && same(tp + o, before_t + o, KT)) {
+                    changed_top[at * AT + a] = -1;
+                    continue;
+                }
+                changed_top[at * AT + a] = count;
+                for (int64_t k = 0; k < KT; k++) {
+                    compact[count + k] = tp[o + k];
+                }
+                count += KT;
+            }
+        }
+    }
+    return count;
+}
+
 int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums,
                       double *const *values)
 {
@@ -155,8 +263,12 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     const int64_t *tasks_all = ptr[K_TASKS], *believed_all = ptr[K_BELIEVED];
     const int64_t *applied_all = ptr[K_APPLIED], *true_all = ptr[K_TRUE];
     const int64_t *command_all = ptr[K_COMMAND];
-    const double *lbp_all = ptr[K_LOG_BP], *lbr_all = ptr[K_LOG_BR], *lbq_all = ptr[K_LOG_BQ];
-    const double *ltp_all = ptr[K_LOG_TP];
+    const int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
+    const double *logs = ptr[K_COMPACT];
+    double *event_r = ptr[K_EVENT_R], *event_c = ptr[K_EVENT_C], *event_h = ptr[K_EVENT_H];
+    double *top_plogp = ptr[K_TOP_PLOGP];
+    int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
+    const int64_t wl = local_at(LOCAL_U, AB * KB, AB) + AB; /* local values per run */
     double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
 
     const int64_t wb = AB * KB, wt = AT * KT;
@@ -165,15 +277,15 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     for (int i = 0; i < 8; i++) {
         widest = other[i] > widest ? other[i] : widest;
     }
-    /* scratch: v, row, r_e, c_e, h_e, h_bel, r_bel, h_r, r_r, p_r, choice, eq, mean, rel,
-     * mass, succeed, flow, good */
-    int64_t need = 2 * widest + 3 * AB + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * NC * P;
+    /* scratch: v, row, h_bel, r_bel, h_r, r_r, p_r, choice, eq, mean, rel, mass, succeed,
+     * flow, good */
+    int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * NC * P;
     double *scratch = malloc(sizeof(double) * (size_t)(need > 0 ? need : 1));
     if (scratch == 0) {
         return 1;
     }
-    double *v = scratch, *row = v + widest, *r_e = row + widest, *c_e = r_e + AB;
-    double *h_e = c_e + AB, *h_bel = h_e + AB, *r_bel = h_bel + E, *h_r = r_bel + E;
+    double *v = scratch, *row = v + widest, *h_bel = row + widest, *r_bel = h_bel + E;
+    double *h_r = r_bel + E;
     double *r_r = h_r + P, *p_r = r_r + P, *choice = p_r + P, *eq = choice + P, *mean = eq + NC;
     double *rel = mean + NC, *mass = rel + NC, *succeed = mass + NC * NN;
     double *flow = succeed + NC * NN, *good = flow + NC * P;
@@ -182,22 +294,30 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
         for (int64_t r = 0; r < R; r++) {
             const int64_t at = b * R + r;
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
-            const double *lbp = lbp_all + at * wb, *lbr = lbr_all + at * wb;
-            const double *lbq = lbq_all + at * wb;
             const double *tp = tp_all + at * wt, *tr = tr_all + at * wt;
-            const double *ltp = ltp_all + at * wt;
+            double *r_e = event_r + r * AB, *c_e = event_c + r * AB, *h_e = event_h + r * AB;
+            double *tplogp = top_plogp + r * wt;
             const int64_t *task = tasks_all + at * L;
             const int64_t x = believed_all[at], truth = true_all[at], issued = command_all[at];
 
-            /* the bottom stage: p, R, J (5.19); (5.1)/(5.2); H(e|x) of Def. 5.3.11 */
-            emit(sums, values, ALGORITHM_PROBABILITY, 0, b, r, R, bp, wb);
-            emit(sums, values, ALGORITHM_RELIABILITY, 0, b, r, R, br, wb);
-            for (int64_t i = 0; i < wb; i++) {
-                v[i] = 1.0 - br[i] + cost[i];
-            }
-            emit(sums, values, ALGORITHM_COST_FUNCTION, 0, b, r, R, v, wb);
+            /* the bottom stage: p, R, J (5.19); (5.1)/(5.2); H(e|x) of Def. 5.3.11; n and
+             * the updates; each automaton's own, moved into the totals when its row changed */
+            const double *bn = bn_all + at * wb, *bu = bu_all + at * AB;
+            int64_t *last = last_q + r * wl;
             for (int64_t a = 0; a < AB; a++) {
-                const int64_t o = a * KB;
+                const int64_t o = a * KB, from = changed_bottom[at * AB + a];
+                if (from < 0) {
+                    continue; /* the previous task run's row: its estimates are kept */
+                }
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = 1.0 - br[o + i] + cost[o + i];
+                }
+                local_move(totals, last, local_at(LOCAL_P, wb, AB) + o, bp + o, KB, 0);
+                local_move(totals, last, local_at(LOCAL_R, wb, AB) + o, br + o, KB, 0);
+                local_move(totals, last, local_at(LOCAL_J, wb, AB) + o, row, KB, 0);
+                local_move(totals, last, local_at(LOCAL_N, wb, AB) + o, bn + o, KB, 1);
+                local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
+                const double *lbp = logs + from, *lbr = lbp + KB, *lbq = lbp + 2 * KB;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
                 }
@@ -207,22 +327,43 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
                 c_e[a] = np_sum(row, KB);
                 for (int64_t i = 0; i < KB; i++) {
-                    row[i] = plogp(bp[o + i], lbp[o + i]);
+                    row[i] = plogp(bp[o + i], lbp[i]);
                 }
                 double choosing = np_sum(row, KB);
                 for (int64_t i = 0; i < KB; i++) {
                     double q = 1.0 - br[o + i];
-                    double hb = -(plogp(br[o + i], lbr[o + i]) + plogp(q, lbq[o + i]));
+                    double hb = -(plogp(br[o + i], lbr[i]) + plogp(q, lbq[i]));
                     row[i] = bp[o + i] * hb;
                 }
                 h_e[a] = -choosing + np_sum(row, KB);
+                local_move(totals, last, local_at(LOCAL_RE, wb, AB) + a, r_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_CE, wb, AB) + a, c_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_HE, wb, AB) + a, h_e + a, 1, 0);
             }
-            emit(sums, values, EVENT_RELIABILITY, 0, b, r, R, r_e, AB);
-            emit(sums, values, EVENT_COST, 0, b, r, R, c_e, AB);
-            emit(sums, values, EVENT_ENTROPY, 0, b, r, R, h_e, AB);
+            /* the per-run values asked for */
+            for (int s = 0; s < 8; s++) {
+                int which = local_series[s];
+                if (values[which] == 0) {
+                    continue;
+                }
+                int64_t width = s < LOCAL_RE ? wb : AB;
+                double *out = values[which] + at * width;
+                const double *from = s == LOCAL_P ? bp : s == LOCAL_R ? br : s == LOCAL_N ? bn
+                                   : s == LOCAL_U ? bu : s == LOCAL_RE ? r_e
+                                   : s == LOCAL_CE ? c_e : s == LOCAL_HE ? h_e : 0;
+                for (int64_t i = 0; i < width; i++) {
+                    out[i] = from != 0 ? from[i] : 1.0 - br[i] + cost[i];
+                }
+            }
 
             /* the top stage: p; (5.3)/(5.5); J (5.23) */
             emit(sums, values, PRODUCTION_PROBABILITY, 0, b, r, R, tp, wt);
+            for (int64_t a = 0; a < AT; a++) {
+                const int64_t from = changed_top[at * AT + a];
+                for (int64_t k = 0; from >= 0 && k < KT; k++) {
+                    tplogp[a * KT + k] = plogp(tp[a * KT + k], logs[from + k]);
+                }
+            }
             double *r_p = v, *c_p = row;
             for (int64_t a = 0; a < AT; a++) {
                 for (int64_t k = 0; k < KT; k++) {
@@ -252,8 +393,6 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             emit(sums, values, PRODUCTION_COST_FUNCTION, 0, b, r, R, r_p, wt);
 
             /* the counts */
-            emit(sums, values, ALGORITHM_OBSERVATIONS, 1, b, r, R, bn_all + at * wb, wb);
-            emit(sums, values, EVENT_UPDATES, 1, b, r, R, bu_all + at * AB, AB);
             emit(sums, values, SUBSET_UPDATES, 1, b, r, R, tu_all + at * AT, AT);
 
             /* the task just run: cost spent, J and entropy (series.task_measures) */
@@ -297,7 +436,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 int64_t a = subset_automaton[premise[q] * S + x];
                 int64_t where = a * KT + slot[q];
                 p_r[q] = a >= 0 ? tp[where] : 0.0;
-                choice[q] = -(a >= 0 ? plogp(tp[where], ltp[where]) : 0.0);
+                choice[q] = -(a >= 0 ? tplogp[where] : 0.0);
             }
             /* derivation_terms: every command's grammar from its start symbol */
             for (int64_t c = 0; c < NC; c++) {
@@ -381,6 +520,15 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     v[s] = s == truth ? 1.0 : 0.0;
                 }
                 emit(sums, values, TRUE_STATE_OCCUPANCY, 1, b, r, R, v, S);
+            }
+        }
+        /* the bottom automata's own series: their totals after this task run of every run */
+        for (int s = 0; s < 8; s++) {
+            int64_t *sum = sums[local_series[s]];
+            int64_t width = s < LOCAL_RE ? wb : AB;
+            const int64_t *from = totals + local_at(s, wb, AB);
+            for (int64_t j = 0; sum != 0 && j < width; j++) {
+                sum[b * width + j] = from[j];
             }
         }
     }

@@ -6,9 +6,12 @@ by ``hlsa_block_series`` (``series_kernel.c``), operation for operation as numpy
 added straight into the exact integer sums of :func:`hgdl.runtime.accumulation.quantize_sum`
 (values at multiples of 2^-40, counts as integers): no series array of the block is ever made,
 and Python touches the block once.  numpy computes the base-2 logarithms the entropies need
-(four ``np.log2`` calls per block: the logarithms are numpy's own, so ``p log2 p`` is
-:func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary entropy of the issued command's
-reliability (``issued_command_entropy``) from the reliabilities the C returns.
+(one ``np.log2`` call per block, on the values of the automata whose probabilities or
+reliabilities changed since the previous task run: the logarithms are numpy's own, so
+``p log2 p`` is :func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary entropy of the
+issued command's reliability (``issued_command_entropy``) from the reliabilities the C returns.
+The series of each bottom automaton alone are summed by moving their totals over the runs by
+the change of its values, only where its row changed (``series_kernel.c``).
 
 The step of the derivation's mass in :func:`hgdl.theory.entropy.derivation_terms` is a product
 with a 0/1 matrix (``flow @ moves``) whose summation order is the linear-algebra library's; with at
@@ -96,7 +99,7 @@ class BlockSeries:
     """``hlsa_block_series`` bound to one lockstep group's series (:class:`Series`)."""
 
     def __init__(self, library: Library, series: Series, runs: int) -> None:
-        self.function = library.block_series
+        self.function, self.changes = library.block_series, library.block_changes
         self.series = series
         self._held: dict[str, np.ndarray] = {}
         prog, lay = series.program, series.entropy_layout
@@ -139,6 +142,17 @@ class BlockSeries:
             "D_SEQUENTIAL": _sequential(prog, lay),
         }.items():
             self.dims[DIMENSIONS[key]] = value
+        #: kept from block to block (hlsa_block_changes): the last task run's p and R, and the
+        #: event estimates and top p log2 p that follow from them
+        self._kept = {key: np.zeros((runs, width)) for key, width in (
+            ("K_LAST_BP", ab * kb), ("K_LAST_BR", ab * kb), ("K_LAST_TP", at * kt),
+            ("K_EVENT_R", ab), ("K_EVENT_C", ab), ("K_EVENT_H", ab), ("K_TOP_PLOGP", at * kt),
+            ("K_LAST_BN", ab * kb), ("K_LAST_BU", ab))}
+        #: each run's quantized values of the bottom automata's own series and their totals
+        local = 4 * ab * kb + 4 * ab
+        self._kept["K_LAST_Q"] = np.zeros((runs, local), dtype=np.int64)
+        self._kept["K_TOTALS"] = np.zeros(local, dtype=np.int64)
+        self._cached = False  # whether _kept holds a previous block's last task run
         i64, f64 = np.int64, np.float64
         table = series.regret_table if self.regret else np.zeros(1)
         state_key = lay.state_key if lay.state_key is not None else np.zeros(1, dtype=i64)
@@ -158,12 +172,12 @@ class BlockSeries:
             "K_TABLE": np.ascontiguousarray(table, dtype=f64),
         }
 
-    def _work(self, key: str, shape: tuple[int, ...]) -> np.ndarray:
-        """A float64 work array of ``shape`` (rows first), reused from block to block (no new
-        pages to clear at every block)."""
+    def _work(self, key: str, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
+        """A work array of ``shape`` (rows first), reused from block to block (no new pages to
+        clear at every block)."""
         held = self._held.get(key)
         if held is None or held.shape[1:] != shape[1:] or len(held) < shape[0]:
-            held = self._held[key] = np.empty(shape)
+            held = self._held[key] = np.empty(shape, dtype=dtype)
         return held[: shape[0]]
 
     def __call__(
@@ -186,11 +200,12 @@ class BlockSeries:
         arrays["K_BELIEVED"] = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
         arrays["K_APPLIED"] = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
                                else arrays["K_TASKS"])
-        with np.errstate(divide="ignore", invalid="ignore"):  # numpy's logarithms (plogp)
-            for key, of in (("K_LOG_BP", "K_BP"), ("K_LOG_BR", "K_BR"), ("K_LOG_TP", "K_TP")):
-                arrays[key] = np.log2(arrays[of], out=self._work(key, arrays[of].shape))
-            q = np.subtract(1.0, arrays["K_BR"], out=self._work("K_LOG_BQ", arrays["K_BR"].shape))
-            arrays["K_LOG_BQ"] = np.log2(q, out=q)
+        ab, at = self.dims[DIMENSIONS["D_AB"]], self.dims[DIMENSIONS["D_AT"]]
+        wb, wt = arrays["K_BP"][0, 0].size, arrays["K_TP"][0, 0].size
+        arrays["K_CHANGED_BOTTOM"] = self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)
+        arrays["K_CHANGED_TOP"] = self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)
+        compact = arrays["K_COMPACT"] = self._work("K_COMPACT", (rows, self.runs, 3 * wb + wt))
+        arrays.update(self._kept)
         issued = arrays["K_ISSUED_RELIABILITY"] = self._work("K_ISSUED_RELIABILITY",
                                                              (rows, self.runs))
         pointers = np.zeros(len(POINTERS), dtype=np.uintp)
@@ -211,10 +226,19 @@ class BlockSeries:
         dims = self.dims.copy()
         dims[DIMENSIONS["D_ROWS"]] = rows
         dims[DIMENSIONS["D_L"]] = arrays["K_TASKS"].shape[-1]
+        dims[DIMENSIONS["D_CACHED"]] = int(self._cached)
+        count = self.changes(dims.ctypes.data, pointers.ctypes.data)
+        logs = compact.reshape(-1)[:count]  # numpy's logarithms (entropy.plogp)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            np.log2(logs, out=logs)
         failed = self.function(dims.ctypes.data, pointers.ctypes.data, sums_at.ctypes.data,
                                values_at.ctypes.data)
         if failed:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
+        for key, name in (("K_LAST_BP", "K_BP"), ("K_LAST_BR", "K_BR"), ("K_LAST_TP", "K_TP"),
+                          ("K_LAST_BN", "K_BN"), ("K_LAST_BU", "K_BU")):
+            self._kept[key][...] = arrays[name][-1].reshape(self.runs, -1)
+        self._cached = True
         entropy = binary_entropy(issued)
         ordered = {}
         for name in self.shapes:
