@@ -92,6 +92,33 @@ class Spread:
         return self.quantiles[QUANTILES.index(q)]
 
 
+def quantiles_of(values: np.ndarray) -> np.ndarray:
+    """``np.quantile(values, QUANTILES, axis=1)`` (the default linear interpolation), the same
+    bits: the order statistics from one sort (faster than numpy's partition over a middle axis),
+    then numpy's interpolation ``a + (b - a) t``, or ``b - (b - a)(1 - t)`` where t >= 1/2, and
+    NaN where a slice holds one."""
+    ordered = np.sort(values, axis=1)
+    n = values.shape[1]
+    virtual = (n - 1) * np.asarray(QUANTILES)
+    previous = np.floor(virtual)
+    following = previous + 1
+    above = virtual >= n - 1  # the largest value
+    previous[above] = -1
+    following[above] = -1
+    low, high = previous.astype(np.intp), following.astype(np.intp)
+    gamma = np.asanyarray(virtual - previous, dtype=virtual.dtype)
+    a = np.moveaxis(ordered[:, low], 1, 0)  # (quantiles, iterations, ...)
+    b = np.moveaxis(ordered[:, high], 1, 0)
+    t = gamma.reshape((len(QUANTILES),) + (1,) * (a.ndim - 1))
+    diff = b - a
+    out = np.add(a, diff * t)
+    np.subtract(b, diff * (1 - t), out=out, where=t >= 0.5)
+    nans = np.isnan(ordered[:, -1])
+    if nans.any():
+        out[:, nans] = np.nan
+    return out
+
+
 def spread_of(values: np.ndarray) -> Spread:
     """The spread over axis 1 (runs) of ``values`` (iterations, runs, ...), block by block."""
     its = values.shape[0]
@@ -100,7 +127,7 @@ def spread_of(values: np.ndarray) -> Spread:
     for start in range(0, its, _BLOCK):
         block = values[start : start + _BLOCK]
         std[start : start + _BLOCK] = block.std(axis=1)
-        quantiles[:, start : start + _BLOCK] = np.quantile(block, QUANTILES, axis=1)
+        quantiles[:, start : start + _BLOCK] = quantiles_of(block)
     return Spread(std, quantiles)
 
 

@@ -226,3 +226,23 @@ def test_memory_estimate_bounds_what_the_spread_allocates(machine):
     # and it does not grow with the iterations: ten times as many cost the kept series only
     longer = memory.spread_bytes(machine.program, runs, 10 * its, spr.SPREAD_SERIES)
     assert longer - estimate == 9 * (runs * its + 8 * its * width * 6)
+
+
+def test_quantiles_are_numpys_bit_for_bit():
+    """spread.quantiles_of (one sort) against np.quantile (partition): ties, NaN, one run,
+    task series (iterations, runs) and probability series (iterations, runs, A, K)."""
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        shape = [int(rng.integers(1, 5)), int(rng.integers(1, 40))]
+        shape += [int(rng.integers(1, 4)) for _ in range(int(rng.integers(0, 3)))]
+        values = rng.random(shape)
+        if trial % 3 == 0:
+            values = np.round(values, 1)
+        if trial % 5 == 0:
+            values[...] = values[:, :1]
+        if trial % 7 == 0:
+            values[tuple(int(rng.integers(0, s)) for s in shape)] = np.nan
+        expected = np.quantile(values, spr.QUANTILES, axis=1)
+        got = spr.quantiles_of(values)
+        assert got.shape == expected.shape
+        assert np.array_equal(got.view(np.int64), expected.view(np.int64)), (trial, shape)
