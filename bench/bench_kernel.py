@@ -2,8 +2,10 @@
 
 For each machine: CPU time per run and task run of ``Lockstep.step`` alone (the execution
 algorithm's steps 1-7, no statistics), with the kernel (:mod:`hgdl.runtime.kernel`) and with
-``HGDL_KERNEL=0``; then the same machine under every other registered scheme (which the kernel
-does not run), on the numpy path.  Then ``hgdl simulate`` of a 10 x 50 machine, whole process,
+``HGDL_KERNEL=0``; of ``Lockstep.run`` (the steps and the recording of every series: with the
+kernel, the series computed in C, :mod:`hgdl.runtime.kernel.statistics`; the numpy path's
+otherwise); then the same machine under every other registered scheme (which the kernel does
+not run), on the numpy path.  Then ``hgdl simulate`` of a 10 x 50 machine, whole process,
 on a cold cache (the job is too small to compile the kernel: the numpy path) and on a warm one.
 Run::
 
@@ -50,6 +52,15 @@ def _per_task(program, runs: int, iterations: int, use: str) -> float:  # type: 
     return (time.process_time() - start) / (runs * iterations) * 1e6
 
 
+def _per_run(program, runs: int, iterations: int, use: str) -> float:  # type: ignore[no-untyped-def]
+    """CPU microseconds per run and task run of Lockstep.run (steps and statistics)."""
+    os.environ[kernel.ENVIRONMENT] = use
+    lock = Lockstep(program, np.arange(runs))
+    start = time.process_time()
+    lock.run(iterations)
+    return (time.process_time() - start) / (runs * iterations) * 1e6
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=1000)
@@ -64,11 +75,15 @@ def main() -> None:
         "furnace thesis": (hgdl.load(ROOT / "examples" / "furnace.hgd").model, "thesis"),
         "markov7": (hgdl.loads(generated.markov_machine()).model, None),
     }
-    print(f"{'machine':18s} {'kernel':>8s} {'numpy':>8s} {'ratio':>6s}   other schemes (numpy)")
+    print(f"{'':18s} {'step':>17s} {'run (with statistics)':>24s}")
+    print(f"{'machine':18s} {'kernel':>8s} {'numpy':>8s} {'ratio':>6s} {'kernel':>8s} "
+          f"{'numpy':>8s} {'ratio':>6s}   other schemes (numpy, step)")
     for label, (model, scenario) in machines.items():
         program = compile_machine(model, scenario)
         fast = _per_task(program, args.runs, args.iterations, "1")
         slow = _per_task(program, args.runs, args.iterations, "0")
+        whole_fast = _per_run(program, args.runs, args.iterations, "1")
+        whole_slow = _per_run(program, args.runs, args.iterations, "0")
         others = []
         for name in scheme_names():
             if name == "thesis":
@@ -80,7 +95,8 @@ def main() -> None:
                 others.append(f"{name} -({type(exc).__name__})")
                 continue
             others.append(f"{name} {cost:.1f} ({cost / fast:.0f}x)")
-        print(f"{label:18s} {fast:8.2f} {slow:8.2f} {slow / fast:5.1f}x   {', '.join(others)}")
+        print(f"{label:18s} {fast:8.2f} {slow:8.2f} {slow / fast:5.1f}x {whole_fast:8.2f} "
+              f"{whole_slow:8.2f} {whole_slow / whole_fast:5.1f}x   {', '.join(others)}")
     os.environ.pop(kernel.ENVIRONMENT)
     with tempfile.TemporaryDirectory(prefix="hgdl-kernel-") as tmp:
         path = Path(tmp) / "small.hgd"
