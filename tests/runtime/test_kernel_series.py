@@ -151,3 +151,37 @@ def test_simulations_use_the_c_series(monkeypatch: pytest.MonkeyPatch,
         monkeypatch.setenv(kernel.ENVIRONMENT, use)
         machine.simulate(runs=4, iterations=150)
         assert (calls[0] > 0) is expected, use
+
+
+@pytest.mark.parametrize("use", ["1", "0"])
+def test_the_spread_reduced_block_by_block(use: str, monkeypatch: pytest.MonkeyPatch,
+                                           tmp_path: Path) -> None:
+    """One group holding every run reduces the gathered series as they come (Partial.reduced):
+    the same spread and sample functions as reducing every run's values at the end, also for a
+    simulation stopped between blocks."""
+    from hgdl.runtime import spread
+
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(kernel, "_LOADED", {})
+    monkeypatch.setenv(kernel.ENVIRONMENT, use)
+    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    done = [0]
+
+    def stop() -> bool:
+        done[0] += 1
+        return done[0] > 100  # 100 of 150 task runs: within the second block
+
+    ids = np.arange(7)
+    whole = Lockstep(program, ids, None, gather=spread.SPREAD_SERIES, whole=3).run(150, stop=stop)
+    done[0] = 0
+    every = Lockstep(program, ids, None, gather=spread.SPREAD_SERIES).run(150, stop=stop)
+    assert whole.iterations == every.iterations == 100 and whole.reduced is not None
+    spreads, kept = whole.reduced
+    expected_spreads, expected_kept = spread.reduce(every.per_run, 3)
+    assert list(spreads) == list(expected_spreads) and list(kept) == list(expected_kept)
+    for name, figure in expected_spreads.items():
+        np.testing.assert_array_equal(_bits(spreads[name].std), _bits(figure.std), name)
+        np.testing.assert_array_equal(_bits(spreads[name].quantiles), _bits(figure.quantiles),
+                                      name)
+        np.testing.assert_array_equal(_bits(kept[name]), _bits(expected_kept[name]), name)
+    assert not whole.per_run  # no run's values kept beyond the samples
