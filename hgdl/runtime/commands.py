@@ -9,12 +9,10 @@ event automata are shared by all commands (thesis 5.5: an automaton per event pe
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from hgdl.errors import HgdlRuntimeError
 from hgdl.model.commands import CommandProcess, fixed
 from hgdl.model.states import seen_states
 from hgdl.runtime.program import Program
@@ -46,13 +44,14 @@ class CommandIssuer:
         self.cumulative = np.cumsum(np.array(rows, dtype=float), axis=1)[
             program.projected_index(named)]
         self.reads_features = bool(self.process.triggers)
+        self.feature_names = tuple(f.name for f in self.process.features)
 
     def issue(
         self,
         iteration: int,
         true_state: np.ndarray,
         u: np.ndarray | None,
-        features: Callable[[], list[Any]] | None = None,
+        features: Callable[[tuple[str, ...]], Mapping[str, np.ndarray]] | None = None,
     ) -> np.ndarray:
         """The command of every run at task run ``iteration``.
 
@@ -60,7 +59,9 @@ class CommandIssuer:
             iteration: the task run (0-based).
             true_state: (n,) full-state index of each run.
             u: (n,) uniforms when :attr:`uniforms` is 1, else None.
-            features: returns each run's ``features()`` mapping (called only with triggers).
+            features: given the declared features' names, returns each as an array (n,) over
+                the runs' world models (:mod:`hgdl.runtime.world_hooks`); called only with
+                triggers.
         """
         n = len(true_state)
         scheduled = self.process.scheduled(iteration)
@@ -72,29 +73,11 @@ class CommandIssuer:
             cum = self.cumulative[true_state]
             issued = np.minimum((u[:, None] >= cum).sum(axis=1), cum.shape[1] - 1)
         if self.reads_features and features is not None:
-            self._triggered(issued, features())
+            self._triggered(issued, features(self.feature_names))
         return issued.astype(np.int64)
 
-    def _triggered(self, issued: np.ndarray, found: list[Any]) -> None:
+    def _triggered(self, issued: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
         """Overwrite ``issued`` where a trigger holds (the first that holds wins)."""
-        names = [f.name for f in self.process.features]
-        values: dict[str, np.ndarray] = {}
-        world = self.program.machine.world
-        where = f"{world.span}: " if world is not None and world.span else ""
-        for name in names:
-            column = []
-            for f in found:
-                if not isinstance(f, dict) or name not in f:
-                    raise HgdlRuntimeError(
-                        f"{where}world model features() must return a dict with every declared "
-                        f"feature; '{name}' is missing")
-                try:
-                    column.append(float(f[name]))
-                except (TypeError, ValueError) as exc:
-                    raise HgdlRuntimeError(
-                        f"{where}world model feature '{name}' is not a number: {f[name]!r}"
-                    ) from exc
-            values[name] = np.array(column)
         decided = np.zeros(len(issued), dtype=bool)
         for trigger in self.process.triggers:
             holds = trigger.condition.evaluate(values) & ~decided

@@ -25,7 +25,6 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.errors import HgdlRuntimeError
 from hgdl.runtime import workers
 from hgdl.runtime.accumulation import Accumulator, Partial
 from hgdl.runtime.arrays import groups
@@ -41,6 +40,7 @@ from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
 from hgdl.runtime.streams import choice_generator, plant_generator
+from hgdl.runtime.world_hooks import WorldHooks
 
 _CHUNK = 64  # iterations of uniforms drawn at once per run
 #: regret is recorded for machines with at most this many full states (the occupancy of the
@@ -139,6 +139,7 @@ class Lockstep:
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
         self.worlds: list[Any] = [build_world(program.world) for _ in range(n)]
         self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
+        self.hooks = WorldHooks(program, self.worlds, self.plant_rngs, self.run_ids)
         self.executor.count_verdicts = not learn
         self.state = self.dynamics.initial(n)
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
@@ -167,6 +168,7 @@ class Lockstep:
     def renew_worlds(self) -> None:
         """Give every run a new world model (a fresh sample function's), in place."""
         self.worlds[:] = [build_world(self.program.world) for _ in self.worlds]
+        self.hooks.renewed()
 
     def uniforms(self, iteration: int) -> np.ndarray:
         """This task run's uniforms, shape (n, layout.size); drawn per run in blocks."""
@@ -176,26 +178,6 @@ class Lockstep:
                 [g.random((_CHUNK, self.layout.size)) for g in self.choice_rngs], axis=1
             )
         return self._block[iteration - self._block_start]
-
-    def _world_hook(self, hook: str, arguments: Callable[[int], tuple[Any, ...]]) -> list[Any]:
-        """Call ``hook`` of every run's world model (None where the model lacks it)."""
-        out: list[Any] = []
-        workers.calling(f"world model {hook}")
-        for i, w in enumerate(self.worlds):
-            f = getattr(w, hook, None)
-            if f is None:
-                out.append(None)
-                continue
-            try:
-                out.append(f(*arguments(i)))
-            except Exception as exc:
-                world = self.program.machine.world
-                where = f"{world.span}: " if world and world.span else ""
-                raise HgdlRuntimeError(
-                    f"{where}world model {hook} raised {type(exc).__name__}: {exc}"
-                ) from exc
-        workers.calling(None)
-        return out
 
     def believe(self, iteration: int, true_s: np.ndarray) -> np.ndarray:
         """Steps 8-9: the full state each view believes, (views, runs) (hgdl.runtime.estimation);
@@ -245,11 +227,9 @@ class Lockstep:
         true_s = prog.state_index(self.state)
         self.issued = self.issuer.issue(
             iteration, true_s, pick(u, np.arange(self.n), lay.issue_choice()),
-            lambda: self._world_hook("features", lambda i: ()))
+            lambda names: self.hooks.features(iteration, names))
         if prog.world is not None:
-            self._world_hook(
-                "begin_task", lambda i: (prog.state_dict(self.state[i]), self.plant_rngs[i])
-            )
+            self.hooks.begin_task(iteration, self.state, true_s)
         believed = self.believe(iteration, true_s)
         self.last_true_state = true_s
         if self.kernel is not None:  # the same steps 4-7, compiled
@@ -297,7 +277,7 @@ class Lockstep:
                     alive[runs] &= y
         y_task = met
         if prog.world is not None and prog.direct.any():
-            verdicts = self._world_hook("task_verdict", lambda i: ())
+            verdicts = self.hooks.task_verdict()
             check_verdicts(verdicts, self.program.machine.world)
             y_task = np.array(
                 [m if v is None else bool(v) for m, v in zip(met, verdicts, strict=True)]

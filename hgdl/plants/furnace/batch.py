@@ -39,6 +39,7 @@ Algorithms of *Remove Non Melted Materials* (batched implementations):
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,18 @@ class NonMelted:
 
     def features(self) -> dict[str, float]:
         return {"unmelted_area": self.area, "fining_distance": self.distance}
+
+
+def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
+    """:meth:`NonMelted.features` of several sample functions, as arrays (the same values)."""
+    def column(values: Iterable[float]) -> np.ndarray:
+        return np.fromiter(values, dtype=float, count=len(states))
+
+    mass = column(s.mass for s in states)
+    density = column(s.density for s in states)
+    layer = column(s.layer for s in states)
+    return {"unmelted_area": mass / (density * layer),
+            "fining_distance": column(s.distance for s in states)}
 
 
 def _worlds(batch: Batch) -> list:

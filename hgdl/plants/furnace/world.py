@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
-from hgdl.plants.furnace.batch import NonMelted
+from hgdl.plants.furnace.batch import NonMelted, features_of
 from hgdl.plants.furnace.estimators import (
     MW,
     PPM,
@@ -37,6 +37,7 @@ from hgdl.plants.furnace.model import (
     FurnaceState,
     steady_state,
 )
+from hgdl.protocol import Batch
 
 #: Standard normals drawn per window sample: flame offset, T_gas, T_crown, T_glass, flame length,
 #: O2, NO analyzer.
@@ -167,16 +168,33 @@ class FurnaceWorld:
     # ------------------------------------------------------------------ runtime hooks
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
         """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor."""
+        self.exchange = float(np.exp(self.exchange_noise * self._begin(state, rng)))
+
+    @classmethod
+    def begin_tasks(cls, batch: Batch) -> None:
+        """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
+        :mod:`hgdl.runtime.world_hooks`); the same draws from each run's generator, the same
+        values."""
+        worlds = batch.worlds
+        scaled = [w.exchange_noise * w._begin(state, rng)
+                  for w, state, rng in zip(worlds, batch.states, batch.rngs, strict=True)]
+        for w, exchange in zip(worlds, np.exp(np.array(scaled)).tolist(), strict=True):
+            w.exchange = exchange
+
+    def _begin(self, state: Mapping[str, str], rng: np.random.Generator) -> float:
+        """All of :meth:`begin_task` but the batch-blanket factor; returns the standard normal
+        drawn for it (ln kappa = exchange_noise times it)."""
         fuel = state.get("fuel", "methane")
-        if fuel not in ("methane", "methane_n2"):
+        if fuel != "methane" and fuel != "methane_n2":
             raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
         self.nitrogen = self.nitrogen_fraction if fuel == "methane_n2" else 0.0
         if self.applied_heat is not None:  # the last task run's batch balance
             self.non_melted.advance(self.demand, self.applied_heat, self.task_duration)
-        self.phase = float(rng.random())
-        self.demand = float(rng.uniform(*self.demand_range))
-        self.exchange = float(np.exp(self.exchange_noise * rng.standard_normal()))
+        self.phase = rng.random()
+        low, high = self.demand_range
+        self.demand = low + (high - low) * rng.random()  # = rng.uniform(low, high), bit for bit
         self.window = None
+        return rng.standard_normal()
 
     @property
     def task_duration(self) -> float:
@@ -186,6 +204,11 @@ class FurnaceWorld:
     def features(self) -> dict[str, float]:
         """The vision system's features of the non-melted aggregates (``commands`` triggers)."""
         return self.non_melted.features()
+
+    @classmethod
+    def features_of(cls, batch: Batch) -> dict[str, np.ndarray]:
+        """:meth:`features` of every world of ``batch`` as arrays (the batched hook)."""
+        return features_of([w.non_melted for w in batch.worlds])
 
     def measured(self) -> Window:
         """The current task run's window (after :func:`measure_windows`)."""

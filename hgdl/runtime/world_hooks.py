@@ -1,0 +1,185 @@
+"""Calling the world models' hooks (:mod:`hgdl.protocol`) for every run of a lockstep group.
+
+Every sample function has its own world model.  Before each task run the runtime calls its
+``begin_task(state, rng)`` with the true environment state, and, when the commands have
+triggers, reads its ``features()``.  A world model class may also define the *batched* forms
+of these hooks, called once per task run for all the runs of a group instead of once per run:
+
+* ``begin_tasks(batch: Batch) -> None`` (a classmethod): the same as
+  ``batch.worlds[i].begin_task(batch.states[i], batch.rngs[i])`` for every i;
+* ``features_of(batch: Batch) -> Mapping[str, ArrayLike]`` (a classmethod): every feature
+  as an array of shape ``(len(batch),)``, the same values as each world's ``features()``.
+
+A batched form is used when every world of the group is an instance of one class and the class
+defines the batched form no less specifically than the per-run one (a subclass that overrides
+only ``begin_task`` gets its own ``begin_task`` called per run).  The states a batched hook
+receives are read-only mappings shared by the runs in the same state.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from hgdl.errors import HgdlRuntimeError
+from hgdl.protocol import Batch
+from hgdl.runtime import workers
+from hgdl.runtime.program import Program
+
+#: per-run hook -> its batched form
+BATCHED_FORMS = {"begin_task": "begin_tasks", "features": "features_of"}
+
+
+def _defining_class(cls: type, name: str) -> type | None:
+    """The class of ``cls``'s MRO whose own namespace defines ``name``."""
+    return next((k for k in cls.__mro__ if name in vars(k)), None)
+
+
+def batched_form(worlds: list[Any], hook: str) -> Callable[[Batch], Any] | None:
+    """The batched form of ``hook`` shared by every world of ``worlds``, or None (module
+    docstring: one class, which defines the batched form no less specifically)."""
+    if not worlds:
+        return None
+    cls = type(worlds[0])
+    batched = BATCHED_FORMS[hook]
+    owner = _defining_class(cls, batched)
+    if owner is None or any(type(w) is not cls for w in worlds):
+        return None
+    single = _defining_class(cls, hook)
+    if single is not None and not issubclass(owner, single):
+        return None
+    found = getattr(cls, batched)
+    return found if callable(found) else None
+
+
+class WorldHooks:
+    """The hooks of a group's world models: batched where the model provides it, else per run.
+
+    Args:
+        program: the compiled program (its state variables and world declaration).
+        worlds: each run's world model, shared with the caller (which may renew its entries:
+            call :meth:`renewed` then).
+        rngs: each run's plant generator.
+        run_ids: each run's sample-function index.
+    """
+
+    def __init__(self, program: Program, worlds: list[Any], rngs: list[np.random.Generator],
+                 run_ids: np.ndarray) -> None:
+        self.program = program
+        self.worlds = worlds
+        self.rngs = tuple(rngs)
+        self.run_ids = run_ids
+        world = program.machine.world
+        self.where = f"{world.span}: " if world is not None and world.span else ""
+        #: full-state index -> its read-only {variable: value}
+        self._states: dict[int, Mapping[str, str]] = {}
+        self.renewed()
+
+    def renewed(self) -> None:
+        """Find the hooks again (after the caller gave the runs new world models)."""
+        self.forms = {hook: batched_form(self.worlds, hook) for hook in BATCHED_FORMS}
+
+    def _raised(self, hook: str, exc: Exception) -> HgdlRuntimeError:
+        return HgdlRuntimeError(
+            f"{self.where}world model {hook} raised {type(exc).__name__}: {exc}")
+
+    def state_of(self, index: int, values: np.ndarray) -> Mapping[str, str]:
+        """The full state ``index`` (value indices ``values``) as a read-only mapping."""
+        found = self._states.get(index)
+        if found is None:
+            found = self._states[index] = MappingProxyType(self.program.state_dict(values))
+        return found
+
+    def batch(self, iteration: int, states: tuple[Mapping[str, str], ...]) -> Batch:
+        return Batch(self.run_ids, iteration, tuple(self.worlds), self.rngs, states)
+
+    def begin_task(self, iteration: int, values: np.ndarray, true_s: np.ndarray) -> None:
+        """``begin_task`` of every run with its true state (values (n, V), indices (n,))."""
+        states = tuple(self.state_of(s, values[i]) for i, s in enumerate(true_s.tolist()))
+        workers.calling("world model begin_task")
+        try:
+            form = self.forms["begin_task"]
+            if form is not None:
+                form(self.batch(iteration, states))
+            else:
+                for w, state, rng in zip(self.worlds, states, self.rngs, strict=True):
+                    f = getattr(w, "begin_task", None)
+                    if f is not None:
+                        f(dict(state), rng)
+        except Exception as exc:
+            raise self._raised("begin_task", exc) from exc
+        workers.calling(None)
+
+    def features(self, iteration: int, names: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """The declared features ``names`` of every run, each an array (n,)."""
+        n = len(self.worlds)
+        workers.calling("world model features")
+        try:
+            form = self.forms["features"]
+            rows: list[Any] | None = None
+            if form is not None:
+                found: Any = form(self.batch(iteration, ()))
+            else:
+                rows = [None if (f := getattr(w, "features", None)) is None else f()
+                        for w in self.worlds]
+        except Exception as exc:
+            raise self._raised("features", exc) from exc
+        workers.calling(None)
+        if rows is None:
+            return self._columns(found, names, n)
+        columns = {}
+        for name in names:
+            column = []
+            for f in rows:
+                column.append(self._number(self._present(f, name)[name], name))
+            columns[name] = np.array(column)
+        return columns
+
+    def _present(self, found: Any, name: str) -> Mapping[str, Any]:
+        if not isinstance(found, Mapping) or name not in found:
+            raise HgdlRuntimeError(
+                f"{self.where}world model features() must return a dict with every declared "
+                f"feature; '{name}' is missing")
+        return found
+
+    def _number(self, value: Any, name: str) -> float:
+        try:
+            return float(value)
+        except (TypeError, ValueError) as exc:
+            raise HgdlRuntimeError(
+                f"{self.where}world model feature '{name}' is not a number: {value!r}"
+            ) from exc
+
+    def _columns(self, found: Any, names: tuple[str, ...], n: int) -> dict[str, np.ndarray]:
+        """Check a batched ``features_of`` result: every feature an array of n numbers."""
+        columns = {}
+        for name in names:
+            value = self._present(found, name)[name]
+            try:
+                column = np.asarray(value, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise HgdlRuntimeError(
+                    f"{self.where}world model feature '{name}' is not a number array: "
+                    f"{value!r}") from exc
+            if column.shape != (n,):
+                raise HgdlRuntimeError(
+                    f"{self.where}world model features_of returned '{name}' of shape "
+                    f"{column.shape}; expected ({n},)")
+            columns[name] = column
+        return columns
+
+    def task_verdict(self) -> list[Any]:
+        """``task_verdict()`` of every run (None where the model lacks it)."""
+        out: list[Any] = []
+        workers.calling("world model task_verdict")
+        try:
+            for w in self.worlds:
+                f = getattr(w, "task_verdict", None)
+                out.append(None if f is None else f())
+        except Exception as exc:
+            raise self._raised("task_verdict", exc) from exc
+        workers.calling(None)
+        return out
