@@ -1,0 +1,157 @@
+"""The world models' batched hooks (hgdl.runtime.world_hooks): chosen by the rules of the module,
+the same effect as the per-run hooks, and checked like them."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+from hgdl.errors import HgdlRuntimeError
+from hgdl.plants.furnace import FurnaceWorld
+from hgdl.protocol import Batch
+from hgdl.runtime import world_hooks
+from hgdl.runtime.lockstep import Lockstep
+from hgdl.runtime.world_hooks import batched_form
+
+ROOT = Path(__file__).resolve().parents[2]
+FURNACE = ROOT / "examples" / "furnace.hgd"
+
+
+class _PerRun:
+    def begin_task(self, state, rng):
+        self.drawn = rng.random()
+
+    def features(self):
+        return {"level": 1.0}
+
+
+class _Both(_PerRun):
+    @classmethod
+    def begin_tasks(cls, batch):
+        for w, rng in zip(batch.worlds, batch.rngs, strict=True):
+            w.drawn = rng.random()
+
+    @classmethod
+    def features_of(cls, batch):
+        return {"level": np.ones(len(batch))}
+
+
+class _OverridesPerRun(_Both):
+    def begin_task(self, state, rng):
+        self.drawn = -1.0
+
+
+def test_batched_form_rules():
+    both = [_Both(), _Both()]
+    assert batched_form(both, "begin_task") == _Both.begin_tasks
+    assert batched_form(both, "features") == _Both.features_of
+    assert batched_form([_PerRun()], "begin_task") is None  # none defined
+    assert batched_form([_Both(), _PerRun()], "begin_task") is None  # two classes
+    # a subclass overriding only the per-run hook keeps it; the other hook stays batched
+    assert batched_form([_OverridesPerRun()], "begin_task") is None
+    form = batched_form([_OverridesPerRun()], "features")
+    assert form is not None and form.__func__ is _Both.features_of.__func__  # type: ignore
+    assert batched_form([], "begin_task") is None
+
+
+def _worlds_in_play(n: int) -> list[FurnaceWorld]:
+    worlds = [FurnaceWorld() for _ in range(n)]
+    for i, w in enumerate(worlds):  # aggregates, and set points applied: advance() runs
+        w.non_melted.mass, w.non_melted.distance = 100.0 * i, 2.0
+        w.applied_heat = 3.6e6 + 1e5 * i
+    return worlds
+
+
+def _state(w: FurnaceWorld) -> tuple:
+    s = w.non_melted
+    return (w.nitrogen, w.phase, w.demand, w.exchange, w.window, s.mass, s.distance, s.held)
+
+
+def test_furnace_begin_tasks_is_begin_task_of_every_world():
+    """Bit for bit: the same attributes and the same generator positions after 30 task runs."""
+    n = 4
+    per_run, batched = _worlds_in_play(n), _worlds_in_play(n)
+    rngs_a = [np.random.default_rng(10 + i) for i in range(n)]
+    rngs_b = [np.random.default_rng(10 + i) for i in range(n)]
+    for it in range(30):
+        states = tuple({"fuel": "methane" if (i + it) % 3 else "methane_n2"} for i in range(n))
+        for w, st, g in zip(per_run, states, rngs_a, strict=True):
+            w.begin_task(st, g)
+        FurnaceWorld.begin_tasks(Batch(np.arange(n), it, tuple(batched), tuple(rngs_b), states))
+        for a, b in zip(per_run, batched, strict=True):
+            assert _state(a) == _state(b)
+        features = FurnaceWorld.features_of(Batch(np.arange(n), it, tuple(batched), (), ()))
+        for name in ("unmelted_area", "fining_distance"):
+            assert features[name].tolist() == [w.features()[name] for w in per_run]
+    assert [g.random() for g in rngs_a] == [g.random() for g in rngs_b]
+    with pytest.raises(HgdlRuntimeError, match="unknown fuel state 'coal'"):
+        FurnaceWorld.begin_tasks(Batch(np.arange(1), 0, (batched[0],), (rngs_b[0],),
+                                       ({"fuel": "coal"},)))
+
+
+def _run(monkeypatch: pytest.MonkeyPatch, batched: bool) -> tuple[list[np.ndarray], dict]:
+    if not batched:
+        monkeypatch.setattr(world_hooks, "batched_form", lambda worlds, hook: None)
+    machine = hgdl.load(FURNACE)
+    lock = Lockstep(machine.program, np.arange(2), None)
+    assert (lock.hooks.forms["begin_task"] is not None) == batched
+    issued = []
+    for it in range(40):
+        lock.step(it)
+        issued.append(lock.issued.copy())
+    raw = {k: v.copy() for k, v in lock.snapshot().items()}
+    monkeypatch.undo()
+    return issued, raw
+
+
+def test_furnace_models_batched_hooks_change_nothing(monkeypatch: pytest.MonkeyPatch):
+    """The furnace with its plant models (both commands issued in these 40 task runs): the
+    batched hooks give the per-run hooks' commands and learning state, bit for bit."""
+    issued_b, raw_b = _run(monkeypatch, True)
+    issued_p, raw_p = _run(monkeypatch, False)
+    assert {int(c) for row in issued_b for c in row} == {0, 1}
+    assert all(np.array_equal(a, b) for a, b in zip(issued_b, issued_p, strict=True))
+    assert raw_b.keys() == raw_p.keys()
+    for key in raw_b:
+        assert np.array_equal(raw_b[key], raw_p[key], equal_nan=True), key
+
+
+class _BadFeatures(_Both):
+    answer: object = None
+
+    @classmethod
+    def features_of(cls, batch):
+        return cls.answer
+
+
+@pytest.mark.parametrize(("answer", "message"), [
+    ({"other": np.ones(2)}, "'level' is missing"),
+    ([1.0, 2.0], "'level' is missing"),
+    ({"level": np.ones(3)}, r"features_of returned 'level' of shape \(3,\); expected \(2,\)"),
+    ({"level": ["a", "b"]}, "feature 'level' is not a number array"),
+])
+def test_batched_features_are_checked(answer, message):
+    machine = hgdl.load(FURNACE, scenario="thesis")
+    hooks = world_hooks.WorldHooks(machine.program, [_BadFeatures(), _BadFeatures()],
+                                   [np.random.default_rng(0)] * 2, np.arange(2))
+    _BadFeatures.answer = answer
+    with pytest.raises(HgdlRuntimeError, match=message):
+        hooks.features(0, ("level",))
+    _BadFeatures.answer = {"level": [1, 2]}
+    assert hooks.features(0, ("level",))["level"].tolist() == [1.0, 2.0]
+
+
+def test_batched_hook_errors_name_the_hook():
+    class Failing(_Both):
+        @classmethod
+        def begin_tasks(cls, batch):
+            raise ValueError("no fuel line")
+
+    machine = hgdl.load(FURNACE, scenario="thesis")
+    hooks = world_hooks.WorldHooks(machine.program, [Failing()], [np.random.default_rng(0)],
+                                   np.arange(1))
+    with pytest.raises(HgdlRuntimeError, match="world model begin_task raised ValueError: no fuel"):
+        hooks.begin_task(0, np.zeros((1, 1), dtype=np.int64), np.zeros(1, dtype=np.int64))
