@@ -45,6 +45,8 @@ class CommandIssuer:
             program.projected_index(named)]
         self.reads_features = bool(self.process.triggers)
         self.feature_names = tuple(f.name for f in self.process.features)
+        self._last_features: tuple[bytes, ...] | None = None
+        self._last_triggered = (np.zeros(0, dtype=bool), np.zeros(0, dtype=np.int64))
 
     def issue(
         self,
@@ -77,9 +79,19 @@ class CommandIssuer:
         return issued.astype(np.int64)
 
     def _triggered(self, issued: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
-        """Overwrite ``issued`` where a trigger holds (the first that holds wins)."""
-        decided = np.zeros(len(issued), dtype=bool)
-        for trigger in self.process.triggers:
-            holds = trigger.condition.evaluate(values) & ~decided
-            issued[holds] = trigger.command
-            decided |= holds
+        """Overwrite ``issued`` where a trigger holds (the first that holds wins).
+
+        The triggers are functions of the features alone: where the features equal the last
+        task run's (a plant at rest, or outcomes drawn from a table), the last decisions hold.
+        """
+        key = tuple(values[name].tobytes() for name in self.feature_names)
+        if key != self._last_features:
+            decided = np.zeros(len(issued), dtype=bool)
+            command = np.full(len(issued), -1, dtype=np.int64)
+            for trigger in self.process.triggers:
+                holds = trigger.condition.evaluate(values) & ~decided
+                command[holds] = trigger.command
+                decided |= holds
+            self._last_features, self._last_triggered = key, (decided, command[decided])
+        decided, command = self._last_triggered
+        issued[decided] = command

@@ -86,19 +86,23 @@ class WorldHooks:
         return HgdlRuntimeError(
             f"{self.where}world model {hook} raised {type(exc).__name__}: {exc}")
 
-    def state_of(self, index: int, values: np.ndarray) -> Mapping[str, str]:
-        """The full state ``index`` (value indices ``values``) as a read-only mapping."""
-        found = self._states.get(index)
-        if found is None:
-            found = self._states[index] = MappingProxyType(self.program.state_dict(values))
-        return found
+    def states_of(self, values: np.ndarray, true_s: np.ndarray) -> tuple[Mapping[str, str], ...]:
+        """Each run's true state (value indices ``values`` (n, V), full-state indices
+        ``true_s`` (n,)) as a read-only mapping, one per full state."""
+        keys = true_s.tolist()
+        cache = self._states
+        if not cache.keys() >= set(keys):
+            for i, s in enumerate(keys):
+                if s not in cache:
+                    cache[s] = MappingProxyType(self.program.state_dict(values[i]))
+        return tuple(map(cache.__getitem__, keys))
 
     def batch(self, iteration: int, states: tuple[Mapping[str, str], ...]) -> Batch:
         return Batch(self.run_ids, iteration, tuple(self.worlds), self.rngs, states)
 
     def begin_task(self, iteration: int, values: np.ndarray, true_s: np.ndarray) -> None:
         """``begin_task`` of every run with its true state (values (n, V), indices (n,))."""
-        states = tuple(self.state_of(s, values[i]) for i, s in enumerate(true_s.tolist()))
+        states = self.states_of(values, true_s)
         workers.calling("world model begin_task")
         try:
             form = self.forms["begin_task"]

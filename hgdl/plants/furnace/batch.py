@@ -39,7 +39,6 @@ Algorithms of *Remove Non Melted Materials* (batched implementations):
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,14 +82,9 @@ class NonMelted:
 
 def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
     """:meth:`NonMelted.features` of several sample functions, as arrays (the same values)."""
-    def column(values: Iterable[float]) -> np.ndarray:
-        return np.fromiter(values, dtype=float, count=len(states))
-
-    mass = column(s.mass for s in states)
-    density = column(s.density for s in states)
-    layer = column(s.layer for s in states)
-    return {"unmelted_area": mass / (density * layer),
-            "fining_distance": column(s.distance for s in states)}
+    rows = np.array([(s.mass, s.density * s.layer, s.distance) for s in states],
+                    dtype=float).reshape(len(states), 3)
+    return {"unmelted_area": rows[:, 0] / rows[:, 1], "fining_distance": rows[:, 2].copy()}
 
 
 def _worlds(batch: Batch) -> list:

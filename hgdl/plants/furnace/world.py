@@ -168,33 +168,30 @@ class FurnaceWorld:
     # ------------------------------------------------------------------ runtime hooks
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
         """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor."""
-        self.exchange = float(np.exp(self.exchange_noise * self._begin(state, rng)))
+        type(self).begin_tasks(Batch(np.zeros(1, dtype=np.int64), 0, (self,), (rng,), (state,)))
 
     @classmethod
     def begin_tasks(cls, batch: Batch) -> None:
         """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
-        :mod:`hgdl.runtime.world_hooks`); the same draws from each run's generator, the same
-        values."""
-        worlds = batch.worlds
-        scaled = [w.exchange_noise * w._begin(state, rng)
-                  for w, state, rng in zip(worlds, batch.states, batch.rngs, strict=True)]
-        for w, exchange in zip(worlds, np.exp(np.array(scaled)).tolist(), strict=True):
+        :mod:`hgdl.runtime.world_hooks`); each world draws from its own run's generator."""
+        scaled = []
+        for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
+            fuel = state.get("fuel", "methane")
+            if fuel == "methane":
+                w.nitrogen = 0.0
+            elif fuel == "methane_n2":
+                w.nitrogen = w.nitrogen_fraction
+            else:
+                raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
+            if w.applied_heat is not None:  # the last task run's batch balance
+                w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
+            w.phase = rng.random()
+            low, high = w.demand_range
+            w.demand = low + (high - low) * rng.random()  # rng.uniform(low, high), bit for bit
+            w.window = None
+            scaled.append(w.exchange_noise * rng.standard_normal())  # ln kappa
+        for w, exchange in zip(batch.worlds, np.exp(np.array(scaled)).tolist(), strict=True):
             w.exchange = exchange
-
-    def _begin(self, state: Mapping[str, str], rng: np.random.Generator) -> float:
-        """All of :meth:`begin_task` but the batch-blanket factor; returns the standard normal
-        drawn for it (ln kappa = exchange_noise times it)."""
-        fuel = state.get("fuel", "methane")
-        if fuel != "methane" and fuel != "methane_n2":
-            raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
-        self.nitrogen = self.nitrogen_fraction if fuel == "methane_n2" else 0.0
-        if self.applied_heat is not None:  # the last task run's batch balance
-            self.non_melted.advance(self.demand, self.applied_heat, self.task_duration)
-        self.phase = rng.random()
-        low, high = self.demand_range
-        self.demand = low + (high - low) * rng.random()  # = rng.uniform(low, high), bit for bit
-        self.window = None
-        return rng.standard_normal()
 
     @property
     def task_duration(self) -> float:
