@@ -4,7 +4,14 @@ It is the baseline the vectorized runtime is measured against (``bench/bench_sim
 same equations - (6.10)/(7.2) reliability estimates, Fu's acceleration, (5.20)/(5.24) probability
 updates with ties split, propagation (5.1)-(5.5) - written as plain loops over floats, for
 table-driven machines.  Its random numbers come from Python's ``random``; it is not meant to match
-the runtime draw for draw, only in what it computes per step.
+the runtime draw for draw, only in what it computes per step.  What does not change during a
+simulation (the events by name, what each production subset sees) is looked up once, as any
+straightforward implementation would.
+
+It issues the machine's first command at every task run and has no world model: for a
+table-driven scenario that is the same job whenever the world cannot change the outcomes or the
+commands (the furnace's ``thesis``: the outcomes come from Table 7.1, and the trigger of its
+second command reads features of a plant that is not run, so it never holds).
 """
 
 from __future__ import annotations
@@ -24,6 +31,8 @@ def simulate_baseline(
     lam_r, lam_a, lam_p = (learning.forgetting_reliability, learning.forgetting_algorithm,
                            learning.forgetting_production)
     subsets = machine.subsets()
+    events = {e.name: e for e in machine.events}
+    sees = {nt: subset_sees(machine, *nt) for nt in subsets}
     series = [0.0] * iterations
     for run in range(runs):
         rnd = random.Random(seed * 100003 + run)
@@ -42,8 +51,7 @@ def simulate_baseline(
             return bottom[key]
 
         def subset_automaton(nt, state, top=top):
-            sees = subset_sees(machine, *nt)
-            key = (nt, tuple(state[v] for v in sees))
+            key = (nt, tuple(state[v] for v in sees[nt]))
             if key not in top:
                 ids = subsets[nt]
                 top[key] = {"p": [machine.productions[i].probability for i in ids],
@@ -73,7 +81,7 @@ def simulate_baseline(
                 task.extend(prod.events)
                 nt = (command.name, prod.next) if prod.next else None
             for name in task:
-                ev = machine.event(name)
+                ev = events[name]
                 auto = event_automaton(ev, state)
                 u, acc, j = rnd.random(), 0.0, len(ev.algorithms) - 1
                 for i, pi in enumerate(auto["p"]):
@@ -109,7 +117,7 @@ def simulate_baseline(
                         continue
                     r_prod, c_prod = 1.0, 0.0
                     for name in prod.events:
-                        ev = machine.event(name)
+                        ev = events[name]
                         ea = event_automaton(ev, state)
                         r_prod *= sum(p * r for p, r in zip(ea["p"], ea["r"], strict=True))
                         c_prod += sum(p * a.cost for p, a in zip(ea["p"], ev.algorithms,
