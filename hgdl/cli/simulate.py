@@ -99,6 +99,8 @@ def run(args: argparse.Namespace) -> int:
             timeout=args.timeout,
             samples=args.sample_runs,
             entropy_task=args.entropy_task,
+            # the spread over runs is read only by what is written (the summary does not)
+            spread=bool(args.out or args.csv or args.plot),
         )
     finally:
         if bar is not None:
