@@ -155,3 +155,33 @@ def test_batched_hook_errors_name_the_hook():
                                    np.arange(1))
     with pytest.raises(HgdlRuntimeError, match="world model begin_task raised ValueError: no fuel"):
         hooks.begin_task(0, np.zeros((1, 1), dtype=np.int64), np.zeros(1, dtype=np.int64))
+
+
+def test_furnace_draws_when_the_plant_needs_them_as_if_at_begin_task():
+    """Task runs begun without the plant running (a table-driven scenario) draw nothing; the
+    first use draws them all, in order: the values and the generator's position are those of
+    drawing (phase, demand, ln kappa) at every begin_task."""
+    w = FurnaceWorld()
+
+    def begin(state: dict[str, str], rng: np.random.Generator) -> None:
+        FurnaceWorld.begin_tasks(Batch(np.zeros(1, dtype=np.int64), 0, (w,), (rng,), (state,)))
+
+    rng, twin = np.random.default_rng(5), np.random.default_rng(5)
+    untouched = np.random.default_rng(5).random()
+    for _ in range(7):
+        begin({"fuel": "methane"}, rng)
+    assert rng.random() == untouched  # nothing drawn yet (this draw is the stream's first)
+    rng, twin = np.random.default_rng(6), np.random.default_rng(6)
+    for _ in range(7):
+        begin({"fuel": "methane_n2"}, rng)
+    low, high = w.demand_range
+    for _ in range(7):  # what begin_task drew before the draws were made on first use
+        phase = twin.random()
+        demand = float(twin.uniform(low, high))
+        exchange = float(np.exp(w.exchange_noise * twin.standard_normal()))
+    assert (w.exchange, w.phase, w.demand) == (exchange, phase, demand)
+    assert w.nitrogen == w.nitrogen_fraction
+    assert rng.random() == twin.random()
+    w.begin_task({"fuel": "methane"}, rng)  # one run (the on-line learner): drawn at once
+    twin.random(), twin.random(), twin.standard_normal()
+    assert rng.random() == twin.random()

@@ -31,6 +31,7 @@ from hgdl.plants.furnace.world import (
     gather,
     measure_windows,
     scatter,
+    settle,
     stacked,
     stacked_truth,
     window_regressors,
@@ -46,6 +47,7 @@ def _worlds(batch: Batch) -> list[FurnaceWorld]:
         raise HgdlRuntimeError(
             "the furnace algorithms need the world model hgdl.plants.furnace:FurnaceWorld"
         )
+    settle(worlds)  # the begun task runs' draws before this algorithm's
     return worlds
 
 

@@ -94,6 +94,9 @@ def _worlds(batch: Batch) -> list:
 
         raise HgdlRuntimeError(
             "the furnace algorithms need the world model hgdl.plants.furnace:FurnaceWorld")
+    from hgdl.plants.furnace.world import settle
+
+    settle(worlds)  # the begun task runs' draws before this algorithm's
     return worlds
 
 

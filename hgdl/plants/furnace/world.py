@@ -153,10 +153,13 @@ class FurnaceWorld:
         self.fuel_flow = DESIGN.fuel_flow_ref
         self.excess_air = 1.05
         self.nitrogen = 0.0
-        # Per task run (set by begin_task).
-        self.phase = 0.0
-        self.exchange = 1.0
-        self.demand = 0.5 * (demand_low + demand_high)
+        # Per task run (drawn for begin_task when the plant first needs them: see settle()).
+        self._phase = 0.0
+        self._exchange = 1.0
+        self._demand = 0.5 * (demand_low + demand_high)
+        #: task runs begun whose draws are still to be made, from generator _rng
+        self._undrawn = 0
+        self._rng: np.random.Generator | None = None
         self.window: Window | None = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
                                     flow=float(glass_flow), start_distance=float(start_distance),
@@ -167,14 +170,24 @@ class FurnaceWorld:
 
     # ------------------------------------------------------------------ runtime hooks
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
-        """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor."""
+        """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor.
+
+        One run (the on-line learner, which saves its generator's state with its own) draws
+        them at once; :meth:`begin_tasks` when the plant first needs them.
+        """
         type(self).begin_tasks(Batch(np.zeros(1, dtype=np.int64), 0, (self,), (rng,), (state,)))
+        settle([self])
 
     @classmethod
     def begin_tasks(cls, batch: Batch) -> None:
         """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
-        :mod:`hgdl.runtime.world_hooks`); each world draws from its own run's generator."""
-        scaled = []
+        :mod:`hgdl.runtime.world_hooks`).
+
+        The task run's random quantities (regenerator phase, heat demand, batch-blanket factor)
+        are drawn from the run's generator when the plant first needs them (:func:`settle`),
+        in the order and with the values of drawing them here: a table-driven scenario, where
+        the world only gives the triggers their features, draws none.
+        """
         for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
             fuel = state.get("fuel", "methane")
             if fuel == "methane":
@@ -185,13 +198,50 @@ class FurnaceWorld:
                 raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
             if w.applied_heat is not None:  # the last task run's batch balance
                 w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
-            w.phase = rng.random()
-            low, high = w.demand_range
-            w.demand = low + (high - low) * rng.random()  # rng.uniform(low, high), bit for bit
+            if w._undrawn and w._rng is not rng:  # another generator: the draws due from the last
+                settle([w])
+            w._rng = rng
+            w._undrawn += 1
             w.window = None
-            scaled.append(w.exchange_noise * rng.standard_normal())  # ln kappa
-        for w, exchange in zip(batch.worlds, np.exp(np.array(scaled)).tolist(), strict=True):
-            w.exchange = exchange
+
+    def _draw(self) -> float:
+        """Make the draws of the task runs begun so far; returns ln kappa of the last one."""
+        rng, log_kappa = self._rng, 0.0
+        assert rng is not None
+        low, high = self.demand_range
+        for _ in range(self._undrawn):
+            self._phase = rng.random()
+            self._demand = low + (high - low) * rng.random()  # rng.uniform(low, high), bit for bit
+            log_kappa = self.exchange_noise * rng.standard_normal()
+        self._undrawn = 0
+        return log_kappa
+
+    @property
+    def phase(self) -> float:
+        """Regenerator phase at the window's first sample, in firing periods (per task run)."""
+        if self._undrawn:
+            settle([self])
+        return self._phase
+
+    @phase.setter
+    def phase(self, value: float) -> None:
+        if self._undrawn:
+            settle([self])
+        self._phase = value
+
+    @property
+    def demand(self) -> float:
+        """Heat-to-glass demand Qg_d of the task run, W."""
+        if self._undrawn:
+            settle([self])
+        return self._demand
+
+    @property
+    def exchange(self) -> float:
+        """Batch-blanket factor kappa of the task run (ln kappa ~ N(0, exchange_noise^2))."""
+        if self._undrawn:
+            settle([self])
+        return self._exchange
 
     @property
     def task_duration(self) -> float:
@@ -238,12 +288,28 @@ class FurnaceWorld:
         return STEFAN_BOLTZMANN * self.design.exchange_area * (te4 - g4)
 
 
+def settle(worlds: Sequence[FurnaceWorld]) -> None:
+    """Make the draws of the task runs the worlds have begun (:meth:`FurnaceWorld.begin_tasks`).
+
+    Whatever draws from a run's generator on a :class:`FurnaceWorld` calls this first (the
+    furnace's algorithms and :func:`measure_windows` do), so the draws keep the order of the
+    task runs: the begun task runs', then its own.
+    """
+    todo = [w for w in worlds if getattr(w, "_undrawn", 0)]  # FurnaceWorlds with draws due
+    if not todo:
+        return
+    log_kappa = [w._draw() for w in todo]
+    for w, exchange in zip(todo, np.exp(np.array(log_kappa)).tolist(), strict=True):
+        w._exchange = exchange
+
+
 def measure_windows(worlds: Sequence[FurnaceWorld], rngs: Sequence[np.random.Generator]) -> None:
     """Make sure every world has its current task run's :class:`Window` (vectorized over runs).
 
     Each run's noise is drawn from its own generator, in a fixed order, so the result does not
     depend on which runs share the call.  Worlds that already have a window keep it.
     """
+    settle(worlds)
     todo = [i for i, w in enumerate(worlds) if w.window is None]
     if not todo:
         return
@@ -350,6 +416,7 @@ __all__ = [
     "gather",
     "measure_windows",
     "scatter",
+    "settle",
     "stacked",
     "stacked_truth",
     "window_regressors",
