@@ -32,7 +32,14 @@ thesis's global variables).  Optional hooks, called by the runtime when they exi
 * ``begin_task(state: Mapping[str, str], rng: numpy.random.Generator) -> None`` before each task
   run, with the *true* environment state (e.g. ``{"lights": "off"}``);
 * ``task_verdict() -> bool | None`` after the task: a task-level monitor's verdict for direct
-  reinforcement (None: use "every event met its specification").
+  reinforcement (None: use "every event met its specification");
+* ``features() -> Mapping[str, float]`` before each task run, read by the triggers of the
+  command process.
+
+A simulation calls these for every run before every task run.  A world model class may also
+define their batched forms, called once per task run for all the runs of a process instead
+(``begin_tasks(batch: Batch)`` and ``features_of(batch: Batch) -> Mapping[str, ArrayLike]``,
+classmethods; see :mod:`hgdl.runtime.world_hooks` for when they are used).
 """
 
 from __future__ import annotations
