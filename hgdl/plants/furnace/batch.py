@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hgdl.plants.furnace.draws import settle
 from hgdl.protocol import Batch, batched
 
 
@@ -94,8 +95,6 @@ def _worlds(batch: Batch) -> list:
 
         raise HgdlRuntimeError(
             "the furnace algorithms need the world model hgdl.plants.furnace:FurnaceWorld")
-    from hgdl.plants.furnace.world import settle
-
     settle(worlds)  # the begun task runs' draws before this algorithm's
     return worlds
 

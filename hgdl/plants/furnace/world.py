@@ -21,6 +21,7 @@ import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
 from hgdl.plants.furnace.batch import NonMelted, features_of
+from hgdl.plants.furnace.draws import settle
 from hgdl.plants.furnace.estimators import (
     MW,
     PPM,
@@ -153,7 +154,7 @@ class FurnaceWorld:
         self.fuel_flow = DESIGN.fuel_flow_ref
         self.excess_air = 1.05
         self.nitrogen = 0.0
-        # Per task run (drawn for begin_task when the plant first needs them: see settle()).
+        # Per task run (drawn for begin_task when the plant first needs them: draws.py).
         self._phase = 0.0
         self._exchange = 1.0
         self._demand = 0.5 * (demand_low + demand_high)
@@ -286,21 +287,6 @@ class FurnaceWorld:
         g4 = glass**4
         te4 = 0.5 * (gas**4 + (crown**4 - (1.0 - a) * g4) / a)
         return STEFAN_BOLTZMANN * self.design.exchange_area * (te4 - g4)
-
-
-def settle(worlds: Sequence[FurnaceWorld]) -> None:
-    """Make the draws of the task runs the worlds have begun (:meth:`FurnaceWorld.begin_tasks`).
-
-    Whatever draws from a run's generator on a :class:`FurnaceWorld` calls this first (the
-    furnace's algorithms and :func:`measure_windows` do), so the draws keep the order of the
-    task runs: the begun task runs', then its own.
-    """
-    todo = [w for w in worlds if getattr(w, "_undrawn", 0)]  # FurnaceWorlds with draws due
-    if not todo:
-        return
-    log_kappa = [w._draw() for w in todo]
-    for w, exchange in zip(todo, np.exp(np.array(log_kappa)).tolist(), strict=True):
-        w._exchange = exchange
 
 
 def measure_windows(worlds: Sequence[FurnaceWorld], rngs: Sequence[np.random.Generator]) -> None:
