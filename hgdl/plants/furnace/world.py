@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
-from hgdl.plants.furnace.batch import NonMelted
+from hgdl.plants.furnace.batch import NonMelted, features_of
+from hgdl.plants.furnace.draws import settle
 from hgdl.plants.furnace.estimators import (
     MW,
     PPM,
@@ -37,6 +38,7 @@ from hgdl.plants.furnace.model import (
     FurnaceState,
     steady_state,
 )
+from hgdl.protocol import Batch
 
 #: Standard normals drawn per window sample: flame offset, T_gas, T_crown, T_glass, flame length,
 #: O2, NO analyzer.
@@ -152,10 +154,13 @@ class FurnaceWorld:
         self.fuel_flow = DESIGN.fuel_flow_ref
         self.excess_air = 1.05
         self.nitrogen = 0.0
-        # Per task run (set by begin_task).
-        self.phase = 0.0
-        self.exchange = 1.0
-        self.demand = 0.5 * (demand_low + demand_high)
+        # Per task run (drawn for begin_task when the plant first needs them: draws.py).
+        self._phase = 0.0
+        self._exchange = 1.0
+        self._demand = 0.5 * (demand_low + demand_high)
+        #: task runs begun whose draws are still to be made, from generator _rng
+        self._undrawn = 0
+        self._rng: np.random.Generator | None = None
         self.window: Window | None = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
                                     flow=float(glass_flow), start_distance=float(start_distance),
@@ -166,17 +171,78 @@ class FurnaceWorld:
 
     # ------------------------------------------------------------------ runtime hooks
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
-        """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor."""
-        fuel = state.get("fuel", "methane")
-        if fuel not in ("methane", "methane_n2"):
-            raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
-        self.nitrogen = self.nitrogen_fraction if fuel == "methane_n2" else 0.0
-        if self.applied_heat is not None:  # the last task run's batch balance
-            self.non_melted.advance(self.demand, self.applied_heat, self.task_duration)
-        self.phase = float(rng.random())
-        self.demand = float(rng.uniform(*self.demand_range))
-        self.exchange = float(np.exp(self.exchange_noise * rng.standard_normal()))
-        self.window = None
+        """Start a task run: true fuel, regenerator phase, heat demand, batch-blanket factor.
+
+        One run (the on-line learner, which saves its generator's state with its own) draws
+        them at once; :meth:`begin_tasks` when the plant first needs them.
+        """
+        type(self).begin_tasks(Batch(np.zeros(1, dtype=np.int64), 0, (self,), (rng,), (state,)))
+        settle([self])
+
+    @classmethod
+    def begin_tasks(cls, batch: Batch) -> None:
+        """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
+        :mod:`hgdl.runtime.world_hooks`).
+
+        The task run's random quantities (regenerator phase, heat demand, batch-blanket factor)
+        are drawn from the run's generator when the plant first needs them (:func:`settle`),
+        in the order and with the values of drawing them here: a table-driven scenario, where
+        the world only gives the triggers their features, draws none.
+        """
+        for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
+            fuel = state.get("fuel", "methane")
+            if fuel == "methane":
+                w.nitrogen = 0.0
+            elif fuel == "methane_n2":
+                w.nitrogen = w.nitrogen_fraction
+            else:
+                raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
+            if w.applied_heat is not None:  # the last task run's batch balance
+                w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
+            if w._undrawn and w._rng is not rng:  # another generator: the draws due from the last
+                settle([w])
+            w._rng = rng
+            w._undrawn += 1
+            w.window = None
+
+    def _draw(self) -> float:
+        """Make the draws of the task runs begun so far; returns ln kappa of the last one."""
+        rng, log_kappa = self._rng, 0.0
+        assert rng is not None
+        low, high = self.demand_range
+        for _ in range(self._undrawn):
+            self._phase = rng.random()
+            self._demand = low + (high - low) * rng.random()  # rng.uniform(low, high), bit for bit
+            log_kappa = self.exchange_noise * rng.standard_normal()
+        self._undrawn = 0
+        return log_kappa
+
+    @property
+    def phase(self) -> float:
+        """Regenerator phase at the window's first sample, in firing periods (per task run)."""
+        if self._undrawn:
+            settle([self])
+        return self._phase
+
+    @phase.setter
+    def phase(self, value: float) -> None:
+        if self._undrawn:
+            settle([self])
+        self._phase = value
+
+    @property
+    def demand(self) -> float:
+        """Heat-to-glass demand Qg_d of the task run, W."""
+        if self._undrawn:
+            settle([self])
+        return self._demand
+
+    @property
+    def exchange(self) -> float:
+        """Batch-blanket factor kappa of the task run (ln kappa ~ N(0, exchange_noise^2))."""
+        if self._undrawn:
+            settle([self])
+        return self._exchange
 
     @property
     def task_duration(self) -> float:
@@ -186,6 +252,11 @@ class FurnaceWorld:
     def features(self) -> dict[str, float]:
         """The vision system's features of the non-melted aggregates (``commands`` triggers)."""
         return self.non_melted.features()
+
+    @classmethod
+    def features_of(cls, batch: Batch) -> dict[str, np.ndarray]:
+        """:meth:`features` of every world of ``batch`` as arrays (the batched hook)."""
+        return features_of([w.non_melted for w in batch.worlds])
 
     def measured(self) -> Window:
         """The current task run's window (after :func:`measure_windows`)."""
@@ -224,6 +295,7 @@ def measure_windows(worlds: Sequence[FurnaceWorld], rngs: Sequence[np.random.Gen
     Each run's noise is drawn from its own generator, in a fixed order, so the result does not
     depend on which runs share the call.  Worlds that already have a window keep it.
     """
+    settle(worlds)
     todo = [i for i, w in enumerate(worlds) if w.window is None]
     if not todo:
         return
@@ -330,6 +402,7 @@ __all__ = [
     "gather",
     "measure_windows",
     "scatter",
+    "settle",
     "stacked",
     "stacked_truth",
     "window_regressors",
