@@ -20,7 +20,6 @@ One task run of the execution algorithm, for all runs at once:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -41,59 +40,12 @@ from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
 from hgdl.runtime.streams import choice_generator, plant_generator
+from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick
 
 _CHUNK = 64  # iterations of uniforms drawn at once per run
 #: regret is recorded for machines with at most this many full states (the occupancy of the
 #: true states is a series per state)
 MAX_REGRET_STATES = 256
-
-
-@dataclass
-class Layout:
-    """Where each uniform of one task run sits in a run's block: the derivation's choices
-    (``top`` uniforms each), the events' choices (``bottom`` each), their outcomes, the chains.
-
-    ``top`` and ``bottom`` are the stages' schemes' uniforms per choice (1 for the thesis's).
-    """
-
-    derivation: int
-    positions: int
-    chains: int
-    top: int = 1
-    bottom: int = 1
-    issue: int = 0  # the command process's uniform (hgdl.runtime.commands), last
-
-    @property
-    def size(self) -> int:
-        return (self.derivation * self.top + self.positions * (self.bottom + 1) + self.chains
-                + self.issue)
-
-    def issue_choice(self) -> int | slice | None:
-        return self._slot(self.size - self.issue, self.issue)
-
-    @staticmethod
-    def _slot(start: int, width: int) -> int | slice | None:
-        if width == 1:
-            return start
-        return None if width == 0 else slice(start, start + width)
-
-    def production_choice(self, d: int) -> int | slice | None:
-        return self._slot(d * self.top, self.top)
-
-    def choice(self, l: int) -> int | slice | None:
-        return self._slot(self.derivation * self.top + l * self.bottom, self.bottom)
-
-    def outcome(self, l: int) -> int:
-        return self.derivation * self.top + self.positions * self.bottom + l
-
-    def chain(self) -> slice:
-        start = self.derivation * self.top + self.positions * (self.bottom + 1)
-        return slice(start, start + self.chains)
-
-
-def pick(u: np.ndarray, rows: np.ndarray, where: int | slice | None) -> np.ndarray | None:
-    """The uniforms of one choice for ``rows`` (None for a scheme that draws none)."""
-    return None if where is None else u[rows, where]
 
 
 class Lockstep:
@@ -126,7 +78,7 @@ class Lockstep:
         self.detection = Detection(program, self.hlsa.bottom, n)
         self.subset_detection = Detection(program, self.hlsa.top, n, "top")
         m = program.machine
-        self.layout = Layout(
+        self.layout = Layout.of(
             m.max_derivation_steps,
             m.max_task_length,
             self.dynamics.uniforms_per_task,
@@ -137,6 +89,7 @@ class Lockstep:
         seed = program.seed
         self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
+        self.overflow = Overflow(seed, self.run_ids)  # derivations past the layout's head
         self.worlds: list[Any] = [build_world(program.world) for _ in range(n)]
         self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
         self.executor.count_verdicts = not learn
@@ -152,7 +105,7 @@ class Lockstep:
         )
         self._block_start = 0
         #: regret (hgdl/runtime/regret.py): what was applied, in which true state
-        self.last_algorithms = np.full((n, self.layout.positions), -1, dtype=np.int64)
+        self.last_algorithms = np.full((n, self.layout.length), -1, dtype=np.int64)
         self.last_true_state = np.zeros(n, dtype=np.int64)
         regret_known = (
             learn and program.n_states <= MAX_REGRET_STATES
@@ -206,7 +159,7 @@ class Lockstep:
         est.read(iteration, self.state, self.worlds, self.plant_rngs)
         return est.believe(self.state, true_s)
 
-    def derive(self, believed: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, ...]:
+    def derive(self, believed: np.ndarray, u: TaskUniforms) -> tuple[np.ndarray, ...]:
         """Step 4: random leftmost derivation from the start symbol, every run at once.
 
         ``believed``: (views, n) full states; each subset reads its macro-state's view.
@@ -215,26 +168,27 @@ class Lockstep:
             (tasks (n, L) event indices -1 padded, lengths (n,), automata (n, D), slots (n, D)).
         """
         prog, lay, n = self.program, self.layout, self.n
-        tasks = np.full((n, lay.positions), -1, dtype=np.int64)
+        tasks = np.full((n, lay.length), -1, dtype=np.int64)
         lengths = np.zeros(n, dtype=np.int64)
-        automata = np.full((n, lay.derivation), -1, dtype=np.int64)
-        slots = np.full((n, lay.derivation), -1, dtype=np.int64)
+        automata = np.full((n, lay.steps), -1, dtype=np.int64)
+        slots = np.full((n, lay.steps), -1, dtype=np.int64)
         nt = prog.start[self.issued].astype(np.int64)
-        for d in range(lay.derivation):
+        for d in range(lay.steps):
             act = np.flatnonzero(nt >= 0)
             if len(act) == 0:
                 break
             macro = believed[self.estimation.subset_view[nt[act]], act]
             a, k, pid, nt[act] = self.hlsa.derive_production(
-                act, nt[act], macro, pick(u, act, lay.production_choice(d))
+                act, nt[act], macro, u.production(act, d)
             )
             automata[act, d] = a
             slots[act, d] = k
             for ev in prog.production_events[pid].T:
-                put = act[(ev >= 0) & (lengths[act] < lay.positions)]
-                evp = ev[(ev >= 0) & (lengths[act] < lay.positions)]
+                put = act[(ev >= 0) & (lengths[act] < lay.length)]
+                evp = ev[(ev >= 0) & (lengths[act] < lay.length)]
                 tasks[put, lengths[put]] = evp
                 lengths[put] += 1
+        u.derived(lengths)
         return tasks, lengths, automata, slots
 
     def step(self, iteration: int) -> tuple[np.ndarray, np.ndarray]:
@@ -253,12 +207,14 @@ class Lockstep:
         believed = self.believe(iteration, true_s)
         self.last_true_state = true_s
         if self.kernel is not None:  # the same steps 4-7, compiled
-            tasks, self.last_algorithms, met, spent = self.kernel.task_run(
-                u, self.issued, believed[0], true_s)
-            self._last_task = (tasks, believed.T, spent)
-            return tasks, met
+            done = self.kernel.task_run(u, self.issued, believed[0], true_s)
+            if done is not None:  # (None: a derivation went past the head, see below)
+                tasks, self.last_algorithms, met, spent = done
+                self._last_task = (tasks, believed.T, spent)
+                return tasks, met
         event_view = self.estimation.event_view
-        tasks, lengths, automata, slots = self.derive(believed, u)
+        draws = TaskUniforms(u, lay, self.overflow)
+        tasks, lengths, automata, slots = self.derive(believed, draws)
         #: the algorithm applied at each position (-1: none), and the true state (regret.py)
         self.last_algorithms = np.full(tasks.shape, -1, dtype=np.int64)
         met = np.ones(self.n, dtype=bool)
@@ -276,7 +232,7 @@ class Lockstep:
                 if self.single_algorithm[e]:  # nothing to choose (the same result, cheaper)
                     alg = np.zeros(len(runs), dtype=np.int64)
                 else:
-                    alg = self.hlsa.choose_algorithm(runs, a, pick(u, runs, lay.choice(l)))
+                    alg = self.hlsa.choose_algorithm(runs, a, draws.choice(runs, l))
                 self.last_algorithms[runs, l] = alg
                 y = self.executor.execute(
                     iteration,
@@ -285,7 +241,7 @@ class Lockstep:
                     alg,
                     true_s[runs],
                     self.state[runs],
-                    u[runs, lay.outcome(l)],
+                    draws.outcome(runs, l),
                 )
                 if self.learn:
                     self.hlsa.update_event(runs, a, alg, y.astype(float))
@@ -302,7 +258,7 @@ class Lockstep:
             y_task = np.array(
                 [m if v is None else bool(v) for m, v in zip(met, verdicts, strict=True)]
             )
-        for d in range(lay.derivation if self.learn else 0):
+        for d in range(lay.steps if self.learn else 0):
             runs = np.flatnonzero(automata[:, d] >= 0)
             if len(runs) == 0:
                 break

@@ -162,8 +162,8 @@ class Kernel:
         n = lockstep.n
         self.n = n
         dims = {
-            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lay.positions,
-            "DERIVATION": lay.derivation, "PRODUCTION_WIDTH": program.production_events.shape[1],
+            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lay.length,
+            "DERIVATION": lay.steps, "PRODUCTION_WIDTH": program.production_events.shape[1],
             "BOTTOM_SIZE": bottom.size, "BOTTOM_WIDTH": bottom.width, "TOP_SIZE": top.size,
             "TOP_WIDTH": top.width, "UNIFORMS": lay.size, "CHOICE_AT": lay.derivation,
             "OUTCOME_AT": lay.derivation + lay.positions,
@@ -230,8 +230,10 @@ class Kernel:
 
     def task_run(
         self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)).
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)); None,
+        with nothing updated, when a derivation goes past the head of the uniforms' rows
+        (:mod:`hgdl.runtime.uniforms`: the numpy path then runs the task run).
 
         Args:
             u: this task run's uniforms, (n, layout.size).
@@ -246,11 +248,11 @@ class Kernel:
             np.ascontiguousarray(believed, dtype=np.int64),
             np.ascontiguousarray(true_state, dtype=np.int64),
         )
-        tasks = np.empty((n, lay.positions), dtype=np.int64)
-        applied = np.empty((n, lay.positions), dtype=np.int64)
+        tasks = np.empty((n, lay.length), dtype=np.int64)
+        applied = np.empty((n, lay.length), dtype=np.int64)
         lengths = np.empty(n, dtype=np.int64)
-        automata = np.empty((n, lay.derivation), dtype=np.int64)
-        slots = np.empty((n, lay.derivation), dtype=np.int64)
+        automata = np.empty((n, lay.steps), dtype=np.int64)
+        slots = np.empty((n, lay.steps), dtype=np.int64)
         met = np.empty(n, dtype=np.bool_)
         spent = np.empty(n)
         arrays: tuple[tuple[str, np.ndarray], ...] = (
@@ -264,5 +266,6 @@ class Kernel:
             for key, name in self._names:
                 self._point(prefix + key, state[name], np.float64)
         self._point("EXECUTIONS", self._executions, np.int64)
-        self.function(self.dims.ctypes.data, self.pointers.ctypes.data)
+        if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
+            return None
         return tasks, applied, met, spent

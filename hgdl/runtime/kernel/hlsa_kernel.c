@@ -188,12 +188,14 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
     double *row = scratch, *r_ev = scratch + KB, *c_ev = scratch + KB + LP;
     double *j = scratch + KB + 2 * LP;
 
+    /* step 4: the derivation of every run first (it reads no state the positions update); a
+     * derivation past the row's head of choice_at steps and outcome_at - choice_at positions
+     * returns 1 with nothing updated (the numpy path runs that task run) */
     for (int64_t r = 0; r < n; r++) {
         const double *u = u_all + r * US;
         const int64_t x = believed[r];
         int64_t *task = tasks + r * L;
         int64_t length = 0;
-        /* step 4: the derivation */
         int64_t nt = start[issued[r]];
         for (int64_t d = 0; d < D; d++) {
             automata[r * D + d] = -1;
@@ -204,6 +206,9 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
             applied[r * L + l] = -1;
         }
         for (int64_t d = 0; d < D && nt >= 0; d++) {
+            if (d >= choice_at) {
+                return 1;
+            }
             int64_t a = subset_automaton[nt * S + x];
             int64_t k = choose_by_cdf(t_p + (r * AT + a) * KT, KT, u[d], t_actions[a]);
             int64_t pid = subset_productions[nt * KT + k];
@@ -218,6 +223,15 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
             nt = production_next[pid];
         }
         lengths[r] = length;
+        if (length > outcome_at - choice_at) {
+            return 1;
+        }
+    }
+    for (int64_t r = 0; r < n; r++) {
+        const double *u = u_all + r * US;
+        const int64_t x = believed[r];
+        const int64_t *task = tasks + r * L;
+        const int64_t length = lengths[r];
         /* step 5: choose, execute, observe, reinforce, position by position */
         uint8_t success = 1, alive = 1;
         double cost = 0.0;
