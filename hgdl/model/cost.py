@@ -9,13 +9,15 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
   (``hgdl.runtime.memory.simulation_bytes``), and one task code per run, for every iteration;
 * the raw arrays buffered per block of task runs before they are reduced (the learning arrays
   of both stages: 3 per bottom action, 1 per bottom automaton, 2 per top action, 1 per top
-  automaton, and two records per task position), for :data:`BLOCK` task runs but at most
+  automaton, and two records per task position of the tasks within the head: ``task_width``),
+  for :data:`BLOCK` task runs but at most
   :data:`BLOCK_BYTES` (``hgdl.runtime.accumulation.block_rows``), and the series computed from
   them while a block is reduced (about :data:`_SERIES_COPIES` times the raw arrays), among them
   the reliability of every event position of every production of every subset automaton (5.3);
 * the uniforms of the blocks of :data:`BLOCK` task runs: for each task run, one per derivation
   step, two per task position (the choice and the outcome), drawn for the longest derivation
-  and task the grammar allows, drawn and stacked (two copies);
+  and task the grammar allows up to :data:`HEAD` steps and positions (longer derivations draw
+  the rest when they occur), drawn and stacked (two copies);
 * what grows with the full states (every combination of the state variables' values): the
   true-reliability, success and trial tables of every (event, algorithm, full state) and the
   automaton index of every event and subset in every full state (numpy arrays; the full states
@@ -35,8 +37,8 @@ from hgdl.model.states import subset_sees
 from hgdl.records import frozen
 
 __all__ = [
-    "BLOCK", "BLOCK_BYTES", "SHARE", "CostEstimate", "block_rows", "estimate", "gigabytes",
-    "physical_bytes", "series_bytes", "warn_if_beyond",
+    "BLOCK", "BLOCK_BYTES", "HEAD", "SHARE", "CostEstimate", "block_rows", "estimate",
+    "gigabytes", "physical_bytes", "series_bytes", "task_width", "warn_if_beyond",
 ]
 
 #: The share of the machine's physical memory one request may plan to use.
@@ -51,6 +53,32 @@ BLOCK_BYTES = 32 * 2**20
 #: 10 - 14 binary state variables each seen by one event, and 100 events of 20 algorithms;
 #: see docs/performance.md).
 _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
+#: Derivation steps, and task positions, whose uniforms sit in every task run's row of
+#: uniforms (``hgdl.runtime.uniforms``: the rest come from an overflow stream).
+HEAD = 64
+#: numpy's pairwise summation: blocks of at most this many terms are summed directly.
+_PAIRWISE_BLOCK = 128
+
+
+def task_width(length: int, needed: int) -> int:
+    """The width of the task arrays (event positions, -1 padded) of a machine whose tasks have
+    at most ``length`` events, when the longest task so far has ``needed``: the smallest width
+    over which numpy's pairwise sum (and an ordered product) of every row, zero (one) past its
+    task, has the same bits as over ``length`` - so the task series (5.5) follow the tasks that
+    occur, not the longest the grammar allows, and do not depend on which runs share a block.
+
+    numpy sums ``n > 128`` terms as the pairwise sums of the first ``n2 = n // 2`` (rounded
+    down to a multiple of 8) and of the rest; a rest of exact zeros adds 0.0, so a row whose
+    terms all lie within ``n2`` sums to the same bits over ``n2``.
+    """
+    width = length
+    while width > _PAIRWISE_BLOCK:
+        half = width // 2
+        half -= half % 8
+        if needed > half:
+            break
+        width = half
+    return width
 
 
 def block_rows(per_task_run: int, limit: int = BLOCK_BYTES) -> int:
@@ -130,15 +158,17 @@ def estimate(machine: MachineModel, runs: int | None = None,
         kt = max(kt, len(pids))
     length, steps = machine.max_task_length, machine.max_derivation_steps
     chains = len(machine.environment.chains)
-    per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * length + 6)
+    width = task_width(length, min(length, HEAD))  # the tasks within the head
+    production = max((len(p.events) for p in machine.productions), default=0) or 1
+    per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * width + 6)
     rows = block_rows(int(per_task_run))
     parts = (
         ("the recorded series", series_bytes(ab, kb, at, kt, runs, iterations)),
         ("the buffered learning arrays", (1 + _SERIES_COPIES) * rows * per_task_run),
         ("the task reliabilities of every production subset's automata",
-         _TASK_COPIES * rows * runs * 8.0 * at * kt * length),
-        ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (steps + 2 * length
-                                                                      + chains)),
+         _TASK_COPIES * rows * runs * 8.0 * at * kt * production),
+        ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
+            min(steps, HEAD) + 2 * min(length, HEAD) + chains)),
         ("the full states",
          float(full) * 8 * (3 * len(events) * kb + len(events) + len(subsets))),
     )

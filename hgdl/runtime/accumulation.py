@@ -120,9 +120,10 @@ class TaskCodes:
         """The code of each row of ``tasks`` (n, L) (event indices, -1 padded), shape (n,)."""
         if self.base ** tasks.shape[1] < 2**62:
             return (tasks + 1) @ (self.base ** np.arange(tasks.shape[1], dtype=np.int64))
-        table = self._table
+        table = self._table  # keyed by the events alone (task arrays may widen, -1 padded)
         return np.array(
-            [table.setdefault(tuple(row), len(table)) for row in tasks.tolist()], dtype=np.int64
+            [table.setdefault(tuple(row[: row.index(-1)] if -1 in row else row), len(table))
+             for row in tasks.tolist()], dtype=np.int64
         )
 
     def decode(self, code: int) -> tuple[int, ...]:

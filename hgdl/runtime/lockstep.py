@@ -40,7 +40,7 @@ from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
 from hgdl.runtime.streams import choice_generator, plant_generator
-from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick
+from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick, task_width, widened
 
 _CHUNK = 64  # iterations of uniforms drawn at once per run
 #: regret is recorded for machines with at most this many full states (the occupancy of the
@@ -90,6 +90,8 @@ class Lockstep:
         self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
         self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
         self.overflow = Overflow(seed, self.run_ids)  # derivations past the layout's head
+        #: the width of the task arrays: the longest task so far (hgdl.model.cost.task_width)
+        self.width = task_width(self.layout.length, self.layout.positions)
         self.worlds: list[Any] = [build_world(program.world) for _ in range(n)]
         self.executor = Executor(program, self.worlds, self.plant_rngs, self.run_ids)
         self.executor.count_verdicts = not learn
@@ -105,7 +107,7 @@ class Lockstep:
         )
         self._block_start = 0
         #: regret (hgdl/runtime/regret.py): what was applied, in which true state
-        self.last_algorithms = np.full((n, self.layout.length), -1, dtype=np.int64)
+        self.last_algorithms = np.full((n, self.width), -1, dtype=np.int64)
         self.last_true_state = np.zeros(n, dtype=np.int64)
         regret_known = (
             learn and program.n_states <= MAX_REGRET_STATES
@@ -168,15 +170,18 @@ class Lockstep:
             (tasks (n, L) event indices -1 padded, lengths (n,), automata (n, D), slots (n, D)).
         """
         prog, lay, n = self.program, self.layout, self.n
-        tasks = np.full((n, lay.length), -1, dtype=np.int64)
+        tasks = np.full((n, self.width), -1, dtype=np.int64)
         lengths = np.zeros(n, dtype=np.int64)
-        automata = np.full((n, lay.steps), -1, dtype=np.int64)
-        slots = np.full((n, lay.steps), -1, dtype=np.int64)
+        automata = np.full((n, lay.derivation), -1, dtype=np.int64)
+        slots = np.full((n, lay.derivation), -1, dtype=np.int64)
         nt = prog.start[self.issued].astype(np.int64)
         for d in range(lay.steps):
             act = np.flatnonzero(nt >= 0)
             if len(act) == 0:
                 break
+            if d == automata.shape[1]:  # past the head
+                more = min(lay.steps, 2 * d)
+                automata, slots = widened(automata, more), widened(slots, more)
             macro = believed[self.estimation.subset_view[nt[act]], act]
             a, k, pid, nt[act] = self.hlsa.derive_production(
                 act, nt[act], macro, u.production(act, d)
@@ -186,9 +191,13 @@ class Lockstep:
             for ev in prog.production_events[pid].T:
                 put = act[(ev >= 0) & (lengths[act] < lay.length)]
                 evp = ev[(ev >= 0) & (lengths[act] < lay.length)]
+                longest = int(lengths[put].max(initial=-1)) + 1
+                if longest > tasks.shape[1]:
+                    tasks = widened(tasks, task_width(lay.length, longest))
                 tasks[put, lengths[put]] = evp
                 lengths[put] += 1
         u.derived(lengths)
+        self.width = tasks.shape[1]
         return tasks, lengths, automata, slots
 
     def step(self, iteration: int) -> tuple[np.ndarray, np.ndarray]:
@@ -315,7 +324,11 @@ class Lockstep:
             for it in range(iterations):
                 if stop is not None and stop():
                     break
+                width = self.width
                 task_rows, met = self.step(it)
+                if self.width != width:  # a longer task: the next buffers are wider
+                    acc.flush()
+                    acc.buffers.clear()
                 acc.record(self.snapshot(copy=False), task_rows, met)
                 if progress is not None:
                     progress(1)

@@ -26,12 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hgdl.model.cost import HEAD, task_width
 from hgdl.runtime.streams import overflow_generator
 
-__all__ = ["HEAD", "Layout", "Overflow", "TaskUniforms", "pick"]
-
-#: Derivation steps, and task positions, whose uniforms sit in every task run's row.
-HEAD = 64
+__all__ = ["HEAD", "Layout", "Overflow", "TaskUniforms", "pick", "task_width", "widened"]
 
 
 @dataclass
@@ -101,6 +99,13 @@ class Layout:
 def pick(u: np.ndarray, rows: np.ndarray, where: int | slice | None) -> np.ndarray | None:
     """The uniforms of one choice for ``rows`` (None for a scheme that draws none)."""
     return None if where is None else u[rows, where]
+
+
+def widened(rows: np.ndarray, width: int) -> np.ndarray:
+    """``rows`` (n, w) padded with -1 to ``width`` columns."""
+    out = np.full((rows.shape[0], width), -1, dtype=rows.dtype)
+    out[:, : rows.shape[1]] = rows
+    return out
 
 
 class Overflow:

@@ -19,7 +19,7 @@ import hgdl
 from hgdl.runtime import kernel
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import compile_machine
-from hgdl.runtime.uniforms import HEAD, Layout, Overflow
+from hgdl.runtime.uniforms import HEAD, Layout, Overflow, task_width
 
 ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = sorted((ROOT / "examples").glob("*.hgd"))
@@ -197,3 +197,52 @@ def test_the_kernel_hands_task_runs_past_the_head_to_numpy(
             np.testing.assert_array_equal(getattr(kernel_lock.hlsa, stage).state[key], value)
     np.testing.assert_array_equal(numpy_lock.executor.executions,
                                   kernel_lock.executor.executions)
+
+
+def _same_partial(a: object, b: object) -> None:
+    for name in ("sums", "final"):
+        x, y = getattr(a, name), getattr(b, name)
+        assert x.keys() == y.keys(), name
+        for key in x:
+            np.testing.assert_array_equal(x[key], y[key], err_msg=f"{name} {key}")
+    assert a.tasks.keys() == b.tasks.keys()  # type: ignore[attr-defined]
+    for key, counts in a.tasks.items():  # type: ignore[attr-defined]
+        np.testing.assert_array_equal(counts, b.tasks[key])  # type: ignore[attr-defined]
+    np.testing.assert_array_equal(a.success, b.success)  # type: ignore[attr-defined]
+
+
+def test_task_width_keeps_numpys_sums_of_the_whole_length() -> None:
+    """A row zero past its first ``needed`` terms sums to the same bits over task_width."""
+    rng = np.random.default_rng(1)
+    for length in (7, 64, 100, 129, 200, 800, 10_000, 65_537):
+        for needed in (1, 8, 64, 65, 100, 129, 513, 5000):
+            if needed > length:
+                continue
+            width = task_width(length, needed)
+            assert needed <= width <= length and task_width(length, width) == width
+            x = np.zeros((3, 4, length))
+            x[..., :needed] = rng.random((3, 4, needed)) * 10.0 ** rng.integers(-3, 4, (3, 4, 1))
+            assert np.array_equal(np.sum(x[..., :width], axis=-1), np.sum(x, axis=-1))
+            ones = np.where(x > 0, 1.0 - x * 1e-5, 1.0)  # factors of a reliability product
+            assert np.array_equal(np.prod(ones[..., :width], axis=-1), np.prod(ones, axis=-1))
+
+
+@pytest.mark.parametrize("use", ["0", "1"])
+def test_task_arrays_follow_the_tasks_that_occur(
+    use: str, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Task arrays as wide as the tasks so far give the statistics of the bound's width."""
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(kernel, "_LOADED", {})
+    monkeypatch.setenv(kernel.ENVIRONMENT, use)
+    if use == "1" and kernel.load(build=True) is None:
+        pytest.skip("no C compiler")
+    program = compile_machine(_long(bound=2000).model, None)
+    length = program.machine.max_task_length  # 3999: 1999 steps of 2 events, then one
+    following = Lockstep(program, np.arange(4))
+    assert following.width == task_width(length, HEAD) < length
+    whole = Lockstep(program, np.arange(4))
+    whole.width = length
+    a, b = following.run(30), whole.run(30)
+    assert task_width(length, HEAD) < following.width < length and whole.width == length
+    _same_partial(a, b)

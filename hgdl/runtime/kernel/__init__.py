@@ -162,8 +162,10 @@ class Kernel:
         n = lockstep.n
         self.n = n
         dims = {
-            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lay.length,
-            "DERIVATION": lay.steps, "PRODUCTION_WIDTH": program.production_events.shape[1],
+            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lockstep.width,
+            # one step past the head (a derivation reaching it returns to numpy)
+            "DERIVATION": min(lay.steps, lay.derivation + 1),
+            "PRODUCTION_WIDTH": program.production_events.shape[1],
             "BOTTOM_SIZE": bottom.size, "BOTTOM_WIDTH": bottom.width, "TOP_SIZE": top.size,
             "TOP_WIDTH": top.width, "UNIFORMS": lay.size, "CHOICE_AT": lay.derivation,
             "OUTCOME_AT": lay.derivation + lay.positions,
@@ -241,18 +243,20 @@ class Kernel:
             believed: each run's believed full state, (n,).
             true_state: each run's true full state, (n,).
         """
-        lay, n = self.lockstep.layout, self.n
+        n, width = self.n, self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
+        derivation = int(self.dims[DIMENSIONS["DERIVATION"]])
+        self.dims[DIMENSIONS["POSITIONS"]] = width
         keep = (
             np.ascontiguousarray(u, dtype=np.float64),
             np.ascontiguousarray(issued, dtype=np.int64),
             np.ascontiguousarray(believed, dtype=np.int64),
             np.ascontiguousarray(true_state, dtype=np.int64),
         )
-        tasks = np.empty((n, lay.length), dtype=np.int64)
-        applied = np.empty((n, lay.length), dtype=np.int64)
+        tasks = np.empty((n, width), dtype=np.int64)
+        applied = np.empty((n, width), dtype=np.int64)
         lengths = np.empty(n, dtype=np.int64)
-        automata = np.empty((n, lay.steps), dtype=np.int64)
-        slots = np.empty((n, lay.steps), dtype=np.int64)
+        automata = np.empty((n, derivation), dtype=np.int64)
+        slots = np.empty((n, derivation), dtype=np.int64)
         met = np.empty(n, dtype=np.bool_)
         spent = np.empty(n)
         arrays: tuple[tuple[str, np.ndarray], ...] = (

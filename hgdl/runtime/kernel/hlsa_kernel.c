@@ -216,8 +216,11 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
             slots[r * D + d] = k;
             for (int64_t c = 0; c < LP; c++) {
                 int64_t e = production_events[pid * LP + c];
-                if (e >= 0 && length < L) {
-                    task[length++] = e;
+                if (e >= 0) { /* counted past L too: such a task is past the head */
+                    if (length < L) {
+                        task[length] = e;
+                    }
+                    length++;
                 }
             }
             nt = production_next[pid];
