@@ -11,6 +11,7 @@ each translated by one of its alternative :class:`Algorithm` objects.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Mapping
 from dataclasses import field
 from typing import TYPE_CHECKING, Any, Literal, Protocol
@@ -334,11 +335,13 @@ class MachineModel:
     #: first command at every task run.
     command_process: CommandProcess | None = None
 
+    @functools.cached_property
+    def event_index(self) -> dict[str, int]:
+        """The index of each event by name (in ``events``)."""
+        return {e.name: i for i, e in enumerate(self.events)}
+
     def event(self, name: str) -> PrimitiveEvent:
-        for e in self.events:
-            if e.name == name:
-                return e
-        raise KeyError(name)
+        return self.events[self.event_index[name]]
 
     def command(self, name: str) -> Command:
         for c in self.commands:

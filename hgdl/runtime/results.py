@@ -143,8 +143,8 @@ class Results:
         prog, m = self.program, self.means
         out = []
         for a, name in enumerate(prog.bottom.names):
-            event = self.machine.event(name)
-            e_idx = self.machine.events.index(event)
+            e_idx = self.machine.event_index[name]
+            event = self.machine.events[e_idx]
             for j, alg in enumerate(event.algorithms):
                 out.append(
                     {
