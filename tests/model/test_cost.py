@@ -70,3 +70,20 @@ def test_check_warns_before_anyone_simulates(tmp_path: Path) -> None:
     assert f"{path}:29:1: warning: simulating 10 runs x 50 iterations needs about " in r.stderr
     assert "needs about 183.7 GB of memory" in r.stderr
     assert "16777216 full states" in r.stderr
+
+
+def test_a_large_bound_is_estimated_by_the_head_of_its_uniforms() -> None:
+    """``S -> e0 S | e0`` with bound 10000: the uniforms of 64 steps and positions (the rest are
+    drawn when a derivation needs them), task arrays of the head's width (model.cost.task_width),
+    the production reliabilities (5.3) of its one-event productions - as with bound 64."""
+    large = dict(cost.estimate(bind_text(generated.recursive(10_000))).parts)
+    head = dict(cost.estimate(bind_text(generated.recursive(cost.HEAD))).parts)
+    runs = 10
+    assert large["the uniforms of the longest task"] == 2.0 * cost.BLOCK * runs * 8 * (3 * 64)
+    assert large["the task reliabilities of every production subset's automata"] == head[
+        "the task reliabilities of every production subset's automata"]
+    width = cost.task_width(10_000, cost.HEAD)
+    assert width == 72
+    buffered = large["the buffered learning arrays"] - head["the buffered learning arrays"]
+    rows = cost.block_rows(int(runs * 8.0 * (3 * 2 * 2 + 2 + 2 * 1 * 2 + 1 + 2 * width + 6)))
+    assert buffered == pytest.approx(3.0 * rows * runs * 8.0 * 2 * (width - cost.HEAD))
