@@ -101,7 +101,8 @@ def optimality(results: Results) -> dict[str, Any]:
         except KeyError:
             continue
         ids = subsets[(command, premise)]
-        slots = [k for k, pid in enumerate(ids) if pid in sub.optimal]
+        optimal = set(sub.optimal)
+        slots = [k for k, pid in enumerate(ids) if pid in optimal]
         entries.append(
             _entry(
                 "production",

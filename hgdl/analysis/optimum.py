@@ -100,7 +100,7 @@ def _events(
     machine: MachineModel, estimates: ReliabilityEstimates | None, outcomes: str
 ) -> EventTable:
     missing: list[tuple[str, str, str | None]] = []
-    values: dict[tuple[str, StateKey], EventOptimum] = {}
+    known: list[tuple[PrimitiveEvent, StateKey, str | None, np.ndarray, list[str]]] = []
     for event in machine.events:
         for key in state_keys(machine.environment, event.sees):
             label = state_label(event.sees, key)
@@ -120,19 +120,50 @@ def _events(
                     src.append("unknown")
             if any(s == "unknown" for s in src):
                 continue
-            values[(event.name, key)] = _event_optimum(event, key, label, np.array(r), src)
+            known.append((event, key, label, np.array(r), src))
     if missing:
         raise ReliabilityUnknownError(missing)
-    return EventTable(values)
+    shares = [_event_shares(event, r) for event, _, _, r, _ in known]
+    entropies = _event_entropies([r for *_, r, _ in known], shares)
+    return EventTable({
+        (event.name, key): _event_optimum(event, key, label, r, src, share, entropy)
+        for (event, key, label, r, src), share, entropy in zip(known, shares, entropies,
+                                                               strict=True)
+    })
 
 
-def _event_optimum(
-    event: PrimitiveEvent, key: StateKey, label: str | None, r: np.ndarray, src: list[str]
-) -> EventOptimum:
+def _event_shares(event: PrimitiveEvent, r: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(C, p(0), J of (5.19), the optimal probabilities) of ``event``'s algorithms."""
     c = np.array([a.cost for a in event.algorithms], dtype=float)
     p0 = np.array([a.probability for a in event.algorithms], dtype=float)
     j = est.cost_function(r, c)  # (5.19)
-    p_opt = optimal_shares(j)
+    return c, p0, j, optimal_shares(j)
+
+
+def _event_entropies(
+    reliabilities: list[np.ndarray], shares: list[tuple[np.ndarray, ...]]
+) -> list[tuple[float, float]]:
+    """H(e|x) (Def. 5.3.11) at the initial and at the optimal probabilities of every event
+    and state, computed for all events of the same number of algorithms at once (each row's
+    sums as on its own: the same bits)."""
+    out: list[tuple[float, float]] = [(0.0, 0.0)] * len(reliabilities)
+    by_width: dict[int, list[int]] = {}
+    for i, r in enumerate(reliabilities):
+        by_width.setdefault(len(r), []).append(i)
+    for rows in by_width.values():
+        r = np.array([reliabilities[i] for i in rows])
+        initial = H.event_entropy(np.array([shares[i][1] for i in rows]), r)
+        optimal = H.event_entropy(np.array([shares[i][3] for i in rows]), r)
+        for i, h0, h1 in zip(rows, initial.tolist(), optimal.tolist(), strict=True):
+            out[i] = (h0, h1)
+    return out
+
+
+def _event_optimum(
+    event: PrimitiveEvent, key: StateKey, label: str | None, r: np.ndarray, src: list[str],
+    shares: tuple[np.ndarray, ...], entropies: tuple[float, float],
+) -> EventOptimum:
+    c, p0, j, p_opt = shares
     algorithms = tuple(
         AlgorithmValue(a.name, float(r[i]), float(c[i]), float(j[i]), src[i],
                        float(p0[i]), float(p_opt[i]))
@@ -152,8 +183,8 @@ def _event_optimum(
         initial_reliability=r_0,
         initial_cost=c_0,
         initial_cost_function=1.0 - r_0 + c_0,
-        entropy_initial=float(H.event_entropy(p0, r)),
-        entropy_optimal=float(H.event_entropy(p_opt, r)),
+        entropy_initial=entropies[0],
+        entropy_optimal=entropies[1],
     )
 
 
