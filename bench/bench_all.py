@@ -18,8 +18,10 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
   compiled at every start) and with bytecode cached (as for an installed hgdl);
 * generated descriptions whose cost should follow what a machine uses (10 runs x 50 tasks): n
   binary state variables each seen by one event, ``S -> e0 S | e0`` with a small and a large
-  bound, many events and algorithms; each under a timeout, with the memory ``hgdl check``
-  estimates for its arrays (``hgdl.model.cost``; "est. +N": on top of the interpreter's own).
+  bound (and with tasks of about 100 events, past the head of the uniforms' rows), many events
+  and algorithms ("before": the previous round's figures, loaded machine); each under a
+  timeout, with the memory ``hgdl check`` estimates for its arrays (``hgdl.model.cost``;
+  "est. +N": on top of the interpreter's own).
 
 Whole-process figures are medians of ``--repeat`` runs; memory is the peak of the summed resident
 set sizes of the process tree (``bench/process_tree.py``).  The machine is shared: the load
@@ -234,11 +236,13 @@ def check(repeat: int) -> list[Row]:
 def growth(work: Path, timeout: float, full: bool) -> list[Row]:
     cases: list[tuple[str, str, str]] = [
         ("8 binary variables, one per event", generated.state_variables(8), "-"),
-        ("12 binary variables, one per event", generated.state_variables(12), "9.2 s, 1.9 GB"),
+        ("12 binary variables, one per event", generated.state_variables(12), "4.1 s, 331 MB"),
         ("S -> e0 S | e0, bound 10", generated.recursive(10), "0.27 s"),
-        ("S -> e0 S | e0, bound 10000", generated.recursive(10000), "29 s, 400 MB"),
-        ("100 events x 20 algorithms", generated.wide(100, 20), "-"),
-        ("1000 events, one production each", generated.many_events(1000), "-"),
+        ("S -> e0 S | e0, bound 10000", generated.recursive(10000), "5.2 s, 338 MB"),
+        ("S -> e0 S [0.99] | e0, bound 10000 (past the head)",
+         generated.recursive(10000, stay=0.99), "-"),
+        ("100 events x 20 algorithms", generated.wide(100, 20), "3.5 s, 104 MB"),
+        ("1000 events, one production each", generated.many_events(1000), "12.7 s, 158 MB"),
     ]
     if full:
         cases += [

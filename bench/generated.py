@@ -6,7 +6,8 @@ only hgdl's own cost is measured):
 * :func:`markov_machine` - 7 events over one 2-valued state variable that follows a Markov
   chain; every event sees it (the "7-event, 2-Markov-state machine" of the speed figures);
 * :func:`state_variables` - ``n`` binary state variables, event ``e_i`` sees only ``v_i``;
-* :func:`recursive` - ``S -> e0 S | e0`` with a recursion ``bound``;
+* :func:`recursive` - ``S -> e0 S | e0`` with a recursion ``bound`` (and the probability of
+  going on);
 * :func:`wide` - ``events`` events of ``algorithms`` algorithms each, one task of all events;
 * :func:`many_events` - ``events`` events, one production per event.
 
@@ -74,8 +75,10 @@ def state_variables(n: int, runs: int = 10, iterations: int = 50) -> str:
     return "\n".join(out) + "\n"
 
 
-def recursive(bound: int, runs: int = 10, iterations: int = 50) -> str:
-    """``S -> e0 S [0.5] | e0 [0.5]`` with ``bound`` (tasks of about 2 events on average)."""
+def recursive(bound: int, runs: int = 10, iterations: int = 50, stay: float = 0.5) -> str:
+    """``S -> e0 S [stay] | e0 [1 - stay]`` with ``bound`` (tasks of about ``1 / (1 - stay)``
+    events at first: 2 for the default, 100 for ``stay`` 0.99, past the 64 steps whose
+    uniforms every task run's row holds)."""
     out = [
         "machine recursive",
         f"simulation {{ runs {runs}  iterations {iterations}  seed 0 }}",
@@ -83,8 +86,8 @@ def recursive(bound: int, runs: int = 10, iterations: int = 50) -> str:
         *_algorithms(2),
         "}",
         "command c {",
-        "    S -> e0 S  [0.5]",
-        "    S -> e0    [0.5]",
+        f"    S -> e0 S  [{stay}]",
+        f"    S -> e0    [{round(1 - stay, 10)}]",
         f"    bound {bound}",
         "}",
     ]

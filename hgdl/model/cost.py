@@ -16,8 +16,8 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
   the reliability of every event position of every production of every subset automaton (5.3);
 * the uniforms of the blocks of :data:`BLOCK` task runs: for each task run, one per derivation
   step, two per task position (the choice and the outcome), drawn for the longest derivation
-  and task the grammar allows up to :data:`HEAD` steps and positions (longer derivations draw
-  the rest when they occur), drawn and stacked (two copies);
+  and task the grammar allows within :data:`HEAD` steps (longer derivations draw the rest when
+  they occur), drawn and stacked (two copies);
 * what grows with the full states (every combination of the state variables' values): the
   true-reliability, success and trial tables of every (event, algorithm, full state) and the
   automaton index of every event and subset in every full state (numpy arrays; the full states
@@ -53,8 +53,8 @@ BLOCK_BYTES = 32 * 2**20
 #: 10 - 14 binary state variables each seen by one event, and 100 events of 20 algorithms;
 #: see docs/performance.md).
 _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
-#: Derivation steps, and task positions, whose uniforms sit in every task run's row of
-#: uniforms (``hgdl.runtime.uniforms``: the rest come from an overflow stream).
+#: Derivation steps whose uniforms (and those of every position they can derive) sit in every
+#: task run's row of uniforms (``hgdl.runtime.uniforms``: the rest come from an overflow stream).
 HEAD = 64
 #: numpy's pairwise summation: blocks of at most this many terms are summed directly.
 _PAIRWISE_BLOCK = 128
@@ -158,8 +158,9 @@ def estimate(machine: MachineModel, runs: int | None = None,
         kt = max(kt, len(pids))
     length, steps = machine.max_task_length, machine.max_derivation_steps
     chains = len(machine.environment.chains)
-    width = task_width(length, min(length, HEAD))  # the tasks within the head
     production = max((len(p.events) for p in machine.productions), default=0) or 1
+    head = min(length, min(steps, HEAD) * production)  # positions of the head's steps
+    width = task_width(length, head)  # the tasks within the head
     per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * width + 6)
     rows = block_rows(int(per_task_run))
     parts = (
@@ -168,7 +169,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
         ("the task reliabilities of every production subset's automata",
          _TASK_COPIES * rows * runs * 8.0 * at * kt * production),
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
-            min(steps, HEAD) + 2 * min(length, HEAD) + chains)),
+            min(steps, HEAD) + 2 * head + chains)),
         ("the full states",
          float(full) * 8 * (3 * len(events) * kb + len(events) + len(subsets))),
     )

@@ -85,6 +85,7 @@ class Lockstep:
             self.hlsa.top.uniforms,
             self.hlsa.bottom.uniforms,
             self.issuer.uniforms,
+            program.production_events.shape[1],
         )
         seed = program.seed
         self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]

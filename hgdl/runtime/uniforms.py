@@ -7,11 +7,13 @@ holds, in this order: the choices of the first :attr:`Layout.derivation` derivat
 (step 5(a), ``bottom`` each), their table outcomes (one each), the Markov chains' steps, and the
 command process's uniform.
 
-The head covers ``min(bound, HEAD)`` derivation steps and ``min(longest task, HEAD)`` positions,
-so a machine whose grammar allows at most :data:`HEAD` steps and events (every example and
-scenario hgdl ships) lays its uniforms out exactly as if all were in the head.  A recursive
-grammar with a large ``bound`` is not laid out for the bound: its rows stay :data:`HEAD` wide, and
-a derivation that does go beyond the head draws the rest from the run's overflow stream
+The head covers the first ``min(bound, HEAD)`` derivation steps and every position they can
+derive (``min(longest task, steps x longest production)``), so a machine whose derivations have
+at most :data:`HEAD` steps (every example and scenario hgdl ships, and every grammar that is not
+recursive or has a ``bound`` of at most 64) lays its uniforms out exactly as if all were in the
+head.  A recursive grammar with a large ``bound`` is not laid out for the bound: its rows hold
+:data:`HEAD` steps, and a derivation that does go beyond them draws the rest from the run's
+overflow stream
 (:func:`hgdl.runtime.streams.overflow_generator`), in the order the run needs them: ``top``
 uniforms at each derivation step past the head, then, once the task is derived, ``bottom + 1``
 uniforms (the choice, then the outcome) for each of its positions past the head, whether or not
@@ -58,9 +60,12 @@ class Layout:
 
     @classmethod
     def of(cls, steps: int, length: int, chains: int, top: int = 1, bottom: int = 1,
-           issue: int = 0) -> Layout:
-        """The layout of a grammar of at most ``steps`` derivation steps and ``length`` events."""
-        return cls(min(steps, HEAD), min(length, HEAD), chains, top, bottom, issue,
+           issue: int = 0, production: int = 1) -> Layout:
+        """The layout of a grammar of at most ``steps`` derivation steps, ``length`` events and
+        ``production`` events per production: the first :data:`HEAD` steps, and every position
+        they can derive."""
+        head = min(steps, HEAD)
+        return cls(head, min(length, head * production), chains, top, bottom, issue,
                    steps, length)
 
     @property

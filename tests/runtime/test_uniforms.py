@@ -10,6 +10,7 @@ longer one.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +23,7 @@ from hgdl.runtime.program import compile_machine
 from hgdl.runtime.uniforms import HEAD, Layout, Overflow, task_width
 
 ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(ROOT / "bench"))
 EXAMPLES = sorted((ROOT / "examples").glob("*.hgd"))
 
 #: tasks of about 1 / (1 - stay) events at first: with ``stay`` 0.985 many derivations pass the
@@ -56,7 +58,7 @@ def chain(links: int = HEAD + 6, learning: str = "") -> str:
            "event e1 { algorithm b0 { cost 0.1  reliability 0.8 } }", "command c {"]
     for i in range(links - 1):
         out += [f"    N{i} -> e0 N{i + 1}", f"    N{i} -> e1 N{i + 1}"]
-    out += [f"    N{links - 1} -> e0", f"    N{links - 1} -> e1 e0", "}"]
+    out += [f"    N{links - 1} -> e0", f"    N{links - 1} -> e1", "}"]
     return "\n".join(out) + "\n"
 
 
@@ -82,27 +84,43 @@ def test_every_example_and_scenario_lies_within_the_head(path: Path, scenario: s
     """No example reaches the head: its layout is the one of all its steps and positions."""
     m = hgdl.load(path, scenario=scenario).model
     assert m.max_derivation_steps <= HEAD and m.max_task_length <= HEAD
-    lay = Layout.of(m.max_derivation_steps, m.max_task_length, 1)
+    production = compile_machine(m, scenario).production_events.shape[1]
+    lay = Layout.of(m.max_derivation_steps, m.max_task_length, 1, production=production)
     assert not lay.overflows
     assert (lay.derivation, lay.positions) == (m.max_derivation_steps, m.max_task_length)
 
 
 def test_a_layout_within_the_head_is_the_layout_of_every_step() -> None:
-    for steps, length, top, bottom in ((1, 1, 1, 1), (3, 4, 2, 0), (HEAD, HEAD, 1, 1)):
+    # (steps, events, top, bottom, longest production): within 64 steps, every position too
+    for steps, length, top, bottom, production in (
+            (1, 1, 1, 1, 1), (3, 4, 2, 0, 2), (HEAD, HEAD, 1, 1, 1), (1, 1000, 1, 1, 1000),
+            (HEAD, 3 * HEAD, 1, 1, 3)):
         whole = Layout(steps, length, 2, top, bottom, 1)
-        head = Layout.of(steps, length, 2, top, bottom, 1)
+        head = Layout.of(steps, length, 2, top, bottom, 1, production)
         assert head == whole and not head.overflows
         assert head.size == steps * top + length * (bottom + 1) + 3
     big = Layout.of(10_000, 10_000, 1)
     assert (big.derivation, big.positions, big.steps, big.length) == (HEAD, HEAD, 10_000, 10_000)
     assert big.overflows and big.size == 3 * HEAD + 1
+    # a recursion of two-event productions: the positions 64 steps can derive
+    pairs = Layout.of(10_000, 20_000, 0, production=2)
+    assert (pairs.derivation, pairs.positions) == (HEAD, 2 * HEAD) and pairs.overflows
+
+
+def test_a_long_production_is_not_past_the_head() -> None:
+    """100 events in one production (one step): all its positions are in the row."""
+    import generated
+
+    lock = Lockstep(hgdl.loads(generated.wide(100, 3)).program, np.arange(2))
+    assert (lock.layout.derivation, lock.layout.positions) == (1, 100)
+    assert not lock.layout.overflows and lock.width == 100
 
 
 def test_a_large_bound_keeps_the_rows_of_the_head() -> None:
     machine = _long(stay=0.5, bound=10_000)
     lock = Lockstep(machine.program, np.arange(4))
-    assert lock.layout.size == 3 * HEAD
-    assert lock.uniforms(0).shape == (4, 3 * HEAD)
+    assert lock.layout.size == HEAD + 2 * (2 * HEAD)  # 64 steps of at most 2 events
+    assert lock.uniforms(0).shape == (4, 5 * HEAD)
     for it in range(30):
         lock.step(it)
     # tasks of about 2 events never reach the head: no overflow stream was opened
@@ -240,9 +258,10 @@ def test_task_arrays_follow_the_tasks_that_occur(
     program = compile_machine(_long(bound=2000).model, None)
     length = program.machine.max_task_length  # 3999: 1999 steps of 2 events, then one
     following = Lockstep(program, np.arange(4))
-    assert following.width == task_width(length, HEAD) < length
+    first = task_width(length, following.layout.positions)  # the 128 positions of 64 steps
+    assert following.layout.positions == 2 * HEAD and following.width == first < length
     whole = Lockstep(program, np.arange(4))
     whole.width = length
     a, b = following.run(30), whole.run(30)
-    assert task_width(length, HEAD) < following.width < length and whole.width == length
+    assert first < following.width < length and whole.width == length
     _same_partial(a, b)
