@@ -1,23 +1,28 @@
 """Build stage: Lark parse tree -> :mod:`hgdl.language.syntax` dataclasses with spans.
 
-:class:`Builder` is a Lark transformer whose method names are the grammar's rule names.  It is
-non-recursive (``Transformer_NonRecursive``), so no input can exhaust Python's stack.
+:class:`Builder`'s method names are the grammar's rule names; each takes a node's position
+(``meta``) and its built children.  :func:`build` applies it to a Lark tree through Lark's
+non-recursive transformer (``Transformer_NonRecursive``), so no input can exhaust Python's
+stack; :func:`parse_document` applies it at each reduction of :mod:`hgdl.language.lalr`, which
+parses a valid description without Lark, and comes back to ``build(parse(text))`` for
+everything else (the same document; every error in Lark's path's words).
 """
 
 from __future__ import annotations
 
+import functools
 import re
-from typing import Any
-
-import lark
-from lark import Token, Transformer_NonRecursive, v_args
-from lark.exceptions import VisitError
+from typing import TYPE_CHECKING, Any
 
 from hgdl.errors import HgdlError, HgdlSyntaxError, Span
 from hgdl.language import expressions as ex
 from hgdl.language import syntax as sx
 from hgdl.language.parse import parse
 from hgdl.language.units import UnitRef
+
+if TYPE_CHECKING:
+    import lark
+    from lark import Token
 
 __all__ = ["Builder", "build", "parse_document"]
 
@@ -28,12 +33,10 @@ def _unquote(token: Token | None) -> str:
     return re.sub(r"\\(.)", r"\1", str(token)[1:-1])
 
 
-@v_args(meta=True)
-class Builder(Transformer_NonRecursive):
+class Builder:
     """Turns each rule of ``hgd.lark`` into its syntax dataclass."""
 
     def __init__(self, text: str, filename: str) -> None:
-        super().__init__(visit_tokens=False)
         self.text = text
         self.file = filename
 
@@ -383,6 +386,23 @@ class Builder(Transformer_NonRecursive):
         return ex.Call(str(c[0]), tuple(a for a in c[1:] if a is not None), self._span(meta))
 
 
+@functools.cache
+def _transformer() -> type[Builder]:
+    """:class:`Builder` as a Lark transformer (its rule methods receive ``meta`` first)."""
+    from lark import Transformer_NonRecursive, v_args
+
+    def __init__(self: Any, text: str, filename: str) -> None:
+        Builder.__init__(self, text, filename)
+        Transformer_NonRecursive.__init__(self, visit_tokens=False)
+
+    # the rule methods in the class itself: v_args wraps only those (not inherited ones)
+    rules = {name: f for name, f in vars(Builder).items()
+             if not name.startswith("_") and callable(f)}
+    transformer = type("Transformer", (Builder, Transformer_NonRecursive),
+                       {**rules, "__init__": __init__})
+    return v_args(meta=True)(transformer)  # type: ignore[return-value]
+
+
 def build(tree: lark.Tree, text: str, filename: str = "<string>") -> sx.Document:
     """Turn a parse tree of ``text`` into a :class:`~hgdl.language.syntax.Document`.
 
@@ -390,8 +410,11 @@ def build(tree: lark.Tree, text: str, filename: str = "<string>") -> sx.Document
         HgdlSyntaxError: a construct the grammar accepts but the language does not (a number
             other than 1 inside a unit).
     """
+    from lark.exceptions import VisitError
+
+    transformer = _transformer()(text, filename)
     try:
-        return Builder(text, filename).transform(tree)  # type: ignore[no-any-return]
+        return transformer.transform(tree)  # type: ignore[attr-defined,no-any-return]
     except VisitError as exc:
         if isinstance(exc.orig_exc, HgdlError):
             raise exc.orig_exc from None
@@ -399,5 +422,11 @@ def build(tree: lark.Tree, text: str, filename: str = "<string>") -> sx.Document
 
 
 def parse_document(text: str, filename: str = "<string>") -> sx.Document:
-    """:func:`~hgdl.language.parse.parse` then :func:`build`."""
+    """:func:`~hgdl.language.parse.parse` then :func:`build` - without Lark when the text is a
+    valid description (:mod:`hgdl.language.lalr`; the same document)."""
+    from hgdl.language.lalr import document
+
+    built = document(text, filename, Builder(text, filename))
+    if built is not None:
+        return built  # type: ignore[no-any-return]
     return build(parse(text, filename), text, filename)

@@ -4,18 +4,22 @@ The grammar lives in ``grammars/hgd.lark`` (packaged into the wheel as ``hgdl/gr
 The LALR parser is built once per process.  Lark errors never leave this module: they become an
 :class:`~hgdl.errors.HgdlSyntaxError` with a :class:`~hgdl.errors.Span` and a message in the
 language's own words (``expected '}' to close event 'e1' opened at 12:5``), not a token dump.
+
+Lark is imported on first use: :func:`hgdl.language.build.parse_document` parses a valid
+description without it (:mod:`hgdl.language.lalr`) and comes here for everything else.
 """
 
 from __future__ import annotations
 
 import functools
-import importlib.resources
 from pathlib import Path
-
-import lark
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from typing import TYPE_CHECKING
 
 from hgdl.errors import HgdlSyntaxError, Span
+
+if TYPE_CHECKING:
+    import lark
+    from lark.exceptions import UnexpectedInput, UnexpectedToken
 
 #: Texts longer than this many characters are rejected before parsing.
 MAX_TEXT_CHARS = 5_000_000
@@ -23,36 +27,57 @@ MAX_TEXT_CHARS = 5_000_000
 #: so that later stages never hit Python's recursion limit.
 MAX_DEPTH = 100
 
-__all__ = ["MAX_DEPTH", "MAX_TEXT_CHARS", "grammar_text", "parse", "parser"]
-
-
-def grammar_text() -> str:
-    """The text of ``hgd.lark``: package data in a wheel, ``<repo>/grammars`` in a checkout."""
-    try:
-        resource = importlib.resources.files("hgdl").joinpath("grammars/hgd.lark")
-        if resource.is_file():
-            return resource.read_text(encoding="utf-8")
-    except (FileNotFoundError, ModuleNotFoundError, NotADirectoryError):  # pragma: no cover
-        pass
-    path = Path(__file__).resolve().parents[2] / "grammars" / "hgd.lark"
-    return path.read_text(encoding="utf-8")
+__all__ = ["MAX_DEPTH", "MAX_TEXT_CHARS", "grammar_text", "lark_parser", "parse", "parser",
+           "precheck"]
 
 
 @functools.cache
-def parser() -> lark.Lark:
-    """The LALR parser of the language (built once per process, then cached).
+def grammar_text() -> str:
+    """The text of ``hgd.lark``: package data in a wheel, ``<repo>/grammars`` in a checkout."""
+    package = Path(__file__).resolve().parents[1]
+    for path in (package / "grammars" / "hgd.lark", package.parent / "grammars" / "hgd.lark"):
+        if path.is_file():
+            return path.read_text(encoding="utf-8")
+    import importlib.resources  # pragma: no cover - a package not on the file system
+
+    resource = importlib.resources.files("hgdl").joinpath("grammars/hgd.lark")
+    return resource.read_text(encoding="utf-8")  # pragma: no cover
+
+
+def lark_parser(grammar: str) -> lark.Lark:
+    """Lark's LALR parser of ``grammar`` with the language's options.
 
     Lark also caches the analysed parse tables on disk (in the temporary directory, keyed by a
-    hash of the grammar and options), which makes a cold ``hgdl check`` two to three times faster.
+    hash of the grammar and options), which makes building it two to three times faster.
     """
+    import lark
+
     return lark.Lark(
-        grammar_text(),
+        grammar,
         parser="lalr",
         lexer="contextual",
         propagate_positions=True,
         maybe_placeholders=True,
         cache=True,
     )
+
+
+@functools.cache
+def parser() -> lark.Lark:
+    """The LALR parser of the language (built once per process, then cached)."""
+    return lark_parser(grammar_text())
+
+
+def precheck(text: str, filename: str) -> None:
+    """Refuse a text too large to parse or holding a NUL byte (before any parser runs)."""
+    if len(text) > MAX_TEXT_CHARS:
+        raise HgdlSyntaxError(
+            f"description too large ({len(text)} characters; the limit is {MAX_TEXT_CHARS})",
+            Span(filename, 1, 1),
+        )
+    if "\x00" in text:
+        line = text.count("\n", 0, text.index("\x00")) + 1
+        raise HgdlSyntaxError("binary data (NUL byte) in the description", Span(filename, line, 1))
 
 
 def parse(text: str, filename: str = "<string>") -> lark.Tree:
@@ -68,14 +93,9 @@ def parse(text: str, filename: str = "<string>") -> lark.Tree:
     Raises:
         HgdlSyntaxError: the text is not a well-formed description; one located diagnostic.
     """
-    if len(text) > MAX_TEXT_CHARS:
-        raise HgdlSyntaxError(
-            f"description too large ({len(text)} characters; the limit is {MAX_TEXT_CHARS})",
-            Span(filename, 1, 1),
-        )
-    if "\x00" in text:
-        line = text.count("\n", 0, text.index("\x00")) + 1
-        raise HgdlSyntaxError("binary data (NUL byte) in the description", Span(filename, line, 1))
+    from lark.exceptions import UnexpectedInput
+
+    precheck(text, filename)
     try:
         tree = parser().parse(text)
     except UnexpectedInput as exc:
@@ -124,6 +144,8 @@ _TOP_LEVEL = {
 
 
 def _terminal_text(name: str) -> str:
+    import lark
+
     if name in _TERMINALS:
         return _TERMINALS[name]
     try:
@@ -153,6 +175,8 @@ def _token_text(token: lark.Token) -> str:
 
 def _open_block(exc: UnexpectedToken) -> tuple[str, lark.Token] | None:
     """The innermost block still open when the parser stopped: (description, its '{' token)."""
+    import lark
+
     ip = getattr(exc, "interactive_parser", None)
     stack = list(getattr(getattr(ip, "parser_state", None), "value_stack", None) or ())
     closers = 0
@@ -234,6 +258,8 @@ def _eof_span(text: str, filename: str) -> Span:
 
 
 def _translate(exc: UnexpectedInput, text: str, filename: str) -> HgdlSyntaxError:
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
     if isinstance(exc, UnexpectedCharacters):
         span = Span(filename, exc.line, exc.column)
         char = exc.char
@@ -270,6 +296,8 @@ def _translate(exc: UnexpectedInput, text: str, filename: str) -> HgdlSyntaxErro
 
 def _check_depth(tree: lark.Tree, filename: str) -> None:
     """Reject trees nested deeper than :data:`MAX_DEPTH` (iteratively: no recursion)."""
+    import lark
+
     stack: list[tuple[lark.Tree, int]] = [(tree, 1)]
     while stack:
         node, depth = stack.pop()
