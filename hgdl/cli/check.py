@@ -95,7 +95,7 @@ def _check_text(file: str, text: str, as_json: bool) -> tuple[int, str, str]:
 
     err: list[str] = []
     try:
-        machine = bind_text(text, file)
+        machine = bind_text(text, file, read_sources=True)
     except HgdlError as exc:
         err.extend(render_diagnostic(d, text) for d in exc.diagnostics)
         n = sum(d.severity == "error" for d in exc.diagnostics)

@@ -60,9 +60,11 @@ __all__ = [
 
 
 def bind_text(text: str, filename: str = "<string>",
-              implementations: Implementations | None = None) -> m.MachineModel:
+              implementations: Implementations | None = None,
+              read_sources: bool = False) -> m.MachineModel:
     """Parse a description given as a string and bind it (:func:`bind`)."""
-    return bind(parse_document(text, filename), implementations, source=text)
+    return bind(parse_document(text, filename), implementations, source=text,
+                read_sources=read_sources)
 
 
 def bind_file(
@@ -73,7 +75,7 @@ def bind_file(
 
 
 def bind(document: sx.Document, implementations: Implementations | None = None,
-            source: str | None = None) -> m.MachineModel:
+         source: str | None = None, read_sources: bool = False) -> m.MachineModel:
     """Check a document and build its machine.
 
     Args:
@@ -81,20 +83,23 @@ def bind(document: sx.Document, implementations: Implementations | None = None,
         implementations: ``"event.algorithm"`` -> callable, ``"world"`` -> world-model class;
             used instead of (or to override) the import paths of the file.
         source: the file's text, to quote expressions in messages (optional).
+        read_sources: read the signatures of the file's import paths from their source where
+            that settles them, importing only the rest (``hgdl check``; the model's callables
+            are then imported on first call: :class:`hgdl.model.bind_static.Deferred`).
 
     Raises:
         HgdlSemanticError: with every problem found, sorted by position.
     """
-    return _bind(document, dict(implementations or {}), source)
+    return _bind(document, dict(implementations or {}), source, read_sources)
 
 
 def _bind(doc: sx.Document, impls: dict[str, Callable[..., Any]],
-          source: str | None) -> m.MachineModel:
+          source: str | None, read_sources: bool = False) -> m.MachineModel:
     """The binders, in order: settings, environment, events, grammars, scenarios, world."""
     d = ck.Diagnostics()
     settings = SettingsBinder(d, source)
     environment = EnvironmentBinder(d, source)
-    implementations = ImplementationBinder(d, source, impls)
+    implementations = ImplementationBinder(d, source, impls, read_sources)
     items = doc.items
     top = "the machine"
     outcomes_item = ck.check_single(items, sx.Outcomes, "outcomes", top, d)

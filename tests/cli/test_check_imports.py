@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -33,6 +35,21 @@ def test_check_of_every_example_does_not_load_the_runtime() -> None:
     heavy = ("hgdl.runtime", "hgdl.machine", "hgdl.plants.codegen", "hgdl.native", "ctypes")
     loaded = [m for m in modules if m.startswith(heavy)]
     assert loaded == []
+
+
+@pytest.mark.parametrize("example", sorted(p.name for p in (REPO / "examples").glob("*.hgd")))
+def test_check_of_each_example_imports_no_numpy_no_plant_and_no_lark(example: str) -> None:
+    """The plants' signatures are read from their source and a valid description is parsed
+    from the cached tables: ``hgdl check`` imports none of numpy, the plant models, Lark,
+    CasADi, python-control or matplotlib."""
+    path = str(REPO / "examples" / example)
+    # the check itself, not in the child process `hgdl check` forks for Python code
+    modules = _modules_after(
+        "from hgdl.cli.check import _check_text\n"
+        f"assert _check_text({path!r}, open({path!r}).read(), False)[0] == 0\n"
+    )
+    heavy = ("numpy", "hgdl.plants", "lark", "casadi", "control", "matplotlib", "scipy")
+    assert [m for m in modules if m.split(".")[0] in heavy or m.startswith(heavy)] == []
 
 
 def test_the_lazy_names_are_the_runtime_ones() -> None:

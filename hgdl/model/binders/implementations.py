@@ -22,10 +22,23 @@ class ImplementationBinder(Binder):
     ``"monitor:NAME"`` and ``"classify:NAME"`` -> a monitor's and its classifier's callables."""
 
     def __init__(self, d: ck.Diagnostics, source: str | None,
-                 given: dict[str, Callable[..., Any]]) -> None:
+                 given: dict[str, Callable[..., Any]], read_sources: bool = False) -> None:
         super().__init__(d, source)
         self.given = given
         self.used: set[str] = set()
+        self.read_sources = read_sources
+
+    def _resolve(self, path: str, span: Any, positional: int,
+                 kwargs: dict[str, float] | None) -> Callable[..., Any] | None:
+        """The callable at ``path``: with ``read_sources``, read from its source when that
+        settles it (:mod:`hgdl.model.bind_static`), else imported."""
+        if self.read_sources and kwargs is not None and span is not None:
+            from hgdl.model.bind_static import read
+
+            deferred = read(path, span.file, positional, kwargs)
+            if deferred is not None:
+                return deferred
+        return ck.import_callable(path, span, self.d)
 
     def check_used(self, events: list[m.PrimitiveEvent]) -> None:
         """Every given implementation must name an algorithm (or monitor) of the machine."""
@@ -80,7 +93,7 @@ class ImplementationBinder(Binder):
             path = (ref.path if ref is not None else None) or _qualified(given)
         else:
             assert ref is not None and ref.path is not None
-            function = ck.import_callable(ref.path, span, self.d)  # type: ignore[assignment]
+            function = self._resolve(ref.path, span, 1, kwargs)  # type: ignore[assignment]
             path = ref.path
         if function is None or kwargs is None:
             return None
@@ -106,7 +119,7 @@ class ImplementationBinder(Binder):
                 return None
             function: Callable[..., Any] | None = given
         else:
-            function = ck.import_callable(ref.path, ref.span, self.d)  # type: ignore[assignment]
+            function = self._resolve(ref.path, ref.span, positional, kwargs)
         if function is None or kwargs is None:
             return None
         if not ck.check_signature(function, kwargs, positional, ref.path, ref.span, self.d):
@@ -127,7 +140,7 @@ class ImplementationBinder(Binder):
             path = (ref.path if ref is not None else None) or _qualified(given)
         else:
             assert ref is not None and ref.path is not None
-            factory = ck.import_callable(ref.path, ref.span, self.d)
+            factory = self._resolve(ref.path, ref.span, 0, kwargs)
             path = ref.path
         if factory is None or kwargs is None:
             return None

@@ -18,7 +18,13 @@ Implementations (``hgdl.plants.robot:<name>`` in a ``.hgd`` file):
 from __future__ import annotations
 
 from importlib import import_module
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:  # the lazy names below, for type checkers and for `hgdl check`'s reading
+    from hgdl.plants.robot.compliance import grasp_hard, grasp_with_compliance
+    from hgdl.plants.robot.stereo import locate_object
+    from hgdl.plants.robot.trajectory import plan_trajectory
+    from hgdl.plants.robot.world import StrutWorld
 
 __all__ = [
     # world model
