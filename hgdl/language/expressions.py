@@ -354,18 +354,42 @@ def names_in(expr: Expr) -> tuple[str, ...]:
 
 def scalar(expr: Expr, env: Mapping[str, float]) -> float:
     """``float(evaluate(expr, env))`` with floating-point warnings silenced, for names bound to
-    numbers; a number, a name or a negated one is read without importing numpy (same value)."""
-    if isinstance(expr, Num):
-        return float(expr.value * units.resolve(expr.unit).scale)
-    if isinstance(expr, Ref):
-        return float(env[expr.name])
-    if isinstance(expr, Unary) and isinstance(expr.operand, Num | Ref):
-        x = scalar(expr.operand, env)
-        return -x if expr.op == "-" else x
+    numbers; sums, differences, products and quotients of numbers and names are computed
+    without importing numpy (:func:`_plain`: the same value)."""
+    plain = _plain(expr, env)
+    if plain is not None:
+        return plain
     import numpy as np
 
     with np.errstate(all="ignore"):
         return float(evaluate(expr, env))
+
+
+def _plain(expr: Expr, env: Mapping[str, float]) -> float | None:
+    """``+ - * /`` of numbers and names in Python floats - IEEE double arithmetic rounded as
+    numpy's float64 is, so the bits :func:`evaluate` gives - or None where Python's answer is
+    not numpy's (a division by zero raises) or the operation is numpy's own (a power, a
+    comparison, a function)."""
+    if isinstance(expr, Num):
+        return float(expr.value * units.resolve(expr.unit).scale)
+    if isinstance(expr, Ref):
+        return float(env[expr.name])
+    if isinstance(expr, Unary):
+        x = _plain(expr.operand, env)
+        return None if x is None else (-x if expr.op == "-" else x)
+    if isinstance(expr, Binary) and expr.op in ("+", "-", "*", "/"):
+        a = _plain(expr.left, env)
+        b = _plain(expr.right, env)
+        if a is None or b is None:
+            return None
+        if expr.op == "+":
+            return a + b
+        if expr.op == "-":
+            return a - b
+        if expr.op == "*":
+            return a * b
+        return None if b == 0.0 else a / b
+    return None
 
 
 def evaluate(expr: Expr, env: Mapping[str, np.ndarray | float]) -> np.ndarray:
