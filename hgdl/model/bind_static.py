@@ -30,6 +30,11 @@ imports the code, reports it.
 
 The callable in the model is then a :class:`Deferred`: it carries the signature read and the
 ``batched`` mark, and imports the real object on first use.
+
+A module's reading (what each top-level name is; the modules its imports name) is cached in
+``<cache>/sources/`` (the cache directory of :mod:`hgdl.native`), keyed by the file's path,
+modification time and size, and written atomically (:mod:`hgdl.files`): a later check parses
+no plant source again, only looks its imports up again.
 """
 
 from __future__ import annotations
@@ -39,8 +44,10 @@ import builtins
 import importlib.machinery
 import importlib.util
 import inspect
+import marshal
 import os
 import sys
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -51,6 +58,9 @@ __all__ = ["Deferred", "read"]
 
 #: Deepest chain of re-exports followed.
 MAX_HOPS = 8
+
+#: A signature's parameters: (name, kind as an int of ``inspect.Parameter``, has a default).
+Shape = tuple[tuple[str, int, bool], ...]
 
 
 class Deferred:
@@ -95,9 +105,13 @@ class _Module:
     future_annotations: bool
     bindings: dict[str, list[ast.stmt]]  # name -> the statements binding it, in order
     lazy: dict[str, ast.ImportFrom]  # TYPE_CHECKING from-imports (module has __getattr__)
+    imports: list[str]  # the modules its imports name (checked again on a cached reading)
 
 
-_MODULES: dict[str, _Module | None] = {}
+_MODULES: dict[str, dict[str, tuple[Any, ...]] | None] = {}
+_SPECS: dict[tuple[str, str], importlib.machinery.ModuleSpec | None] = {}
+#: Version of the cached readings' layout.
+FORMAT = 1
 
 
 def read(path: str, description: str, positional: int,
@@ -121,32 +135,33 @@ def read(path: str, description: str, positional: int,
 def _follow(module_name: str, attr: str, description: str
             ) -> tuple[inspect.Signature, bool] | None:
     for _ in range(MAX_HOPS):
-        module = _module(module_name, description)
-        if module is None:
+        entries = _module(module_name, description)
+        if entries is None or attr not in entries:
             return None
-        statements = module.bindings.get(attr)
-        if statements is None and attr in module.lazy:
-            statements = [module.lazy[attr]]
-        if statements is None or len(statements) != 1:
+        entry = entries[attr]
+        if entry[0] == "def" and entry[1] >= 0 and entry[2] is not None:
+            return _rebuilt(entry[2]), bool(entry[1])
+        if entry[0] == "class" and entry[1] is not None:
+            return _rebuilt(entry[1]), False
+        if entry[0] != "from":
             return None
-        statement = statements[0]
-        if isinstance(statement, ast.FunctionDef | ast.AsyncFunctionDef):
-            return _function(module, statement)
-        if isinstance(statement, ast.ClassDef):
-            return _class(module, statement)
-        if isinstance(statement, ast.ImportFrom):
-            target = _absolute(module, statement)
-            alias = next(a for a in statement.names if (a.asname or a.name) == attr)
-            # `from package import name` may bind a submodule: only functions and classes count
-            module_name, attr = target, alias.name
-            continue
-        return None
+        # `from package import name` may bind a submodule: only functions and classes count
+        module_name, attr = entry[1], entry[2]
     return None
 
 
+def _rebuilt(shape: Shape) -> inspect.Signature:
+    P = inspect.Parameter
+    kinds = {int(k): k for k in (P.POSITIONAL_ONLY, P.POSITIONAL_OR_KEYWORD, P.VAR_POSITIONAL,
+                                 P.KEYWORD_ONLY, P.VAR_KEYWORD)}
+    return inspect.Signature([P(name, kinds[kind], default=... if has_default else P.empty)
+                              for name, kind, has_default in shape])
+
+
 # ----------------------------------------------------------------------------- modules
-def _module(module_name: str, description: str) -> _Module | None:
-    """The module's top level, if every module importing it runs is declarative."""
+def _module(module_name: str, description: str) -> dict[str, tuple[Any, ...]] | None:
+    """What the module's top level binds (name -> entry, see :func:`_entries`), if every module
+    importing it runs is declarative."""
     if module_name in sys.modules:
         return None  # already imported: the import answers exactly (and costs nothing)
     parts = module_name.split(".")
@@ -163,6 +178,13 @@ def _module(module_name: str, description: str) -> _Module | None:
 
 def _spec(name: str, description: str) -> importlib.machinery.ModuleSpec | None:
     """The module's spec, found as the import system would, without running any package."""
+    key = (name, description)
+    if key not in _SPECS:
+        _SPECS[key] = _find(name, description)
+    return _SPECS[key]
+
+
+def _find(name: str, description: str) -> importlib.machinery.ModuleSpec | None:
     top, _, rest = name.partition(".")
     if not rest:
         spec = importlib.util.find_spec(top)
@@ -176,21 +198,94 @@ def _spec(name: str, description: str) -> importlib.machinery.ModuleSpec | None:
     return importlib.machinery.PathFinder.find_spec(name, list(parent.submodule_search_locations))
 
 
-def _load(name: str, description: str) -> _Module | None:
+def _load(name: str, description: str) -> dict[str, tuple[Any, ...]] | None:
     spec = _spec(name, description)
     if (spec is None or spec.origin is None or not spec.origin.endswith(".py")
             or not isinstance(spec.loader, importlib.machinery.SourceFileLoader)):
         return None
+    package = name if spec.submodule_search_locations is not None else name.rpartition(".")[0]
+    stat = os.stat(spec.origin)
+    key = (FORMAT, spec.origin, package, stat.st_mtime_ns, stat.st_size)
+    cached = _cached(key)
+    if cached is not None:
+        entries, imports = cached
+        if all(_installed(i, description) for i in imports):
+            return entries
+        return None
     with open(spec.origin, "rb") as f:
         source = importlib.util.decode_source(f.read())
     tree = ast.parse(source, spec.origin)
-    package = name if spec.submodule_search_locations is not None else name.rpartition(".")[0]
-    module = _Module(name, package, tree, False, {}, {})
+    module = _Module(name, package, tree, False, {}, {}, [])
     if not _declarative(module, tree.body, description, top=True):
         return None
     if "__getattr__" not in module.bindings:
         module.lazy.clear()
-    return module
+    entries = _entries(module)
+    _store(key, entries, module.imports)
+    return entries
+
+
+# ----------------------------------------------------------------------------- the cache
+def _cache_file(key: tuple[Any, ...]) -> str:
+    from hgdl.language.tables import _cache_dir
+
+    crc = zlib.crc32(repr(key).encode("utf-8"))
+    tag = sys.implementation.cache_tag or "python"
+    return os.path.join(_cache_dir(), "sources", f"{crc:08x}-{tag}.marshal")
+
+
+def _cached(key: tuple[Any, ...]) -> tuple[dict[str, tuple[Any, ...]], list[str]] | None:
+    """A reading of this very file (same path, modification time and size) made before."""
+    try:
+        with open(_cache_file(key), "rb") as f:
+            data = marshal.loads(f.read())
+    except (OSError, EOFError, ValueError, TypeError):
+        return None
+    if not isinstance(data, tuple) or len(data) != 3 or data[0] != key:
+        return None
+    return data[1], data[2]
+
+
+def _store(key: tuple[Any, ...], entries: dict[str, tuple[Any, ...]], imports: list[str]
+           ) -> None:
+    from hgdl.errors import HgdlError
+    from hgdl.files import atomic_path
+
+    path = _cache_file(key)
+    try:
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            f.write(marshal.dumps((key, entries, imports)))
+    except (OSError, ValueError, HgdlError):  # an unwritable cache: read again next time
+        pass
+
+
+def _entries(module: _Module) -> dict[str, tuple[Any, ...]]:
+    """Per name bound at the top level: ``("def", batched (1, 0; -1: another decorator),
+    parameters or None)``, ``("class", parameters or None)``, ``("from", module, name)`` or
+    ``("other",)``; parameters as ``(name, kind, has a default)``, None when reading cannot
+    settle them.  A package's lazy names (:data:`_Module.lazy`) count as ``from`` imports."""
+    out: dict[str, tuple[Any, ...]] = {}
+    for name, statements in module.bindings.items():
+        statement = statements[0]
+        if len(statements) != 1:
+            out[name] = ("other",)
+        elif isinstance(statement, ast.FunctionDef | ast.AsyncFunctionDef):
+            batched = _decorated(module, statement)
+            shape = _signature(module, statement.args, statement, drop_first=False)
+            out[name] = ("def", batched, shape)
+        elif isinstance(statement, ast.ClassDef):
+            out[name] = ("class", _class(module, statement))
+        elif isinstance(statement, ast.ImportFrom):
+            alias = next(a for a in statement.names if (a.asname or a.name) == name)
+            out[name] = ("from", _absolute(module, statement), alias.name)
+        else:
+            out[name] = ("other",)
+    for name, statement in module.lazy.items():
+        if name not in out:
+            alias = next(a for a in statement.names if (a.asname or a.name) == name)
+            out[name] = ("from", _absolute(module, statement), alias.name)
+    return out
 
 
 def _declarative(module: _Module, body: list[ast.stmt], description: str, top: bool) -> bool:
@@ -202,6 +297,7 @@ def _declarative(module: _Module, body: list[ast.stmt], description: str, top: b
                 return False  # a call statement (or any expression run for its effect)
         elif isinstance(node, ast.Import):
             for alias in node.names:
+                module.imports.append(alias.name)
                 if not _installed(alias.name, description):
                     return False
                 _bind(module, alias.asname or alias.name.partition(".")[0], node)
@@ -212,9 +308,8 @@ def _declarative(module: _Module, body: list[ast.stmt], description: str, top: b
             if any(a.name == "*" for a in node.names):
                 return False
             target = _absolute(module, node)
-            if node.level == 0 and not _installed(target, description):
-                return False
-            if node.level and _spec_or_none(target, description) is None:
+            module.imports.append(target)
+            if not _installed(target, description):
                 return False
             for alias in node.names:
                 _bind(module, alias.asname or alias.name, node)
@@ -283,24 +378,25 @@ def _installed(name: str, description: str) -> bool:
     """Whether ``import name`` would find its module (the first party's files are looked up,
     an installed package's top level is taken as importing)."""
     top = name.partition(".")[0]
+    if top == "hgdl":
+        return _spec_or_none(name, description) is not None
     if top in sys.modules or top in sys.builtin_module_names:
         return True
-    return _spec_or_none(name if top == "hgdl" else top, description) is not None
+    return _spec_or_none(top, description) is not None
 
 
 # ----------------------------------------------------------------------------- signatures
-def _function(module: _Module, node: ast.FunctionDef | ast.AsyncFunctionDef
-              ) -> tuple[inspect.Signature, bool] | None:
-    batched = False
+def _decorated(module: _Module, node: ast.FunctionDef | ast.AsyncFunctionDef) -> int:
+    """1: marked ``@batched``; 0: no decorator; -1: another decorator (reading cannot tell)."""
+    batched = 0
     for decorator in node.decorator_list:
         if not _is_batched(module, decorator):
-            return None
-        batched = True
-    signature = _signature(module, node.args, node, drop_first=False)
-    return None if signature is None else (signature, batched)
+            return -1
+        batched = 1
+    return batched
 
 
-def _class(module: _Module, node: ast.ClassDef) -> tuple[inspect.Signature, bool] | None:
+def _class(module: _Module, node: ast.ClassDef) -> Shape | None:
     if node.decorator_list or node.keywords or any(
             not (isinstance(b, ast.Name) and b.id == "object") for b in node.bases):
         return None
@@ -322,8 +418,7 @@ def _class(module: _Module, node: ast.ClassDef) -> tuple[inspect.Signature, bool
             inits.append(item)
     if len(inits) != 1 or not isinstance(inits[0], ast.FunctionDef) or inits[0].decorator_list:
         return None
-    return (None if (s := _signature(module, inits[0].args, inits[0], drop_first=True)) is None
-            else (s, False))
+    return _signature(module, inits[0].args, inits[0], drop_first=True)
 
 
 def _is_batched(module: _Module, decorator: ast.expr) -> bool:
@@ -349,13 +444,11 @@ def _is_batched(module: _Module, decorator: ast.expr) -> bool:
     return False
 
 
-_MISSING = object()
-
-
 def _signature(module: _Module, args: ast.arguments, node: ast.stmt,
-               drop_first: bool) -> inspect.Signature | None:
-    """``inspect.signature`` of the ``def`` (of a class: without ``self``), if the names its
-    defaults and evaluated annotations use are bound before it."""
+               drop_first: bool) -> Shape | None:
+    """The parameters ``inspect.signature`` gives the ``def`` (of a class: without ``self``),
+    as ``(name, kind, has a default)``, if the names its defaults and evaluated annotations use
+    are bound before it."""
     evaluated: list[ast.expr] = [*args.defaults, *(d for d in args.kw_defaults if d is not None)]
     if not module.future_annotations:
         every = [*args.posonlyargs, *args.args, *args.kwonlyargs, args.vararg, args.kwarg]
@@ -367,22 +460,21 @@ def _signature(module: _Module, args: ast.arguments, node: ast.stmt,
             if isinstance(name, ast.Name) and not _bound_before(module, name.id, node):
                 return None
     P = inspect.Parameter
-    positional = [(a, P.POSITIONAL_ONLY) for a in args.posonlyargs] + [
-        (a, P.POSITIONAL_OR_KEYWORD) for a in args.args]
-    defaults = [_MISSING] * (len(positional) - len(args.defaults)) + list(args.defaults)
-    parameters = [P(a.arg, kind, default=P.empty if d is _MISSING else ...)
-                  for (a, kind), d in zip(positional, defaults, strict=True)]
+    positional = [(a, int(P.POSITIONAL_ONLY)) for a in args.posonlyargs] + [
+        (a, int(P.POSITIONAL_OR_KEYWORD)) for a in args.args]
+    firsts = len(positional) - len(args.defaults)
+    parameters = [(a.arg, kind, i >= firsts) for i, (a, kind) in enumerate(positional)]
     if drop_first:
         if not parameters:
             return None  # `__init__()` without self: calling the class fails
         parameters = parameters[1:]
     if args.vararg is not None:
-        parameters.append(P(args.vararg.arg, P.VAR_POSITIONAL))
+        parameters.append((args.vararg.arg, int(P.VAR_POSITIONAL), False))
     for a, d in zip(args.kwonlyargs, args.kw_defaults, strict=True):
-        parameters.append(P(a.arg, P.KEYWORD_ONLY, default=P.empty if d is None else ...))
+        parameters.append((a.arg, int(P.KEYWORD_ONLY), d is not None))
     if args.kwarg is not None:
-        parameters.append(P(args.kwarg.arg, P.VAR_KEYWORD))
-    return inspect.Signature(parameters)
+        parameters.append((args.kwarg.arg, int(P.VAR_KEYWORD), False))
+    return tuple(parameters)
 
 
 def _bound_before(module: _Module, name: str, node: ast.stmt) -> bool:
