@@ -117,3 +117,29 @@ def test_a_declarative_module_beside_the_description_is_read(tmp_path) -> None:
     finally:
         sys.path.remove(str(tmp_path))
         sys.modules.pop("static_beside", None)
+
+
+def test_a_reading_is_cached_per_file_and_redone_when_the_file_changes(tmp_path,
+                                                                       monkeypatch) -> None:
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path / "cache"))
+    module = tmp_path / "static_cached.py"
+    module.write_text("def act(run, *, gain=1.0):\n    return {}\n")
+    description = tmp_path / "m.hgd"
+    description.write_text("")
+    monkeypatch.setattr(bind_static, "_MODULES", {})
+    assert bind_static.read("static_cached:act", str(description), 1, {"gain": 2.0}) is not None
+    assert len(list((tmp_path / "cache" / "sources").iterdir())) == 1
+
+    def no_parsing(*args: object, **kwargs: object) -> None:
+        raise AssertionError("parsed again")
+
+    monkeypatch.setattr(bind_static, "_MODULES", {})
+    monkeypatch.setattr(bind_static.ast, "parse", no_parsing)
+    assert bind_static.read("static_cached:act", str(description), 1, {"gain": 2.0}) is not None
+    monkeypatch.undo()
+    monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path / "cache"))
+    module.write_text("def act(run, *, gain=1.0, limit):\n    return {}\n")  # now needs limit
+    monkeypatch.setattr(bind_static, "_MODULES", {})
+    assert bind_static.read("static_cached:act", str(description), 1, {"gain": 2.0}) is None
+    assert bind_static.read("static_cached:act", str(description), 1,
+                            {"gain": 2.0, "limit": 1.0}) is not None
