@@ -127,8 +127,8 @@ def read(path: str, description: str, positional: int,
             return None
         signature, batched = found
         signature.bind(*([None] * positional), **kwargs)
-    except (TypeError, ValueError, SyntaxError, OSError, ImportError, RecursionError):
-        return None
+    except Exception:  # noqa: BLE001 - a source, a cache entry or a signature it cannot settle
+        return None  # (importing decides, with the import's own message)
     return Deferred(path, description, signature, batched)
 
 
