@@ -79,11 +79,14 @@ def load(grammar: str) -> Tables | None:
     version = lark_version()
     tables: Tables | None = None
     if version is not None:
-        path = cache_file(grammar, version)
-        tables = _read(path, grammar, version)
+        try:
+            path: Path | None = cache_file(grammar, version)
+        except (RuntimeError, KeyError):  # no home directory: no cache
+            path = None
+        tables = None if path is None else _read(path, grammar, version)
         if tables is None:
             tables = generate(grammar)
-            if tables is not None and tables["lark"] == version:
+            if tables is not None and tables["lark"] == version and path is not None:
                 _write(path, tables)
     _LOADED[grammar] = tables
     return tables
