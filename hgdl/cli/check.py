@@ -60,8 +60,10 @@ def check_one(file: str, as_json: bool, timeout: float | None = DEFAULT_TIMEOUT)
     """Check one file, print its summary or problems, and return its exit code.
 
     A description that names Python code (an ``implementation`` or a ``world``) is checked in a
-    forked child process (:func:`_isolated`): importing that code may print, sleep or end its
-    process, and none of it may corrupt the report, hang or kill ``hgdl check``.
+    forked child process (:func:`_isolated`) as soon as some of that code must be imported
+    (its signatures not read from the source: :mod:`hgdl.model.bind_static`): importing may
+    print, sleep or end its process, and none of it may corrupt the report, hang or kill
+    ``hgdl check``.
     """
     from hgdl.model.source import read_source
 
@@ -73,7 +75,12 @@ def check_one(file: str, as_json: bool, timeout: float | None = DEFAULT_TIMEOUT)
             print(_report(file, False, [Diagnostic(err.message)], None))
         return EXIT_USAGE
     if _names_python_code(text) and hasattr(os, "fork"):
-        code, out, err_text = _isolated(file, text, as_json, timeout)
+        from hgdl.model.bind_static import ImportNeeded
+
+        try:  # here, when every path is read from its source (nothing to isolate)
+            code, out, err_text = _check_text(file, text, as_json, imports=False)
+        except ImportNeeded:
+            code, out, err_text = _isolated(file, text, as_json, timeout)
     else:
         code, out, err_text = _check_text(file, text, as_json)
     if err_text:
@@ -88,14 +95,16 @@ def _names_python_code(text: str) -> bool:
     return re.search(r"\b(implementation|world)\b", text) is not None
 
 
-def _check_text(file: str, text: str, as_json: bool) -> tuple[int, str, str]:
-    """(exit code, stdout text, stderr text) of checking ``text``."""
+def _check_text(file: str, text: str, as_json: bool, imports: bool = True
+                ) -> tuple[int, str, str]:
+    """(exit code, stdout text, stderr text) of checking ``text``; without ``imports``,
+    :class:`~hgdl.model.bind_static.ImportNeeded` where a path must be imported."""
     from hgdl.model.bind import bind_text
     from hgdl.model.summary import format_summary, machine_to_dict
 
     err: list[str] = []
     try:
-        machine = bind_text(text, file, read_sources=True)
+        machine = bind_text(text, file, read_sources=True, imports=imports)
     except HgdlError as exc:
         err.extend(render_diagnostic(d, text) for d in exc.diagnostics)
         n = sum(d.severity == "error" for d in exc.diagnostics)

@@ -61,10 +61,10 @@ __all__ = [
 
 def bind_text(text: str, filename: str = "<string>",
               implementations: Implementations | None = None,
-              read_sources: bool = False) -> m.MachineModel:
+              read_sources: bool = False, imports: bool = True) -> m.MachineModel:
     """Parse a description given as a string and bind it (:func:`bind`)."""
     return bind(parse_document(text, filename), implementations, source=text,
-                read_sources=read_sources)
+                read_sources=read_sources, imports=imports)
 
 
 def bind_file(
@@ -75,7 +75,8 @@ def bind_file(
 
 
 def bind(document: sx.Document, implementations: Implementations | None = None,
-         source: str | None = None, read_sources: bool = False) -> m.MachineModel:
+         source: str | None = None, read_sources: bool = False,
+         imports: bool = True) -> m.MachineModel:
     """Check a document and build its machine.
 
     Args:
@@ -86,20 +87,23 @@ def bind(document: sx.Document, implementations: Implementations | None = None,
         read_sources: read the signatures of the file's import paths from their source where
             that settles them, importing only the rest (``hgdl check``; the model's callables
             are then imported on first call: :class:`hgdl.model.bind_static.Deferred`).
+        imports: False: raise :class:`hgdl.model.bind_static.ImportNeeded` instead of importing
+            a path (``hgdl check`` then checks the file again in a child process).
 
     Raises:
         HgdlSemanticError: with every problem found, sorted by position.
     """
-    return _bind(document, dict(implementations or {}), source, read_sources)
+    return _bind(document, dict(implementations or {}), source, read_sources, imports)
 
 
 def _bind(doc: sx.Document, impls: dict[str, Callable[..., Any]],
-          source: str | None, read_sources: bool = False) -> m.MachineModel:
+          source: str | None, read_sources: bool = False,
+          imports: bool = True) -> m.MachineModel:
     """The binders, in order: settings, environment, events, grammars, scenarios, world."""
     d = ck.Diagnostics()
     settings = SettingsBinder(d, source)
     environment = EnvironmentBinder(d, source)
-    implementations = ImplementationBinder(d, source, impls, read_sources)
+    implementations = ImplementationBinder(d, source, impls, read_sources, imports)
     items = doc.items
     top = "the machine"
     outcomes_item = ck.check_single(items, sx.Outcomes, "outcomes", top, d)

@@ -54,7 +54,11 @@ from typing import Any
 
 from hgdl.protocol import BATCHED_ATTRIBUTE
 
-__all__ = ["Deferred", "read"]
+__all__ = ["Deferred", "ImportNeeded", "read"]
+
+
+class ImportNeeded(Exception):  # noqa: N818 - a request, not an error
+    """Raised by a binding that may not import code when reading could not settle a path."""
 
 #: Deepest chain of re-exports followed.
 MAX_HOPS = 8

@@ -72,3 +72,18 @@ def test_check_of_a_table_driven_description_does_not_import_numpy() -> None:
         f"assert main(['check', {example!r}]) == 0\n"
     )
     assert "numpy" not in modules
+
+
+def test_check_of_the_plant_examples_needs_no_child_process() -> None:
+    """Every path of furnace.hgd and robot.hgd is read from its source: nothing is imported,
+    so nothing needs isolating in a forked child (a fresh process: the test process may have
+    imported the plants)."""
+    examples = [str(REPO / "examples" / name) for name in ("furnace.hgd", "robot.hgd")]
+    _modules_after(
+        "import os\n"
+        "def no_fork():\n"
+        "    raise AssertionError('forked')\n"
+        "os.fork = no_fork\n"
+        "from hgdl.cli import check\n"
+        f"assert all(check.check_one(e, False) == 0 for e in {examples!r})\n"
+    )

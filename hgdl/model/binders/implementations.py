@@ -22,22 +22,29 @@ class ImplementationBinder(Binder):
     ``"monitor:NAME"`` and ``"classify:NAME"`` -> a monitor's and its classifier's callables."""
 
     def __init__(self, d: ck.Diagnostics, source: str | None,
-                 given: dict[str, Callable[..., Any]], read_sources: bool = False) -> None:
+                 given: dict[str, Callable[..., Any]], read_sources: bool = False,
+                 imports: bool = True) -> None:
         super().__init__(d, source)
         self.given = given
         self.used: set[str] = set()
         self.read_sources = read_sources
+        self.imports = imports
 
     def _resolve(self, path: str, span: Any, positional: int,
                  kwargs: dict[str, float] | None) -> Callable[..., Any] | None:
         """The callable at ``path``: with ``read_sources``, read from its source when that
-        settles it (:mod:`hgdl.model.bind_static`), else imported."""
+        settles it (:mod:`hgdl.model.bind_static`), else imported - or, without ``imports``,
+        :class:`~hgdl.model.bind_static.ImportNeeded` raised."""
         if self.read_sources and kwargs is not None and span is not None:
             from hgdl.model.bind_static import read
 
             deferred = read(path, span.file, positional, kwargs)
             if deferred is not None:
                 return deferred
+        if not self.imports:
+            from hgdl.model.bind_static import ImportNeeded
+
+            raise ImportNeeded(path)
         return ck.import_callable(path, span, self.d)
 
     def check_used(self, events: list[m.PrimitiveEvent]) -> None:
