@@ -3,7 +3,8 @@
 Rows (goals of the speed work; "before" is the figure measured before it, on this machine kind):
 
 * furnace, thesis scenario, 50 x 500, whole process, with the compiled kernel
-  (:mod:`hgdl.runtime.kernel`) and on the numpy path (``HGDL_KERNEL=0``) - and the pure-Python
+  (:mod:`hgdl.runtime.kernel`) and on the numpy path (``HGDL_KERNEL=0``), and the same
+  without the second command and its trigger (the job as the goal was set) - and the pure-Python
   implementation of the same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s
   and 3.5x;
 * inspection, 1000 x 500, in process, kernel and numpy path: goal 1 s; and the CPU time of
@@ -18,8 +19,10 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
   compiled at every start) and with bytecode cached (as for an installed hgdl);
 * generated descriptions whose cost should follow what a machine uses (10 runs x 50 tasks): n
   binary state variables each seen by one event, ``S -> e0 S | e0`` with a small and a large
-  bound, many events and algorithms; each under a timeout, with the memory ``hgdl check``
-  estimates for its arrays (``hgdl.model.cost``; "est. +N": on top of the interpreter's own).
+  bound (and with tasks of about 100 events, past the head of the uniforms' rows), many events
+  and algorithms ("before": the previous round's figures, loaded machine); each under a
+  timeout, with the memory ``hgdl check`` estimates for its arrays (``hgdl.model.cost``;
+  "est. +N": on top of the interpreter's own).
 
 Whole-process figures are medians of ``--repeat`` runs; memory is the peak of the summed resident
 set sizes of the process tree (``bench/process_tree.py``).  The machine is shared: the load
@@ -103,7 +106,18 @@ def _warm_kernel() -> None:
                    cwd=ROOT, env=_env(), check=True)
 
 
-def furnace(repeat: int) -> list[Row]:
+def one_command_furnace(work: Path) -> Path:
+    """examples/furnace.hgd without its second command (events e5-e7, Remove Non Melted
+    Materials and the ``commands`` block with its trigger): the furnace as the issue measured it,
+    before the second command existed."""
+    text = (ROOT / "examples" / "furnace.hgd").read_text()
+    cut = text.index("# The second command of section 7.1.1")
+    path = work / "furnace_one_command.hgd"
+    path.write_text(text[:cut])
+    return path
+
+
+def furnace(repeat: int, work: Path) -> list[Row]:
     from baseline_hlsa import simulate_baseline
 
     import hgdl
@@ -113,6 +127,8 @@ def furnace(repeat: int) -> list[Row]:
     argv = [*HGDL, "simulate", str(path), "--scenario", "thesis", "--quiet"]
     wall, cpu, peak, _ = _whole(argv, repeat)
     wall_np, cpu_np, peak_np, _ = _whole(argv, repeat, env=_env(HGDL_KERNEL="0"))
+    one = [*HGDL, "simulate", str(one_command_furnace(work)), "--scenario", "thesis", "--quiet"]
+    wall_one, cpu_one, peak_one, _ = _whole(one, repeat)
     model = hgdl.load(path, scenario="thesis").model
     reference = _median_time(lambda: simulate_baseline(model, 50, 500), max(1, repeat // 2))
     return [
@@ -120,9 +136,15 @@ def furnace(repeat: int) -> list[Row]:
             f"{wall:.2f} s (CPU {cpu:.2f} s, {peak:.0f} MB)", "0.68 s", wall <= 0.35),
         Row("  the same, numpy path (HGDL_KERNEL=0)", "-",
             f"{wall_np:.2f} s (CPU {cpu_np:.2f} s, {peak_np:.0f} MB)", "0.68 s", None),
+        Row("  one command, no trigger (as in the issue)", "<= 0.35 s",
+            f"{wall_one:.2f} s (CPU {cpu_one:.2f} s, {peak_one:.0f} MB)", "0.68 s",
+            wall_one <= 0.35),
         Row("  pure-Python reference (in process) / hgdl", ">= 3.5 x",
             f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x", "1.29 s, 1.9 x",
             reference / wall >= 3.5),
+        Row("  the same / one command", ">= 3.5 x",
+            f"{reference:.2f} s / {wall_one:.2f} s = {reference / wall_one:.1f} x",
+            "1.29 s, 1.9 x", reference / wall_one >= 3.5),
     ]
 
 
@@ -234,11 +256,13 @@ def check(repeat: int) -> list[Row]:
 def growth(work: Path, timeout: float, full: bool) -> list[Row]:
     cases: list[tuple[str, str, str]] = [
         ("8 binary variables, one per event", generated.state_variables(8), "-"),
-        ("12 binary variables, one per event", generated.state_variables(12), "9.2 s, 1.9 GB"),
+        ("12 binary variables, one per event", generated.state_variables(12), "4.1 s, 331 MB"),
         ("S -> e0 S | e0, bound 10", generated.recursive(10), "0.27 s"),
-        ("S -> e0 S | e0, bound 10000", generated.recursive(10000), "29 s, 400 MB"),
-        ("100 events x 20 algorithms", generated.wide(100, 20), "-"),
-        ("1000 events, one production each", generated.many_events(1000), "-"),
+        ("S -> e0 S | e0, bound 10000", generated.recursive(10000), "5.2 s, 338 MB"),
+        ("S -> e0 S [0.99] | e0, bound 10000 (past the head)",
+         generated.recursive(10000, stay=0.99), "-"),
+        ("100 events x 20 algorithms", generated.wide(100, 20), "3.5 s, 104 MB"),
+        ("1000 events, one production each", generated.many_events(1000), "12.7 s, 158 MB"),
     ]
     if full:
         cases += [
@@ -291,7 +315,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="hgdl-bench-") as tmp:
         work = Path(tmp)
         jobs: dict[str, Callable[[], list[Row]]] = {
-            "furnace": lambda: furnace(args.repeat),
+            "furnace": lambda: furnace(args.repeat, work),
             "inspection": lambda: inspection(max(1, args.repeat // 2)),
             "recording": lambda: recording(max(1, args.repeat // 2)),
             "markov": lambda: markov(max(1, args.repeat // 2), work),

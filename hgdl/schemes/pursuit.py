@@ -26,7 +26,14 @@ from hgdl.theory import estimators as est
 
 
 def pursue(p: Any, delta: Any, lam: float) -> Any:
-    """The constant-step move toward delta, elementwise (arrays, or one float each)."""
+    """The constant-step move toward delta, elementwise (arrays, or lists: one automaton of one
+    run)."""
+    if isinstance(p, list):
+        keep = 1.0 - lam
+        out = []
+        for x, d in zip(p, delta, strict=True):
+            out.append(keep * x + lam * d)
+        return out
     return (1.0 - lam) * p + lam * delta
 
 
@@ -49,10 +56,8 @@ class Pursuit(Thesis):
             a, lists = automata, state.lists
             if lists.actions[a] == 1:  # type: ignore[index]
                 return
-            delta = est.winners(j, lists.mask[a])  # type: ignore[index]
-            p_row = state.row("p", a)  # type: ignore[arg-type]
-            state.set_row("p", a, [pursue(x, d, lam)  # type: ignore[arg-type]
-                                   for x, d in zip(p_row, delta, strict=True)])
+            state.set_row("p", a, pursue(state.row("p", a),  # type: ignore[arg-type]
+                                         est.winners(j, None), lam))
             return
         st = self.stage
         delta = est.winners(j, st.mask[automata])

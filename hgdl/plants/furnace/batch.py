@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hgdl.plants.furnace.draws import settle
 from hgdl.protocol import Batch, batched
 
 
@@ -80,6 +81,13 @@ class NonMelted:
         return {"unmelted_area": self.area, "fining_distance": self.distance}
 
 
+def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
+    """:meth:`NonMelted.features` of several sample functions, as arrays (the same values)."""
+    rows = np.array([(s.mass, s.density * s.layer, s.distance) for s in states],
+                    dtype=float).reshape(len(states), 3)
+    return {"unmelted_area": rows[:, 0] / rows[:, 1], "fining_distance": rows[:, 2].copy()}
+
+
 def _worlds(batch: Batch) -> list:
     worlds = list(batch.worlds)
     if not all(hasattr(w, "non_melted") for w in worlds):
@@ -87,6 +95,7 @@ def _worlds(batch: Batch) -> list:
 
         raise HgdlRuntimeError(
             "the furnace algorithms need the world model hgdl.plants.furnace:FurnaceWorld")
+    settle(worlds)  # the begun task runs' draws before this algorithm's
     return worlds
 
 

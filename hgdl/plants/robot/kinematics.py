@@ -20,14 +20,20 @@ Everything is numpy, vectorized over leading axes, in metres and radians.
 
 from __future__ import annotations
 
+from functools import cache
+from typing import Any
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hgdl.plants.robot import chain
 from hgdl.plants.robot.parameters import ALPHA, TOOL_OFFSET, A, D
 
 __all__ = [
     "link_transforms",
     "forward_kinematics",
+    "numpy_chain",
+    "compiled_chain",
     "inverse_kinematics",
     "inverse_kinematics_nearest",
     "wrist_center",
@@ -85,11 +91,38 @@ def link_transforms(q: ArrayLike) -> FloatArray:
     return out
 
 
-def _chain(links: FloatArray, count: int) -> FloatArray:
+def numpy_chain(links: FloatArray, count: int) -> FloatArray:
+    """The product of the first ``count`` link transforms, ``links[..., 0] @ links[..., 1] ...``."""
     result = links[..., 0, :, :]
     for i in range(1, count):
         result = result @ links[..., i, :, :]
     return result
+
+
+_chain = numpy_chain
+
+#: The links' constant geometry as the compiled chain reads it (:mod:`~hgdl.plants.robot.chain`):
+#: rows ``cos alpha_{i-1}``, ``sin alpha_{i-1}``, ``a_{i-1}``, ``d_i`` as :func:`link_transforms`
+#: computes them.
+GEOMETRY = np.stack([np.cos(ALPHA), np.sin(ALPHA), np.asarray(A, dtype=float),
+                     np.asarray(D, dtype=float)])
+GEOMETRY.setflags(write=False)
+
+@cache
+def compiled_chain() -> Any:
+    """:func:`hgdl.plants.robot.chain.kernel` if its poses are :func:`numpy_chain`'s bit for bit
+    on random joints (checked once per process), else None."""
+    function = chain.kernel()
+    if function is None:
+        return None
+    q = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, 6))
+    got = chain.chain(function, np.cos(q), np.sin(q), GEOMETRY)
+    return function if np.array_equal(got, numpy_chain(link_transforms(q), 6)) else None
+
+
+#: From this many poses on, :func:`forward_kinematics` runs the compiled chain (where it gives
+#: numpy's bits): below it, the call costs more than it saves.
+COMPILED_POSES = 16
 
 
 def forward_kinematics(q: ArrayLike, tool: bool = True) -> FloatArray:
@@ -102,9 +135,15 @@ def forward_kinematics(q: ArrayLike, tool: bool = True) -> FloatArray:
     Returns:
         homogeneous transforms, shape (..., 4, 4), metres.
     """
-    pose = _chain(link_transforms(q), 6)
+    q = np.asarray(q, dtype=float)
+    compiled = compiled_chain() if q.size >= 6 * COMPILED_POSES else None
+    if compiled is not None:  # the same bits (compiled_chain checks it), without a BLAS call
+        pose = chain.chain(compiled, np.cos(q), np.sin(q), GEOMETRY)  # per matrix
+    else:
+        pose = numpy_chain(link_transforms(q), 6)
+        if tool:
+            pose = pose.copy()
     if tool:
-        pose = pose.copy()
         pose[..., :3, 3] += TOOL_OFFSET * pose[..., :3, 2]
     return pose
 
