@@ -49,7 +49,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 import generated  # noqa: E402
-from process_tree import Measurement, measure  # noqa: E402
+from process_tree import Measurement, checkout_env, measure  # noqa: E402
 
 PYTHON = sys.executable
 HGDL = [PYTHON, "-m", "hgdl.cli.main"]
@@ -68,15 +68,7 @@ class Row:
 
 
 def _env(**changes: str | None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
-                                      else "")
-    for key, value in changes.items():
-        if value is None:
-            env.pop(key, None)
-        else:
-            env[key] = value
-    return env
+    return checkout_env(ROOT, **changes)
 
 
 def _whole(argv: list[str], repeat: int, env: dict[str, str] | None = None,

@@ -23,18 +23,13 @@ import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "bench"))
+
+from process_tree import checkout_env  # noqa: E402
 
 
 def _env(**changes: str | None) -> dict[str, str]:
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
-                                      else "")
-    for key, value in changes.items():
-        if value is None:
-            env.pop(key, None)
-        else:
-            env[key] = value
-    return env
+    return checkout_env(REPO, **changes)
 
 
 def _once(argv: list[str], env: dict[str, str]) -> tuple[float, float]:

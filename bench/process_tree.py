@@ -37,6 +37,20 @@ class Measurement:
     stderr: str
 
 
+def checkout_env(root: Path, **changes: str | None) -> dict[str, str]:
+    """This environment with ``root`` (a checkout of hgdl) first on ``PYTHONPATH``, and each of
+    ``changes`` set (a value) or removed (None)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(root) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH")
+                                      else "")
+    for key, value in changes.items():
+        if value is None:
+            env.pop(key, None)
+        else:
+            env[key] = value
+    return env
+
+
 def _children() -> dict[int, list[int]]:
     tree: dict[int, list[int]] = {}
     for entry in os.listdir("/proc"):

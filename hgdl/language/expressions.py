@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import operator
 from collections.abc import Mapping
 from fractions import Fraction
 from typing import TYPE_CHECKING, Union
@@ -377,19 +378,17 @@ def _plain(expr: Expr, env: Mapping[str, float]) -> float | None:
     if isinstance(expr, Unary):
         x = _plain(expr.operand, env)
         return None if x is None else (-x if expr.op == "-" else x)
-    if isinstance(expr, Binary) and expr.op in ("+", "-", "*", "/"):
+    if isinstance(expr, Binary) and expr.op in _ARITHMETIC:
         a = _plain(expr.left, env)
         b = _plain(expr.right, env)
-        if a is None or b is None:
+        if a is None or b is None or (expr.op == "/" and b == 0.0):
             return None
-        if expr.op == "+":
-            return a + b
-        if expr.op == "-":
-            return a - b
-        if expr.op == "*":
-            return a * b
-        return None if b == 0.0 else a / b
+        return _ARITHMETIC[expr.op](a, b)
     return None
+
+
+#: ``+ - * /`` of :func:`evaluate` and :func:`_plain` (on numpy arrays ``/`` is ``np.divide``)
+_ARITHMETIC = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
 
 
 def evaluate(expr: Expr, env: Mapping[str, np.ndarray | float]) -> np.ndarray:
@@ -408,14 +407,8 @@ def evaluate(expr: Expr, env: Mapping[str, np.ndarray | float]) -> np.ndarray:
         return -x if expr.op == "-" else x
     if isinstance(expr, Binary):
         a, b = evaluate(expr.left, env), evaluate(expr.right, env)
-        if expr.op == "+":
-            return a + b
-        if expr.op == "-":
-            return a - b
-        if expr.op == "*":
-            return a * b
-        if expr.op == "/":
-            return np.divide(a, b)
+        if expr.op in _ARITHMETIC:
+            return _ARITHMETIC[expr.op](a, b)
         return np.power(np.asarray(a, dtype=float), b)
     if isinstance(expr, Compare):
         values = [evaluate(o, env) for o in expr.operands]
