@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import operator
 from collections.abc import Mapping
 from fractions import Fraction
 from typing import TYPE_CHECKING, Union
@@ -354,18 +355,40 @@ def names_in(expr: Expr) -> tuple[str, ...]:
 
 def scalar(expr: Expr, env: Mapping[str, float]) -> float:
     """``float(evaluate(expr, env))`` with floating-point warnings silenced, for names bound to
-    numbers; a number, a name or a negated one is read without importing numpy (same value)."""
-    if isinstance(expr, Num):
-        return float(expr.value * units.resolve(expr.unit).scale)
-    if isinstance(expr, Ref):
-        return float(env[expr.name])
-    if isinstance(expr, Unary) and isinstance(expr.operand, Num | Ref):
-        x = scalar(expr.operand, env)
-        return -x if expr.op == "-" else x
+    numbers; sums, differences, products and quotients of numbers and names are computed
+    without importing numpy (:func:`_plain`: the same value)."""
+    plain = _plain(expr, env)
+    if plain is not None:
+        return plain
     import numpy as np
 
     with np.errstate(all="ignore"):
         return float(evaluate(expr, env))
+
+
+def _plain(expr: Expr, env: Mapping[str, float]) -> float | None:
+    """``+ - * /`` of numbers and names in Python floats - IEEE double arithmetic rounded as
+    numpy's float64 is, so the bits :func:`evaluate` gives - or None where Python's answer is
+    not numpy's (a division by zero raises) or the operation is numpy's own (a power, a
+    comparison, a function)."""
+    if isinstance(expr, Num):
+        return float(expr.value * units.resolve(expr.unit).scale)
+    if isinstance(expr, Ref):
+        return float(env[expr.name])
+    if isinstance(expr, Unary):
+        x = _plain(expr.operand, env)
+        return None if x is None else (-x if expr.op == "-" else x)
+    if isinstance(expr, Binary) and expr.op in _ARITHMETIC:
+        a = _plain(expr.left, env)
+        b = _plain(expr.right, env)
+        if a is None or b is None or (expr.op == "/" and b == 0.0):
+            return None
+        return _ARITHMETIC[expr.op](a, b)
+    return None
+
+
+#: ``+ - * /`` of :func:`evaluate` and :func:`_plain` (on numpy arrays ``/`` is ``np.divide``)
+_ARITHMETIC = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
 
 
 def evaluate(expr: Expr, env: Mapping[str, np.ndarray | float]) -> np.ndarray:
@@ -384,14 +407,8 @@ def evaluate(expr: Expr, env: Mapping[str, np.ndarray | float]) -> np.ndarray:
         return -x if expr.op == "-" else x
     if isinstance(expr, Binary):
         a, b = evaluate(expr.left, env), evaluate(expr.right, env)
-        if expr.op == "+":
-            return a + b
-        if expr.op == "-":
-            return a - b
-        if expr.op == "*":
-            return a * b
-        if expr.op == "/":
-            return np.divide(a, b)
+        if expr.op in _ARITHMETIC:
+            return _ARITHMETIC[expr.op](a, b)
         return np.power(np.asarray(a, dtype=float), b)
     if isinstance(expr, Compare):
         values = [evaluate(o, env) for o in expr.operands]

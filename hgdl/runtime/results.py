@@ -85,7 +85,8 @@ class Results:
             tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()
         }
         tasks = dict(sorted(tasks.items(), key=lambda kv: (-kv[1][-1] if len(kv[1]) else 0, kv[0])))
-        spreads, kept = spr.reduce(partial.per_run, min(samples, runs))
+        spreads, kept = (partial.reduced if partial.reduced is not None
+                         else spr.reduce(partial.per_run, min(samples, runs)))
         return cls(
             program,
             runs,
@@ -143,8 +144,8 @@ class Results:
         prog, m = self.program, self.means
         out = []
         for a, name in enumerate(prog.bottom.names):
-            event = self.machine.event(name)
-            e_idx = self.machine.events.index(event)
+            e_idx = self.machine.event_index[name]
+            event = self.machine.events[e_idx]
             for j, alg in enumerate(event.algorithms):
                 out.append(
                     {

@@ -30,6 +30,7 @@ from __future__ import annotations
 import ctypes
 import os
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -52,7 +53,10 @@ ENVIRONMENT = "HGDL_KERNEL"
 BUILD_AT = 20_000
 
 _NAME = "hlsa_kernel"
-_SOURCE_FILE = Path(__file__).with_name("hlsa_kernel.c")
+#: the C sources, compiled as one library: steps 4-7 and then the block series (which uses the
+#: first's pairwise summation)
+_SOURCE_FILES = (Path(__file__).with_name("hlsa_kernel.c"),
+                 Path(__file__).with_name("series_kernel.c"))
 _FLAGS = (*native.FLAGS, "-ffp-contract=off")
 _LOADED: dict[str, Any] = {}  # "function": the loaded kernel; "failed": a build failed
 
@@ -68,7 +72,7 @@ def _enum(source: str, name: str) -> dict[str, int]:
     return {m: i for i, m in enumerate(members[:-1])}
 
 
-_C_SOURCE = _SOURCE_FILE.read_text(encoding="utf-8")
+_C_SOURCE = "\n".join(f.read_text(encoding="utf-8") for f in _SOURCE_FILES)
 DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
 
@@ -79,11 +83,24 @@ def mode() -> str:
     return {"0": "numpy", "1": "kernel"}.get(value, "auto")
 
 
-def _open(name: str, path: Path) -> Any:
-    function = ctypes.CDLL(str(path)).hlsa_task_run
-    function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
-    function.restype = ctypes.c_int
-    return function
+@dataclass(frozen=True)
+class Library:
+    """The kernel's C functions: one task run of every run; a block's changes and series."""
+
+    task_run: Any
+    block_series: Any
+    block_changes: Any
+
+
+def _open(name: str, path: Path) -> Library:
+    library = ctypes.CDLL(str(path))
+    task_run, block_series = library.hlsa_task_run, library.hlsa_block_series
+    block_changes = library.hlsa_block_changes
+    task_run.argtypes = block_changes.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+    block_series.argtypes = [ctypes.c_void_p] * 4
+    task_run.restype = block_series.restype = ctypes.c_int
+    block_changes.restype = ctypes.c_int64
+    return Library(task_run, block_series, block_changes)
 
 
 def _warn(reason: str) -> None:
@@ -94,8 +111,8 @@ def _warn(reason: str) -> None:
     )
 
 
-def load(build: bool) -> Any:
-    """The kernel's C function, or None (not cached and ``build`` False; no compiler)."""
+def load(build: bool) -> Library | None:
+    """The kernel's C functions, or None (not cached and ``build`` False; no compiler)."""
     if "function" in _LOADED:
         return _LOADED["function"]
     if build and "failed" in _LOADED:
@@ -154,16 +171,19 @@ def attach(lockstep: Lockstep, iterations: int) -> Kernel | None:
 class Kernel:
     """The C kernel bound to one lockstep group's program, learning state and executor."""
 
-    def __init__(self, lockstep: Lockstep, function: Any) -> None:
+    def __init__(self, lockstep: Lockstep, library: Library) -> None:
         self.lockstep = lockstep
-        self.function = function
+        self.library = library
+        self.function = library.task_run
         program, lay, hlsa = lockstep.program, lockstep.layout, lockstep.hlsa
         bottom, top = program.bottom, program.top
         n = lockstep.n
         self.n = n
         dims = {
-            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lay.positions,
-            "DERIVATION": lay.derivation, "PRODUCTION_WIDTH": program.production_events.shape[1],
+            "N_RUNS": n, "N_STATES": program.n_states, "POSITIONS": lockstep.width,
+            # one step past the head (a derivation reaching it returns to numpy)
+            "DERIVATION": min(lay.steps, lay.derivation + 1),
+            "PRODUCTION_WIDTH": program.production_events.shape[1],
             "BOTTOM_SIZE": bottom.size, "BOTTOM_WIDTH": bottom.width, "TOP_SIZE": top.size,
             "TOP_WIDTH": top.width, "UNIFORMS": lay.size, "CHOICE_AT": lay.derivation,
             "OUTCOME_AT": lay.derivation + lay.positions,
@@ -230,8 +250,10 @@ class Kernel:
 
     def task_run(
         self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)).
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)); None,
+        with nothing updated, when a derivation goes past the head of the uniforms' rows
+        (:mod:`hgdl.runtime.uniforms`: the numpy path then runs the task run).
 
         Args:
             u: this task run's uniforms, (n, layout.size).
@@ -239,18 +261,20 @@ class Kernel:
             believed: each run's believed full state, (n,).
             true_state: each run's true full state, (n,).
         """
-        lay, n = self.lockstep.layout, self.n
+        n, width = self.n, self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
+        derivation = int(self.dims[DIMENSIONS["DERIVATION"]])
+        self.dims[DIMENSIONS["POSITIONS"]] = width
         keep = (
             np.ascontiguousarray(u, dtype=np.float64),
             np.ascontiguousarray(issued, dtype=np.int64),
             np.ascontiguousarray(believed, dtype=np.int64),
             np.ascontiguousarray(true_state, dtype=np.int64),
         )
-        tasks = np.empty((n, lay.positions), dtype=np.int64)
-        applied = np.empty((n, lay.positions), dtype=np.int64)
+        tasks = np.empty((n, width), dtype=np.int64)
+        applied = np.empty((n, width), dtype=np.int64)
         lengths = np.empty(n, dtype=np.int64)
-        automata = np.empty((n, lay.derivation), dtype=np.int64)
-        slots = np.empty((n, lay.derivation), dtype=np.int64)
+        automata = np.empty((n, derivation), dtype=np.int64)
+        slots = np.empty((n, derivation), dtype=np.int64)
         met = np.empty(n, dtype=np.bool_)
         spent = np.empty(n)
         arrays: tuple[tuple[str, np.ndarray], ...] = (
@@ -264,5 +288,6 @@ class Kernel:
             for key, name in self._names:
                 self._point(prefix + key, state[name], np.float64)
         self._point("EXECUTIONS", self._executions, np.int64)
-        self.function(self.dims.ctypes.data, self.pointers.ctypes.data)
+        if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
+            return None
         return tasks, applied, met, spent

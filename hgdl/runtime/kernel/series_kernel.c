@@ -1,0 +1,537 @@
+/* The recorded series of a block of task runs of every run, summed exactly over the runs, for the
+ * machines the lockstep kernel simulates (compiled after hlsa_kernel.c, whose pairwise_sum it
+ * uses).
+ *
+ * Every series is the one of hgdl/runtime/series.py and hgdl/runtime/entropies.py, operation for
+ * operation, so that the values are bit-identical to the numpy path's:
+ *   (5.1)/(5.2) event estimates, (5.3)/(5.5) production estimates, J = 1 - R + C of (5.19) and
+ *   (5.23), the event entropy of Def. 5.3.11, the task's J, cost and entropy (5.13), the entropies
+ *   in the believed state and the command terms of (5.15) summed over the derivations
+ *   (theory/entropy.py derivation_terms), the occupancies, and the true J of regret.py.
+ * Base-2 logarithms are numpy's, so that p log2 p (entropy.plogp: 0 where p is not > 0) is
+ * numpy's bit for bit: hlsa_block_changes lists the values whose logarithm is needed, those of
+ * the automata whose p or R changed since the previous task run (the others' R(e|x), C(e|x),
+ * H(e|x) and p log2 p are kept from it, in K_EVENT_* and K_TOP_PLOGP), numpy takes their log2,
+ * and hlsa_block_series computes the series.  Sums over a last axis are numpy's pairwise
+ * summation (np.sum, sums.sum_last), products are sequential (np.prod, sums.prod_last), the
+ * step of the derivation's mass (flow @ moves, a 0/1 matrix) adds the productions in order.
+ * (np.sum starts from +0.0: np_sum.)
+ *
+ * Each series of each (task run b, run r) is either summed over the runs into SUM pointers, as
+ * accumulation.quantize_sum does (rint(v * 2^40) as int64, counts truncated to int64), or
+ * written out into VALUE pointers (b, r, ...), or both; a null pointer skips it.
+ */
+#include <stdlib.h>
+#include <string.h>
+
+enum block_dimension {
+    D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
+    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_CACHED, N_BLOCK_DIMENSIONS
+};
+
+enum block_pointer {
+    /* the program */
+    K_EVENT_AUTOMATON, K_COST, K_TOP_EVENT_AUTOMATA, K_EMPTY, K_DIRECT, K_PRODUCTION_EVENTS,
+    K_PREMISE, K_SLOT, K_FOLLOWING, K_SUBSET_AUTOMATON, K_START, K_STATE_KEY, K_TABLE,
+    /* the block's raw arrays, (rows, runs, ...) */
+    K_BP, K_BR, K_BN, K_BU, K_TP, K_TR, K_TU, K_TASKS, K_BELIEVED, K_SPENT, K_APPLIED, K_TRUE,
+    K_COMMAND,
+    /* what changed: each (row, run, automaton)'s offset in the compact values (-1: its row is
+     * the previous task run's), (rows, runs, A_bottom) and (rows, runs, A_top); the compact
+     * values (p, R, 1 - R of a bottom automaton, p of a top one), then numpy's log2 of them */
+    K_CHANGED_BOTTOM, K_CHANGED_TOP, K_COMPACT,
+    /* kept from block to block, (runs, ...): the last task run's p and R, and what follows from
+     * them: R(e|x), C(e|x), H(e|x) and each top action's p log2 p */
+    K_LAST_BP, K_LAST_BR, K_LAST_TP, K_EVENT_R, K_EVENT_C, K_EVENT_H, K_TOP_PLOGP,
+    /* ... and the last task run's n and updates, (runs, ...); each run's quantized values of the
+     * bottom automata's own series and their totals over the runs (see LOCAL below) */
+    K_LAST_BN, K_LAST_BU, K_LAST_Q, K_TOTALS,
+    /* out: R(c|x) of the command each run issued, (rows, runs) */
+    K_ISSUED_RELIABILITY,
+    N_BLOCK_POINTERS
+};
+
+/* the series, in the order of Series.statistics (issued_command_entropy is numpy's, from
+ * K_ISSUED_RELIABILITY) */
+enum statistic {
+    ALGORITHM_PROBABILITY, ALGORITHM_RELIABILITY, ALGORITHM_COST_FUNCTION, EVENT_RELIABILITY,
+    EVENT_COST, EVENT_ENTROPY, PRODUCTION_PROBABILITY, PRODUCTION_RELIABILITY, PRODUCTION_COST,
+    PRODUCTION_COST_FUNCTION, ALGORITHM_OBSERVATIONS, EVENT_UPDATES, SUBSET_UPDATES, TASK_COST,
+    TASK_COST_FUNCTION, TASK_ENTROPY, EVENT_ENTROPY_BELIEVED, COMMAND_TASK_EQUIVOCATION,
+    COMMAND_MEAN_TASK_ENTROPY, COMMAND_RELIABILITY, STATE_COMMAND_OCCUPANCY,
+    TASK_TRUE_COST_FUNCTION, TRUE_STATE_OCCUPANCY,
+    N_STATISTICS
+};
+
+#define SCALE 1099511627776.0 /* 1 / QUANTUM = 2^40 */
+
+/* np.sum over a contiguous last axis: the reduction starts from its identity, +0.0, so an
+ * all-negative-zero row sums to +0.0 */
+static inline double np_sum(const double *a, int64_t n)
+{
+    if (n < 8) { /* pairwise_sum's first case, inline */
+        double res = 0.;
+        for (int64_t i = 0; i < n; i++) {
+            res += a[i];
+        }
+        return res;
+    }
+    return 0.0 + pairwise_sum(a, n);
+}
+
+/* rint(x) (np.rint: to nearest, ties to even) as an int64: below 2^51 in magnitude, adding and
+ * subtracting 1.5 * 2^52 rounds exactly so (the current rounding mode is to nearest, as numpy
+ * assumes), without a call into libm */
+static inline int64_t quantized(double x)
+{
+    const double shift = 6755399441055744.0; /* 1.5 * 2^52 */
+    if (fabs(x) < 2251799813685248.0) {      /* 2^51 */
+        return (int64_t)((x + shift) - shift); /* not reassociated: no -ffast-math */
+    }
+    return (int64_t)rint(x);
+}
+
+/* np.sum over an axis that is not the innermost of its array's layout: in order */
+static inline double sequential_sum(const double *a, int64_t n)
+{
+    double res = 0.0;
+    for (int64_t i = 0; i < n; i++) {
+        res += a[i];
+    }
+    return res;
+}
+
+/* entropy.plogp of p given numpy's log2(p) */
+static inline double plogp(double p, double log2p)
+{
+    return p > 0.0 ? log2p * p : 0.0;
+}
+
+/* The values v (width) of one series of run r at row b: summed (quantized or counted) and/or
+ * written out. */
+static void emit(int64_t *const *sums, double *const *values, int which, int counted,
+                 int64_t b, int64_t r, int64_t runs, const double *v, int64_t width)
+{
+    int64_t *sum = sums[which];
+    double *value = values[which];
+    if (sum != 0) {
+        sum += b * width;
+        if (counted) {
+            for (int64_t j = 0; j < width; j++) {
+                sum[j] += (int64_t)v[j];
+            }
+        } else {
+            for (int64_t j = 0; j < width; j++) {
+                sum[j] += quantized(v[j] * SCALE);
+            }
+        }
+    }
+    if (value != 0) {
+        value += (b * runs + r) * width;
+        for (int64_t j = 0; j < width; j++) {
+            value[j] = v[j];
+        }
+    }
+}
+
+/* The series of each bottom automaton alone (p, R, J and n of its algorithms; R(e|x), C(e|x),
+ * H(e|x) and its updates) change only when its row does: their totals over the runs are kept
+ * (K_TOTALS) and moved by the change of a run's quantized values (K_LAST_Q), so that an
+ * unchanged automaton costs nothing (integer sums: exact in any order).  LOCAL_* are the
+ * series' offsets in units of wb = A_bottom * K_bottom and A_bottom (see local_at). */
+enum local { LOCAL_P, LOCAL_R, LOCAL_J, LOCAL_N, LOCAL_RE, LOCAL_CE, LOCAL_HE, LOCAL_U };
+
+static const int local_series[] = {
+    ALGORITHM_PROBABILITY, ALGORITHM_RELIABILITY, ALGORITHM_COST_FUNCTION,
+    ALGORITHM_OBSERVATIONS, EVENT_RELIABILITY, EVENT_COST, EVENT_ENTROPY, EVENT_UPDATES,
+};
+
+/* where series `which` (enum local) starts among a run's local values */
+static inline int64_t local_at(int which, int64_t wb, int64_t ab)
+{
+    return which < LOCAL_RE ? which * wb : 4 * wb + (which - LOCAL_RE) * ab;
+}
+
+/* move the totals by run `last`'s change to the values v (n of them) at offset `at` */
+static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const double *v,
+                              int64_t n, int counted)
+{
+    for (int64_t j = 0; j < n; j++) {
+        int64_t q = counted ? (int64_t)v[j] : quantized(v[j] * SCALE);
+        totals[at + j] += q - last[at + j];
+        last[at + j] = q;
+    }
+}
+
+/* whether n doubles are the same bits */
+static int same(const double *a, const double *b, int64_t n)
+{
+    return memcmp(a, b, sizeof(double) * (size_t)n) == 0;
+}
+
+/* Mark the automata whose row changed since the previous task run (in the block, or the last
+ * one kept when D_CACHED) and copy their values into K_COMPACT; returns how many values. */
+int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
+{
+    const int64_t B = dim[D_ROWS], R = dim[D_RUNS], AB = dim[D_AB], KB = dim[D_KB];
+    const int64_t AT = dim[D_AT], KT = dim[D_KT];
+    const int cached = (int)dim[D_CACHED];
+    const double *bp_all = ptr[K_BP], *br_all = ptr[K_BR], *tp_all = ptr[K_TP];
+    const double *last_bp = ptr[K_LAST_BP], *last_br = ptr[K_LAST_BR];
+    const double *last_tp = ptr[K_LAST_TP], *bn_all = ptr[K_BN], *bu_all = ptr[K_BU];
+    const double *last_bn = ptr[K_LAST_BN], *last_bu = ptr[K_LAST_BU];
+    int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
+    double *compact = ptr[K_COMPACT];
+    const int64_t wb = AB * KB, wt = AT * KT;
+    int64_t count = 0;
+    for (int64_t b = 0; b < B; b++) {
+        for (int64_t r = 0; r < R; r++) {
+            const int64_t at = b * R + r;
+            const double *bp = bp_all + at * wb, *br = br_all + at * wb;
+            const double *tp = tp_all + at * wt;
+            const double *before_p = b > 0 ? bp - R * wb : cached ? last_bp + r * wb : 0;
+            const double *before_r = b > 0 ? br - R * wb : cached ? last_br + r * wb : 0;
+            const double *before_t = b > 0 ? tp - R * wt : cached ? last_tp + r * wt : 0;
+            const double *bn = bn_all + at * wb, *bu = bu_all + at * AB;
+            const double *before_n = b > 0 ? bn - R * wb : cached ? last_bn + r * wb : 0;
+            const double *before_u = b > 0 ? bu - R * AB : cached ? last_bu + r * AB : 0;
+            for (int64_t a = 0; a < AB; a++) {
+                const int64_t o = a * KB;
+                if (before_p != 0 && same(bp + o, before_p + o, KB)
+                    && same(br + o, before_r + o, KB) && same(bn + o, before_n + o, KB)
+                    && same(bu + a, before_u + a, 1)) {
+                    changed_bottom[at * AB + a] = -1;
+                    continue;
+                }
+                changed_bottom[at * AB + a] = count;
+                for (int64_t i = 0; i < KB; i++) {
+                    compact[count + i] = bp[o + i];
+                    compact[count + KB + i] = br[o + i];
+                    compact[count + 2 * KB + i] = 1.0 - br[o + i];
+                }
+                count += 3 * KB;
+            }
+            for (int64_t a = 0; a < AT; a++) {
+                const int64_t o = a * KT;
+                if (before_t != 0 && same(tp + o, before_t + o, KT)) {
+                    changed_top[at * AT + a] = -1;
+                    continue;
+                }
+                changed_top[at * AT + a] = count;
+                for (int64_t k = 0; k < KT; k++) {
+                    compact[count + k] = tp[o + k];
+                }
+                count += KT;
+            }
+        }
+    }
+    return count;
+}
+
+int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums,
+                      double *const *values)
+{
+    const int64_t B = dim[D_ROWS], R = dim[D_RUNS], AB = dim[D_AB], KB = dim[D_KB];
+    const int64_t AT = dim[D_AT], KT = dim[D_KT], LP = dim[D_LP], L = dim[D_L], E = dim[D_E];
+    const int64_t S = dim[D_S], NC = dim[D_NC], NN = dim[D_NN], P = dim[D_P];
+    const int64_t steps = dim[D_STEPS], keys = dim[D_KEYS];
+    const int regret = (int)dim[D_REGRET], all_direct = (int)dim[D_ALL_DIRECT];
+    /* the sums numpy makes in order (its arrays' layout: statistics._sequential): derivation_terms'
+     * three over the productions, each production's events' entropies, its events' costs */
+    typedef double (*summation)(const double *, int64_t);
+    const int64_t sequential = dim[D_SEQUENTIAL];
+    const summation over_choice = sequential & 1 ? sequential_sum : np_sum;
+    const summation over_flow = sequential & 2 ? sequential_sum : np_sum;
+    const summation over_good = sequential & 4 ? sequential_sum : np_sum;
+    const summation over_production_entropy = sequential & 8 ? sequential_sum : np_sum;
+    const summation over_production_cost = sequential & 16 ? sequential_sum : np_sum;
+
+    const int64_t *event_automaton = ptr[K_EVENT_AUTOMATON];
+    const double *cost = ptr[K_COST];
+    const int64_t *top_event_automata = ptr[K_TOP_EVENT_AUTOMATA];
+    const double *empty = ptr[K_EMPTY];
+    const uint8_t *direct = ptr[K_DIRECT];
+    const int64_t *production_events = ptr[K_PRODUCTION_EVENTS];
+    const int64_t *premise = ptr[K_PREMISE], *slot = ptr[K_SLOT], *following = ptr[K_FOLLOWING];
+    const int64_t *subset_automaton = ptr[K_SUBSET_AUTOMATON], *start = ptr[K_START];
+    const int64_t *state_key = ptr[K_STATE_KEY];
+    const double *table = ptr[K_TABLE];
+
+    const double *bp_all = ptr[K_BP], *br_all = ptr[K_BR], *bn_all = ptr[K_BN];
+    const double *bu_all = ptr[K_BU], *tp_all = ptr[K_TP], *tr_all = ptr[K_TR];
+    const double *tu_all = ptr[K_TU], *spent = ptr[K_SPENT];
+    const int64_t *tasks_all = ptr[K_TASKS], *believed_all = ptr[K_BELIEVED];
+    const int64_t *applied_all = ptr[K_APPLIED], *true_all = ptr[K_TRUE];
+    const int64_t *command_all = ptr[K_COMMAND];
+    const int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
+    const double *logs = ptr[K_COMPACT];
+    double *event_r = ptr[K_EVENT_R], *event_c = ptr[K_EVENT_C], *event_h = ptr[K_EVENT_H];
+    double *top_plogp = ptr[K_TOP_PLOGP];
+    int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
+    const int64_t wl = local_at(LOCAL_U, AB * KB, AB) + AB; /* local values per run */
+    double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
+
+    const int64_t wb = AB * KB, wt = AT * KT;
+    int64_t widest = wb > wt ? wb : wt;
+    int64_t other[] = {E, NC * P, keys * NC, S, L, LP, P, KB};
+    for (int i = 0; i < 8; i++) {
+        widest = other[i] > widest ? other[i] : widest;
+    }
+    /* scratch: v, row, h_bel, r_bel, h_r, r_r, p_r, choice, eq, mean, rel, mass, succeed,
+     * flow, good */
+    int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * NC * P;
+    double *scratch = malloc(sizeof(double) * (size_t)(need > 0 ? need : 1));
+    if (scratch == 0) {
+        return 1;
+    }
+    double *v = scratch, *row = v + widest, *h_bel = row + widest, *r_bel = h_bel + E;
+    double *h_r = r_bel + E;
+    double *r_r = h_r + P, *p_r = r_r + P, *choice = p_r + P, *eq = choice + P, *mean = eq + NC;
+    double *rel = mean + NC, *mass = rel + NC, *succeed = mass + NC * NN;
+    double *flow = succeed + NC * NN, *good = flow + NC * P;
+
+    for (int64_t b = 0; b < B; b++) {
+        for (int64_t r = 0; r < R; r++) {
+            const int64_t at = b * R + r;
+            const double *bp = bp_all + at * wb, *br = br_all + at * wb;
+            const double *tp = tp_all + at * wt, *tr = tr_all + at * wt;
+            double *r_e = event_r + r * AB, *c_e = event_c + r * AB, *h_e = event_h + r * AB;
+            double *tplogp = top_plogp + r * wt;
+            const int64_t *task = tasks_all + at * L;
+            const int64_t x = believed_all[at], truth = true_all[at], issued = command_all[at];
+
+            /* the bottom stage: p, R, J (5.19); (5.1)/(5.2); H(e|x) of Def. 5.3.11; n and
+             * the updates; each automaton's own, moved into the totals when its row changed */
+            const double *bn = bn_all + at * wb, *bu = bu_all + at * AB;
+            int64_t *last = last_q + r * wl;
+            for (int64_t a = 0; a < AB; a++) {
+                const int64_t o = a * KB, from = changed_bottom[at * AB + a];
+                if (from < 0) {
+                    continue; /* the previous task run's row: its estimates are kept */
+                }
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = 1.0 - br[o + i] + cost[o + i];
+                }
+                local_move(totals, last, local_at(LOCAL_P, wb, AB) + o, bp + o, KB, 0);
+                local_move(totals, last, local_at(LOCAL_R, wb, AB) + o, br + o, KB, 0);
+                local_move(totals, last, local_at(LOCAL_J, wb, AB) + o, row, KB, 0);
+                local_move(totals, last, local_at(LOCAL_N, wb, AB) + o, bn + o, KB, 1);
+                local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
+                const double *lbp = logs + from, *lbr = lbp + KB, *lbq = lbp + 2 * KB;
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = bp[o + i] * br[o + i];
+                }
+                r_e[a] = np_sum(row, KB);
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = bp[o + i] * cost[o + i];
+                }
+                c_e[a] = np_sum(row, KB);
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = plogp(bp[o + i], lbp[i]);
+                }
+                double choosing = np_sum(row, KB);
+                for (int64_t i = 0; i < KB; i++) {
+                    double q = 1.0 - br[o + i];
+                    double hb = -(plogp(br[o + i], lbr[i]) + plogp(q, lbq[i]));
+                    row[i] = bp[o + i] * hb;
+                }
+                h_e[a] = -choosing + np_sum(row, KB);
+                local_move(totals, last, local_at(LOCAL_RE, wb, AB) + a, r_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_CE, wb, AB) + a, c_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_HE, wb, AB) + a, h_e + a, 1, 0);
+            }
+            /* the per-run values asked for */
+            for (int s = 0; s < 8; s++) {
+                int which = local_series[s];
+                if (values[which] == 0) {
+                    continue;
+                }
+                int64_t width = s < LOCAL_RE ? wb : AB;
+                double *out = values[which] + at * width;
+                const double *from = s == LOCAL_P ? bp : s == LOCAL_R ? br : s == LOCAL_N ? bn
+                                   : s == LOCAL_U ? bu : s == LOCAL_RE ? r_e
+                                   : s == LOCAL_CE ? c_e : s == LOCAL_HE ? h_e : 0;
+                for (int64_t i = 0; i < width; i++) {
+                    out[i] = from != 0 ? from[i] : 1.0 - br[i] + cost[i];
+                }
+            }
+
+            /* the top stage: p; (5.3)/(5.5); J (5.23) */
+            emit(sums, values, PRODUCTION_PROBABILITY, 0, b, r, R, tp, wt);
+            for (int64_t a = 0; a < AT; a++) {
+                const int64_t from = changed_top[at * AT + a];
+                for (int64_t k = 0; from >= 0 && k < KT; k++) {
+                    tplogp[a * KT + k] = plogp(tp[a * KT + k], logs[from + k]);
+                }
+            }
+            double *r_p = v, *c_p = row;
+            for (int64_t a = 0; a < AT; a++) {
+                for (int64_t k = 0; k < KT; k++) {
+                    const int64_t *events = top_event_automata + (a * KT + k) * LP;
+                    double product = 1.0, terms[LP > 0 ? LP : 1];
+                    int nonempty = 0;
+                    for (int64_t c = 0; c < LP; c++) {
+                        int64_t e = events[c];
+                        double factor = e >= 0 ? r_e[e] : 1.0;
+                        product = c == 0 ? factor : product * factor;
+                        terms[c] = e >= 0 ? c_e[e] : 0.0;
+                        nonempty |= e >= 0;
+                    }
+                    double reliability = nonempty ? product : empty[a];
+                    if (all_direct || direct[a]) {
+                        reliability = tr[a * KT + k];
+                    }
+                    r_p[a * KT + k] = reliability;
+                    c_p[a * KT + k] = over_production_cost(terms, LP);
+                }
+            }
+            emit(sums, values, PRODUCTION_RELIABILITY, 0, b, r, R, r_p, wt);
+            emit(sums, values, PRODUCTION_COST, 0, b, r, R, c_p, wt);
+            for (int64_t i = 0; i < wt; i++) {
+                r_p[i] = 1.0 - r_p[i] + c_p[i];
+            }
+            emit(sums, values, PRODUCTION_COST_FUNCTION, 0, b, r, R, r_p, wt);
+
+            /* the counts */
+            emit(sums, values, SUBSET_UPDATES, 1, b, r, R, tu_all + at * AT, AT);
+
+            /* the task just run: cost spent, J and entropy (series.task_measures) */
+            emit(sums, values, TASK_COST, 0, b, r, R, spent + at, 1);
+            {
+                double product = 1.0;
+                for (int64_t l = 0; l < L; l++) {
+                    int64_t e = task[l];
+                    double factor = e >= 0 ? r_e[event_automaton[e * S + x]] : 1.0;
+                    product = l == 0 ? factor : product * factor;
+                    row[l] = e >= 0 ? c_e[event_automaton[e * S + x]] : 0.0;
+                }
+                v[0] = 1.0 - product + np_sum(row, L);
+                emit(sums, values, TASK_COST_FUNCTION, 0, b, r, R, v, 1);
+                for (int64_t l = 0; l < L; l++) {
+                    int64_t e = task[l];
+                    row[l] = e >= 0 ? h_e[event_automaton[e * S + x]] : 0.0;
+                }
+                v[0] = np_sum(row, L);
+                emit(sums, values, TASK_ENTROPY, 0, b, r, R, v, 1);
+            }
+
+            /* entropies in the believed state (entropies.entropy_measures) */
+            for (int64_t e = 0; e < E; e++) {
+                int64_t a = event_automaton[e * S + x];
+                h_bel[e] = h_e[a];
+                r_bel[e] = r_e[a];
+            }
+            emit(sums, values, EVENT_ENTROPY_BELIEVED, 0, b, r, R, h_bel, E);
+            for (int64_t q = 0; q < P; q++) {
+                const int64_t *events = production_events + q * LP;
+                double product = 1.0;
+                for (int64_t c = 0; c < LP; c++) {
+                    int64_t e = events[c];
+                    double factor = e >= 0 ? r_bel[e] : 1.0;
+                    product = c == 0 ? factor : product * factor;
+                    row[c] = e >= 0 ? h_bel[e] : 0.0;
+                }
+                h_r[q] = over_production_entropy(row, LP);
+                r_r[q] = product;
+                int64_t a = subset_automaton[premise[q] * S + x];
+                int64_t where = a * KT + slot[q];
+                p_r[q] = a >= 0 ? tp[where] : 0.0;
+                choice[q] = -(a >= 0 ? tplogp[where] : 0.0);
+            }
+            /* derivation_terms: every command's grammar from its start symbol */
+            for (int64_t c = 0; c < NC; c++) {
+                eq[c] = 0.0;
+                mean[c] = 0.0;
+                rel[c] = 0.0;
+                for (int64_t nt = 0; nt < NN; nt++) {
+                    mass[c * NN + nt] = nt == start[c] ? 1.0 : 0.0;
+                    succeed[c * NN + nt] = mass[c * NN + nt];
+                }
+            }
+            for (int64_t step = 0; step < steps; step++) {
+                int any = 0;
+                for (int64_t c = 0; c < NC; c++) {
+                    const double *m = mass + c * NN, *s = succeed + c * NN;
+                    double *f = flow + c * P, *g = good + c * P;
+                    for (int64_t q = 0; q < P; q++) {
+                        f[q] = m[premise[q]] * p_r[q];
+                        g[q] = s[premise[q]] * p_r[q] * r_r[q];
+                    }
+                    for (int64_t q = 0; q < P; q++) {
+                        row[q] = m[premise[q]] * choice[q];
+                    }
+                    eq[c] = eq[c] + over_choice(row, P);
+                    for (int64_t q = 0; q < P; q++) {
+                        row[q] = f[q] * h_r[q];
+                    }
+                    mean[c] = mean[c] + over_flow(row, P);
+                    for (int64_t q = 0; q < P; q++) {
+                        row[q] = following[q] < 0 ? g[q] : 0.0;
+                    }
+                    rel[c] = rel[c] + over_good(row, P);
+                }
+                for (int64_t c = 0; c < NC; c++) {
+                    double *m = mass + c * NN, *s = succeed + c * NN;
+                    const double *f = flow + c * P, *g = good + c * P;
+                    for (int64_t nt = 0; nt < NN; nt++) {
+                        m[nt] = 0.0;
+                        s[nt] = 0.0;
+                    }
+                    for (int64_t q = 0; q < P; q++) {
+                        if (following[q] >= 0) {
+                            m[following[q]] += f[q];
+                            s[following[q]] += g[q];
+                        }
+                    }
+                    for (int64_t nt = 0; nt < NN; nt++) {
+                        any |= m[nt] != 0.0 || s[nt] != 0.0;
+                    }
+                }
+                if (!any) {
+                    break; /* every further step adds exact zeros */
+                }
+            }
+            emit(sums, values, COMMAND_TASK_EQUIVOCATION, 0, b, r, R, eq, NC);
+            emit(sums, values, COMMAND_MEAN_TASK_ENTROPY, 0, b, r, R, mean, NC);
+            emit(sums, values, COMMAND_RELIABILITY, 0, b, r, R, rel, NC);
+            issued_reliability[at] = rel[issued];
+            if (keys > 0) {
+                int64_t key = state_key[truth];
+                for (int64_t i = 0; i < keys * NC; i++) {
+                    v[i] = i == key * NC + issued ? 1.0 : 0.0;
+                }
+                emit(sums, values, STATE_COMMAND_OCCUPANCY, 1, b, r, R, v, keys * NC);
+            }
+
+            /* regret.true_cost_function and the true states' occupancy */
+            if (regret) {
+                const int64_t *applied = applied_all + at * L;
+                double product = 1.0;
+                for (int64_t l = 0; l < L; l++) {
+                    int ran = task[l] >= 0 && applied[l] >= 0;
+                    int64_t e = ran ? task[l] : 0, alg = ran ? applied[l] : 0;
+                    double factor = ran ? table[(e * KB + alg) * S + truth] : 1.0;
+                    product = l == 0 ? factor : product * factor;
+                    row[l] = ran ? cost[event_automaton[e * S + truth] * KB + alg] : 0.0;
+                }
+                v[0] = 1.0 - product + np_sum(row, L);
+                emit(sums, values, TASK_TRUE_COST_FUNCTION, 0, b, r, R, v, 1);
+                for (int64_t s = 0; s < S; s++) {
+                    v[s] = s == truth ? 1.0 : 0.0;
+                }
+                emit(sums, values, TRUE_STATE_OCCUPANCY, 1, b, r, R, v, S);
+            }
+        }
+        /* the bottom automata's own series: their totals after this task run of every run */
+        for (int s = 0; s < 8; s++) {
+            int64_t *sum = sums[local_series[s]];
+            int64_t width = s < LOCAL_RE ? wb : AB;
+            const int64_t *from = totals + local_at(s, wb, AB);
+            for (int64_t j = 0; sum != 0 && j < width; j++) {
+                sum[b * width + j] = from[j];
+            }
+        }
+    }
+    free(scratch);
+    return 0;
+}
