@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import json
 import os
-import secrets
 import stat
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -111,6 +109,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             return
         raise HgdlUsageError(f"{given}: cannot write: it is {_kind(st.st_mode)}")
     folder = target.parent
+    import secrets  # here: hashlib and random, which reading never needs
+
     tmp = folder / f".{target.name}.{secrets.token_hex(4)}.tmp{target.suffix}"
     try:
         # created with 0666: the kernel applies the umask, giving the mode open() would give
@@ -224,6 +224,8 @@ def read_json_bounded(
     UTF-8 JSON (binary, truncated, corrupt) raises ``error`` (default exit 1: the file is at
     fault), located ``FILE:LINE:COL`` where the parser stopped.
     """
+    import json
+
     name = str(path)
     text = decode_text(read_bytes_bounded(path, limit, what), name, what, error)
     try:
@@ -240,6 +242,8 @@ def write_set_atomic(folder: str | Path, texts: dict[str, str]) -> list[Path]:
     """Write several files into ``folder`` as one set: all are written (and synced) into a
     temporary folder inside it first, then renamed into place, so a failing write (a full file
     system) leaves the previous set untouched.  Returns the written paths."""
+    import secrets
+
     target = Path(os.path.realpath(str(folder)))
     try:
         target.mkdir(parents=True, exist_ok=True)

@@ -9,7 +9,6 @@ read (missing, a directory, too large, binary, not UTF-8).  ``--json`` prints on
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import re
 import sys
@@ -45,6 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _report(file: str, valid: bool, diagnostics: list[Diagnostic],
             machine: dict[str, Any] | None) -> str:
+    import json  # here: only --json prints JSON
+
     out: dict[str, Any] = {
         "schema": SCHEMA,
         "file": file,

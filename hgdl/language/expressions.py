@@ -12,7 +12,6 @@ Trees are at most :data:`hgdl.language.parse.MAX_DEPTH` deep, so the recursion h
 
 from __future__ import annotations
 
-import difflib
 import math
 import operator
 from collections.abc import Mapping
@@ -240,6 +239,8 @@ def check(
         if isinstance(node, Ref):
             if node.name in names:
                 return Type(False, names[node.name])
+            import difflib  # here: only an error suggests a name
+
             close = difflib.get_close_matches(node.name, list(names), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             where = f" of {owner}" if owner else ""
@@ -298,6 +299,8 @@ def check(
     def visit_call(node: Call) -> Type:
         spec = FUNCTIONS.get(node.function)
         if spec is None:
+            import difflib
+
             close = difflib.get_close_matches(node.function, list(FUNCTIONS), n=1)
             hint = f" (did you mean '{close[0]}'?)" if close else ""
             return err(f"unknown function '{node.function}'{hint}; known: "

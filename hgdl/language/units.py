@@ -13,7 +13,6 @@ Dimension(kg=1, s=-2)
 
 from __future__ import annotations
 
-import difflib
 import functools
 import math
 from fractions import Fraction
@@ -121,6 +120,8 @@ class UnknownUnit(ValueError):
 
 def suggest_unit(name: str) -> str:
     """`` (did you mean 'mm'?)`` or the empty string."""
+    import difflib  # here: only an error suggests a unit
+
     close = difflib.get_close_matches(name, list(UNITS), n=1)
     if not close and name.lower() in {u.lower() for u in UNITS}:
         close = [u for u in UNITS if u.lower() == name.lower()][:1]

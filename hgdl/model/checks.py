@@ -8,7 +8,6 @@ a file in one run.
 
 from __future__ import annotations
 
-import difflib
 import importlib
 import inspect
 import math
@@ -83,6 +82,8 @@ def warn_unused(machine: Any, spans: dict[str, Span | None], d: Diagnostics) -> 
 
 def suggest(name: str, known: Iterable[str]) -> str:
     """`` (did you mean 'e3'?)`` for the closest known name, or the empty string."""
+    import difflib  # here: only an error suggests a name
+
     close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.5)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
