@@ -22,10 +22,12 @@ import errno
 import os
 import stat
 from collections.abc import Callable, Iterator
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hgdl.errors import HgdlError, HgdlUsageError
+
+if TYPE_CHECKING:  # pathlib is imported where a file is written: reading needs none of it
+    from pathlib import Path
 
 __all__ = [
     "atomic_path",
@@ -90,6 +92,8 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         HgdlUsageError: the folder does not exist or is not writable, the target is a folder,
             FIFO, socket or block device, or writing failed (e.g. a full file system).
     """
+    from pathlib import Path
+
     given = str(path)
     if given == "":
         raise HgdlUsageError("cannot write to an empty path")
@@ -147,6 +151,8 @@ def save_figure_atomic(
     figure: Any, path: str | Path, image_format: str | None = None, **kwargs: Any
 ) -> None:
     """``figure.savefig`` to ``path`` atomically; the format is ``image_format`` or the suffix."""
+    from pathlib import Path
+
     save: Callable[..., Any] = figure.savefig
     fmt = image_format or Path(path).suffix.lstrip(".").lower() or None
     with atomic_path(path) as tmp:
@@ -243,6 +249,7 @@ def write_set_atomic(folder: str | Path, texts: dict[str, str]) -> list[Path]:
     temporary folder inside it first, then renamed into place, so a failing write (a full file
     system) leaves the previous set untouched.  Returns the written paths."""
     import secrets
+    from pathlib import Path
 
     target = Path(os.path.realpath(str(folder)))
     try:

@@ -12,7 +12,7 @@ description without it (:mod:`hgdl.language.lalr`) and comes here for everything
 from __future__ import annotations
 
 import functools
-from pathlib import Path
+import os
 from typing import TYPE_CHECKING
 
 from hgdl.errors import HgdlSyntaxError, Span
@@ -34,10 +34,12 @@ __all__ = ["MAX_DEPTH", "MAX_TEXT_CHARS", "grammar_text", "lark_parser", "parse"
 @functools.cache
 def grammar_text() -> str:
     """The text of ``hgd.lark``: package data in a wheel, ``<repo>/grammars`` in a checkout."""
-    package = Path(__file__).resolve().parents[1]
-    for path in (package / "grammars" / "hgd.lark", package.parent / "grammars" / "hgd.lark"):
-        if path.is_file():
-            return path.read_text(encoding="utf-8")
+    package = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
+    for folder in (package, os.path.dirname(package)):
+        path = os.path.join(folder, "grammars", "hgd.lark")
+        if os.path.isfile(path):
+            with open(path, encoding="utf-8") as f:
+                return f.read()
     import importlib.resources  # pragma: no cover - a package not on the file system
 
     resource = importlib.resources.files("hgdl").joinpath("grammars/hgd.lark")

@@ -23,8 +23,10 @@ import os
 import re
 import sys
 import zlib
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 __all__ = ["FORMAT", "Tables", "cache_file", "generate", "lark_version", "load"]
 
@@ -37,11 +39,17 @@ Tables = dict[str, Any]
 _LOADED: dict[str, Tables | None] = {}
 
 
-def _cache_dir() -> Path:
+def _cache_dir() -> str:
     """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (as :func:`hgdl.native.cache_dir`, which
-    ``hgdl check`` does not import)."""
+    ``hgdl check`` does not import); RuntimeError when there is no home directory (as
+    ``Path.home()``: :mod:`pathlib` is not imported here)."""
     configured = os.environ.get("HGDL_CACHE_DIR")
-    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
+    if configured:
+        return configured
+    home = os.path.expanduser("~")
+    if home.startswith("~"):
+        raise RuntimeError("Could not determine home directory.")
+    return os.path.join(home, ".cache", "hgdl")
 
 
 def lark_version() -> str | None:
@@ -65,9 +73,15 @@ def lark_version() -> str | None:
 
 def cache_file(grammar: str, version: str) -> Path:
     """Where the tables of ``grammar`` built by Lark ``version`` are cached."""
+    from pathlib import Path
+
+    return Path(_cache_path(grammar, version))
+
+
+def _cache_path(grammar: str, version: str) -> str:
     crc = zlib.crc32(grammar.encode("utf-8"))
     tag = sys.implementation.cache_tag or "python"
-    return _cache_dir() / "grammar" / f"hgd-{crc:08x}-lark{version}-{tag}.marshal"
+    return os.path.join(_cache_dir(), "grammar", f"hgd-{crc:08x}-lark{version}-{tag}.marshal")
 
 
 def load(grammar: str) -> Tables | None:
@@ -80,7 +94,7 @@ def load(grammar: str) -> Tables | None:
     tables: Tables | None = None
     if version is not None:
         try:
-            path: Path | None = cache_file(grammar, version)
+            path: str | None = _cache_path(grammar, version)
         except (RuntimeError, KeyError):  # no home directory: no cache
             path = None
         tables = None if path is None else _read(path, grammar, version)
@@ -92,7 +106,7 @@ def load(grammar: str) -> Tables | None:
     return tables
 
 
-def _read(path: Path, grammar: str, version: str) -> Tables | None:
+def _read(path: str, grammar: str, version: str) -> Tables | None:
     try:
         with open(path, "rb") as f:
             data = marshal.loads(f.read())
@@ -104,12 +118,12 @@ def _read(path: Path, grammar: str, version: str) -> Tables | None:
     return data
 
 
-def _write(path: Path, tables: Tables) -> None:
+def _write(path: str, tables: Tables) -> None:
     from hgdl.errors import HgdlError
     from hgdl.files import atomic_path
 
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+        os.makedirs(os.path.dirname(path), exist_ok=True)
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             f.write(marshal.dumps(tables))
     except (OSError, HgdlError):  # an unwritable cache: the tables serve this process only

@@ -23,8 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from hgdl.errors import HgdlSemanticError
 from hgdl.language import syntax as sx
@@ -43,6 +42,9 @@ from hgdl.model.cost import warn_if_beyond
 from hgdl.model.detector_checks import check_subset_detectors
 from hgdl.model.scheme_checks import check_constant_steps, every_scenario
 from hgdl.model.source import MAX_FILE_BYTES, read_source
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 __all__ = [
     "MAX_FILE_BYTES",
