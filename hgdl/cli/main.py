@@ -49,8 +49,11 @@ def _available() -> dict[str, str]:
     return out
 
 
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
-    """The argument parser; with ``only``, import just that subcommand's module."""
+def build_parser(only: str | None = None, alone: bool = False) -> argparse.ArgumentParser:
+    """The argument parser; with ``only``, import just that subcommand's module, and with
+    ``alone`` too, leave the other subcommands out (for a command line that names ``only``
+    first: no help or error of it lists them; an ``argparse.ArgumentParser`` a subcommand
+    costs about a millisecond of start-up)."""
     parser = _Parser(
         prog="hgdl",
         description="Learning intelligent machines as hierarchical "
@@ -60,7 +63,11 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"hgdl {__version__}")
     sub = parser.add_subparsers(dest="subcommand", metavar="COMMAND", parser_class=_Parser)
-    for name, text in _available().items():
+    if alone and only is not None and importlib.util.find_spec(f"hgdl.cli.{only}") is not None:
+        commands = {only: SUBCOMMANDS[only]}
+    else:
+        commands = _available()
+    for name, text in commands.items():
         p = sub.add_parser(name, help=text, description=text)
         if only is None or only == name:
             importlib.import_module(f"hgdl.cli.{name}").add_arguments(p)
@@ -200,7 +207,10 @@ def _main(argv: Sequence[str] | None) -> int:
         return EXIT_USAGE
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:
-        parser = build_parser(chosen if chosen in SUBCOMMANDS else None)
+        # the subcommand first (`hgdl check f`): its parser alone; else every one, for help
+        # and messages that list them (`hgdl -h check`, `hgdl --bogus check`)
+        parser = build_parser(chosen if chosen in SUBCOMMANDS else None,
+                              alone=bool(args_list) and args_list[0] == chosen)
         args = parser.parse_args(args_list)
         if not args.subcommand:
             parser.print_help(sys.stderr)
