@@ -87,3 +87,17 @@ def test_check_of_the_plant_examples_needs_no_child_process() -> None:
         "from hgdl.cli import check\n"
         f"assert all(check.check_one(e, False) == 0 for e in {examples!r})\n"
     )
+
+
+def test_check_of_every_example_skips_the_standard_library_it_does_not_use() -> None:
+    """What only writing files, printing JSON or suggesting a name needs is imported there:
+    a valid description's ``hgdl check`` (the command line, as a user runs it) loads none of it."""
+    examples = sorted(str(p) for p in (REPO / "examples").glob("*.hgd"))
+    modules = _modules_after(
+        "import contextlib, io\n"
+        "from hgdl.cli.main import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        f"    assert main(['check', *{examples!r}]) == 0\n"
+    )
+    unused = {"json", "secrets", "hashlib", "random", "difflib", "pathlib"}
+    assert sorted(unused.intersection(modules)) == []
