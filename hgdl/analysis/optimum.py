@@ -430,11 +430,27 @@ def _command_state(
     derivations, truncated = enumerate_tasks(g, initial, policy)
     at = {e: table.at(machine, e, variables, key)  # each event's values, looked up once
           for pid in command.productions for e in machine.productions[pid].events}
+    # one column per event and production: each task's product or sum below reduces the same
+    # float64 values in the same order as over a list of them (the same bits), in C
+    slot = {e: i for i, e in enumerate(at)}
+    vals = list(at.values())
+    r_col = np.array([v.reliability for v in vals], dtype=float)
+    r0_col = np.array([v.initial_reliability for v in vals], dtype=float)
+    c_col = np.array([v.cost for v in vals], dtype=float)
+    h0_col = np.array([v.entropy_initial for v in vals], dtype=float)
+    h1_col = np.array([v.entropy_optimal for v in vals], dtype=float)
+    ids = list(command.productions)
+    row = {pid: i for i, pid in enumerate(ids)}
+    p0_col = np.array([initial[i] for i in ids], dtype=float)
+    p1_col = np.array([policy[i] for i in ids], dtype=float)
     tasks = []
+    r0_list = []
     for events, used in derivations:
-        vals = [at[e] for e in events]
-        r = float(np.prod([v.reliability for v in vals]))
-        c = float(sum(v.cost for v in vals))
+        ev = np.fromiter(map(slot.__getitem__, events), np.intp, len(events))
+        us = np.fromiter(map(row.__getitem__, used), np.intp, len(used))
+        r = float(np.prod(r_col[ev]))
+        c = float(sum(c_col[ev].tolist()))  # Python's sum, left to right, as over the values
+        r0_list.append(float(np.prod(r0_col[ev])))
         tasks.append(
             TaskValue(
                 events=events,
@@ -442,17 +458,15 @@ def _command_state(
                 reliability=r,
                 cost=c,
                 cost_function=1.0 - r + c,
-                initial_probability=float(np.prod([initial[i] for i in used])),
-                optimal_probability=float(np.prod([policy[i] for i in used])),
-                entropy_initial=float(H.task_entropy([v.entropy_initial for v in vals])),
-                entropy_optimal=float(H.task_entropy([v.entropy_optimal for v in vals])),
+                initial_probability=float(np.prod(p0_col[us])),
+                optimal_probability=float(np.prod(p1_col[us])),
+                entropy_initial=float(H.task_entropy(h0_col[ev])),
+                entropy_optimal=float(H.task_entropy(h1_col[ev])),
             )
         )
     p0 = np.array([t.initial_probability for t in tasks])
     p1 = np.array([t.optimal_probability for t in tasks])
-    r0 = np.array(
-        [float(np.prod([at[e].initial_reliability for e in t.events])) for t in tasks]
-    )
+    r0 = np.array(r0_list)
     r1 = np.array([t.reliability for t in tasks])
     h0 = np.array([t.entropy_initial for t in tasks])
     h1 = np.array([t.entropy_optimal for t in tasks])
