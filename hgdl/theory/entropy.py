@@ -404,7 +404,8 @@ def derivation_terms(
     mean_entropy = np.zeros(mass.shape[:-1])
     reliability = np.zeros(mass.shape[:-1])
     choice = -plogp(p)
-    for _ in range(steps):
+    settled = _Settled(p, h, r, premise, ends, n)
+    for step in range(steps):
         flow = mass[..., premise] * p
         good = succeed[..., premise] * p * r
         equivocation = equivocation + np.sum(mass[..., premise] * choice, axis=-1)
@@ -413,4 +414,47 @@ def derivation_terms(
         mass, succeed = flow @ moves, good @ moves
         if not (mass.any() or succeed.any()):
             break  # every further step adds exact zeros (a recursive grammar's mass underflows)
+        if step % _SETTLE_EVERY == _SETTLE_EVERY - 1 and settled(
+                mass, succeed, steps - step - 1, (equivocation, mean_entropy, reliability)):
+            break  # every further step adds less than half an ulp to every sum: no bit changes
     return equivocation, mean_entropy, reliability
+
+
+#: derivation steps between two checks of :class:`_Settled` (any later stop is as exact)
+_SETTLE_EVERY = 8
+
+
+class _Settled:
+    """Whether the rest of a derivation can no longer change :func:`derivation_terms`' sums.
+
+    Every term is non-negative.  One step adds at most ``M * K`` to a sum, where ``M`` is the
+    largest total mass (of ``mass`` or ``succeed``) and ``K`` the sum over all productions of
+    ``-p log2 p``, ``p h`` or (ending productions) ``p r``; the total mass grows by at most the
+    factor ``s``, the largest probability of going on from one nonterminal, each step.  When
+    twice that bound, over every remaining step, is below half the spacing of the doubles at
+    every sum, each further addition rounds to the sum itself (round to nearest): the full
+    loop would give the same bits.
+    """
+
+    def __init__(self, p: Array, h: Array, r: Array, premise: NDArray[np.int64],
+                 ends: NDArray[np.bool_], n: int) -> None:
+        self.per_step = (
+            np.sum(-plogp(p), axis=-1),
+            np.sum(p * h, axis=-1),
+            np.sum(np.where(ends, p * r, 0.0), axis=-1),
+        )
+        onto = np.zeros((premise.size, n))
+        onto[np.arange(premise.size), premise] = 1.0
+        goes_on = np.where(ends, 0.0, p) @ onto  # (..., N): each nonterminal's going-on mass
+        # rounding in the mass's products and sums: far less than 1e-12 relative a step
+        self.growth = np.maximum(np.max(goes_on, axis=-1, initial=0.0) * (1.0 + 1e-12), 1.0)
+
+    def __call__(self, mass: Array, succeed: Array, remaining: int,
+                 sums: tuple[Array, Array, Array]) -> bool:
+        with np.errstate(over="ignore"):
+            scale = np.maximum(np.sum(mass, axis=-1), np.sum(succeed, axis=-1))
+            scale = 2.0 * scale * self.growth ** remaining
+            return all(
+                bool(np.all(scale * k < 0.5 * np.spacing(total)))
+                for k, total in zip(self.per_step, sums, strict=True)
+            )

@@ -161,3 +161,51 @@ def test_unconditional_reliability_and_direct_production_entropy() -> None:
     assert H.unconditional_reliability(px, r) == pytest.approx(0.625)
     assert H.production_entropy_direct_unconditional(px, r) == pytest.approx(
         float(H.binary_entropy(0.625)))
+
+
+def _recursive_grammars() -> list[tuple[str, tuple[np.ndarray, ...]]]:
+    """(name, (start, p, premise, following, h, r)) of recursive grammars, some batched."""
+    rng = np.random.default_rng(11)
+    one = np.array([1.0])
+    stay = lambda q: np.array([q, 1.0 - q])  # noqa: E731  S -> e S [q] | e
+    out = [
+        ("S -> e S [0.99] | e", (one, stay(0.99), np.array([0, 0]), np.array([0, -1]),
+                                  np.array([0.9, 0.9]), np.array([0.95, 0.95]))),
+        ("S -> e S [0.5] | e", (one, stay(0.5), np.array([0, 0]), np.array([0, -1]),
+                                np.array([1.3, 0.2]), np.array([0.7, 0.99]))),
+    ]
+    # S -> a T | b T | c ;  T -> d S | e : a batch of 6 runs x 2 commands of random rows
+    s_rows = rng.dirichlet(np.ones(3), size=(6, 2))
+    t_rows = rng.dirichlet(np.ones(2), size=(6, 2))
+    p = np.concatenate([s_rows, t_rows], axis=-1)
+    out.append(("S -> a T | b T | c; T -> d S | e (batched)", (
+        np.broadcast_to([1.0, 0.0], (6, 2, 2)), p, np.array([0, 0, 0, 1, 1]),
+        np.array([1, 1, -1, 0, -1]), rng.uniform(0, 2, (6, 2, 5)), rng.uniform(0, 1, (6, 2, 5)))))
+    return out
+
+
+@pytest.mark.parametrize("steps", [3, 40, 2000, 10000])
+@pytest.mark.parametrize("index", [0, 1, 2])
+def test_derivation_terms_early_stop_gives_the_bits_of_the_full_sum(
+        monkeypatch: pytest.MonkeyPatch, index: int, steps: int) -> None:
+    """The settled stop of :func:`derivation_terms` leaves every bit of the full loop's sums."""
+    _, args = _recursive_grammars()[index]
+    stopped: list[int] = []
+    check = H._Settled.__call__
+
+    def recorded(self: H._Settled, mass: np.ndarray, succeed: np.ndarray, remaining: int,
+                 sums: tuple[np.ndarray, ...]) -> bool:
+        done = check(self, mass, succeed, remaining, sums)
+        if done:
+            stopped.append(remaining)
+        return done
+
+    monkeypatch.setattr(H._Settled, "__call__", recorded)
+    early = H.derivation_terms(*args, steps)
+    monkeypatch.setattr(H._Settled, "__call__", lambda *_: False)
+    full = H.derivation_terms(*args, steps)
+    for a, b in zip(early, full, strict=True):
+        assert a.tobytes() == b.tobytes()
+    # the stop triggers where the mass left, about q^steps, is far below 1e-16 of the sums
+    # (0.99^3700, 0.5^55; the random rows go on with probability <= 0.9): not before
+    assert bool(stopped) == (steps == 10000 or (steps == 2000 and index > 0))
