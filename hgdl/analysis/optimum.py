@@ -440,14 +440,23 @@ def _command_state(
     h0_col = np.array([v.entropy_initial for v in vals], dtype=float)
     h1_col = np.array([v.entropy_optimal for v in vals], dtype=float)
     ids = list(command.productions)
-    row = {pid: i for i, pid in enumerate(ids)}
+    row = np.zeros(max(ids, default=0) + 1, dtype=np.intp)  # production id -> its column
+    row[ids] = np.arange(len(ids))
     p0_col = np.array([initial[i] for i in ids], dtype=float)
     p1_col = np.array([policy[i] for i in ids], dtype=float)
+    # a task's events are its productions' own events in order: each production's event slots
+    # laid end to end, ``first[k]`` the first of column k's and ``width[k]`` how many
+    own = [[slot[e] for e in machine.productions[i].events] for i in ids]
+    width = np.array([len(o) for o in own], dtype=np.intp)
+    first = np.concatenate([[0], np.cumsum(width)[:-1]]).astype(np.intp)
+    laid = np.array([k for o in own for k in o], dtype=np.intp)
     tasks = []
     r0_list = []
     for events, used in derivations:
-        ev = np.fromiter(map(slot.__getitem__, events), np.intp, len(events))
-        us = np.fromiter(map(row.__getitem__, used), np.intp, len(used))
+        us = row[np.array(used, dtype=np.intp)]
+        n_ev = width[us]
+        ends = np.cumsum(n_ev)
+        ev = laid[np.repeat(first[us] - (ends - n_ev), n_ev) + np.arange(len(events))]
         r = float(np.prod(r_col[ev]))
         c = float(sum(c_col[ev].tolist()))  # Python's sum, left to right, as over the values
         r0_list.append(float(np.prod(r0_col[ev])))
