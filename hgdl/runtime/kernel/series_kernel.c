@@ -102,6 +102,23 @@ static inline double sequential_sum(const double *a, int64_t n)
 }
 
 /* entropy.plogp of p given numpy's log2(p) */
+/* The product of r over a padded row of event indices (-1: padding, factor 1; the first factor
+ * taken as it is, as numpy's ordered product starts), with the row's values of `of` gathered into
+ * `terms` (0 at padding) and whether any index is real. */
+static inline double padded_product(const int64_t *events, int64_t n, const double *r,
+                                    const double *of, double *terms, int *nonempty)
+{
+    double product = 1.0;
+    for (int64_t c = 0; c < n; c++) {
+        const int64_t e = events[c];
+        const double factor = e >= 0 ? r[e] : 1.0;
+        product = c == 0 ? factor : product * factor;
+        terms[c] = e >= 0 ? of[e] : 0.0;
+        *nonempty |= e >= 0;
+    }
+    return product;
+}
+
 static inline double plogp(double p, double log2p)
 {
     return p > 0.0 ? log2p * p : 0.0;
@@ -367,16 +384,10 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             double *r_p = v, *c_p = row;
             for (int64_t a = 0; a < AT; a++) {
                 for (int64_t k = 0; k < KT; k++) {
-                    const int64_t *events = top_event_automata + (a * KT + k) * LP;
-                    double product = 1.0, terms[LP > 0 ? LP : 1];
+                    double terms[LP > 0 ? LP : 1];
                     int nonempty = 0;
-                    for (int64_t c = 0; c < LP; c++) {
-                        int64_t e = events[c];
-                        double factor = e >= 0 ? r_e[e] : 1.0;
-                        product = c == 0 ? factor : product * factor;
-                        terms[c] = e >= 0 ? c_e[e] : 0.0;
-                        nonempty |= e >= 0;
-                    }
+                    const double product = padded_product(
+                        top_event_automata + (a * KT + k) * LP, LP, r_e, c_e, terms, &nonempty);
                     double reliability = nonempty ? product : empty[a];
                     if (all_direct || direct[a]) {
                         reliability = tr[a * KT + k];
@@ -423,16 +434,10 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             }
             emit(sums, values, EVENT_ENTROPY_BELIEVED, 0, b, r, R, h_bel, E);
             for (int64_t q = 0; q < P; q++) {
-                const int64_t *events = production_events + q * LP;
-                double product = 1.0;
-                for (int64_t c = 0; c < LP; c++) {
-                    int64_t e = events[c];
-                    double factor = e >= 0 ? r_bel[e] : 1.0;
-                    product = c == 0 ? factor : product * factor;
-                    row[c] = e >= 0 ? h_bel[e] : 0.0;
-                }
+                int nonempty = 0;
+                r_r[q] = padded_product(production_events + q * LP, LP, r_bel, h_bel, row,
+                                        &nonempty);
                 h_r[q] = over_production_entropy(row, LP);
-                r_r[q] = product;
                 int64_t a = subset_automaton[premise[q] * S + x];
                 int64_t where = a * KT + slot[q];
                 p_r[q] = a >= 0 ? tp[where] : 0.0;
