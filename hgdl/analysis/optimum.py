@@ -211,14 +211,6 @@ def optimum(
         ReliabilityUnknownError: an implemented algorithm has no reliability.
         HgdlUsageError: unknown scenario.
     """
-    return _optimum(machine, scenario, reliabilities)
-
-
-def _optimum(
-    machine: MachineModel,
-    scenario: str | Scenario | None,
-    reliabilities: ReliabilityEstimates | None,
-) -> Optimum:
     settings = effective_settings(machine, scenario)
     scen = settings.scenario
     outcomes = settings.outcomes
@@ -333,7 +325,7 @@ class StateOptimum:
 
     def command(self, name: str, values: Mapping[str, str]) -> CommandOptimum:
         """The optimum of command ``name`` in the state of its variables given by ``values``."""
-        command = next(c for c in self.machine.commands if c.name == name)
+        command = self.machine.command(name)
         key = tuple(values[v] for v in command_sees(self.machine, command))
         return self._state(command, key)[0]
 
@@ -343,7 +335,7 @@ class StateOptimum:
         ``sees`` (what its automata see), as :meth:`Optimum.subset` finds it by label: KeyError
         for a directly reinforced subset whose automata see less than its command (it is
         analysed per state of the command's variables)."""
-        cmd = next(c for c in self.machine.commands if c.name == command)
+        cmd = self.machine.command(command)
         variables = command_sees(self.machine, cmd)
         learning = self.settings.subset_learning[(command, premise)]
         if learning.reinforcement == "direct" and tuple(sees) != tuple(variables):

@@ -60,6 +60,14 @@ HEAD = 64
 _PAIRWISE_BLOCK = 128
 
 
+def head_layout(steps: int, length: int, production: int) -> tuple[int, int]:
+    """(derivation steps, task positions) of the uniforms' head of a grammar of at most
+    ``steps`` derivation steps, ``length`` events and ``production`` events per production:
+    the first :data:`HEAD` steps and every position they can derive."""
+    head = min(steps, HEAD)
+    return head, min(length, head * production)
+
+
 def task_width(length: int, needed: int) -> int:
     """The width of the task arrays (event positions, -1 padded) of a machine whose tasks have
     at most ``length`` events, when the longest task so far has ``needed``: the smallest width
@@ -159,7 +167,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
     length, steps = machine.max_task_length, machine.max_derivation_steps
     chains = len(machine.environment.chains)
     production = max((len(p.events) for p in machine.productions), default=0) or 1
-    head = min(length, min(steps, HEAD) * production)  # positions of the head's steps
+    derivation, head = head_layout(steps, length, production)
     width = task_width(length, head)  # the tasks within the head
     per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * width + 6)
     rows = block_rows(int(per_task_run))
@@ -169,7 +177,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
         ("the task reliabilities of every production subset's automata",
          _TASK_COPIES * rows * runs * 8.0 * at * kt * production),
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
-            min(steps, HEAD) + 2 * head + chains)),
+            derivation + 2 * head + chains)),
         ("the full states",
          float(full) * 8 * (3 * len(events) * kb + len(events) + len(subsets))),
     )

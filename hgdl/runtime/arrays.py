@@ -18,7 +18,11 @@ def groups(values: np.ndarray) -> list[tuple[int, np.ndarray]]:
 def take_rows(values: np.ndarray, index: np.ndarray) -> np.ndarray:
     """``np.take_along_axis(values, index, axis=-1)`` for ``values`` (..., A) and integer
     ``index`` (..., M) of the same leading shape, through one flat ``take`` (no index grids)."""
-    lead = values.shape[:-1]
-    rows = int(np.prod(lead, dtype=np.int64))
-    flat = index.reshape(rows, -1) + values.shape[-1] * np.arange(rows, dtype=np.int64)[:, None]
-    return values.reshape(-1).take(flat).reshape(index.shape)  # type: ignore[no-any-return]
+    return values.reshape(-1).take(flat_rows(index, values.shape[-1]))  # type: ignore[no-any-return]
+
+
+def flat_rows(index: np.ndarray, width: int) -> np.ndarray:
+    """The flat positions, in an array (..., ``width``), of ``index`` (..., M): row by row of
+    the leading axes, ``index`` plus ``width`` times the row's number (shaped as ``index``)."""
+    rows = int(np.prod(index.shape[:-1], dtype=np.int64))
+    return index + width * np.arange(rows, dtype=np.int64).reshape(index.shape[:-1] + (1,))

@@ -286,13 +286,10 @@ class Episode:
         update = learner._update_subset
         top = learner._subset_detection
         value = 1.0 if y else 0.0
-        if top.active:
-            for a, k in self._derivation:
-                update(0, a, k, value)
+        for a, k in self._derivation:
+            update(0, a, k, value)
+            if top.active:
                 top.observe(self.number, _ONE, np.array([a]), np.array([value]))
-        else:
-            for a, k in self._derivation:
-                update(0, a, k, value)
         self.finished = True
         learner._episode = None
         learner.episodes += 1
@@ -378,11 +375,8 @@ class Learner:
         return int(a), int(k), int(pid), int(nt)
 
     def _index_of(self, values: list[int]) -> int:
-        """The full state's mixed-radix index (:func:`hgdl.model.states.state_index`)."""
-        index = 0
-        for v, allowed in zip(values, self.machine.program.values, strict=True):
-            index = index * len(allowed) + v
-        return index
+        """The full state's mixed-radix index (:meth:`Program.state_index`)."""
+        return int(self.machine.program.state_index(np.array(values, dtype=np.int64)))
 
     def _state_values(self, state: Mapping[str, str] | None) -> list[int]:
         values = list(self._initial)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hgdl.runtime.arrays import flat_rows
 from hgdl.runtime.entropies import EntropyLayout, entropy_measures
 from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.estimation_report import belief_measures
@@ -101,8 +102,7 @@ class Series:
             seen = believed[..., :1]
         ea = self.program.event_automaton[safe, seen]
         # the flat position of each (leading index, automaton) in the (..., A) estimates
-        rows = int(np.prod(ea.shape[:-1], dtype=np.int64))
-        flat = ea + r_e.shape[-1] * np.arange(rows, dtype=np.int64).reshape(ea.shape[:-1] + (1,))
+        flat = flat_rows(ea, r_e.shape[-1])
 
         def over_task(values: np.ndarray, neutral: float) -> np.ndarray:
             return np.where(valid, values.reshape(-1).take(flat), neutral)

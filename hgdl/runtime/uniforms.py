@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hgdl.model.cost import HEAD, task_width
+from hgdl.model.cost import HEAD, head_layout, task_width
 from hgdl.runtime.streams import overflow_generator
 
 __all__ = ["HEAD", "Layout", "Overflow", "TaskUniforms", "pick", "task_width", "widened"]
@@ -64,9 +64,8 @@ class Layout:
         """The layout of a grammar of at most ``steps`` derivation steps, ``length`` events and
         ``production`` events per production: the first :data:`HEAD` steps, and every position
         they can derive."""
-        head = min(steps, HEAD)
-        return cls(head, min(length, head * production), chains, top, bottom, issue,
-                   steps, length)
+        derivation, positions = head_layout(steps, length, production)
+        return cls(derivation, positions, chains, top, bottom, issue, steps, length)
 
     @property
     def overflows(self) -> bool:

@@ -29,8 +29,10 @@ from typing import Any
 
 import numpy as np
 
+from hgdl.theory.sums import SEQUENTIAL
+
 #: numpy adds fewer terms than this one after the other (pairwise summation from here)
-PAIRWISE = 8
+PAIRWISE = SEQUENTIAL
 
 
 def ordered_sum(values: list[float]) -> float:

@@ -39,6 +39,7 @@ import numpy as np
 
 from hgdl.schemes.base import Index, Parameter, Scheme, State, Uniforms, Values
 from hgdl.schemes.least_j import Rows, real_least_j
+from hgdl.schemes.one_run import leading
 from hgdl.schemes.thesis import Thesis
 from hgdl.theory import estimators as est
 
@@ -122,7 +123,7 @@ class Thompson(Scheme):
         #: per automaton its real slots first, in order (the first ``actions`` columns)
         self._slots = np.argsort(~st.mask, axis=-1, kind="stable")
         #: whether the real slots are the leading ones (then slices replace the gathers)
-        self._leading = bool((st.mask == (np.arange(st.width) < st.actions[:, None])).all())
+        self._leading = leading(st)
         if self.top:
             idx = program.top_event_automata
             self._valid = idx >= 0  # (A, K, L) the event positions of each production

@@ -83,9 +83,8 @@ class NonMelted:
 
 def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
     """:meth:`NonMelted.features` of several sample functions, as arrays (the same values)."""
-    rows = np.array([(s.mass, s.density * s.layer, s.distance) for s in states],
-                    dtype=float).reshape(len(states), 3)
-    return {"unmelted_area": rows[:, 0] / rows[:, 1], "fining_distance": rows[:, 2].copy()}
+    return {"unmelted_area": np.array([s.area for s in states], dtype=float),
+            "fining_distance": np.array([s.distance for s in states], dtype=float)}
 
 
 def _worlds(batch: Batch) -> list:

@@ -99,7 +99,6 @@ def numpy_chain(links: FloatArray, count: int) -> FloatArray:
     return result
 
 
-_chain = numpy_chain
 
 #: The links' constant geometry as the compiled chain reads it (:mod:`~hgdl.plants.robot.chain`):
 #: rows ``cos alpha_{i-1}``, ``sin alpha_{i-1}``, ``a_{i-1}``, ``d_i`` as :func:`link_transforms`
@@ -193,7 +192,7 @@ def inverse_kinematics(pose: ArrayLike) -> FloatArray:
             q2 = np.arctan2(-x_arm * pz - y_arm * u, x_arm * u - y_arm * pz)
             zero = np.zeros_like(q1)
             q_arm = np.stack([q1, q2, q3, zero, zero, zero], axis=-1)
-            r03 = _chain(link_transforms(q_arm), 3)[..., :3, :3]
+            r03 = numpy_chain(link_transforms(q_arm), 3)[..., :3, :3]
             m = np.swapaxes(r03, -1, -2) @ pose[..., :3, :3] @ _ROT_X_MINUS_90
             for wrist, sigma in enumerate((1.0, -1.0)):
                 out[..., 4 * shoulder + 2 * elbow + wrist, :] = _wrist(q1, q2, q3, m, sigma)

@@ -100,7 +100,6 @@ class BlockSeries:
 
     def __init__(self, library: Library, series: Series, runs: int) -> None:
         self.function, self.changes = library.block_series, library.block_changes
-        self.series = series
         self._held: dict[str, np.ndarray] = {}
         prog, lay = series.program, series.entropy_layout
         self.runs = runs
