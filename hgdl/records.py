@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import MISSING, FrozenInstanceError
+from inspect import getattr_static
 from typing import Any, TypeVar, dataclass_transform
 
 T = TypeVar("T")
@@ -33,8 +34,20 @@ def frozen(cls: type[T]) -> type[T]:
     post_init = getattr(cls, "__post_init__", None)
     setter = object.__setattr__
     name = cls.__name__
+    count = len(spec)
+    names = tuple(f for f, _, _ in spec)
+    # every field given positionally (how the front end builds its records): one update of
+    # the instance's dictionary, which is what the assignments below amount to where no field
+    # is a data descriptor of the class
+    direct = cls.__dictoffset__ != 0 and not any(  # type: ignore[attr-defined]
+        hasattr(type(getattr_static(cls, f, None)), "__set__") for f in names)
 
     def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        if direct and not kwargs and len(args) == count:
+            self.__dict__.update(zip(names, args, strict=True))
+            if later or post_init is not None:
+                _finish(self)
+            return
         if len(args) > len(spec):
             raise TypeError(f"{name}.__init__() takes {len(spec) + 1} positional arguments "
                             f"but {len(args) + 1} were given")
@@ -57,6 +70,9 @@ def frozen(cls: type[T]) -> type[T]:
         if kwargs:
             raise TypeError(f"{name}.__init__() got an unexpected keyword argument "
                             f"'{next(iter(kwargs))}'")
+        _finish(self)
+
+    def _finish(self: Any) -> None:
         for field, default, factory in later:
             if default is not MISSING:
                 setter(self, field, default)

@@ -424,9 +424,11 @@ def build(tree: lark.Tree, text: str, filename: str = "<string>") -> sx.Document
 def parse_document(text: str, filename: str = "<string>") -> sx.Document:
     """:func:`~hgdl.language.parse.parse` then :func:`build` - without Lark when the text is a
     valid description (:mod:`hgdl.language.lalr`; the same document)."""
+    from hgdl.language.collector import paused
     from hgdl.language.lalr import document
 
-    built = document(text, filename, Builder(text, filename))
+    with paused():
+        built = document(text, filename, Builder(text, filename))
     if built is not None:
         return built  # type: ignore[no-any-return]
     return build(parse(text, filename), text, filename)

@@ -180,6 +180,156 @@ def _constant(expr: Expr) -> float | None:
     return value if math.isfinite(value) else None
 
 
+class _TypeCheck:
+    """The type inference of :func:`check` over one expression's names (methods, not nested
+    functions: closures that call each other form reference cycles, left for the collector)."""
+
+    __slots__ = ("names", "diagnostics", "noun", "owner", "source")
+
+    def __init__(self, names: Mapping[str, Dimension], diagnostics: list[Diagnostic],
+                 noun: str, owner: str, source: str | None) -> None:
+        self.names = names
+        self.diagnostics = diagnostics
+        self.noun = noun
+        self.owner = owner
+        self.source = source
+
+    def err(self, message: str, span: Span) -> Type:
+        self.diagnostics.append(Diagnostic(message, span))
+        return _UNKNOWN
+
+    def number(self, node: Expr, what: str) -> Dimension | None:
+        t = self.visit(node)
+        if not t.known:
+            return None
+        if t.condition:
+            self.err(f"{what} needs a number, but {_quoted(self.source, node)} is a condition",
+                     node.span)
+            return None
+        return t.dimension
+
+    def condition(self, node: Expr, what: str) -> bool:
+        t = self.visit(node)
+        if t.known and not t.condition:
+            self.err(f"'{what}' needs a condition, but {_quoted(self.source, node)} is a number",
+                     node.span)
+            return False
+        return t.known
+
+    def same(self, a: Expr, da: Dimension, b: Expr, db: Dimension, what: str, span: Span) -> bool:
+        if da == db:
+            return True
+        self.err(
+            f"incompatible units in {what}: {_quoted(self.source, a)} is in "
+            f"{describe_dimension(da)} but {_quoted(self.source, b)} is in "
+            f"{describe_dimension(db)}",
+            span,
+        )
+        return False
+
+    def visit(self, node: Expr) -> Type:
+        if isinstance(node, Num):
+            try:
+                return Type(False, units.dimension_of(node.unit))
+            except units.UnknownUnit as exc:
+                return self.err(str(exc), node.unit.span if node.unit else node.span)
+        if isinstance(node, Ref):
+            if node.name in self.names:
+                return Type(False, self.names[node.name])
+            import difflib  # here: only an error suggests a name
+
+            close = difflib.get_close_matches(node.name, list(self.names), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            where = f" of {self.owner}" if self.owner else ""
+            return self.err(f"unknown {self.noun} '{node.name}'{where}{hint}", node.span)
+        if isinstance(node, Unary):
+            d = self.number(node.operand, f"'{node.op}'")
+            return Type(False, d) if d is not None else _UNKNOWN
+        if isinstance(node, Binary):
+            return self.visit_binary(node)
+        if isinstance(node, Compare):
+            dims = [self.number(o, "a comparison") for o in node.operands]
+            ok = all(d is not None for d in dims)
+            for i in range(len(node.ops)):
+                da, db = dims[i], dims[i + 1]
+                if da is not None and db is not None:
+                    ok &= self.same(node.operands[i], da, node.operands[i + 1], db,
+                                    "comparison", node.operands[i + 1].span)
+            return Type(True) if ok else Type(True, known=False)
+        if isinstance(node, Logic):
+            ok = self.condition(node.left, node.op) & self.condition(node.right, node.op)
+            return Type(True, known=ok)
+        if isinstance(node, Not):
+            return Type(True, known=self.condition(node.operand, "not"))
+        if isinstance(node, Call):
+            return self.visit_call(node)
+        raise TypeError(f"not an expression node: {node!r}")  # pragma: no cover
+
+    def visit_binary(self, node: Binary) -> Type:
+        if node.op == "^":
+            base = self.number(node.left, "'^'")
+            exp = self.number(node.right, "'^'")
+            if base is None or exp is None:
+                return _UNKNOWN
+            if not exp.dimensionless:
+                return self.err(f"the exponent {_quoted(self.source, node.right)} must have no "
+                                "unit", node.right.span)
+            if base.dimensionless:
+                return Type(False, DIMENSIONLESS)
+            value = _constant(node.right)
+            if value is None:
+                return self.err(
+                    f"{_quoted(self.source, node.left)} has a unit ({describe_dimension(base)}), "
+                    "so its exponent must be a constant number", node.right.span,
+                )
+            return Type(False, base ** Fraction(value).limit_denominator(1000))
+        left = self.number(node.left, f"'{node.op}'")
+        right = self.number(node.right, f"'{node.op}'")
+        if left is None or right is None:
+            return _UNKNOWN
+        if node.op in "+-":
+            if not self.same(node.left, left, node.right, right, f"'{node.op}'", node.right.span):
+                return _UNKNOWN
+            return Type(False, left)
+        return Type(False, left * right if node.op == "*" else left / right)
+
+    def visit_call(self, node: Call) -> Type:
+        spec = FUNCTIONS.get(node.function)
+        if spec is None:
+            import difflib
+
+            close = difflib.get_close_matches(node.function, list(FUNCTIONS), n=1)
+            hint = f" (did you mean '{close[0]}'?)" if close else ""
+            return self.err(f"unknown function '{node.function}'{hint}; known: "
+                            + ", ".join(FUNCTIONS), node.span)
+        lo, hi = spec
+        n = len(node.args)
+        if n < lo or (hi is not None and n > hi):
+            want = f"{lo}" if hi == lo else f"at least {lo}"
+            return self.err(f"'{node.function}' takes {want} argument{'s' if lo > 1 else ''}, "
+                            f"not {n}", node.span)
+        dims = [self.number(a, f"'{node.function}'") for a in node.args]
+        if any(d is None for d in dims):
+            return _UNKNOWN
+        first = dims[0]
+        assert first is not None
+        if node.function in ("abs",):
+            return Type(False, first)
+        if node.function == "sqrt":
+            return Type(False, first ** Fraction(1, 2))
+        if node.function in ("min", "max"):
+            for a, d in zip(node.args[1:], dims[1:], strict=True):
+                assert d is not None
+                if not self.same(node.args[0], first, a, d, f"'{node.function}'", a.span):
+                    return _UNKNOWN
+            return Type(False, first)
+        if not first.dimensionless:
+            return self.err(f"the argument of '{node.function}' must have no unit, but "
+                            f"{_quoted(self.source, node.args[0])} is in "
+                            f"{describe_dimension(first)}", node.args[0].span)
+        return Type(False, DIMENSIONLESS)
+
+
 def check(
     expr: Expr,
     names: Mapping[str, Dimension],
@@ -200,139 +350,7 @@ def check(
         source: the file's text, to quote sub-expressions in messages.
     """
 
-    def err(message: str, span: Span) -> Type:
-        diagnostics.append(Diagnostic(message, span))
-        return _UNKNOWN
-
-    def number(node: Expr, what: str) -> Dimension | None:
-        t = visit(node)
-        if not t.known:
-            return None
-        if t.condition:
-            err(f"{what} needs a number, but {_quoted(source, node)} is a condition", node.span)
-            return None
-        return t.dimension
-
-    def condition(node: Expr, what: str) -> bool:
-        t = visit(node)
-        if t.known and not t.condition:
-            err(f"'{what}' needs a condition, but {_quoted(source, node)} is a number", node.span)
-            return False
-        return t.known
-
-    def same(a: Expr, da: Dimension, b: Expr, db: Dimension, what: str, span: Span) -> bool:
-        if da == db:
-            return True
-        err(
-            f"incompatible units in {what}: {_quoted(source, a)} is in {describe_dimension(da)} "
-            f"but {_quoted(source, b)} is in {describe_dimension(db)}",
-            span,
-        )
-        return False
-
-    def visit(node: Expr) -> Type:
-        if isinstance(node, Num):
-            try:
-                return Type(False, units.dimension_of(node.unit))
-            except units.UnknownUnit as exc:
-                return err(str(exc), node.unit.span if node.unit else node.span)
-        if isinstance(node, Ref):
-            if node.name in names:
-                return Type(False, names[node.name])
-            import difflib  # here: only an error suggests a name
-
-            close = difflib.get_close_matches(node.name, list(names), n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            where = f" of {owner}" if owner else ""
-            return err(f"unknown {noun} '{node.name}'{where}{hint}", node.span)
-        if isinstance(node, Unary):
-            d = number(node.operand, f"'{node.op}'")
-            return Type(False, d) if d is not None else _UNKNOWN
-        if isinstance(node, Binary):
-            return visit_binary(node)
-        if isinstance(node, Compare):
-            dims = [number(o, "a comparison") for o in node.operands]
-            ok = all(d is not None for d in dims)
-            for i in range(len(node.ops)):
-                da, db = dims[i], dims[i + 1]
-                if da is not None and db is not None:
-                    ok &= same(node.operands[i], da, node.operands[i + 1], db, "comparison",
-                               node.operands[i + 1].span)
-            return Type(True) if ok else Type(True, known=False)
-        if isinstance(node, Logic):
-            ok = condition(node.left, node.op) & condition(node.right, node.op)
-            return Type(True, known=ok)
-        if isinstance(node, Not):
-            return Type(True, known=condition(node.operand, "not"))
-        if isinstance(node, Call):
-            return visit_call(node)
-        raise TypeError(f"not an expression node: {node!r}")  # pragma: no cover
-
-    def visit_binary(node: Binary) -> Type:
-        if node.op == "^":
-            base = number(node.left, "'^'")
-            exp = number(node.right, "'^'")
-            if base is None or exp is None:
-                return _UNKNOWN
-            if not exp.dimensionless:
-                return err(f"the exponent {_quoted(source, node.right)} must have no unit",
-                           node.right.span)
-            if base.dimensionless:
-                return Type(False, DIMENSIONLESS)
-            value = _constant(node.right)
-            if value is None:
-                return err(
-                    f"{_quoted(source, node.left)} has a unit ({describe_dimension(base)}), so "
-                    "its exponent must be a constant number", node.right.span,
-                )
-            return Type(False, base ** Fraction(value).limit_denominator(1000))
-        left = number(node.left, f"'{node.op}'")
-        right = number(node.right, f"'{node.op}'")
-        if left is None or right is None:
-            return _UNKNOWN
-        if node.op in "+-":
-            if not same(node.left, left, node.right, right, f"'{node.op}'", node.right.span):
-                return _UNKNOWN
-            return Type(False, left)
-        return Type(False, left * right if node.op == "*" else left / right)
-
-    def visit_call(node: Call) -> Type:
-        spec = FUNCTIONS.get(node.function)
-        if spec is None:
-            import difflib
-
-            close = difflib.get_close_matches(node.function, list(FUNCTIONS), n=1)
-            hint = f" (did you mean '{close[0]}'?)" if close else ""
-            return err(f"unknown function '{node.function}'{hint}; known: "
-                       + ", ".join(FUNCTIONS), node.span)
-        lo, hi = spec
-        n = len(node.args)
-        if n < lo or (hi is not None and n > hi):
-            want = f"{lo}" if hi == lo else f"at least {lo}"
-            return err(f"'{node.function}' takes {want} argument{'s' if lo > 1 else ''}, "
-                       f"not {n}", node.span)
-        dims = [number(a, f"'{node.function}'") for a in node.args]
-        if any(d is None for d in dims):
-            return _UNKNOWN
-        first = dims[0]
-        assert first is not None
-        if node.function in ("abs",):
-            return Type(False, first)
-        if node.function == "sqrt":
-            return Type(False, first ** Fraction(1, 2))
-        if node.function in ("min", "max"):
-            for a, d in zip(node.args[1:], dims[1:], strict=True):
-                assert d is not None
-                if not same(node.args[0], first, a, d, f"'{node.function}'", a.span):
-                    return _UNKNOWN
-            return Type(False, first)
-        if not first.dimensionless:
-            return err(f"the argument of '{node.function}' must have no unit, but "
-                       f"{_quoted(source, node.args[0])} is in {describe_dimension(first)}",
-                       node.args[0].span)
-        return Type(False, DIMENSIONLESS)
-
-    return visit(expr)
+    return _TypeCheck(names, diagnostics, noun, owner, source).visit(expr)
 
 
 # ----------------------------------------------------------------------------- evaluation

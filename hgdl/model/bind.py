@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any
 from hgdl.errors import HgdlSemanticError
 from hgdl.language import syntax as sx
 from hgdl.language.build import parse_document
+from hgdl.language.collector import paused
 from hgdl.model import checks as ck
 from hgdl.model import machine as m
 from hgdl.model.bind_observation import bind_subset_estimates
@@ -65,8 +66,9 @@ def bind_text(text: str, filename: str = "<string>",
               implementations: Implementations | None = None,
               read_sources: bool = False, imports: bool = True) -> m.MachineModel:
     """Parse a description given as a string and bind it (:func:`bind`)."""
-    return bind(parse_document(text, filename), implementations, source=text,
-                read_sources=read_sources, imports=imports)
+    with paused():
+        return bind(parse_document(text, filename), implementations, source=text,
+                    read_sources=read_sources, imports=imports)
 
 
 def bind_file(
@@ -95,7 +97,8 @@ def bind(document: sx.Document, implementations: Implementations | None = None,
     Raises:
         HgdlSemanticError: with every problem found, sorted by position.
     """
-    return _bind(document, dict(implementations or {}), source, read_sources, imports)
+    with paused():
+        return _bind(document, dict(implementations or {}), source, read_sources, imports)
 
 
 def _bind(doc: sx.Document, impls: dict[str, Callable[..., Any]],

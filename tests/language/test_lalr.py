@@ -135,3 +135,14 @@ def test_a_valid_description_is_parsed_without_lark() -> None:
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          cwd=ROOT, timeout=60, check=True).stdout
     assert out.strip() == "False"
+
+
+def test_combined_terminals_give_the_same_document(monkeypatch) -> None:
+    """Every lexer state matched by its one alternation from the first token (as long
+    descriptions are): the same documents as Lark's path."""
+    monkeypatch.setattr(lalr, "COMBINE_AFTER", 1)
+    monkeypatch.setattr(lalr, "_COMPILED", {})
+    for path in FILES:
+        _agree(path.read_text(encoding="utf-8", errors="replace"))
+    compiled = next(iter(lalr._COMPILED.values()))
+    assert any(lexer.regex is not None for lexer in compiled.lexers)

@@ -27,6 +27,7 @@ class EventBinder(Binder):
                  implementations: ImplementationBinder) -> None:
         super().__init__(d, source)
         self.names = names
+        self.known = frozenset(names)  # membership; the list orders the suggestions
         self.settings = settings
         self.environment = environment
         self.implementations = implementations
@@ -38,7 +39,7 @@ class EventBinder(Binder):
         where: dict[str, Span] = {}
         for gi, item in enumerate(items):
             for n in item.events:
-                if n.text not in self.names:
+                if n.text not in self.known:
                     self.d.error(f"unknown event '{n.text}'{ck.suggest(n.text, self.names)}",
                                  n.span)
                 elif n.text in groups:

@@ -23,6 +23,7 @@ class GrammarBinder(Binder):
                  settings: SettingsBinder, machine_span: Span) -> None:
         super().__init__(d, source)
         self.event_names = event_names
+        self.events = frozenset(event_names)  # membership; the list orders the suggestions
         self.settings = settings
         self.machine_span = machine_span
         self.subset_learning: dict[tuple[str, str], dict[str, Any]] = {}
@@ -64,7 +65,7 @@ class GrammarBinder(Binder):
             first.setdefault(p.premise.text, p.premise.span)
         ok = True
         for nt, span in first.items():
-            if nt in self.event_names:
+            if nt in self.events:
                 self.d.error(f"nonterminal '{nt}' has the name of an event", span)
                 ok = False
         resolved: list[tuple[sx.Production, tuple[str, ...], str | None]] = []
@@ -72,7 +73,7 @@ class GrammarBinder(Binder):
         for p in prods:
             kinds = []
             for i, sym in enumerate(p.symbols):
-                if sym.text in self.event_names:
+                if sym.text in self.events:
                     kinds.append("event")
                 elif sym.text in first:
                     kinds.append("nonterminal")
@@ -114,8 +115,10 @@ class GrammarBinder(Binder):
         # probabilities, subset by subset
         out: list[m.Production] = []
         probs: dict[int, float] = {}
-        for nt in first:
-            members = [(i, p) for i, (p, _, _) in enumerate(resolved) if p.premise.text == nt]
+        subsets: dict[str, list[tuple[int, sx.Production]]] = {nt: [] for nt in first}
+        for i, (p, _, _) in enumerate(resolved):
+            subsets[p.premise.text].append((i, p))
+        for nt, members in subsets.items():
             given = [p.probability for _, p in members]
             values = [ck.check_fraction(g, f"probability of a production of '{nt}'", self.d)
                       if g is not None else None for g in given]
