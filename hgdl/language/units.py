@@ -47,7 +47,7 @@ class Dimension(tuple):  # type: ignore[type-arg]
 
     @property
     def dimensionless(self) -> bool:
-        return all(a == 0 for a in self)
+        return not any(self)  # every exponent zero (a Fraction is false exactly when 0)
 
     def __str__(self) -> str:
         parts = []

@@ -366,10 +366,11 @@ def compile_machine(
     lmax = max((len(p.events) for p in machine.productions), default=0) or 1
     production_events = np.full((n_prod, lmax), -1, dtype=np.int64)
     ev_index = {e.name: i for i, e in enumerate(machine.events)}
+    slot = {pid: k for members in subsets.values() for k, pid in enumerate(members)}
     for p in machine.productions:
         nt = nt_index[(p.command, p.premise)]
         production_subset[p.id] = nt
-        production_slot[p.id] = subsets[(p.command, p.premise)].index(p.id)
+        production_slot[p.id] = slot[p.id]
         if p.next is not None:
             production_next[p.id] = nt_index[(p.command, p.next)]
         for l_idx, e in enumerate(p.events):
