@@ -119,6 +119,22 @@ def check_single(items: Sequence[Any], cls: type[T], what: str, owner: str,
     return found[0] if found else None
 
 
+def check_singles(items: Sequence[Any], kinds: Sequence[tuple[type, str]], owner: str,
+                  diags: Diagnostics) -> list[Any]:
+    """:func:`check_single` of each ``(cls, what)`` of ``kinds``, in that order (the same
+    diagnostics in the same order), over one pass through ``items``."""
+    found: list[list[Any]] = [[] for _ in kinds]
+    for item in items:
+        for k, (cls, _) in enumerate(kinds):
+            if isinstance(item, cls):
+                found[k].append(item)
+    for (_, what), of_kind in zip(kinds, found, strict=True):
+        for extra in of_kind[1:]:
+            diags.error(f"duplicate '{what}' in {owner} (first at {_at(of_kind[0].span)})",
+                        extra.span)
+    return [of_kind[0] if of_kind else None for of_kind in found]
+
+
 def check_choice(name: sx.Name, allowed: Sequence[str], what: str,
                  diags: Diagnostics) -> str | None:
     """A keyword value among ``allowed`` (``observed yes|no``)."""

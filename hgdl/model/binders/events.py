@@ -18,6 +18,14 @@ from hgdl.model.binders.environment import EnvironmentBinder
 from hgdl.model.binders.implementations import ImplementationBinder
 from hgdl.model.drafts import AlgorithmDraft, EventDraft
 
+#: The items an event and an algorithm hold at most once, with their names in messages.
+_EVENT_ITEMS: tuple[tuple[type, str], ...] = (
+    (sx.Sees, "sees"), (sx.Outputs, "outputs"), (sx.Spec, "spec"),
+    (sx.OnFailure, "on failure"), (sx.Learning, "learning"))
+_ALGORITHM_ITEMS: tuple[tuple[type, str], ...] = (
+    (sx.Parameters, "parameters"), (sx.Cost, "cost"), (sx.Reliability, "reliability"),
+    (sx.ImportRef, "implementation"), (sx.Prior, "prior"), (sx.Probability, "probability"))
+
 
 class EventBinder(Binder):
     """Binds the events named ``names`` (in the order of the file)."""
@@ -64,11 +72,8 @@ class EventBinder(Binder):
 
     def _event(self, e: sx.Event) -> EventDraft:
         owner = f"event '{e.name.text}'"
-        sees_item = ck.check_single(e.items, sx.Sees, "sees", owner, self.d)
-        outs_item = ck.check_single(e.items, sx.Outputs, "outputs", owner, self.d)
-        spec_item = ck.check_single(e.items, sx.Spec, "spec", owner, self.d)
-        fail_item = ck.check_single(e.items, sx.OnFailure, "on failure", owner, self.d)
-        learn_item = ck.check_single(e.items, sx.Learning, "learning", owner, self.d)
+        sees_item, outs_item, spec_item, fail_item, learn_item = ck.check_singles(
+            e.items, _EVENT_ITEMS, owner, self.d)
         sees: list[str] = []
         self.sees_broken = False
         if sees_item is not None:
@@ -137,12 +142,8 @@ class EventBinder(Binder):
     def _algorithm(self, e: sx.Event, a: sx.Algorithm, sees: tuple[str, ...]) -> AlgorithmDraft:
         owner = f"'{e.name.text}.{a.name.text}'"
         where = f"algorithm {owner}"
-        p_item = ck.check_single(a.items, sx.Parameters, "parameters", where, self.d)
-        c_item = ck.check_single(a.items, sx.Cost, "cost", where, self.d)
-        r_item = ck.check_single(a.items, sx.Reliability, "reliability", where, self.d)
-        i_item = ck.check_single(a.items, sx.ImportRef, "implementation", where, self.d)
-        pr = ck.check_single(a.items, sx.Prior, "prior", where, self.d)
-        prob = ck.check_single(a.items, sx.Probability, "probability", where, self.d)
+        p_item, c_item, r_item, i_item, pr, prob = ck.check_singles(
+            a.items, _ALGORITHM_ITEMS, where, self.d)
         params: dict[str, float] = {}
         dims: dict[str, units.Dimension] = {}
         if p_item is not None:
