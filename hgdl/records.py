@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import MISSING, FrozenInstanceError
-from inspect import getattr_static
 from typing import Any, TypeVar, dataclass_transform
 
 T = TypeVar("T")
@@ -36,15 +35,11 @@ def frozen(cls: type[T]) -> type[T]:
     name = cls.__name__
     count = len(spec)
     names = tuple(f for f, _, _ in spec)
-    # every field given positionally (how the front end builds its records): one update of
-    # the instance's dictionary, which is what the assignments below amount to where no field
-    # is a data descriptor of the class
-    direct = cls.__dictoffset__ != 0 and not any(  # type: ignore[attr-defined]
-        hasattr(type(getattr_static(cls, f, None)), "__set__") for f in names)
 
     def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
-        if direct and not kwargs and len(args) == count:
-            self.__dict__.update(zip(names, args, strict=True))
+        if not kwargs and len(args) == count:
+            for field, value in zip(names, args, strict=True):
+                setter(self, field, value)
             if later or post_init is not None:
                 _finish(self)
             return
