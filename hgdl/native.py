@@ -15,6 +15,8 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
   processes never see a half-written file; at worst two of them build the same entry.
 * A stale or broken entry (one that fails to load) is deleted and rebuilt.
+* A source's own headers (``#include "name.h"``, next to it) are inlined by :func:`source`, so
+  the key covers them and the build needs no include path.
 * The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
   with one ``RuntimeWarning`` per process and name.
@@ -26,6 +28,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 import tempfile
@@ -34,7 +37,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
-__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "warn_once"]
+__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "source",
+           "warn_once"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -42,6 +46,16 @@ FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
 _WARNED: set[str] = set()
 
 Loaded = TypeVar("Loaded")
+
+
+_LOCAL_INCLUDE = re.compile(r'^#include "([^"/]+)"[ \t]*$', re.M)
+
+
+def source(path: Path) -> str:
+    """The C source of ``path`` with its local headers (``#include "name"``, a file next to it)
+    inlined, recursively: the complete text a library is built and keyed from."""
+    text = path.read_text(encoding="utf-8")
+    return _LOCAL_INCLUDE.sub(lambda m: source(path.with_name(m.group(1))), text)
 
 
 def cache_dir() -> Path:

@@ -72,7 +72,7 @@ def _enum(source: str, name: str) -> dict[str, int]:
     return {m: i for i, m in enumerate(members[:-1])}
 
 
-_C_SOURCE = "\n".join(f.read_text(encoding="utf-8") for f in _SOURCE_FILES)
+_C_SOURCE = "\n".join(native.source(f) for f in _SOURCE_FILES)
 DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
 
