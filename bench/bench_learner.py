@@ -32,12 +32,19 @@ ROOT = Path(__file__).resolve().parents[1]
 TITLE = '"case study 2, table-driven (for benchmarks)"'
 
 
-def episodes(machine: hgdl.Machine, count: int) -> tuple[str, dict[int, list[float]]]:
-    """The learner's path and the time of each of ``count`` episodes, by task length."""
+def path_of(learner: Any) -> str:
+    """The path the learner's episodes take (its core)."""
     from hgdl.runtime.single_run import SingleRun
 
+    if isinstance(learner._core, SingleRun):
+        return "one run on Python numbers"
+    return "arrays" if learner._core is learner._hlsa else "compiled"
+
+
+def episodes(machine: hgdl.Machine, count: int) -> tuple[str, dict[int, list[float]]]:
+    """The learner's path and the time of each of ``count`` episodes, by task length."""
     learner = machine.learner(seed=0)
-    path = "one run on Python numbers" if isinstance(learner._core, SingleRun) else "arrays"
+    path = path_of(learner)
     verdicts: list[bool] = (np.random.default_rng(0).random(count * 8) < 0.85).tolist()
     k = 0
     times: dict[int, list[float]] = {}

@@ -31,6 +31,7 @@ from hgdl.runtime.detection import Detection
 from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.executor import Executor
 from hgdl.runtime.hlsa import HLSA
+from hgdl.runtime.kernel import learner_step
 from hgdl.runtime.single_run import SingleRun, single_run
 from hgdl.runtime.state_file import STATE_SCHEMA, scheme_record, state_extras
 from hgdl.runtime.streams import choice_generator, plant_generator
@@ -303,8 +304,9 @@ class Learner:
         self.machine = machine
         self.seed = seed
         self._hlsa = HLSA(machine.program, 1)
-        #: the HLSA's one-run path on Python numbers where every scheme has it (same results)
-        self._core = single_run(self._hlsa)
+        #: the HLSA's one-run path: compiled (the thesis's scheme), else on Python numbers
+        #: where every scheme has it, else the HLSA itself (same results on each)
+        self._core: Any = single_run(self._hlsa)
         self._rng = choice_generator(seed, 0)
         self._stream = UniformBlock(self._rng)
         self._plant_rng = plant_generator(seed, 0)
@@ -345,16 +347,10 @@ class Learner:
         self._draw_top = self._stream.draw(self._hlsa.top.uniforms)
         self._draw_bottom = self._stream.draw(self._hlsa.bottom.uniforms)
         self._has_begin_task = self._world is not None and hasattr(self._world, "begin_task")
-        #: the core's methods an episode calls (integers in and out on either path)
-        core = self._core
-        self._choose_algorithm = core.choose_algorithm
-        self._update_event = core.update_event
-        self._update_subset = core.update_subset
-        #: after a change detector may have restarted automata in the arrays
-        self._restarted: Callable[[], None] = (
-            core.forget if isinstance(core, SingleRun) else lambda: None)
-        self._derive: Callable[[int, int, int, Any], tuple[int, int, int, int]] = (
-            core.derive_production if isinstance(core, SingleRun) else self._derive_on_arrays)
+        self._use(self._core)
+        #: the episode from which the compiled step is asked for again (learner_step.attach)
+        self._compile_at = 0
+        self._compile()
         self._max_derivation = model.max_derivation_steps
         self._max_task_length = model.max_task_length
         #: the state mappings ``start`` was given, checked once: items -> (values, index)
@@ -366,6 +362,25 @@ class Learner:
             f"<hgdl.Learner {self.machine.name!r} seed={self.seed}: "
             f"{self.episodes} episode{'s' if self.episodes != 1 else ''} finished, {state}>"
         )
+
+    def _use(self, core: Any) -> None:
+        """Episodes call ``core``'s methods from now on (integers in and out on every path)."""
+        self._core = core
+        self._choose_algorithm = core.choose_algorithm
+        self._update_event = core.update_event
+        self._update_subset = core.update_subset
+        #: after a change detector may have restarted automata in the arrays
+        self._restarted: Callable[[], None] = (
+            core.forget if isinstance(core, SingleRun) else lambda: None)
+        self._derive: Callable[[int, int, int, Any], tuple[int, int, int, int]] = (
+            self._derive_on_arrays if core is self._hlsa else core.derive_production)
+
+    def _compile(self) -> None:
+        """Take the compiled step (:mod:`hgdl.runtime.kernel.learner_step`) if it is to be had
+        at this episode; the arrays stay the state, so the switch changes no result."""
+        compiled, self._compile_at = learner_step.attach(self._hlsa, self.episodes)
+        if compiled is not None:
+            self._use(compiled)
 
     # ------------------------------------------------------------------ episodes
     def _derive_on_arrays(self, runs: int, nonterminal: int, state: int,
@@ -436,6 +451,8 @@ class Learner:
                readings: Mapping[str, str | Mapping[str, float]] | None = None) -> Episode:
         if self._episode is not None:
             raise HgdlRuntimeError("the previous episode was not finished; call finish() first")
+        if self.episodes >= self._compile_at:
+            self._compile()
         if command is None:
             c_idx = 0
         else:

@@ -38,6 +38,30 @@ LEARNING = {
     "thompson": "learning { scheme thompson }",
 }
 SLOW = {"thompson"}  # the schemes the learner runs on arrays of one run
+#: the learner's paths: compiled (HGDL_KERNEL=1: the thesis's scheme) or not (HGDL_KERNEL=0)
+PATHS = {"compiled": "1", "python": "0"}
+
+
+def _path(learner: hgdl.Learner) -> str:
+    """The path the learner's episodes take."""
+    if isinstance(learner._core, SingleRun):
+        return "python"
+    return "arrays" if learner._core is learner._hlsa else "compiled"
+
+
+def _expected(name: str, path: str) -> str:
+    if name in SLOW:
+        return "arrays"
+    return "compiled" if path == "compiled" and name.startswith("thesis") else "python"
+
+
+@pytest.fixture
+def compiled() -> None:
+    """The compiled step can be had (else the test is skipped: no compiler here)."""
+    from hgdl.runtime.kernel import learner_step
+
+    if learner_step.load(True) is None:
+        pytest.skip("the learner's step cannot be compiled here")
 
 
 class _Outcomes:
@@ -54,15 +78,21 @@ def _feeder(u: np.ndarray, where: int | slice | None) -> object:
     return None if where is None else u[where]
 
 
+@pytest.mark.parametrize("path", list(PATHS))
 @pytest.mark.parametrize("name", list(LEARNING))
-def test_learner_makes_the_lockstep_runs_choices(name: str) -> None:
+def test_learner_makes_the_lockstep_runs_choices(name: str, path: str,
+                                                 monkeypatch: pytest.MonkeyPatch,
+                                                 request: pytest.FixtureRequest) -> None:
+    if path == "compiled":
+        request.getfixturevalue("compiled")
+    monkeypatch.setenv("HGDL_KERNEL", PATHS[path])
     text = ROBOT.replace('"case study 2, table-driven (for benchmarks)"',
                          '"case study 2, table-driven (for benchmarks)"\n' + LEARNING[name])
     text += "\nsimulation { runs 1  iterations 60  seed 7 }\n"
     machine = hgdl.loads(text)
     lock = Lockstep(machine.program, np.arange(1))
     learner = machine.learner(seed=7)
-    assert isinstance(learner._core, SingleRun) == (name not in SLOW)
+    assert _path(learner) == _expected(name, path)
     lay = lock.layout
     for it in range(60):
         tasks, _ = lock.step(it)
@@ -113,10 +143,34 @@ def test_one_run_path_matches_the_array_path(name: str, monkeypatch: pytest.Monk
     text = ROBOT.replace('"case study 2, table-driven (for benchmarks)"',
                          '"case study 2, table-driven (for benchmarks)"\n' + LEARNING[name])
     machine = hgdl.loads(text)
+    monkeypatch.setenv("HGDL_KERNEL", "0")
     fast = machine.learner(seed=3)
     monkeypatch.setattr(learner_module, "single_run", lambda hlsa: hlsa)
     slow = machine.learner(seed=3)
-    assert isinstance(fast._core, SingleRun) and not isinstance(slow._core, SingleRun)
+    assert _path(fast) == "python" and _path(slow) == "arrays"
+    _same_learning(name, fast, slow)
+
+
+@pytest.mark.usefixtures("compiled")
+@pytest.mark.parametrize("name", [n for n in LEARNING if n.startswith("thesis")])
+def test_compiled_step_matches_the_python_path(name: str,
+                                               monkeypatch: pytest.MonkeyPatch) -> None:
+    """The compiled step and the one-run path on Python numbers, driven alike for 300 episodes
+    in both environment states: the same choices and identical arrays."""
+    text = ROBOT.replace('"case study 2, table-driven (for benchmarks)"',
+                         '"case study 2, table-driven (for benchmarks)"\n' + LEARNING[name])
+    machine = hgdl.loads(text)
+    monkeypatch.setenv("HGDL_KERNEL", "1")
+    fast = machine.learner(seed=3)
+    monkeypatch.setenv("HGDL_KERNEL", "0")
+    slow = machine.learner(seed=3)
+    assert _path(fast) == "compiled" and _path(slow) == "python"
+    _same_learning(name, fast, slow)
+
+
+def _same_learning(name: str, fast: hgdl.Learner, slow: hgdl.Learner) -> None:
+    """Both learners driven alike for 300 episodes: the same tasks and algorithms, identical
+    arrays."""
     verdicts = (np.random.default_rng(11).random(300 * 8) < 0.7).tolist()
     k = 0
     for it in range(300):
