@@ -5,7 +5,8 @@ machine's grammar and costs (``bench/robot_tables.hgd``: no world model, so no p
 its three- and four-event tasks; outcomes are reported by hand from a precomputed list of
 verdicts, so only hgdl's own cost is measured.  Prints the median and 10th percentile time per
 episode (goal: a median of at most 50 microseconds for four-event tasks, docs/performance.md),
-the scheme path the learner takes, and the load average; next to them the time of a fixed
+the scheme path the learner takes (the compiled step, built first if it is not cached, unless
+``HGDL_KERNEL=0``), the load average and the peak memory; next to them the time of a fixed
 pure-Python loop (one million additions), to compare figures taken at different loads of a
 shared machine.  With ``--schemes`` the same episodes for every registered scheme (or the named
 ones, comma-separated) at both stages, one line each, after the file's own (the thesis's).
@@ -18,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import sys
 import time
@@ -111,6 +113,10 @@ def main() -> None:
                              "over N episodes of the file's scheme")
     args = parser.parse_args()
     text = (ROOT / "bench" / "robot_tables.hgd").read_text()
+    from hgdl.runtime.kernel import learner_step, mode
+
+    if mode() != "numpy":  # the warm-cache figure: the compiled step built first if it is not
+        learner_step.load(True)
     if args.counts:
         ops, calls = counts(hgdl.loads(text), args.counts)
         print(f"per episode ({args.counts} episodes, the mix of three- and four-event tasks): "
@@ -125,6 +131,7 @@ def main() -> None:
               f"median {statistics.median(values) * 1e6:6.1f} us, "
               f"10th percentile {np.percentile(values, 10) * 1e6:6.1f} us")
     if not args.schemes:
+        print(peak())
         return
     from hgdl.schemes.registry import names
 
@@ -135,7 +142,12 @@ def main() -> None:
         figures = ", ".join(f"{n} events {statistics.median(v) * 1e6:7.1f} us"
                             for n, v in sorted(times.items()))
         print(f"scheme {name:9s} ({path}): median per episode: {figures}")
-    print(f"load average {os.getloadavg()[0]:.1f}")
+    print(f"load average {os.getloadavg()[0]:.1f}; {peak()}")
+
+
+def peak() -> str:
+    """The process's peak resident set size."""
+    return f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
 
 
 if __name__ == "__main__":

@@ -287,10 +287,13 @@ class Episode:
         update = learner._update_subset
         top = learner._subset_detection
         value = 1.0 if y else 0.0
-        for a, k in self._derivation:
-            update(0, a, k, value)
-            if top.active:
+        if top.active:
+            for a, k in self._derivation:
+                update(0, a, k, value)
                 top.observe(self.number, _ONE, np.array([a]), np.array([value]))
+        else:
+            for a, k in self._derivation:
+                update(0, a, k, value)
         self.finished = True
         learner._episode = None
         learner.episodes += 1
@@ -304,9 +307,6 @@ class Learner:
         self.machine = machine
         self.seed = seed
         self._hlsa = HLSA(machine.program, 1)
-        #: the HLSA's one-run path: compiled (the thesis's scheme), else on Python numbers
-        #: where every scheme has it, else the HLSA itself (same results on each)
-        self._core: Any = single_run(self._hlsa)
         self._rng = choice_generator(seed, 0)
         self._stream = UniformBlock(self._rng)
         self._plant_rng = plant_generator(seed, 0)
@@ -347,10 +347,11 @@ class Learner:
         self._draw_top = self._stream.draw(self._hlsa.top.uniforms)
         self._draw_bottom = self._stream.draw(self._hlsa.bottom.uniforms)
         self._has_begin_task = self._world is not None and hasattr(self._world, "begin_task")
-        self._use(self._core)
-        #: the episode from which the compiled step is asked for again (learner_step.attach)
-        self._compile_at = 0
-        self._compile()
+        #: the HLSA's one-run path: compiled (the thesis's scheme; from episode _compile_at
+        #: on, see learner_step.attach), else on Python numbers where every scheme has it,
+        #: else the HLSA itself (same results on each)
+        compiled, self._compile_at = learner_step.attach(self._hlsa, 0)
+        self._use(single_run(self._hlsa) if compiled is None else compiled)
         self._max_derivation = model.max_derivation_steps
         self._max_task_length = model.max_task_length
         #: the state mappings ``start`` was given, checked once: items -> (values, index)
@@ -365,7 +366,7 @@ class Learner:
 
     def _use(self, core: Any) -> None:
         """Episodes call ``core``'s methods from now on (integers in and out on every path)."""
-        self._core = core
+        self._core: Any = core
         self._choose_algorithm = core.choose_algorithm
         self._update_event = core.update_event
         self._update_subset = core.update_subset

@@ -1,4 +1,5 @@
-"""On-line use: hand-computed updates, save/restore continuity, misuse errors."""
+"""On-line use: hand-computed updates, save/restore continuity, misuse errors; each test on the
+learner's compiled step (HGDL_KERNEL=1, where it can be compiled) and on its Python path."""
 
 import gc
 import json
@@ -10,6 +11,18 @@ from handmade import robot_tables, two_choices
 
 from hgdl.errors import HgdlError
 from hgdl.machine import Machine
+
+
+@pytest.fixture(autouse=True, params=["compiled", "python"])
+def path(request, monkeypatch):
+    """Every test on both of the learner's paths (the compiled one where it can be had)."""
+    if request.param == "compiled":
+        from hgdl.runtime.kernel import learner_step
+
+        if learner_step.load(True) is None:
+            pytest.skip("the learner's step cannot be compiled here")
+    monkeypatch.setenv("HGDL_KERNEL", "1" if request.param == "compiled" else "0")
+    return request.param
 
 
 def test_scripted_outcomes_match_the_equations_by_hand():
