@@ -14,7 +14,7 @@ change detection (which restarts automata in the arrays) see them as before.
 When it is used (:func:`attach`): ``HGDL_KERNEL`` (:data:`hgdl.runtime.kernel.ENVIRONMENT`)
 ``0`` never (the learner's Python path); ``1`` always, compiled when the learner is made;
 otherwise from the first episode when the extension is already cached on disk, else from
-episode :data:`BUILD_AT` on (compiled once then, about half a second of the compiler), so
+episode :data:`BUILD_AT` on (compiled once then: about 0.6 s of the compiler's CPU), so
 short-lived embeddings never pay the compiler.  Without a compiler or Python's headers the
 learner stays on its Python path (same results) after one ``RuntimeWarning``.  The library is
 cached as every compiled part of hgdl is (:mod:`hgdl.native`; its key includes the Python
@@ -39,8 +39,9 @@ from hgdl.schemes.thesis import Thesis
 
 __all__ = ["BUILD_AT", "NEVER", "attach", "load", "unsupported"]
 
-#: the episode from which a learner compiles the step on a cold cache (the Python path's
-#: extra cost over these episodes is about what the compiler takes)
+#: the episode from which a learner compiles the step on a cold cache: the compiler's 0.6 s
+#: of CPU is what the Python path's extra 110 us an episode adds up to over 5,000 - 6,000
+#: episodes (docs/performance.md)
 BUILD_AT = 5_000
 #: no episode
 NEVER = sys.maxsize
