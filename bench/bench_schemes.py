@@ -36,12 +36,12 @@ Usage: ``nice -n 10 python bench/bench_schemes.py [RUNS] [ITERATIONS] [REPEATS]
 
 from __future__ import annotations
 
+import argparse
 import json
 import math
 import re
 import resource
 import statistics
-import sys
 import time
 from pathlib import Path
 
@@ -148,15 +148,15 @@ def robot_table_text(priors: str) -> str:
 
 
 def main() -> None:
-    given = sys.argv[1:]
-    named = {i + 1 for i, a in enumerate(given) if a == "--robot-priors"}  # its FILE
-    args = [a for i, a in enumerate(given) if not a.startswith("--") and i not in named]
-    runs = int(args[0]) if len(args) > 0 else 50
-    iterations = int(args[1]) if len(args) > 1 else 500
-    repeats = int(args[2]) if len(args) > 2 else 3
+    parser = argparse.ArgumentParser(description="every registered scheme side by side")
+    parser.add_argument("runs", nargs="?", type=int, default=50)
+    parser.add_argument("iterations", nargs="?", type=int, default=500)
+    parser.add_argument("repeats", nargs="?", type=int, default=3)
+    parser.add_argument("--robot-priors", default=str(ROBOT_PRIORS), metavar="FILE")
+    options = parser.parse_args()
+    runs, iterations, repeats = options.runs, options.iterations, options.repeats
     machines = [(label, hgdl.load(path, scenario=scenario)) for label, path, scenario in MACHINES]
-    priors = (sys.argv[sys.argv.index("--robot-priors") + 1] if "--robot-priors" in sys.argv
-              else str(ROBOT_PRIORS))
+    priors = options.robot_priors
     machines.append(("robot --scenario lights_off (table-driven, estimated reliabilities)",
                      hgdl.loads(robot_table_text(priors), scenario="lights_off")))
     print(f"{runs} runs, {iterations} task runs, seed of each file, CPU-time medians of "
