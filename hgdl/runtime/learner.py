@@ -2,8 +2,11 @@
 
 A :class:`Learner` holds the learning state of one sample function in an
 :class:`~hgdl.runtime.hlsa.HLSA` with one run, the same object ``simulate`` uses for many, so
-the scheme has one implementation.  The embedding code's controllers run for real; the learner
-chooses the task and the algorithms and learns from each reported success or failure::
+the scheme has one implementation (its per-step arithmetic compiled for the thesis's scheme,
+:mod:`hgdl.runtime.kernel.learner_step`; on Python numbers for the other one-run schemes,
+:mod:`hgdl.runtime.single_run`; same results).  The embedding code's controllers run for real;
+the learner chooses the task and the algorithms and learns from each reported success or
+failure::
 
     learner = machine.learner(seed=1)
     episode = learner.start("grab_strut", state={"lights": "on"})

@@ -1,4 +1,6 @@
-"""The hierarchy's decisions and updates for one run on Python numbers (the learner's fast path).
+"""The hierarchy's decisions and updates for one run on Python numbers (the learner's Python path;
+the thesis's scheme has a compiled one with the same methods and bits,
+:mod:`hgdl.runtime.kernel.learner_step`).
 
 :class:`SingleRun` drives run 0 of an :class:`~hgdl.runtime.hlsa.HLSA` of one run with the
 same methods, called with plain integers, as the HLSA itself (``choose_algorithm``,
