@@ -42,6 +42,8 @@ __all__ = [
     "lane_attribute",
     "lane_source",
     "lane_prelude",
+    "lane_trig",
+    "TRIG_BOUND",
     "source_library",
 ]
 
@@ -170,7 +172,93 @@ def lane_attribute(lanes: int = LANES) -> str:
     return f'__attribute__((target("{WIDE_TARGETS[lanes]}"))) '
 
 
-def lane_source(function: Any, name: str, lanes: int = LANES) -> str:
+#: Largest |x| :func:`lane_trig` reduces itself (Cody-Waite with the 33-bit parts of pi/2, exact
+#: for a quotient of at most 20 bits); lanes beyond it, infinities and NaN go to libm.
+TRIG_BOUND = 2.0**19
+
+_TRIG = """
+/* sin and cos of {lanes} lanes at once (fdlibm's __rem_pio2 medium case, always with its second
+   round, and its __kernel_sin / __kernel_cos of FreeBSD msun, lane by lane; less than one ulp
+   from the exact values, not libm's bits).  Lanes with |x| > TRIG_BOUND or NaN: libm. */
+static inline __attribute__((always_inline)) {attribute}void {name}({vector} x, {vector}* s,
+                                                                  {vector}* c) {{
+  const {vector} invpio2 = {invpio2}, shifter = {shifter}, pio2_1 = {pio2_1},
+      pio2_2 = {pio2_2}, pio2_2t = {pio2_2t}, half = {half}, one = {one},
+      four = {four}, quarter = {quarter}, bound = {bound},
+      S1 = {S1}, S2 = {S2}, S3 = {S3}, S4 = {S4}, S5 = {S5}, S6 = {S6},
+      C1 = {C1}, C2 = {C2}, C3 = {C3}, C4 = {C4}, C5 = {C5}, C6 = {C6};
+  const {mask} sign = ({mask}){negative_zero};
+  const {vector} fn = (x * invpio2 + shifter) - shifter;  /* x / (pi/2) to nearest */
+  const {vector} r0 = x - fn * pio2_1;
+  const {vector} w0 = fn * pio2_2;
+  const {vector} r = r0 - w0;
+  const {vector} w = fn * pio2_2t - ((r0 - r) - w0);
+  const {vector} y0 = r - w;
+  const {vector} y1 = (r - y0) - w;
+  const {vector} z = y0 * y0, zz = z * z;
+  const {vector} rs = S2 + z * (S3 + z * S4) + z * zz * (S5 + z * S6);
+  const {vector} v = z * y0;
+  const {vector} ks = y0 - ((z * (half * y1 - v * rs) - y1) - v * S1);
+  const {vector} rc = z * (C1 + z * (C2 + z * C3)) + zz * zz * (C4 + z * (C5 + z * C6));
+  const {vector} hz = half * z, wc = one - hz;
+  const {vector} kc = wc + (((one - wc) - hz) + (z * rc - y0 * y1));
+  /* the quadrant n mod 4 from q = fn - 4 round(fn / 4), in {{-2, -1, 0, 1, 2}} (exact) */
+  const {vector} q = fn - four * ((fn * quarter + shifter) - shifter);
+  const {mask} odd = (q == one) | (q == -one);
+  const {mask} sin_negative = (q < -half) | (q > one + half);
+  const {mask} cos_negative = (q > half) | (q < -(one + half));
+  const {mask} bits_s = (odd & ({mask})kc) | (~odd & ({mask})ks);
+  const {mask} bits_c = (odd & ({mask})ks) | (~odd & ({mask})kc);
+  const {mask} inside = ({vector})(({mask})x & ~sign) <= bound;
+  int j;
+  *s = ({vector})(bits_s ^ (sin_negative & sign));
+  *c = ({vector})(bits_c ^ (cos_negative & sign));
+  if (__builtin_expect(({every_lane_inside}) == 0, 0)) {{
+    for (j = 0; j < {lanes}; ++j) {{
+      if (!inside[j]) {{
+        (*s)[j] = sin(x[j]);
+        (*c)[j] = cos(x[j]);
+      }}
+    }}
+  }}
+}}
+"""
+
+#: fdlibm's constants, as C hexadecimal literals
+_TRIG_CONSTANTS = {
+    "invpio2": "0x1.45F306DC9C883p-1", "shifter": "0x1.8p52", "pio2_1": "0x1.921FB544p0",
+    "pio2_2": "0x1.0B4611A6p-34", "pio2_2t": "0x1.3198A2E037073p-69",
+    "half": "0x1p-1", "one": "0x1p0", "four": "0x1p2", "quarter": "0x1p-2",
+    "S1": "-0x1.5555555555549p-3", "S2": "0x1.111111110F8A6p-7", "S3": "-0x1.A01A019C161D5p-13",
+    "S4": "0x1.71DE357B1FE7Dp-19", "S5": "-0x1.AE5E68A2B9CEBp-26", "S6": "0x1.5D93A5ACFD57Cp-33",
+    "C1": "0x1.555555555554Cp-5", "C2": "-0x1.6C16C16C15177p-10", "C3": "0x1.A01A019CB159p-16",
+    "C4": "-0x1.27E4F809C52ADp-22", "C5": "0x1.1EE9EBDB4B1C4p-29", "C6": "-0x1.8FAE9BE8838D4p-37",
+    "negative_zero": "-0x0p0", "bound": TRIG_BOUND.hex(),
+}
+
+
+def lane_trig(lanes: int = LANES) -> str:
+    """C of ``static void sincos_<type>(T x, T* s, T* c)``: the sine and cosine of every lane
+    of ``x`` (T = :func:`lane_type`), the same operations in every lane and at every width, so a
+    lane's result depends on its own argument only; within one ulp of the exact values (not
+    libm's bits: lanes beyond :data:`TRIG_BOUND` and NaN only go through libm).  Needs
+    :func:`lane_prelude`."""
+    vector = lane_type(lanes)
+    mask = f"{vector}_mask"
+
+    def splat(value: str) -> str:
+        return f"({vector}){{{', '.join([value] * lanes)}}}"
+
+    return _TRIG.format(
+        lanes=lanes, vector=vector, mask=mask, name=f"sincos_{vector}",
+        attribute=lane_attribute(lanes),
+        every_lane_inside=" & ".join(f"inside[{j}]" for j in range(lanes)),
+        **{k: splat(v) for k, v in _TRIG_CONSTANTS.items()})
+
+
+def lane_source(
+    function: Any, name: str, lanes: int = LANES, trig: str = "libm"
+) -> str:
     """C of an SX ``function`` evaluated for ``lanes`` runs at once (one per vector lane).
 
     The SX algorithm's instructions (``Function.instruction_*``) are written out one by one as
@@ -184,6 +272,10 @@ def lane_source(function: Any, name: str, lanes: int = LANES) -> str:
     input i for every run; widths other than :data:`LANES` carry :func:`lane_attribute`.  The
     source needs :func:`lane_prelude` before it.
 
+    ``trig="lanes"`` computes ``sin`` and ``cos`` by :func:`lane_trig` instead (whose source must
+    come before it), all lanes at once and each sine with the cosine of the same argument in
+    one call where both are taken: within one ulp of libm, not its bits (:func:`lane_trig`).
+
     Raises:
         ValueError: the function uses an operation this emitter does not know.
     """
@@ -192,12 +284,17 @@ def lane_source(function: Any, name: str, lanes: int = LANES) -> str:
     vector = lane_type(lanes)
     mask = f"{vector}_mask"
     ops = {getattr(casadi, op): op for op in dir(casadi) if op.startswith("OP_")}
-    lines = [f"static {lane_attribute(lanes)}void {name}(const {vector}* const* arg, "
-             f"{vector}* const* res) {{"]
+    header = [f"static {lane_attribute(lanes)}void {name}(const {vector}* const* arg, "
+              f"{vector}* const* res) {{"]
     width = int(function.sz_w())
-    lines += [f"  {vector} w{i};" for i in range(width)]
+    header += [f"  {vector} w{i};" for i in range(width)]
     zero = f"({vector}){{{', '.join(['0.'] * lanes)}}}"
     one = f"({vector}){{{', '.join(['1.'] * lanes)}}}"
+    if trig not in ("libm", "lanes"):
+        raise ValueError(f"lane_source: trig must be 'libm' or 'lanes', got {trig!r}")
+    declared: list[str] = []  # the spare results of sincos calls
+    pending: dict[tuple[int, str], str] = {}  # (w index, "sin" | "cos") -> its spare result
+    lines: list[str] = []
     for k in range(function.n_instructions()):
         op = ops.get(function.instruction_id(k), str(function.instruction_id(k)))
         inputs = list(function.instruction_input(k))
@@ -220,6 +317,17 @@ def lane_source(function: Any, name: str, lanes: int = LANES) -> str:
             lines.append(f"  w{outputs[0]} = 2. * w{inputs[0]};")
         elif op == "OP_INV":
             lines.append(f"  w{outputs[0]} = 1. / w{inputs[0]};")
+        elif op in ("OP_SIN", "OP_COS") and trig == "lanes":
+            a, kind = inputs[0], op[3:].lower()
+            if (a, kind) in pending:  # the partner of an earlier sincos of the same w{a}
+                lines.append(f"  w{outputs[0]} = {pending.pop((a, kind))};")
+            else:
+                spare = f"t{k}"
+                declared.append(f"  {vector} {spare};")
+                out = (f"&w{outputs[0]}, &{spare}" if kind == "sin"
+                       else f"&{spare}, &w{outputs[0]}")
+                lines.append(f"  sincos_{vector}(w{a}, {out});")
+                pending[(a, "cos" if kind == "sin" else "sin")] = spare
         elif op in ("OP_SIN", "OP_COS"):
             call = "sin" if op == "OP_SIN" else "cos"
             a = inputs[0]
@@ -233,8 +341,10 @@ def lane_source(function: Any, name: str, lanes: int = LANES) -> str:
             lines.append(f"  w{outputs[0]} = ({vector})((w{c} != {zero}) & ({mask})w{a});")
         else:
             raise ValueError(f"lane_source: {function.name()} uses {op}, not supported")
-    lines.append("}")
-    return "\n".join(lines) + "\n"
+        if op != "OP_OUTPUT":  # w{outputs[0]} overwritten: a pending partner is no longer it
+            for key in [key for key in pending if key[0] == outputs[0]]:
+                del pending[key]
+    return "\n".join(header + declared + lines + ["}"]) + "\n"
 
 
 def lane_prelude(widths: tuple[int, ...] = (LANES,)) -> str:

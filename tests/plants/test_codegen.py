@@ -146,3 +146,111 @@ def test_recipe_without_compiler_falls_back(cache: Path, monkeypatch: pytest.Mon
     with pytest.warns(RuntimeWarning, match="interpreted"):
         assert codegen.compiled_recipe("cg_recipe_nocc", b"r", lambda: f) is f
     assert not list(cache.glob("*.so"))
+
+
+def _trig_library(cache: Path) -> tuple[object, tuple[int, ...]]:
+    """lane_trig of every width, applied to arrays, and libm's sin and cos, in one library."""
+    import ctypes
+
+    widths = (2, 4, 8)
+    parts = [codegen.lane_prelude(widths)]
+    for lanes in widths:
+        vector = codegen.lane_type(lanes)
+        parts += [codegen.lane_trig(lanes), f"""
+{codegen.lane_attribute(lanes)}void apply{lanes}(long long n, const double* x, double* s,
+                                               double* c) {{
+  long long i;
+  for (i = 0; i + {lanes} <= n; i += {lanes}) {{
+    {vector} v, a, b;
+    __builtin_memcpy(&v, x + i, sizeof v);
+    sincos_{vector}(v, &a, &b);
+    __builtin_memcpy(s + i, &a, sizeof a);
+    __builtin_memcpy(c + i, &b, sizeof b);
+  }}
+}}
+"""]
+    parts.append("""
+int runnable(void) {
+  int w = 1 << 2;
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx")) w |= 1 << 4;
+  if (__builtin_cpu_supports("avx512f")) w |= 1 << 8;
+  return w;
+}
+void libm(long long n, const double* x, double* s, double* c) {
+  long long i;
+  for (i = 0; i < n; ++i) { s[i] = sin(x[i]); c[i] = cos(x[i]); }
+}
+""")
+    found = codegen.source_library("lane_trig_test", b"test", lambda: "".join(parts),
+                                   lambda _n, p: ctypes.CDLL(str(p)), (OSError,),
+                                   flags=(*codegen.FLAGS, "-ffp-contract=off"))
+    if found is None:
+        pytest.skip("no C compiler")
+    library = found[0]
+    library.runnable.restype = ctypes.c_int
+    mask = int(library.runnable())
+    return library, tuple(w for w in widths if mask & (1 << w))
+
+
+def _apply(function: object, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    import ctypes
+
+    s, c = np.empty_like(x), np.empty_like(x)
+    function.argtypes = [ctypes.c_longlong] + [ctypes.c_void_p] * 3  # type: ignore[attr-defined]
+    function(len(x), x.ctypes.data, s.ctypes.data, c.ctypes.data)  # type: ignore[operator]
+    return s, c
+
+
+def _ulps(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance in units in the last place (ordered bit patterns; +0 and -0 are 0 apart)."""
+    def ordered(v: np.ndarray) -> np.ndarray:
+        bits = v.view(np.int64)
+        return np.where(bits < 0, np.int64(-2**63) - bits, bits)
+
+    return np.abs(ordered(a) - ordered(b))
+
+
+def test_lane_trig_is_within_one_ulp_of_libm_at_every_width(cache: Path) -> None:
+    # fdlibm's reduction and kernels are accurate to < 1 ulp, as is glibc's sin / cos: the two
+    # differ by at most one ulp.  Every width performs the same operations lane by lane: the
+    # same bits.  Beyond TRIG_BOUND, infinities and NaN go to libm itself.
+    library, widths = _trig_library(cache)
+    rng = np.random.default_rng(0)
+    x = np.concatenate([
+        rng.uniform(-10.0, 10.0, 200_000), rng.uniform(-1e-3, 1e-3, 8_000),
+        rng.uniform(-codegen.TRIG_BOUND, codegen.TRIG_BOUND, 8_000),
+        np.arange(-64, 64) * (np.pi / 4),
+        [0.0, -0.0, 5e-324, 1e-300, np.pi / 2, codegen.TRIG_BOUND, -codegen.TRIG_BOUND,
+         np.nextafter(codegen.TRIG_BOUND, np.inf), 1e6, -3e300, np.inf, -np.inf, np.nan, 1.0,
+         2.0, 3.0]])
+    assert len(x) % 8 == 0
+    sin, cos = _apply(library.libm, x)  # type: ignore[attr-defined]
+    finite = np.isfinite(x)
+    first = None
+    for lanes in widths:
+        s, c = _apply(getattr(library, f"apply{lanes}"), x)
+        assert _ulps(s[finite], sin[finite]).max() <= 1
+        assert _ulps(c[finite], cos[finite]).max() <= 1
+        beyond = ~(np.abs(x) <= codegen.TRIG_BOUND)
+        np.testing.assert_array_equal(s[beyond], sin[beyond])  # libm's, NaN included
+        np.testing.assert_array_equal(c[beyond], cos[beyond])
+        zero = x == 0.0
+        np.testing.assert_array_equal(s[zero].view(np.int64), x[zero].view(np.int64))  # +-0
+        assert np.all(c[zero] == 1.0)
+        if first is None:
+            first = (s.view(np.int64), c.view(np.int64))
+        else:
+            np.testing.assert_array_equal(s.view(np.int64), first[0])
+            np.testing.assert_array_equal(c.view(np.int64), first[1])
+
+
+def test_lane_source_pairs_sine_and_cosine_of_one_argument() -> None:
+    x = casadi.SX.sym("x", 2)
+    f = casadi.Function("f", [x], [casadi.vertcat(casadi.sin(x[0]) * casadi.cos(x[0]),
+                                                  casadi.cos(x[1]))])
+    source = codegen.lane_source(f, "f", trig="lanes")
+    assert source.count("sincos_lanes(") == 2  # x[0]'s pair in one call, x[1]'s cosine alone
+    assert "sin(" not in source.replace("sincos_lanes(", "")
+    with pytest.raises(ValueError, match="trig"):
+        codegen.lane_source(f, "f", trig="fast")

@@ -269,6 +269,7 @@ def _moves_source() -> str:
         lane_attribute,
         lane_prelude,
         lane_source,
+        lane_trig,
         lane_type,
     )
 
@@ -280,8 +281,9 @@ def _moves_source() -> str:
         suffix = "" if lanes == LANES else str(lanes)
         if lanes != LANES:  # the AVX widths exist on x86-64 only
             parts.append("#if defined(__x86_64__)\n")
-        parts += [lane_source(diagonal_mass, f"e1_m0{suffix}", lanes),
-                  lane_source(step, f"e1_step{suffix}", lanes),
+        parts += [lane_trig(lanes),
+                  lane_source(diagonal_mass, f"e1_m0{suffix}", lanes, trig="lanes"),
+                  lane_source(step, f"e1_step{suffix}", lanes, trig="lanes"),
                   _MOVES_DRIVER.format(lanes=lanes, suffix=suffix, vector=lane_type(lanes),
                                        attribute=lane_attribute(lanes)),
                   _PLANNED_DRIVER.format(

@@ -154,7 +154,7 @@ def test_interpreted_fallback_agrees_with_compiled(interpreted: None) -> None:
     with pytest.MonkeyPatch.context() as patch:
         patch.setenv("CC", "gcc")
         fast = ct.computed_torque(_batch(range(2)), kp=100, kv=10)["final_error"]
-    np.testing.assert_allclose(slow, fast, rtol=1e-12)
+    np.testing.assert_allclose(slow, fast, rtol=0, atol=TRIG_DRIFT)
 
 
 def test_moves_of_different_lengths_share_a_call() -> None:
@@ -172,19 +172,25 @@ def test_moves_of_different_lengths_share_a_call() -> None:
     assert together[2] > together[[0, 1, 3, 4]].max()  # a 0.3 s move of about 1 m lags badly
 
 
-def test_two_lane_kernel_equals_the_casadi_chunk_bit_for_bit(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
+#: Bound on the kernel's difference from CasADi's chunk (libm's sin and cos): the kernel's
+#: lane_trig is within one ulp (2.2e-16 relative) of libm, 25 sine-cosine pairs per sample over
+#: at most ~700 samples of a contracting closed loop add at most ~25 * 700 * 2.2e-16 = 4e-12
+#: to the joint angles (of order 1 rad), hence to the tip (a 1 m arm) and final_error [m].
+TRIG_DRIFT = 5e-12
+
+
+def test_two_lane_kernel_agrees_with_the_casadi_chunk(monkeypatch: pytest.MonkeyPatch) -> None:
     # The lane kernel (two runs per SSE2 register, whole moves in C) performs the operations of
-    # CasADi's generated chunk one by one, so the final joints must be equal, not just close;
-    # odd batch sizes put the last run in both lanes.
+    # CasADi's generated chunk one by one, except sin and cos (codegen.lane_trig, one ulp from
+    # libm's); odd batch sizes put the last run in both lanes.
     assert ct.moves_kernel() is not None
-    lanes = [ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]]
+    lanes = ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]
     lanes_q = [w.q.copy() for w in b.worlds]
     monkeypatch.setattr(ct, "moves_kernel", lambda: None)
-    chunk = [ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]]
-    np.testing.assert_array_equal(lanes, chunk)
-    np.testing.assert_array_equal(lanes_q, [w.q for w in b.worlds])
+    chunk = ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]
+    np.testing.assert_allclose(lanes, chunk, rtol=0, atol=TRIG_DRIFT)
+    np.testing.assert_allclose(lanes_q, [w.q for w in b.worlds], rtol=0, atol=TRIG_DRIFT)
+    assert not np.array_equal(lanes_q, [w.q for w in b.worlds])  # the one-ulp differences
 
 
 def test_every_lane_width_gives_the_two_lane_bits(monkeypatch: pytest.MonkeyPatch) -> None:
