@@ -48,6 +48,7 @@ __all__ = [
     "strut_extremes",
     "grasp_error",
     "small_rotation",
+    "small_rotations",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -182,12 +183,27 @@ def grasp_error(tip: ArrayLike, strut: ArrayLike) -> tuple[FloatArray, FloatArra
 def small_rotation(rotation_vector: ArrayLike) -> FloatArray:
     """The homogeneous rotation by a rotation vector ``phi`` (axis phi/|phi|, angle |phi|),
     Rodrigues' formula, exact for any angle, shape (3,) [rad] -> (4, 4)."""
-    phi = np.asarray(rotation_vector, dtype=float)
-    angle = float(np.linalg.norm(phi))
-    out = np.eye(4)
-    if angle == 0.0:
+    return small_rotations(np.asarray(rotation_vector, dtype=float)[None])[0]
+
+
+def small_rotations(rotation_vectors: ArrayLike) -> FloatArray:
+    """:func:`small_rotation` of each row of ``rotation_vectors`` (b, 3) [rad] -> (b, 4, 4).
+
+    Rodrigues' formula ``I + sin|phi| [k]x + (1 - cos|phi|) [k]x^2``, k = phi/|phi| (the identity
+    where phi = 0), with |phi| as ``numpy.linalg.norm`` computes it (the square root of the
+    vector's dot product with itself), so a row's bits do not depend on the batch."""
+    phi = np.asarray(rotation_vectors, dtype=float)
+    angle = np.sqrt(np.array([row.dot(row) for row in phi]))
+    out = np.broadcast_to(np.eye(4), (len(phi), 4, 4)).copy()
+    turned = angle != 0.0
+    if not turned.any():
         return out
-    k = phi / angle
-    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    out[:3, :3] += np.sin(angle) * cross + (1.0 - np.cos(angle)) * (cross @ cross)
+    phi, angle = phi[turned], angle[turned]
+    k = phi / angle[:, None]
+    zero = np.zeros(len(k))
+    cross = np.stack([np.stack([zero, -k[:, 2], k[:, 1]], -1),
+                      np.stack([k[:, 2], zero, -k[:, 0]], -1),
+                      np.stack([-k[:, 1], k[:, 0], zero], -1)], 1)
+    out[turned, :3, :3] += (np.sin(angle)[:, None, None] * cross
+                            + (1.0 - np.cos(angle))[:, None, None] * (cross @ cross))
     return out

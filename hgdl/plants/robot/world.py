@@ -33,13 +33,15 @@ from hgdl.plants.robot.geometry import (
     CAMERA_IN_WORLD,
     STRUT_IN_TABLE,
     STRUT_IN_WORLD,
-    small_rotation,
+    small_rotations,
     strut_extremes,
 )
 from hgdl.plants.robot.kinematics import forward_kinematics, inverse_kinematics_nearest
 from hgdl.plants.robot.stereo import pose_from_extremes
+from hgdl.protocol import Batch
 
-__all__ = ["StrutWorld", "rough_estimate", "PLACEMENT_ERROR", "CAMERA_REGISTRATION_ERROR", "LIGHTS"]
+__all__ = ["StrutWorld", "rough_estimate", "rough_estimates", "PLACEMENT_ERROR",
+           "CAMERA_REGISTRATION_ERROR", "LIGHTS"]
 
 PLACEMENT_ERROR = 10e-3
 """Default standard deviation [m] of the error, along each axis of the table top, of each of the
@@ -90,9 +92,16 @@ def rough_estimate(placement: ArrayLike) -> NDArray[np.float64]:
     Returns:
         T_s^w of the nominal pose, shape (4, 4).
     """
-    extremes = _TRUE_EXTREMES.copy()
-    extremes[:, :2] += np.asarray(placement, dtype=float)
-    return pose_from_extremes(extremes[None])[0]
+    return rough_estimates(np.asarray(placement, dtype=float)[None])[0]
+
+
+def rough_estimates(placements: ArrayLike) -> NDArray[np.float64]:
+    """:func:`rough_estimate` of each of ``placements`` (b, 2, 2) -> (b, 4, 4), each row's own
+    bits (per-row operations only)."""
+    placements = np.asarray(placements, dtype=float)
+    extremes = np.broadcast_to(_TRUE_EXTREMES, (len(placements), 2, 3)).copy()
+    extremes[:, :, :2] += placements
+    return pose_from_extremes(extremes)
 
 
 class StrutWorld:
@@ -157,18 +166,37 @@ class StrutWorld:
         cameras' registration error, ``camera_pose = T_c^w R(phi)`` with
         ``phi ~ N(0, sigma^2 I_3)`` a rotation vector in the camera frame.
         """
-        lights = state.get("lights", "on")
-        if lights not in LIGHTS:
-            raise HgdlRuntimeError(f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
-        self.lights = lights
-        placement = rng.normal(0.0, 1.0, (2, 2)) * self.placement_error
-        self.rough_estimate = rough_estimate(placement)
-        self.estimate = self.rough_estimate.copy()
-        registration = rng.normal(0.0, 1.0, 3) * self.camera_registration_error
-        self.camera_pose = CAMERA_IN_WORLD @ small_rotation(registration)
-        self.plan = None
-        self.q = np.zeros(6)
-        self.tip = _ZERO_TIP.copy()
+        type(self).begin_tasks(Batch(np.zeros(1, dtype=np.int64), 0, (self,), (rng,), (state,)))
+
+    @classmethod
+    def begin_tasks(cls, batch: Batch) -> None:
+        """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
+        :mod:`hgdl.runtime.world_hooks`): each run's seven variates in one draw from its own
+        generator (the same stream as four, then three), the poses of all the runs computed
+        together by per-run operations (:func:`rough_estimates`,
+        :func:`~hgdl.plants.robot.geometry.small_rotations`), so every run gets the bits it gets
+        alone."""
+        worlds = batch.worlds
+        for state in batch.states:
+            lights = state.get("lights", "on")
+            if lights not in LIGHTS:
+                raise HgdlRuntimeError(
+                    f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
+        n = len(worlds)
+        draws = np.array([rng.normal(0.0, 1.0, 7) for rng in batch.rngs]).reshape(n, 7)
+        placement_error = np.array([w.placement_error for w in worlds])
+        registration_error = np.array([w.camera_registration_error for w in worlds])
+        rough = rough_estimates(draws[:, :4].reshape(n, 2, 2) * placement_error[:, None, None])
+        cameras = CAMERA_IN_WORLD @ small_rotations(draws[:, 4:] * registration_error[:, None])
+        for world, state, estimate, camera in zip(worlds, batch.states, rough, cameras,
+                                                  strict=True):
+            world.lights = state.get("lights", "on")
+            world.rough_estimate = estimate
+            world.estimate = estimate.copy()
+            world.camera_pose = camera
+            world.plan = None
+            world.q = np.zeros(6)
+            world.tip = _ZERO_TIP.copy()
 
     @property
     def q(self) -> NDArray[np.float64]:
