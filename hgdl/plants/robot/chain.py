@@ -20,12 +20,12 @@ from __future__ import annotations
 
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["SOURCE", "kernel", "chain"]
+__all__ = ["SOURCE", "Kernel", "kernel", "chain", "segments"]
 
 FloatArray = NDArray[np.float64]
 
@@ -47,28 +47,55 @@ SOURCE = """
     } \\
   } while (0)
 
-/* n chains of `links` links: cq, sq (n, links) cos and sin of the joint angles; geometry
-   (4, links): cos alpha_{i-1}, sin alpha_{i-1}, a_{i-1}, d_i; pose (n, 4, 4) out. */
-#define CHAIN_BODY \\
-  long long r; \\
-  int i, k; \\
-  for (r = 0; r < n; ++r) { \\
-    double result[16], next[16], link[16]; \\
-    for (i = 0; i < links; ++i) { \\
-      const double c = cq[r * links + i], s = sq[r * links + i]; \\
-      const double ca = geometry[i], sa = geometry[links + i]; \\
-      const double a = geometry[2 * links + i], d = geometry[3 * links + i]; \\
-      double* target = i == 0 ? result : link; \\
-      target[0] = c;  target[1] = -s;  target[2] = 0.0;  target[3] = a; \\
-      target[4] = s * ca;  target[5] = c * ca;  target[6] = -sa;  target[7] = -sa * d; \\
-      target[8] = s * sa;  target[9] = c * sa;  target[10] = ca;  target[11] = ca * d; \\
-      target[12] = 0.0;  target[13] = 0.0;  target[14] = 0.0;  target[15] = 1.0; \\
-      if (i > 0) { \\
-        PRODUCT(result, link, next); \\
-        for (k = 0; k < 16; ++k) result[k] = next[k]; \\
-      } \\
-    } \\
-    for (k = 0; k < 16; ++k) pose[16 * r + k] = result[k]; \\
+/* One chain of `links` links into result[16]: c_row, s_row the cos and sin of its joint angles;
+   geometry (4, links): cos alpha_{i-1}, sin alpha_{i-1}, a_{i-1}, d_i. */
+#define ONE_CHAIN(c_row, s_row, result) do { \
+    double next_[16], link_[16]; \
+    int i_, k_; \
+    for (i_ = 0; i_ < links; ++i_) { \
+      const double c = (c_row)[i_], s = (s_row)[i_]; \
+      const double ca = geometry[i_], sa = geometry[links + i_]; \
+      const double a = geometry[2 * links + i_], d = geometry[3 * links + i_]; \
+      double* target = i_ == 0 ? (result) : link_; \
+      target[0] = c;  target[1] = -s;  target[2] = 0.0;  target[3] = a; \
+      target[4] = s * ca;  target[5] = c * ca;  target[6] = -sa;  target[7] = -sa * d; \
+      target[8] = s * sa;  target[9] = c * sa;  target[10] = ca;  target[11] = ca * d; \
+      target[12] = 0.0;  target[13] = 0.0;  target[14] = 0.0;  target[15] = 1.0; \
+      if (i_ > 0) { \
+        PRODUCT((result), link_, next_); \
+        for (k_ = 0; k_ < 16; ++k_) (result)[k_] = next_[k_]; \
+      } \
+    } \
+  } while (0)
+
+/* n chains: cq, sq (n, links); pose (n, 4, 4) out. */
+#define CHAIN_BODY \
+  long long r; \
+  int k; \
+  for (r = 0; r < n; ++r) { \
+    double result[16]; \
+    ONE_CHAIN(cq + r * links, sq + r * links, result); \
+    for (k = 0; k < 16; ++k) pose[16 * r + k] = result[k]; \
+  }
+
+/* n tool-tip paths of `samples` poses each (cq, sq: (n, samples, links)): each pose's tip
+   p + offset z (columns 3 and 2 of the chain, as forward_kinematics adds the tool), and the
+   lengths of the path's segments, sqrt((dx dx + dy dy) + dz dz) as numpy's norm sums the
+   squares; segments (n, samples - 1) out. */
+#define SEGMENTS_BODY \
+  long long r, j; \
+  int k; \
+  for (r = 0; r < n; ++r) { \
+    double result[16], tip[3], last[3]; \
+    for (j = 0; j < samples; ++j) { \
+      ONE_CHAIN(cq + (r * samples + j) * links, sq + (r * samples + j) * links, result); \
+      for (k = 0; k < 3; ++k) tip[k] = result[4 * k + 3] + offset * result[4 * k + 2]; \
+      if (j > 0) { \
+        const double dx = tip[0] - last[0], dy = tip[1] - last[1], dz = tip[2] - last[2]; \
+        segments[r * (samples - 1) + j - 1] = sqrt((dx * dx + dy * dy) + dz * dz); \
+      } \
+      for (k = 0; k < 3; ++k) last[k] = tip[k]; \
+    } \
   }
 
 /* With the processor's FMA instruction (inlined, x86-64), and without it (libm's exact fma). */
@@ -76,10 +103,16 @@ SOURCE = """
 __attribute__((target("fma"))) static void chain_fma(
     long long n, long long links, const double* cq, const double* sq, const double* geometry,
     double* pose) { CHAIN_BODY }
+__attribute__((target("fma"))) static void segments_fma(
+    long long n, long long samples, long long links, const double* cq, const double* sq,
+    const double* geometry, double offset, double* segments) { SEGMENTS_BODY }
 #endif
 
 static void chain_libm(long long n, long long links, const double* cq, const double* sq,
                        const double* geometry, double* pose) { CHAIN_BODY }
+static void segments_libm(long long n, long long samples, long long links, const double* cq,
+                          const double* sq, const double* geometry, double offset,
+                          double* segments) { SEGMENTS_BODY }
 
 void fk_chain(long long n, long long links, const double* cq, const double* sq,
               const double* geometry, double* pose) {
@@ -92,12 +125,31 @@ void fk_chain(long long n, long long links, const double* cq, const double* sq,
 #endif
   chain_libm(n, links, cq, sq, geometry, pose);
 }
+
+void fk_segments(long long n, long long samples, long long links, const double* cq,
+                 const double* sq, const double* geometry, double offset, double* segments) {
+#if defined(__x86_64__)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("fma")) {
+    segments_fma(n, samples, links, cq, sq, geometry, offset, segments);
+    return;
+  }
+#endif
+  segments_libm(n, samples, links, cq, sq, geometry, offset, segments);
+}
 """
 
 _FLAGS = ("-O2", "-fPIC", "-shared", "-ffp-contract=off")
 
 
-def chain(function: Any, c: FloatArray, s: FloatArray, geometry: FloatArray) -> FloatArray:
+class Kernel(NamedTuple):
+    """The compiled chain's two functions (``ctypes``)."""
+
+    chain: Any  #: fk_chain(n, links, cq, sq, geometry, pose)
+    segments: Any  #: fk_segments(n, samples, links, cq, sq, geometry, offset, segments)
+
+
+def chain(function: Kernel, c: FloatArray, s: FloatArray, geometry: FloatArray) -> FloatArray:
     """Run the compiled chain: poses (..., 4, 4) from ``cos q``, ``sin q`` of shape (..., n_links)
     and the geometry (4, n_links) (``cos alpha``, ``sin alpha``, ``a``, ``d``)."""
     shape = c.shape[:-1]
@@ -106,25 +158,47 @@ def chain(function: Any, c: FloatArray, s: FloatArray, geometry: FloatArray) -> 
     sq = np.ascontiguousarray(s, dtype=float).reshape(-1, links)
     table = np.ascontiguousarray(geometry, dtype=float)
     pose = np.empty((len(cq), 4, 4))
-    function(len(cq), links, cq.ctypes.data, sq.ctypes.data, table.ctypes.data, pose.ctypes.data)
+    function.chain(len(cq), links, cq.ctypes.data, sq.ctypes.data, table.ctypes.data,
+                   pose.ctypes.data)
     return pose.reshape(shape + (4, 4))
 
 
+def segments(function: Kernel, c: FloatArray, s: FloatArray, geometry: FloatArray,
+             offset: float) -> FloatArray:
+    """The segment lengths of tool-tip paths: ``c``, ``s`` the cos and sin of the joints of
+    each path's poses, shape (n, samples, n_links); ``offset`` the tool's along z_6.  Returns
+    (n, samples - 1): ``|tip_{j+1} - tip_j|`` as numpy's ``linalg.norm`` of the differences of
+    the poses' tips (chain, then ``p + offset z``) computes it."""
+    n, samples, links = c.shape
+    cq = np.ascontiguousarray(c, dtype=float)
+    sq = np.ascontiguousarray(s, dtype=float)
+    table = np.ascontiguousarray(geometry, dtype=float)
+    out = np.empty((n, samples - 1))
+    function.segments(n, samples, links, cq.ctypes.data, sq.ctypes.data, table.ctypes.data,
+                      float(offset), out.ctypes.data)
+    return out
+
+
 @cache
-def kernel() -> Any:
-    """The compiled chain (``ctypes`` function ``fk_chain``, see :func:`chain`), or None without
-    a C compiler (numpy's chain is then the path, no slower than before: no warning).  Whether
-    its products are numpy's is for the caller to check
-    (:func:`hgdl.plants.robot.kinematics.compiled_chain`)."""
+def kernel() -> Kernel | None:
+    """The compiled chain (:class:`Kernel`: ``fk_chain``, see :func:`chain`, and
+    ``fk_segments``, see :func:`segments`), or None without a C compiler (numpy's chain is then
+    the path, no slower than before: no warning).  Whether its products are numpy's is for the
+    caller to check (:func:`hgdl.plants.robot.kinematics.compiled_chain`)."""
     import ctypes
 
     from hgdl import native
 
-    def load(_name: str, path: Path) -> Any:
-        function = ctypes.CDLL(str(path)).fk_chain
+    def load(_name: str, path: Path) -> Kernel:
+        library = ctypes.CDLL(str(path))
+        function = library.fk_chain
         function.restype = None
         function.argtypes = [ctypes.c_longlong, ctypes.c_longlong] + [ctypes.c_void_p] * 4
-        return function
+        lengths = library.fk_segments
+        lengths.restype = None
+        lengths.argtypes = ([ctypes.c_longlong] * 3 + [ctypes.c_void_p] * 3
+                            + [ctypes.c_double, ctypes.c_void_p])
+        return Kernel(function, lengths)
 
     found = native.library("fk_chain", SOURCE, load, (OSError, AttributeError),
                            lambda _why: None, flags=_FLAGS)

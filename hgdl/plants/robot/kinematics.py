@@ -110,13 +110,20 @@ GEOMETRY.setflags(write=False)
 @cache
 def compiled_chain() -> Any:
     """:func:`hgdl.plants.robot.chain.kernel` if its poses are :func:`numpy_chain`'s bit for bit
-    on random joints (checked once per process), else None."""
+    on random joints, and its tool-tip path segments those of numpy's tips and norm (checked
+    once per process), else None."""
     function = chain.kernel()
     if function is None:
         return None
     q = np.random.default_rng(0).uniform(-np.pi, np.pi, (64, 6))
+    poses = numpy_chain(link_transforms(q), 6)
     got = chain.chain(function, np.cos(q), np.sin(q), GEOMETRY)
-    return function if np.array_equal(got, numpy_chain(link_transforms(q), 6)) else None
+    tips = poses[:, :3, 3] + TOOL_OFFSET * poses[:, :3, 2]
+    lengths = np.linalg.norm(np.diff(tips.reshape(4, 16, 3), axis=-2), axis=-1)
+    paths = q.reshape(4, 16, 6)
+    same = (np.array_equal(got, poses) and np.array_equal(
+        chain.segments(function, np.cos(paths), np.sin(paths), GEOMETRY, TOOL_OFFSET), lengths))
+    return function if same else None
 
 
 #: From this many poses on, :func:`forward_kinematics` runs the compiled chain (where it gives

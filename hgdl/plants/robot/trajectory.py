@@ -19,13 +19,22 @@ Everything is numpy, SI units.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hgdl.errors import HgdlRuntimeError
-from hgdl.plants.robot.kinematics import forward_kinematics, inverse_kinematics_nearest, trans
+from hgdl.plants.robot import chain
+from hgdl.plants.robot.kinematics import (
+    GEOMETRY,
+    compiled_chain,
+    forward_kinematics,
+    inverse_kinematics_nearest,
+    trans,
+)
+from hgdl.plants.robot.parameters import TOOL_OFFSET
 from hgdl.protocol import Batch, batched
 
 __all__ = [
@@ -106,11 +115,24 @@ def tip_path_lengths(
 ) -> FloatArray:
     """Lengths [m] of the tool-tip paths of minimum-jerk moves (polylines through ``samples``
     points), vectorized: ``q_start``, ``q_goal`` of shape (..., 6) give shape (...)."""
-    s, _, _ = minimum_jerk(np.linspace(0.0, 1.0, samples))
+    s = _path_fractions(samples)
     q_start = np.asarray(q_start, dtype=float)[..., None, :]
     q = q_start + s[:, None] * (np.asarray(q_goal, dtype=float)[..., None, :] - q_start)
-    tips = forward_kinematics(q)[..., :3, 3]
-    return np.sum(np.linalg.norm(np.diff(tips, axis=-2), axis=-1), axis=-1)
+    compiled = compiled_chain()
+    if compiled is not None and q.ndim == 3:  # the same bits (compiled_chain checks it)
+        segments = chain.segments(compiled, np.cos(q), np.sin(q), GEOMETRY, TOOL_OFFSET)
+    else:
+        tips = forward_kinematics(q)[..., :3, 3]
+        segments = np.linalg.norm(np.diff(tips, axis=-2), axis=-1)
+    return np.sum(segments, axis=-1)
+
+
+@lru_cache(maxsize=4)
+def _path_fractions(samples: int) -> FloatArray:
+    """s(tau) of :func:`minimum_jerk` at ``samples`` equally spaced tau in [0, 1] (read-only)."""
+    s = minimum_jerk(np.linspace(0.0, 1.0, samples))[0]
+    s.setflags(write=False)
+    return s
 
 
 def plan_minimum_jerk(

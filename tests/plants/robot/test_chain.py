@@ -48,3 +48,15 @@ def test_without_the_compiled_chain_the_same_poses(monkeypatch: pytest.MonkeyPat
     fast = k.forward_kinematics(q)
     monkeypatch.setattr(k, "compiled_chain", lambda: None)
     np.testing.assert_array_equal(k.forward_kinematics(q), fast)
+
+
+def test_compiled_path_segments_are_numpy_tips_and_norm() -> None:
+    # fk_segments: each pose's chain, tip p + offset z, and sqrt((dx dx + dy dy) + dz dz) of
+    # consecutive tips: numpy's forward kinematics, diff and linalg.norm, bit for bit.
+    function = k.compiled_chain()
+    assert function is not None
+    q = np.random.default_rng(9).uniform(-np.pi, np.pi, (5, 37, 6))
+    tips = _numpy_pose(q)[..., :3, 3]
+    expected = np.linalg.norm(np.diff(tips, axis=-2), axis=-1)
+    got = chain.segments(function, np.cos(q), np.sin(q), k.GEOMETRY, k.TOOL_OFFSET)
+    np.testing.assert_array_equal(got, expected)
