@@ -187,30 +187,32 @@ def inverse_kinematics(pose: ArrayLike) -> FloatArray:
         ratio = k / _RHO
         ratio = np.where(np.abs(ratio) <= 1.0 + 1e-12, np.clip(ratio, -1.0, 1.0), np.nan)
         elbow_angle = np.arcsin(ratio)
-    out = np.empty(pose.shape[:-2] + (N_BRANCHES, 6))
-    for shoulder, sign_u in enumerate((1.0, -1.0)):
-        u = sign_u * u_abs
-        q1 = np.arctan2(py, px) - np.arctan2(_SHOULDER_OFFSET, u)
-        for elbow in range(2):
-            q3 = (elbow_angle if elbow == 0 else np.pi - elbow_angle) - _PHI
-            s3, c3 = np.sin(q3), np.cos(q3)
-            x_arm = _A2 + _A3 * c3 + _D4 * s3
-            y_arm = _A3 * s3 - _D4 * c3
-            q2 = np.arctan2(-x_arm * pz - y_arm * u, x_arm * u - y_arm * pz)
-            zero = np.zeros_like(q1)
-            q_arm = np.stack([q1, q2, q3, zero, zero, zero], axis=-1)
-            r03 = numpy_chain(link_transforms(q_arm), 3)[..., :3, :3]
-            m = np.swapaxes(r03, -1, -2) @ pose[..., :3, :3] @ _ROT_X_MINUS_90
-            for wrist, sigma in enumerate((1.0, -1.0)):
-                out[..., 4 * shoulder + 2 * elbow + wrist, :] = _wrist(q1, q2, q3, m, sigma)
+    # every branch at once: axes (shoulder, elbow, wrist) in front of the poses' own, so
+    # branch 4 shoulder + 2 elbow + wrist; each element computed by the same operations
+    u = np.stack([u_abs, -u_abs])[:, None]  # (2, 1, ...)
+    q1 = np.arctan2(py, px) - np.arctan2(_SHOULDER_OFFSET, u)
+    q3 = (np.stack([elbow_angle, np.pi - elbow_angle]) - _PHI)[None]  # (1, 2, ...)
+    s3, c3 = np.sin(q3), np.cos(q3)
+    x_arm = _A2 + _A3 * c3 + _D4 * s3
+    y_arm = _A3 * s3 - _D4 * c3
+    q2 = np.arctan2(-x_arm * pz - y_arm * u, x_arm * u - y_arm * pz)  # (2, 2, ...)
+    q1, q3 = np.broadcast_to(q1, q2.shape), np.broadcast_to(q3, q2.shape)
+    zero = np.zeros_like(q2)
+    q_arm = np.stack([q1, q2, q3, zero, zero, zero], axis=-1)
+    r03 = numpy_chain(link_transforms(q_arm), 3)[..., :3, :3]
+    m = np.swapaxes(r03, -1, -2) @ pose[..., :3, :3] @ _ROT_X_MINUS_90
+    sigma = np.array([1.0, -1.0]).reshape((2,) + (1,) * q2.ndim)
+    branches = _wrist(q1, q2, q3, m, sigma)  # (2 wrist, 2 shoulder, 2 elbow, ..., 6)
+    out = np.moveaxis(branches, (1, 2, 0), (-4, -3, -2)).reshape(pose.shape[:-2] + (N_BRANCHES, 6))
     out[np.any(np.isnan(out), axis=-1)] = np.nan
     return _wrap(out)
 
 
 def _wrist(
-    q1: FloatArray, q2: FloatArray, q3: FloatArray, m: FloatArray, sigma: float
+    q1: FloatArray, q2: FloatArray, q3: FloatArray, m: FloatArray, sigma: FloatArray | float
 ) -> FloatArray:
-    """Joints 4-6 from ``m = RotY(-q4) RotZ(q5) RotY(-q6)`` on the wrist branch ``sigma = +-1``."""
+    """Joints 4-6 from ``m = RotY(-q4) RotZ(q5) RotY(-q6)`` on the wrist branch ``sigma = +-1``
+    (an array: every branch at once, broadcast in front of ``q1``'s shape)."""
     h = np.hypot(m[..., 0, 1], m[..., 2, 1])
     q5 = np.arctan2(sigma * h, m[..., 1, 1])
     regular = h > _SINGULAR
@@ -221,7 +223,9 @@ def _wrist(
         np.arctan2(sigma * m[..., 1, 2], sigma * m[..., 1, 0]),
         np.arctan2(cb * m[..., 0, 2], cb * m[..., 0, 0]),
     )
-    return np.stack([q1, q2, q3, -minus_q4, q5, -minus_q6], axis=-1)
+    shape = np.broadcast_shapes(np.shape(q5), np.shape(q1))
+    return np.stack([np.broadcast_to(v, shape) for v in (q1, q2, q3, -minus_q4, q5, -minus_q6)],
+                    axis=-1)
 
 
 def _wrap(q: FloatArray, reference: FloatArray | float = 0.0) -> FloatArray:
