@@ -267,3 +267,24 @@ def test_a_broken_moves_kernel_entry_is_built_again(tmp_path: Path,
         entry.write_bytes(b"not a shared library")
     load()
     assert all(e.read_bytes()[:4] == b"\x7fELF" for e in tmp_path.glob("e1_moves-*.so"))
+
+
+def test_the_fallback_without_the_kernel_makes_the_same_choices(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Without the lane kernel (no C compiler: CasADi's function, with libm's sin and cos) e1's
+    # errors differ by at most TRIG_DRIFT from the kernel's; no specification verdict is that
+    # close to its bound here, so the whole simulation - every choice and series - is the same.
+    from hgdl.machine import load
+
+    example = Path(__file__).resolve().parents[3] / "examples" / "robot.hgd"
+    machine = load(example)
+
+    def results() -> dict[str, object]:
+        found = machine.simulate(runs=3, iterations=6, seed=5).to_dict()
+        found.pop("elapsed_seconds")
+        return found
+
+    with_kernel = results()
+    monkeypatch.setattr(ct, "moves_kernel", lambda: None)
+    assert results() == with_kernel
