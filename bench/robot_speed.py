@@ -1,4 +1,5 @@
-"""Speed of the robot plant models this package owns: e3 (stereo), e2 / e5 (grasps), world reset.
+"""Speed of the robot plant models this package owns: e3 (stereo), e2 / e5 (grasps), world reset
+(run by run and batched).
 
 Times one call per batch size (median of repeats, after a warm-up call that builds and caches
 the python-control models) and prints microseconds per run.  Run::
@@ -56,6 +57,7 @@ def main() -> None:
         "e5 grasp_hard (a51)": lambda b: grasp_hard(b),
         "StrutWorld.begin_task": lambda b: [
             w.begin_task({"lights": "on"}, r) for w, r in zip(b.worlds, b.rngs, strict=True)],
+        "StrutWorld.begin_tasks (batched)": lambda b: StrutWorld.begin_tasks(b),
     }
     warm = batch_of(2)
     for call in cases.values():

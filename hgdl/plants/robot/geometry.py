@@ -183,11 +183,20 @@ def grasp_error(tip: ArrayLike, strut: ArrayLike) -> tuple[FloatArray, FloatArra
 def small_rotation(rotation_vector: ArrayLike) -> FloatArray:
     """The homogeneous rotation by a rotation vector ``phi`` (axis phi/|phi|, angle |phi|),
     Rodrigues' formula, exact for any angle, shape (3,) [rad] -> (4, 4)."""
-    return small_rotations(np.asarray(rotation_vector, dtype=float)[None])[0]
+    phi = np.asarray(rotation_vector, dtype=float)
+    angle = float(np.linalg.norm(phi))
+    out = np.eye(4)
+    if angle == 0.0:
+        return out
+    k = phi / angle
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    out[:3, :3] += np.sin(angle) * cross + (1.0 - np.cos(angle)) * (cross @ cross)
+    return out
 
 
 def small_rotations(rotation_vectors: ArrayLike) -> FloatArray:
-    """:func:`small_rotation` of each row of ``rotation_vectors`` (b, 3) [rad] -> (b, 4, 4).
+    """:func:`small_rotation` of each row of ``rotation_vectors`` (b, 3) [rad] -> (b, 4, 4), the
+    same operations row by row (tested equal bit for bit).
 
     Rodrigues' formula ``I + sin|phi| [k]x + (1 - cos|phi|) [k]x^2``, k = phi/|phi| (the identity
     where phi = 0), with |phi| as ``numpy.linalg.norm`` computes it (the square root of the

@@ -33,6 +33,7 @@ from hgdl.plants.robot.geometry import (
     CAMERA_IN_WORLD,
     STRUT_IN_TABLE,
     STRUT_IN_WORLD,
+    small_rotation,
     small_rotations,
     strut_extremes,
 )
@@ -92,12 +93,14 @@ def rough_estimate(placement: ArrayLike) -> NDArray[np.float64]:
     Returns:
         T_s^w of the nominal pose, shape (4, 4).
     """
-    return rough_estimates(np.asarray(placement, dtype=float)[None])[0]
+    extremes = _TRUE_EXTREMES.copy()
+    extremes[:, :2] += np.asarray(placement, dtype=float)
+    return pose_from_extremes(extremes[None])[0]
 
 
 def rough_estimates(placements: ArrayLike) -> NDArray[np.float64]:
-    """:func:`rough_estimate` of each of ``placements`` (b, 2, 2) -> (b, 4, 4), each row's own
-    bits (per-row operations only)."""
+    """:func:`rough_estimate` of each of ``placements`` (b, 2, 2) -> (b, 4, 4): the same
+    operations row by row, so each row's bits are :func:`rough_estimate`'s."""
     placements = np.asarray(placements, dtype=float)
     extremes = np.broadcast_to(_TRUE_EXTREMES, (len(placements), 2, 3)).copy()
     extremes[:, :, :2] += placements
@@ -166,12 +169,24 @@ class StrutWorld:
         cameras' registration error, ``camera_pose = T_c^w R(phi)`` with
         ``phi ~ N(0, sigma^2 I_3)`` a rotation vector in the camera frame.
         """
-        type(self).begin_tasks(Batch(np.zeros(1, dtype=np.int64), 0, (self,), (rng,), (state,)))
+        lights = state.get("lights", "on")
+        if lights not in LIGHTS:
+            raise HgdlRuntimeError(f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
+        self.lights = lights
+        placement = rng.normal(0.0, 1.0, (2, 2)) * self.placement_error
+        self.rough_estimate = rough_estimate(placement)
+        self.estimate = self.rough_estimate.copy()
+        registration = rng.normal(0.0, 1.0, 3) * self.camera_registration_error
+        self.camera_pose = CAMERA_IN_WORLD @ small_rotation(registration)
+        self.plan = None
+        self.q = np.zeros(6)
+        self.tip = _ZERO_TIP.copy()
 
     @classmethod
     def begin_tasks(cls, batch: Batch) -> None:
         """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
-        :mod:`hgdl.runtime.world_hooks`): each run's seven variates in one draw from its own
+        :mod:`hgdl.runtime.world_hooks`; ``begin_task`` stays the cheaper form for one run, and
+        the two are tested equal bit for bit): each run's seven variates in one draw from its own
         generator (the same stream as four, then three), the poses of all the runs computed
         together by per-run operations (:func:`rough_estimates`,
         :func:`~hgdl.plants.robot.geometry.small_rotations`), so every run gets the bits it gets

@@ -124,3 +124,39 @@ def test_package_import_does_not_import_control_or_casadi() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_batched_reset_gives_each_run_its_own_reset_bit_for_bit() -> None:
+    # StrutWorld.begin_tasks (the runtime's batched hook) draws each run's seven variates in
+    # one call and computes the poses of all runs together: every run's poses and generator
+    # state after 5 resets must be those of begin_task run by run.
+    from hgdl.protocol import Batch
+
+    n = 9
+    states = tuple({"lights": "on" if i % 3 else "off"} for i in range(n))
+    worlds_one = [StrutWorld(placement_error=0.01 * (1 + i % 2)) for i in range(n)]
+    worlds_all = [StrutWorld(placement_error=0.01 * (1 + i % 2)) for i in range(n)]
+    worlds_one[4].camera_registration_error = worlds_all[4].camera_registration_error = 0.0
+    rngs_one = [np.random.default_rng([3, i]) for i in range(n)]
+    rngs_all = [np.random.default_rng([3, i]) for i in range(n)]
+    for iteration in range(5):
+        for world, state, rng in zip(worlds_one, states, rngs_one, strict=True):
+            world.begin_task(state, rng)
+        StrutWorld.begin_tasks(Batch(np.arange(n), iteration, tuple(worlds_all),
+                                     tuple(rngs_all), states))
+        for one, every in zip(worlds_one, worlds_all, strict=True):
+            assert one.lights == every.lights and every.plan is None
+            for name in ("rough_estimate", "estimate", "camera_pose", "tip", "q"):
+                np.testing.assert_array_equal(getattr(every, name), getattr(one, name))
+            assert every.estimate is not every.rough_estimate
+    assert [r.random() for r in rngs_one] == [r.random() for r in rngs_all]
+    with pytest.raises(HgdlRuntimeError, match="lights"):
+        StrutWorld.begin_tasks(Batch(np.arange(1), 0, (worlds_all[0],), (rngs_all[0],),
+                                     ({"lights": "dim"},)))
+
+
+def test_small_rotations_are_each_rows_small_rotation() -> None:
+    phi = np.random.default_rng(8).normal(0.0, 1e-3, (50, 3))
+    phi[3] = 0.0
+    expected = np.array([g.small_rotation(p) for p in phi])
+    np.testing.assert_array_equal(g.small_rotations(phi), expected)
