@@ -34,12 +34,15 @@ from hgdl.plants.robot.geometry import (
     STRUT_IN_TABLE,
     STRUT_IN_WORLD,
     small_rotation,
+    small_rotations,
     strut_extremes,
 )
 from hgdl.plants.robot.kinematics import forward_kinematics, inverse_kinematics_nearest
 from hgdl.plants.robot.stereo import pose_from_extremes
+from hgdl.protocol import Batch
 
-__all__ = ["StrutWorld", "rough_estimate", "PLACEMENT_ERROR", "CAMERA_REGISTRATION_ERROR", "LIGHTS"]
+__all__ = ["StrutWorld", "rough_estimate", "rough_estimates", "PLACEMENT_ERROR",
+           "CAMERA_REGISTRATION_ERROR", "LIGHTS"]
 
 PLACEMENT_ERROR = 10e-3
 """Default standard deviation [m] of the error, along each axis of the table top, of each of the
@@ -93,6 +96,15 @@ def rough_estimate(placement: ArrayLike) -> NDArray[np.float64]:
     extremes = _TRUE_EXTREMES.copy()
     extremes[:, :2] += np.asarray(placement, dtype=float)
     return pose_from_extremes(extremes[None])[0]
+
+
+def rough_estimates(placements: ArrayLike) -> NDArray[np.float64]:
+    """:func:`rough_estimate` of each of ``placements`` (b, 2, 2) -> (b, 4, 4): the same
+    operations row by row, so each row's bits are :func:`rough_estimate`'s."""
+    placements = np.asarray(placements, dtype=float)
+    extremes = np.broadcast_to(_TRUE_EXTREMES, (len(placements), 2, 3)).copy()
+    extremes[:, :, :2] += placements
+    return pose_from_extremes(extremes)
 
 
 class StrutWorld:
@@ -169,6 +181,37 @@ class StrutWorld:
         self.plan = None
         self.q = np.zeros(6)
         self.tip = _ZERO_TIP.copy()
+
+    @classmethod
+    def begin_tasks(cls, batch: Batch) -> None:
+        """:meth:`begin_task` of every world of ``batch`` in one call (the batched hook of
+        :mod:`hgdl.runtime.world_hooks`; ``begin_task`` stays the cheaper form for one run, and
+        the two are tested equal bit for bit): each run's seven variates in one draw from its own
+        generator (the same stream as four, then three), the poses of all the runs computed
+        together by per-run operations (:func:`rough_estimates`,
+        :func:`~hgdl.plants.robot.geometry.small_rotations`), so every run gets the bits it gets
+        alone."""
+        worlds = batch.worlds
+        for state in batch.states:
+            lights = state.get("lights", "on")
+            if lights not in LIGHTS:
+                raise HgdlRuntimeError(
+                    f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
+        n = len(worlds)
+        draws = np.array([rng.normal(0.0, 1.0, 7) for rng in batch.rngs]).reshape(n, 7)
+        placement_error = np.array([w.placement_error for w in worlds])
+        registration_error = np.array([w.camera_registration_error for w in worlds])
+        rough = rough_estimates(draws[:, :4].reshape(n, 2, 2) * placement_error[:, None, None])
+        cameras = CAMERA_IN_WORLD @ small_rotations(draws[:, 4:] * registration_error[:, None])
+        for world, state, estimate, camera in zip(worlds, batch.states, rough, cameras,
+                                                  strict=True):
+            world.lights = state.get("lights", "on")
+            world.rough_estimate = estimate
+            world.estimate = estimate.copy()
+            world.camera_pose = camera
+            world.plan = None
+            world.q = np.zeros(6)
+            world.tip = _ZERO_TIP.copy()
 
     @property
     def q(self) -> NDArray[np.float64]:
