@@ -46,6 +46,9 @@ enum block_pointer {
     /* ... and the last task run's n and updates, (runs, ...); each run's quantized values of the
      * bottom automata's own series and their totals over the runs (see LOCAL below) */
     K_LAST_BN, K_LAST_BU, K_LAST_Q, K_TOTALS,
+    /* ... the last task run's top R^ and updates, and each run's production R and C
+     * ((5.3)/(5.5), kept with the top automata's own series), (runs, ...) */
+    K_LAST_TR, K_LAST_TU, K_PRODUCTION_R, K_PRODUCTION_C,
     /* out: R(c|x) of the command each run issued, (rows, runs) */
     K_ISSUED_RELIABILITY,
     N_BLOCK_POINTERS
@@ -126,7 +129,7 @@ static inline double plogp(double p, double log2p)
 
 /* The values v (width) of one series of run r at row b: summed (quantized or counted) and/or
  * written out. */
-static void emit(int64_t *const *sums, double *const *values, int which, int counted,
+static inline void emit(int64_t *const *sums, double *const *values, int which, int counted,
                  int64_t b, int64_t r, int64_t runs, const double *v, int64_t width)
 {
     int64_t *sum = sums[which];
@@ -169,6 +172,24 @@ static inline int64_t local_at(int which, int64_t wb, int64_t ab)
     return which < LOCAL_RE ? which * wb : 4 * wb + (which - LOCAL_RE) * ab;
 }
 
+/* The series of each top automaton alone (p of its productions, their R (5.3) and C (5.5), J
+ * (5.23), and its updates) change only when its row (p, R^, updates) or the row of a bottom
+ * automaton its productions' events read does: kept and moved in the same way, after the bottom
+ * automata's values (TOP_* in units of wt = A_top * K_top and A_top, see top_at). */
+enum top_local { TOP_P, TOP_R, TOP_C, TOP_J, TOP_U };
+
+static const int top_series[] = {
+    PRODUCTION_PROBABILITY, PRODUCTION_RELIABILITY, PRODUCTION_COST, PRODUCTION_COST_FUNCTION,
+    SUBSET_UPDATES,
+};
+
+/* where top series `which` (enum top_local) starts among a run's local values, after the
+ * bottom automata's `bottom` values */
+static inline int64_t top_at(int which, int64_t bottom, int64_t wt)
+{
+    return bottom + which * wt;
+}
+
 /* move the totals by run `last`'s change to the values v (n of them) at offset `at` */
 static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const double *v,
                               int64_t n, int counted)
@@ -180,10 +201,18 @@ static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const 
     }
 }
 
-/* whether n doubles are the same bits */
-static int same(const double *a, const double *b, int64_t n)
+/* whether n doubles are the same bits (a loop: the rows are a few actions long, shorter than
+ * a call of memcmp costs) */
+static inline int same(const double *a, const double *b, int64_t n)
 {
-    return memcmp(a, b, sizeof(double) * (size_t)n) == 0;
+    int64_t differ = 0;
+    for (int64_t i = 0; i < n; i++) {
+        int64_t x, y;
+        memcpy(&x, a + i, sizeof x);
+        memcpy(&y, b + i, sizeof y);
+        differ |= x ^ y;
+    }
+    return differ == 0;
 }
 
 /* Mark the automata whose row changed since the previous task run (in the block, or the last
@@ -197,6 +226,8 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
     const double *last_bp = ptr[K_LAST_BP], *last_br = ptr[K_LAST_BR];
     const double *last_tp = ptr[K_LAST_TP], *bn_all = ptr[K_BN], *bu_all = ptr[K_BU];
     const double *last_bn = ptr[K_LAST_BN], *last_bu = ptr[K_LAST_BU];
+    const double *tr_all = ptr[K_TR], *tu_all = ptr[K_TU];
+    const double *last_tr = ptr[K_LAST_TR], *last_tu = ptr[K_LAST_TU];
     int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
     double *compact = ptr[K_COMPACT];
     const int64_t wb = AB * KB, wt = AT * KT;
@@ -209,6 +240,9 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
             const double *before_p = b > 0 ? bp - R * wb : cached ? last_bp + r * wb : 0;
             const double *before_r = b > 0 ? br - R * wb : cached ? last_br + r * wb : 0;
             const double *before_t = b > 0 ? tp - R * wt : cached ? last_tp + r * wt : 0;
+            const double *tr = tr_all + at * wt, *tu = tu_all + at * AT;
+            const double *before_tr = b > 0 ? tr - R * wt : cached ? last_tr + r * wt : 0;
+            const double *before_tu = b > 0 ? tu - R * AT : cached ? last_tu + r * AT : 0;
             const double *bn = bn_all + at * wb, *bu = bu_all + at * AB;
             const double *before_n = b > 0 ? bn - R * wb : cached ? last_bn + r * wb : 0;
             const double *before_u = b > 0 ? bu - R * AB : cached ? last_bu + r * AB : 0;
@@ -230,7 +264,8 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
             }
             for (int64_t a = 0; a < AT; a++) {
                 const int64_t o = a * KT;
-                if (before_t != 0 && same(tp + o, before_t + o, KT)) {
+                if (before_t != 0 && same(tp + o, before_t + o, KT)
+                    && same(tr + o, before_tr + o, KT) && same(tu + a, before_tu + a, 1)) {
                     changed_top[at * AT + a] = -1;
                     continue;
                 }
@@ -285,7 +320,9 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *event_r = ptr[K_EVENT_R], *event_c = ptr[K_EVENT_C], *event_h = ptr[K_EVENT_H];
     double *top_plogp = ptr[K_TOP_PLOGP];
     int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
-    const int64_t wl = local_at(LOCAL_U, AB * KB, AB) + AB; /* local values per run */
+    const int64_t wl_bottom = local_at(LOCAL_U, AB * KB, AB) + AB;
+    const int64_t wl = top_at(TOP_U, wl_bottom, AT * dim[D_KT]) + AT; /* local values per run */
+    double *production_r = ptr[K_PRODUCTION_R], *production_c = ptr[K_PRODUCTION_C];
     double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
 
     const int64_t wb = AB * KB, wt = AT * KT;
@@ -373,38 +410,55 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
             }
 
-            /* the top stage: p; (5.3)/(5.5); J (5.23) */
-            emit(sums, values, PRODUCTION_PROBABILITY, 0, b, r, R, tp, wt);
+            /* the top stage: p; (5.3)/(5.5); J (5.23): each automaton's own series, moved into
+             * the totals when its row or a row of the bottom automata it reads changed */
+            const double *tu = tu_all + at * AT;
+            double *r_p = production_r + r * wt, *c_p = production_c + r * wt;
             for (int64_t a = 0; a < AT; a++) {
                 const int64_t from = changed_top[at * AT + a];
+                const int64_t *reads = top_event_automata + a * KT * LP;
+                int redo = from >= 0;
+                for (int64_t c = 0; !redo && c < KT * LP; c++) {
+                    redo = reads[c] >= 0 && changed_bottom[at * AB + reads[c]] >= 0;
+                }
+                if (!redo) {
+                    continue; /* the previous task run's values */
+                }
                 for (int64_t k = 0; from >= 0 && k < KT; k++) {
                     tplogp[a * KT + k] = plogp(tp[a * KT + k], logs[from + k]);
                 }
-            }
-            double *r_p = v, *c_p = row;
-            for (int64_t a = 0; a < AT; a++) {
                 for (int64_t k = 0; k < KT; k++) {
                     double terms[LP > 0 ? LP : 1];
                     int nonempty = 0;
-                    const double product = padded_product(
-                        top_event_automata + (a * KT + k) * LP, LP, r_e, c_e, terms, &nonempty);
+                    const double product = padded_product(reads + k * LP, LP, r_e, c_e, terms,
+                                                          &nonempty);
                     double reliability = nonempty ? product : empty[a];
                     if (all_direct || direct[a]) {
                         reliability = tr[a * KT + k];
                     }
                     r_p[a * KT + k] = reliability;
                     c_p[a * KT + k] = over_production_cost(terms, LP);
+                    row[k] = 1.0 - reliability + c_p[a * KT + k];
+                }
+                const int64_t o = a * KT;
+                local_move(totals, last, top_at(TOP_P, wl_bottom, wt) + o, tp + o, KT, 0);
+                local_move(totals, last, top_at(TOP_R, wl_bottom, wt) + o, r_p + o, KT, 0);
+                local_move(totals, last, top_at(TOP_C, wl_bottom, wt) + o, c_p + o, KT, 0);
+                local_move(totals, last, top_at(TOP_J, wl_bottom, wt) + o, row, KT, 0);
+                local_move(totals, last, top_at(TOP_U, wl_bottom, wt) + a, tu + a, 1, 1);
+            }
+            for (int s = 0; s < 5; s++) { /* the per-run values asked for */
+                int which = top_series[s];
+                if (values[which] == 0) {
+                    continue;
+                }
+                int64_t width = s < TOP_U ? wt : AT;
+                double *out = values[which] + at * width;
+                const double *from = s == TOP_P ? tp : s == TOP_R ? r_p : s == TOP_C ? c_p : tu;
+                for (int64_t i = 0; i < width; i++) {
+                    out[i] = s == TOP_J ? 1.0 - r_p[i] + c_p[i] : from[i];
                 }
             }
-            emit(sums, values, PRODUCTION_RELIABILITY, 0, b, r, R, r_p, wt);
-            emit(sums, values, PRODUCTION_COST, 0, b, r, R, c_p, wt);
-            for (int64_t i = 0; i < wt; i++) {
-                r_p[i] = 1.0 - r_p[i] + c_p[i];
-            }
-            emit(sums, values, PRODUCTION_COST_FUNCTION, 0, b, r, R, r_p, wt);
-
-            /* the counts */
-            emit(sums, values, SUBSET_UPDATES, 1, b, r, R, tu_all + at * AT, AT);
 
             /* the task just run: cost spent, J and entropy (series.task_measures) */
             emit(sums, values, TASK_COST, 0, b, r, R, spent + at, 1);
@@ -532,6 +586,14 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             int64_t *sum = sums[local_series[s]];
             int64_t width = s < LOCAL_RE ? wb : AB;
             const int64_t *from = totals + local_at(s, wb, AB);
+            for (int64_t j = 0; sum != 0 && j < width; j++) {
+                sum[b * width + j] = from[j];
+            }
+        }
+        for (int s = 0; s < 5; s++) { /* and the top automata's */
+            int64_t *sum = sums[top_series[s]];
+            int64_t width = s < TOP_U ? wt : AT;
+            const int64_t *from = totals + top_at(s, wl_bottom, wt);
             for (int64_t j = 0; sum != 0 && j < width; j++) {
                 sum[b * width + j] = from[j];
             }

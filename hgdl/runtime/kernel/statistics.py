@@ -141,14 +141,17 @@ class BlockSeries:
             "D_SEQUENTIAL": _sequential(prog, lay),
         }.items():
             self.dims[DIMENSIONS[key]] = value
-        #: kept from block to block (hlsa_block_changes): the last task run's p and R, and the
-        #: event estimates and top p log2 p that follow from them
+        #: kept from block to block (hlsa_block_changes): the last task run's p, R and counts,
+        #: and the event estimates, top p log2 p and production estimates that follow from them
         self._kept = {key: np.zeros((runs, width)) for key, width in (
             ("K_LAST_BP", ab * kb), ("K_LAST_BR", ab * kb), ("K_LAST_TP", at * kt),
             ("K_EVENT_R", ab), ("K_EVENT_C", ab), ("K_EVENT_H", ab), ("K_TOP_PLOGP", at * kt),
-            ("K_LAST_BN", ab * kb), ("K_LAST_BU", ab))}
-        #: each run's quantized values of the bottom automata's own series and their totals
-        local = 4 * ab * kb + 4 * ab
+            ("K_LAST_BN", ab * kb), ("K_LAST_BU", ab), ("K_LAST_TR", at * kt),
+            ("K_LAST_TU", at), ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
+        #: each run's quantized values of the automata's own series (bottom: p, R, J, n of the
+        #: algorithms, R(e|x), C(e|x), H(e|x), updates; top: p, R, C, J of the productions,
+        #: updates) and their totals over the runs
+        local = 4 * ab * kb + 4 * ab + 4 * at * kt + at
         self._kept["K_LAST_Q"] = np.zeros((runs, local), dtype=np.int64)
         self._kept["K_TOTALS"] = np.zeros(local, dtype=np.int64)
         self._cached = False  # whether _kept holds a previous block's last task run
@@ -235,7 +238,8 @@ class BlockSeries:
         if failed:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
         for key, name in (("K_LAST_BP", "K_BP"), ("K_LAST_BR", "K_BR"), ("K_LAST_TP", "K_TP"),
-                          ("K_LAST_BN", "K_BN"), ("K_LAST_BU", "K_BU")):
+                          ("K_LAST_BN", "K_BN"), ("K_LAST_BU", "K_BU"), ("K_LAST_TR", "K_TR"),
+                          ("K_LAST_TU", "K_TU")):
             self._kept[key][...] = arrays[name][-1].reshape(self.runs, -1)
         self._cached = True
         entropy = binary_entropy(issued)
