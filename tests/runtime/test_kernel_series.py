@@ -109,6 +109,22 @@ def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyP
                                           err_msg=name)
 
 
+@pytest.mark.parametrize(("bound", "stay"), [(10000, 0.5), (300, 0.9), (9, 0.99), (16, 0.7)])
+def test_a_recursive_grammar_stopped_where_it_settles(
+        library: kernel.Library, monkeypatch: pytest.MonkeyPatch, bound: int, stay: float) -> None:
+    """``S -> e0 S | e0`` with a long bound: the C stops each run's derivation terms where the
+    rest can no longer change a bit (entropy._Settled's bound, checked every 8 steps), numpy
+    where every run has; the series are the same bits (short bounds: the loop runs out)."""
+    text = "\n".join((
+        "machine recursive", "event e0 {", "    algorithm a0 { cost 0.1  reliability 0.55 }",
+        "    algorithm a1 { cost 0.15  reliability 0.95 }", "}", "command c {",
+        f"    S -> e0 S  [{stay}]", f"    S -> e0    [{round(1 - stay, 10)}]", f"    bound {bound}",
+        "}", ""))
+    program = compile_machine(hgdl.loads(text).model, None)
+    lock, raw = _blocks(program, 5, 12, monkeypatch)
+    assert _compare(lock, raw, library) >= 20
+
+
 def test_every_direct_subset(library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
     direct = "".join(f"    learning {s} {{ reinforcement direct }}\n" for s in "SAR")
     text = FEATURES.replace("    learning A { reinforcement direct }\n", direct).replace(

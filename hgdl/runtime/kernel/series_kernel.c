@@ -127,6 +127,45 @@ static inline double plogp(double p, double log2p)
     return p > 0.0 ? log2p * p : 0.0;
 }
 
+/* derivation steps between two checks of settled (entropy._SETTLE_EVERY; any later stop is as
+ * exact) */
+#define SETTLE_EVERY 8
+
+/* np.spacing: the distance from x to the next double away from zero (negative below zero; NaN
+ * at infinities and NaN) */
+static inline double spacing(double x)
+{
+    return x >= 0.0 ? nextafter(x, INFINITY) - x : nextafter(x, -INFINITY) - x;
+}
+
+/* entropy._Settled for one run's commands: whether the rest of the derivation can no longer
+ * change any of derivation_terms' sums (every term is non-negative; a step adds at most the
+ * largest total mass times the sum of a term over all productions, per_step; the total mass
+ * grows by at most `growth` a step; when twice that bound over the `remaining` steps is below
+ * half the spacing of the doubles at every sum, each further addition rounds to the sum itself,
+ * so stopping gives the full loop's bits) */
+static int settled(const double *mass, const double *succeed, int64_t nc, int64_t nn,
+                   double growth, int64_t remaining, const double *per_step, const double *eq,
+                   const double *mean, const double *rel)
+{
+    const double rise = pow(growth, (double)remaining);
+    for (int64_t c = 0; c < nc; c++) {
+        double m = 0.0, s = 0.0;
+        for (int64_t nt = 0; nt < nn; nt++) {
+            m += mass[c * nn + nt];
+            s += succeed[c * nn + nt];
+        }
+        const double scale = 2.0 * (m > s ? m : s) * rise;
+        const double totals[3] = {eq[c], mean[c], rel[c]};
+        for (int i = 0; i < 3; i++) {
+            if (!(scale * per_step[i] < 0.5 * spacing(totals[i]))) {
+                return 0;
+            }
+        }
+    }
+    return 1;
+}
+
 /* The values v (width) of one series of run r at row b: summed (quantized or counted) and/or
  * written out. */
 static inline void emit(int64_t *const *sums, double *const *values, int which, int counted,
@@ -333,7 +372,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     }
     /* scratch: v, row, h_bel, r_bel, h_r, r_r, p_r, choice, eq, mean, rel, mass, succeed,
      * flow, good */
-    int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * NC * P;
+    int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * NC * P + NN;
     double *scratch = malloc(sizeof(double) * (size_t)(need > 0 ? need : 1));
     if (scratch == 0) {
         return 1;
@@ -342,7 +381,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *h_r = r_bel + E;
     double *r_r = h_r + P, *p_r = r_r + P, *choice = p_r + P, *eq = choice + P, *mean = eq + NC;
     double *rel = mean + NC, *mass = rel + NC, *succeed = mass + NC * NN;
-    double *flow = succeed + NC * NN, *good = flow + NC * P;
+    double *flow = succeed + NC * NN, *good = flow + NC * P, *goes_on = good + NC * P;
 
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
@@ -548,6 +587,30 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
                 if (!any) {
                     break; /* every further step adds exact zeros */
+                }
+                if (step % SETTLE_EVERY == SETTLE_EVERY - 1 && step + 1 < steps) {
+                    /* entropy._Settled's bound: the terms' sums over all productions, and the
+                     * largest mass a nonterminal passes on (with a margin for rounding) */
+                    double per_step[3] = {0.0, 0.0, 0.0};
+                    for (int64_t nt = 0; nt < NN; nt++) {
+                        goes_on[nt] = 0.0;
+                    }
+                    for (int64_t q = 0; q < P; q++) {
+                        per_step[0] += choice[q];
+                        per_step[1] += p_r[q] * h_r[q];
+                        per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
+                        goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
+                    }
+                    double growth = 0.0;
+                    for (int64_t nt = 0; nt < NN; nt++) {
+                        growth = goes_on[nt] > growth ? goes_on[nt] : growth;
+                    }
+                    growth *= 1.0 + 1e-12;
+                    growth = growth > 1.0 ? growth : 1.0;
+                    if (settled(mass, succeed, NC, NN, growth, steps - step - 1, per_step, eq,
+                                mean, rel)) {
+                        break; /* every further step adds less than half an ulp to every sum */
+                    }
                 }
             }
             emit(sums, values, COMMAND_TASK_EQUIVOCATION, 0, b, r, R, eq, NC);
