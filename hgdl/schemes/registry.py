@@ -7,22 +7,31 @@ and the runtime instantiates the same class for each stage.
 
 from __future__ import annotations
 
+from importlib import import_module
+
 from hgdl.schemes.base import Scheme
-from hgdl.schemes.linear import LinearRewardInaction, LinearRewardPenalty
-from hgdl.schemes.pursuit import Pursuit
-from hgdl.schemes.thesis import Thesis
-from hgdl.schemes.thompson import Thompson
-from hgdl.schemes.ucb import UCB1
 
 #: the scheme of a stage that names none
 DEFAULT = "thesis"
 
-_SCHEMES: dict[str, type[Scheme]] = {}
+#: the built-in schemes, in registration order: name -> "module:class", imported when first
+#: asked for (a simulation imports the schemes it runs, not all six)
+_BUILT_IN = {
+    "thesis": "hgdl.schemes.thesis:Thesis",
+    "pursuit": "hgdl.schemes.pursuit:Pursuit",
+    "lri": "hgdl.schemes.linear:LinearRewardInaction",
+    "lrp": "hgdl.schemes.linear:LinearRewardPenalty",
+    "ucb1": "hgdl.schemes.ucb:UCB1",
+    "thompson": "hgdl.schemes.thompson:Thompson",
+}
+
+#: name -> its class, or the "module:class" of a built-in not imported yet
+_SCHEMES: dict[str, type[Scheme] | str] = dict(_BUILT_IN)
 
 
 def register(cls: type[Scheme]) -> type[Scheme]:
     """Register ``cls`` under ``cls.name`` (usable as a class decorator)."""
-    if cls.name in _SCHEMES and _SCHEMES[cls.name] is not cls:
+    if cls.name in _SCHEMES and scheme_class(cls.name) is not cls:
         raise ValueError(f"a scheme named {cls.name!r} is already registered")
     _SCHEMES[cls.name] = cls
     return cls
@@ -35,8 +44,8 @@ def names() -> tuple[str, ...]:
 
 def scheme_class(name: str) -> type[Scheme]:
     """The class registered under ``name`` (KeyError if none)."""
-    return _SCHEMES[name]
-
-
-for _cls in (Thesis, Pursuit, LinearRewardInaction, LinearRewardPenalty, UCB1, Thompson):
-    register(_cls)
+    found = _SCHEMES[name]
+    if isinstance(found, str):
+        module, _, attribute = found.partition(":")
+        found = _SCHEMES[name] = getattr(import_module(module), attribute)
+    return found

@@ -20,12 +20,12 @@ the optimizer could not certify; the set points are then left unchanged.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hgdl.plants.furnace.estimators import MW, PPM
 from hgdl.plants.furnace.model import FurnaceState, steady_state
-from hgdl.plants.furnace.optimizers import Solution, solve
 from hgdl.plants.furnace.world import (
     FurnaceWorld,
     gather,
@@ -37,6 +37,9 @@ from hgdl.plants.furnace.world import (
     window_regressors,
 )
 from hgdl.protocol import Batch, batched
+
+if TYPE_CHECKING:  # the optimizers' module is imported when an optimizer first runs
+    from hgdl.plants.furnace.optimizers import Solution
 
 
 def _worlds(batch: Batch) -> list[FurnaceWorld]:
@@ -153,6 +156,8 @@ def max_thermal_efficiency(batch: Batch, *, no_desired: float) -> dict[str, np.n
                                "fraction in (0, 0.1)")
     worlds = _worlds(batch)
     target = np.full(len(worlds), np.log(no_desired / PPM))
+    from hgdl.plants.furnace.optimizers import solve
+
     solution = solve("max_efficiency", _model_parameters(worlds, target), _start(worlds))
     _, measured = _apply(worlds, batch.rngs, solution)
     no_hat = np.where(solution.converged, measured["nitric_oxide"], np.nan)
@@ -165,6 +170,8 @@ def min_pollutant_levels(batch: Batch) -> dict[str, np.ndarray]:
     Qg_d - applied to the plant; returns the measured Qg^ and Qg_d (W)."""
     worlds = _worlds(batch)
     demand = np.array([w.demand for w in worlds])
+    from hgdl.plants.furnace.optimizers import solve
+
     solution = solve("min_no", _model_parameters(worlds, demand / MW), _start(worlds))
     _, measured = _apply(worlds, batch.rngs, solution)
     qg_hat = np.where(solution.converged, measured["heat_to_glass"], np.nan)

@@ -1,0 +1,70 @@
+"""What ``hgdl simulate`` of a table-driven machine imports, and the lazy scheme registry: the
+modules a job does not use stay unimported (they are compiled at every start where bytecode is
+not cached), and every name still reaches its class."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hgdl.schemes import registry
+from hgdl.schemes.base import Scheme
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: modules the thesis scenario of the furnace has no use for
+UNUSED = (
+    "hgdl.analysis.bounds",
+    "hgdl.analysis.graph",
+    "hgdl.plants.furnace.optimizers",
+    "hgdl.schemes.linear",
+    "hgdl.schemes.pursuit",
+    "hgdl.schemes.least_j",
+    "hgdl.schemes.ucb",
+    "hgdl.schemes.thompson",
+    "casadi",
+    "scipy",
+    "matplotlib",
+)
+
+_PROBE = """
+import json, sys
+import hgdl
+machine = hgdl.load(sys.argv[1], scenario="thesis")
+results = machine.simulate(runs=3, iterations=20, isolated=True, spread=False)
+print(results.summary(), file=sys.stderr)
+print(json.dumps(sorted(m for m in sys.modules if m.startswith(("hgdl", "casadi", "scipy",
+                                                                 "matplotlib")))))
+"""
+
+
+def test_simulating_the_thesis_scenario_imports_nothing_it_does_not_use():
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-c", _PROBE, str(ROOT / "examples" / "furnace.hgd")],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr
+    loaded = set(json.loads(done.stdout))
+    assert "optimality" in done.stderr  # the reports were made
+    assert {"hgdl.analysis.optimum", "hgdl.analysis.optimality"} <= loaded
+    assert not loaded.intersection(UNUSED)
+
+
+@pytest.mark.parametrize("name", registry.names())
+def test_every_registered_name_reaches_its_class(name: str):
+    cls = registry.scheme_class(name)
+    assert issubclass(cls, Scheme) and cls.name == name
+    assert registry.scheme_class(name) is cls
+
+
+def test_a_second_scheme_under_a_built_in_name_is_refused():
+    class Impostor(registry.scheme_class("ucb1")):  # type: ignore[misc, valid-type]
+        name = "thompson"
+
+    with pytest.raises(ValueError, match="'thompson' is already registered"):
+        registry.register(Impostor)
+    assert registry.scheme_class("thompson").__name__ == "Thompson"
