@@ -185,3 +185,25 @@ def test_furnace_draws_when_the_plant_needs_them_as_if_at_begin_task():
     w.begin_task({"fuel": "methane"}, rng)  # one run (the on-line learner): drawn at once
     twin.random(), twin.random(), twin.standard_normal()
     assert rng.random() == twin.random()
+
+
+def test_furnace_features_reused_only_while_nothing_moved():
+    """features_of hands back its last (read-only) arrays while no NonMelted field was set, and
+    recomputes them - the values of features() - as soon as one is, or for other worlds."""
+    worlds = _worlds_in_play(3)
+    batch = Batch(np.arange(3), 0, tuple(worlds), (), ())
+    first = FurnaceWorld.features_of(batch)
+    assert FurnaceWorld.features_of(batch) is first
+    with pytest.raises(ValueError, match="read-only"):
+        first["unmelted_area"][0] = 0.0
+    for field, value in (("mass", 7.0), ("distance", 0.5), ("density", 1000.0), ("layer", 0.1)):
+        setattr(worlds[1].non_melted, field, value)
+        now = FurnaceWorld.features_of(batch)
+        assert now is not first
+        for name in ("unmelted_area", "fining_distance"):
+            assert now[name].tolist() == [w.features()[name] for w in worlds]
+        first = now
+    others = _worlds_in_play(3)  # equal values, other worlds: not the same answer object
+    assert FurnaceWorld.features_of(Batch(np.arange(3), 0, tuple(others), (), ())) is not first
+    fewer = FurnaceWorld.features_of(Batch(np.arange(2), 0, tuple(others[:2]), (), ()))
+    assert fewer["unmelted_area"].shape == (2,)

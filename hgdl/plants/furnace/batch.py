@@ -39,12 +39,21 @@ Algorithms of *Remove Non Melted Materials* (batched implementations):
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from hgdl.plants.furnace.draws import settle
 from hgdl.protocol import Batch, batched
+
+
+class _Changes:
+    """How many fields of any :class:`NonMelted` this process has set (:func:`features_of`
+    reuses its last arrays while this has not moved)."""
+
+    count = 0
 
 
 @dataclass
@@ -62,6 +71,10 @@ class NonMelted:
     mass: float = 0.0  # kg
     distance: float = 3.0  # m
     held: bool = False  # the bubblers held the aggregates in the current task run
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        _Changes.count += 1
+        object.__setattr__(self, name, value)
 
     @property
     def area(self) -> float:
@@ -81,10 +94,27 @@ class NonMelted:
         return {"unmelted_area": self.area, "fining_distance": self.distance}
 
 
+#: the last :func:`features_of`: (its states, _Changes.count then, the arrays)
+_last: tuple[list[NonMelted], int, dict[str, np.ndarray]] | None = None
+
+
 def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
-    """:meth:`NonMelted.features` of several sample functions, as arrays (the same values)."""
-    return {"unmelted_area": np.array([s.area for s in states], dtype=float),
-            "fining_distance": np.array([s.distance for s in states], dtype=float)}
+    """:meth:`NonMelted.features` of several sample functions, as arrays (the same values).
+
+    The arrays are read-only: while no field of any :class:`NonMelted` was set since the last
+    call for the same states (a table-driven scenario, where nothing moves the aggregates), the
+    same arrays are returned again.
+    """
+    global _last
+    if (_last is not None and _last[1] == _Changes.count and len(_last[0]) == len(states)
+            and all(map(operator.is_, _last[0], states))):
+        return _last[2]
+    found = {"unmelted_area": np.array([s.area for s in states], dtype=float),
+             "fining_distance": np.array([s.distance for s in states], dtype=float)}
+    for column in found.values():
+        column.flags.writeable = False
+    _last = (list(states), _Changes.count, found)
+    return found
 
 
 def _worlds(batch: Batch) -> list:
