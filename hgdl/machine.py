@@ -6,6 +6,7 @@ compile) and return a :class:`Machine`; its :attr:`Machine.model` is the frozen 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -13,7 +14,7 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from hgdl.errors import HgdlUsageError
+from hgdl.errors import HgdlError, HgdlUsageError
 from hgdl.model import machine as model_types
 from hgdl.model.machine import MachineModel
 from hgdl.model.observation import Estimator, Sensor
@@ -143,7 +144,6 @@ class Machine:
         ``entropy_task`` names the fixed task whose entropy is reported (``"e3 e4 e1 e2"``, Fig.
         7.10; :mod:`hgdl.analysis.entropy_report`): by default the optimal one.
         """
-        from hgdl.runtime.results import Results
         from hgdl.runtime.simulate import run_simulation
 
         machine = (
@@ -163,9 +163,12 @@ class Machine:
         if command is not None and command not in names:
             raise HgdlUsageError(f"unknown command '{command}' (known: {', '.join(names)})")
         c_idx = 0 if command is None else names.index(command)
-        from hgdl.analysis.entropy_report import fixed_task, parse_task
+        if entropy_task is None:
+            named = None
+        else:
+            from hgdl.analysis.entropy_report import parse_task
 
-        named = None if entropy_task is None else parse_task(self.model, entropy_task)
+            named = parse_task(self.model, entropy_task)
         if jobs is None:
             jobs = 1
         from hgdl.runtime import memory
@@ -182,13 +185,19 @@ class Machine:
                 prog, runs, iterations, jobs=jobs,
                 command=None if command is None else c_idx, progress=progress,
                 gather=gather, isolated=isolated, timeout=timeout, samples=samples,
+                meanwhile=lambda: _report_ready(prog),
             )
         except WorkerFailure as failure:
+            from hgdl.runtime.results import Results
+
             if failure.partial is not None:
                 failure.results = Results.from_partial(
                     prog, failure.partial, iterations, False, 0.0, samples
                 )
             raise
+        from hgdl.analysis.entropy_report import fixed_task
+        from hgdl.runtime.results import Results
+
         results = Results.from_partial(
             prog, outcome.partial, iterations, outcome.completed, outcome.elapsed, samples
         )
@@ -212,6 +221,19 @@ class Machine:
         from hgdl.runtime.learner import Learner, read_state
 
         return Learner.from_state(self, read_state(path), str(path))
+
+
+def _report_ready(program: Program) -> None:
+    """What :meth:`Machine.simulate` needs after the runs and can have before them: the
+    results' and the reports' modules imported and the model's optimum computed (shared,
+    :func:`hgdl.analysis.optimum.state_optimum`) - done while worker processes run the runs."""
+    from hgdl.analysis import entropy_report, optimality, regret_report  # noqa: F401
+    from hgdl.analysis.optimum import state_optimum
+    from hgdl.runtime import results  # noqa: F401
+
+    scenario = program.scenario.name if program.scenario is not None else None
+    with contextlib.suppress(HgdlError):  # the reports say so after the runs
+        state_optimum(program.machine, scenario)
 
 
 def load(

@@ -57,6 +57,7 @@ def run_simulation(
     isolated: bool = False,
     timeout: float | None = None,
     samples: int = 0,
+    meanwhile: Callable[[], None] | None = None,
 ) -> Outcome:
     """Simulate ``runs`` sample functions for ``iterations`` task runs over ``jobs`` processes.
 
@@ -67,6 +68,8 @@ def run_simulation(
     so foreign code that ends its process is reported (:mod:`hgdl.runtime.workers`);
     ``timeout`` bounds every call into foreign code (seconds).  In this process the gathered
     series are reduced as they come, keeping the first ``samples`` runs' values.
+    ``meanwhile()``: the caller's work for after the runs (imports, analyses of the model) done
+    in this process while worker processes run them; not called when the runs run here.
     """
     if runs < 1 or iterations < 1:
         raise HgdlUsageError("runs and iterations must be at least 1")
@@ -99,7 +102,8 @@ def run_simulation(
             progress(done, iterations)  # type: ignore[arg-type]
 
     got = workers.run_isolated(
-        groups, _group_work(program, iterations, command, gather), merge, report, timeout
+        groups, _group_work(program, iterations, command, gather), merge, report, timeout,
+        meanwhile,
     )
     assert got.partial is not None
     part = got.partial

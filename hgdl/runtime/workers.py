@@ -234,13 +234,16 @@ def run_isolated(
     merge: Callable[[list[Partial]], Partial],
     progress: Callable[[float], None] | None = None,
     timeout: float | None = None,
+    meanwhile: Callable[[], None] | None = None,
 ) -> GroupsOutcome:
     """Run each group of runs in its own forked process.
 
     ``make_work(group)`` returns ``work(tick, stop)`` which simulates the group (``tick(k)`` after
     k task runs, stopping between task runs once ``stop()`` is true).  ``progress(iterations)``
     is called with the mean task runs completed per worker.  ``timeout`` bounds each call into
-    foreign code (seconds; None: no limit).
+    foreign code (seconds; None: no limit).  ``meanwhile()`` is called once in this process
+    while the workers run (work of the caller's for after them, e.g. imports; a Ctrl-C during
+    it is one like any other).
 
     Raises:
         WorkerFailure: a worker raised, died or overran ``timeout``; carries the others' merge.
@@ -268,7 +271,7 @@ def run_isolated(
                 {"process": process, "conn": receive, "label": label, "started": started,
                  "runs": len(group), "result": None, "done": False}
             )
-        return _supervise(workers, stop, counter, merge, progress, timeout)
+        return _supervise(workers, stop, counter, merge, progress, timeout, meanwhile)
     finally:
         for w in workers:
             if w["process"].is_alive():
@@ -284,6 +287,7 @@ def _supervise(
     merge: Callable[[list[Partial]], Partial],
     progress: Callable[[float], None] | None,
     timeout: float | None,
+    meanwhile: Callable[[], None] | None = None,
 ) -> GroupsOutcome:
     failure: str | None = None
     interrupted = False
@@ -310,6 +314,9 @@ def _supervise(
 
     while not all(w["done"] for w in workers):
         try:
+            if meanwhile is not None:
+                later, meanwhile = meanwhile, None
+                later()
             pending = [w for w in workers if not w["done"]]
             ready = wait([w["conn"] for w in pending] + [w["process"].sentinel for w in pending],
                          timeout=_POLL)

@@ -171,3 +171,31 @@ simulation { runs 6 iterations 40 seed 5 }
         other = machine.simulate(**kwargs)
         for k, v in here.means.items():
             assert (v == other.means[k]).all(), (kwargs, k)
+
+
+def test_meanwhile_runs_once_here_while_the_workers_run():
+    """run_simulation's ``meanwhile`` (the reports' preparation) runs once, in this process,
+    with the workers started; the results do not depend on it; a failure in it is raised."""
+    from hgdl.runtime.simulate import run_simulation
+
+    machine = hgdl.loads("""
+machine iso "two table algorithms"
+event e1 act { algorithm a1 { cost 0.1 reliability 0.9 } algorithm a2 { cost 0.2 reliability 0.6 } }
+command go { S -> e1 }
+simulation { runs 6 iterations 40 seed 5 }
+""")
+    calls: list[int] = []
+    alone = run_simulation(machine.program, 6, 40, jobs=2)
+    both = run_simulation(machine.program, 6, 40, jobs=2,
+                          meanwhile=lambda: calls.append(os.getpid()))
+    assert calls == [os.getpid()]
+    here = run_simulation(machine.program, 6, 40, meanwhile=lambda: calls.append(0))
+    assert calls == [os.getpid()]  # in this process the runs come first: nothing to overlap
+    for k, v in alone.partial.sums.items():
+        assert (v == both.partial.sums[k]).all() and (v == here.partial.sums[k]).all(), k
+
+    def fails() -> None:
+        raise RuntimeError("report preparation failed")
+
+    with pytest.raises(RuntimeError, match="report preparation failed"):
+        run_simulation(machine.program, 6, 40, jobs=2, meanwhile=fails)
