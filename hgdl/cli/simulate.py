@@ -17,7 +17,6 @@ from hgdl.cli.common import (
     writable_file,
     writable_folder,
 )
-from hgdl.cli.progress import ProgressBar
 from hgdl.errors import EXIT_INTERRUPTED, EXIT_INVALID, EXIT_OK, HgdlUsageError
 
 #: The files ``--csv DIR`` writes.
@@ -85,7 +84,11 @@ def run(args: argparse.Namespace) -> int:
         from hgdl.runtime.override import scheme_choice, with_scheme
 
         machine.program = with_scheme(machine.program, scheme_choice(args.scheme))
-    bar = None if args.quiet else ProgressBar(machine.name)
+    bar = None
+    if not args.quiet:
+        from hgdl.cli.progress import ProgressBar
+
+        bar = ProgressBar(machine.name)
     try:
         results = simulate_or_report(
             machine,
