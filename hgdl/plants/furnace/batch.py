@@ -73,8 +73,8 @@ class NonMelted:
     held: bool = False  # the bubblers held the aggregates in the current task run
 
     def __setattr__(self, name: str, value: Any) -> None:
-        _Changes.count += 1
         object.__setattr__(self, name, value)
+        _Changes.count += 1  # after the field: a features_of begun before sees it moved
 
     @property
     def area(self) -> float:
@@ -106,14 +106,15 @@ def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
     same arrays are returned again.
     """
     global _last
-    if (_last is not None and _last[1] == _Changes.count and len(_last[0]) == len(states)
+    count = _Changes.count  # read before the fields
+    if (_last is not None and _last[1] == count and len(_last[0]) == len(states)
             and all(map(operator.is_, _last[0], states))):
         return _last[2]
     found = {"unmelted_area": np.array([s.area for s in states], dtype=float),
              "fining_distance": np.array([s.distance for s in states], dtype=float)}
     for column in found.values():
         column.flags.writeable = False
-    _last = (list(states), _Changes.count, found)
+    _last = (list(states), count, found)
     return found
 
 
