@@ -10,13 +10,23 @@ Measures, on this machine:
 3. ``hgdl simulate examples/furnace.hgd`` (50 runs x 500 task runs) as a child process: wall time
    and peak resident memory (``resource.getrusage(RUSAGE_CHILDREN)``) - targets 60 s and 300 MB.
 
-Run:  .venv/bin/python bench/bench_furnace.py [--skip-simulate]
+``--shares`` instead prints where the whole process of ``hgdl simulate examples/furnace.hgd
+--scenario thesis --quiet`` spends its CPU time (medians of ``--repeat`` fresh interpreters,
+each step timed in the process that does it): Python's start, numpy's import, the imports of
+hgdl's command line and simulation (hgdl's own modules are compiled at every start where
+``PYTHONDONTWRITEBYTECODE`` is set and nothing is cached), parse and bind, compile
+(``Program``), the runs in their worker process, and the reports after them.
+
+Run:  .venv/bin/python bench/bench_furnace.py [--skip-simulate] [--shares [--repeat N]]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import resource
+import statistics
 import subprocess
 import sys
 import time
@@ -84,10 +94,75 @@ def whole_simulation() -> None:
           f"{peak:.0f} MB (targets: 60 s, 300 MB)")
 
 
+#: One whole ``hgdl simulate --scenario thesis``, its steps timed (CPU of this process; the runs'
+#: in the worker's, read from ``os.times`` of the children).  Prints a JSON object of seconds.
+_STEPS = r"""
+import json, os, sys, time
+cpu = time.process_time
+marks = {"start": cpu()}
+import numpy
+marks["numpy"] = cpu()
+import hgdl.cli.main, hgdl.cli.simulate, hgdl.cli.common, hgdl.machine, hgdl.runtime.simulate
+marks["imports"] = cpu()
+from hgdl.cli.common import load_model
+from hgdl.machine import Machine
+model = load_model(sys.argv[1])
+marks["parse and bind"] = cpu()
+machine = Machine(model, "thesis")
+marks["compile"] = cpu()
+before = os.times()
+import contextlib, io
+with contextlib.redirect_stdout(io.StringIO()):
+    from hgdl.cli.common import simulate_or_report
+    results = simulate_or_report(machine, None, runs=None, iterations=None, seed=None, jobs=None,
+                                 command=None, progress=None, timeout=None, samples=0,
+                                 entropy_task=None, spread=False)
+    text = results.summary()
+after = os.times()
+marks["reports (and the fork)"] = cpu()
+values = list(marks.values())
+steps = {name: b - a for name, a, b in zip(list(marks)[1:], values, values[1:])}
+steps["runs (worker process)"] = (after.children_user + after.children_system
+                                  - before.children_user - before.children_system)
+print(json.dumps(steps))
+"""
+
+
+def shares(repeat: int) -> None:
+    """The table of shares of the thesis scenario's whole process (module docstring)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    rows: dict[str, list[float]] = {}
+    start: list[float] = []
+    for _ in range(repeat):
+        t = os.times()
+        subprocess.run([sys.executable, "-c", "pass"], check=True, env=env)
+        u = os.times()
+        start.append(u.children_user + u.children_system - t.children_user - t.children_system)
+        done = subprocess.run([sys.executable, "-c", _STEPS, str(EXAMPLE)], check=True, env=env,
+                              capture_output=True, text=True, cwd=ROOT)
+        for name, value in json.loads(done.stdout).items():
+            rows.setdefault(name, []).append(value)
+    table = {"Python start": statistics.median(start)}
+    table.update({name: statistics.median(v) for name, v in rows.items()})
+    total = sum(table.values())
+    print(f"hgdl simulate examples/furnace.hgd --scenario thesis: CPU time by step, medians of "
+          f"{repeat} (PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', '')!r}, "
+          f"load average {os.getloadavg()[0]:.1f})")
+    for name, value in table.items():
+        print(f"  {name:28s} {value * 1e3:7.0f} ms  {value / total:5.1%}")
+    print(f"  {'total':28s} {total * 1e3:7.0f} ms")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-simulate", action="store_true")
+    parser.add_argument("--shares", action="store_true",
+                        help="only the thesis scenario's CPU time by step")
+    parser.add_argument("--repeat", type=int, default=5)
     args = parser.parse_args()
+    if args.shares:
+        shares(args.repeat)
+        return
     machine = hgdl.load(EXAMPLE).model
     optimizer_cost(machine)
     task_cost(machine)
