@@ -121,6 +121,12 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     wall_np, cpu_np, peak_np, _ = _whole(argv, repeat, env=_env(HGDL_KERNEL="0"))
     one = [*HGDL, "simulate", str(one_command_furnace(work)), "--scenario", "thesis", "--quiet"]
     wall_one, cpu_one, peak_one, _ = _whole(one, repeat)
+    with tempfile.TemporaryDirectory(prefix="hgdl-pycache-") as pycache:
+        # as an installed hgdl runs: its modules' bytecode cached (pip compiles it)
+        cached = _env(PYTHONDONTWRITEBYTECODE=None, PYTHONPYCACHEPREFIX=pycache)
+        measure(argv, cwd=ROOT, env=cached)  # writes the bytecode
+        wall_c, cpu_c, peak_c, _ = _whole(argv, repeat, env=cached)
+        wall_one_c, cpu_one_c, _, _ = _whole(one, repeat, env=cached)
     model = hgdl.load(path, scenario="thesis").model
     reference = _median_time(lambda: simulate_baseline(model, 50, 500), max(1, repeat // 2))
     return [
@@ -131,6 +137,10 @@ def furnace(repeat: int, work: Path) -> list[Row]:
         Row("  one command, no trigger (as in the issue)", "<= 0.35 s",
             f"{wall_one:.2f} s (CPU {cpu_one:.2f} s, {peak_one:.0f} MB)", "0.68 s",
             wall_one <= 0.35),
+        Row("  the same two, bytecode cached (installed)", "<= 0.35 s",
+            f"{wall_c:.2f} s (CPU {cpu_c:.2f} s, {peak_c:.0f} MB); one command {wall_one_c:.2f} s"
+            f" (CPU {cpu_one_c:.2f} s); reference / hgdl {reference / wall_c:.1f} x,"
+            f" {reference / wall_one_c:.1f} x", "0.68 s", min(wall_c, wall_one_c) <= 0.35),
         Row("  pure-Python reference (in process) / hgdl", ">= 3.5 x",
             f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x", "1.29 s, 1.9 x",
             reference / wall >= 3.5),
