@@ -342,8 +342,8 @@ def lane_source(
         else:
             raise ValueError(f"lane_source: {function.name()} uses {op}, not supported")
         if op != "OP_OUTPUT":  # w{outputs[0]} overwritten: a pending partner is no longer it
-            for key in [key for key in pending if key[0] == outputs[0]]:
-                del pending[key]
+            pending.pop((outputs[0], "sin"), None)
+            pending.pop((outputs[0], "cos"), None)
     return "\n".join(header + declared + lines + ["}"]) + "\n"
 
 

@@ -290,13 +290,11 @@ class Episode:
         update = learner._update_subset
         top = learner._subset_detection
         value = 1.0 if y else 0.0
-        if top.active:
-            for a, k in self._derivation:
-                update(0, a, k, value)
+        active = top.active
+        for a, k in self._derivation:
+            update(0, a, k, value)
+            if active:
                 top.observe(self.number, _ONE, np.array([a]), np.array([value]))
-        else:
-            for a, k in self._derivation:
-                update(0, a, k, value)
         self.finished = True
         learner._episode = None
         learner.episodes += 1

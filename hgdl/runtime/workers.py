@@ -287,7 +287,7 @@ def _supervise(
     merge: Callable[[list[Partial]], Partial],
     progress: Callable[[float], None] | None,
     timeout: float | None,
-    meanwhile: Callable[[], None] | None = None,
+    meanwhile: Callable[[], None] | None,
 ) -> GroupsOutcome:
     failure: str | None = None
     interrupted = False

@@ -14,9 +14,10 @@ from hgdl.schemes.base import Scheme
 #: the scheme of a stage that names none
 DEFAULT = "thesis"
 
-#: the built-in schemes, in registration order: name -> "module:class", imported when first
-#: asked for (a simulation imports the schemes it runs, not all six)
-_BUILT_IN = {
+#: name -> its class, or the "module:class" of a built-in not imported yet (the built-ins in
+#: registration order, each imported when first asked for: a simulation imports the schemes it
+#: runs, not all six)
+_SCHEMES: dict[str, type[Scheme] | str] = {
     "thesis": "hgdl.schemes.thesis:Thesis",
     "pursuit": "hgdl.schemes.pursuit:Pursuit",
     "lri": "hgdl.schemes.linear:LinearRewardInaction",
@@ -24,9 +25,6 @@ _BUILT_IN = {
     "ucb1": "hgdl.schemes.ucb:UCB1",
     "thompson": "hgdl.schemes.thompson:Thompson",
 }
-
-#: name -> its class, or the "module:class" of a built-in not imported yet
-_SCHEMES: dict[str, type[Scheme] | str] = dict(_BUILT_IN)
 
 
 def register(cls: type[Scheme]) -> type[Scheme]:

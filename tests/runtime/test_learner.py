@@ -7,6 +7,7 @@ import weakref
 
 import numpy as np
 import pytest
+from compiled_step import compiled_learner_step
 from handmade import robot_tables, two_choices
 
 from hgdl.errors import HgdlError
@@ -17,10 +18,7 @@ from hgdl.machine import Machine
 def path(request, monkeypatch):
     """Every test on both of the learner's paths (the compiled one where it can be had)."""
     if request.param == "compiled":
-        from hgdl.runtime.kernel import learner_step
-
-        if learner_step.load(True) is None:
-            pytest.skip("the learner's step cannot be compiled here")
+        compiled_learner_step()
     monkeypatch.setenv("HGDL_KERNEL", "1" if request.param == "compiled" else "0")
     return request.param
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from compiled_step import compiled_learner_step
 
 import hgdl
 from hgdl.runtime.lockstep import Lockstep
@@ -58,10 +59,7 @@ def _expected(name: str, path: str) -> str:
 @pytest.fixture
 def compiled() -> None:
     """The compiled step can be had (else the test is skipped: no compiler here)."""
-    from hgdl.runtime.kernel import learner_step
-
-    if learner_step.load(True) is None:
-        pytest.skip("the learner's step cannot be compiled here")
+    compiled_learner_step()
 
 
 class _Outcomes:

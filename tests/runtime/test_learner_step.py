@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from compiled_step import compiled_learner_step
 
 import hgdl
 from hgdl import native
@@ -130,8 +131,7 @@ def test_save_restore_on_the_compiled_step(tmp_path: Path,
     """Saved after 60 episodes and restored, the compiled learner continues as the Python path
     does uninterrupted (the restore writes the arrays the step points into)."""
     trail, arrays = _reference(120, monkeypatch)
-    if learner_step.load(True) is None:
-        pytest.skip("the learner's step cannot be compiled here")
+    compiled_learner_step()
     monkeypatch.setenv("HGDL_KERNEL", "1")
     machine = _machine()
     first = machine.learner(seed=4)
@@ -156,8 +156,7 @@ def test_other_schemes_keep_their_paths(monkeypatch: pytest.MonkeyPatch) -> None
 
 def test_the_step_refuses_indices_out_of_range(monkeypatch: pytest.MonkeyPatch) -> None:
     """The extension checks every index before it reads or writes the arrays."""
-    if learner_step.load(True) is None:
-        pytest.skip("the learner's step cannot be compiled here")
+    compiled_learner_step()
     monkeypatch.setenv("HGDL_KERNEL", "1")
     learner = _machine().learner(seed=1)
     core, program = learner._core, learner.machine.program

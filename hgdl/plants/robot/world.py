@@ -93,9 +93,7 @@ def rough_estimate(placement: ArrayLike) -> NDArray[np.float64]:
     Returns:
         T_s^w of the nominal pose, shape (4, 4).
     """
-    extremes = _TRUE_EXTREMES.copy()
-    extremes[:, :2] += np.asarray(placement, dtype=float)
-    return pose_from_extremes(extremes[None])[0]
+    return rough_estimates(np.asarray(placement, dtype=float)[None])[0]
 
 
 def rough_estimates(placements: ArrayLike) -> NDArray[np.float64]:

@@ -158,17 +158,9 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
             uint8_t y = u[outcome_at + l] < table[(e * KB + alg) * S + true_state[r]];
             observe(b_rel, b_mean, b_obs, at + alg, y ? 1.0 : 0.0, b_means, b_acceleration[a],
                     b_prior[a * KB + alg], b_confidence[a * KB + alg], b_forget_r[a]);
-            if (b_actions[a] == 1) {
-                b_upd[r * AB + a] = b_upd[r * AB + a] + 1;
-            } else {
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = 1.0 - b_rel[at + i] + b_cost[a * KB + i];
-                }
-                double k = b_upd[r * AB + a];
-                reinforce(b_p + at, row, b_mask + a * KB, b_initial + a * KB, KB, k,
-                          b_forget_p[a]);
-                b_upd[r * AB + a] = k + 1;
-            }
+            reinforce_event(b_p + at, b_rel + at, b_cost + a * KB, b_mask + a * KB,
+                            b_initial + a * KB, b_upd + r * AB + a, b_actions[a], KB,
+                            b_forget_p[a], row);
             cost += b_cost[a * KB + alg];
             success &= y;
             if (abort_event[e]) {
@@ -209,40 +201,9 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
                 t_upd[r * AT + a] = t_upd[r * AT + a] + 1;
                 continue;
             }
-            for (int64_t s = 0; s < KT; s++) {
-                const int64_t *events = t_event_automata + (a * KT + s) * LP;
-                int has_events = 0;
-                for (int64_t c = 0; c < LP; c++) {
-                    int64_t b = events[c];
-                    if (b >= 0) {
-                        const double *pb = b_p + (r * AB + b) * KB;
-                        const double *rb = b_rel + (r * AB + b) * KB;
-                        for (int64_t i = 0; i < KB; i++) {
-                            row[i] = pb[i] * rb[i];
-                        }
-                        r_ev[c] = pairwise_sum(row, KB);
-                        for (int64_t i = 0; i < KB; i++) {
-                            row[i] = pb[i] * b_cost[b * KB + i];
-                        }
-                        c_ev[c] = pairwise_sum(row, KB);
-                        has_events = 1;
-                    } else {
-                        r_ev[c] = 1.0;
-                        c_ev[c] = 0.0;
-                    }
-                }
-                double rel = r_ev[0];
-                for (int64_t c = 1; c < LP; c++) {
-                    rel *= r_ev[c];
-                }
-                if (!has_events) {
-                    rel = t_empty[a];
-                }
-                if (t_direct[a]) {
-                    rel = t_rel[at + s];
-                }
-                j[s] = 1.0 - rel + pairwise_sum(c_ev, LP);
-            }
+            production_costs(j, t_event_automata + a * KT * LP, KT, LP, b_p + r * AB * KB,
+                             b_rel + r * AB * KB, b_cost, KB, t_empty[a],
+                             t_direct[a] ? t_rel + at : NULL, row, r_ev, c_ev);
             double k = t_upd[r * AT + a];
             if (t_actions[a] == 1) {
                 for (int64_t s = 0; s < KT; s++) {

@@ -10,8 +10,9 @@
 #ifndef HGDL_HLSA_STEPS_H
 #define HGDL_HLSA_STEPS_H
 
-#include <stdint.h>
 #include <math.h>
+#include <stddef.h>
+#include <stdint.h>
 
 #define TIE_TOLERANCE 1e-12
 
@@ -103,6 +104,72 @@ static void reinforce(double *p, const double *j, const uint8_t *mask, const dou
         int wins = (mask[i] ? j[i] : INFINITY) <= least + TIE_TOLERANCE;
         double delta = wins ? 1.0 / (double)winners : 0.0;
         p[i] = keep * p[i] + gain * delta + back * initial[i];
+    }
+}
+
+/* Step 5(c) after the observation: an event automaton's J row 1 - R + C (5.19) and the
+ * reinforcement (5.20)/(5.22) at its k-th update; an automaton of one action only counts the
+ * update.  p, reliability, cost, mask and initial point at the automaton's row. */
+static void reinforce_event(double *p, const double *reliability, const double *cost,
+                            const uint8_t *mask, const double *initial, double *updates,
+                            int64_t actions, int64_t width, double lam, double *row)
+{
+    if (actions == 1) {
+        *updates = *updates + 1;
+        return;
+    }
+    for (int64_t i = 0; i < width; i++) {
+        row[i] = 1.0 - reliability[i] + cost[i];
+    }
+    double k = *updates;
+    reinforce(p, row, mask, initial, width, k, lam);
+    *updates = k + 1;
+}
+
+/* Step 7's J of every production of one top automaton: each event automaton's (5.1)/(5.2)
+ * (R and C under its probabilities), the production's reliability (5.3) as their product,
+ * its cost (5.5) as their pairwise sum, J = 1 - R + C (5.23).  events holds the automaton's
+ * KT x LP event automata (-1 past a production's end); b_p and b_reliability point at the
+ * run's bottom rows, b_cost at the bottom costs; a production without events has the
+ * reliability empty, and a directly reinforced automaton's own estimates (direct, else NULL)
+ * replace (5.3).  row (KB), r_ev and c_ev (LP) are scratch. */
+static void production_costs(double *j, const int64_t *events, int64_t KT, int64_t LP,
+                             const double *b_p, const double *b_reliability,
+                             const double *b_cost, int64_t KB, double empty,
+                             const double *direct, double *row, double *r_ev, double *c_ev)
+{
+    for (int64_t s = 0; s < KT; s++) {
+        const int64_t *own = events + s * LP;
+        int has_events = 0;
+        for (int64_t c = 0; c < LP; c++) {
+            int64_t b = own[c];
+            if (b >= 0) {
+                const double *pb = b_p + b * KB, *rb = b_reliability + b * KB;
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = pb[i] * rb[i];
+                }
+                r_ev[c] = pairwise_sum(row, KB);
+                for (int64_t i = 0; i < KB; i++) {
+                    row[i] = pb[i] * b_cost[b * KB + i];
+                }
+                c_ev[c] = pairwise_sum(row, KB);
+                has_events = 1;
+            } else {
+                r_ev[c] = 1.0;
+                c_ev[c] = 0.0;
+            }
+        }
+        double rel = r_ev[0];
+        for (int64_t c = 1; c < LP; c++) {
+            rel *= r_ev[c];
+        }
+        if (!has_events) {
+            rel = empty;
+        }
+        if (direct != NULL) {
+            rel = direct[s];
+        }
+        j[s] = 1.0 - rel + pairwise_sum(c_ev, LP);
     }
 }
 

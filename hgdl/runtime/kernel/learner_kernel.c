@@ -26,7 +26,7 @@
 #include "hlsa_steps.h"
 
 enum dimension {
-    N_STATES, N_NONTERMINALS, N_PRODUCTIONS, POSITIONS, BOTTOM_SIZE, BOTTOM_WIDTH, TOP_SIZE,
+    N_STATES, N_NONTERMINALS, POSITIONS, BOTTOM_SIZE, BOTTOM_WIDTH, TOP_SIZE,
     TOP_WIDTH, BOTTOM_ACCELERATES, TOP_ACCELERATES,
     N_DIMENSIONS
 };
@@ -206,17 +206,9 @@ static PyObject *OneRun_update_event(OneRun *self, PyObject *const *args, Py_ssi
     observe(b_rel, ptr[B_MEAN], ptr[B_OBSERVATIONS], at + alg, y,
             (int)self->dim[BOTTOM_ACCELERATES], b_acceleration[a], b_prior[at + alg],
             b_confidence[at + alg], b_forget_r[a]);
-    if (b_actions[a] == 1) {
-        b_upd[a] = b_upd[a] + 1;
-    } else {
-        for (int64_t i = 0; i < KB; i++) {
-            row[i] = 1.0 - b_rel[at + i] + b_cost[at + i];
-        }
-        double k = b_upd[a];
-        reinforce((double *)ptr[B_P] + at, row, (const uint8_t *)ptr[B_MASK] + at,
-                  (const double *)ptr[B_INITIAL] + at, KB, k, b_forget_p[a]);
-        b_upd[a] = k + 1;
-    }
+    reinforce_event((double *)ptr[B_P] + at, b_rel + at, b_cost + at,
+                    (const uint8_t *)ptr[B_MASK] + at, (const double *)ptr[B_INITIAL] + at,
+                    b_upd + a, b_actions[a], KB, b_forget_p[a], row);
     Py_RETURN_NONE;
 }
 
@@ -261,39 +253,8 @@ static PyObject *OneRun_update_subset(OneRun *self, PyObject *const *args, Py_ss
         t_upd[a] = t_upd[a] + 1;
         Py_RETURN_NONE;
     }
-    for (int64_t s = 0; s < KT; s++) {
-        const int64_t *events = t_event_automata + (at + s) * LP;
-        int has_events = 0;
-        for (int64_t c = 0; c < LP; c++) {
-            int64_t b = events[c];
-            if (b >= 0) { /* (5.1)/(5.2) of the event's automaton */
-                const double *pb = b_p + b * KB, *rb = b_rel + b * KB;
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = pb[i] * rb[i];
-                }
-                r_ev[c] = pairwise_sum(row, KB);
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = pb[i] * b_cost[b * KB + i];
-                }
-                c_ev[c] = pairwise_sum(row, KB);
-                has_events = 1;
-            } else {
-                r_ev[c] = 1.0;
-                c_ev[c] = 0.0;
-            }
-        }
-        double rel = r_ev[0]; /* (5.3) */
-        for (int64_t c = 1; c < LP; c++) {
-            rel *= r_ev[c];
-        }
-        if (!has_events) {
-            rel = t_empty[a];
-        }
-        if (t_direct[a]) {
-            rel = t_rel[at + s];
-        }
-        j[s] = 1.0 - rel + pairwise_sum(c_ev, LP); /* (5.23) with (5.5) */
-    }
+    production_costs(j, t_event_automata + at * LP, KT, LP, b_p, b_rel, b_cost, KB, t_empty[a],
+                     t_direct[a] ? t_rel + at : NULL, row, r_ev, c_ev); /* (5.1)-(5.5), (5.23) */
     double k = t_upd[a];
     reinforce((double *)ptr[T_P] + at, j, (const uint8_t *)ptr[T_MASK] + at,
               (const double *)ptr[T_INITIAL] + at, KT, k, ((const double *)ptr[T_FORGET_P])[a]);

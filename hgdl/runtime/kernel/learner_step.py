@@ -135,7 +135,7 @@ def _bind(one_run: Any, hlsa: HLSA) -> Any:
     positions = int(program.top_event_automata.shape[-1])
     dims = {
         "N_STATES": program.n_states, "N_NONTERMINALS": program.subset_automaton.shape[0],
-        "N_PRODUCTIONS": program.production_next.shape[0], "POSITIONS": positions,
+        "POSITIONS": positions,
         "BOTTOM_SIZE": bottom.size, "BOTTOM_WIDTH": bottom.width, "TOP_SIZE": top.size,
         "TOP_WIDTH": top.width, "BOTTOM_ACCELERATES": int(bottom.accelerates),
         "TOP_ACCELERATES": int(top.accelerates),

@@ -546,6 +546,27 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     succeed[c * NN + nt] = mass[c * NN + nt];
                 }
             }
+            /* entropy._Settled's bound: the terms' sums over all productions, and the largest
+             * mass a nonterminal passes on (with a margin for rounding); none of them changes
+             * during the derivation */
+            double per_step[3] = {0.0, 0.0, 0.0}, growth = 1.0;
+            if (steps > SETTLE_EVERY) {
+                for (int64_t nt = 0; nt < NN; nt++) {
+                    goes_on[nt] = 0.0;
+                }
+                for (int64_t q = 0; q < P; q++) {
+                    per_step[0] += choice[q];
+                    per_step[1] += p_r[q] * h_r[q];
+                    per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
+                    goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
+                }
+                growth = 0.0;
+                for (int64_t nt = 0; nt < NN; nt++) {
+                    growth = goes_on[nt] > growth ? goes_on[nt] : growth;
+                }
+                growth *= 1.0 + 1e-12;
+                growth = growth > 1.0 ? growth : 1.0;
+            }
             for (int64_t step = 0; step < steps; step++) {
                 int any = 0;
                 for (int64_t c = 0; c < NC; c++) {
@@ -589,24 +610,6 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     break; /* every further step adds exact zeros */
                 }
                 if (step % SETTLE_EVERY == SETTLE_EVERY - 1 && step + 1 < steps) {
-                    /* entropy._Settled's bound: the terms' sums over all productions, and the
-                     * largest mass a nonterminal passes on (with a margin for rounding) */
-                    double per_step[3] = {0.0, 0.0, 0.0};
-                    for (int64_t nt = 0; nt < NN; nt++) {
-                        goes_on[nt] = 0.0;
-                    }
-                    for (int64_t q = 0; q < P; q++) {
-                        per_step[0] += choice[q];
-                        per_step[1] += p_r[q] * h_r[q];
-                        per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
-                        goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
-                    }
-                    double growth = 0.0;
-                    for (int64_t nt = 0; nt < NN; nt++) {
-                        growth = goes_on[nt] > growth ? goes_on[nt] : growth;
-                    }
-                    growth *= 1.0 + 1e-12;
-                    growth = growth > 1.0 ? growth : 1.0;
                     if (settled(mass, succeed, NC, NN, growth, steps - step - 1, per_step, eq,
                                 mean, rel)) {
                         break; /* every further step adds less than half an ulp to every sum */

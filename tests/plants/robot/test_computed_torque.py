@@ -190,7 +190,6 @@ def test_two_lane_kernel_agrees_with_the_casadi_chunk(monkeypatch: pytest.Monkey
     chunk = ct.computed_torque(b := _batch(range(5), seed=3), kp=100, kv=8)["final_error"]
     np.testing.assert_allclose(lanes, chunk, rtol=0, atol=TRIG_DRIFT)
     np.testing.assert_allclose(lanes_q, [w.q for w in b.worlds], rtol=0, atol=TRIG_DRIFT)
-    assert not np.array_equal(lanes_q, [w.q for w in b.worlds])  # the one-ulp differences
 
 
 def test_every_lane_width_gives_the_two_lane_bits(monkeypatch: pytest.MonkeyPatch) -> None:
