@@ -77,6 +77,37 @@ DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
 
 
+
+def learning_constants(program: Program) -> dict[str, tuple[np.ndarray, Any]]:
+    """The arrays the thesis scheme's C steps (``hlsa_steps.h``) read, by their C pointer
+    names, with their dtypes: the grammar's subset automata and productions, each stage's
+    constants (actions, mask, initial probabilities, priors, forgetting, acceleration), the
+    bottom costs and the top automata's event automata, empty and direct flags.  Shared by
+    the table kernel and the learner's compiled step."""
+    i64, f64, b8 = np.int64, np.float64, np.bool_
+    constants: dict[str, tuple[np.ndarray, Any]] = {
+        "SUBSET_AUTOMATON": (program.subset_automaton, i64),
+        "SUBSET_PRODUCTIONS": (program.subset_productions, i64),
+        "PRODUCTION_NEXT": (program.production_next, i64),
+        "T_EVENT_AUTOMATA": (program.top_event_automata, i64),
+        "T_EMPTY": (program.empty_reliability, f64),
+        "T_DIRECT": (program.direct, b8),
+        "B_COST": (program.bottom.cost, f64),
+    }
+    for prefix, stage in (("B_", program.bottom), ("T_", program.top)):
+        constants.update({
+            prefix + "ACTIONS": (stage.actions, i64),
+            prefix + "MASK": (stage.mask, b8),
+            prefix + "INITIAL": (stage.initial, f64),
+            prefix + "PRIOR": (stage.prior, f64),
+            prefix + "CONFIDENCE": (stage.confidence, f64),
+            prefix + "FORGET_R": (stage.forgetting_reliability, f64),
+            prefix + "FORGET_P": (stage.forgetting_probability, f64),
+            prefix + "ACCELERATION": (stage.acceleration, b8),
+        })
+    return constants
+
+
 def mode() -> str:
     """``"numpy"``, ``"kernel"`` or ``"auto"`` from :data:`ENVIRONMENT`."""
     value = os.environ.get(ENVIRONMENT, "").strip()
@@ -196,31 +227,14 @@ class Kernel:
         i64, f64, b8 = np.int64, np.float64, np.bool_
         single = np.array(lockstep.single_algorithm, dtype=b8)
         constants = {
-            "SUBSET_AUTOMATON": (program.subset_automaton, i64),
-            "SUBSET_PRODUCTIONS": (program.subset_productions, i64),
-            "PRODUCTION_NEXT": (program.production_next, i64),
             "PRODUCTION_EVENTS": (program.production_events, i64),
             "START": (program.start, i64),
             "EVENT_AUTOMATON": (program.event_automaton, i64),
             "SINGLE_EVENT": (single, b8),
             "ABORT": (lockstep.on_failure_abort, b8),
             "TABLE": (lockstep.executor.table, f64),
-            "T_EVENT_AUTOMATA": (program.top_event_automata, i64),
-            "T_EMPTY": (program.empty_reliability, f64),
-            "T_DIRECT": (program.direct, b8),
         }
-        for prefix, stage in (("B_", bottom), ("T_", top)):
-            constants.update({
-                prefix + "ACTIONS": (stage.actions, i64),
-                prefix + "MASK": (stage.mask, b8),
-                prefix + "INITIAL": (stage.initial, f64),
-                prefix + "PRIOR": (stage.prior, f64),
-                prefix + "CONFIDENCE": (stage.confidence, f64),
-                prefix + "FORGET_R": (stage.forgetting_reliability, f64),
-                prefix + "FORGET_P": (stage.forgetting_probability, f64),
-                prefix + "ACCELERATION": (stage.acceleration, b8),
-            })
-        constants["B_COST"] = (bottom.cost, f64)
+        constants.update(learning_constants(program))
         self.pointers = np.zeros(len(POINTERS), dtype=np.uintp)
         self._keep: list[np.ndarray] = []
         for key, (array, dtype) in constants.items():

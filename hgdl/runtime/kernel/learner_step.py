@@ -34,7 +34,7 @@ import numpy as np
 
 from hgdl import native
 from hgdl.runtime.hlsa import HLSA
-from hgdl.runtime.kernel import _enum, mode
+from hgdl.runtime.kernel import _enum, learning_constants, mode
 from hgdl.schemes.thesis import Thesis
 
 __all__ = ["BUILD_AT", "NEVER", "attach", "load", "unsupported"]
@@ -140,28 +140,8 @@ def _bind(one_run: Any, hlsa: HLSA) -> Any:
         "TOP_WIDTH": top.width, "BOTTOM_ACCELERATES": int(bottom.accelerates),
         "TOP_ACCELERATES": int(top.accelerates),
     }
-    i64, f64, b8 = np.int64, np.float64, np.bool_
-    constants: dict[str, tuple[np.ndarray, Any]] = {
-        "SUBSET_AUTOMATON": (program.subset_automaton, i64),
-        "SUBSET_PRODUCTIONS": (program.subset_productions, i64),
-        "PRODUCTION_NEXT": (program.production_next, i64),
-        "T_EVENT_AUTOMATA": (program.top_event_automata, i64),
-        "T_EMPTY": (program.empty_reliability, f64),
-        "T_DIRECT": (program.direct, b8),
-        "B_COST": (bottom.cost, f64),
-        "SCRATCH": (np.zeros(bottom.width + 2 * positions + top.width), f64),
-    }
-    for prefix, stage in (("B_", bottom), ("T_", top)):
-        constants.update({
-            prefix + "ACTIONS": (stage.actions, i64),
-            prefix + "MASK": (stage.mask, b8),
-            prefix + "INITIAL": (stage.initial, f64),
-            prefix + "PRIOR": (stage.prior, f64),
-            prefix + "CONFIDENCE": (stage.confidence, f64),
-            prefix + "FORGET_R": (stage.forgetting_reliability, f64),
-            prefix + "FORGET_P": (stage.forgetting_probability, f64),
-            prefix + "ACCELERATION": (stage.acceleration, b8),
-        })
+    constants = learning_constants(program)
+    constants["SCRATCH"] = (np.zeros(bottom.width + 2 * positions + top.width), np.float64)
     keep: list[np.ndarray] = []
     pointers = {key: _array(array, dtype, keep) for key, (array, dtype) in constants.items()}
     for prefix, learning in (("B_", hlsa.bottom), ("T_", hlsa.top)):
