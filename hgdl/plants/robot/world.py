@@ -105,6 +105,14 @@ def rough_estimates(placements: ArrayLike) -> NDArray[np.float64]:
     return pose_from_extremes(extremes)
 
 
+def _lights(state: Mapping[str, str]) -> str:
+    """The lights of a true state (``on`` where the state does not say), checked."""
+    lights = state.get("lights", "on")
+    if lights not in LIGHTS:
+        raise HgdlRuntimeError(f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
+    return lights
+
+
 class StrutWorld:
     """What the events of one sample function share: the strut, its estimates, the arm.
 
@@ -167,15 +175,20 @@ class StrutWorld:
         cameras' registration error, ``camera_pose = T_c^w R(phi)`` with
         ``phi ~ N(0, sigma^2 I_3)`` a rotation vector in the camera frame.
         """
-        lights = state.get("lights", "on")
-        if lights not in LIGHTS:
-            raise HgdlRuntimeError(f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
-        self.lights = lights
+        lights = _lights(state)
         placement = rng.normal(0.0, 1.0, (2, 2)) * self.placement_error
-        self.rough_estimate = rough_estimate(placement)
-        self.estimate = self.rough_estimate.copy()
+        rough = rough_estimate(placement)
         registration = rng.normal(0.0, 1.0, 3) * self.camera_registration_error
-        self.camera_pose = CAMERA_IN_WORLD @ small_rotation(registration)
+        self._reset(lights, rough, CAMERA_IN_WORLD @ small_rotation(registration))
+
+    def _reset(self, lights: str, rough: NDArray[np.float64],
+               camera: NDArray[np.float64]) -> None:
+        """The state of a task run's start: the lights, the rough estimate of the strut's pose
+        (also the estimate so far), the cameras' pose, no plan, the zero joints and tip."""
+        self.lights = lights
+        self.rough_estimate = rough
+        self.estimate = rough.copy()
+        self.camera_pose = camera
         self.plan = None
         self.q = np.zeros(6)
         self.tip = _ZERO_TIP.copy()
@@ -190,26 +203,15 @@ class StrutWorld:
         :func:`~hgdl.plants.robot.geometry.small_rotations`), so every run gets the bits it gets
         alone."""
         worlds = batch.worlds
-        for state in batch.states:
-            lights = state.get("lights", "on")
-            if lights not in LIGHTS:
-                raise HgdlRuntimeError(
-                    f"StrutWorld: lights must be 'on' or 'off', got {lights!r}")
+        lights = [_lights(state) for state in batch.states]
         n = len(worlds)
         draws = np.array([rng.normal(0.0, 1.0, 7) for rng in batch.rngs]).reshape(n, 7)
         placement_error = np.array([w.placement_error for w in worlds])
         registration_error = np.array([w.camera_registration_error for w in worlds])
         rough = rough_estimates(draws[:, :4].reshape(n, 2, 2) * placement_error[:, None, None])
         cameras = CAMERA_IN_WORLD @ small_rotations(draws[:, 4:] * registration_error[:, None])
-        for world, state, estimate, camera in zip(worlds, batch.states, rough, cameras,
-                                                  strict=True):
-            world.lights = state.get("lights", "on")
-            world.rough_estimate = estimate
-            world.estimate = estimate.copy()
-            world.camera_pose = camera
-            world.plan = None
-            world.q = np.zeros(6)
-            world.tip = _ZERO_TIP.copy()
+        for world, on, estimate, camera in zip(worlds, lights, rough, cameras, strict=True):
+            world._reset(on, estimate, camera)
 
     @property
     def q(self) -> NDArray[np.float64]:
