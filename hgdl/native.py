@@ -159,3 +159,31 @@ def library(
     except broken as exc:
         warn(str(exc)[:200])
     return None
+
+
+def library_once(
+    loaded: dict[str, object],
+    name: str,
+    source: str,
+    load: Callable[[str, Path], Loaded],
+    broken: tuple[type[BaseException], ...],
+    warn: Callable[[str], None],
+    build: bool,
+    flags: tuple[str, ...] = FLAGS,
+    extra: Iterable[str] = (),
+) -> Loaded | None:
+    """:func:`library`'s loaded object remembered for the process in ``loaded``: loaded once,
+    and a failed build (``build`` True) tried and warned about once; None where it is not
+    cached and ``build`` is False, or cannot be built."""
+    if "library" in loaded:
+        return loaded["library"]  # type: ignore[return-value]
+    if build and "failed" in loaded:
+        return None
+    found = library(name, source, load, broken, warn, flags=flags, extra=extra,
+                    compile_missing=build)
+    if found is not None:
+        loaded["library"] = found[0]
+        return found[0]
+    if build:
+        loaded["failed"] = True
+    return None

@@ -58,7 +58,7 @@ _NAME = "hlsa_kernel"
 _SOURCE_FILES = (Path(__file__).with_name("hlsa_kernel.c"),
                  Path(__file__).with_name("series_kernel.c"))
 _FLAGS = (*native.FLAGS, "-ffp-contract=off")
-_LOADED: dict[str, Any] = {}  # "function": the loaded kernel; "failed": a build failed
+_LOADED: dict[str, Any] = {}  # native.library_once's memory: the loaded kernel, a failed build
 
 
 def _enum(source: str, name: str) -> dict[str, int]:
@@ -144,18 +144,8 @@ def _warn(reason: str) -> None:
 
 def load(build: bool) -> Library | None:
     """The kernel's C functions, or None (not cached and ``build`` False; no compiler)."""
-    if "function" in _LOADED:
-        return _LOADED["function"]
-    if build and "failed" in _LOADED:
-        return None  # tried (and warned) once in this process
-    found = native.library(_NAME, _C_SOURCE, _open, (OSError, AttributeError), _warn,
-                           flags=_FLAGS, compile_missing=build)
-    if found is not None:
-        _LOADED["function"] = found[0]
-        return found[0]
-    if build:
-        _LOADED["failed"] = True
-    return None
+    return native.library_once(_LOADED, _NAME, _C_SOURCE, _open, (OSError, AttributeError),
+                               _warn, build, flags=_FLAGS)
 
 
 def unsupported(program: Program, learn: bool = True) -> str | None:

@@ -53,7 +53,7 @@ POINTERS = _enum(_C_SOURCE, "pointer")
 _FLAGS = (*native.FLAGS, "-ffp-contract=off", "-I" + sysconfig.get_paths()["include"])
 #: the interpreter the extension is built for
 _EXTRA = (sys.version, str(sysconfig.get_config_var("EXT_SUFFIX")))
-_LOADED: dict[str, Any] = {}  # "type": the extension's OneRun; "failed": a build failed
+_LOADED: dict[str, Any] = {}  # native.library_once's memory: the OneRun type, a failed build
 
 
 def _open(name: str, path: Path) -> Any:
@@ -75,18 +75,9 @@ def _warn(reason: str) -> None:
 
 def load(build: bool) -> Any:
     """The extension's ``OneRun`` type, or None (not cached and ``build`` False; no compiler)."""
-    if "type" in _LOADED:
-        return _LOADED["type"]
-    if build and "failed" in _LOADED:
-        return None  # tried (and warned) once in this process
-    found = native.library(_NAME, _C_SOURCE, _open, (ImportError, OSError, AttributeError),
-                           _warn, flags=_FLAGS, extra=_EXTRA, compile_missing=build)
-    if found is not None:
-        _LOADED["type"] = found[0]
-        return found[0]
-    if build:
-        _LOADED["failed"] = True
-    return None
+    return native.library_once(_LOADED, _NAME, _C_SOURCE, _open,
+                               (ImportError, OSError, AttributeError), _warn, build,
+                               flags=_FLAGS, extra=_EXTRA)
 
 
 def unsupported(hlsa: HLSA) -> str | None:
