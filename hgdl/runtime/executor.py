@@ -24,6 +24,7 @@ from hgdl.protocol import Batch
 from hgdl.runtime import workers
 from hgdl.runtime.arrays import groups
 from hgdl.runtime.program import Program
+from hgdl.runtime.verdicts import Verdict, verdict_function
 
 
 def build_world(world: WorldModel | None) -> Any:
@@ -99,7 +100,7 @@ def _as_outputs(
                 f"{_describe(event, alg)} returned '{name}' with shape {value.shape}, "
                 f"expected ({size},)"
             )
-        out[name] = np.broadcast_to(value, (size,))
+        out[name] = value if value.shape == (size,) else np.broadcast_to(value, (size,))
     return out
 
 
@@ -145,6 +146,11 @@ class Executor:
         self.successes = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
         self.trials = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
         self.executions = np.zeros((len(machine.events), kb), dtype=np.int64)
+        #: each specification's verdict, its tree walked once (hgdl.runtime.verdicts)
+        self._verdicts: dict[int, Verdict] = {
+            id(e.specification): verdict_function(e.specification)
+            for e in machine.events if e.specification is not None
+        }
 
     def execute(
         self,
@@ -204,8 +210,10 @@ class Executor:
                     f"implementation must return a 'success' output"
                 )
             return np.asarray(outputs["success"], dtype=float) > 0.5
-        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-            return np.asarray(ev.specification.evaluate(outputs), dtype=bool)
+        verdict = self._verdicts.get(id(ev.specification))
+        if verdict is None:  # a specification object of another event
+            verdict = self._verdicts[id(ev.specification)] = verdict_function(ev.specification)
+        return np.asarray(verdict(outputs), dtype=bool)
 
     def _call(
         self,
