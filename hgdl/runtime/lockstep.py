@@ -24,9 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.runtime import workers
+from hgdl.runtime import rounds, workers
 from hgdl.runtime.accumulation import Accumulator, Partial
-from hgdl.runtime.arrays import groups
 from hgdl.runtime.commands import CommandIssuer
 from hgdl.runtime.detection import Detection
 from hgdl.runtime.dynamics import StateDynamics
@@ -38,6 +37,7 @@ from hgdl.runtime.kernel import attach as attach_kernel
 from hgdl.runtime.kernel.statistics import block_series
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
+from hgdl.runtime.rounds import at_positions
 from hgdl.runtime.series import Series
 from hgdl.runtime.streams import choice_generator, plant_generator
 from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick, task_width, widened
@@ -106,6 +106,9 @@ class Lockstep:
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
+        #: the rounds of step 5: implementations' runs merged into fewer calls (rounds.py)
+        implemented = any(not program.uses_table(a) for e in m.events for a in e.algorithms)
+        self.rounds = rounds.merged if implemented else rounds.by_position
         self._block: np.ndarray | None = None
         self._last_task = (
             np.full((self.n, 1), -1, dtype=np.int64),
@@ -215,37 +218,30 @@ class Lockstep:
         met = np.ones(self.n, dtype=bool)
         alive = np.ones(self.n, dtype=bool)
         spent = np.zeros(self.n)
-        for l in range(int(lengths.max(initial=0))):  # the positions of the longest task
-            column = tasks[:, l]
-            todo = (column >= 0) & alive
-            if not todo.any():
-                continue
-            active = np.flatnonzero(todo)
-            for e, where in groups(column[active]):
-                runs = active[where]
-                a = prog.event_automaton[e, believed[event_view[e], runs]]
-                if self.single_algorithm[e]:  # nothing to choose (the same result, cheaper)
-                    alg = np.zeros(len(runs), dtype=np.int64)
-                else:
-                    alg = self.hlsa.choose_algorithm(runs, a, draws.choice(runs, l))
-                self.last_algorithms[runs, l] = alg
-                y = self.executor.execute(
-                    iteration,
-                    int(e),
-                    runs,
-                    alg,
-                    true_s[runs],
-                    self.state[runs],
-                    draws.outcome(runs, l),
-                )
-                if self.learn:
-                    self.hlsa.update_event(runs, a, alg, y.astype(float))
-                    if self.detection.active:
-                        self.detection.observe(iteration, runs, a, y.astype(float))
-                spent[runs] += prog.bottom.cost[a, alg]
-                met[runs] &= y
-                if self.on_failure_abort[e]:
-                    alive[runs] &= y
+        for e, runs, l in self.rounds(tasks, lengths, alive):  # hgdl.runtime.rounds
+            a = prog.event_automaton[e, believed[event_view[e], runs]]
+            if self.single_algorithm[e]:  # nothing to choose (the same result, cheaper)
+                alg = np.zeros(len(runs), dtype=np.int64)
+            else:
+                alg = self.hlsa.choose_algorithm(runs, a, at_positions(draws.choice, runs, l))
+            self.last_algorithms[runs, l] = alg
+            y = self.executor.execute(
+                iteration,
+                int(e),
+                runs,
+                alg,
+                true_s[runs],
+                self.state[runs],
+                at_positions(draws.outcome, runs, l),  # type: ignore[arg-type]
+            )
+            if self.learn:
+                self.hlsa.update_event(runs, a, alg, y.astype(float))
+                if self.detection.active:
+                    self.detection.observe(iteration, runs, a, y.astype(float))
+            spent[runs] += prog.bottom.cost[a, alg]
+            met[runs] &= y
+            if self.on_failure_abort[e]:
+                alive[runs] &= y
         y_task = met
         if prog.world is not None and prog.direct.any():
             verdicts = self.hooks.task_verdict()
