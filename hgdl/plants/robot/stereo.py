@@ -28,7 +28,7 @@ specification (< 5 mm in the thesis).
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -202,6 +202,53 @@ def image_noise(
     return np.asarray(noise, dtype=np.float64).reshape(2, 4)
 
 
+#: the raw 64-bit PCG64 outputs of :func:`image_noise`'s doubles: 8 uniforms, then 1 + 8
+_RAW_PER_RUN = 2 * N_IMAGE_COORDINATES + 1
+_DOUBLE = 1.0 / 9007199254740992.0  # 2^-53: numpy's next_double, (raw >> 11) 2^-53
+
+
+def image_noises(
+    rngs: Sequence[np.random.Generator],
+    *,
+    resolution_error: float,
+    spot_fractions: ArrayLike,
+    spot_coverage: float,
+) -> FloatArray:
+    """:func:`image_noise` of a batch of runs, shape (b, 2, 4): each run's variates from its
+    own generator, the arithmetic over the batch at once.
+
+    A run's 17 doubles are its PCG64's next 17 raw outputs (one ``random_raw`` call) made
+    doubles as numpy's ``Generator.random`` makes them, ``(raw >> 11) 2^-53``, and
+    ``uniform(low, high)`` is numpy's ``low + (high - low) double``; the signs are drawn by
+    ``integers`` as there.  So each run's noise has the bits of ``image_noise(rng, ...)`` and
+    leaves its generator in the same state (tested).  A generator that is not a PCG64 goes
+    through :func:`image_noise`.
+    """
+    fractions = np.asarray(spot_fractions, dtype=float)
+    b, n = len(rngs), N_IMAGE_COORDINATES
+    noise = np.empty((b, n))
+    plain = np.array([type(rng.bit_generator) is np.random.PCG64 for rng in rngs], dtype=bool)
+    rows = np.flatnonzero(plain)
+    if len(rows):
+        raw = np.empty((len(rows), _RAW_PER_RUN), dtype=np.uint64)
+        draws = np.empty((len(rows), n), dtype=np.int64)
+        for k, i in enumerate(rows.tolist()):
+            raw[k] = rngs[i].bit_generator.random_raw(_RAW_PER_RUN)
+            draws[k] = rngs[i].integers(0, 2, n)
+        doubles = (raw >> np.uint64(11)) * _DOUBLE
+        low, high = -PIXEL_WIDTH, PIXEL_WIDTH
+        resolution = (low + (high - low) * doubles[:, :n]) * resolution_error
+        spot = (doubles[:, n] < fractions[rows]).astype(float)
+        hit = doubles[:, n + 1 :] < spot_coverage
+        signs = 2.0 * draws - 1.0
+        noise[rows] = resolution + (spot * PIXEL_WIDTH)[:, None] * signs * hit
+    for i in np.flatnonzero(~plain).tolist():
+        noise[i] = image_noise(rngs[i], resolution_error=resolution_error,
+                               spot_fraction=float(fractions[i]),
+                               spot_coverage=spot_coverage).reshape(-1)
+    return noise.reshape(b, 2, 4)
+
+
 def _fraction(name: str, value: float, top: float = 1.0) -> float:
     if not 0.0 <= value <= top:
         raise HgdlRuntimeError(f"locate_object: {name} must be in [0, {top:g}], got {value}")
@@ -247,13 +294,9 @@ def locate_object(
     resolution = _fraction("resolution_error", resolution_error)
     coverage = _fraction("spot_coverage", spot_coverage)
     worlds = batch.worlds
-    noise = np.stack(
-        [
-            image_noise(rng, resolution_error=resolution, spot_fraction=fractions[world.lights],
-                        spot_coverage=coverage)
-            for rng, world in zip(batch.rngs, worlds, strict=True)
-        ]
-    )
+    noise = image_noises(batch.rngs, resolution_error=resolution,
+                         spot_fractions=[fractions[world.lights] for world in worlds],
+                         spot_coverage=coverage)
     true_poses = np.stack([world.true_pose for world in worlds])
     camera_poses = np.stack([world.camera_pose for world in worlds])
     depth_disagreement, estimates = stereo_estimate(nominal_image(true_poses, camera_poses) + noise)

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from hgdl.plants.robot import geometry as g
-from hgdl.plants.robot.stereo import locate_object, nominal_image, stereo_estimate, triangulate
+from hgdl.plants.robot.stereo import (
+    image_noise,
+    image_noises,
+    locate_object,
+    nominal_image,
+    stereo_estimate,
+    triangulate,
+)
 from hgdl.plants.robot.world import StrutWorld
 from hgdl.protocol import Batch
 
@@ -197,3 +204,35 @@ def test_misspelled_or_invalid_parameters_are_rejected() -> None:
     with pytest.raises(HgdlRuntimeError, match="resolution_error"):
         locate_object(batch_of(world, 1, seed=0), resolution_error=2.0, spot_noise_on=0.05,
                       spot_noise_off=0.3, spot_coverage=0.4)
+
+
+@pytest.mark.parametrize("trial", range(12))
+def test_batched_image_noise_has_each_runs_bits_and_leaves_its_stream_as_image_noise(
+    trial: int,
+) -> None:
+    """image_noises (raw outputs made doubles over the batch) against image_noise run by run,
+    after earlier draws of every kind (an odd number of 32-bit halves among them)."""
+    b = 1 + 2 * trial
+    batched = [np.random.default_rng([trial, r]) for r in range(b)]
+    alone = [np.random.default_rng([trial, r]) for r in range(b)]
+    for r, pair in enumerate(zip(batched, alone, strict=True)):
+        for rng in pair:
+            rng.normal(size=1 + r % 4)
+            if r % 3 == 1:
+                rng.integers(0, 2, 3)
+    fractions = [(0.05, 0.3, 0.0, 1.0)[(trial + r) % 4] for r in range(b)]
+    coverage, resolution = (0.4, 0.0, 1.0)[trial % 3], (0.46, 0.5, 1.0)[trial % 3]
+    got = image_noises(batched, resolution_error=resolution, spot_fractions=fractions,
+                       spot_coverage=coverage)
+    want = np.stack([image_noise(h, resolution_error=resolution, spot_fraction=f,
+                                 spot_coverage=coverage)
+                     for h, f in zip(alone, fractions, strict=True)])
+    assert got.shape == (b, 2, 4)
+    assert np.array_equal(got.view(np.uint64), want.view(np.uint64))
+    for mine, theirs in zip(batched, alone, strict=True):
+        assert mine.bit_generator.state == theirs.bit_generator.state
+    other = [np.random.Generator(np.random.MT19937(trial))]  # not a PCG64: run by run
+    twin = np.random.Generator(np.random.MT19937(trial))
+    assert np.array_equal(
+        image_noises(other, resolution_error=0.5, spot_fractions=[0.4], spot_coverage=0.4)[0],
+        image_noise(twin, resolution_error=0.5, spot_fraction=0.4, spot_coverage=0.4))
