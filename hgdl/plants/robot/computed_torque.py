@@ -515,25 +515,34 @@ def simulate_planned_moves(
     steps = np.asarray(counts, dtype=np.int64)
     final = np.zeros((len(plans), _N))
     gains = (kp, kv, control_period)
+    durations = np.array([plan.duration for plan in plans], dtype=float)
+    q_start = np.array([plan.q_start for plan in plans], dtype=float).reshape(-1, _N)
+    delta = np.array([plan.q_goal - plan.q_start for plan in plans],
+                     dtype=float).reshape(-1, _N)
+    first_noise = np.array([noise[0] for noise in noises], dtype=float).reshape(-1, _N)
     for group in lane_groups(steps, tuple(kernels)):
         n = int(steps[group[0]])  # the longest of the group
         u = np.zeros((n, 9, len(group)))
-        constants = np.empty((_PARAMETERS, len(group)))
-        move = np.empty((8, len(group)))
-        state = np.zeros((_STATE, len(group)))
+        own = np.arange(n)[:, None] < steps[group][None, :]  # a lane's own samples
+        # each lane's tau = (k Ts) / T clipped, and its cube (numpy's power, as minimum_jerk's),
+        # element by element as for the lane alone; +0 after its own samples
+        t = np.clip((np.arange(n)[:, None] * control_period) / durations[group][None, :],
+                    0.0, 1.0)
+        u[:, 0, :] = np.where(own, t, 0.0)
+        u[:, 1, :] = np.where(own, t**3, 0.0)
+        u[:, 8, :] = own
         for lane, r in enumerate(group):
-            plan, m = plans[r], int(steps[r])
-            t = np.clip((np.arange(m) * control_period) / plan.duration, 0.0, 1.0)
-            u[:m, 0, lane] = t
-            u[:m, 1, lane] = t**3  # numpy's power, as minimum_jerk's
-            u[:m, 2:8, lane] = noises[r][1:]
-            u[:m, 8, lane] = 1.0
-            constants[:_N, lane] = plan.q_start
-            constants[_N:, lane] = gains
-            move[:_N, lane] = plan.q_goal - plan.q_start
-            move[_N:, lane] = (plan.duration, plan.duration**2)
-            state[:_N, lane] = plan.q_start
-            state[2 * _N :, lane] = plan.q_start + noises[r][0]
+            u[: int(steps[r]), 2:8, lane] = noises[r][1:]
+        constants = np.empty((_PARAMETERS, len(group)))
+        constants[:_N] = q_start[group].T
+        constants[_N:] = np.array(gains)[:, None]
+        move = np.empty((8, len(group)))
+        move[:_N] = delta[group].T
+        move[_N] = durations[group]
+        move[_N + 1] = durations[group] ** 2
+        state = np.zeros((_STATE, len(group)))
+        state[:_N] = q_start[group].T
+        state[2 * _N :] = (q_start[group] + first_noise[group]).T
         kernels[len(group)].planned(n, constants.ctypes.data, move.ctypes.data, u.ctypes.data,
                                     state.ctypes.data)
         final[group] = state[:_N].T
