@@ -30,6 +30,7 @@ __all__ = [
     "key_of",
     "projected_index",
     "seen_states",
+    "seen_table",
     "subset_sees",
     "command_sees",
     "occupancy",
@@ -95,12 +96,45 @@ def seen_states(
     """Each state of the variables ``seen`` in :func:`projected_index` order: its key (values
     in the order of ``seen``) and the first full state in which it occurs (the other variables
     at their first values)."""
+    keys, _, first = seen_table(variables, values, seen)
+    yield from zip(keys, first.tolist(), strict=True)
+
+
+def seen_table(
+    variables: Sequence[str], values: Sequence[Sequence[str]], seen: Sequence[str]
+) -> tuple[list[StateKey], list[str | None], np.ndarray]:
+    """What :func:`seen_states` lists, all at once: the keys, their :func:`state_label` and
+    the first full state of each (an int64 array), in :func:`projected_index` order.
+
+    The states are the mixed-radix combinations of the seen variables in declaration order
+    (``itertools.product`` over the values, the last variable fastest); the first full state
+    of each is the dot product of its digits with the variables' full-state strides (numpy,
+    no Python loop over the states)."""
+    import numpy as np
+
     order = sorted(variables.index(name) for name in seen)
     sizes = [len(v) for v in values]
-    for digits in itertools.product(*[range(sizes[v]) for v in order]):
-        at = dict(zip(order, digits, strict=True))
-        key = tuple(values[variables.index(n)][at[variables.index(n)]] for n in seen)
-        yield key, sum(d * math.prod(sizes[v + 1:]) for v, d in at.items())
+    position = [order.index(variables.index(n)) for n in seen]  # seen -> declaration order
+    in_order = position == list(range(len(seen)))
+    keys: list[StateKey] = list(itertools.product(*[values[v] for v in order]))
+    if not in_order:
+        keys = [tuple(k[i] for i in position) for k in keys]
+    if seen:
+        parts = [[f"{n}={x}" for x in values[variables.index(n)]] for n in seen]
+        if in_order:
+            labels: list[str | None] = [",".join(c) for c in itertools.product(*parts)]
+        else:
+            combos = itertools.product(*[parts[position.index(j)] for j in range(len(seen))])
+            labels = [",".join(c[i] for i in position) for c in combos]
+    else:
+        labels = [None]
+    first = np.zeros(1, dtype=np.int64)
+    for v in order:  # the mixed-radix index over the seen digits, weighted by full strides
+        count = sizes[v]
+        first = first.reshape(-1, 1) + np.arange(count, dtype=np.int64) * math.prod(
+            sizes[v + 1:])
+        first = first.reshape(-1)
+    return keys, labels, first
 
 
 def key_of(

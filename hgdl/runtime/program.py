@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -36,9 +37,8 @@ from hgdl.model.states import (
     full_states,
     key_of,
     projected_index,
-    seen_states,
+    seen_table,
     state_index,
-    state_label,
     subset_sees,
 )
 
@@ -244,7 +244,7 @@ class Program:
     def production_automata(self, pid: int) -> tuple[tuple[int, int], ...]:
         """(top automaton, action slot) of production ``pid`` in each macro-state of its subset."""
         nt, slot = self.production_subset[pid], int(self.production_slot[pid])
-        return tuple((a, slot) for a in sorted(set(self.subset_automaton[nt].tolist())))
+        return tuple((a, slot) for a in np.unique(self.subset_automaton[nt]).tolist())
 
     def state_index(self, values: np.ndarray) -> np.ndarray:
         """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""
@@ -279,7 +279,7 @@ def _stage(
     variables: tuple[str, ...],
     values: tuple[tuple[str, ...], ...],
     top: bool,
-) -> tuple[Stage, np.ndarray, list[int], list[int]]:
+) -> tuple[Stage, np.ndarray, np.ndarray, np.ndarray]:
     """One stage: an automaton per owner per state of what the owner sees (thesis 5.5).
 
     Returns:
@@ -289,19 +289,20 @@ def _stage(
     names: list[str] = []
     states: list[StateKey] = []
     labels: list[str | None] = []
-    owner_of: list[int] = []
-    first: list[int] = []
+    counts: list[int] = []  # automata of each owner
+    firsts: list[np.ndarray] = []
     n_full = int(np.prod([len(v) for v in values])) if values else 1
     automaton = np.full((len(owners), n_full), -1, dtype=np.int64)
     for o_idx, owner in enumerate(owners):
         # the owner's states in the order they first occur among the full states
         automaton[o_idx] = len(names) + projected_index(variables, values, owner.sees)
-        for key, at in seen_states(variables, values, owner.sees):
-            names.append(owner.name)
-            states.append(key)
-            labels.append(state_label(owner.sees, key))
-            owner_of.append(o_idx)
-            first.append(at)
+        keys, owner_labels, first = seen_table(variables, values, owner.sees)
+        names.extend(itertools.repeat(owner.name, len(keys)))
+        states.extend(keys)
+        labels.extend(owner_labels)
+        counts.append(len(keys))
+        firsts.append(first)
+    owner_of = np.repeat(np.arange(len(owners), dtype=np.int64), counts)
     width = max((len(o.actions) for o in owners), default=1)
     size = len(names)
     mask = np.zeros((size, width), dtype=bool)
@@ -309,23 +310,26 @@ def _stage(
     lam_r = np.ones(size)
     lam_p = np.ones(size)
     accel = np.zeros(size, dtype=bool)
-    for a, o_idx in enumerate(owner_of):
-        owner = owners[o_idx]
+    start = 0
+    for owner, count in zip(owners, counts, strict=True):  # each owner's automata at once
+        rows = slice(start, start + count)
+        start += count
         lrn = owner.learning
         for j, action in enumerate(owner.actions):
-            mask[a, j] = True
-            table[:, a, j] = action
-        lam_r[a] = lrn.forgetting_reliability
-        lam_p[a] = lrn.forgetting_production if top else lrn.forgetting_algorithm
-        accel[a] = lrn.acceleration
-    schemes, scheme_of = _schemes(
-        [owners[o].learning.top_scheme if top else owners[o].learning.bottom_scheme
-         for o in owner_of]
+            mask[rows, j] = True
+            table[:, rows, j] = np.asarray(action)[:, None]
+        lam_r[rows] = lrn.forgetting_reliability
+        lam_p[rows] = lrn.forgetting_production if top else lrn.forgetting_algorithm
+        accel[rows] = lrn.acceleration
+    schemes, of_owner = _schemes(
+        [o.learning.top_scheme if top else o.learning.bottom_scheme for o in owners]
     )
+    scheme_of = of_owner[owner_of] if len(owners) else np.zeros(0, dtype=np.int64)
     stage = Stage(
         tuple(names), tuple(states), tuple(labels), mask, table[0], table[1], table[2],
         table[3], lam_r, lam_p, accel, schemes, scheme_of,
     )
+    first = np.concatenate(firsts) if firsts else np.zeros(0, dtype=np.int64)
     return stage, automaton, owner_of, first
 
 
@@ -391,14 +395,15 @@ def compile_machine(
     empty = np.zeros(at)
     direct = np.zeros(at, dtype=bool)
     top_event_automata = np.full((at, kt, lmax), -1, dtype=np.int64)
-    for a, (nt_i, s_idx) in enumerate(zip(owner_of, first, strict=True)):
+    for nt_i, owner in enumerate(owners):  # each subset's automata (its macro-states) at once
+        rows = np.flatnonzero(owner_of == nt_i)
+        s_idx = first[rows]  # the first full state of each macro-state
         for k, pid in enumerate(subsets[nonterminals[nt_i]]):
             for l_idx, e in enumerate(production_events[pid]):
                 if e >= 0:
-                    top_event_automata[a, k, l_idx] = event_automaton[e, s_idx]
-        lrn = owners[nt_i].learning
-        empty[a] = lrn.empty_reliability
-        direct[a] = lrn.reinforcement == "direct"
+                    top_event_automata[rows, k, l_idx] = event_automaton[e, s_idx]
+        empty[rows] = owner.learning.empty_reliability
+        direct[rows] = owner.learning.reinforcement == "direct"
 
     start = np.array([nt_index[(c.name, c.start)] for c in machine.commands], dtype=np.int64)
     return Program(

@@ -115,12 +115,15 @@ class Results:
         key = "subset_updates" if stage == "top" else "event_updates"
         return self.final[key].max(axis=0) > 0
 
-    def production_entries(self) -> list[dict[str, Any]]:
-        """One entry per (production, macro-state automaton), in id order."""
+    def production_entries(self, only: np.ndarray | None = None) -> list[dict[str, Any]]:
+        """One entry per (production, macro-state automaton), in id order; ``only``: (A_top,)
+        bool, the automata to list (default every one)."""
         prog, m = self.program, self.means
         out = []
         for pid, prod in enumerate(self.machine.productions):
             for a, k in prog.production_automata(pid):
+                if only is not None and not only[a]:
+                    continue
                 out.append(
                     {
                         "id": pid,
@@ -139,11 +142,14 @@ class Results:
                 )
         return out
 
-    def algorithm_entries(self) -> list[dict[str, Any]]:
-        """One entry per (event automaton, algorithm)."""
+    def algorithm_entries(self, only: np.ndarray | None = None) -> list[dict[str, Any]]:
+        """One entry per (event automaton, algorithm); ``only``: (A_bottom,) bool, the automata
+        to list (default every one)."""
         prog, m = self.program, self.means
         out = []
         for a, name in enumerate(prog.bottom.names):
+            if only is not None and not only[a]:
+                continue
             e_idx = self.machine.event_index[name]
             event = self.machine.events[e_idx]
             for j, alg in enumerate(event.algorithms):
@@ -354,9 +360,7 @@ class Results:
         w, ws = _widths(self)
         lines.append(f"{'production':<{w}} {'state':<{ws}} {'p':>7} {'J':>7} {'R':>7} {'C':>7}")
         hidden = int((~top).sum() + (~bottom).sum())
-        for e in self.production_entries():
-            if not top[e["automaton"]]:
-                continue
+        for e in self.production_entries(top):
             lines.append(
                 f"{_production_label(e):<{w}} {e['state'] or '-':<{ws}} "
                 f"{_last(e['probability']):>7.3f} "
@@ -365,9 +369,7 @@ class Results:
             )
         lines.append("")
         lines.append(f"{'algorithm':<{w}} {'state':<{ws}} {'p':>7} {'J':>7} {'R':>7} {'C':>7}")
-        for e in self.algorithm_entries():
-            if not bottom[e["automaton"]]:
-                continue
+        for e in self.algorithm_entries(bottom):
             label = f"{e['event']}.{e['algorithm']}"
             extra = f"  ({e['invalid_outputs']} invalid outputs)" if e["invalid_outputs"] else ""
             lines.append(
@@ -420,8 +422,11 @@ def _production_label(e: dict[str, Any]) -> str:
 def _widths(results: Results) -> tuple[int, int]:
     """Widths of the label and state columns of the summary: at least 34 and 18, wider for long
     productions, algorithm names or state labels."""
-    labels = [_production_label(e) for e in results.production_entries()]
-    labels += [f"{e['event']}.{e['algorithm']}" for e in results.algorithm_entries()]
+    # every automaton's entry of a production (an algorithm) has the same label
+    labels = [_production_label({"id": pid, "premise": p.premise, "events": list(p.events),
+                                 "next": p.next})
+              for pid, p in enumerate(results.machine.productions)]
+    labels += [f"{e.name}.{a.name}" for e in results.machine.events for a in e.algorithms]
     states = [s or "-" for s in (*results.program.top.state_labels,
                                  *results.program.bottom.state_labels)]
     return max(34, *map(len, labels)), max(18, *map(len, states))

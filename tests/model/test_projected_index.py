@@ -5,7 +5,14 @@ import itertools
 import numpy as np
 import pytest
 
-from hgdl.model.states import full_states, key_of, projected_index, seen_states
+from hgdl.model.states import (
+    full_states,
+    key_of,
+    projected_index,
+    seen_states,
+    seen_table,
+    state_label,
+)
 
 VARIABLES = ("a", "b", "c", "d")
 VALUES = (("x", "y"), ("p", "q", "r"), ("u",), ("m", "n"))
@@ -28,6 +35,9 @@ def test_projected_index_numbers_states_in_the_order_they_first_occur(seen):
     for key, first in listed:  # the first full state in which each state occurs
         assert first == next(i for i, f in enumerate(fulls)
                              if key_of(VARIABLES, VALUES, f, seen) == key)
+    keys, labels, firsts = seen_table(VARIABLES, VALUES, seen)  # the same, all at once
+    assert keys == [k for k, _ in listed] and firsts.tolist() == [f for _, f in listed]
+    assert labels == [state_label(seen, k) for k in keys]
 
 
 def test_no_variables_one_full_state():
