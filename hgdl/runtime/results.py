@@ -20,6 +20,7 @@ from hgdl.files import atomic_path, write_set_atomic, write_text_atomic
 from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
+from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
 
 SCHEMA = "hgdl.results/1"
@@ -461,5 +462,3 @@ def _last(series: np.ndarray) -> float:
     return float(series[-1]) if len(series) else math.nan
 
 
-def _series(values: np.ndarray) -> list[float]:
-    return [round(float(x), 12) for x in values]

@@ -25,6 +25,7 @@ import numpy as np
 from hgdl.errors import HgdlRuntimeError, HgdlUsageError
 from hgdl.runtime import spread as spr
 from hgdl.runtime.entropies import read_entropy_json
+from hgdl.runtime.json_series import json_series as _series
 
 if TYPE_CHECKING:
     from hgdl.machine import Machine
@@ -33,8 +34,6 @@ if TYPE_CHECKING:
 SCHEMA = "hgdl.results/1"
 
 
-def _series(values: np.ndarray) -> list[float]:
-    return [round(float(x), 12) for x in values]
 
 
 def quantile_key(q: float) -> str:
