@@ -123,7 +123,7 @@ def _events(
             known.append((event, key, label, np.array(r), src))
     if missing:
         raise ReliabilityUnknownError(missing)
-    shares = [_event_shares(event, r) for event, _, _, r, _ in known]
+    shares = _event_shares([event for event, *_ in known], [r for *_, r, _ in known])
     entropies = _event_entropies([r for *_, r, _ in known], shares)
     return EventTable({
         (event.name, key): _event_optimum(event, key, label, r, src, share, entropy)
@@ -132,12 +132,28 @@ def _events(
     })
 
 
-def _event_shares(event: PrimitiveEvent, r: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(C, p(0), J of (5.19), the optimal probabilities) of ``event``'s algorithms."""
-    c = np.array([a.cost for a in event.algorithms], dtype=float)
-    p0 = np.array([a.probability for a in event.algorithms], dtype=float)
-    j = est.cost_function(r, c)  # (5.19)
-    return c, p0, j, optimal_shares(j)
+def _event_shares(
+    events: list[PrimitiveEvent], reliabilities: list[np.ndarray]
+) -> list[tuple[np.ndarray, ...]]:
+    """(C, p(0), J of (5.19), the optimal probabilities) of the algorithms of each event (in a
+    state of it), computed for all events of the same number of algorithms at once: J is
+    elementwise and the optimal shares are a row's minimum, tie count and division, so each
+    row has the bits it has on its own."""
+    out: list[tuple[np.ndarray, ...]] = [()] * len(events)
+    by_width: dict[int, list[int]] = {}
+    for i, r in enumerate(reliabilities):
+        by_width.setdefault(len(r), []).append(i)
+    for rows in by_width.values():
+        r = np.array([reliabilities[i] for i in rows], dtype=float).reshape(len(rows), -1)
+        c = np.array([[a.cost for a in events[i].algorithms] for i in rows],
+                     dtype=float).reshape(r.shape)
+        p0 = np.array([[a.probability for a in events[i].algorithms] for i in rows],
+                      dtype=float).reshape(r.shape)
+        j = est.cost_function(r, c)  # (5.19)
+        p_opt = optimal_shares(j)
+        for n, i in enumerate(rows):
+            out[i] = (c[n], p0[n], j[n], p_opt[n])
+    return out
 
 
 def _event_entropies(

@@ -86,23 +86,42 @@ def state_grammar(
     subsets: dict[str, list[int]] = {}
     for p in prods:
         subsets.setdefault(p.premise, []).append(p.id)
-    r_ev, c_ev, h_ev = {}, {}, {}
-    for p in prods:
-        vals = [table.at(machine, e, variables, key) for e in p.events]
-        r_ev[p.id] = (
-            float(np.prod([v.initial_reliability for v in vals])),
-            float(np.prod([v.reliability for v in vals])),
-        )
-        c_ev[p.id] = (
-            float(sum(v.initial_cost for v in vals)),
-            float(sum(v.cost for v in vals)),
-        )
-        h_ev[p.id] = (
-            float(H.production_entropy([v.entropy_initial for v in vals])),
-            float(H.production_entropy([v.entropy_optimal for v in vals])),
-        )
+    ids = [p.id for p in prods]
+    r_ev, c_ev, h_ev = (dict(zip(ids, values, strict=True)) for values in _own_event_values(
+        [[table.at(machine, e, variables, key) for e in p.events] for p in prods]))
     return StateGrammar(prods, {k: tuple(v) for k, v in subsets.items()}, command.start, r_ev, c_ev,
                     h_ev, machine.max_derivation_steps)
+
+
+def _own_event_values(
+    values: list[list[EventOptimum]],
+) -> tuple[list[tuple[float, float]], ...]:
+    """R (5.3), C (5.4) and H (5.13) of each production's own events at the initial and at
+    the optimal probabilities, from its events' values: the products and the entropy sums
+    in numpy's order of one production's list, the costs added in order from +0.0 (Python's
+    ``sum`` of floats), computed for all productions of the same length at once (a row of a
+    (productions, events) array is reduced as the list alone is)."""
+    out: tuple[list[tuple[float, float]], ...] = tuple([(0.0, 0.0)] * len(values)
+                                                       for _ in range(3))
+    by_length: dict[int, list[int]] = {}
+    for i, vals in enumerate(values):
+        by_length.setdefault(len(vals), []).append(i)
+    fields = ("initial_reliability", "reliability", "initial_cost", "cost",
+              "entropy_initial", "entropy_optimal")
+    for length, rows in by_length.items():
+        table = np.array([[[getattr(v, f) for f in fields] for v in values[i]] for i in rows],
+                         dtype=float).reshape(len(rows), length, len(fields))
+        r0, r1 = (np.prod(np.ascontiguousarray(table[:, :, f]), axis=-1) for f in (0, 1))
+        c0, c1 = (np.zeros(len(rows)) for _ in range(2))  # Python's sum: 0 + each in order
+        for n in range(length):
+            c0 += table[:, n, 2]
+            c1 += table[:, n, 3]
+        h0, h1 = (H.production_entropy(np.ascontiguousarray(table[:, :, f])) for f in (4, 5))
+        for k, i in enumerate(rows):
+            out[0][i] = (float(r0[k]), float(r1[k]))
+            out[1][i] = (float(c0[k]), float(c1[k]))
+            out[2][i] = (float(h0[k]), float(h1[k]))
+    return out
 
 
 def _after(nonterminal: str | None, v: Mapping[str, float]) -> float:
