@@ -153,10 +153,20 @@ class StageLearning:
         updates[runs, automata] = k + 1
 
 
+#: bytes of the (..., automata, K, L) gathers of :func:`production_estimates_of` at most (the
+#: top automata are taken in chunks beyond: every automaton's R and C is its own row's)
+ESTIMATE_CHUNK_BYTES = 8 * 2**20
+
+
 def production_estimates_of(
     program: Program, r_e: np.ndarray, c_e: np.ndarray, own: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(5.3)/(5.5) for every top automaton, any leading shape.
+
+    The event estimates of every position of every production are gathered for a chunk of
+    top automata at a time (at most :data:`ESTIMATE_CHUNK_BYTES`; each automaton's product
+    and sum run over its own positions, so a chunk changes no bit): a machine with many
+    macro-states does not hold (..., A_top, K, L) arrays.
 
     Args:
         r_e, c_e: event estimates, (..., A_bottom).
@@ -166,20 +176,40 @@ def production_estimates_of(
         (R, C), each (..., A_top, K).
     """
     idx = program.top_event_automata  # (A_top, K, L)
-    valid = idx >= 0
-    safe = np.where(valid, idx, 0)
     if r_e.shape[-1] == 0:  # a machine without events: every task is empty
         r_e = np.ones(r_e.shape[:-1] + (1,))
         c_e = np.zeros(c_e.shape[:-1] + (1,))
-    if program.direct.all():
+    lead = r_e.shape[:-1]
+    per_automaton = max(1, int(np.prod(lead)) * idx.shape[1] * idx.shape[2] * 8)
+    step = max(1, ESTIMATE_CHUNK_BYTES // per_automaton)
+    if step >= len(idx):
+        return _production_estimates(program, slice(None), r_e, c_e, own)
+    r = np.empty(lead + idx.shape[:2])
+    c = np.empty(lead + idx.shape[:2])
+    for first in range(0, len(idx), step):
+        rows = slice(first, first + step)
+        r[..., rows, :], c[..., rows, :] = _production_estimates(
+            program, rows, r_e, c_e, own[..., rows, :])
+    return r, c
+
+
+def _production_estimates(
+    program: Program, rows: slice, r_e: np.ndarray, c_e: np.ndarray, own: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(5.3)/(5.5) for the top automata ``rows`` (``own``: theirs)."""
+    idx = program.top_event_automata[rows]  # (A, K, L)
+    direct = program.direct[rows]
+    valid = idx >= 0
+    safe = np.where(valid, idx, 0)
+    if direct.all():
         r = np.array(own, dtype=float)  # a new array, as in the other cases
     else:
         r = prod_last(np.where(valid, np.take(r_e, safe, axis=-1), 1.0))
         nonempty = valid.any(axis=-1)
         if not nonempty.all():
-            r = np.where(nonempty, r, program.empty_reliability[:, None])
-        if program.direct.any():
-            r = np.where(program.direct[:, None], own, r)
+            r = np.where(nonempty, r, program.empty_reliability[rows, None])
+        if direct.any():
+            r = np.where(direct[:, None], own, r)
     c = sum_last(np.where(valid, np.take(c_e, safe, axis=-1), 0.0))
     return r, c
 
