@@ -12,8 +12,9 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
   automaton, and two records per task position of the tasks within the head: ``task_width``),
   for :data:`BLOCK` task runs but at most
   :data:`BLOCK_BYTES` (``hgdl.runtime.accumulation.block_rows``), and the series computed from
-  them while a block is reduced (about :data:`_SERIES_COPIES` times the raw arrays), among them
-  the reliability of every event position of every production of every subset automaton (5.3);
+  them while a block is reduced (about :data:`_SERIES_COPIES` times the raw arrays), and the
+  reliability of every event position of every production of the subset automata (5.3),
+  gathered for at most :data:`GATHER_BYTES` at a time (``hgdl.runtime.hlsa``);
 * the uniforms of the blocks of :data:`BLOCK` task runs: for each task run, one per derivation
   step, two per task position (the choice and the outcome), drawn for the longest derivation
   and task the grammar allows within :data:`HEAD` steps (longer derivations draw the rest when
@@ -37,8 +38,8 @@ from hgdl.model.states import subset_sees
 from hgdl.records import frozen
 
 __all__ = [
-    "BLOCK", "BLOCK_BYTES", "HEAD", "SHARE", "CostEstimate", "block_rows", "estimate",
-    "gigabytes", "physical_bytes", "series_bytes", "task_width", "warn_if_beyond",
+    "BLOCK", "BLOCK_BYTES", "GATHER_BYTES", "HEAD", "SHARE", "CostEstimate", "block_rows",
+    "estimate", "gigabytes", "physical_bytes", "series_bytes", "task_width", "warn_if_beyond",
 ]
 
 #: The share of the machine's physical memory one request may plan to use.
@@ -53,6 +54,9 @@ BLOCK_BYTES = 32 * 2**20
 #: 10 - 14 binary state variables each seen by one event, and 100 events of 20 algorithms;
 #: see docs/performance.md).
 _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
+#: Bytes of the event estimates of the production positions gathered at once
+#: (``hgdl.runtime.hlsa.production_estimates_of`` takes the subset automata in chunks beyond).
+GATHER_BYTES = 8 * 2**20
 #: Derivation steps whose uniforms (and those of every position they can derive) sit in every
 #: task run's row of uniforms (``hgdl.runtime.uniforms``: the rest come from an overflow stream).
 HEAD = 64
@@ -175,7 +179,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
         ("the recorded series", series_bytes(ab, kb, at, kt, runs, iterations)),
         ("the buffered learning arrays", (1 + _SERIES_COPIES) * rows * per_task_run),
         ("the task reliabilities of every production subset's automata",
-         _TASK_COPIES * rows * runs * 8.0 * at * kt * production),
+         _TASK_COPIES * min(rows * runs * 8.0 * at * kt * production, GATHER_BYTES)),
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
             derivation + 2 * head + chains)),
         ("the full states",

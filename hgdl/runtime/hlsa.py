@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from hgdl.model import cost
 from hgdl.runtime.arrays import groups
 from hgdl.runtime.program import Program, Stage
 from hgdl.schemes.base import COUNTS, Index, Scheme, State, Uniforms, Values
@@ -155,7 +156,7 @@ class StageLearning:
 
 #: bytes of the (..., automata, K, L) gathers of :func:`production_estimates_of` at most (the
 #: top automata are taken in chunks beyond: every automaton's R and C is its own row's)
-ESTIMATE_CHUNK_BYTES = 8 * 2**20
+ESTIMATE_CHUNK_BYTES = cost.GATHER_BYTES
 
 
 def production_estimates_of(

@@ -45,7 +45,7 @@ def test_counts_of_generated_state_variables() -> None:
 
 
 def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch) -> None:
-    text = generated.state_variables(20)  # about 11 GB, most of it the series of 2**20 automata
+    text = generated.state_variables(20)  # about 8 GB, most of it the series of 2**20 automata
     monkeypatch.setattr(cost, "physical_bytes", lambda: 8_000_000_000)
     warnings = [w for w in bind_text(text, "v.hgd").warnings if "of memory" in w.message]
     assert len(warnings) == 1
@@ -61,14 +61,14 @@ def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch)
 
 
 def test_check_warns_before_anyone_simulates(tmp_path: Path) -> None:
-    """24 binary variables (about 184 GB): a warning, still a valid description (exit 0)."""
+    """24 binary variables (about 135 GB): a warning, still a valid description (exit 0)."""
     path = tmp_path / "big.hgd"
     path.write_text(generated.state_variables(24))
     r = subprocess.run([sys.executable, "-m", "hgdl.cli.main", "check", str(path)],
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"{path}:29:1: warning: simulating 10 runs x 50 iterations needs about " in r.stderr
-    assert "needs about 183.7 GB of memory" in r.stderr
+    assert "needs about 135.4 GB of memory" in r.stderr
     assert "16777216 full states" in r.stderr
 
 
@@ -87,3 +87,16 @@ def test_a_large_bound_is_estimated_by_the_head_of_its_uniforms() -> None:
     buffered = large["the buffered learning arrays"] - head["the buffered learning arrays"]
     rows = cost.block_rows(int(runs * 8.0 * (3 * 2 * 2 + 2 + 2 * 1 * 2 + 1 + 2 * width + 6)))
     assert buffered == pytest.approx(3.0 * rows * runs * 8.0 * 2 * (width - cost.HEAD))
+
+
+def test_the_task_reliabilities_are_counted_a_chunk_at_a_time() -> None:
+    """The positions' estimates (5.3) of 2**16 subset automata are gathered in chunks of
+    GATHER_BYTES (hgdl.runtime.hlsa), so they cost no more than those of 2**10."""
+    from hgdl.runtime import hlsa
+
+    assert hlsa.ESTIMATE_CHUNK_BYTES == cost.GATHER_BYTES
+    name = "the task reliabilities of every production subset's automata"
+    small = dict(cost.estimate(bind_text(generated.state_variables(4))).parts)[name]
+    parts = [dict(cost.estimate(bind_text(generated.state_variables(n))).parts)[name]
+             for n in (10, 16)]
+    assert small < parts[0] == parts[1] == 1.5 * cost.GATHER_BYTES
