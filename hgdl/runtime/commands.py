@@ -43,6 +43,8 @@ class CommandIssuer:
                 for key, _ in seen_states(program.variables, program.values, named)]
         self.cumulative = np.cumsum(np.array(rows, dtype=float), axis=1)[
             program.projected_index(named)]
+        #: the command of each full state where no uniform is drawn (a row without choice)
+        self.certain = np.argmax(self.cumulative >= 1.0 - 1e-12, axis=1)
         self.reads_features = bool(self.process.triggers)
         self.feature_names = tuple(f.name for f in self.process.features)
         self._last_features: tuple[bytes, ...] | None = None
@@ -70,13 +72,13 @@ class CommandIssuer:
         if scheduled is not None:
             issued = np.full(n, scheduled, dtype=np.int64)
         elif u is None:
-            issued = np.argmax(self.cumulative[true_state] >= 1.0 - 1e-12, axis=1)
+            issued = self.certain[true_state]
         else:
             cum = self.cumulative[true_state]
             issued = np.minimum((u[:, None] >= cum).sum(axis=1), cum.shape[1] - 1)
         if self.reads_features and features is not None:
             self._triggered(issued, features(self.feature_names))
-        return issued.astype(np.int64)
+        return issued.astype(np.int64, copy=False)  # (a new array in every branch)
 
     def _triggered(self, issued: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
         """Overwrite ``issued`` where a trigger holds (the first that holds wins).

@@ -76,11 +76,16 @@ class WorldHooks:
         self.where = f"{world.span}: " if world is not None and world.span else ""
         #: full-state index -> its read-only {variable: value}
         self._states: dict[int, Mapping[str, str]] = {}
+        #: the last :meth:`states_of`: the full-state indices' bytes and the states
+        self._last_states: tuple[bytes, tuple[Mapping[str, str], ...]] = (b"", ())
         self.renewed()
 
     def renewed(self) -> None:
         """Find the hooks again (after the caller gave the runs new world models)."""
         self.forms = {hook: batched_form(self.worlds, hook) for hook in BATCHED_FORMS}
+        #: the worlds as every batch holds them: one tuple, so that a batched hook can tell
+        #: the same group of worlds from its last call by identity
+        self.world_tuple = tuple(self.worlds)
 
     def _raised(self, hook: str, exc: Exception) -> HgdlRuntimeError:
         return HgdlRuntimeError(
@@ -89,16 +94,21 @@ class WorldHooks:
     def states_of(self, values: np.ndarray, true_s: np.ndarray) -> tuple[Mapping[str, str], ...]:
         """Each run's true state (value indices ``values`` (n, V), full-state indices
         ``true_s`` (n,)) as a read-only mapping, one per full state."""
+        key = true_s.tobytes()
+        if key == self._last_states[0]:  # the same states as the last task run's: one tuple
+            return self._last_states[1]
         keys = true_s.tolist()
         cache = self._states
         if not cache.keys() >= set(keys):
             for i, s in enumerate(keys):
                 if s not in cache:
                     cache[s] = MappingProxyType(self.program.state_dict(values[i]))
-        return tuple(map(cache.__getitem__, keys))
+        found = tuple(map(cache.__getitem__, keys))
+        self._last_states = (key, found)
+        return found
 
     def batch(self, iteration: int, states: tuple[Mapping[str, str], ...]) -> Batch:
-        return Batch(self.run_ids, iteration, tuple(self.worlds), self.rngs, states)
+        return Batch(self.run_ids, iteration, self.world_tuple, self.rngs, states)
 
     def begin_task(self, iteration: int, values: np.ndarray, true_s: np.ndarray) -> None:
         """``begin_task`` of every run with its true state (values (n, V), indices (n,))."""

@@ -92,6 +92,48 @@ def test_furnace_begin_tasks_is_begin_task_of_every_world():
                                        ({"fuel": "coal"},)))
 
 
+def test_furnace_group_begins_task_runs_in_one_step_as_begin_task_of_every_world():
+    """The same tuple of worlds, generators and states at every call (as the runtime passes
+    them): while nothing moved, a task run is begun for the whole group in one step; the worlds
+    then owe the draws and end in the state of per-run begin_task calls, bit for bit, also
+    when a field is set between two calls, the states change or set points get applied."""
+    n = 3
+    methane = tuple({"fuel": "methane"} for _ in range(n))
+    mixed = ({"fuel": "methane_n2"}, {"fuel": "methane"}, {"fuel": "methane_n2"})
+    schedule = [methane] * 6 + [mixed] * 8
+
+    def play(grouped: bool) -> tuple[list, list[float], list[int]]:
+        worlds = tuple(FurnaceWorld() for _ in range(n))
+        rngs = tuple(np.random.default_rng(20 + i) for i in range(n))
+        seen, steps = [], []
+        for it, states in enumerate(schedule):
+            if it == 12:  # a field set between two task runs
+                worlds[1].nitrogen = 0.5
+            if it == 13:  # set points applied: the batch balance advances from now on
+                for w in worlds:
+                    w.applied_heat, w.non_melted.mass = 3.0e6, 50.0
+            before = worlds[0]._group
+            if grouped:
+                FurnaceWorld.begin_tasks(Batch(np.arange(n), it, worlds, rngs, states))
+            else:
+                for w, st, g in zip(worlds, states, rngs, strict=True):
+                    FurnaceWorld.begin_tasks(Batch(np.zeros(1, dtype=np.int64), it, (w,), (g,),
+                                                   (st,)))
+            steps.append(worlds[0]._group is before)
+            seen.append([(w._undrawn, w.nitrogen, w.window) for w in worlds])
+            if it == 10:  # the plant needs the draws: 11 task runs' of every world
+                seen.append([(w.phase, w.demand, w.exchange, w._undrawn) for w in worlds])
+        seen.append([_state(w) for w in worlds])
+        return seen, [g.random() for g in rngs], steps
+
+    grouped, per_run = play(True), play(False)
+    assert grouped[:2] == per_run[:2]
+    # one step while nothing moved: task runs 1-5 and 7-10; not 0 (a new group), 6 (other
+    # states), 11 (the draws set fields), 12 (nitrogen set), 13 on (set points applied)
+    assert [i for i, step in enumerate(grouped[2]) if step] == [1, 2, 3, 4, 5, 7, 8, 9, 10]
+    assert not any(per_run[2][1:])
+
+
 def _run(monkeypatch: pytest.MonkeyPatch, batched: bool) -> tuple[list[np.ndarray], dict]:
     if not batched:
         monkeypatch.setattr(world_hooks, "batched_form", lambda worlds, hook: None)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -63,6 +64,30 @@ class Window:
     flame_length: np.ndarray
     oxygen: np.ndarray
     nitric_oxide: np.ndarray
+
+
+class _WorldChanges:
+    """How many fields of any :class:`FurnaceWorld` this process has set (:meth:`FurnaceWorld.
+    begin_tasks` begins a task run of a group in one step while this has not moved)."""
+
+    count = 0
+
+
+class _Begun:
+    """A group of worlds that began their task runs together (one batch's tuple of worlds,
+    with its generators and states), and how many it began since its worlds joined it (each
+    world owes the draws of those: ``FurnaceWorld._undrawn``).
+
+    ``resting``: no world had set points applied (no batch balance to advance); ``changes``:
+    :attr:`_WorldChanges.count` when the group was formed.
+    """
+
+    def __init__(self, worlds: tuple[Any, ...], rngs: tuple[Any, ...],
+                 states: tuple[Mapping[str, str], ...]) -> None:
+        self.worlds, self.rngs, self.states = worlds, rngs, states
+        self.begun = 0
+        self.resting = True
+        self.changes = -1
 
 
 class FurnaceWorld:
@@ -158,8 +183,10 @@ class FurnaceWorld:
         self._phase = 0.0
         self._exchange = 1.0
         self._demand = 0.5 * (demand_low + demand_high)
-        #: task runs begun whose draws are still to be made, from generator _rng
-        self._undrawn = 0
+        #: the draws owed as of ``_mark`` begun task runs of ``_group`` (see ``_undrawn``)
+        self._group: _Begun | None = None
+        self._owed = 0
+        self._mark = 0
         self._rng: np.random.Generator | None = None
         self.window: Window | None = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
@@ -168,6 +195,22 @@ class FurnaceWorld:
         #: the true heat to the glass at the last optimizer's set points, which hold until the
         #: next one moves them (None: none ran yet)
         self.applied_heat: float | None = None
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        object.__setattr__(self, name, value)
+        _WorldChanges.count += 1  # after the field: a begin_tasks begun before sees it moved
+
+    @property
+    def _undrawn(self) -> int:
+        """Task runs begun whose draws are still to be made, from generator ``_rng``: those
+        owed when the world last joined its group, and the group's task runs begun since."""
+        group = self._group
+        return self._owed if group is None else self._owed + group.begun - self._mark
+
+    @_undrawn.setter
+    def _undrawn(self, value: int) -> None:
+        self._owed = value
+        self._mark = 0 if self._group is None else self._group.begun
 
     # ------------------------------------------------------------------ runtime hooks
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
@@ -188,7 +231,21 @@ class FurnaceWorld:
         are drawn from the run's generator when the plant first needs them (:func:`settle`),
         in the order and with the values of drawing them here: a table-driven scenario, where
         the world only gives the triggers their features, draws none.
+
+        While nothing set a field of any world since the last call for the same worlds (the
+        same tuple), generators and states, and no optimizer applied set points to them (no
+        batch balance to advance), a task run begun changes only the draws owed: one count for
+        the whole group (:class:`_Begun`), not a loop over the worlds.
         """
+        if not batch.worlds:
+            return
+        group = batch.worlds[0]._group
+        if (group is not None and group.changes == _WorldChanges.count and group.resting
+                and group.worlds is batch.worlds and group.rngs is batch.rngs
+                and group.states == batch.states):
+            group.begun += 1
+            return
+        group = _Begun(batch.worlds, batch.rngs, batch.states)
         for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
             fuel = state.get("fuel", "methane")
             if fuel == "methane":
@@ -199,11 +256,15 @@ class FurnaceWorld:
                 raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
             if w.applied_heat is not None:  # the last task run's batch balance
                 w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
+                group.resting = False
             if w._undrawn and w._rng is not rng:  # another generator: the draws due from the last
                 settle([w])
+            owed = w._undrawn + 1
             w._rng = rng
-            w._undrawn += 1
+            w._group = group
+            w._owed, w._mark = owed, 0
             w.window = None
+        group.changes = _WorldChanges.count
 
     def _draw(self) -> float:
         """Make the draws of the task runs begun so far; returns ln kappa of the last one."""
