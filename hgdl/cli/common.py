@@ -180,17 +180,18 @@ def csv_over_inputs(inputs: list[str], folder: str | None, names: tuple[str, ...
 def simulate_or_report(machine, out: str | None, **options):  # -> Results
     """``machine.simulate(**options)`` as the command line runs it.
 
-    Implementations and world models run in worker processes (``--jobs``, default every CPU),
-    even for ``--jobs 1``, so one that ends its process becomes an error naming it.  When a worker
-    fails, what the others completed is written to ``out`` (``"complete": false``) before the
-    error is raised (exit 1).
+    Implementations, monitors and world models run in worker processes (``--jobs``, default
+    every CPU), even for ``--jobs 1``, so one that ends its process becomes an error naming it
+    (:func:`~hgdl.runtime.workers.runs_foreign_code`: not for a world model of hgdl's own plants
+    that only feeds command triggers).  When a worker fails, what the others completed is
+    written to ``out`` (``"complete": false``) before the error is raised (exit 1).
     """
-    from hgdl.runtime.workers import WorkerFailure, default_jobs
+    from hgdl.runtime.workers import WorkerFailure, default_jobs, runs_foreign_code
 
     program = machine.program
     if options.get("jobs") is None:
         options["jobs"] = default_jobs(program)
-    foreign = program.implemented or program.world is not None
+    foreign = runs_foreign_code(program)
     try:
         return machine.simulate(isolated=foreign, **options)
     except WorkerFailure as failure:

@@ -22,7 +22,6 @@ a real Ctrl-C) are that implementation's errors.
 from __future__ import annotations
 
 import contextlib
-import multiprocessing as mp
 import os
 import signal
 import sys
@@ -30,7 +29,6 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
-from multiprocessing.connection import Connection, wait
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -38,6 +36,8 @@ import numpy as np
 from hgdl.errors import HgdlError, HgdlRuntimeError, HgdlUsageError
 
 if TYPE_CHECKING:
+    from multiprocessing.connection import Connection
+
     from hgdl.runtime.accumulation import Partial
     from hgdl.runtime.program import Program
 
@@ -145,6 +145,20 @@ def default_jobs(program: Program) -> int:
     return (os.cpu_count() or 1) if program.implemented else 1
 
 
+def runs_foreign_code(program: Program) -> bool:
+    """Whether the runs call code that may end or hang its process: an implementation (hgdl's
+    plant models included: CasADi's C code), a monitor, or a world model from outside hgdl.
+    A world model of hgdl's own plants that only begins task runs and gives a trigger its
+    features (a table-driven scenario: plain Python and numpy) is not."""
+    world = program.world
+    if program.implemented or program.monitored:
+        return True
+    if world is None:
+        return False
+    module = getattr(world.factory, "__module__", None) or ""
+    return not module.startswith("hgdl.plants.")
+
+
 def check_timeout(timeout: float | None) -> float | None:
     """``timeout`` as a positive number of seconds (or None)."""
     if timeout is None:
@@ -249,7 +263,9 @@ def run_isolated(
         WorkerFailure: a worker raised, died or overran ``timeout``; carries the others' merge.
         KeyboardInterrupt: Ctrl-C before any worker completed a task run.
     """
-    ctx = mp.get_context("fork")
+    import multiprocessing  # only where runs are forked (about 30 ms of imports)
+
+    ctx = multiprocessing.get_context("fork")
     counter = ctx.Value("q", 0)
     stop = ctx.Event()
     sys.stdout.flush()
@@ -289,6 +305,8 @@ def _supervise(
     timeout: float | None,
     meanwhile: Callable[[], None] | None,
 ) -> GroupsOutcome:
+    from multiprocessing.connection import wait
+
     failure: str | None = None
     interrupted = False
     deadline: float | None = None  # after Ctrl-C or a failure: when stragglers are killed

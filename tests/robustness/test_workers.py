@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import hgdl
@@ -199,3 +200,46 @@ simulation { runs 6 iterations 40 seed 5 }
 
     with pytest.raises(RuntimeError, match="report preparation failed"):
         run_simulation(machine.program, 6, 40, jobs=2, meanwhile=fails)
+
+
+def test_which_runs_call_foreign_code_and_so_run_in_worker_processes(tmp_path, monkeypatch):
+    """Implementations (hgdl's plant models too), monitors and world models from outside hgdl
+    run in worker processes; a world model of hgdl's own plants that only feeds the triggers
+    (the furnace's table-driven scenarios) runs in the command's process, with the same
+    results as in a worker process."""
+    from hgdl.cli import common
+    from hgdl.runtime import workers
+    from hgdl.runtime.workers import runs_foreign_code
+
+    furnace = ROOT / "examples" / "furnace.hgd"
+    assert runs_foreign_code(hgdl.load(furnace).program)  # CasADi optimizers
+    assert runs_foreign_code(hgdl.load(furnace, scenario="fuel_monitored").program)
+    thesis = hgdl.load(furnace, scenario="thesis")
+    assert thesis.program.world is not None and not runs_foreign_code(thesis.program)
+    outside = tmp_path / "outside_world.py"
+    outside.write_text("from hgdl.plants.furnace import FurnaceWorld\n\n\n"
+                       "class OutsideWorld(FurnaceWorld):\n    pass\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    text = furnace.read_text().replace("world hgdl.plants.furnace:FurnaceWorld(",
+                                       "world outside_world:OutsideWorld(")
+    moved = tmp_path / "furnace.hgd"
+    moved.write_text(text)
+    assert runs_foreign_code(hgdl.load(moved, scenario="thesis").program)
+    forked: list[int] = []
+    real = workers.run_isolated
+
+    def counted(*args, **kwargs):  # type: ignore[no-untyped-def]
+        forked.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(workers, "run_isolated", counted)
+    options = {"runs": 4, "iterations": 60, "seed": None, "jobs": None, "command": None,
+               "progress": None, "timeout": None, "samples": 0, "entropy_task": None,
+               "spread": True}
+    here = common.simulate_or_report(thesis, None, **options)
+    assert forked == []
+    there = common.simulate_or_report(hgdl.load(moved, scenario="thesis"), None, **options)
+    assert forked == [1]
+    assert here.means.keys() == there.means.keys()
+    for k, v in here.means.items():
+        assert np.array_equal(v, there.means[k], equal_nan=True), k
