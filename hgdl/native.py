@@ -29,9 +29,6 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import shutil
-import subprocess
-import tempfile
 import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -87,6 +84,9 @@ def entry(
 
 def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) -> None:
     """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
+    import subprocess  # (here, with tempfile: a job whose libraries are cached never builds)
+    import tempfile
+
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
         c_file = Path(work) / "source.c"
@@ -146,6 +146,9 @@ def library(
             path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
     if not compile_missing:
         return None
+    import shutil
+    import subprocess
+
     if shutil.which(cc) is None:
         warn(f"no C compiler {cc!r}")
         return None

@@ -45,8 +45,9 @@ classmethods; see :mod:`hgdl.runtime.world_hooks` for when they are used).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, TypeVar
+
+from hgdl.records import frozen
 
 if TYPE_CHECKING:
     import numpy as np
@@ -67,7 +68,7 @@ def is_batched(function: Callable[..., Any]) -> bool:
     return bool(getattr(function, BATCHED_ATTRIBUTE, False))
 
 
-@dataclass(frozen=True)
+@frozen
 class Run:
     """One sample function's view when it executes an algorithm.
 
@@ -86,7 +87,7 @@ class Run:
     state: Mapping[str, str]
 
 
-@dataclass(frozen=True)
+@frozen
 class Batch:
     """The runs that chose one algorithm in one task run.
 

@@ -40,6 +40,7 @@ Algorithms of *Remove Non Melted Materials* (batched implementations):
 from __future__ import annotations
 
 import operator
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,10 +96,10 @@ class NonMelted:
 
 
 #: the last :func:`features_of`: (its states, _Changes.count then, the arrays)
-_last: tuple[list[NonMelted], int, dict[str, np.ndarray]] | None = None
+_last: tuple[tuple[NonMelted, ...], int, dict[str, np.ndarray]] | None = None
 
 
-def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
+def features_of(states: Sequence[NonMelted]) -> dict[str, np.ndarray]:
     """:meth:`NonMelted.features` of several sample functions, as arrays (the same values).
 
     The arrays are read-only: while no field of any :class:`NonMelted` was set since the last
@@ -107,14 +108,15 @@ def features_of(states: list[NonMelted]) -> dict[str, np.ndarray]:
     """
     global _last
     count = _Changes.count  # read before the fields
-    if (_last is not None and _last[1] == count and len(_last[0]) == len(states)
-            and all(map(operator.is_, _last[0], states))):
+    if (_last is not None and _last[1] == count
+            and (_last[0] is states or (len(_last[0]) == len(states)
+                                        and all(map(operator.is_, _last[0], states))))):
         return _last[2]
     found = {"unmelted_area": np.array([s.area for s in states], dtype=float),
              "fining_distance": np.array([s.distance for s in states], dtype=float)}
     for column in found.values():
         column.flags.writeable = False
-    _last = (list(states), count, found)
+    _last = (states if isinstance(states, tuple) else tuple(states), count, found)
     return found
 
 

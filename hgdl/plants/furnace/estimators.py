@@ -33,6 +33,7 @@ from hgdl.plants.furnace.model import (
     believed_oxygen,
     steady_state,
 )
+from hgdl.records import frozen
 
 MW = 1e6
 PPM = 1e-6
@@ -128,7 +129,7 @@ class RecursiveLeastSquares:
             self.update(phi[:, k, :], y[:, k])
 
 
-@dataclass(frozen=True)
+@frozen
 class DesignModels:
     """Initial estimates of (M1)-(M3): least squares on noise-free *methane* design data."""
 

@@ -23,11 +23,12 @@ generators (one per run).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
+
+from hgdl.records import frozen
 
 #: Stefan-Boltzmann constant, W/(m^2 K^4).
 STEFAN_BOLTZMANN = 5.670374419e-8
@@ -47,7 +48,7 @@ REFERENCE_TEMPERATURE = 298.15
 PRESSURE = 101325.0
 
 
-@dataclass(frozen=True)
+@frozen
 class FurnaceDesign:
     """Constants of the furnace (SI units); see ``docs/furnace.md`` for each value's source.
 
@@ -78,7 +79,7 @@ class FurnaceDesign:
 DESIGN = FurnaceDesign()
 
 
-@dataclass(frozen=True)
+@frozen
 class FurnaceState:
     """The furnace's steady state for given inputs; every field has the inputs' broadcast shape.
 

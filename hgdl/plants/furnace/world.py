@@ -15,7 +15,6 @@ the plant settles at the new ones.  Randomness comes only from each run's own ge
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -40,13 +39,14 @@ from hgdl.plants.furnace.model import (
     steady_state,
 )
 from hgdl.protocol import Batch
+from hgdl.records import frozen
 
 #: Standard normals drawn per window sample: flame offset, T_gas, T_crown, T_glass, flame length,
 #: O2, NO analyzer.
 _SAMPLE_NOISES = 7
 
 
-@dataclass(frozen=True)
+@frozen
 class Window:
     """One task run's window of samples for a batch of runs; arrays (b, N) unless stated.
 
@@ -88,6 +88,11 @@ class _Begun:
         self.begun = 0
         self.resting = True
         self.changes = -1
+
+
+#: the last :meth:`FurnaceWorld.features_of`: its worlds, _WorldChanges.count then, their
+#: aggregates
+_aggregates: tuple[tuple[Any, ...], int, tuple[NonMelted, ...]] | None = None
 
 
 class FurnaceWorld:
@@ -316,8 +321,16 @@ class FurnaceWorld:
 
     @classmethod
     def features_of(cls, batch: Batch) -> dict[str, np.ndarray]:
-        """:meth:`features` of every world of ``batch`` as arrays (the batched hook)."""
-        return features_of([w.non_melted for w in batch.worlds])
+        """:meth:`features` of every world of ``batch`` as arrays (the batched hook).
+
+        The worlds' aggregates are looked up again only for another tuple of worlds or after a
+        field of a world was set (a new ``non_melted``, say)."""
+        global _aggregates
+        if (_aggregates is None or _aggregates[0] is not batch.worlds
+                or _aggregates[1] != _WorldChanges.count):
+            _aggregates = (batch.worlds, _WorldChanges.count,
+                           tuple(w.non_melted for w in batch.worlds))
+        return features_of(_aggregates[2])
 
     def measured(self) -> Window:
         """The current task run's window (after :func:`measure_windows`)."""
