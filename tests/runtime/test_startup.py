@@ -54,6 +54,30 @@ def test_simulating_the_thesis_scenario_imports_nothing_it_does_not_use():
     assert not loaded.intersection(UNUSED)
 
 
+_COMMAND = """
+import contextlib, io, json, sys
+from hgdl.cli.main import main
+with contextlib.redirect_stdout(io.StringIO()) as out:
+    code = main(["simulate", sys.argv[1], "--scenario", "thesis", "--runs", "3",
+                 "--iterations", "20", "--quiet"])
+assert code == 0 and "optimality" in out.getvalue(), code
+print(json.dumps(sorted(sys.modules)))
+"""
+
+
+def test_the_command_runs_the_thesis_scenario_here_without_the_modules_of_forking():
+    """The furnace's world model only feeds the trigger there: no worker process, so neither
+    multiprocessing nor the compiler's modules (the kernel's library is cached or not needed)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_KERNEL="0")
+    done = subprocess.run([sys.executable, "-c", _COMMAND, str(ROOT / "examples" / "furnace.hgd")],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr
+    loaded = set(json.loads(done.stdout))
+    assert "hgdl.runtime.lockstep" in loaded
+    assert not loaded.intersection({"multiprocessing", "multiprocessing.connection",
+                                    "subprocess", "tempfile"})
+
+
 @pytest.mark.parametrize("name", registry.names())
 def test_every_registered_name_reaches_its_class(name: str):
     cls = registry.scheme_class(name)
