@@ -15,9 +15,10 @@ Measures, on this machine:
 each step timed in the process that does it): Python's start, numpy's import, the imports of
 hgdl's command line and simulation (hgdl's own modules are compiled at every start where
 ``PYTHONDONTWRITEBYTECODE`` is set and nothing is cached), parse and bind, compile
-(``Program``), the runs in their worker process, and the reports after them.
+(``Program``), the runs (in the command's process: the world model only feeds the trigger;
+``--fork`` forks them as for a world model from outside hgdl), and the reports after them.
 
-Run:  .venv/bin/python bench/bench_furnace.py [--skip-simulate] [--shares [--repeat N]]
+Run:  .venv/bin/python bench/bench_furnace.py [--skip-simulate] [--shares [--repeat N] [--fork]]
 """
 
 from __future__ import annotations
@@ -94,8 +95,10 @@ def whole_simulation() -> None:
           f"{peak:.0f} MB (targets: 60 s, 300 MB)")
 
 
-#: One whole ``hgdl simulate --scenario thesis``, its steps timed (CPU of this process; the runs'
-#: in the worker's, read from ``os.times`` of the children).  Prints a JSON object of seconds.
+#: One whole ``hgdl simulate --scenario thesis``, its steps timed (CPU of this process; the runs
+#: run here - the world model only feeds the trigger - unless ``--fork`` forks them as a world
+#: model from outside hgdl would be: then they are read from ``os.times`` of the children).
+#: Prints a JSON object of seconds.
 _STEPS = r"""
 import json, os, sys, time
 cpu = time.process_time
@@ -110,7 +113,20 @@ model = load_model(sys.argv[1])
 marks["parse and bind"] = cpu()
 machine = Machine(model, "thesis")
 marks["compile"] = cpu()
-before = os.times()
+from hgdl.runtime import simulate, workers
+run_simulation = simulate.run_simulation
+runs = {}
+def timed(*args, **kwargs):
+    before, start = os.times(), cpu()
+    outcome = run_simulation(*args, **kwargs)
+    after = os.times()
+    runs["here"] = cpu() - start
+    runs["children"] = (after.children_user + after.children_system
+                        - before.children_user - before.children_system)
+    return outcome
+simulate.run_simulation = timed
+if sys.argv[2] == "fork":
+    workers.runs_foreign_code = lambda program: True
 import contextlib, io
 with contextlib.redirect_stdout(io.StringIO()):
     from hgdl.cli.common import simulate_or_report
@@ -118,17 +134,20 @@ with contextlib.redirect_stdout(io.StringIO()):
                                  command=None, progress=None, timeout=None, samples=0,
                                  entropy_task=None, spread=False)
     text = results.summary()
-after = os.times()
-marks["reports (and the fork)"] = cpu()
+marks["reports"] = cpu()
 values = list(marks.values())
 steps = {name: b - a for name, a, b in zip(list(marks)[1:], values, values[1:])}
-steps["runs (worker process)"] = (after.children_user + after.children_system
-                                  - before.children_user - before.children_system)
+if runs["children"]:
+    steps["runs (worker process)"] = runs["children"]
+    steps["fork, reports' imports beside it"] = runs["here"]
+else:
+    steps["runs (this process)"] = runs["here"]
+steps["reports"] -= runs["here"]
 print(json.dumps(steps))
 """
 
 
-def shares(repeat: int) -> None:
+def shares(repeat: int, fork: bool = False) -> None:
     """The table of shares of the thesis scenario's whole process (module docstring)."""
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     rows: dict[str, list[float]] = {}
@@ -138,7 +157,8 @@ def shares(repeat: int) -> None:
         subprocess.run([sys.executable, "-c", "pass"], check=True, env=env)
         u = os.times()
         start.append(u.children_user + u.children_system - t.children_user - t.children_system)
-        done = subprocess.run([sys.executable, "-c", _STEPS, str(EXAMPLE)], check=True, env=env,
+        done = subprocess.run([sys.executable, "-c", _STEPS, str(EXAMPLE),
+                               "fork" if fork else "here"], check=True, env=env,
                               capture_output=True, text=True, cwd=ROOT)
         for name, value in json.loads(done.stdout).items():
             rows.setdefault(name, []).append(value)
@@ -159,9 +179,12 @@ def main() -> None:
     parser.add_argument("--shares", action="store_true",
                         help="only the thesis scenario's CPU time by step")
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--fork", action="store_true",
+                        help="with --shares: the runs in a forked worker process, as for a "
+                        "world model from outside hgdl")
     args = parser.parse_args()
     if args.shares:
-        shares(args.repeat)
+        shares(args.repeat, args.fork)
         return
     machine = hgdl.load(EXAMPLE).model
     optimizer_cost(machine)
