@@ -6,7 +6,6 @@ its updates).  Series are numpy arrays; :meth:`Results.to_dict` gives the JSON l
 
 from __future__ import annotations
 
-import csv
 import io
 import json
 import math
@@ -308,6 +307,8 @@ class Results:
         if regret.get("available"):  # attached by Machine.simulate (hgdl.analysis.regret_report)
             for k in ("task_true_cost_function", "optimal_cost_function", "cumulative_regret"):
                 tables["tasks"][k] = np.asarray(regret[k])
+        import csv  # (here: only --csv writes it)
+
         texts = {}
         for name, cols in tables.items():
             buf = io.StringIO()
