@@ -128,10 +128,33 @@ def test_furnace_group_begins_task_runs_in_one_step_as_begin_task_of_every_world
 
     grouped, per_run = play(True), play(False)
     assert grouped[:2] == per_run[:2]
-    # one step while nothing moved: task runs 1-5 and 7-10; not 0 (a new group), 6 (other
-    # states), 11 (the draws set fields), 12 (nitrogen set), 13 on (set points applied)
-    assert [i for i, step in enumerate(grouped[2]) if step] == [1, 2, 3, 4, 5, 7, 8, 9, 10]
+    # one step while nothing moved: task runs 1-5 and 7-11 (the draws made after task run 10
+    # leave the worlds owing none); not 0 (a new group), 6 (other states), 12 (nitrogen set),
+    # 13 on (set points applied)
+    assert [i for i, step in enumerate(grouped[2]) if step] == [1, 2, 3, 4, 5, 7, 8, 9, 10, 11]
     assert not any(per_run[2][1:])
+
+
+@pytest.mark.parametrize("field", ["nitrogen", "nitrogen_fraction", "window", "applied_heat",
+                                   "non_melted"])
+def test_furnace_group_takes_the_full_pass_after_any_field_a_beginning_sets_or_reads(field):
+    worlds = tuple(FurnaceWorld() for _ in range(2))
+    rngs = tuple(np.random.default_rng(i) for i in range(2))
+    states = ({"fuel": "methane_n2"},) * 2
+
+    def begin() -> bool:
+        before = worlds[0]._group
+        FurnaceWorld.begin_tasks(Batch(np.arange(2), 0, worlds, rngs, states))
+        return worlds[0]._group is before
+
+    begin()
+    assert begin()  # nothing moved: one step
+    value = {"nitrogen": 0.9, "nitrogen_fraction": 0.3, "window": None, "applied_heat": None,
+             "non_melted": worlds[1].non_melted}[field]
+    setattr(worlds[1], field, value)  # even to the value it had
+    assert not begin()
+    assert [w.nitrogen for w in worlds] == [w.nitrogen_fraction for w in worlds]
+    assert all(w.window is None for w in worlds) and begin()
 
 
 def _run(monkeypatch: pytest.MonkeyPatch, batched: bool) -> tuple[list[np.ndarray], dict]:

@@ -67,8 +67,9 @@ class Window:
 
 
 class _WorldChanges:
-    """How many fields of any :class:`FurnaceWorld` this process has set (:meth:`FurnaceWorld.
-    begin_tasks` begins a task run of a group in one step while this has not moved)."""
+    """How many times this process set a field of any :class:`FurnaceWorld` that beginning a
+    task run sets or reads (:meth:`FurnaceWorld.begin_tasks` begins a task run of a group in one
+    step while this has not moved)."""
 
     count = 0
 
@@ -193,17 +194,64 @@ class FurnaceWorld:
         self._owed = 0
         self._mark = 0
         self._rng: np.random.Generator | None = None
-        self.window: Window | None = None
+        self.window = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
                                     flow=float(glass_flow), start_distance=float(start_distance),
                                     distance=float(start_distance))
-        #: the true heat to the glass at the last optimizer's set points, which hold until the
-        #: next one moves them (None: none ran yet)
-        self.applied_heat: float | None = None
+        self.applied_heat = None
 
-    def __setattr__(self, name: str, value: Any) -> None:
-        object.__setattr__(self, name, value)
-        _WorldChanges.count += 1  # after the field: a begin_tasks begun before sees it moved
+    # The fields a task run's beginning sets or reads (besides the draws owed): setting one moves
+    # _WorldChanges.count, after the field, so that begin_tasks sees it moved.
+    @property
+    def nitrogen(self) -> float:
+        """N2 mole fraction of the fuel in the current task run."""
+        return self._nitrogen
+
+    @nitrogen.setter
+    def nitrogen(self, value: float) -> None:
+        self._nitrogen = value
+        _WorldChanges.count += 1
+
+    @property
+    def nitrogen_fraction(self) -> float:
+        """N2 mole fraction of the fuel in state ``methane_n2``."""
+        return self._nitrogen_fraction
+
+    @nitrogen_fraction.setter
+    def nitrogen_fraction(self, value: float) -> None:
+        self._nitrogen_fraction = value
+        _WorldChanges.count += 1
+
+    @property
+    def window(self) -> Window | None:
+        """The current task run's measurements (None until :func:`measure_windows`)."""
+        return self._window
+
+    @window.setter
+    def window(self, value: Window | None) -> None:
+        self._window = value
+        _WorldChanges.count += 1
+
+    @property
+    def non_melted(self) -> NonMelted:
+        """The aggregates of this sample function (:mod:`hgdl.plants.furnace.batch`)."""
+        return self._non_melted
+
+    @non_melted.setter
+    def non_melted(self, value: NonMelted) -> None:
+        self._non_melted = value
+        _WorldChanges.count += 1
+
+    @property
+    def applied_heat(self) -> float | None:
+        """The true heat to the glass at the last optimizer's set points, which hold until the
+        next one moves them (None: none ran yet), W."""
+        return self._applied_heat
+
+    @applied_heat.setter
+    def applied_heat(self, value: float | None) -> None:
+        self._applied_heat = value
+        _WorldChanges.count += 1
 
     @property
     def _undrawn(self) -> int:
@@ -237,10 +285,11 @@ class FurnaceWorld:
         in the order and with the values of drawing them here: a table-driven scenario, where
         the world only gives the triggers their features, draws none.
 
-        While nothing set a field of any world since the last call for the same worlds (the
-        same tuple), generators and states, and no optimizer applied set points to them (no
-        batch balance to advance), a task run begun changes only the draws owed: one count for
-        the whole group (:class:`_Begun`), not a loop over the worlds.
+        While no world's fuel, fuel fraction, window, aggregates or applied set points were set
+        since the last call for the same worlds (the same tuple), generators and states, and
+        no optimizer applied set points to them (no batch balance to advance), a task run begun
+        changes only the draws owed: one count for the whole group (:class:`_Begun`), not a
+        loop over the worlds.
         """
         if not batch.worlds:
             return
