@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hgdl.runtime.arrays import take_rows
+from hgdl.runtime.json_series import json_series
 from hgdl.runtime.program import Program
 from hgdl.theory import entropy as H
 from hgdl.theory.sums import prod_last, sum_last
@@ -186,35 +187,31 @@ def task_entropy_of(program: Program, means: dict[str, np.ndarray],
     return np.sum([h[:, index[e]] for e in events], axis=0) if events else np.zeros(len(h))
 
 
-def _series(values: np.ndarray) -> list[float]:
-    return [round(float(x), 12) for x in values]
-
-
 def entropy_json(program: Program, means: dict[str, np.ndarray],
                  fixed_task: dict | None) -> dict:
     """The ``entropy`` field of ``hgdl.results/1`` (see docs/simulate.md): bits, per task run."""
     m = program.machine
     out: dict = {
         "unit": "bit",
-        "events": [{"event": e.name, "entropy": _series(means["event_entropy_believed"][:, i])}
+        "events": [{"event": e.name, "entropy": json_series(means["event_entropy_believed"][:, i])}
                    for i, e in enumerate(m.events)],
         "commands": [
             {
                 "command": c.name,
-                "task_equivocation": _series(means["command_task_equivocation"][:, i]),
-                "mean_task_entropy": _series(means["command_mean_task_entropy"][:, i]),
-                "reliability": _series(means["command_reliability"][:, i]),
-                "entropy": _series(means["command_entropy"][:, i]),
+                "task_equivocation": json_series(means["command_task_equivocation"][:, i]),
+                "mean_task_entropy": json_series(means["command_mean_task_entropy"][:, i]),
+                "reliability": json_series(means["command_reliability"][:, i]),
+                "entropy": json_series(means["command_entropy"][:, i]),
             }
             for i, c in enumerate(m.commands)
         ],
-        "machine": {k: _series(means[k]) for k in DERIVED
+        "machine": {k: json_series(means[k]) for k in DERIVED
                     if k in means and k != "command_entropy"},
     }
     if fixed_task is not None:
         out["fixed_task"] = {
             **fixed_task,
-            "entropy": _series(task_entropy_of(program, means, tuple(fixed_task["events"]))),
+            "entropy": json_series(task_entropy_of(program, means, tuple(fixed_task["events"]))),
         }
     return out
 

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hgdl.runtime.estimation import Estimation
+from hgdl.runtime.json_series import json_series
 
 if TYPE_CHECKING:
     from hgdl.runtime.lockstep import Lockstep
@@ -104,12 +105,12 @@ def state_fields(results: Results, doc: dict[str, Any]) -> None:
         doc["state_estimation"] = {
             "events": [
                 {"event": n, "sees": list(prog.machine.events[i].sees),
-                 "believed_true": _series(means["event_state_correct"][:, i])}
+                 "believed_true": json_series(means["event_state_correct"][:, i])}
                 for i, n in enumerate(names)
             ],
             "subsets": [
                 {"command": c, "premise": p,
-                 "believed_true": _series(means["subset_state_correct"][:, i])}
+                 "believed_true": json_series(means["subset_state_correct"][:, i])}
                 for i, (c, p) in enumerate(prog.nonterminals)
             ],
             "estimators": [
@@ -117,7 +118,7 @@ def state_fields(results: Results, doc: dict[str, Any]) -> None:
                  "errors": int(errors[:, k].sum()) if errors is not None else 0,
                  "out_of_domain": int(odd[:, k].sum()) if odd is not None else 0,
                  "frequency": {
-                     value: _series(means["estimate_frequency"][:, k, j])
+                     value: json_series(means["estimate_frequency"][:, k, j])
                      for j, value in enumerate(prog.values[prog.variables.index(e.variable)])
                  }}
                 for k, e in enumerate(estimators)
@@ -143,7 +144,7 @@ def _detection_fields(results: Results, first: np.ndarray, false: np.ndarray,
                        "delay": _interval((first[hit, s] - at).astype(float))})
     before = switches[0] if switches else results.iterations
     return {
-        "alarms_per_run": _series(alarms.sum(axis=-1)),
+        "alarms_per_run": json_series(alarms.sum(axis=-1)),
         "false_alarms": int(false.sum()),
         "false_alarms_per_1000_tasks": (1000.0 * float(false.mean()) / before
                                         if before else None),
@@ -188,5 +189,3 @@ def summary_lines(results: Results) -> list[str]:
     return lines
 
 
-def _series(values: np.ndarray) -> list[float]:
-    return [round(float(v), 12) for v in values]

@@ -210,10 +210,7 @@ class Executor:
                     f"implementation must return a 'success' output"
                 )
             return np.asarray(outputs["success"], dtype=float) > 0.5
-        verdict = self._verdicts.get(id(ev.specification))
-        if verdict is None:  # a specification object of another event
-            verdict = self._verdicts[id(ev.specification)] = verdict_function(ev.specification)
-        return np.asarray(verdict(outputs), dtype=bool)
+        return np.asarray(self._verdicts[id(ev.specification)](outputs), dtype=bool)
 
     def _call(
         self,

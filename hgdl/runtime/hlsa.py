@@ -154,18 +154,13 @@ class StageLearning:
         updates[runs, automata] = k + 1
 
 
-#: bytes of the (..., automata, K, L) gathers of :func:`production_estimates_of` at most (the
-#: top automata are taken in chunks beyond: every automaton's R and C is its own row's)
-ESTIMATE_CHUNK_BYTES = cost.GATHER_BYTES
-
-
 def production_estimates_of(
     program: Program, r_e: np.ndarray, c_e: np.ndarray, own: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """(5.3)/(5.5) for every top automaton, any leading shape.
 
     The event estimates of every position of every production are gathered for a chunk of
-    top automata at a time (at most :data:`ESTIMATE_CHUNK_BYTES`; each automaton's product
+    top automata at a time (at most :data:`hgdl.model.cost.GATHER_BYTES`; each automaton's product
     and sum run over its own positions, so a chunk changes no bit): a machine with many
     macro-states does not hold (..., A_top, K, L) arrays.
 
@@ -182,7 +177,7 @@ def production_estimates_of(
         c_e = np.zeros(c_e.shape[:-1] + (1,))
     lead = r_e.shape[:-1]
     per_automaton = max(1, int(np.prod(lead)) * idx.shape[1] * idx.shape[2] * 8)
-    step = max(1, ESTIMATE_CHUNK_BYTES // per_automaton)
+    step = max(1, cost.GATHER_BYTES // per_automaton)
     if step >= len(idx):
         return _production_estimates(program, slice(None), r_e, c_e, own)
     r = np.empty(lead + idx.shape[:2])

@@ -461,5 +461,3 @@ def optimality_lines(report: dict[str, Any]) -> list[str]:
 
 def _last(series: np.ndarray) -> float:
     return float(series[-1]) if len(series) else math.nan
-
-

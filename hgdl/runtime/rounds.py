@@ -51,6 +51,7 @@ def merged(tasks: np.ndarray, lengths: np.ndarray, alive: np.ndarray) -> Iterato
     n, width = tasks.shape
     position = np.zeros(n, dtype=np.int64)
     columns = np.arange(width)
+    size = int(tasks.max(initial=0)) + 2  # tasks is not written while the rounds run
     while True:
         ready = np.flatnonzero(alive & (position < lengths))
         if len(ready) == 0:
@@ -59,7 +60,7 @@ def merged(tasks: np.ndarray, lengths: np.ndarray, alive: np.ndarray) -> Iterato
         following = tasks[ready]
         nxt = following[np.arange(len(ready)), at]
         later = (columns > at[:, None]) & (columns < lengths[ready, None])
-        pending = np.zeros(int(tasks.max(initial=0)) + 2, dtype=bool)
+        pending = np.zeros(size, dtype=bool)
         pending[following[later]] = True
         candidates = np.unique(nxt)
         free = candidates[~pending[candidates]]

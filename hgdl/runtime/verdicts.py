@@ -15,13 +15,14 @@ whose shapes differ, go through their ``evaluate``.
 
 from __future__ import annotations
 
-import operator
 from collections.abc import Callable, Mapping
 
 import numpy as np
 
 from hgdl.language import units
 from hgdl.language.expressions import (
+    _ARITHMETIC,
+    _COMPARE,
     Binary,
     Call,
     Compare,
@@ -40,13 +41,6 @@ Env = Mapping[str, np.ndarray]
 Node = Callable[[Env], np.ndarray]
 Verdict = Callable[[Mapping[str, np.ndarray]], np.ndarray]
 
-#: ``+ - * /`` as :func:`~hgdl.language.expressions.evaluate` applies them
-_ARITHMETIC = {"+": operator.add, "-": operator.sub, "*": operator.mul, "/": operator.truediv}
-#: comparison operator -> the numpy function :func:`~hgdl.language.expressions.evaluate` uses
-_COMPARE = {
-    "<": np.less, "<=": np.less_equal, ">": np.greater, ">=": np.greater_equal,
-    "==": np.equal, "!=": np.not_equal,
-}
 
 
 def _node(expr: Expr) -> Node:
@@ -70,7 +64,7 @@ def _node(expr: Expr) -> Node:
         return lambda env: np.power(np.asarray(left(env), dtype=float), right(env))
     if isinstance(expr, Compare):
         operands = [_node(o) for o in expr.operands]
-        pairs = [(_COMPARE[op], i) for i, op in enumerate(expr.ops)]
+        pairs = [(getattr(np, _COMPARE[op]), i) for i, op in enumerate(expr.ops)]
 
         def compare(env: Env) -> np.ndarray:
             values = [o(env) for o in operands]
@@ -121,10 +115,7 @@ def verdict_function(specification: Specification) -> Verdict:
         if len(shapes) != 1:
             return other_shapes(outputs)
         with np.errstate(all="ignore"):
-            met = np.asarray(root(env), dtype=bool)
-        if met.shape not in shapes:
-            return other_shapes(outputs)
-        met = met.copy()
+            met = np.asarray(root(env), dtype=bool)  # a new array of the outputs' shape
         for value in env.values():
             met &= ~np.isnan(value)
         return met

@@ -92,9 +92,6 @@ def test_a_large_bound_is_estimated_by_the_head_of_its_uniforms() -> None:
 def test_the_task_reliabilities_are_counted_a_chunk_at_a_time() -> None:
     """The positions' estimates (5.3) of 2**16 subset automata are gathered in chunks of
     GATHER_BYTES (hgdl.runtime.hlsa), so they cost no more than those of 2**10."""
-    from hgdl.runtime import hlsa
-
-    assert hlsa.ESTIMATE_CHUNK_BYTES == cost.GATHER_BYTES
     name = "the task reliabilities of every production subset's automata"
     small = dict(cost.estimate(bind_text(generated.state_variables(4))).parts)[name]
     parts = [dict(cost.estimate(bind_text(generated.state_variables(n))).parts)[name]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -48,7 +50,9 @@ def test_the_same_verdicts_as_the_tree_walk(text: str) -> None:
     for n in (1, 2, 7, 200):
         outputs = {name: values(rng, n) for name in spec.outputs}
         expected = spec.evaluate(outputs)
-        got = verdict(outputs)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")  # NaN, inf and 0 inputs: the errors are ignored
+            got = verdict(outputs)
         assert got.dtype == bool and got.shape == (n,)
         assert got.tolist() == expected.tolist()
     assert spec.outputs  # every case reads outputs (the compiled path)
@@ -73,5 +77,7 @@ def test_a_specification_of_another_kind_is_evaluated_as_it_is() -> None:
         def evaluate(self, outputs: dict[str, np.ndarray]) -> np.ndarray:
             return np.asarray(outputs["x"]) / 0.0 > 0  # a division warning, ignored
 
-    got = verdict_function(Positive())({"x": np.array([1.0, -1.0])})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = verdict_function(Positive())({"x": np.array([1.0, -1.0])})
     assert got.tolist() == [True, False]
