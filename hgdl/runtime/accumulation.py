@@ -2,15 +2,17 @@
 
 The per-iteration statistics are accumulated as exact integer sums of values quantized to 2^-40
 (:data:`QUANTUM`), so merging runs simulated in different processes gives bit-identical means
-whatever ``jobs`` is.  Raw learning arrays are buffered for blocks of iterations and reduced
-block-wise (:class:`Accumulator`), so the statistics cost a few vectorized operations per block,
-not per task run.
+whatever ``jobs`` is.  On the numpy path raw learning arrays are buffered for blocks of
+iterations and reduced block-wise (:class:`Accumulator`), so the statistics cost a few vectorized
+operations per block, not per task run; the C series (:class:`RowSums`) read the live arrays
+once per task run instead, recomputing only what the table kernel updated.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
@@ -29,10 +31,25 @@ COUNTS = frozenset(
 #: not depend on the block: every statistic is per run and task run)
 BLOCK, BLOCK_BYTES = cost.BLOCK, cost.BLOCK_BYTES
 _SCALE = 1.0 / QUANTUM
-#: a block's raw arrays and the gathered names -> (name -> sums over runs (rows, ...) as
-#: :func:`quantize_sum` gives them, name -> per-run values of the gathered series)
-BlockSums = Callable[[dict[str, np.ndarray], tuple[str, ...]],
-                     tuple[dict[str, np.ndarray], dict[str, np.ndarray]]]
+
+
+class RowSums(Protocol):
+    """The sums over runs of every series, fed one task run at a time (the C series,
+    :class:`hgdl.runtime.kernel.statistics.BlockSeries`): the same sums :func:`quantize_sum`
+    gives of ``statistics``, read from the live arrays, so no raw array is buffered."""
+
+    def row_bytes(self, gather: tuple[str, ...]) -> int:
+        """The bytes one task run of a block holds."""
+
+    def begin(self, rows: int, gather: tuple[str, ...]) -> None:
+        """Open a block of at most ``rows`` task runs, keeping the values of ``gather``."""
+
+    def row(self, row: int, raw: dict[str, np.ndarray]) -> None:
+        """Add task run ``row`` of the block (``raw``: the snapshot after it, live arrays)."""
+
+    def end(self, rows: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Close the block: name -> sums over runs (rows, ...) as :func:`quantize_sum` gives
+        them, name -> per-run values (rows, runs, ...) of the gathered series."""
 
 
 def quantize_sum(values: np.ndarray, name: str = "", axis: int = 0) -> np.ndarray:
@@ -161,9 +178,10 @@ class Accumulator:
     ``statistics`` turns raw snapshots of shape (block, runs, ...) into every recorded series
 (the raw arrays are copied into block buffers of :func:`block_rows` task runs);
     ``gather`` names series kept per run and iteration (``hgdl.runtime.spread``); when it is not
-    empty, each run's task success is kept too.  ``block``, when given, reduces a block instead
-    of ``statistics`` and :func:`quantize_sum` (the same sums, in C:
-    :mod:`hgdl.runtime.kernel.statistics`).
+    empty, each run's task success is kept too.  ``block``, when given, computes the sums task
+    run by task run from the live arrays instead of ``statistics`` and :func:`quantize_sum`
+    (the same sums, in C: :mod:`hgdl.runtime.kernel.statistics`), and no raw array is
+    buffered.
     """
 
     def __init__(
@@ -173,7 +191,7 @@ class Accumulator:
         events: int,
         statistics: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
         gather: tuple[str, ...] = (),
-        block: BlockSums | None = None,
+        block: RowSums | None = None,
         whole: int | None = None,
     ) -> None:
         self.iterations = iterations
@@ -208,14 +226,22 @@ class Accumulator:
         """
         it = self.done
         row = it - self._first
-        buffers = self.buffers
-        if not buffers:
-            self.rows = block_rows(sum(v.nbytes for v in snapshot.values()))
-        for name, value in snapshot.items():
-            held = buffers.get(name)
-            if held is None:
-                held = buffers[name] = np.empty((self.rows,) + value.shape, dtype=value.dtype)
-            held[row] = value
+        if self.block is not None:  # the series of this task run, now, from the live arrays
+            if row == 0:
+                if it == 0:
+                    self.rows = block_rows(self.block.row_bytes(self.gather))
+                self.block.begin(self.rows, self.gather)
+            self.block.row(row, snapshot)
+        else:
+            buffers = self.buffers
+            if not buffers:
+                self.rows = block_rows(sum(v.nbytes for v in snapshot.values()))
+            for name, value in snapshot.items():
+                held = buffers.get(name)
+                if held is None:
+                    held = buffers[name] = np.empty((self.rows,) + value.shape,
+                                                    dtype=value.dtype)
+                held[row] = value
         self.task_codes[it] = self.codes.encode(tasks)
         self.success[it] = int(met.sum())
         if self.gather:
@@ -231,10 +257,10 @@ class Accumulator:
         if done == first:
             return
         count = done - first
-        raw = {k: v[:count] for k, v in self.buffers.items()}
         if self.block is not None:  # the same sums, computed in C
-            block_sums, gathered = self.block(raw, self.gather)
+            block_sums, gathered = self.block.end(count)
         else:
+            raw = {k: v[:count] for k, v in self.buffers.items()}
             computed = self.statistics(raw)
             block_sums = {name: quantize_sum(v, name, axis=1) for name, v in computed.items()}
             gathered = {name: v for name, v in computed.items() if name in self.gather}

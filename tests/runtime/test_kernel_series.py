@@ -109,18 +109,84 @@ def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyP
                                           err_msg=name)
 
 
+def _row_by_row(lock: Lockstep, library: kernel.Library, iterations: int, rows: int) -> int:
+    """Simulate ``iterations`` task runs feeding the C series one task run at a time from the
+    live arrays (only what the table kernel says it updated is recomputed), in blocks of
+    ``rows``, and assert every block's sums and values are numpy's of its snapshots; the
+    number of task runs the table kernel ran."""
+    block = statistics.block_series(lock.kernel, lock.series, lock.n)
+    assert block is not None and block.kernel is lock.kernel
+    names = tuple(block.shapes)
+    ran = 0
+    for first in range(0, iterations, rows):
+        count = min(rows, iterations - first)
+        block.begin(rows, names)
+        snapshots = []
+        for row, it in enumerate(range(first, first + count)):
+            lock.step(it)
+            ran += lock.kernel.touched is not None
+            block.row(row, lock.snapshot(copy=False))
+            snapshots.append(lock.snapshot())
+        sums, values = block.end(count)
+        raw = {k: np.stack([s[k] for s in snapshots]) for k in snapshots[0]}
+        expected = lock.series.statistics(raw)
+        assert list(sums) == list(expected)
+        for name, series in expected.items():
+            np.testing.assert_array_equal(_bits(values[name]), _bits(series), err_msg=name)
+            np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
+                                          err_msg=name)
+    return ran
+
+
+@pytest.mark.parametrize(("name", "scenario"), CASES)
+def test_row_by_row_from_what_the_kernel_updated(
+    name: str, scenario: str | None, library: kernel.Library, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The series of a simulation, task run by task run on the live arrays, recomputing only
+    the automata the table kernel updated: numpy's bits, block after block."""
+    program = compile_machine(hgdl.load(EXAMPLES / name).model, scenario)
+    lock = Lockstep(program, np.arange(7))
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    assert _row_by_row(lock, library, 60, 17) == 60
+
+
+def test_row_by_row_every_setting_and_task_runs_left_to_numpy(
+        library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The machine of every learning setting; and a recursive grammar whose derivations often go
+    past the uniforms' head (the numpy path runs those task runs: every automaton is recomputed
+    after them)."""
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    lock = Lockstep(program, np.arange(9), None)
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    assert _row_by_row(lock, library, 50, 13) == 50
+    program = compile_machine(hgdl.loads(_recursive(10000, 0.97)).model, None)
+    lock = Lockstep(program, np.arange(9))
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    ran = _row_by_row(lock, library, 40, 13)
+    assert 0 < ran < 40
+
+
+def _recursive(bound: int, stay: float) -> str:
+    """``S -> e0 S [stay] | e0`` with ``bound``."""
+    return "\n".join((
+        "machine recursive", "event e0 {", "    algorithm a0 { cost 0.1  reliability 0.55 }",
+        "    algorithm a1 { cost 0.15  reliability 0.95 }", "}", "command c {",
+        f"    S -> e0 S  [{stay}]", f"    S -> e0    [{round(1 - stay, 10)}]", f"    bound {bound}",
+        "}", ""))
+
+
 @pytest.mark.parametrize(("bound", "stay"), [(10000, 0.5), (300, 0.9), (9, 0.99), (16, 0.7)])
 def test_a_recursive_grammar_stopped_where_it_settles(
         library: kernel.Library, monkeypatch: pytest.MonkeyPatch, bound: int, stay: float) -> None:
     """``S -> e0 S | e0`` with a long bound: the C stops each run's derivation terms where the
     rest can no longer change a bit (entropy._Settled's bound, checked every 8 steps), numpy
     where every run has; the series are the same bits (short bounds: the loop runs out)."""
-    text = "\n".join((
-        "machine recursive", "event e0 {", "    algorithm a0 { cost 0.1  reliability 0.55 }",
-        "    algorithm a1 { cost 0.15  reliability 0.95 }", "}", "command c {",
-        f"    S -> e0 S  [{stay}]", f"    S -> e0    [{round(1 - stay, 10)}]", f"    bound {bound}",
-        "}", ""))
-    program = compile_machine(hgdl.loads(text).model, None)
+    program = compile_machine(hgdl.loads(_recursive(bound, stay)).model, None)
     lock, raw = _blocks(program, 5, 12, monkeypatch)
     assert _compare(lock, raw, library) >= 20
 
@@ -150,17 +216,18 @@ def test_a_grammar_whose_sums_are_left_to_numpy(monkeypatch: pytest.MonkeyPatch)
 
 def test_simulations_use_the_c_series(monkeypatch: pytest.MonkeyPatch,
                                       tmp_path: Path) -> None:
-    """A kernel simulation reduces its blocks in C, and the numpy path does not."""
+    """A kernel simulation computes its series in C task run by task run, and the numpy path
+    does not."""
     monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(kernel, "_LOADED", {})
     calls = [0]
-    reduce = statistics.BlockSeries.__call__
+    reduce = statistics.BlockSeries.row
 
-    def counted(self: statistics.BlockSeries, *args: object) -> object:
+    def counted(self: statistics.BlockSeries, *args: object) -> None:
         calls[0] += 1
-        return reduce(self, *args)  # type: ignore[arg-type]
+        reduce(self, *args)  # type: ignore[arg-type]
 
-    monkeypatch.setattr(statistics.BlockSeries, "__call__", counted)
+    monkeypatch.setattr(statistics.BlockSeries, "row", counted)
     machine = hgdl.load(EXAMPLES / "inspection.hgd")
     for use, expected in (("1", True), ("0", False)):
         calls[0] = 0

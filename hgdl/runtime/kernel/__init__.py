@@ -233,6 +233,10 @@ class Kernel:
                                  + top.width)
         self._set("SCRATCH", self._scratch)
         self._executions = lockstep.executor.executions
+        #: what the last task run updated, when the kernel ran it: the algorithm applied at
+        #: each position (-1: not executed), (n, L), and the subset automata of the derivation,
+        #: (n, D) (-1 past its end); None after a task run left to numpy
+        self.touched: tuple[np.ndarray, np.ndarray] | None = None
         self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
         self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
                        ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
@@ -292,6 +296,8 @@ class Kernel:
             for key, name in self._names:
                 self._point(prefix + key, state[name], np.float64)
         self._point("EXECUTIONS", self._executions, np.int64)
+        self.touched = None
         if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
             return None
+        self.touched = (applied, automata)
         return tasks, applied, met, spent

@@ -10,9 +10,11 @@
  *   (theory/entropy.py derivation_terms), the occupancies, and the true J of regret.py.
  * Base-2 logarithms are numpy's, so that p log2 p (entropy.plogp: 0 where p is not > 0) is
  * numpy's bit for bit: hlsa_block_changes lists the values whose logarithm is needed, those of
- * the automata whose p or R changed since the previous task run (the others' R(e|x), C(e|x),
- * H(e|x) and p log2 p are kept from it, in K_EVENT_* and K_TOP_PLOGP), numpy takes their log2,
- * and hlsa_block_series computes the series.  Sums over a last axis are numpy's pairwise
+ * the automata the table kernel updated in the task run (it says which; the others' R(e|x),
+ * C(e|x), H(e|x) and p log2 p are kept from the previous task run, in K_EVENT_* and
+ * K_TOP_PLOGP), numpy takes their log2, and hlsa_block_series computes the series.  A simulation
+ * calls both once per task run on the live learning arrays (no copy of them is made); a block of
+ * snapshots given whole has every automaton recomputed.  Sums over a last axis are numpy's pairwise
  * summation (np.sum, sums.sum_last), products are sequential (np.prod, sums.prod_last), the
  * step of the derivation's mass (flow @ moves, a 0/1 matrix) adds the productions in order.
  * (np.sum starts from +0.0: np_sum.)
@@ -26,29 +28,34 @@
 
 enum block_dimension {
     D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
-    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_CACHED, N_BLOCK_DIMENSIONS
+    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_TOUCHED, N_BLOCK_DIMENSIONS
 };
 
 enum block_pointer {
     /* the program */
     K_EVENT_AUTOMATON, K_COST, K_TOP_EVENT_AUTOMATA, K_EMPTY, K_DIRECT, K_PRODUCTION_EVENTS,
     K_PREMISE, K_SLOT, K_FOLLOWING, K_SUBSET_AUTOMATON, K_START, K_STATE_KEY, K_TABLE,
-    /* the block's raw arrays, (rows, runs, ...) */
+    /* the rows' raw arrays, (rows, runs, ...): a block of snapshots, or the live learning
+     * arrays and the arrays of the task run just made (one row) */
     K_BP, K_BR, K_BN, K_BU, K_TP, K_TR, K_TU, K_TASKS, K_BELIEVED, K_SPENT, K_APPLIED, K_TRUE,
     K_COMMAND,
+    /* what the table kernel updated in that task run (D_TOUCHED > 0): the algorithm applied at
+     * each position (-1: not executed), (runs, L), and the subset automata of the derivation,
+     * (runs, D_TOUCHED) */
+    K_TOUCHED_APPLIED, K_TOUCHED_AUTOMATA,
     /* what changed: each (row, run, automaton)'s offset in the compact values (-1: its row is
      * the previous task run's), (rows, runs, A_bottom) and (rows, runs, A_top); the compact
      * values (p, R, 1 - R of a bottom automaton, p of a top one), then numpy's log2 of them */
     K_CHANGED_BOTTOM, K_CHANGED_TOP, K_COMPACT,
-    /* kept from block to block, (runs, ...): the last task run's p and R, and what follows from
-     * them: R(e|x), C(e|x), H(e|x) and each top action's p log2 p */
-    K_LAST_BP, K_LAST_BR, K_LAST_TP, K_EVENT_R, K_EVENT_C, K_EVENT_H, K_TOP_PLOGP,
-    /* ... and the last task run's n and updates, (runs, ...); each run's quantized values of the
-     * bottom automata's own series and their totals over the runs (see LOCAL below) */
-    K_LAST_BN, K_LAST_BU, K_LAST_Q, K_TOTALS,
-    /* ... the last task run's top R^ and updates, and each run's production R and C
-     * ((5.3)/(5.5), kept with the top automata's own series), (runs, ...) */
-    K_LAST_TR, K_LAST_TU, K_PRODUCTION_R, K_PRODUCTION_C,
+    /* kept from task run to task run, (runs, ...): what follows from the p and R of the
+     * automata: R(e|x), C(e|x), H(e|x) and each top action's p log2 p */
+    K_EVENT_R, K_EVENT_C, K_EVENT_H, K_TOP_PLOGP,
+    /* ... each run's quantized values of the automata's own series and their totals over the
+     * runs (see LOCAL below) */
+    K_LAST_Q, K_TOTALS,
+    /* ... each run's production R and C ((5.3)/(5.5), kept with the top automata's own
+     * series), (runs, ...) */
+    K_PRODUCTION_R, K_PRODUCTION_C,
     /* out: R(c|x) of the command each run issued, (rows, runs) */
     K_ISSUED_RELIABILITY,
     N_BLOCK_POINTERS
@@ -240,33 +247,48 @@ static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const 
     }
 }
 
-/* whether n doubles are the same bits (a loop: the rows are a few actions long, shorter than
- * a call of memcmp costs) */
-static inline int same(const double *a, const double *b, int64_t n)
+/* the compact values of bottom automaton a of one run (p, R, 1 - R of its algorithms) at
+ * `count`, its offset recorded; returns the next free offset */
+static inline int64_t compact_bottom(double *compact, int64_t count, int64_t *changed,
+                                     const double *bp, const double *br, int64_t KB)
 {
-    int64_t differ = 0;
-    for (int64_t i = 0; i < n; i++) {
-        int64_t x, y;
-        memcpy(&x, a + i, sizeof x);
-        memcpy(&y, b + i, sizeof y);
-        differ |= x ^ y;
+    *changed = count;
+    for (int64_t i = 0; i < KB; i++) {
+        compact[count + i] = bp[i];
+        compact[count + KB + i] = br[i];
+        compact[count + 2 * KB + i] = 1.0 - br[i];
     }
-    return differ == 0;
+    return count + 3 * KB;
 }
 
-/* Mark the automata whose row changed since the previous task run (in the block, or the last
- * one kept when D_CACHED) and copy their values into K_COMPACT; returns how many values. */
+/* the compact values of top automaton a of one run (p of its productions) */
+static inline int64_t compact_top(double *compact, int64_t count, int64_t *changed,
+                                  const double *tp, int64_t KT)
+{
+    *changed = count;
+    for (int64_t k = 0; k < KT; k++) {
+        compact[count + k] = tp[k];
+    }
+    return count + KT;
+}
+
+/* Mark the automata of each (row, run) whose row may have changed since the previous task run
+ * and copy their values into K_COMPACT; returns how many values.  With D_TOUCHED > 0 the rows
+ * are one task run the table kernel ran (D_ROWS 1), and the automata it updated are exactly the
+ * event automata of the positions it executed (K_TOUCHED_APPLIED >= 0, the event's automaton in
+ * the believed state) and the subset automata of the derivation (K_TOUCHED_AUTOMATA, D_TOUCHED
+ * steps, -1 past the end): only those are marked, no row is compared.  Otherwise (the first task
+ * run, a task run of the numpy path, a block given whole) every automaton is marked: recomputed,
+ * an unchanged automaton moves nothing. */
 int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
 {
     const int64_t B = dim[D_ROWS], R = dim[D_RUNS], AB = dim[D_AB], KB = dim[D_KB];
-    const int64_t AT = dim[D_AT], KT = dim[D_KT];
-    const int cached = (int)dim[D_CACHED];
+    const int64_t AT = dim[D_AT], KT = dim[D_KT], L = dim[D_L], S = dim[D_S];
+    const int64_t D = dim[D_TOUCHED];
     const double *bp_all = ptr[K_BP], *br_all = ptr[K_BR], *tp_all = ptr[K_TP];
-    const double *last_bp = ptr[K_LAST_BP], *last_br = ptr[K_LAST_BR];
-    const double *last_tp = ptr[K_LAST_TP], *bn_all = ptr[K_BN], *bu_all = ptr[K_BU];
-    const double *last_bn = ptr[K_LAST_BN], *last_bu = ptr[K_LAST_BU];
-    const double *tr_all = ptr[K_TR], *tu_all = ptr[K_TU];
-    const double *last_tr = ptr[K_LAST_TR], *last_tu = ptr[K_LAST_TU];
+    const int64_t *event_automaton = ptr[K_EVENT_AUTOMATON];
+    const int64_t *tasks = ptr[K_TASKS], *believed = ptr[K_BELIEVED];
+    const int64_t *applied = ptr[K_TOUCHED_APPLIED], *automata = ptr[K_TOUCHED_AUTOMATA];
     int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
     double *compact = ptr[K_COMPACT];
     const int64_t wb = AB * KB, wt = AT * KT;
@@ -276,48 +298,45 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
             const int64_t at = b * R + r;
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
             const double *tp = tp_all + at * wt;
-            const double *before_p = b > 0 ? bp - R * wb : cached ? last_bp + r * wb : 0;
-            const double *before_r = b > 0 ? br - R * wb : cached ? last_br + r * wb : 0;
-            const double *before_t = b > 0 ? tp - R * wt : cached ? last_tp + r * wt : 0;
-            const double *tr = tr_all + at * wt, *tu = tu_all + at * AT;
-            const double *before_tr = b > 0 ? tr - R * wt : cached ? last_tr + r * wt : 0;
-            const double *before_tu = b > 0 ? tu - R * AT : cached ? last_tu + r * AT : 0;
-            const double *bn = bn_all + at * wb, *bu = bu_all + at * AB;
-            const double *before_n = b > 0 ? bn - R * wb : cached ? last_bn + r * wb : 0;
-            const double *before_u = b > 0 ? bu - R * AB : cached ? last_bu + r * AB : 0;
+            int64_t *bottom = changed_bottom + at * AB, *top = changed_top + at * AT;
+            if (D <= 0) {
+                for (int64_t a = 0; a < AB; a++) {
+                    count = compact_bottom(compact, count, bottom + a, bp + a * KB, br + a * KB,
+                                           KB);
+                }
+                for (int64_t a = 0; a < AT; a++) {
+                    count = compact_top(compact, count, top + a, tp + a * KT, KT);
+                }
+                continue;
+            }
             for (int64_t a = 0; a < AB; a++) {
-                const int64_t o = a * KB;
-                if (before_p != 0 && same(bp + o, before_p + o, KB)
-                    && same(br + o, before_r + o, KB) && same(bn + o, before_n + o, KB)
-                    && same(bu + a, before_u + a, 1)) {
-                    changed_bottom[at * AB + a] = -1;
-                    continue;
-                }
-                changed_bottom[at * AB + a] = count;
-                for (int64_t i = 0; i < KB; i++) {
-                    compact[count + i] = bp[o + i];
-                    compact[count + KB + i] = br[o + i];
-                    compact[count + 2 * KB + i] = 1.0 - br[o + i];
-                }
-                count += 3 * KB;
+                bottom[a] = -1;
             }
             for (int64_t a = 0; a < AT; a++) {
-                const int64_t o = a * KT;
-                if (before_t != 0 && same(tp + o, before_t + o, KT)
-                    && same(tr + o, before_tr + o, KT) && same(tu + a, before_tu + a, 1)) {
-                    changed_top[at * AT + a] = -1;
-                    continue;
+                top[a] = -1;
+            }
+            const int64_t x = believed[at];
+            for (int64_t l = 0; l < L; l++) {
+                if (applied[at * L + l] < 0) {
+                    continue; /* not executed (padding, or after an abort) */
                 }
-                changed_top[at * AT + a] = count;
-                for (int64_t k = 0; k < KT; k++) {
-                    compact[count + k] = tp[o + k];
+                const int64_t a = event_automaton[tasks[at * L + l] * S + x];
+                if (bottom[a] < 0) {
+                    count = compact_bottom(compact, count, bottom + a, bp + a * KB, br + a * KB,
+                                           KB);
                 }
-                count += KT;
+            }
+            for (int64_t d = 0; d < D; d++) {
+                const int64_t a = automata[at * D + d];
+                if (a >= 0 && top[a] < 0) {
+                    count = compact_top(compact, count, top + a, tp + a * KT, KT);
+                }
             }
         }
     }
     return count;
 }
+
 
 int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums,
                       double *const *values)

@@ -1,17 +1,21 @@
-"""The recorded series of a block of task runs in C, summed exactly over the runs.
+"""The recorded series of the task runs in C, summed exactly over the runs.
 
 For the machines the lockstep kernel simulates (:func:`hgdl.runtime.kernel.unsupported`), every
-series of :meth:`hgdl.runtime.series.Series.statistics` is computed from the block's raw arrays
-by ``hlsa_block_series`` (``series_kernel.c``), operation for operation as numpy computes it, and
-added straight into the exact integer sums of :func:`hgdl.runtime.accumulation.quantize_sum`
-(values at multiples of 2^-40, counts as integers): no series array of the block is ever made,
-and Python touches the block once.  numpy computes the base-2 logarithms the entropies need
-(one ``np.log2`` call per block, on the values of the automata whose probabilities or
-reliabilities changed since the previous task run: the logarithms are numpy's own, so
-``p log2 p`` is :func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary entropy of the
-issued command's reliability (``issued_command_entropy``) from the reliabilities the C returns.
-The series of each bottom automaton alone are summed by moving their totals over the runs by
-the change of its values, only where its row changed (``series_kernel.c``).
+series of :meth:`hgdl.runtime.series.Series.statistics` is computed by ``hlsa_block_series``
+(``series_kernel.c``), operation for operation as numpy computes it, and added straight into the
+exact integer sums of :func:`hgdl.runtime.accumulation.quantize_sum` (values at multiples of
+2^-40, counts as integers): no series array is ever made.  A simulation calls it once per task
+run, on the live learning arrays (:meth:`BlockSeries.row`; no copy of them is buffered), and
+only the automata the table kernel says it updated (``Kernel.touched``: the event automata of
+the positions it executed, the subset automata of the derivation) are recomputed: the series of
+each automaton alone move their totals over the runs by the exact integer change of its values,
+and the estimates the other series read are kept from the previous task run.  After a task run
+left to numpy, and for a block of snapshots given whole (:meth:`BlockSeries.__call__`), every
+automaton is recomputed.  numpy computes the base-2 logarithms the entropies need (one
+``np.log2`` call per task run, on the values of the recomputed automata: the logarithms are
+numpy's own, so ``p log2 p`` is :func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary
+entropy of the issued command's reliability (``issued_command_entropy``, once per block) from
+the reliabilities the C returns.
 
 The step of the derivation's mass in :func:`hgdl.theory.entropy.derivation_terms` is a product
 with a 0/1 matrix (``flow @ moves``) whose summation order is the linear-algebra library's; with at
@@ -98,8 +102,12 @@ def _sequential(program: Program, lay: EntropyLayout) -> int:
 class BlockSeries:
     """``hlsa_block_series`` bound to one lockstep group's series (:class:`Series`)."""
 
-    def __init__(self, library: Library, series: Series, runs: int) -> None:
+    def __init__(self, library: Library, series: Series, runs: int,
+                 kernel: Kernel | None = None) -> None:
+        """``kernel``: the table kernel simulating the group (its ``touched`` says what each
+        task run updated), or None (every automaton is computed at every task run)."""
         self.function, self.changes = library.block_series, library.block_changes
+        self.kernel = kernel
         self._held: dict[str, np.ndarray] = {}
         prog, lay = series.program, series.entropy_layout
         self.runs = runs
@@ -141,24 +149,23 @@ class BlockSeries:
             "D_SEQUENTIAL": _sequential(prog, lay),
         }.items():
             self.dims[DIMENSIONS[key]] = value
-        #: kept from block to block (hlsa_block_changes): the last task run's p, R and counts,
-        #: and the event estimates, top p log2 p and production estimates that follow from them
+        #: kept from task run to task run: the event estimates, top p log2 p and production
+        #: estimates that follow from the automata's rows
         self._kept = {key: np.zeros((runs, width)) for key, width in (
-            ("K_LAST_BP", ab * kb), ("K_LAST_BR", ab * kb), ("K_LAST_TP", at * kt),
             ("K_EVENT_R", ab), ("K_EVENT_C", ab), ("K_EVENT_H", ab), ("K_TOP_PLOGP", at * kt),
-            ("K_LAST_BN", ab * kb), ("K_LAST_BU", ab), ("K_LAST_TR", at * kt),
-            ("K_LAST_TU", at), ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
+            ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
         #: each run's quantized values of the automata's own series (bottom: p, R, J, n of the
         #: algorithms, R(e|x), C(e|x), H(e|x), updates; top: p, R, C, J of the productions,
         #: updates) and their totals over the runs
         local = 4 * ab * kb + 4 * ab + 4 * at * kt + at
         self._kept["K_LAST_Q"] = np.zeros((runs, local), dtype=np.int64)
         self._kept["K_TOTALS"] = np.zeros(local, dtype=np.int64)
-        self._cached = False  # whether _kept holds a previous block's last task run
+        #: whether _kept follows from a previous task run (else every automaton is computed)
+        self._cached = False
         i64, f64 = np.int64, np.float64
         table = series.regret_table if self.regret else np.zeros(1)
         state_key = lay.state_key if lay.state_key is not None else np.zeros(1, dtype=i64)
-        self._constants = {
+        constants = {
             "K_EVENT_AUTOMATON": np.ascontiguousarray(prog.event_automaton, dtype=i64),
             "K_COST": np.ascontiguousarray(prog.bottom.cost, dtype=f64),
             "K_TOP_EVENT_AUTOMATA": np.ascontiguousarray(prog.top_event_automata, dtype=i64),
@@ -173,6 +180,12 @@ class BlockSeries:
             "K_STATE_KEY": np.ascontiguousarray(state_key, dtype=i64),
             "K_TABLE": np.ascontiguousarray(table, dtype=f64),
         }
+        self._fixed = {**constants, **self._kept}  # referenced here: their pointers stay valid
+        self._pointers = np.zeros(len(POINTERS), dtype=np.uintp)
+        for key, array in self._fixed.items():
+            self._pointers[POINTERS[key]] = array.ctypes.data
+        self._block: dict[str, np.ndarray] = {}  # the open block's sums and values (row API)
+        self._gathering: tuple[str, ...] = ()
 
     def _work(self, key: str, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
         """A work array of ``shape`` (rows first), reused from block to block (no new pages to
@@ -182,77 +195,150 @@ class BlockSeries:
             held = self._held[key] = np.empty(shape, dtype=dtype)
         return held[: shape[0]]
 
-    def __call__(
-        self, raw: dict[str, np.ndarray], gather: tuple[str, ...] = ()
-    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
-        """The sums over runs of every series of a block (``raw``: the snapshots' arrays, shape
-        (rows, runs, ...)) as :func:`quantize_sum` gives them, (rows, ...) int64 each, and the
-        per-run values (rows, runs, ...) of the series named in ``gather`` (valid until the next
-        call: their arrays are reused)."""
-        rows = len(raw["bp"])
+    def _rows(self, raw: dict[str, np.ndarray], rows: int, touched: tuple[np.ndarray, ...] | None,
+              sums_at: np.ndarray, values_at: np.ndarray, issued: np.ndarray) -> None:
+        """The series of ``rows`` task runs of ``raw`` (rows, runs, ...) into the sums at
+        ``sums_at`` and the values at ``values_at`` (C addresses per statistic, 0: not asked),
+        R(c|x) of the issued command into ``issued``.  ``touched``: what the table kernel
+        updated in the one task run of ``raw`` (the applied algorithms (runs, L) and the subset
+        automata (runs, D)), or None: every automaton is computed."""
         i64, f64 = np.int64, np.float64
-        arrays: dict[str, np.ndarray] = dict(self._constants)
+        pointers = self._pointers
+        held = []  # the arrays the pointers address, alive until the calls return
         for key, name, dtype in (
             ("K_BP", "bp", f64), ("K_BR", "br", f64), ("K_BN", "bn", f64), ("K_BU", "bu", f64),
             ("K_TP", "tp", f64), ("K_TR", "tr", f64), ("K_TU", "tu", f64),
             ("K_TASKS", "tasks", i64), ("K_SPENT", "spent", f64), ("K_TRUE", "true", i64),
             ("K_COMMAND", "command", i64),
         ):
-            arrays[key] = np.ascontiguousarray(raw[name], dtype=dtype)
-        arrays["K_BELIEVED"] = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
-        arrays["K_APPLIED"] = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
-                               else arrays["K_TASKS"])
-        ab, at = self.dims[DIMENSIONS["D_AB"]], self.dims[DIMENSIONS["D_AT"]]
-        wb, wt = arrays["K_BP"][0, 0].size, arrays["K_TP"][0, 0].size
-        arrays["K_CHANGED_BOTTOM"] = self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)
-        arrays["K_CHANGED_TOP"] = self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)
-        compact = arrays["K_COMPACT"] = self._work("K_COMPACT", (rows, self.runs, 3 * wb + wt))
-        arrays.update(self._kept)
-        issued = arrays["K_ISSUED_RELIABILITY"] = self._work("K_ISSUED_RELIABILITY",
-                                                             (rows, self.runs))
-        pointers = np.zeros(len(POINTERS), dtype=np.uintp)
-        for key, array in arrays.items():
+            array = np.ascontiguousarray(raw[name], dtype=dtype)
+            held.append(array)
             pointers[POINTERS[key]] = array.ctypes.data
-        sums_at = np.zeros(len(STATISTICS), dtype=np.uintp)
-        values_at = np.zeros(len(STATISTICS), dtype=np.uintp)
-        sums: dict[str, np.ndarray] = {}
-        values: dict[str, np.ndarray] = {}
-        for name, (index, shape) in self.shapes.items():
-            if index < 0:
-                continue
-            sums[name] = np.zeros((rows, *shape), dtype=i64)
-            sums_at[index] = sums[name].ctypes.data
-            if name in gather:
-                values[name] = self._work(name, (rows, self.runs, *shape))
-                values_at[index] = values[name].ctypes.data
+        believed = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
+        applied = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
+                   else held[7])
+        held += [believed, applied]
+        pointers[POINTERS["K_BELIEVED"]] = believed.ctypes.data
+        pointers[POINTERS["K_APPLIED"]] = applied.ctypes.data
+        if touched is not None and self._cached:
+            for key, array in zip(("K_TOUCHED_APPLIED", "K_TOUCHED_AUTOMATA"), touched,
+                                  strict=True):
+                array = np.ascontiguousarray(array, dtype=i64)
+                held.append(array)
+                pointers[POINTERS[key]] = array.ctypes.data
+            depth = touched[1].shape[-1]
+        else:
+            depth = 0
+        ab, at = self.dims[DIMENSIONS["D_AB"]], self.dims[DIMENSIONS["D_AT"]]
+        wb = ab * self.dims[DIMENSIONS["D_KB"]]
+        wt = at * self.dims[DIMENSIONS["D_KT"]]
+        compact = self._work("K_COMPACT", (rows * self.runs * (3 * wb + wt),))
+        for key, array in (
+            ("K_CHANGED_BOTTOM", self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)),
+            ("K_CHANGED_TOP", self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)),
+            ("K_COMPACT", compact), ("K_ISSUED_RELIABILITY", issued),
+        ):
+            pointers[POINTERS[key]] = array.ctypes.data
         dims = self.dims.copy()
         dims[DIMENSIONS["D_ROWS"]] = rows
-        dims[DIMENSIONS["D_L"]] = arrays["K_TASKS"].shape[-1]
-        dims[DIMENSIONS["D_CACHED"]] = int(self._cached)
+        dims[DIMENSIONS["D_L"]] = held[7].shape[-1]
+        dims[DIMENSIONS["D_TOUCHED"]] = depth
         count = self.changes(dims.ctypes.data, pointers.ctypes.data)
-        logs = compact.reshape(-1)[:count]  # numpy's logarithms (entropy.plogp)
+        logs = compact[:count]  # numpy's logarithms (entropy.plogp)
         with np.errstate(divide="ignore", invalid="ignore"):
             np.log2(logs, out=logs)
         failed = self.function(dims.ctypes.data, pointers.ctypes.data, sums_at.ctypes.data,
                                values_at.ctypes.data)
         if failed:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
-        for key, name in (("K_LAST_BP", "K_BP"), ("K_LAST_BR", "K_BR"), ("K_LAST_TP", "K_TP"),
-                          ("K_LAST_BN", "K_BN"), ("K_LAST_BU", "K_BU"), ("K_LAST_TR", "K_TR"),
-                          ("K_LAST_TU", "K_TU")):
-            self._kept[key][...] = arrays[name][-1].reshape(self.runs, -1)
         self._cached = True
-        entropy = binary_entropy(issued)
-        ordered = {}
-        for name in self.shapes:
-            ordered[name] = quantize_sum(entropy, name, axis=1) if name == _ISSUED else sums[name]
-        if _ISSUED in gather:
-            values[_ISSUED] = entropy
+
+    def _open(self, rows: int, gather: tuple[str, ...]) -> dict[str, np.ndarray]:
+        """Zeroed sums (rows, ...) of every C series and work arrays (rows, runs, ...) for the
+        values of those in ``gather``, by name (values under ``name + "/values"``)."""
+        arrays: dict[str, np.ndarray] = {}
+        for name, (index, shape) in self.shapes.items():
+            if index < 0:
+                continue
+            arrays[name] = np.zeros((rows, *shape), dtype=np.int64)
+            if name in gather:
+                arrays[name + "/values"] = self._work(name, (rows, self.runs, *shape))
+        arrays["/issued"] = self._work("K_ISSUED_RELIABILITY", (rows, self.runs))
+        return arrays
+
+    def _addresses(self, arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+        """The C addresses of the sums and values in ``arrays`` (0: not asked), by statistic,
+        and the bytes from one row to the next of each."""
+        sums_at, values_at, sums_step, values_step = (
+            np.zeros(len(STATISTICS), dtype=np.uintp) for _ in range(4))
+        for name, (index, _) in self.shapes.items():
+            if index < 0:
+                continue
+            total, values = arrays[name], arrays.get(name + "/values")
+            sums_at[index], sums_step[index] = total.ctypes.data, total.strides[0]
+            if values is not None:
+                values_at[index], values_step[index] = values.ctypes.data, values.strides[0]
+        return sums_at, values_at, sums_step, values_step
+
+    def _close(self, arrays: dict[str, np.ndarray], rows: int, gather: tuple[str, ...]
+               ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The sums of the first ``rows`` rows in Series.statistics' order (the issued
+        command's entropy numpy's, from the C's R(c|x)), and the values of ``gather``."""
+        entropy = binary_entropy(arrays["/issued"][:rows])
+        ordered, values = {}, {}
+        for name, (index, _) in self.shapes.items():
+            if index < 0:
+                ordered[name] = quantize_sum(entropy, name, axis=1)
+                if name in gather:
+                    values[name] = entropy
+                continue
+            ordered[name] = arrays[name][:rows]
+            if name in gather:
+                values[name] = arrays[name + "/values"][:rows]
         return ordered, values
+
+    def __call__(
+        self, raw: dict[str, np.ndarray], gather: tuple[str, ...] = ()
+    ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """The sums over runs of every series of a block given whole (``raw``: the snapshots'
+        arrays, shape (rows, runs, ...)) as :func:`quantize_sum` gives them, (rows, ...) int64
+        each, and the per-run values (rows, runs, ...) of the series named in ``gather`` (valid
+        until the next call: their arrays are reused).  Every automaton is computed."""
+        rows = len(raw["bp"])
+        arrays = self._open(rows, gather)
+        sums_at, values_at, _, _ = self._addresses(arrays)
+        self._rows(raw, rows, None, sums_at, values_at, arrays["/issued"])
+        return self._close(arrays, rows, gather)
+
+    # the row API (hgdl.runtime.accumulation.RowSums): one call per task run, on the live arrays
+    def row_bytes(self, gather: tuple[str, ...]) -> int:
+        """The bytes one task run of a block holds: the values of ``gather``, R(c|x)."""
+        widths = [int(np.prod(shape)) for name, (index, shape) in self.shapes.items()
+                  if index >= 0 and name in gather]
+        return 8 * self.runs * (1 + sum(widths))
+
+    def begin(self, rows: int, gather: tuple[str, ...]) -> None:
+        """Open a block of at most ``rows`` task runs."""
+        self._block = self._open(rows, gather)
+        self._gathering = gather
+        self._at = self._addresses(self._block)
+
+    def row(self, row: int, raw: dict[str, np.ndarray]) -> None:
+        """Add task run ``row`` of the open block: ``raw`` is the lockstep's snapshot of it (the
+        live arrays); what the table kernel updated is the kernel's (``Kernel.touched``)."""
+        sums_at, values_at, sums_step, values_step = self._at
+        issued = self._block["/issued"][row]
+        touched = self.kernel.touched if self.kernel is not None else None
+        self._rows({k: v[None] for k, v in raw.items()}, 1, touched,
+                   sums_at + sums_step * row, values_at + values_step * row, issued[None])
+
+    def end(self, rows: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Close the block after ``rows`` task runs: its sums and gathered values."""
+        return self._close(self._block, rows, self._gathering)
 
 
 def block_series(kernel: Kernel | None, series: Series, runs: int) -> BlockSeries | None:
     """The C series for a lockstep group simulated by ``kernel`` (None: numpy's)."""
     if kernel is None or unsupported(series) is not None:
         return None
-    return BlockSeries(kernel.library, series, runs)
+    return BlockSeries(kernel.library, series, runs, kernel)
