@@ -44,12 +44,15 @@ enum block_pointer {
      * (runs, D_TOUCHED) */
     K_TOUCHED_APPLIED, K_TOUCHED_AUTOMATA,
     /* what changed: each (row, run, automaton)'s offset in the compact values (-1: its row is
-     * the previous task run's), (rows, runs, A_bottom) and (rows, runs, A_top); the compact
-     * values (p, R, 1 - R of a bottom automaton, p of a top one), then numpy's log2 of them */
-    K_CHANGED_BOTTOM, K_CHANGED_TOP, K_COMPACT,
+     * the previous task run's), (rows, runs, A_bottom) and (rows, runs, A_top), and of a changed
+     * bottom automaton each algorithm's (-1: its R is the previous task run's), (rows, runs,
+     * A_bottom * K_bottom); the compact values (p of a bottom automaton's algorithms, R and
+     * 1 - R of those whose R changed; p of a top one's productions), then numpy's log2 of them */
+    K_CHANGED_BOTTOM, K_CHANGED_TOP, K_CHANGED_ALGORITHMS, K_COMPACT,
     /* kept from task run to task run, (runs, ...): what follows from the p and R of the
-     * automata: R(e|x), C(e|x), H(e|x) and each top action's p log2 p */
-    K_EVENT_R, K_EVENT_C, K_EVENT_H, K_TOP_PLOGP,
+     * automata: R(e|x), C(e|x), H(e|x), each top action's p log2 p and each algorithm's binary
+     * entropy of R (Def. 5.3.11) */
+    K_EVENT_R, K_EVENT_C, K_EVENT_H, K_TOP_PLOGP, K_BINARY_H,
     /* ... each run's quantized values of the automata's own series and their totals over the
      * runs (see LOCAL below) */
     K_LAST_Q, K_TOTALS,
@@ -247,18 +250,36 @@ static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const 
     }
 }
 
-/* the compact values of bottom automaton a of one run (p, R, 1 - R of its algorithms) at
+/* the compact values of one algorithm of a bottom automaton whose R changed (R, 1 - R) at
  * `count`, its offset recorded; returns the next free offset */
+static inline int64_t compact_algorithm(double *compact, int64_t count, int64_t *changed,
+                                        double r)
+{
+    *changed = count;
+    compact[count] = r;
+    compact[count + 1] = 1.0 - r;
+    return count + 2;
+}
+
+/* the compact values of a bottom automaton of one run (p of its algorithms) at `count`, its
+ * offset recorded, and with `every` R and 1 - R of every algorithm (else none yet: the
+ * algorithms' offsets are -1); returns the next free offset */
 static inline int64_t compact_bottom(double *compact, int64_t count, int64_t *changed,
-                                     const double *bp, const double *br, int64_t KB)
+                                     int64_t *algorithms, const double *bp, const double *br,
+                                     int64_t KB, int every)
 {
     *changed = count;
     for (int64_t i = 0; i < KB; i++) {
         compact[count + i] = bp[i];
-        compact[count + KB + i] = br[i];
-        compact[count + 2 * KB + i] = 1.0 - br[i];
     }
-    return count + 3 * KB;
+    count += KB;
+    for (int64_t i = 0; i < KB; i++) {
+        algorithms[i] = -1;
+        if (every) {
+            count = compact_algorithm(compact, count, algorithms + i, br[i]);
+        }
+    }
+    return count;
 }
 
 /* the compact values of top automaton a of one run (p of its productions) */
@@ -290,6 +311,7 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
     const int64_t *tasks = ptr[K_TASKS], *believed = ptr[K_BELIEVED];
     const int64_t *applied = ptr[K_TOUCHED_APPLIED], *automata = ptr[K_TOUCHED_AUTOMATA];
     int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
+    int64_t *changed_algorithms = ptr[K_CHANGED_ALGORITHMS];
     double *compact = ptr[K_COMPACT];
     const int64_t wb = AB * KB, wt = AT * KT;
     int64_t count = 0;
@@ -299,10 +321,11 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
             const double *tp = tp_all + at * wt;
             int64_t *bottom = changed_bottom + at * AB, *top = changed_top + at * AT;
+            int64_t *algorithms = changed_algorithms + at * wb;
             if (D <= 0) {
                 for (int64_t a = 0; a < AB; a++) {
-                    count = compact_bottom(compact, count, bottom + a, bp + a * KB, br + a * KB,
-                                           KB);
+                    count = compact_bottom(compact, count, bottom + a, algorithms + a * KB,
+                                           bp + a * KB, br + a * KB, KB, 1);
                 }
                 for (int64_t a = 0; a < AT; a++) {
                     count = compact_top(compact, count, top + a, tp + a * KT, KT);
@@ -321,9 +344,13 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
                     continue; /* not executed (padding, or after an abort) */
                 }
                 const int64_t a = event_automaton[tasks[at * L + l] * S + x];
+                const int64_t alg = a * KB + applied[at * L + l];
                 if (bottom[a] < 0) {
-                    count = compact_bottom(compact, count, bottom + a, bp + a * KB, br + a * KB,
-                                           KB);
+                    count = compact_bottom(compact, count, bottom + a, algorithms + a * KB,
+                                           bp + a * KB, br + a * KB, KB, 0);
+                }
+                if (algorithms[alg] < 0) { /* its R changed (observe): the others' did not */
+                    count = compact_algorithm(compact, count, algorithms + alg, br[alg]);
                 }
             }
             for (int64_t d = 0; d < D; d++) {
@@ -374,9 +401,10 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     const int64_t *applied_all = ptr[K_APPLIED], *true_all = ptr[K_TRUE];
     const int64_t *command_all = ptr[K_COMMAND];
     const int64_t *changed_bottom = ptr[K_CHANGED_BOTTOM], *changed_top = ptr[K_CHANGED_TOP];
+    const int64_t *changed_algorithms = ptr[K_CHANGED_ALGORITHMS];
     const double *logs = ptr[K_COMPACT];
     double *event_r = ptr[K_EVENT_R], *event_c = ptr[K_EVENT_C], *event_h = ptr[K_EVENT_H];
-    double *top_plogp = ptr[K_TOP_PLOGP];
+    double *top_plogp = ptr[K_TOP_PLOGP], *binary_h = ptr[K_BINARY_H];
     int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
     const int64_t wl_bottom = local_at(LOCAL_U, AB * KB, AB) + AB;
     const int64_t wl = top_at(TOP_U, wl_bottom, AT * dim[D_KT]) + AT; /* local values per run */
@@ -408,6 +436,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
             const double *tp = tp_all + at * wt, *tr = tr_all + at * wt;
             double *r_e = event_r + r * AB, *c_e = event_c + r * AB, *h_e = event_h + r * AB;
+            double *hb = binary_h + r * wb;
             double *tplogp = top_plogp + r * wt;
             const int64_t *task = tasks_all + at * L;
             const int64_t x = believed_all[at], truth = true_all[at], issued = command_all[at];
@@ -429,7 +458,8 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 local_move(totals, last, local_at(LOCAL_J, wb, AB) + o, row, KB, 0);
                 local_move(totals, last, local_at(LOCAL_N, wb, AB) + o, bn + o, KB, 1);
                 local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
-                const double *lbp = logs + from, *lbr = lbp + KB, *lbq = lbp + 2 * KB;
+                const double *lbp = logs + from;
+                const int64_t *algorithms = changed_algorithms + at * wb + o;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
                 }
@@ -443,9 +473,12 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
                 double choosing = np_sum(row, KB);
                 for (int64_t i = 0; i < KB; i++) {
-                    double q = 1.0 - br[o + i];
-                    double hb = -(plogp(br[o + i], lbr[i]) + plogp(q, lbq[i]));
-                    row[i] = bp[o + i] * hb;
+                    const int64_t r_at = algorithms[i];
+                    if (r_at >= 0) { /* R changed: its binary entropy, else the kept one */
+                        double q = 1.0 - br[o + i];
+                        hb[o + i] = -(plogp(br[o + i], logs[r_at]) + plogp(q, logs[r_at + 1]));
+                    }
+                    row[i] = bp[o + i] * hb[o + i];
                 }
                 h_e[a] = -choosing + np_sum(row, KB);
                 local_move(totals, last, local_at(LOCAL_RE, wb, AB) + a, r_e + a, 1, 0);

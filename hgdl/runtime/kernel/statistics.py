@@ -153,7 +153,7 @@ class BlockSeries:
         #: estimates that follow from the automata's rows
         self._kept = {key: np.zeros((runs, width)) for key, width in (
             ("K_EVENT_R", ab), ("K_EVENT_C", ab), ("K_EVENT_H", ab), ("K_TOP_PLOGP", at * kt),
-            ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
+            ("K_BINARY_H", ab * kb), ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
         #: each run's quantized values of the automata's own series (bottom: p, R, J, n of the
         #: algorithms, R(e|x), C(e|x), H(e|x), updates; top: p, R, C, J of the productions,
         #: updates) and their totals over the runs
@@ -236,6 +236,8 @@ class BlockSeries:
         for key, array in (
             ("K_CHANGED_BOTTOM", self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)),
             ("K_CHANGED_TOP", self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)),
+            ("K_CHANGED_ALGORITHMS", self._work("K_CHANGED_ALGORITHMS", (rows, self.runs, wb),
+                                                i64)),
             ("K_COMPACT", compact), ("K_ISSUED_RELIABILITY", issued),
         ):
             pointers[POINTERS[key]] = array.ctypes.data
