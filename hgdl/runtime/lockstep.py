@@ -132,13 +132,16 @@ class Lockstep:
         self.hooks.renewed()
 
     def uniforms(self, iteration: int) -> np.ndarray:
-        """This task run's uniforms, shape (n, layout.size); drawn per run in blocks."""
+        """This task run's uniforms, shape (n, layout.size) (a view); drawn per run in blocks
+        of :data:`_CHUNK` task runs, each run's straight into its rows (runs, task runs, ...)."""
         if self._block is None or iteration - self._block_start >= _CHUNK:
             self._block_start = iteration
-            self._block = np.stack(
-                [g.random((_CHUNK, self.layout.size)) for g in self.choice_rngs], axis=1
-            )
-        return self._block[iteration - self._block_start]
+            shape = (self.n, _CHUNK, self.layout.size)
+            if self._block is None or self._block.shape != shape:
+                self._block = np.empty(shape)
+            for g, rows in zip(self.choice_rngs, self._block, strict=True):
+                g.random(out=rows)
+        return self._block[:, iteration - self._block_start]
 
     def believe(self, iteration: int, true_s: np.ndarray) -> np.ndarray:
         """Steps 8-9: the full state each view believes, (views, runs) (hgdl.runtime.estimation);
