@@ -237,6 +237,9 @@ class Kernel:
         #: each position (-1: not executed), (n, L), and the subset automata of the derivation,
         #: (n, D) (-1 past its end); None after a task run left to numpy
         self.touched: tuple[np.ndarray, np.ndarray] | None = None
+        #: the learning state arrays the pointers address (written in place; pointed again
+        #: when a stage holds new ones)
+        self._live: list[np.ndarray] = []
         self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
         self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
                        ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
@@ -292,10 +295,14 @@ class Kernel:
         )
         for key, array in arrays:
             self.pointers[POINTERS[key]] = array.ctypes.data
-        for prefix, state in self._states:
-            for key, name in self._names:
-                self._point(prefix + key, state[name], np.float64)
-        self._point("EXECUTIONS", self._executions, np.int64)
+        live = [state[name] for _, state in self._states for _, name in self._names]
+        if len(live) != len(self._live) or any(
+                a is not b for a, b in zip(live, self._live, strict=True)):
+            for prefix, state in self._states:  # checked when the arrays are new
+                for key, name in self._names:
+                    self._point(prefix + key, state[name], np.float64)
+            self._point("EXECUTIONS", self._executions, np.int64)
+            self._live = live
         self.touched = None
         if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
             return None
