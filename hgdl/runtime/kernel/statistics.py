@@ -185,6 +185,9 @@ class BlockSeries:
         for key, array in self._fixed.items():
             self._pointers[POINTERS[key]] = array.ctypes.data
         self._block: dict[str, np.ndarray] = {}  # the open block's sums and values (row API)
+        #: the array each per-call pointer addresses (kept alive: the same live array is the
+        #: same address at the next task run)
+        self._addressed: dict[str, np.ndarray] = {}
         self._gathering: tuple[str, ...] = ()
 
     def _work(self, key: str, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
@@ -213,7 +216,9 @@ class BlockSeries:
         ):
             array = np.ascontiguousarray(raw[name], dtype=dtype)
             held.append(array)
-            pointers[POINTERS[key]] = array.ctypes.data
+            if self._addressed.get(key) is not array:  # the live arrays: addressed once
+                pointers[POINTERS[key]] = array.ctypes.data
+                self._addressed[key] = array
         believed = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
         applied = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
                    else held[7])
@@ -233,14 +238,15 @@ class BlockSeries:
         wb = ab * self.dims[DIMENSIONS["D_KB"]]
         wt = at * self.dims[DIMENSIONS["D_KT"]]
         compact = self._work("K_COMPACT", (rows * self.runs * (3 * wb + wt),))
-        for key, array in (
-            ("K_CHANGED_BOTTOM", self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)),
-            ("K_CHANGED_TOP", self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)),
-            ("K_CHANGED_ALGORITHMS", self._work("K_CHANGED_ALGORITHMS", (rows, self.runs, wb),
-                                                i64)),
-            ("K_COMPACT", compact), ("K_ISSUED_RELIABILITY", issued),
-        ):
-            pointers[POINTERS[key]] = array.ctypes.data
+        self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)
+        self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)
+        self._work("K_CHANGED_ALGORITHMS", (rows, self.runs, wb), i64)
+        for key in ("K_CHANGED_BOTTOM", "K_CHANGED_TOP", "K_CHANGED_ALGORITHMS", "K_COMPACT"):
+            array = self._held[key]  # each view of it starts where it does
+            if self._addressed.get(key) is not array:
+                pointers[POINTERS[key]] = array.ctypes.data
+                self._addressed[key] = array
+        pointers[POINTERS["K_ISSUED_RELIABILITY"]] = issued.ctypes.data
         dims = self.dims.copy()
         dims[DIMENSIONS["D_ROWS"]] = rows
         dims[DIMENSIONS["D_L"]] = held[7].shape[-1]
@@ -331,8 +337,8 @@ class BlockSeries:
         sums_at, values_at, sums_step, values_step = self._at
         issued = self._block["/issued"][row]
         touched = self.kernel.touched if self.kernel is not None else None
-        self._rows({k: v[None] for k, v in raw.items()}, 1, touched,
-                   sums_at + sums_step * row, values_at + values_step * row, issued[None])
+        self._rows(raw, 1, touched, sums_at + sums_step * row, values_at + values_step * row,
+                   issued)  # (the C reads one row of the live arrays: no leading axis needed)
 
     def end(self, rows: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """Close the block after ``rows`` task runs: its sums and gathered values."""
