@@ -240,6 +240,7 @@ class Kernel:
         #: the learning state arrays the pointers address (written in place; pointed again
         #: when a stage holds new ones)
         self._live: list[np.ndarray] = []
+        self._call: tuple[np.ndarray, ...] = ()
         self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
         self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
                        ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
@@ -304,6 +305,8 @@ class Kernel:
             self._point("EXECUTIONS", self._executions, np.int64)
             self._live = live
         self.touched = None
+        #: this task run's arrays stay alive with their pointers (the C series reads them)
+        self._call = (*keep, tasks, applied, automata, spent)
         if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
             return None
         self.touched = (applied, automata)

@@ -53,7 +53,19 @@ def _enums() -> tuple[dict[str, int], dict[str, int], dict[str, int]]:
             _enum(_C_SOURCE, "statistic"))
 
 
+def _kernel_pointers() -> dict[str, int]:
+    from hgdl.runtime.kernel import POINTERS as KERNEL
+
+    return KERNEL
+
+
 DIMENSIONS, POINTERS, STATISTICS = _enums()
+KERNEL_POINTERS = _kernel_pointers()
+#: the series' pointers to the task run's arrays and the table kernel's pointers to the same
+#: arrays (Kernel.task_run), when the kernel ran the task run
+_FROM_KERNEL = (("K_TASKS", "TASKS"), ("K_SPENT", "SPENT"), ("K_TRUE", "TRUE_STATE"),
+                ("K_COMMAND", "ISSUED"), ("K_BELIEVED", "BELIEVED"),
+                ("K_TOUCHED_APPLIED", "APPLIED"), ("K_TOUCHED_AUTOMATA", "AUTOMATA"))
 
 
 def unsupported(series: Series) -> str | None:
@@ -207,33 +219,41 @@ class BlockSeries:
         automata (runs, D)), or None: every automaton is computed."""
         i64, f64 = np.int64, np.float64
         pointers = self._pointers
-        held = []  # the arrays the pointers address, alive until the calls return
+        held: list[np.ndarray] = []  # the arrays the pointers address, alive until the calls
+        # return
+        dtype: type
         for key, name, dtype in (
             ("K_BP", "bp", f64), ("K_BR", "br", f64), ("K_BN", "bn", f64), ("K_BU", "bu", f64),
             ("K_TP", "tp", f64), ("K_TR", "tr", f64), ("K_TU", "tu", f64),
-            ("K_TASKS", "tasks", i64), ("K_SPENT", "spent", f64), ("K_TRUE", "true", i64),
-            ("K_COMMAND", "command", i64),
         ):
             array = np.ascontiguousarray(raw[name], dtype=dtype)
             held.append(array)
             if self._addressed.get(key) is not array:  # the live arrays: addressed once
                 pointers[POINTERS[key]] = array.ctypes.data
                 self._addressed[key] = array
-        believed = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
-        applied = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
-                   else held[7])
-        held += [believed, applied]
-        pointers[POINTERS["K_BELIEVED"]] = believed.ctypes.data
-        pointers[POINTERS["K_APPLIED"]] = applied.ctypes.data
-        if touched is not None and self._cached:
-            for key, array in zip(("K_TOUCHED_APPLIED", "K_TOUCHED_AUTOMATA"), touched,
-                                  strict=True):
-                array = np.ascontiguousarray(array, dtype=i64)
-                held.append(array)
-                pointers[POINTERS[key]] = array.ctypes.data
+        kernel = self.kernel
+        if touched is not None and self._cached and kernel is not None:
+            # the task run's arrays are the table kernel's own (Kernel.task_run): its addresses
+            called = kernel.pointers
+            for key, name in _FROM_KERNEL:
+                pointers[POINTERS[key]] = called[KERNEL_POINTERS[name]]
+            pointers[POINTERS["K_APPLIED"]] = called[KERNEL_POINTERS[
+                "APPLIED" if self.regret else "TASKS"]]
+            width = raw["tasks"].shape[-1]
             depth = touched[1].shape[-1]
         else:
-            depth = 0
+            for key, name, dtype in (("K_TASKS", "tasks", i64), ("K_SPENT", "spent", f64),
+                                     ("K_TRUE", "true", i64), ("K_COMMAND", "command", i64)):
+                array = np.ascontiguousarray(raw[name], dtype=dtype)
+                held.append(array)
+                pointers[POINTERS[key]] = array.ctypes.data
+            believed = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
+            applied = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
+                       else held[7])
+            held += [believed, applied]
+            pointers[POINTERS["K_BELIEVED"]] = believed.ctypes.data
+            pointers[POINTERS["K_APPLIED"]] = applied.ctypes.data
+            width, depth = held[7].shape[-1], 0
         ab, at = self.dims[DIMENSIONS["D_AB"]], self.dims[DIMENSIONS["D_AT"]]
         wb = ab * self.dims[DIMENSIONS["D_KB"]]
         wt = at * self.dims[DIMENSIONS["D_KT"]]
@@ -247,9 +267,9 @@ class BlockSeries:
                 pointers[POINTERS[key]] = array.ctypes.data
                 self._addressed[key] = array
         pointers[POINTERS["K_ISSUED_RELIABILITY"]] = issued.ctypes.data
-        dims = self.dims.copy()
+        dims = self.dims
         dims[DIMENSIONS["D_ROWS"]] = rows
-        dims[DIMENSIONS["D_L"]] = held[7].shape[-1]
+        dims[DIMENSIONS["D_L"]] = width
         dims[DIMENSIONS["D_TOUCHED"]] = depth
         count = self.changes(dims.ctypes.data, pointers.ctypes.data)
         logs = compact[:count]  # numpy's logarithms (entropy.plogp)
