@@ -15,7 +15,7 @@ the plant settles at the new ones.  Randomness comes only from each run's own ge
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -39,13 +39,14 @@ from hgdl.plants.furnace.model import (
     steady_state,
 )
 from hgdl.protocol import Batch
+from hgdl.records import frozen
 
 #: Standard normals drawn per window sample: flame offset, T_gas, T_crown, T_glass, flame length,
 #: O2, NO analyzer.
 _SAMPLE_NOISES = 7
 
 
-@dataclass(frozen=True)
+@frozen
 class Window:
     """One task run's window of samples for a batch of runs; arrays (b, N) unless stated.
 
@@ -63,6 +64,36 @@ class Window:
     flame_length: np.ndarray
     oxygen: np.ndarray
     nitric_oxide: np.ndarray
+
+
+class _WorldChanges:
+    """How many times this process set a field of any :class:`FurnaceWorld` that beginning a
+    task run sets or reads (:meth:`FurnaceWorld.begin_tasks` begins a task run of a group in one
+    step while this has not moved)."""
+
+    count = 0
+
+
+class _Begun:
+    """A group of worlds that began their task runs together (one batch's tuple of worlds,
+    with its generators and states), and how many it began since its worlds joined it (each
+    world owes the draws of those: ``FurnaceWorld._undrawn``).
+
+    ``resting``: no world had set points applied (no batch balance to advance); ``changes``:
+    :attr:`_WorldChanges.count` when the group was formed.
+    """
+
+    def __init__(self, worlds: tuple[Any, ...], rngs: tuple[Any, ...],
+                 states: tuple[Mapping[str, str], ...]) -> None:
+        self.worlds, self.rngs, self.states = worlds, rngs, states
+        self.begun = 0
+        self.resting = True
+        self.changes = -1
+
+
+#: the last :meth:`FurnaceWorld.features_of`: its worlds, _WorldChanges.count then, their
+#: aggregates
+_aggregates: tuple[tuple[Any, ...], int, tuple[NonMelted, ...]] | None = None
 
 
 class FurnaceWorld:
@@ -158,16 +189,81 @@ class FurnaceWorld:
         self._phase = 0.0
         self._exchange = 1.0
         self._demand = 0.5 * (demand_low + demand_high)
-        #: task runs begun whose draws are still to be made, from generator _rng
-        self._undrawn = 0
+        #: the draws owed as of ``_mark`` begun task runs of ``_group`` (see ``_undrawn``)
+        self._group: _Begun | None = None
+        self._owed = 0
+        self._mark = 0
         self._rng: np.random.Generator | None = None
-        self.window: Window | None = None
+        self.window = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
                                     flow=float(glass_flow), start_distance=float(start_distance),
                                     distance=float(start_distance))
-        #: the true heat to the glass at the last optimizer's set points, which hold until the
-        #: next one moves them (None: none ran yet)
-        self.applied_heat: float | None = None
+        self.applied_heat = None
+
+    # The fields a task run's beginning sets or reads (besides the draws owed): setting one moves
+    # _WorldChanges.count, after the field, so that begin_tasks sees it moved.
+    @property
+    def nitrogen(self) -> float:
+        """N2 mole fraction of the fuel in the current task run."""
+        return self._nitrogen
+
+    @nitrogen.setter
+    def nitrogen(self, value: float) -> None:
+        self._nitrogen = value
+        _WorldChanges.count += 1
+
+    @property
+    def nitrogen_fraction(self) -> float:
+        """N2 mole fraction of the fuel in state ``methane_n2``."""
+        return self._nitrogen_fraction
+
+    @nitrogen_fraction.setter
+    def nitrogen_fraction(self, value: float) -> None:
+        self._nitrogen_fraction = value
+        _WorldChanges.count += 1
+
+    @property
+    def window(self) -> Window | None:
+        """The current task run's measurements (None until :func:`measure_windows`)."""
+        return self._window
+
+    @window.setter
+    def window(self, value: Window | None) -> None:
+        self._window = value
+        _WorldChanges.count += 1
+
+    @property
+    def non_melted(self) -> NonMelted:
+        """The aggregates of this sample function (:mod:`hgdl.plants.furnace.batch`)."""
+        return self._non_melted
+
+    @non_melted.setter
+    def non_melted(self, value: NonMelted) -> None:
+        self._non_melted = value
+        _WorldChanges.count += 1
+
+    @property
+    def applied_heat(self) -> float | None:
+        """The true heat to the glass at the last optimizer's set points, which hold until the
+        next one moves them (None: none ran yet), W."""
+        return self._applied_heat
+
+    @applied_heat.setter
+    def applied_heat(self, value: float | None) -> None:
+        self._applied_heat = value
+        _WorldChanges.count += 1
+
+    @property
+    def _undrawn(self) -> int:
+        """Task runs begun whose draws are still to be made, from generator ``_rng``: those
+        owed when the world last joined its group, and the group's task runs begun since."""
+        group = self._group
+        return self._owed if group is None else self._owed + group.begun - self._mark
+
+    @_undrawn.setter
+    def _undrawn(self, value: int) -> None:
+        self._owed = value
+        self._mark = 0 if self._group is None else self._group.begun
 
     # ------------------------------------------------------------------ runtime hooks
     def begin_task(self, state: Mapping[str, str], rng: np.random.Generator) -> None:
@@ -188,7 +284,22 @@ class FurnaceWorld:
         are drawn from the run's generator when the plant first needs them (:func:`settle`),
         in the order and with the values of drawing them here: a table-driven scenario, where
         the world only gives the triggers their features, draws none.
+
+        While no world's fuel, fuel fraction, window, aggregates or applied set points were set
+        since the last call for the same worlds (the same tuple), generators and states, and
+        no optimizer applied set points to them (no batch balance to advance), a task run begun
+        changes only the draws owed: one count for the whole group (:class:`_Begun`), not a
+        loop over the worlds.
         """
+        if not batch.worlds:
+            return
+        group = batch.worlds[0]._group
+        if (group is not None and group.changes == _WorldChanges.count and group.resting
+                and group.worlds is batch.worlds and group.rngs is batch.rngs
+                and group.states == batch.states):
+            group.begun += 1
+            return
+        group = _Begun(batch.worlds, batch.rngs, batch.states)
         for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
             fuel = state.get("fuel", "methane")
             if fuel == "methane":
@@ -199,11 +310,15 @@ class FurnaceWorld:
                 raise HgdlRuntimeError(f"FurnaceWorld: unknown fuel state '{fuel}'")
             if w.applied_heat is not None:  # the last task run's batch balance
                 w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
+                group.resting = False
             if w._undrawn and w._rng is not rng:  # another generator: the draws due from the last
                 settle([w])
+            owed = w._undrawn + 1
             w._rng = rng
-            w._undrawn += 1
+            w._group = group
+            w._owed, w._mark = owed, 0
             w.window = None
+        group.changes = _WorldChanges.count
 
     def _draw(self) -> float:
         """Make the draws of the task runs begun so far; returns ln kappa of the last one."""
@@ -255,8 +370,16 @@ class FurnaceWorld:
 
     @classmethod
     def features_of(cls, batch: Batch) -> dict[str, np.ndarray]:
-        """:meth:`features` of every world of ``batch`` as arrays (the batched hook)."""
-        return features_of([w.non_melted for w in batch.worlds])
+        """:meth:`features` of every world of ``batch`` as arrays (the batched hook).
+
+        The worlds' aggregates are looked up again only for another tuple of worlds or after a
+        field of a world was set (a new ``non_melted``, say)."""
+        global _aggregates
+        if (_aggregates is None or _aggregates[0] is not batch.worlds
+                or _aggregates[1] != _WorldChanges.count):
+            _aggregates = (batch.worlds, _WorldChanges.count,
+                           tuple(w.non_melted for w in batch.worlds))
+        return features_of(_aggregates[2])
 
     def measured(self) -> Window:
         """The current task run's window (after :func:`measure_windows`)."""
