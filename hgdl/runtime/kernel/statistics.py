@@ -200,6 +200,15 @@ class BlockSeries:
         #: the array each per-call pointer addresses (kept alive: the same live array is the
         #: same address at the next task run)
         self._addressed: dict[str, np.ndarray] = {}
+        #: the addresses of one task run's sums and values (row API), and where they are; the
+        #: dimensions' and pointers' own addresses (the arrays stay)
+        self._row_addresses = (np.zeros(len(STATISTICS), dtype=np.uintp),
+                               np.zeros(len(STATISTICS), dtype=np.uintp))
+        self._row_at = tuple(a.ctypes.data for a in self._row_addresses)
+        self._dims_at, self._pointers_at = self.dims.ctypes.data, self._pointers.ctypes.data
+        self._issued_at = self._issued_step = 0
+        self._work_rows = 0  # the rows the work arrays are set for (_rows)
+        self._compact = np.zeros(0)
         self._gathering: tuple[str, ...] = ()
 
     def _work(self, key: str, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
@@ -211,12 +220,13 @@ class BlockSeries:
         return held[: shape[0]]
 
     def _rows(self, raw: dict[str, np.ndarray], rows: int, touched: tuple[np.ndarray, ...] | None,
-              sums_at: np.ndarray, values_at: np.ndarray, issued: np.ndarray) -> None:
-        """The series of ``rows`` task runs of ``raw`` (rows, runs, ...) into the sums at
-        ``sums_at`` and the values at ``values_at`` (C addresses per statistic, 0: not asked),
-        R(c|x) of the issued command into ``issued``.  ``touched``: what the table kernel
-        updated in the one task run of ``raw`` (the applied algorithms (runs, L) and the subset
-        automata (runs, D)), or None: every automaton is computed."""
+              sums_at: int, values_at: int, issued_at: int) -> None:
+        """The series of ``rows`` task runs of ``raw`` (rows, runs, ...) into the sums and the
+        values whose C addresses per statistic (0: not asked) are at ``sums_at`` and
+        ``values_at``, R(c|x) of the issued command at ``issued_at`` (rows, runs).
+        ``touched``: what the table kernel updated in the one task run of ``raw`` (the applied
+        algorithms (runs, L) and the subset automata (runs, D)), or None: every automaton is
+        computed."""
         i64, f64 = np.int64, np.float64
         pointers = self._pointers
         held: list[np.ndarray] = []  # the arrays the pointers address, alive until the calls
@@ -254,29 +264,29 @@ class BlockSeries:
             pointers[POINTERS["K_BELIEVED"]] = believed.ctypes.data
             pointers[POINTERS["K_APPLIED"]] = applied.ctypes.data
             width, depth = held[7].shape[-1], 0
-        ab, at = self.dims[DIMENSIONS["D_AB"]], self.dims[DIMENSIONS["D_AT"]]
-        wb = ab * self.dims[DIMENSIONS["D_KB"]]
-        wt = at * self.dims[DIMENSIONS["D_KT"]]
-        compact = self._work("K_COMPACT", (rows * self.runs * (3 * wb + wt),))
-        self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)
-        self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)
-        self._work("K_CHANGED_ALGORITHMS", (rows, self.runs, wb), i64)
-        for key in ("K_CHANGED_BOTTOM", "K_CHANGED_TOP", "K_CHANGED_ALGORITHMS", "K_COMPACT"):
-            array = self._held[key]  # each view of it starts where it does
-            if self._addressed.get(key) is not array:
-                pointers[POINTERS[key]] = array.ctypes.data
-                self._addressed[key] = array
-        pointers[POINTERS["K_ISSUED_RELIABILITY"]] = issued.ctypes.data
+        if rows != self._work_rows:  # the work arrays for this many rows (reused)
+            ab, kb, at, kt = (int(self.dims[DIMENSIONS[key]])
+                              for key in ("D_AB", "D_KB", "D_AT", "D_KT"))
+            wb, wt = ab * kb, at * kt
+            self._compact = self._work("K_COMPACT", (rows * self.runs * (3 * wb + wt),))
+            self._work("K_CHANGED_BOTTOM", (rows, self.runs, ab), i64)
+            self._work("K_CHANGED_TOP", (rows, self.runs, at), i64)
+            self._work("K_CHANGED_ALGORITHMS", (rows, self.runs, wb), i64)
+            for key in ("K_CHANGED_BOTTOM", "K_CHANGED_TOP", "K_CHANGED_ALGORITHMS",
+                        "K_COMPACT"):
+                pointers[POINTERS[key]] = self._held[key].ctypes.data  # where its views start
+            self._work_rows = rows
+        compact = self._compact
+        pointers[POINTERS["K_ISSUED_RELIABILITY"]] = issued_at
         dims = self.dims
         dims[DIMENSIONS["D_ROWS"]] = rows
         dims[DIMENSIONS["D_L"]] = width
         dims[DIMENSIONS["D_TOUCHED"]] = depth
-        count = self.changes(dims.ctypes.data, pointers.ctypes.data)
+        count = self.changes(self._dims_at, self._pointers_at)
         logs = compact[:count]  # numpy's logarithms (entropy.plogp)
         with np.errstate(divide="ignore", invalid="ignore"):
             np.log2(logs, out=logs)
-        failed = self.function(dims.ctypes.data, pointers.ctypes.data, sums_at.ctypes.data,
-                               values_at.ctypes.data)
+        failed = self.function(self._dims_at, self._pointers_at, sums_at, values_at)
         if failed:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
         self._cached = True
@@ -335,7 +345,8 @@ class BlockSeries:
         rows = len(raw["bp"])
         arrays = self._open(rows, gather)
         sums_at, values_at, _, _ = self._addresses(arrays)
-        self._rows(raw, rows, None, sums_at, values_at, arrays["/issued"])
+        self._rows(raw, rows, None, sums_at.ctypes.data, values_at.ctypes.data,
+                   arrays["/issued"].ctypes.data)
         return self._close(arrays, rows, gather)
 
     # the row API (hgdl.runtime.accumulation.RowSums): one call per task run, on the live arrays
@@ -350,15 +361,20 @@ class BlockSeries:
         self._block = self._open(rows, gather)
         self._gathering = gather
         self._at = self._addresses(self._block)
+        issued = self._block["/issued"]
+        self._issued_at, self._issued_step = issued.ctypes.data, issued.strides[0]
 
     def row(self, row: int, raw: dict[str, np.ndarray]) -> None:
         """Add task run ``row`` of the open block: ``raw`` is the lockstep's snapshot of it (the
         live arrays); what the table kernel updated is the kernel's (``Kernel.touched``)."""
         sums_at, values_at, sums_step, values_step = self._at
-        issued = self._block["/issued"][row]
+        row_sums, row_values = self._row_addresses
+        np.add(sums_at, np.multiply(sums_step, row), out=row_sums)  # 0 stays 0 (step 0)
+        np.add(values_at, np.multiply(values_step, row), out=row_values)
         touched = self.kernel.touched if self.kernel is not None else None
-        self._rows(raw, 1, touched, sums_at + sums_step * row, values_at + values_step * row,
-                   issued)  # (the C reads one row of the live arrays: no leading axis needed)
+        self._rows(raw, 1, touched, self._row_at[0], self._row_at[1],
+                   self._issued_at + self._issued_step * row)
+        # (the C reads one row of the live arrays: they need no leading axis)
 
     def end(self, rows: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """Close the block after ``rows`` task runs: its sums and gathered values."""
