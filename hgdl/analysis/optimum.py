@@ -46,6 +46,7 @@ from hgdl.analysis.optimum_grammar import (
     direct_reliability,
     enumerate_tasks,
     optimal_shares,
+    rows_by_length,
     solve_policy,
     state_grammar,
 )
@@ -123,8 +124,8 @@ def _events(
             known.append((event, key, label, np.array(r), src))
     if missing:
         raise ReliabilityUnknownError(missing)
-    shares = _event_shares([event for event, *_ in known], [r for *_, r, _ in known])
-    entropies = _event_entropies([r for *_, r, _ in known], shares)
+    shares, entropies = _event_shares([event for event, *_ in known],
+                                      [r for *_, r, _ in known])
     return EventTable({
         (event.name, key): _event_optimum(event, key, label, r, src, share, entropy)
         for (event, key, label, r, src), share, entropy in zip(known, shares, entropies,
@@ -134,16 +135,15 @@ def _events(
 
 def _event_shares(
     events: list[PrimitiveEvent], reliabilities: list[np.ndarray]
-) -> list[tuple[np.ndarray, ...]]:
+) -> tuple[list[tuple[np.ndarray, ...]], list[tuple[float, float]]]:
     """(C, p(0), J of (5.19), the optimal probabilities) of the algorithms of each event (in a
-    state of it), computed for all events of the same number of algorithms at once: J is
-    elementwise and the optimal shares are a row's minimum, tie count and division, so each
-    row has the bits it has on its own."""
-    out: list[tuple[np.ndarray, ...]] = [()] * len(events)
-    by_width: dict[int, list[int]] = {}
-    for i, r in enumerate(reliabilities):
-        by_width.setdefault(len(r), []).append(i)
-    for rows in by_width.values():
+    state of it), and its H(e|x) (Def. 5.3.11) at the initial and at the optimal
+    probabilities, computed for all events of the same number of algorithms at once: J is
+    elementwise, the optimal shares are a row's minimum, tie count and division and the
+    entropies' sums are reduced row by row, so each row has the bits it has on its own."""
+    shares: list[tuple[np.ndarray, ...]] = [()] * len(events)
+    entropies: list[tuple[float, float]] = [(0.0, 0.0)] * len(events)
+    for rows in rows_by_length(reliabilities).values():
         r = np.array([reliabilities[i] for i in rows], dtype=float).reshape(len(rows), -1)
         c = np.array([[a.cost for a in events[i].algorithms] for i in rows],
                      dtype=float).reshape(r.shape)
@@ -151,28 +151,12 @@ def _event_shares(
                       dtype=float).reshape(r.shape)
         j = est.cost_function(r, c)  # (5.19)
         p_opt = optimal_shares(j)
+        initial = H.event_entropy(p0, r).tolist()
+        optimal = H.event_entropy(p_opt, r).tolist()
         for n, i in enumerate(rows):
-            out[i] = (c[n], p0[n], j[n], p_opt[n])
-    return out
-
-
-def _event_entropies(
-    reliabilities: list[np.ndarray], shares: list[tuple[np.ndarray, ...]]
-) -> list[tuple[float, float]]:
-    """H(e|x) (Def. 5.3.11) at the initial and at the optimal probabilities of every event
-    and state, computed for all events of the same number of algorithms at once (each row's
-    sums as on its own: the same bits)."""
-    out: list[tuple[float, float]] = [(0.0, 0.0)] * len(reliabilities)
-    by_width: dict[int, list[int]] = {}
-    for i, r in enumerate(reliabilities):
-        by_width.setdefault(len(r), []).append(i)
-    for rows in by_width.values():
-        r = np.array([reliabilities[i] for i in rows])
-        initial = H.event_entropy(np.array([shares[i][1] for i in rows]), r)
-        optimal = H.event_entropy(np.array([shares[i][3] for i in rows]), r)
-        for i, h0, h1 in zip(rows, initial.tolist(), optimal.tolist(), strict=True):
-            out[i] = (h0, h1)
-    return out
+            shares[i] = (c[n], p0[n], j[n], p_opt[n])
+            entropies[i] = (initial[n], optimal[n])
+    return shares, entropies
 
 
 def _event_optimum(

@@ -5,7 +5,7 @@ tasks."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping, Sequence, Sized
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -20,6 +20,7 @@ __all__ = [
     "MAX_TASKS",
     "MAX_ROUNDS",
     "optimal_shares",
+    "rows_by_length",
     "EventTable",
     "StateGrammar",
     "state_grammar",
@@ -32,6 +33,15 @@ __all__ = [
 MAX_TASKS = 5000
 #: Best-response rounds for the direct-reinforcement fixed point.
 MAX_ROUNDS = 100
+
+
+def rows_by_length(items: Sequence[Sized]) -> dict[int, list[int]]:
+    """The indices of ``items`` grouped by their length, in order of first appearance (the
+    rows computed at once as one array)."""
+    rows: dict[int, list[int]] = {}
+    for i, item in enumerate(items):
+        rows.setdefault(len(item), []).append(i)
+    return rows
 
 
 def optimal_shares(j: np.ndarray) -> np.ndarray:
@@ -103,12 +113,9 @@ def _own_event_values(
     (productions, events) array is reduced as the list alone is)."""
     out: tuple[list[tuple[float, float]], ...] = tuple([(0.0, 0.0)] * len(values)
                                                        for _ in range(3))
-    by_length: dict[int, list[int]] = {}
-    for i, vals in enumerate(values):
-        by_length.setdefault(len(vals), []).append(i)
     fields = ("initial_reliability", "reliability", "initial_cost", "cost",
               "entropy_initial", "entropy_optimal")
-    for length, rows in by_length.items():
+    for length, rows in rows_by_length(values).items():
         table = np.array([[[getattr(v, f) for f in fields] for v in values[i]] for i in rows],
                          dtype=float).reshape(len(rows), length, len(fields))
         r0, r1 = (np.prod(np.ascontiguousarray(table[:, :, f]), axis=-1) for f in (0, 1))

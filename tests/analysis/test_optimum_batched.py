@@ -24,13 +24,15 @@ og = importlib.import_module("hgdl.analysis.optimum_grammar")  # function of the
 
 
 def _shares_one_by_one(events, reliabilities):
-    out = []
+    shares, entropies = [], []
     for event, r in zip(events, reliabilities, strict=True):
         c = np.array([a.cost for a in event.algorithms], dtype=float)
         p0 = np.array([a.probability for a in event.algorithms], dtype=float)
         j = est.cost_function(r, c)
-        out.append((c, p0, j, og.optimal_shares(j)))
-    return out
+        p_opt = og.optimal_shares(j)
+        shares.append((c, p0, j, p_opt))
+        entropies.append((float(H.event_entropy(p0, r)), float(H.event_entropy(p_opt, r))))
+    return shares, entropies
 
 
 def _own_event_values_one_by_one(values):
