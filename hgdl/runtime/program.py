@@ -279,12 +279,13 @@ def _stage(
     variables: tuple[str, ...],
     values: tuple[tuple[str, ...], ...],
     top: bool,
-) -> tuple[Stage, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[Stage, np.ndarray, list[np.ndarray]]:
     """One stage: an automaton per owner per state of what the owner sees (thesis 5.5).
 
     Returns:
-        (the stage, (n_owners, n_states) automaton of each owner in each full state, the owner
-        of each automaton, the first full state of each automaton).
+        (the stage, (n_owners, n_states) automaton of each owner in each full state, the first
+        full state of each automaton of each owner: an owner's automata are the stage's next
+        contiguous rows, in the order of ``owners``).
     """
     names: list[str] = []
     states: list[StateKey] = []
@@ -302,7 +303,6 @@ def _stage(
         labels.extend(owner_labels)
         counts.append(len(keys))
         firsts.append(first)
-    owner_of = np.repeat(np.arange(len(owners), dtype=np.int64), counts)
     width = max((len(o.actions) for o in owners), default=1)
     size = len(names)
     mask = np.zeros((size, width), dtype=bool)
@@ -324,13 +324,12 @@ def _stage(
     schemes, of_owner = _schemes(
         [o.learning.top_scheme if top else o.learning.bottom_scheme for o in owners]
     )
-    scheme_of = of_owner[owner_of] if len(owners) else np.zeros(0, dtype=np.int64)
+    scheme_of = np.repeat(of_owner, counts)
     stage = Stage(
         tuple(names), tuple(states), tuple(labels), mask, table[0], table[1], table[2],
         table[3], lam_r, lam_p, accel, schemes, scheme_of,
     )
-    first = np.concatenate(firsts) if firsts else np.zeros(0, dtype=np.int64)
-    return stage, automaton, owner_of, first
+    return stage, automaton, firsts
 
 
 def compile_machine(
@@ -357,7 +356,7 @@ def compile_machine(
             for alg in event.algorithms
         )
         events.append(_Owner(event.name, event.sees, lrn, actions))
-    bottom, event_automaton, _, _ = _stage(events, variables, values, top=False)
+    bottom, event_automaton, _ = _stage(events, variables, values, top=False)
 
     # --- the grammar's tables
     subsets = machine.subsets()
@@ -390,14 +389,16 @@ def compile_machine(
         )
         for command, premise in nonterminals
     ]
-    top, subset_automaton, owner_of, first = _stage(owners, variables, values, top=True)
+    top, subset_automaton, firsts = _stage(owners, variables, values, top=True)
     at, kt = top.size, top.width
     empty = np.zeros(at)
     direct = np.zeros(at, dtype=bool)
     top_event_automata = np.full((at, kt, lmax), -1, dtype=np.int64)
-    for nt_i, owner in enumerate(owners):  # each subset's automata (its macro-states) at once
-        rows = np.flatnonzero(owner_of == nt_i)
-        s_idx = first[rows]  # the first full state of each macro-state
+    row0 = 0
+    for nt_i, (owner, s_idx) in enumerate(zip(owners, firsts, strict=True)):
+        # each subset's automata (its macro-states) at once; s_idx: the first full state of each
+        rows = slice(row0, row0 + len(s_idx))
+        row0 += len(s_idx)
         for k, pid in enumerate(subsets[nonterminals[nt_i]]):
             for l_idx, e in enumerate(production_events[pid]):
                 if e >= 0:
