@@ -119,13 +119,12 @@ def seen_table(
     keys: list[StateKey] = list(itertools.product(*[values[v] for v in order]))
     if not in_order:
         keys = [tuple(k[i] for i in position) for k in keys]
-    if seen:
-        parts = [[f"{n}={x}" for x in values[variables.index(n)]] for n in seen]
-        if in_order:
-            labels: list[str | None] = [",".join(c) for c in itertools.product(*parts)]
-        else:
-            combos = itertools.product(*[parts[position.index(j)] for j in range(len(seen))])
-            labels = [",".join(c[i] for i in position) for c in combos]
+    if seen:  # "name=value" parts in declaration order, like the keys, put in seen order
+        parts = [[f"{variables[v]}={x}" for x in values[v]] for v in order]
+        combos = itertools.product(*parts)
+        labels: list[str | None] = (
+            [",".join(c) for c in combos] if in_order
+            else [",".join([c[i] for i in position]) for c in combos])
     else:
         labels = [None]
     first = np.zeros(1, dtype=np.int64)
