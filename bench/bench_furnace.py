@@ -125,7 +125,8 @@ def timed(*args, **kwargs):
                         - before.children_user - before.children_system)
     return outcome
 simulate.run_simulation = timed
-if sys.argv[2] == "fork":
+fork = sys.argv[2] == "fork"
+if fork:
     workers.runs_foreign_code = lambda program: True
 import contextlib, io
 with contextlib.redirect_stdout(io.StringIO()):
@@ -137,7 +138,7 @@ with contextlib.redirect_stdout(io.StringIO()):
 marks["reports"] = cpu()
 values = list(marks.values())
 steps = {name: b - a for name, a, b in zip(list(marks)[1:], values, values[1:])}
-if runs["children"]:
+if fork:  # the mode given (a cold kernel build's compiler is a child in either)
     steps["runs (worker process)"] = runs["children"]
     steps["fork, reports' imports beside it"] = runs["here"]
 else:
