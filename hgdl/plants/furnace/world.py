@@ -15,7 +15,7 @@ the plant settles at the new ones.  Randomness comes only from each run's own ge
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
 
@@ -66,6 +66,9 @@ class Window:
     nitric_oxide: np.ndarray
 
 
+_T = TypeVar("_T")
+
+
 class _WorldChanges:
     """How many times this process set a field of any :class:`FurnaceWorld` that beginning a
     task run sets or reads (:meth:`FurnaceWorld.begin_tasks` begins a task run of a group in one
@@ -89,6 +92,22 @@ class _Begun:
         self.begun = 0
         self.resting = True
         self.changes = -1
+
+
+class _Counted(Generic[_T]):
+    """A field whose every setting moves :attr:`_WorldChanges.count` (after the field is set).
+    It defines no ``__get__`` (only its type, for mypy): reading the field is a plain read of
+    the instance's dict."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __set__(self, obj: Any, value: _T) -> None:
+        obj.__dict__[self.name] = value
+        _WorldChanges.count += 1
+
+    if TYPE_CHECKING:
+        def __get__(self, obj: Any, owner: Any = None) -> _T: ...
 
 
 #: the last :meth:`FurnaceWorld.features_of`: its worlds, _WorldChanges.count then, their
@@ -202,56 +221,17 @@ class FurnaceWorld:
 
     # The fields a task run's beginning sets or reads (besides the draws owed): setting one moves
     # _WorldChanges.count, after the field, so that begin_tasks sees it moved.
-    @property
-    def nitrogen(self) -> float:
-        """N2 mole fraction of the fuel in the current task run."""
-        return self._nitrogen
-
-    @nitrogen.setter
-    def nitrogen(self, value: float) -> None:
-        self._nitrogen = value
-        _WorldChanges.count += 1
-
-    @property
-    def nitrogen_fraction(self) -> float:
-        """N2 mole fraction of the fuel in state ``methane_n2``."""
-        return self._nitrogen_fraction
-
-    @nitrogen_fraction.setter
-    def nitrogen_fraction(self, value: float) -> None:
-        self._nitrogen_fraction = value
-        _WorldChanges.count += 1
-
-    @property
-    def window(self) -> Window | None:
-        """The current task run's measurements (None until :func:`measure_windows`)."""
-        return self._window
-
-    @window.setter
-    def window(self, value: Window | None) -> None:
-        self._window = value
-        _WorldChanges.count += 1
-
-    @property
-    def non_melted(self) -> NonMelted:
-        """The aggregates of this sample function (:mod:`hgdl.plants.furnace.batch`)."""
-        return self._non_melted
-
-    @non_melted.setter
-    def non_melted(self, value: NonMelted) -> None:
-        self._non_melted = value
-        _WorldChanges.count += 1
-
-    @property
-    def applied_heat(self) -> float | None:
-        """The true heat to the glass at the last optimizer's set points, which hold until the
-        next one moves them (None: none ran yet), W."""
-        return self._applied_heat
-
-    @applied_heat.setter
-    def applied_heat(self, value: float | None) -> None:
-        self._applied_heat = value
-        _WorldChanges.count += 1
+    #: N2 mole fraction of the fuel in the current task run.
+    nitrogen = _Counted[float]()
+    #: N2 mole fraction of the fuel in state ``methane_n2``.
+    nitrogen_fraction = _Counted[float]()
+    #: The current task run's measurements (None until :func:`measure_windows`).
+    window = _Counted[Window | None]()
+    #: The aggregates of this sample function (:mod:`hgdl.plants.furnace.batch`).
+    non_melted = _Counted[NonMelted]()
+    #: The true heat to the glass at the last optimizer's set points, which hold until the
+    #: next one moves them (None: none ran yet), W.
+    applied_heat = _Counted[float | None]()
 
     @property
     def _undrawn(self) -> int:
