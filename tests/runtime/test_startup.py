@@ -67,8 +67,9 @@ print(json.dumps(sorted(sys.modules)))
 
 def test_the_command_runs_the_thesis_scenario_here_without_the_modules_of_forking():
     """The furnace's world model only feeds the trigger there: no worker process, so neither
-    multiprocessing nor the compiler's modules (the kernel's library is cached or not needed)."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_KERNEL="0")
+    multiprocessing nor the compiler's modules (the kernel's library is cached or not needed:
+    under the automatic choice, 3 x 20 task runs are below kernel.BUILD_AT)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_KERNEL="")
     done = subprocess.run([sys.executable, "-c", _COMMAND, str(ROOT / "examples" / "furnace.hgd")],
                           capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
     assert done.returncode == 0, done.stderr
