@@ -6,13 +6,14 @@ tasks."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 
 import numpy as np
 
 from hgdl.analysis.optimum_results import EventOptimum
 from hgdl.model.machine import Command, Learning, MachineModel, Production, StateKey
 from hgdl.model.states import project
+from hgdl.records import frozen
 from hgdl.theory import entropy as H
 from hgdl.theory import estimators as est
 
@@ -40,7 +41,7 @@ def optimal_shares(j: np.ndarray) -> np.ndarray:
     return est.winners(j, np.ones(j.shape, dtype=bool))
 
 
-@dataclass
+@frozen
 class EventTable:
     """Per event and state: R, C and H at the initial and the optimal probabilities."""
 
@@ -54,7 +55,7 @@ class EventTable:
 
 
 
-@dataclass
+@frozen
 class StateGrammar:
     """A command's grammar with the event values of one state plugged in."""
 
@@ -68,7 +69,7 @@ class StateGrammar:
     index: dict[int, Production] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        self.index = {p.id: p for p in self.productions}
+        object.__setattr__(self, "index", {p.id: p for p in self.productions})
 
     def by_id(self, pid: int) -> Production:
         return self.index[pid]

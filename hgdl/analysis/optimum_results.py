@@ -5,11 +5,12 @@ not known."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 from hgdl.errors import HgdlUsageError
 from hgdl.model.machine import StateKey
+from hgdl.records import frozen
 
 __all__ = [
     "ReliabilityUnknownError",
@@ -43,7 +44,7 @@ class ReliabilityUnknownError(HgdlUsageError):
 # --------------------------------------------------------------------------- results
 
 
-@dataclass(frozen=True)
+@frozen
 class AlgorithmValue:
     """One algorithm of an event in one state: R, C, J = 1 - R + C (5.19), probabilities."""
 
@@ -56,7 +57,7 @@ class AlgorithmValue:
     optimal_probability: float
 
 
-@dataclass(frozen=True)
+@frozen
 class EventOptimum:
     """The bottom-stage optimum of one event in one state.
 
@@ -79,7 +80,7 @@ class EventOptimum:
     entropy_optimal: float
 
 
-@dataclass(frozen=True)
+@frozen
 class ProductionValue:
     """One production in one (macro-)state: R, C, J (5.23), probabilities and entropy."""
 
@@ -95,7 +96,7 @@ class ProductionValue:
     entropy_optimal: float
 
 
-@dataclass(frozen=True)
+@frozen
 class SubsetOptimum:
     """The top-stage optimum of one production subset (conflict set) in one state."""
 
@@ -108,7 +109,7 @@ class SubsetOptimum:
     optimal: tuple[int, ...]
 
 
-@dataclass(frozen=True)
+@frozen
 class TaskValue:
     """One task (a derivation) in one state, at the optimal bottom stage."""
 
@@ -123,7 +124,7 @@ class TaskValue:
     entropy_optimal: float
 
 
-@dataclass(frozen=True)
+@frozen
 class CommandOptimum:
     """A command in one state of the variables its events see.
 
@@ -149,7 +150,7 @@ class CommandOptimum:
     initial_mass: float
 
 
-@dataclass(frozen=True)
+@frozen
 class EntropyTerms:
     """Entropy terms of a command (5.15) or of the machine (Def. 5.3.14), in bits."""
 
@@ -162,7 +163,7 @@ class EntropyTerms:
         return self.equivocation + self.mean + self.environment
 
 
-@dataclass(frozen=True)
+@frozen
 class Optimum:
     """Everything :func:`optimum` computes for one machine (and scenario)."""
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -41,9 +40,10 @@ from hgdl.model.states import (
     state_index,
     subset_sees,
 )
+from hgdl.records import frozen
 
 
-@dataclass(frozen=True)
+@frozen
 class Stage:
     """One stage's automata as arrays.  ``A`` automata, ``K`` action slots."""
 
@@ -85,7 +85,7 @@ class Stage:
         return int(self.mask.shape[1])
 
 
-@dataclass(frozen=True)
+@frozen
 class Program:
     """A machine compiled for the runtime, for one scenario.
 
@@ -262,7 +262,7 @@ def _schemes(per_automaton: list[SchemeChoice]) -> tuple[tuple[SchemeChoice, ...
     return distinct, np.array([index[c] for c in per_automaton], dtype=np.int64)
 
 
-@dataclass(frozen=True)
+@frozen
 class _Owner:
     """What one stage's automata are built from: an event (its algorithms) or a production subset
     (its productions), with what it sees and the learning settings of its automata.  Each action
