@@ -242,9 +242,10 @@ class Program:
         return out
 
     def production_automata(self, pid: int) -> tuple[tuple[int, int], ...]:
-        """(top automaton, action slot) of production ``pid`` in each macro-state of its subset."""
+        """(top automaton, action slot) of production ``pid`` in each macro-state of its subset,
+        in automaton order (sorted in Python: ``np.unique`` would import ``numpy.ma``)."""
         nt, slot = self.production_subset[pid], int(self.production_slot[pid])
-        return tuple((a, slot) for a in np.unique(self.subset_automaton[nt]).tolist())
+        return tuple((a, slot) for a in sorted(set(self.subset_automaton[nt].tolist())))
 
     def state_index(self, values: np.ndarray) -> np.ndarray:
         """Mixed-radix index of full states; ``values`` has shape (..., V) of value indices."""

@@ -35,3 +35,18 @@ def test_one_bottom_automaton_per_state_an_event_sees():
     assert [prog.bottom.state_labels[i] for i in automaton(prog.bottom, "e1")] == [None]
     assert [prog.top.state_labels[i] for i in automaton(prog.top, "grab_strut/S")] == [
         "lights=on", "lights=off"]
+
+
+def test_production_automata_are_the_distinct_automata_of_its_subset_in_order():
+    import numpy as np
+
+    prog = compile_machine(analyze_file(GOOD), "lights_off")
+    seen = 0
+    for pid in range(len(prog.production_subset)):
+        row = prog.subset_automaton[prog.production_subset[pid]]
+        slot = int(prog.production_slot[pid])
+        expected = tuple((int(a), slot) for a in np.unique(row))
+        got = prog.production_automata(pid)
+        assert got == expected and all(type(a) is int for a, _ in got)
+        seen += len(got) > 1
+    assert seen  # some production has an automaton per macro-state

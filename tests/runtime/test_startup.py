@@ -30,6 +30,7 @@ UNUSED = (
     "casadi",
     "scipy",
     "matplotlib",
+    "numpy.ma",
 )
 
 _PROBE = """
@@ -39,7 +40,7 @@ machine = hgdl.load(sys.argv[1], scenario="thesis")
 results = machine.simulate(runs=3, iterations=20, isolated=True, spread=False)
 print(results.summary(), file=sys.stderr)
 print(json.dumps(sorted(m for m in sys.modules if m.startswith(("hgdl", "casadi", "scipy",
-                                                                 "matplotlib")))))
+                                                                 "matplotlib", "numpy.ma")))))
 """
 
 
