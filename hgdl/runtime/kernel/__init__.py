@@ -233,6 +233,14 @@ class Kernel:
                                  + top.width)
         self._set("SCRATCH", self._scratch)
         self._executions = lockstep.executor.executions
+        #: what the last task run updated, when the kernel ran it: the algorithm applied at
+        #: each position (-1: not executed), (n, L), and the subset automata of the derivation,
+        #: (n, D) (-1 past its end); None after a task run left to numpy
+        self.touched: tuple[np.ndarray, np.ndarray] | None = None
+        #: the learning state arrays the pointers address (written in place; pointed again
+        #: when a stage holds new ones)
+        self._live: list[np.ndarray] = []
+        self._call: tuple[np.ndarray, ...] = ()
         self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
         self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
                        ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
@@ -288,10 +296,18 @@ class Kernel:
         )
         for key, array in arrays:
             self.pointers[POINTERS[key]] = array.ctypes.data
-        for prefix, state in self._states:
-            for key, name in self._names:
-                self._point(prefix + key, state[name], np.float64)
-        self._point("EXECUTIONS", self._executions, np.int64)
+        live = [state[name] for _, state in self._states for _, name in self._names]
+        if len(live) != len(self._live) or any(
+                a is not b for a, b in zip(live, self._live, strict=True)):
+            for prefix, state in self._states:  # checked when the arrays are new
+                for key, name in self._names:
+                    self._point(prefix + key, state[name], np.float64)
+            self._point("EXECUTIONS", self._executions, np.int64)
+            self._live = live
+        self.touched = None
+        #: this task run's arrays stay alive with their pointers (the C series reads them)
+        self._call = (*keep, tasks, applied, automata, spent)
         if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
             return None
+        self.touched = (applied, automata)
         return tasks, applied, met, spent
