@@ -37,6 +37,23 @@ def _group_work(
     return make
 
 
+def import_for_workers(program: Program) -> None:
+    """Import here, once, before the fork, what every worker would otherwise import for itself
+    at its first task run: the classes of the program's schemes, numpy's random generators
+    (every run's streams, :mod:`hgdl.runtime.streams`) and ``numpy.ma`` (which numpy imports at
+    the first ``np.unique``; the results' summary needs it after the runs as well).  The
+    workers inherit them by fork: each saves the imports' CPU time, and the summary after the
+    last worker no longer pays for ``numpy.ma``."""
+    import numpy.ma  # noqa: F401
+    import numpy.random  # noqa: F401
+
+    from hgdl.schemes.registry import scheme_class
+
+    for stage in (program.bottom, program.top):
+        for choice in stage.schemes:
+            scheme_class(choice.name)
+
+
 @dataclass
 class Outcome:
     """The merged statistics of a simulation and whether it completed."""
@@ -101,6 +118,7 @@ def run_simulation(
         if progress is not None:
             progress(done, iterations)  # type: ignore[arg-type]
 
+    import_for_workers(program)
     got = workers.run_isolated(
         groups, _group_work(program, iterations, command, gather), merge, report, timeout,
         meanwhile,

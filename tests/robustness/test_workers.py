@@ -243,3 +243,53 @@ def test_which_runs_call_foreign_code_and_so_run_in_worker_processes(tmp_path, m
     assert here.means.keys() == there.means.keys()
     for k, v in here.means.items():
         assert np.array_equal(v, there.means[k], equal_nan=True), k
+
+
+_PRELOADED = """
+import json, os, sys
+import hgdl
+from hgdl.runtime import simulate
+
+machine = hgdl.loads('''
+machine pre "two table algorithms, UCB1 below, pursuit above"
+event e1 act { algorithm a1 { cost 0.1 reliability 0.9 } algorithm a2 { cost 0.2 reliability 0.6 } }
+command go { S -> e1 }
+learning { bottom_scheme ucb1 top_scheme pursuit }
+simulation { runs 4 iterations 20 seed 5 }
+''')
+wanted = ("numpy.random", "numpy.ma", "hgdl.schemes.ucb", "hgdl.schemes.pursuit")
+before = [m for m in wanted if m in sys.modules]
+seen = sys.argv[1]
+
+
+class Recording(simulate.Lockstep):
+    def __init__(self, *args, **kwargs):
+        with open(os.path.join(seen, str(os.getpid())), "w") as f:
+            json.dump([m for m in wanted if m in sys.modules], f)
+        super().__init__(*args, **kwargs)
+
+
+simulate.Lockstep = Recording
+out = simulate.run_simulation(machine.program, 4, 20, jobs=2)
+print(json.dumps({"before": before, "parent": [m for m in wanted if m in sys.modules],
+                  "iterations": out.partial.iterations}))
+"""
+
+
+def test_workers_start_with_what_each_would_import_imported_once_before_the_fork(tmp_path):
+    """The program's scheme classes, numpy's random generators and numpy.ma are imported in
+    the parent before the fork (:func:`hgdl.runtime.simulate.import_for_workers`): each
+    worker has them before its first task run instead of importing them itself."""
+    script = tmp_path / "preloaded.py"
+    script.write_text(_PRELOADED)
+    seen = tmp_path / "seen"
+    seen.mkdir()
+    done = subprocess.run([sys.executable, str(script), str(seen)], capture_output=True,
+                          text=True, cwd=ROOT, env=env(), timeout=120)
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    wanted = ["numpy.random", "numpy.ma", "hgdl.schemes.ucb", "hgdl.schemes.pursuit"]
+    assert report["before"] == [] and report["iterations"] == 20
+    assert report["parent"] == wanted
+    children = [json.loads(p.read_text()) for p in seen.iterdir()]
+    assert len(children) == 2 and all(c == wanted for c in children)
