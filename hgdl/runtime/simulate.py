@@ -39,12 +39,9 @@ def _group_work(
 
 def import_for_workers(program: Program) -> None:
     """Import here, once, before the fork, what every worker would otherwise import for itself
-    at its first task run: the classes of the program's schemes, numpy's random generators
-    (every run's streams, :mod:`hgdl.runtime.streams`) and ``numpy.ma`` (which numpy imports at
-    the first ``np.unique``; the results' summary needs it after the runs as well).  The
-    workers inherit them by fork: each saves the imports' CPU time, and the summary after the
-    last worker no longer pays for ``numpy.ma``."""
-    import numpy.ma  # noqa: F401
+    at its first task run: the classes of the program's schemes and numpy's random generators
+    (every run's streams, :mod:`hgdl.runtime.streams`).  The workers inherit them by fork, each
+    saving the imports' CPU time."""
     import numpy.random  # noqa: F401
 
     from hgdl.schemes.registry import scheme_class
