@@ -5,6 +5,9 @@ Imported first by ``hgdl/__init__.py``.  Only when this process *is* the command
 "hgdl: interrupted" and exit code 130 until :func:`hgdl.cli.main.main` takes over (a program that
 merely imports hgdl is never affected).  The built-in ``_signal`` module is used, not ``signal``:
 importing ``signal`` imports ``enum``, long enough for a Ctrl-C to land in it.
+
+When the command's work is done, :func:`end_command` ends the process without the interpreter's
+teardown.
 """
 
 from __future__ import annotations
@@ -36,6 +39,29 @@ def forget_unhandled_interrupt() -> None:
     Evaluating a constant starts a new evaluation and so clears the record.
     """
     eval("None")
+
+
+def end_command(code: int) -> None:
+    """End the ``hgdl`` command with exit ``code`` once its outcome is decided.
+
+    The exit handlers run (``atexit``: multiprocessing's, the finalizers of temporary files)
+    and the standard streams are flushed, then the process exits at once: the interpreter's
+    teardown, which frees every module and object one by one (30-100 ms after a simulation,
+    about 30 ms after ``hgdl check``), is skipped.  With another thread still running, the
+    ordinary exit is left to wait for it (this returns).
+    """
+    import atexit
+    import contextlib
+    import threading
+
+    if threading.active_count() > 1:
+        return
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        if stream is not None and not stream.closed:
+            with contextlib.suppress(OSError, ValueError):  # the outcome is decided
+                stream.flush()
+    os._exit(code)
 
 
 def _interrupted(signum: int, frame: object) -> None:

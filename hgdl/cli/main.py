@@ -114,7 +114,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     import signal
 
-    from hgdl._startup import forget_unhandled_interrupt, is_command_line
+    from hgdl._startup import end_command, forget_unhandled_interrupt, is_command_line
 
     command_line = is_command_line()
     before = signal.getsignal(signal.SIGINT)
@@ -139,6 +139,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sys.unraisablehook = _Interrupt.previous_hook
     if command_line:
         forget_unhandled_interrupt()
+        end_command(code)
     return code
 
 
