@@ -149,11 +149,18 @@ class TaskCodes:
     def __init__(self, events: int) -> None:
         self.base = events + 1
         self._table: dict[tuple[int, ...], int] = {}
+        #: width -> the digits' weights base^0..base^(width-1), for the widths numbered
+        #: arithmetically (base^width < 2^62)
+        self._weights: dict[int, np.ndarray] = {}
 
     def encode(self, tasks: np.ndarray) -> np.ndarray:
         """The code of each row of ``tasks`` (n, L) (event indices, -1 padded), shape (n,)."""
-        if self.base ** tasks.shape[1] < 2**62:
-            return (tasks + 1) @ (self.base ** np.arange(tasks.shape[1], dtype=np.int64))
+        width = tasks.shape[1]
+        weights = self._weights.get(width)
+        if weights is None and self.base ** width < 2**62:
+            weights = self._weights[width] = self.base ** np.arange(width, dtype=np.int64)
+        if weights is not None:
+            return (tasks + 1) @ weights
         table = self._table  # keyed by the events alone (task arrays may widen, -1 padded)
         return np.array(
             [table.setdefault(tuple(row[: row.index(-1)] if -1 in row else row), len(table))
@@ -243,7 +250,7 @@ class Accumulator:
                                                     dtype=value.dtype)
                 held[row] = value
         self.task_codes[it] = self.codes.encode(tasks)
-        self.success[it] = int(met.sum())
+        self.success[it] = np.count_nonzero(met)
         if self.gather:
             self.per_run["task_success"][it] = met
         self.done = it + 1

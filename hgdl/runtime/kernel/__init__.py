@@ -28,6 +28,7 @@ The library is cached on disk as every compiled part of hgdl is (:mod:`hgdl.nati
 from __future__ import annotations
 
 import ctypes
+import operator
 import os
 import re
 from dataclasses import dataclass
@@ -239,11 +240,22 @@ class Kernel:
         self.touched: tuple[np.ndarray, np.ndarray] | None = None
         #: the learning state arrays the pointers address (written in place; pointed again
         #: when a stage holds new ones)
-        self._live: list[np.ndarray] = []
+        self._live: tuple[np.ndarray, ...] = ()
         self._call: tuple[np.ndarray, ...] = ()
         self._states = (("B_", hlsa.bottom.state), ("T_", hlsa.top.state))
         self._names = (("P", "p"), ("RELIABILITY", "reliability"), ("MEAN", "mean"),
                        ("OBSERVATIONS", "observations"), ("UPDATES", "updates"))
+        #: the live learning arrays of both stages, read in one call per stage
+        self._live_of = tuple((operator.itemgetter(*(name for _, name in self._names)), state)
+                              for _, state in self._states)
+        #: the kernel's own input and output arrays, of fixed addresses (_allocate: no array
+        #: address is read at a task run), for task arrays of this width and uniforms' rows
+        #: of this size
+        self._inputs: tuple[np.ndarray, ...] = ()
+        self._outputs: tuple[np.ndarray, ...] = ()
+        self._automata = np.zeros((0, 0), dtype=np.int64)
+        self._outputs_for: tuple[int, int] = (-1, -1)
+        self._dims_at, self._pointers_at = self.dims.ctypes.data, self.pointers.ctypes.data
         per_call = {"U", "ISSUED", "BELIEVED", "TRUE_STATE", "TASKS", "APPLIED", "LENGTHS",
                     "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS"}
         per_call |= {prefix + key for prefix, _ in self._states for key, _ in self._names}
@@ -273,41 +285,47 @@ class Kernel:
             believed: each run's believed full state, (n,).
             true_state: each run's true full state, (n,).
         """
-        n, width = self.n, self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
-        derivation = int(self.dims[DIMENSIONS["DERIVATION"]])
-        self.dims[DIMENSIONS["POSITIONS"]] = width
-        keep = (
-            np.ascontiguousarray(u, dtype=np.float64),
-            np.ascontiguousarray(issued, dtype=np.int64),
-            np.ascontiguousarray(believed, dtype=np.int64),
-            np.ascontiguousarray(true_state, dtype=np.int64),
-        )
-        tasks = np.empty((n, width), dtype=np.int64)
-        applied = np.empty((n, width), dtype=np.int64)
-        lengths = np.empty(n, dtype=np.int64)
-        automata = np.empty((n, derivation), dtype=np.int64)
-        slots = np.empty((n, derivation), dtype=np.int64)
-        met = np.empty(n, dtype=np.bool_)
-        spent = np.empty(n)
-        arrays: tuple[tuple[str, np.ndarray], ...] = (
-            *zip(("U", "ISSUED", "BELIEVED", "TRUE_STATE"), keep, strict=True),
-            ("TASKS", tasks), ("APPLIED", applied), ("LENGTHS", lengths),
-            ("AUTOMATA", automata), ("SLOTS", slots), ("MET", met), ("SPENT", spent),
-        )
-        for key, array in arrays:
-            self.pointers[POINTERS[key]] = array.ctypes.data
-        live = [state[name] for _, state in self._states for _, name in self._names]
-        if len(live) != len(self._live) or any(
-                a is not b for a, b in zip(live, self._live, strict=True)):
+        width = self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
+        if (width, u.shape[-1]) != self._outputs_for:
+            self._allocate(width, u.shape)
+        inputs = self._inputs
+        for held, given in zip(inputs, (u, issued, believed, true_state), strict=True):
+            np.copyto(held, given, casting="unsafe")
+        (get_bottom, bottom), (get_top, top) = self._live_of
+        live = get_bottom(bottom) + get_top(top)
+        if len(live) != len(self._live) or not all(map(operator.is_, live, self._live)):
             for prefix, state in self._states:  # checked when the arrays are new
                 for key, name in self._names:
                     self._point(prefix + key, state[name], np.float64)
             self._point("EXECUTIONS", self._executions, np.int64)
             self._live = live
         self.touched = None
-        #: this task run's arrays stay alive with their pointers (the C series reads them)
-        self._call = (*keep, tasks, applied, automata, spent)
-        if self.function(self.dims.ctypes.data, self.pointers.ctypes.data):
+        if self.function(self._dims_at, self._pointers_at):
             return None
-        self.touched = (applied, automata)
+        # new arrays for the caller (the kernel's own are written again at the next task run)
+        tasks, applied, met, spent = (array.copy() for array in self._outputs)
+        self.touched = (applied, self._automata)
         return tasks, applied, met, spent
+
+    def _allocate(self, width: int, u_shape: tuple[int, ...]) -> None:
+        """The kernel's input arrays for ``u`` of ``u_shape`` and its output arrays for task
+        arrays of ``width`` positions, pointed at once (the task runs copy into and out of
+        them)."""
+        n = self.n
+        derivation = int(self.dims[DIMENSIONS["DERIVATION"]])
+        self.dims[DIMENSIONS["POSITIONS"]] = width
+        i64 = np.int64
+        self._inputs = (np.empty(u_shape), *(np.empty(n, dtype=i64) for _ in range(3)))
+        tasks, applied = np.empty((n, width), dtype=i64), np.empty((n, width), dtype=i64)
+        self._automata = np.empty((n, derivation), dtype=i64)
+        met, spent = np.empty(n, dtype=np.bool_), np.empty(n)
+        self._outputs = (tasks, applied, met, spent)
+        arrays = (*zip(("U", "ISSUED", "BELIEVED", "TRUE_STATE"), self._inputs, strict=True),
+                  ("TASKS", tasks), ("APPLIED", applied), ("LENGTHS", np.empty(n, dtype=i64)),
+                  ("AUTOMATA", self._automata), ("SLOTS", np.empty((n, derivation), dtype=i64)),
+                  ("MET", met), ("SPENT", spent))
+        for key, array in arrays:
+            self.pointers[POINTERS[key]] = array.ctypes.data
+        #: the arrays the pointers address, alive while they do
+        self._call = tuple(array for _, array in arrays)
+        self._outputs_for = (width, u_shape[-1])

@@ -25,6 +25,7 @@ grammars only (:func:`unsupported`); the others keep numpy's series (same result
 
 from __future__ import annotations
 
+import operator
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -66,6 +67,9 @@ KERNEL_POINTERS = _kernel_pointers()
 _FROM_KERNEL = (("K_TASKS", "TASKS"), ("K_SPENT", "SPENT"), ("K_TRUE", "TRUE_STATE"),
                 ("K_COMMAND", "ISSUED"), ("K_BELIEVED", "BELIEVED"),
                 ("K_TOUCHED_APPLIED", "APPLIED"), ("K_TOUCHED_AUTOMATA", "AUTOMATA"))
+#: the snapshot's learning arrays (Lockstep.snapshot, float64 each) and their pointers
+_LEARNING_NAMES = ("bp", "br", "bn", "bu", "tp", "tr", "tu")
+_LEARNING_KEYS = tuple("K_" + name.upper() for name in _LEARNING_NAMES)
 
 
 def unsupported(series: Series) -> str | None:
@@ -197,19 +201,26 @@ class BlockSeries:
         for key, array in self._fixed.items():
             self._pointers[POINTERS[key]] = array.ctypes.data
         self._block: dict[str, np.ndarray] = {}  # the open block's sums and values (row API)
-        #: the array each per-call pointer addresses (kept alive: the same live array is the
-        #: same address at the next task run)
-        self._addressed: dict[str, np.ndarray] = {}
-        #: the addresses of one task run's sums and values (row API), and where they are; the
-        #: dimensions' and pointers' own addresses (the arrays stay)
-        self._row_addresses = (np.zeros(len(STATISTICS), dtype=np.uintp),
-                               np.zeros(len(STATISTICS), dtype=np.uintp))
-        self._row_at = tuple(a.ctypes.data for a in self._row_addresses)
+        #: the dimensions' and pointers' own addresses (the arrays stay)
         self._dims_at, self._pointers_at = self.dims.ctypes.data, self._pointers.ctypes.data
         self._issued_at = self._issued_step = 0
         self._work_rows = 0  # the rows the work arrays are set for (_rows)
         self._compact = np.zeros(0)
         self._gathering: tuple[str, ...] = ()
+        #: the learning arrays of a snapshot the pointers address (read once while they are
+        #: the same objects), their pointer indices, and the D_ROWS, D_L, D_TOUCHED set
+        self._learning_of = operator.itemgetter(*_LEARNING_NAMES)
+        self._learning: tuple[np.ndarray, ...] = ()
+        self._learning_at = tuple(POINTERS[key] for key in _LEARNING_KEYS)
+        self._shape_set = (-1, -1, -1)
+        #: the series' pointers to the table kernel's arrays, and the kernel's (_FROM_KERNEL)
+        pairs = (*_FROM_KERNEL, ("K_APPLIED", "APPLIED" if self.regret else "TASKS"))
+        self._from_kernel = (np.array([POINTERS[key] for key, _ in pairs], dtype=np.intp),
+                             np.array([KERNEL_POINTERS[name] for _, name in pairs],
+                                      dtype=np.intp))
+        #: per row of the open block: the addresses of its sums and values by statistic
+        self._row_table = np.zeros((0, 2, len(STATISTICS)), dtype=np.uintp)
+        self._row_table_at = 0
 
     def _work(self, key: str, shape: tuple[int, ...], dtype: type = np.float64) -> np.ndarray:
         """A work array of ``shape`` (rows first), reused from block to block (no new pages to
@@ -231,39 +242,41 @@ class BlockSeries:
         pointers = self._pointers
         held: list[np.ndarray] = []  # the arrays the pointers address, alive until the calls
         # return
-        dtype: type
-        for key, name, dtype in (
-            ("K_BP", "bp", f64), ("K_BR", "br", f64), ("K_BN", "bn", f64), ("K_BU", "bu", f64),
-            ("K_TP", "tp", f64), ("K_TR", "tr", f64), ("K_TU", "tu", f64),
-        ):
-            array = np.ascontiguousarray(raw[name], dtype=dtype)
-            held.append(array)
-            if self._addressed.get(key) is not array:  # the live arrays: addressed once
-                pointers[POINTERS[key]] = array.ctypes.data
-                self._addressed[key] = array
+        learning = self._learning_of(raw)
+        if learning is not self._learning and (
+                len(learning) != len(self._learning)
+                or not all(map(operator.is_, learning, self._learning))):
+            self._learning = ()
+            addressed = []
+            for index, array in zip(self._learning_at, learning, strict=True):
+                array = np.ascontiguousarray(array, dtype=f64)
+                addressed.append(array)
+                pointers[index] = array.ctypes.data
+            held += addressed
+            if all(map(operator.is_, addressed, learning)):  # the live arrays: addressed once
+                self._learning = learning
         kernel = self.kernel
         if touched is not None and self._cached and kernel is not None:
             # the task run's arrays are the table kernel's own (Kernel.task_run): its addresses
-            called = kernel.pointers
-            for key, name in _FROM_KERNEL:
-                pointers[POINTERS[key]] = called[KERNEL_POINTERS[name]]
-            pointers[POINTERS["K_APPLIED"]] = called[KERNEL_POINTERS[
-                "APPLIED" if self.regret else "TASKS"]]
+            pointers[self._from_kernel[0]] = kernel.pointers[self._from_kernel[1]]
             width = raw["tasks"].shape[-1]
             depth = touched[1].shape[-1]
         else:
-            for key, name, dtype in (("K_TASKS", "tasks", i64), ("K_SPENT", "spent", f64),
-                                     ("K_TRUE", "true", i64), ("K_COMMAND", "command", i64)):
+            tasks = np.ascontiguousarray(raw["tasks"], dtype=i64)
+            held.append(tasks)
+            pointers[POINTERS["K_TASKS"]] = tasks.ctypes.data
+            for key, name, dtype in (("K_SPENT", "spent", f64), ("K_TRUE", "true", i64),
+                                     ("K_COMMAND", "command", i64)):
                 array = np.ascontiguousarray(raw[name], dtype=dtype)
                 held.append(array)
                 pointers[POINTERS[key]] = array.ctypes.data
             believed = np.ascontiguousarray(raw["believed"][..., 0], dtype=i64)
             applied = (np.ascontiguousarray(raw["applied"], dtype=i64) if self.regret
-                       else held[7])
+                       else tasks)
             held += [believed, applied]
             pointers[POINTERS["K_BELIEVED"]] = believed.ctypes.data
             pointers[POINTERS["K_APPLIED"]] = applied.ctypes.data
-            width, depth = held[7].shape[-1], 0
+            width, depth = tasks.shape[-1], 0
         if rows != self._work_rows:  # the work arrays for this many rows (reused)
             ab, kb, at, kt = (int(self.dims[DIMENSIONS[key]])
                               for key in ("D_AB", "D_KB", "D_AT", "D_KT"))
@@ -278,10 +291,12 @@ class BlockSeries:
             self._work_rows = rows
         compact = self._compact
         pointers[POINTERS["K_ISSUED_RELIABILITY"]] = issued_at
-        dims = self.dims
-        dims[DIMENSIONS["D_ROWS"]] = rows
-        dims[DIMENSIONS["D_L"]] = width
-        dims[DIMENSIONS["D_TOUCHED"]] = depth
+        if (rows, width, depth) != self._shape_set:
+            dims = self.dims
+            dims[DIMENSIONS["D_ROWS"]] = rows
+            dims[DIMENSIONS["D_L"]] = width
+            dims[DIMENSIONS["D_TOUCHED"]] = depth
+            self._shape_set = (rows, width, depth)
         count = self.changes(self._dims_at, self._pointers_at)
         logs = compact[:count]  # numpy's logarithms (entropy.plogp)
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -360,19 +375,21 @@ class BlockSeries:
         """Open a block of at most ``rows`` task runs."""
         self._block = self._open(rows, gather)
         self._gathering = gather
-        self._at = self._addresses(self._block)
+        sums_at, values_at, sums_step, values_step = self._addresses(self._block)
+        steps = np.arange(rows, dtype=np.uintp)[:, None]
+        table = np.empty((rows, 2, len(STATISTICS)), dtype=np.uintp)
+        np.add(sums_at, sums_step * steps, out=table[:, 0])  # 0 stays 0 (step 0)
+        np.add(values_at, values_step * steps, out=table[:, 1])
+        self._row_table, self._row_table_at = table, table.ctypes.data
         issued = self._block["/issued"]
         self._issued_at, self._issued_step = issued.ctypes.data, issued.strides[0]
 
     def row(self, row: int, raw: dict[str, np.ndarray]) -> None:
         """Add task run ``row`` of the open block: ``raw`` is the lockstep's snapshot of it (the
         live arrays); what the table kernel updated is the kernel's (``Kernel.touched``)."""
-        sums_at, values_at, sums_step, values_step = self._at
-        row_sums, row_values = self._row_addresses
-        np.add(sums_at, np.multiply(sums_step, row), out=row_sums)  # 0 stays 0 (step 0)
-        np.add(values_at, np.multiply(values_step, row), out=row_values)
+        at = self._row_table_at + row * self._row_table.strides[0]
         touched = self.kernel.touched if self.kernel is not None else None
-        self._rows(raw, 1, touched, self._row_at[0], self._row_at[1],
+        self._rows(raw, 1, touched, at, at + self._row_table.strides[1],
                    self._issued_at + self._issued_step * row)
         # (the C reads one row of the live arrays: they need no leading axis)
 
