@@ -233,6 +233,48 @@ def test_every_step_and_the_state_are_bit_identical(
     assert all(seen.values()), seen
 
 
+def _renew(lock: Lockstep) -> None:
+    """Give both stages new learning arrays (copies), as a stage that replaces its state does."""
+    for stage in (lock.hlsa.bottom, lock.hlsa.top):
+        for key in ("p", "reliability", "observations"):
+            stage.state[key] = stage.state[key].copy()
+
+
+def test_new_learning_arrays_are_pointed_again(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The kernel reads the stages' arrays' addresses once; when a stage holds new arrays the
+    kernel writes those (not the old ones): the state stays the numpy path's."""
+    numpy_lock, kernel_lock = _locksteps(FEATURES, 9, monkeypatch)
+    for it in range(30):
+        if it in (10, 11, 20):
+            _renew(kernel_lock)
+        tasks, met = numpy_lock.step(it)
+        k_tasks, k_met = kernel_lock.step(it)
+        np.testing.assert_array_equal(k_tasks, tasks)
+        np.testing.assert_array_equal(k_met, met)
+        for key, value in _state(numpy_lock).items():
+            np.testing.assert_array_equal(_state(kernel_lock)[key], value,
+                                          err_msg=f"{key} at {it}")
+
+
+def test_a_task_run_returns_arrays_of_its_own(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """What a task run returns is not overwritten by the next (the kernel's own arrays are)."""
+    _, lock = _locksteps(FEATURES, 9, monkeypatch)
+    kept = []
+    for it in range(12):
+        tasks, met = lock.step(it)
+        applied = lock.last_algorithms
+        kept.append(((tasks, met, applied), tuple(a.copy() for a in (tasks, met, applied))))
+    for held, copies in kept:
+        for array, copy in zip(held, copies, strict=True):
+            np.testing.assert_array_equal(array, copy)
+    assert len({id(held[0]) for held, _ in kept}) == len(kept)
+    assert not np.shares_memory(kept[-1][0][0], kept[-2][0][0])
+
+
 def test_jobs_and_prefix(compiled: None, monkeypatch: pytest.MonkeyPatch) -> None:
     machine = hgdl.loads(FEATURES)
     one = _simulate(monkeypatch, "1", machine, runs=9, iterations=50)

@@ -19,7 +19,7 @@ from hgdl.runtime.accumulation import quantize_sum
 from hgdl.runtime.kernel import statistics
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import compile_machine
-from tests.runtime.test_kernel import CASES, EXAMPLES, FEATURES
+from tests.runtime.test_kernel import CASES, EXAMPLES, FEATURES, _renew
 
 pytestmark = pytest.mark.xdist_group("kernel")
 
@@ -109,11 +109,13 @@ def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyP
                                           err_msg=name)
 
 
-def _row_by_row(lock: Lockstep, library: kernel.Library, iterations: int, rows: int) -> int:
+def _row_by_row(lock: Lockstep, library: kernel.Library, iterations: int, rows: int,
+                renew: tuple[int, ...] = ()) -> int:
     """Simulate ``iterations`` task runs feeding the C series one task run at a time from the
     live arrays (only what the table kernel says it updated is recomputed), in blocks of
     ``rows``, and assert every block's sums and values are numpy's of its snapshots; the
-    number of task runs the table kernel ran."""
+    number of task runs the table kernel ran.  Before the task runs in ``renew`` the stages
+    get new learning arrays (the series address them afresh)."""
     block = statistics.block_series(lock.kernel, lock.series, lock.n)
     assert block is not None and block.kernel is lock.kernel
     names = tuple(block.shapes)
@@ -123,6 +125,8 @@ def _row_by_row(lock: Lockstep, library: kernel.Library, iterations: int, rows: 
         block.begin(rows, names)
         snapshots = []
         for row, it in enumerate(range(first, first + count)):
+            if it in renew:
+                _renew(lock)
             lock.step(it)
             ran += lock.kernel.touched is not None
             block.row(row, lock.snapshot(copy=False))
@@ -163,6 +167,11 @@ def test_row_by_row_every_setting_and_task_runs_left_to_numpy(
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
     assert _row_by_row(lock, library, 50, 13) == 50
+    # new learning arrays within a block and at a block's first task run
+    lock = Lockstep(program, np.arange(9), None)
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    assert _row_by_row(lock, library, 30, 13, renew=(5, 6, 13, 20)) == 30
     program = compile_machine(hgdl.loads(_recursive(10000, 0.97)).model, None)
     lock = Lockstep(program, np.arange(9))
     lock.kernel = kernel.attach(lock, 1)
