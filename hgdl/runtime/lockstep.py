@@ -116,6 +116,8 @@ class Lockstep:
             np.zeros(self.n),
         )
         self._block_start = 0
+        #: every run and where the command's uniform is in a row of the uniforms (step 1)
+        self._issue_rows = (np.arange(n), self.layout.issue_choice())
         #: regret (hgdl/runtime/regret.py): what was applied, in which true state
         self.last_algorithms = np.full((n, self.width), -1, dtype=np.int64)
         self.last_true_state = np.zeros(n, dtype=np.int64)
@@ -201,7 +203,7 @@ class Lockstep:
         self.dynamics.advance(self.state, iteration, u[:, lay.chain()])
         true_s = prog.state_index(self.state)
         self.issued = self.issuer.issue(
-            iteration, true_s, pick(u, np.arange(self.n), lay.issue_choice()),
+            iteration, true_s, pick(u, *self._issue_rows),
             lambda names: self.hooks.features(iteration, names))
         if prog.world is not None:
             self.hooks.begin_task(iteration, self.state, true_s)

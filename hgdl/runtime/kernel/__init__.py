@@ -303,7 +303,7 @@ class Kernel:
         if self.function(self._dims_at, self._pointers_at):
             return None
         # new arrays for the caller (the kernel's own are written again at the next task run)
-        tasks, applied, met, spent = (array.copy() for array in self._outputs)
+        tasks, applied, met, spent = map(np.ndarray.copy, self._outputs)
         self.touched = (applied, self._automata)
         return tasks, applied, met, spent
 

@@ -243,9 +243,8 @@ class BlockSeries:
         held: list[np.ndarray] = []  # the arrays the pointers address, alive until the calls
         # return
         learning = self._learning_of(raw)
-        if learning is not self._learning and (
-                len(learning) != len(self._learning)
-                or not all(map(operator.is_, learning, self._learning))):
+        if len(learning) != len(self._learning) or not all(
+                map(operator.is_, learning, self._learning)):
             self._learning = ()
             addressed = []
             for index, array in zip(self._learning_at, learning, strict=True):
