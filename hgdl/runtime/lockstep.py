@@ -37,7 +37,6 @@ from hgdl.runtime.kernel import attach as attach_kernel
 from hgdl.runtime.kernel.statistics import block_series
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
-from hgdl.runtime.rounds import at_positions
 from hgdl.runtime.series import Series
 from hgdl.runtime.streams import choice_generator, plant_generator
 from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick, task_width, widened
@@ -228,7 +227,8 @@ class Lockstep:
             if self.single_algorithm[e]:  # nothing to choose (the same result, cheaper)
                 alg = np.zeros(len(runs), dtype=np.int64)
             else:
-                alg = self.hlsa.choose_algorithm(runs, a, at_positions(draws.choice, runs, l))
+                alg = self.hlsa.choose_algorithm(
+                    runs, a, rounds.at_positions(draws.choice, runs, l))
             self.last_algorithms[runs, l] = alg
             y = self.executor.execute(
                 iteration,
@@ -237,7 +237,7 @@ class Lockstep:
                 alg,
                 true_s[runs],
                 self.state[runs],
-                at_positions(draws.outcome, runs, l),  # type: ignore[arg-type]
+                rounds.at_positions(draws.outcome, runs, l),  # type: ignore[arg-type]
             )
             if self.learn:
                 self.hlsa.update_event(runs, a, alg, y.astype(float))

@@ -291,8 +291,7 @@ def _stage(
     names: list[str] = []
     states: list[StateKey] = []
     labels: list[str | None] = []
-    counts: list[int] = []  # automata of each owner
-    firsts: list[np.ndarray] = []
+    firsts: list[np.ndarray] = []  # each owner's automata's first full states
     n_full = int(np.prod([len(v) for v in values])) if values else 1
     automaton = np.full((len(owners), n_full), -1, dtype=np.int64)
     for o_idx, owner in enumerate(owners):
@@ -302,7 +301,6 @@ def _stage(
         names.extend(itertools.repeat(owner.name, len(keys)))
         states.extend(keys)
         labels.extend(owner_labels)
-        counts.append(len(keys))
         firsts.append(first)
     width = max((len(o.actions) for o in owners), default=1)
     size = len(names)
@@ -312,9 +310,9 @@ def _stage(
     lam_p = np.ones(size)
     accel = np.zeros(size, dtype=bool)
     start = 0
-    for owner, count in zip(owners, counts, strict=True):  # each owner's automata at once
-        rows = slice(start, start + count)
-        start += count
+    for owner, first in zip(owners, firsts, strict=True):  # each owner's automata at once
+        rows = slice(start, start + len(first))
+        start += len(first)
         lrn = owner.learning
         for j, action in enumerate(owner.actions):
             mask[rows, j] = True
@@ -325,7 +323,7 @@ def _stage(
     schemes, of_owner = _schemes(
         [o.learning.top_scheme if top else o.learning.bottom_scheme for o in owners]
     )
-    scheme_of = np.repeat(of_owner, counts)
+    scheme_of = np.repeat(of_owner, [len(first) for first in firsts])
     stage = Stage(
         tuple(names), tuple(states), tuple(labels), mask, table[0], table[1], table[2],
         table[3], lam_r, lam_p, accel, schemes, scheme_of,

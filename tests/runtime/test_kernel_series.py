@@ -109,7 +109,7 @@ def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyP
                                           err_msg=name)
 
 
-def _row_by_row(lock: Lockstep, library: kernel.Library, iterations: int, rows: int,
+def _row_by_row(lock: Lockstep, iterations: int, rows: int,
                 renew: tuple[int, ...] = ()) -> int:
     """Simulate ``iterations`` task runs feeding the C series one task run at a time from the
     live arrays (only what the table kernel says it updated is recomputed), in blocks of
@@ -153,7 +153,7 @@ def test_row_by_row_from_what_the_kernel_updated(
     monkeypatch.setenv(kernel.ENVIRONMENT, "1")
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
-    assert _row_by_row(lock, library, 60, 17) == 60
+    assert _row_by_row(lock, 60, 17) == 60
 
 
 def test_row_by_row_every_setting_and_task_runs_left_to_numpy(
@@ -166,17 +166,17 @@ def test_row_by_row_every_setting_and_task_runs_left_to_numpy(
     lock = Lockstep(program, np.arange(9), None)
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
-    assert _row_by_row(lock, library, 50, 13) == 50
+    assert _row_by_row(lock, 50, 13) == 50
     # new learning arrays within a block and at a block's first task run
     lock = Lockstep(program, np.arange(9), None)
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
-    assert _row_by_row(lock, library, 30, 13, renew=(5, 6, 13, 20)) == 30
+    assert _row_by_row(lock, 30, 13, renew=(5, 6, 13, 20)) == 30
     program = compile_machine(hgdl.loads(_recursive(10000, 0.97)).model, None)
     lock = Lockstep(program, np.arange(9))
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
-    ran = _row_by_row(lock, library, 40, 13)
+    ran = _row_by_row(lock, 40, 13)
     assert 0 < ran < 40
 
 

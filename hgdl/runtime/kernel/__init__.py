@@ -234,10 +234,11 @@ class Kernel:
                                  + top.width)
         self._set("SCRATCH", self._scratch)
         self._executions = lockstep.executor.executions
-        #: what the last task run updated, when the kernel ran it: the algorithm applied at
-        #: each position (-1: not executed), (n, L), and the subset automata of the derivation,
-        #: (n, D) (-1 past its end); None after a task run left to numpy
-        self.touched: tuple[np.ndarray, np.ndarray] | None = None
+        #: when the kernel ran the last task run, the length D of its derivations' automata
+        #: (what it updated - the algorithm applied at each position and the subset automata
+        #: of the derivation - the series read from the kernel's own arrays); None after a task
+        #: run left to numpy
+        self.touched: int | None = None
         #: the learning state arrays the pointers address (written in place; pointed again
         #: when a stage holds new ones)
         self._live: tuple[np.ndarray, ...] = ()
@@ -304,7 +305,7 @@ class Kernel:
             return None
         # new arrays for the caller (the kernel's own are written again at the next task run)
         tasks, applied, met, spent = map(np.ndarray.copy, self._outputs)
-        self.touched = (applied, self._automata)
+        self.touched = self._automata.shape[-1]
         return tasks, applied, met, spent
 
     def _allocate(self, width: int, u_shape: tuple[int, ...]) -> None:

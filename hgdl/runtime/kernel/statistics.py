@@ -47,21 +47,15 @@ _ISSUED = "issued_command_entropy"
 _MOST_INCOMING = 2
 
 
-def _enums() -> tuple[dict[str, int], dict[str, int], dict[str, int]]:
+def _enums() -> tuple[dict[str, int], dict[str, int], dict[str, int], dict[str, int]]:
     from hgdl.runtime.kernel import _C_SOURCE, _enum
-
-    return (_enum(_C_SOURCE, "block_dimension"), _enum(_C_SOURCE, "block_pointer"),
-            _enum(_C_SOURCE, "statistic"))
-
-
-def _kernel_pointers() -> dict[str, int]:
     from hgdl.runtime.kernel import POINTERS as KERNEL
 
-    return KERNEL
+    return (_enum(_C_SOURCE, "block_dimension"), _enum(_C_SOURCE, "block_pointer"),
+            _enum(_C_SOURCE, "statistic"), KERNEL)
 
 
-DIMENSIONS, POINTERS, STATISTICS = _enums()
-KERNEL_POINTERS = _kernel_pointers()
+DIMENSIONS, POINTERS, STATISTICS, KERNEL_POINTERS = _enums()
 #: the series' pointers to the task run's arrays and the table kernel's pointers to the same
 #: arrays (Kernel.task_run), when the kernel ran the task run
 _FROM_KERNEL = (("K_TASKS", "TASKS"), ("K_SPENT", "SPENT"), ("K_TRUE", "TRUE_STATE"),
@@ -230,14 +224,14 @@ class BlockSeries:
             held = self._held[key] = np.empty(shape, dtype=dtype)
         return held[: shape[0]]
 
-    def _rows(self, raw: dict[str, np.ndarray], rows: int, touched: tuple[np.ndarray, ...] | None,
+    def _rows(self, raw: dict[str, np.ndarray], rows: int, touched: int | None,
               sums_at: int, values_at: int, issued_at: int) -> None:
         """The series of ``rows`` task runs of ``raw`` (rows, runs, ...) into the sums and the
         values whose C addresses per statistic (0: not asked) are at ``sums_at`` and
         ``values_at``, R(c|x) of the issued command at ``issued_at`` (rows, runs).
-        ``touched``: what the table kernel updated in the one task run of ``raw`` (the applied
-        algorithms (runs, L) and the subset automata (runs, D)), or None: every automaton is
-        computed."""
+        ``touched``: the table kernel ran the one task run of ``raw`` and updated the applied
+        algorithms and the subset automata of derivations of this length (read from its own
+        arrays), or None: every automaton is computed."""
         i64, f64 = np.int64, np.float64
         pointers = self._pointers
         held: list[np.ndarray] = []  # the arrays the pointers address, alive until the calls
@@ -259,7 +253,7 @@ class BlockSeries:
             # the task run's arrays are the table kernel's own (Kernel.task_run): its addresses
             pointers[self._from_kernel[0]] = kernel.pointers[self._from_kernel[1]]
             width = raw["tasks"].shape[-1]
-            depth = touched[1].shape[-1]
+            depth = touched
         else:
             tasks = np.ascontiguousarray(raw["tasks"], dtype=i64)
             held.append(tasks)
