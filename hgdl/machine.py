@@ -126,13 +126,19 @@ class Machine:
     ):  # -> Results
         """Run the execution algorithm over ``runs`` sample functions (defaults from the file).
 
-        ``jobs`` processes share the runs; the results do not depend on it.  The default is one
-        process, this one, so implementations with side effects act in the caller's process;
-        ``jobs > 1``, ``isolated=True`` or a ``timeout`` run the runs in forked worker processes
-        (:mod:`hgdl.runtime.workers`), where an implementation that ends its process is reported
-        as an error naming it.  ``timeout`` bounds every call into an implementation or world
-        model, in seconds.  A failing worker raises :class:`~hgdl.runtime.workers.WorkerFailure`
-        whose ``results`` holds what the other workers completed (``completed`` False).
+        ``jobs`` groups share the runs; the results do not depend on it.  A table-driven
+        machine (no implementation, monitor or world model:
+        :func:`~hgdl.runtime.workers.runs_on_threads`) runs its groups on threads of this
+        process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL); its default is
+        every CPU when each gets at least 200 runs and the spread's per-run values held meanwhile
+        stay within 128 MB, else 1 (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
+        machine's default is one group in this thread, so implementations with side effects act
+        in the caller's process; for it ``jobs > 1``, and for any machine ``isolated=True`` or a
+        ``timeout``, run the runs in forked worker processes (:mod:`hgdl.runtime.workers`), where
+        an implementation that ends its process is reported as an error naming it.
+        ``timeout`` bounds every call into an implementation or world model, in seconds.  A
+        failing worker raises :class:`~hgdl.runtime.workers.WorkerFailure` whose ``results``
+        holds what the other workers completed (``completed`` False).
 
         A KeyboardInterrupt stops within about one task run and returns what was completed
         (``results.completed`` is False).
@@ -169,15 +175,17 @@ class Machine:
             from hgdl.analysis.entropy_report import parse_task
 
             named = parse_task(self.model, entropy_task)
-        if jobs is None:
-            jobs = 1
         from hgdl.runtime import memory
         from hgdl.runtime.spread import gathered_series
-        from hgdl.runtime.workers import WorkerFailure
+        from hgdl.runtime.workers import WorkerFailure, thread_jobs
 
         if samples < 0:
             raise HgdlUsageError(f"samples must be at least 0 (got {samples})")
         gather = gathered_series(prog, runs, iterations) if spread or samples else ()
+        if jobs is None:
+            held = (memory.spread_bytes(prog, runs, iterations, gather, samples, True)
+                    - memory.spread_bytes(prog, runs, iterations, gather, samples, False))
+            jobs = 1 if isolated or timeout is not None else thread_jobs(prog, runs, held)
         processes = min(jobs, runs) > 1 or isolated or timeout is not None
         memory.check_simulation(prog, runs, iterations, gather, samples, processes)
         try:

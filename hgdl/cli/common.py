@@ -181,16 +181,18 @@ def simulate_or_report(machine, out: str | None, **options):  # -> Results
     """``machine.simulate(**options)`` as the command line runs it.
 
     Implementations, monitors and world models run in worker processes (``--jobs``, default
-    every CPU), even for ``--jobs 1``, so one that ends its process becomes an error naming it
-    (:func:`~hgdl.runtime.workers.runs_foreign_code`: not for a world model of hgdl's own plants
-    that only feeds command triggers).  When a worker fails, what the others completed is
-    written to ``out`` (``"complete": false``) before the error is raised (exit 1).
+    every CPU when implementations run, else 1), even for ``--jobs 1``, so one that ends its
+    process becomes an error naming it (:func:`~hgdl.runtime.workers.runs_foreign_code`: not for
+    a world model of hgdl's own plants that only feeds command triggers).  A table-driven
+    machine's groups run on threads of this process, by default every CPU for a large enough
+    job (:func:`~hgdl.runtime.workers.thread_jobs`).  When a worker fails, what the others
+    completed is written to ``out`` (``"complete": false``) before the error is raised (exit 1).
     """
     from hgdl.runtime.workers import WorkerFailure, default_jobs, runs_foreign_code
 
     program = machine.program
     if options.get("jobs") is None:
-        options["jobs"] = default_jobs(program)
+        options["jobs"] = default_jobs(program)  # None: Machine.simulate's default
     foreign = runs_foreign_code(program)
     try:
         return machine.simulate(isolated=foreign, **options)

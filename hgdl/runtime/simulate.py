@@ -1,8 +1,9 @@
-"""Simulation of many sample functions: runs split over processes, their statistics merged.
+"""Simulation of many sample functions: runs split into groups, their statistics merged.
 
 Each group of runs is simulated in lockstep (:class:`hgdl.runtime.lockstep.Lockstep`) in this
-process or in worker processes (:mod:`hgdl.runtime.workers`); the groups' exact sums merge
-bit-identically whatever ``jobs`` is (:mod:`hgdl.runtime.accumulation`).
+process, on threads of this process (:mod:`hgdl.runtime.threads`, a program that runs no
+foreign code) or in worker processes (:mod:`hgdl.runtime.workers`); the groups' exact sums
+merge bit-identically whatever ``jobs`` is (:mod:`hgdl.runtime.accumulation`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from hgdl.errors import HgdlUsageError
-from hgdl.runtime import kernel, memory, workers
+from hgdl.runtime import kernel, memory, threads, workers
 from hgdl.runtime.accumulation import Partial, merge
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import Program
@@ -73,7 +74,11 @@ def run_simulation(
     samples: int = 0,
     meanwhile: Callable[[], None] | None = None,
 ) -> Outcome:
-    """Simulate ``runs`` sample functions for ``iterations`` task runs over ``jobs`` processes.
+    """Simulate ``runs`` sample functions for ``iterations`` task runs in ``jobs`` groups.
+
+    With ``jobs > 1`` the groups run on threads of this process when the program runs no
+    foreign code (:func:`hgdl.runtime.workers.runs_on_threads`) and neither ``isolated`` nor
+    ``timeout`` is asked, else in forked worker processes.
 
     ``progress(done, total)`` is called with the task runs completed so far (summed over runs /
     number of runs, i.e. in iterations).  A KeyboardInterrupt stops the simulation within about one
@@ -83,7 +88,8 @@ def run_simulation(
     ``timeout`` bounds every call into foreign code (seconds).  In this process the gathered
     series are reduced as they come, keeping the first ``samples`` runs' values.
     ``meanwhile()``: the caller's work for after the runs (imports, analyses of the model) done
-    in this process while worker processes run them; not called when the runs run here.
+    in this process while worker processes or threads run them; not called when one group
+    runs here.
     """
     if runs < 1 or iterations < 1:
         raise HgdlUsageError("runs and iterations must be at least 1")
@@ -116,10 +122,11 @@ def run_simulation(
             progress(done, iterations)  # type: ignore[arg-type]
 
     import_for_workers(program)
-    got = workers.run_isolated(
-        groups, _group_work(program, iterations, command, gather), merge, report, timeout,
-        meanwhile,
-    )
+    make = _group_work(program, iterations, command, gather)
+    if not isolated and timeout is None and workers.runs_on_threads(program):
+        got = threads.run_threads(groups, make, merge, report, meanwhile)
+    else:
+        got = workers.run_isolated(groups, make, merge, report, timeout, meanwhile)
     assert got.partial is not None
     part = got.partial
     return Outcome(

@@ -140,9 +140,39 @@ class GroupsOutcome:
     dropped_runs: int  # runs of workers killed after Ctrl-C
 
 
-def default_jobs(program: Program) -> int:
-    """The command line's default: every CPU when foreign code runs, else one process."""
-    return (os.cpu_count() or 1) if program.implemented else 1
+#: the fewest runs per group for which splitting a simulation over threads pays: each group
+#: repeats the Python of a task run (about 150 us, holding the GIL) while the C kernels' work
+#: (about 1.5 - 2.5 us per run and task run, the GIL released) is shared (docs/performance.md)
+RUNS_PER_THREAD = 200
+#: the most bytes of per-run values (the spread over runs) that splitting over threads may hold
+#: beyond what one group reducing them block by block holds (hgdl.runtime.memory.spread_bytes)
+THREAD_SPREAD_BYTES = 128 * 2**20
+
+
+def cpus() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def default_jobs(program: Program) -> int | None:
+    """The command line's default: every CPU when implementations run (worker processes), else
+    None: :func:`thread_jobs`, :meth:`hgdl.Machine.simulate`'s default."""
+    return cpus() if program.implemented else None
+
+
+def thread_jobs(program: Program, runs: int, spread_bytes: float = 0.0) -> int:
+    """:meth:`hgdl.Machine.simulate`'s default number of groups: for a program whose runs may
+    share this process on threads (:func:`runs_on_threads`), every CPU when each CPU's group
+    gets at least :data:`RUNS_PER_THREAD` runs and the per-run values held for the spread
+    (``spread_bytes`` more than one group holds) stay within :data:`THREAD_SPREAD_BYTES`;
+    else 1 (this process, this thread)."""
+    n = cpus()
+    if n < 2 or not runs_on_threads(program) or runs < RUNS_PER_THREAD * n:
+        return 1
+    return n if spread_bytes <= THREAD_SPREAD_BYTES else 1
 
 
 def runs_foreign_code(program: Program) -> bool:
@@ -157,6 +187,14 @@ def runs_foreign_code(program: Program) -> bool:
         return False
     module = getattr(world.factory, "__module__", None) or ""
     return not module.startswith("hgdl.plants.")
+
+
+def runs_on_threads(program: Program) -> bool:
+    """Whether groups of the program's runs may share this process on threads
+    (:mod:`hgdl.runtime.threads`): no foreign code (:func:`runs_foreign_code`) and no world
+    model at all - the furnace's world keeps the last features it computed in module globals,
+    which concurrent groups would overwrite between a look and its use."""
+    return not runs_foreign_code(program) and program.world is None
 
 
 def check_timeout(timeout: float | None) -> float | None:

@@ -1,0 +1,131 @@
+"""Groups of runs on threads of the caller's process, for a program that runs no foreign code.
+
+A table-driven simulation spends almost all of its CPU time in the C kernels (the table
+kernel's task run and its block series, :mod:`hgdl.runtime.kernel`), called through ctypes,
+which releases the GIL for the call; numpy's random generators release it while they fill the
+uniforms.  The runs are split into groups as for worker processes
+(:func:`hgdl.runtime.workers.run_isolated`), each group simulated by its own
+:class:`~hgdl.runtime.lockstep.Lockstep` (its own learning and kernel arrays, random streams and
+world models) on a thread, and the groups' exact sums merged by the same ``merge``
+(:func:`hgdl.runtime.accumulation.merge`): the results are bit-identical whatever the number
+of groups, and the program is shared, not copied (no fork, no pickling).
+
+Only what the threads share must be safe to share: the program (read only), the loaded kernel
+library (loaded once before the threads start, :func:`hgdl.runtime.kernel.prepare`) and the
+modules' caches of values that do not change.  Each thread runs in a copy of the caller's
+:mod:`contextvars` context, so numpy's error state (a context variable) is the caller's.
+
+* Ctrl-C: the main thread waits in short joins, so the KeyboardInterrupt reaches it; it asks
+  every group to stop after its current task run and returns what they completed, merged, as
+  interrupted (a KeyboardInterrupt when no task run was completed, as for one group).
+* An error in one group stops the others after their current task run and is raised once, as it
+  would be with one group.
+* ``progress(iterations)``: the mean task runs completed per group, called from the main thread.
+"""
+
+from __future__ import annotations
+
+import contextvars
+import threading
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from hgdl.errors import HgdlError, HgdlRuntimeError
+from hgdl.runtime import workers
+
+if TYPE_CHECKING:
+    from hgdl.runtime.accumulation import Partial
+
+#: seconds between two looks of the main thread at the groups (Ctrl-C and progress)
+_POLL = 0.05
+
+Work = Callable[[Callable[[int], None], Callable[[], bool]], "Partial"]
+
+
+class _Group:
+    """One group of runs on its thread: its work, its count of task runs, what it ended with."""
+
+    def __init__(self, work: Work, stop: threading.Event, errors: list[BaseException]) -> None:
+        self.done = 0
+        self.result: Partial | None = None
+        self._work, self._stop, self._errors = work, stop, errors
+        context = contextvars.copy_context()  # the caller's numpy error state
+        self.thread = threading.Thread(target=context.run, args=(self._run,), daemon=True,
+                                       name="hgdl-group")
+
+    def _tick(self, k: int) -> None:
+        self.done += k  # written by this group's thread only
+
+    def _run(self) -> None:
+        try:
+            self.result = self._work(self._tick, self._stop.is_set)
+        except BaseException as exc:  # raised again in the main thread
+            self._errors.append(exc)  # in the order the groups failed
+            self._stop.set()
+
+
+def _raised(exc: BaseException) -> BaseException:
+    """The error to raise for ``exc`` from a group, as :func:`workers.run_in_process` would:
+    a SystemExit, GeneratorExit or KeyboardInterrupt raised by code (no signal reaches these
+    threads) becomes an error naming what raised it."""
+    if isinstance(exc, HgdlError) or not isinstance(
+        exc, (SystemExit, GeneratorExit, KeyboardInterrupt)
+    ):
+        return exc
+    text = f"raised {type(exc).__name__}: {exc}".rstrip(": ")
+    return HgdlRuntimeError(f"the simulation {text}")
+
+
+def run_threads(
+    groups: list[np.ndarray],
+    make_work: Callable[[np.ndarray], Work],
+    merge: Callable[[list[Partial]], Partial],
+    progress: Callable[[float], None] | None = None,
+    meanwhile: Callable[[], None] | None = None,
+) -> workers.GroupsOutcome:
+    """Simulate each group of runs on its own thread; merge what they produced.
+
+    ``make_work(group)`` returns ``work(tick, stop)`` (as for
+    :func:`hgdl.runtime.workers.run_isolated`): it simulates the group, calling ``tick(k)``
+    after k task runs and stopping between task runs once ``stop()`` is true.  ``meanwhile()``
+    is called once in this thread while the groups run.
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C before every group completed a task run.
+        BaseException: the first error a group raised (the others stopped).
+    """
+    stop = threading.Event()
+    errors: list[BaseException] = []
+    running = [_Group(make_work(group), stop, errors) for group in groups]
+    interrupted = False
+    with workers.interrupt_guard():
+        try:
+            for g in running:
+                g.thread.start()
+            if meanwhile is not None:
+                meanwhile()
+        except KeyboardInterrupt:
+            interrupted = True
+            stop.set()
+        while any(g.thread.is_alive() for g in running):
+            try:
+                for g in running:
+                    g.thread.join(_POLL)
+                    if progress is not None:
+                        progress(sum(g.done for g in running) / len(running))
+            except KeyboardInterrupt:  # the groups stop after their current task run
+                interrupted = True
+                stop.set()
+    if errors:
+        error = _raised(errors[0])
+        if error is errors[0]:
+            raise error
+        raise error from None
+    parts = [g.result for g in running]
+    assert all(p is not None for p in parts)
+    merged = merge(parts)  # type: ignore[arg-type]
+    if merged.iterations == 0 and interrupted:
+        raise KeyboardInterrupt
+    return workers.GroupsOutcome(merged, interrupted, 0)
