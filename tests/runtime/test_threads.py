@@ -1,0 +1,272 @@
+"""Groups of runs on threads of the caller's process (hgdl.runtime.threads): the same results as
+one group and as forked groups, no shared mutable state, Ctrl-C and errors as for one group, and
+the default number of groups."""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import json
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+from hgdl.errors import HgdlRuntimeError
+from hgdl.runtime import simulate, threads, workers
+from hgdl.runtime.accumulation import merge
+from hgdl.runtime.lockstep import Lockstep
+
+ROOT = Path(__file__).resolve().parents[2]
+EXAMPLES = ROOT / "examples"
+INSPECTION = EXAMPLES / "inspection.hgd"
+sys.path.insert(0, str(ROOT / "bench"))
+
+
+def table_driven() -> list[tuple[str, str | None]]:
+    """Every example and scenario that runs no foreign code."""
+    cases = []
+    for path in sorted(EXAMPLES.glob("*.hgd")):
+        model = hgdl.load(path).model
+        for scenario in [None, *(s.name for s in model.scenarios)]:
+            if not workers.runs_foreign_code(hgdl.load(path, scenario=scenario).program):
+                cases.append((path.name, scenario))
+    return cases
+
+
+def document(results) -> str:  # type: ignore[no-untyped-def]
+    doc = results.to_dict()
+    doc.pop("elapsed_seconds")
+    return json.dumps(doc, sort_keys=True)
+
+
+@pytest.mark.parametrize("name, scenario", table_driven())
+def test_every_table_driven_example_gives_the_same_results_in_any_number_of_groups(
+    name, scenario, monkeypatch
+):
+    machine = hgdl.load(EXAMPLES / name, scenario=scenario)
+    on_threads = workers.runs_on_threads(machine.program)
+    used = []
+    real = threads.run_threads
+    monkeypatch.setattr(threads, "run_threads",
+                        lambda groups, *a: used.append(len(groups)) or real(groups, *a))
+    # 7 runs: groups of unequal sizes; two sample runs: the per-run series merged too
+    one = document(machine.simulate(runs=7, iterations=40, jobs=1, samples=2))
+    for jobs in (2, 3):
+        assert document(machine.simulate(runs=7, iterations=40, jobs=jobs, samples=2)) == one
+        forked = machine.simulate(runs=7, iterations=40, jobs=jobs, samples=2, isolated=True)
+        assert document(forked) == one
+    assert used == ([2, 3] if on_threads else [])
+
+
+def test_the_examples_without_a_world_model_run_on_threads():
+    names = {name for name, scenario in table_driven()
+             if workers.runs_on_threads(hgdl.load(EXAMPLES / name, scenario=scenario).program)}
+    assert names == {"four_algorithms.hgd", "inspection.hgd"}
+    # the furnace's table-driven scenarios feed a trigger from its world model: processes
+    thesis = hgdl.load(EXAMPLES / "furnace.hgd", scenario="thesis")
+    assert not workers.runs_on_threads(thesis.program)
+
+
+def _arrays(program) -> dict[str, str]:  # type: ignore[no-untyped-def]
+    """A digest of every array the program holds (its stages' too)."""
+    found = {}
+    for owner, obj in (("program", program), ("bottom", program.bottom), ("top", program.top)):
+        for key, value in vars(obj).items():
+            if isinstance(value, np.ndarray):
+                found[f"{owner}.{key}"] = hashlib.sha256(value.tobytes()).hexdigest()
+    return found
+
+
+def _sequential(program, runs: int, iterations: int, jobs: int):  # type: ignore[no-untyped-def]
+    groups = np.array_split(np.arange(runs), jobs)
+    return merge([Lockstep(program, g).run(iterations) for g in groups])
+
+
+@pytest.mark.parametrize("name", ["inspection.hgd", "four_algorithms.hgd"])
+def test_groups_share_no_mutable_state(name):
+    """Concurrent groups, switching threads as often as Python allows, give what the same
+    groups give one after the other, and the shared program is left as it was."""
+    program = hgdl.load(EXAMPLES / name).program
+    expected = _sequential(program, 60, 120, 3)
+    before = _arrays(program)  # (after the cached properties the runs read were computed)
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)
+    try:
+        got = simulate.run_simulation(program, 60, 120, jobs=3)
+    finally:
+        sys.setswitchinterval(interval)
+    assert got.completed
+    for key in expected.sums:
+        assert np.array_equal(expected.sums[key], got.partial.sums[key]), key
+    assert expected.tasks.keys() == got.partial.tasks.keys()
+    for key in expected.tasks:
+        assert np.array_equal(expected.tasks[key], got.partial.tasks[key])
+    for key in expected.final:
+        assert np.array_equal(expected.final[key], got.partial.final[key], equal_nan=True), key
+    assert np.array_equal(expected.success, got.partial.success)
+    after = _arrays(program)
+    assert {k: after[k] for k in before} == before
+
+
+def test_each_group_has_its_own_learning_and_kernel_arrays():
+    program = hgdl.load(INSPECTION).program
+    a, b = (Lockstep(program, g) for g in np.array_split(np.arange(10), 2))
+    a.run(3), b.run(3)
+    for stage in ("bottom", "top"):
+        for key, array in getattr(a.hlsa, stage).state.items():
+            assert not np.shares_memory(array, getattr(b.hlsa, stage).state[key]), key
+    if a.kernel is not None:  # the compiled kernel's own inputs, outputs and scratch
+        for x in (*a.kernel._inputs, *a.kernel._outputs, a.kernel._scratch):
+            for y in (*b.kernel._inputs, *b.kernel._outputs, b.kernel._scratch):
+                assert not np.shares_memory(x, y)
+    assert not set(map(id, a.choice_rngs)) & set(map(id, b.choice_rngs))
+
+
+def _stepping(monkeypatch, fail_at: int | None, error: BaseException):  # type: ignore[no-untyped-def]
+    """Lockstep.step recording each group's last task run; the group of run 0 raises ``error``
+    at task run ``fail_at``."""
+    reached: dict[int, int] = {}
+    real = Lockstep.step
+
+    def step(self, iteration):  # type: ignore[no-untyped-def]
+        first = int(self.run_ids[0])
+        reached[first] = iteration
+        if first == 0 and iteration == fail_at:
+            raise error
+        if first != 0:
+            time.sleep(0.001)  # the others are still running when it fails
+        return real(self, iteration)
+
+    monkeypatch.setattr(Lockstep, "step", step)
+    return reached
+
+
+def test_an_error_in_one_group_stops_the_others_and_is_raised_once(monkeypatch):
+    program = hgdl.load(INSPECTION).program
+    reached = _stepping(monkeypatch, 5, ValueError("broken"))
+    with pytest.raises(ValueError, match="broken"):
+        simulate.run_simulation(program, 30, 20_000, jobs=3)
+    assert reached[0] == 5  # (a group may not have started its first task run)
+    assert max(reached.values()) < 2_000  # the others stopped after their current task run
+    assert threading.active_count() == 1
+
+
+def test_a_system_exit_in_a_group_is_an_error_naming_it(monkeypatch):
+    program = hgdl.load(INSPECTION).program
+    _stepping(monkeypatch, 2, SystemExit("bye"))
+    with pytest.raises(HgdlRuntimeError, match="raised SystemExit: bye"):
+        simulate.run_simulation(program, 30, 200, jobs=2)
+
+
+def test_ctrl_c_in_this_process_returns_what_was_completed():
+    machine = hgdl.load(INSPECTION)
+    sent: list[float] = []
+
+    def progress(done: float, total: int) -> None:
+        if done >= 5 and not sent:
+            sent.append(time.monotonic())
+            os.kill(os.getpid(), signal.SIGINT)
+
+    results = machine.simulate(runs=40, iterations=200_000, jobs=2, progress=progress)
+    stopped = time.monotonic() - sent[0]
+    assert results.completed is False
+    assert 5 <= results.iterations < 200_000
+    assert stopped < 10.0  # hang guard: the groups stop after their current task run
+    assert threading.active_count() == 1
+
+
+def test_ctrl_c_before_any_task_run_is_a_keyboard_interrupt():
+    def work(tick, stop):  # type: ignore[no-untyped-def]
+        while not stop():
+            time.sleep(0.001)
+        return Lockstep(hgdl.load(INSPECTION).program, np.arange(2)).run(1, stop=lambda: True)
+
+    def meanwhile() -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(1.0)  # the KeyboardInterrupt lands here
+
+    with pytest.raises(KeyboardInterrupt):
+        threads.run_threads([np.arange(2)] * 2, lambda g: work, merge, None, meanwhile)
+
+
+def _cli_helpers():  # type: ignore[no-untyped-def]
+    spec = importlib.util.spec_from_file_location(
+        "simulate_cli_tests", ROOT / "tests" / "cli" / "test_simulate.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_ctrl_c_of_hgdl_simulate_on_threads_writes_partial_results_and_exits_130(tmp_path):
+    cli = _cli_helpers()
+    out = tmp_path / "partial.json"
+    proc, stderr, working = cli.start_and_wait_for_progress(
+        [*cli.HGDL, "simulate", str(INSPECTION), "--runs", "400", "--iterations", "400000",
+         "--jobs", "2", "--out", str(out)])
+    try:
+        assert working, "the simulation never reported progress"
+        sent = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        stdout, _ = proc.communicate(timeout=60)
+        stopped = time.monotonic() - sent
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    err = stderr()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert "hgdl: interrupted after" in err and f"partial results written to {out}" in err
+    assert stopped < 30.0  # hang guard
+    doc = json.loads(out.read_text())
+    assert doc["complete"] is False and 0 < doc["iterations"] < 400000
+    assert len(doc["success_rate"]) == doc["iterations"]
+    assert "INCOMPLETE" in stdout
+
+
+def test_default_number_of_groups(monkeypatch):
+    import generated
+
+    inspection = hgdl.load(INSPECTION).program
+    thesis = hgdl.load(EXAMPLES / "furnace.hgd", scenario="thesis").program
+    robot = hgdl.load(EXAMPLES / "robot.hgd").program
+    monkeypatch.setattr(workers, "cpus", lambda: 2)
+    per = workers.RUNS_PER_THREAD
+    assert workers.thread_jobs(inspection, 2 * per - 1) == 1
+    assert workers.thread_jobs(inspection, 2 * per) == 2
+    assert workers.thread_jobs(inspection, 2 * per, workers.THREAD_SPREAD_BYTES + 1) == 1
+    assert workers.thread_jobs(thesis, 1000) == 1  # a world model: not on threads
+    assert workers.default_jobs(robot) == 2 and workers.default_jobs(inspection) is None
+    monkeypatch.setattr(workers, "cpus", lambda: 1)
+    assert workers.thread_jobs(inspection, 10_000) == 1
+
+    # Machine.simulate's default: the rule with the spread's per-run values it would hold
+    monkeypatch.setattr(workers, "cpus", lambda: 2)
+    asked: list[int] = []
+
+    class Asked(Exception):
+        pass
+
+    def run_simulation(program, runs, iterations, jobs, **options):  # type: ignore[no-untyped-def]
+        asked.append(jobs)
+        raise Asked
+
+    monkeypatch.setattr(simulate, "run_simulation", run_simulation)
+    markov = hgdl.loads(generated.markov_machine(1000, 600))
+    for machine, runs, spread, isolated, jobs in [
+        (hgdl.load(INSPECTION), 1000, True, False, 2),  # 94 MB more for the spread
+        (hgdl.load(INSPECTION), 100, True, False, 1),
+        (hgdl.load(INSPECTION), 1000, True, True, 1),  # one worker process
+        (markov, 1000, True, False, 1),  # the spread would hold 458 MB more
+        (markov, 1000, False, False, 2),
+    ]:
+        with pytest.raises(Asked):
+            machine.simulate(runs=runs, spread=spread, isolated=isolated)
+        assert asked.pop() == jobs
