@@ -270,7 +270,7 @@ class Recording(simulate.Lockstep):
 
 
 simulate.Lockstep = Recording
-out = simulate.run_simulation(machine.program, 4, 20, jobs=2)
+out = simulate.run_simulation(machine.program, 4, 20, jobs=2, isolated=True)
 print(json.dumps({"before": before, "parent": [m for m in wanted if m in sys.modules],
                   "iterations": out.partial.iterations}))
 """
