@@ -270,3 +270,18 @@ def test_default_number_of_groups(monkeypatch):
         with pytest.raises(Asked):
             machine.simulate(runs=runs, spread=spread, isolated=isolated)
         assert asked.pop() == jobs
+
+
+def test_groups_run_in_the_callers_numpy_error_state():
+    seen: list[dict[str, str]] = []
+    program = hgdl.load(INSPECTION).program
+
+    def make(group):  # type: ignore[no-untyped-def]
+        def work(tick, stop):  # type: ignore[no-untyped-def]
+            seen.append(np.geterr())
+            return Lockstep(program, group).run(2, tick, stop)
+        return work
+
+    with np.errstate(all="raise"):
+        threads.run_threads(np.array_split(np.arange(4), 2), make, merge)
+    assert len(seen) == 2 and all(set(s.values()) == {"raise"} for s in seen)
