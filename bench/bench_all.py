@@ -7,10 +7,11 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
   without the second command and its trigger (the job as the goal was set) - and the pure-Python
   implementation of the same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s
   and 3.5x;
-* inspection, 1000 x 500, in process, kernel and numpy path: goal 1 s; and the CPU time of
-  recording its statistics (``Accumulator.record`` / ``flush``) within it;
-* a generated 7-event machine over a 2-state Markov variable, 1000 x 600, whole process: goal
-  2 s and 150 MB;
+* inspection, 1000 x 500, in process (``Machine.simulate``'s default jobs: groups on threads,
+  :mod:`hgdl.runtime.threads`; and one group), kernel and numpy path: goal 1 s; and the CPU time
+  of recording its statistics (``Accumulator.record`` / ``flush``) within it;
+* a generated 7-event machine over a 2-state Markov variable, 1000 x 600, whole process (the
+  default jobs, and ``--jobs 1``): goal 2 s and 150 MB;
 * the on-line learner, one episode of a four-event task (``bench/bench_learner.py``): 50 us;
 * the robot's main job, ``hgdl simulate examples/robot.hgd`` (warm cache), whole process and its
   worker processes: goal 10 s and 250 MB;
@@ -150,12 +151,37 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     ]
 
 
+def _times(fn: Callable[[], object], repeat: int) -> tuple[float, float, float, float]:
+    """The lowest and highest wall time [s] of ``repeat`` calls, and their CPU times [s] (the
+    whole process: every thread)."""
+    walls, cpus = [], []
+    for _ in range(repeat):
+        start, cpu = time.perf_counter(), time.process_time()
+        fn()
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return min(walls), max(walls), min(cpus), max(cpus)
+
+
+def _range(low: float, high: float) -> str:
+    return f"{low:.2f} - {high:.2f} s"
+
+
 def inspection(repeat: int) -> list[Row]:
+    """inspection 1000 x 500 by ``Machine.simulate``'s defaults (on this machine's CPUs: groups
+    on threads, hgdl.runtime.threads), with one group, and on the numpy path."""
     import hgdl
 
     _warm_kernel()
     machine = hgdl.load(ROOT / "examples" / "inspection.hgd")
-    elapsed = _median_time(lambda: machine.simulate(runs=1000, iterations=500), repeat)
+    rows = []
+    for label, jobs in (("inspection 1000 x 500, in process (default jobs)", None),
+                        ("  the same, one group (jobs=1)", 1)):
+        wall, high, cpu, cpu_high = _times(
+            lambda jobs=jobs: machine.simulate(runs=1000, iterations=500, jobs=jobs), repeat)
+        goal = "<= 1 s" if jobs is None else "-"
+        rows.append(Row(label, goal, f"{_range(wall, high)} (CPU {_range(cpu, cpu_high)})",
+                        "3.75 s", wall <= 1.0 if jobs is None else None))
     before = os.environ.get("HGDL_KERNEL")
     os.environ["HGDL_KERNEL"] = "0"
     try:
@@ -164,10 +190,9 @@ def inspection(repeat: int) -> list[Row]:
         os.environ.pop("HGDL_KERNEL")
         if before is not None:
             os.environ["HGDL_KERNEL"] = before
-    return [Row("inspection 1000 x 500, in process", "<= 1 s", f"{elapsed:.2f} s", "3.75 s",
-                elapsed <= 1.0),
-            Row("  the same, numpy path (HGDL_KERNEL=0)", "-", f"{numpy_path:.2f} s", "3.75 s",
-                None)]
+    rows.append(Row("  the same, numpy path (HGDL_KERNEL=0)", "-", f"{numpy_path:.2f} s",
+                    "3.75 s", None))
+    return rows
 
 
 def recording(repeat: int) -> list[Row]:
@@ -205,13 +230,27 @@ def recording(repeat: int) -> list[Row]:
 
 
 def markov(repeat: int, work: Path) -> list[Row]:
+    """The generated 7-event machine, whole process: the default jobs (groups on threads for a
+    large table-driven job) and one group (``--jobs 1``); wall and CPU as lowest - highest."""
     _warm_kernel()
     path = work / "markov7.hgd"
     path.write_text(generated.markov_machine(1000, 600))
-    wall, cpu, peak, _ = _whole([*HGDL, "simulate", str(path), "--quiet"], repeat)
-    return [Row("7 events, 2 Markov states, 1000 x 600, whole", "<= 2 s, <= 150 MB",
-                f"{wall:.2f} s (CPU {cpu:.2f} s), {peak:.0f} MB", "8.7 s, 308 MB",
-                wall <= 2.0 and peak <= 150)]
+    rows = []
+    for label, extra in (("7 events, 2 Markov states, 1000 x 600, whole", []),
+                         ("  the same, one group (--jobs 1)", ["--jobs", "1"])):
+        runs = [measure([*HGDL, "simulate", str(path), "--quiet", *extra], cwd=ROOT, env=_env())
+                for _ in range(repeat)]
+        for run in runs:
+            if run.returncode != 0:
+                raise RuntimeError(f"markov7 failed ({run.returncode}): {run.stderr[-500:]}")
+        walls, cpus = [r.wall for r in runs], [r.cpu for r in runs]
+        peak = max(r.peak_mib for r in runs)
+        wall = min(walls)
+        rows.append(Row(label, "<= 2 s, <= 150 MB" if not extra else "-",
+                        f"{_range(wall, max(walls))} (CPU {_range(min(cpus), max(cpus))}), "
+                        f"{peak:.0f} MB", "8.7 s, 308 MB",
+                        wall <= 2.0 and peak <= 150 if not extra else None))
+    return rows
 
 
 def learner() -> list[Row]:
