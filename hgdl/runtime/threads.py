@@ -109,6 +109,15 @@ def run_threads(
         except KeyboardInterrupt:
             interrupted = True
             stop.set()
+            for g in running:  # every group, so that each returns its (empty) part
+                if g.thread.ident is None:
+                    g.thread.start()
+        except BaseException:  # ``meanwhile`` failed: the groups stop before it is raised
+            stop.set()
+            for g in running:
+                if g.thread.ident is not None:
+                    g.thread.join()
+            raise
         while any(g.thread.is_alive() for g in running):
             try:
                 for g in running:

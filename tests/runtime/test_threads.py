@@ -285,3 +285,18 @@ def test_groups_run_in_the_callers_numpy_error_state():
     with np.errstate(all="raise"):
         threads.run_threads(np.array_split(np.arange(4), 2), make, merge)
     assert len(seen) == 2 and all(set(s.values()) == {"raise"} for s in seen)
+
+
+def test_ctrl_c_while_the_groups_are_made_leaves_no_thread_running():
+    program = hgdl.load(INSPECTION).program
+    made = []
+
+    def make(group):  # type: ignore[no-untyped-def]
+        if len(made) == 1:  # after the first group's work was made
+            os.kill(os.getpid(), signal.SIGINT)
+        made.append(group)
+        return lambda tick, stop: Lockstep(program, group).run(10**6, tick, stop)
+
+    with pytest.raises(KeyboardInterrupt):  # no group completed a task run
+        threads.run_threads(np.array_split(np.arange(6), 3), make, merge)
+    assert threading.active_count() == 1
