@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from hgdl.errors import HgdlError, HgdlRuntimeError
+from hgdl.errors import HgdlRuntimeError
 from hgdl.runtime import workers
 
 if TYPE_CHECKING:
@@ -70,9 +70,7 @@ def _raised(exc: BaseException) -> BaseException:
     """The error to raise for ``exc`` from a group, as :func:`workers.run_in_process` would:
     a SystemExit, GeneratorExit or KeyboardInterrupt raised by code (no signal reaches these
     threads) becomes an error naming what raised it."""
-    if isinstance(exc, HgdlError) or not isinstance(
-        exc, (SystemExit, GeneratorExit, KeyboardInterrupt)
-    ):
+    if not isinstance(exc, (SystemExit, GeneratorExit, KeyboardInterrupt)):
         return exc
     text = f"raised {type(exc).__name__}: {exc}".rstrip(": ")
     return HgdlRuntimeError(f"the simulation {text}")
