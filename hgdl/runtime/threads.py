@@ -26,6 +26,7 @@ modules' caches of values that do not change.  Each thread runs in a copy of the
 from __future__ import annotations
 
 import contextvars
+import signal
 import threading
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -50,6 +51,9 @@ class _Group:
     def __init__(self, work: Work, stop: threading.Event, errors: list[BaseException]) -> None:
         self.done = 0
         self.result: Partial | None = None
+        #: set when the work returned or raised (``Thread.is_alive`` is not used: a join
+        #: interrupted by Ctrl-C can mark a running thread as stopped in Python 3.11)
+        self.ended = threading.Event()
         self._work, self._stop, self._errors = work, stop, errors
         context = contextvars.copy_context()  # the caller's numpy error state
         self.thread = threading.Thread(target=context.run, args=(self._run,), daemon=True,
@@ -64,6 +68,8 @@ class _Group:
         except BaseException as exc:  # raised again in the main thread
             self._errors.append(exc)  # in the order the groups failed
             self._stop.set()
+        finally:
+            self.ended.set()
 
 
 def _raised(exc: BaseException) -> BaseException:
@@ -74,6 +80,19 @@ def _raised(exc: BaseException) -> BaseException:
         return exc
     text = f"raised {type(exc).__name__}: {exc}".rstrip(": ")
     return HgdlRuntimeError(f"the simulation {text}")
+
+
+def _start(running: list[_Group]) -> None:
+    """Start every group's thread, a Ctrl-C meanwhile held back until all have started (it
+    then arrives at once: no thread is left unstarted or half-started)."""
+    block = getattr(signal, "pthread_sigmask", None)
+    held = block(signal.SIG_BLOCK, {signal.SIGINT}) if block is not None else None
+    try:
+        for g in running:
+            g.thread.start()
+    finally:
+        if block is not None and held is not None:
+            block(signal.SIG_SETMASK, held)
 
 
 def run_threads(
@@ -100,31 +119,29 @@ def run_threads(
     interrupted = False
     with workers.interrupt_guard():
         try:
-            for g in running:
-                g.thread.start()
+            _start(running)
             if meanwhile is not None:
                 meanwhile()
         except KeyboardInterrupt:
             interrupted = True
             stop.set()
-            for g in running:  # every group, so that each returns its (empty) part
-                if g.thread.ident is None:
-                    g.thread.start()
         except BaseException:  # ``meanwhile`` failed: the groups stop before it is raised
             stop.set()
             for g in running:
                 if g.thread.ident is not None:
                     g.thread.join()
             raise
-        while any(g.thread.is_alive() for g in running):
+        while not all(g.ended.is_set() for g in running):
             try:
                 for g in running:
-                    g.thread.join(_POLL)
+                    g.ended.wait(_POLL)
                     if progress is not None:
                         progress(sum(g.done for g in running) / len(running))
             except KeyboardInterrupt:  # the groups stop after their current task run
                 interrupted = True
                 stop.set()
+        for g in running:  # each has ended its work: at most its thread's own exit is left
+            g.thread.join()
     if errors:
         error = _raised(errors[0])
         if error is errors[0]:
