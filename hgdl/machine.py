@@ -130,8 +130,9 @@ class Machine:
         machine (no implementation, monitor or world model:
         :func:`~hgdl.runtime.workers.runs_on_threads`) runs its groups on threads of this
         process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL); its default is
-        every CPU when each gets at least 200 runs and the spread's per-run values held meanwhile
-        stay within 128 MB, else 1 (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
+        every CPU when the kernels simulate it, each CPU gets at least 200 runs and the spread's
+        per-run values held meanwhile stay within 128 MB, else 1
+        (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
         machine's default is one group in this thread, so implementations with side effects act
         in the caller's process; for it ``jobs > 1``, and for any machine ``isolated=True`` or a
         ``timeout``, run the runs in forked worker processes (:mod:`hgdl.runtime.workers`), where
@@ -185,7 +186,8 @@ class Machine:
         if jobs is None:
             held = (memory.spread_bytes(prog, runs, iterations, gather, samples, True)
                     - memory.spread_bytes(prog, runs, iterations, gather, samples, False))
-            jobs = 1 if isolated or timeout is not None else thread_jobs(prog, runs, held)
+            forked = isolated or timeout is not None
+            jobs = 1 if forked else thread_jobs(prog, runs, iterations, held)
         processes = min(jobs, runs) > 1 or isolated or timeout is not None
         memory.check_simulation(prog, runs, iterations, gather, samples, processes)
         try:

@@ -163,16 +163,30 @@ def default_jobs(program: Program) -> int | None:
     return cpus() if program.implemented else None
 
 
-def thread_jobs(program: Program, runs: int, spread_bytes: float = 0.0) -> int:
+def thread_jobs(program: Program, runs: int, iterations: int, spread_bytes: float = 0.0) -> int:
     """:meth:`hgdl.Machine.simulate`'s default number of groups: for a program whose runs may
-    share this process on threads (:func:`runs_on_threads`), every CPU when each CPU's group
+    share this process on threads (:func:`runs_on_threads`) and whose task runs the C kernels
+    simulate (without them nearly everything holds the GIL), every CPU when each CPU's group
     gets at least :data:`RUNS_PER_THREAD` runs and the per-run values held for the spread
     (``spread_bytes`` more than one group holds) stay within :data:`THREAD_SPREAD_BYTES`;
     else 1 (this process, this thread)."""
     n = cpus()
     if n < 2 or not runs_on_threads(program) or runs < RUNS_PER_THREAD * n:
         return 1
-    return n if spread_bytes <= THREAD_SPREAD_BYTES else 1
+    if spread_bytes > THREAD_SPREAD_BYTES or not _compiled(program, runs, iterations):
+        return 1
+    return n
+
+
+def _compiled(program: Program, runs: int, iterations: int) -> bool:
+    """Whether the C kernels will simulate the program's task runs (the library loaded, or
+    built now as :func:`hgdl.runtime.kernel.prepare` builds it for a large job)."""
+    from hgdl.runtime import kernel
+
+    if kernel.mode() == "numpy" or kernel.unsupported(program) is not None:
+        return False
+    kernel.prepare(program, runs, iterations)
+    return kernel.load(False) is not None
 
 
 def runs_foreign_code(program: Program) -> bool:

@@ -239,13 +239,20 @@ def test_default_number_of_groups(monkeypatch):
     robot = hgdl.load(EXAMPLES / "robot.hgd").program
     monkeypatch.setattr(workers, "cpus", lambda: 2)
     per = workers.RUNS_PER_THREAD
-    assert workers.thread_jobs(inspection, 2 * per - 1) == 1
-    assert workers.thread_jobs(inspection, 2 * per) == 2
-    assert workers.thread_jobs(inspection, 2 * per, workers.THREAD_SPREAD_BYTES + 1) == 1
-    assert workers.thread_jobs(thesis, 1000) == 1  # a world model: not on threads
+    assert workers.thread_jobs(inspection, 2 * per - 1, 500) == 1
+    assert workers.thread_jobs(inspection, 2 * per, 500) == 2
+    assert workers.thread_jobs(inspection, 2 * per, 500, workers.THREAD_SPREAD_BYTES + 1) == 1
+    assert workers.thread_jobs(thesis, 1000, 500) == 1  # a world model: not on threads
+    monkeypatch.setenv("HGDL_KERNEL", "0")  # numpy's task runs hold the GIL nearly throughout
+    assert workers.thread_jobs(inspection, 2 * per, 500) == 1
+    monkeypatch.delenv("HGDL_KERNEL")
+    from hgdl.runtime.override import scheme_choice, with_scheme
+
+    ucb = with_scheme(inspection, scheme_choice("ucb1"))  # a scheme the kernel does not run
+    assert workers.thread_jobs(ucb, 2 * per, 500) == 1
     assert workers.default_jobs(robot) == 2 and workers.default_jobs(inspection) is None
     monkeypatch.setattr(workers, "cpus", lambda: 1)
-    assert workers.thread_jobs(inspection, 10_000) == 1
+    assert workers.thread_jobs(inspection, 10_000, 500) == 1
 
     # Machine.simulate's default: the rule with the spread's per-run values it would hold
     monkeypatch.setattr(workers, "cpus", lambda: 2)
