@@ -268,7 +268,7 @@ def test_default_number_of_groups(monkeypatch):
     monkeypatch.setattr(simulate, "run_simulation", run_simulation)
     markov = hgdl.loads(generated.markov_machine(1000, 600))
     for machine, runs, spread, isolated, jobs in [
-        (hgdl.load(INSPECTION), 1000, True, False, 2),  # 94 MB more for the spread
+        (hgdl.load(INSPECTION), 1000, True, False, 2),  # 200 iterations: 29 MB more for the spread
         (hgdl.load(INSPECTION), 100, True, False, 1),
         (hgdl.load(INSPECTION), 1000, True, True, 1),  # one worker process
         (markov, 1000, True, False, 1),  # the spread would hold 458 MB more
