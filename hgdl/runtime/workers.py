@@ -4,9 +4,11 @@ second.
 
 The runs of a simulation are split into groups; each group runs in its own forked process
 (:func:`run_isolated`) or, for the Python API's default, in the caller's process
-(:func:`run_in_process`).  Every call into foreign code is announced with :func:`calling`, so
-when a worker ends without an answer (``os._exit``, a segfault, a signal) or overruns the user's
-time limit, the parent knows which implementation was running:
+(:func:`run_in_process`); a program that runs no foreign code runs its groups on threads of the
+caller's process instead (:func:`runs_on_threads`, :mod:`hgdl.runtime.threads`). Every call into
+foreign code is announced with :func:`calling`, so when a worker ends without an answer
+(``os._exit``, a segfault, a signal) or overruns the user's time limit, the parent knows which
+implementation was running:
 
 * a worker that dies, raises or overruns its limit: the other workers are asked to stop after
   their current task run, their results are merged (``completed`` False) and the failure is
