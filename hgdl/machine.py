@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
-import json
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,6 +27,9 @@ if TYPE_CHECKING:
 
 def _fingerprint(model: MachineModel, scenario: str | None) -> str:
     """A hash of what shapes the learning state: names, costs, grammar, states, settings."""
+    import hashlib  # here: a simulation never reads the fingerprint (OpenSSL's load is not free)
+    import json
+
     parts: list[Any] = [model.name, scenario]
     parts.append([(v.name, v.values, v.initial) for v in model.environment.variables])
     for e in model.events:
@@ -86,7 +88,12 @@ class Machine:
         self.model = model
         self.scenario = scenario
         self.program: Program = compile_machine(model, scenario)
-        self.fingerprint = _fingerprint(model, scenario)
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """:func:`_fingerprint` of the model and scenario, computed when first read (a learner's
+        state file is written or checked)."""
+        return _fingerprint(self.model, self.scenario)
 
     def __repr__(self) -> str:
         scen = f", scenario={self.scenario!r}" if self.scenario else ""
