@@ -63,12 +63,17 @@ def full_states(values: Sequence[Sequence[str]]) -> list[tuple[int, ...]]:
 
 
 def state_index(values: Sequence[Sequence[str]], indices: np.ndarray) -> np.ndarray:
-    """Mixed-radix index of full states; ``indices`` has shape (..., V) of value indices."""
-    import numpy as np
+    """Mixed-radix index of full states; ``indices`` has shape (..., V) of integer value indices.
 
-    idx = np.zeros(indices.shape[:-1], dtype=np.int64)
-    for v, vals in enumerate(values):
-        idx = idx * len(vals) + indices[..., v]
+    The first variable's digit starts the sum (a new int64 array), so a machine of one variable
+    (the furnace's fuel) pays one copy per call, not a loop of array operations."""
+    if not values:
+        import numpy as np
+
+        return np.zeros(indices.shape[:-1], dtype=np.int64)
+    idx = indices[..., 0].astype("int64")
+    for v in range(1, len(values)):
+        idx = idx * len(values[v]) + indices[..., v]
     return idx
 
 
