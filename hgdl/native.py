@@ -26,12 +26,13 @@ Only the standard library is imported here.
 
 from __future__ import annotations
 
+import hashlib
 import os
 import re
 import warnings
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import Any, TypeVar
+from typing import TypeVar
 
 __all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "source",
            "warn_once"]
@@ -65,23 +66,9 @@ def compiler() -> str:
     return os.environ.get("CC") or "gcc"
 
 
-def _sha256() -> Any:
-    """A SHA-256 hash object with hashlib's digests: CPython's own module (``_sha256``; ``_sha2``
-    from 3.12), as ``import hashlib`` also loads OpenSSL (about 1 % of a small simulation's
-    instructions); hashlib's where neither exists."""
-    try:
-        from _sha256 import sha256  # type: ignore[import-not-found]
-    except ImportError:
-        try:
-            from _sha2 import sha256  # type: ignore[import-not-found,no-redef]
-        except ImportError:
-            from hashlib import sha256
-    return sha256()
-
-
 def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
     """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
-    digest = _sha256()
+    digest = hashlib.sha256()
     for part in (source, cc, " ".join(flags), *extra):
         digest.update(part.encode())
         digest.update(b"\0")
