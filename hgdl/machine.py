@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 
 def _fingerprint(model: MachineModel, scenario: str | None) -> str:
     """A hash of what shapes the learning state: names, costs, grammar, states, settings."""
-    import hashlib  # here: a simulation never reads the fingerprint (nor imports json)
+    import hashlib  # here: only a learner's state file reads the fingerprint
     import json
 
     parts: list[Any] = [model.name, scenario]
