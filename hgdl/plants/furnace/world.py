@@ -15,6 +15,7 @@ the plant settles at the new ones.  Randomness comes only from each run's own ge
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from functools import cached_property
 from typing import TYPE_CHECKING, Any, Generic, TypeVar
 
 import numpy as np
@@ -189,17 +190,8 @@ class FurnaceWorld:
         self.length_noise = float(length_noise)
         self.oxygen_noise = float(oxygen_noise)
         self.analyzer_noise = float(analyzer_noise)
-        models = design_models(*self.preheat_range)
-
-        def rls(theta: np.ndarray) -> RecursiveLeastSquares:
-            n = theta.size
-            return RecursiveLeastSquares(
-                theta[None, :].copy(), initial_covariance * np.eye(n)[None], forgetting
-            )
-
-        self.energy = rls(models.theta)
-        self.flame = rls(models.gamma)
-        self.pollutant = rls(models.beta)
+        #: P(0) / I and mu of the three estimators (built when an algorithm first reads one)
+        self._rls_settings = (initial_covariance, forgetting)
         # The plant starts at the nominal point.
         self.fuel_flow = DESIGN.fuel_flow_ref
         self.excess_air = 1.05
@@ -218,6 +210,30 @@ class FurnaceWorld:
                                     flow=float(glass_flow), start_distance=float(start_distance),
                                     distance=float(start_distance))
         self.applied_heat = None
+
+    def _rls(self, theta: np.ndarray) -> RecursiveLeastSquares:
+        """An estimator starting from the design model's ``theta``: P(0) a multiple of I."""
+        covariance, forgetting = self._rls_settings
+        n = theta.size
+        return RecursiveLeastSquares(theta[None, :].copy(), covariance * np.eye(n)[None],
+                                     forgetting)
+
+    # The on-line estimators of (M1)-(M3), each built from the design models (estimators.py) when
+    # first read: a table-driven scenario, whose world only feeds the triggers, builds none.
+    @cached_property
+    def energy(self) -> RecursiveLeastSquares:
+        """The RLS estimator of the energy-balance model (M1)."""
+        return self._rls(design_models(*self.preheat_range).theta)
+
+    @cached_property
+    def flame(self) -> RecursiveLeastSquares:
+        """The RLS estimator of the flame-length model (M2)."""
+        return self._rls(design_models(*self.preheat_range).gamma)
+
+    @cached_property
+    def pollutant(self) -> RecursiveLeastSquares:
+        """The RLS estimator of the nitric-oxide model (M3)."""
+        return self._rls(design_models(*self.preheat_range).beta)
 
     # The fields a task run's beginning sets or reads (besides the draws owed): setting one moves
     # _WorldChanges.count, after the field, so that begin_tasks sees it moved.
