@@ -23,12 +23,14 @@ generators (one per run).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from hgdl.records import frozen
+
+if TYPE_CHECKING:  # (numpy.typing is a module of its own to import)
+    from numpy.typing import ArrayLike
 
 #: Stefan-Boltzmann constant, W/(m^2 K^4).
 STEFAN_BOLTZMANN = 5.670374419e-8
