@@ -18,7 +18,12 @@ hgdl's command line and simulation (hgdl's own modules are compiled at every sta
 (``Program``), the runs (in the command's process: the world model only feeds the trigger;
 ``--fork`` forks them as for a world model from outside hgdl), and the reports after them.
 
+``--hooks`` prints the cost of one call of each per-task-run step around the kernel in that job
+(the true state's index, the command issue with the trigger's features, ``begin_task``), for
+the 50 runs of a group after a few task runs: the least of 7 repeats of 2000 calls.
+
 Run:  .venv/bin/python bench/bench_furnace.py [--skip-simulate] [--shares [--repeat N] [--fork]]
+      .venv/bin/python bench/bench_furnace.py --hooks
 """
 
 from __future__ import annotations
@@ -174,6 +179,38 @@ def shares(repeat: int, fork: bool = False) -> None:
     print(f"  {'total':28s} {total * 1e3:7.0f} ms")
 
 
+def hooks() -> None:
+    """The per-call costs of ``--hooks`` (module docstring)."""
+    import timeit
+
+    from hgdl.runtime.lockstep import Lockstep
+    from hgdl.runtime.uniforms import pick
+
+    machine = hgdl.load(EXAMPLE, scenario="thesis")
+    prog = machine.program
+    group = Lockstep(prog, np.arange(prog.runs), command=None)
+    group.run(3)
+    it = 3
+    u = group.uniforms(it)
+    true_s = prog.state_index(group.state)
+
+    def features(names: tuple[str, ...]) -> dict[str, np.ndarray]:
+        return group.hooks.features(it, names)
+
+    steps = {
+        "state_index (the true state)": lambda: prog.state_index(group.state),
+        "world features (the trigger's)": lambda: features(group.issuer.feature_names),
+        "command issue, with the features": lambda: group.issuer.issue(
+            it, true_s, pick(u, *group._issue_rows), features),
+        "begin_task (a group at rest)": lambda: group.hooks.begin_task(it, group.state, true_s),
+    }
+    print(f"furnace thesis, {prog.runs} runs: per-task-run steps around the kernel, one call "
+          f"(least of 7 x 2000; load average {os.getloadavg()[0]:.1f})")
+    for name, step in steps.items():
+        cost = min(timeit.repeat(step, number=2000, repeat=7)) / 2000
+        print(f"  {name:34s} {cost * 1e6:6.2f} us")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--skip-simulate", action="store_true")
@@ -183,7 +220,12 @@ def main() -> None:
     parser.add_argument("--fork", action="store_true",
                         help="with --shares: the runs in a forked worker process, as for a "
                         "world model from outside hgdl")
+    parser.add_argument("--hooks", action="store_true",
+                        help="only the per-task-run steps around the kernel, one call each")
     args = parser.parse_args()
+    if args.hooks:
+        hooks()
+        return
     if args.shares:
         shares(args.repeat, args.fork)
         return
