@@ -203,7 +203,7 @@ class Lockstep:
         true_s = prog.state_index(self.state)
         self.issued = self.issuer.issue(
             iteration, true_s, pick(u, *self._issue_rows),
-            lambda names: self.hooks.features(iteration, names))
+            lambda names: self.hooks.features(iteration, names, self.state, true_s))
         if prog.world is not None:
             self.hooks.begin_task(iteration, self.state, true_s)
         believed = self.believe(iteration, true_s)

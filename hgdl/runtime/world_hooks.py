@@ -78,6 +78,8 @@ class WorldHooks:
         self._states: dict[int, Mapping[str, str]] = {}
         #: the last :meth:`states_of`: the full-state indices' bytes and the states
         self._last_states: tuple[bytes, tuple[Mapping[str, str], ...]] = (b"", ())
+        #: the last :meth:`batch`
+        self._batch: Batch | None = None
         self.renewed()
 
     def renewed(self) -> None:
@@ -108,7 +110,15 @@ class WorldHooks:
         return found
 
     def batch(self, iteration: int, states: tuple[Mapping[str, str], ...]) -> Batch:
-        return Batch(self.run_ids, iteration, self.world_tuple, self.rngs, states)
+        """The group's :class:`Batch` of task run ``iteration``: one for the features and the
+        beginning of a task run (the same states tuple), built once (a record costs more than
+        the hook it is passed to here)."""
+        last = self._batch
+        if (last is not None and last.iteration == iteration and last.states is states
+                and last.worlds is self.world_tuple):
+            return last
+        self._batch = Batch(self.run_ids, iteration, self.world_tuple, self.rngs, states)
+        return self._batch
 
     def begin_task(self, iteration: int, values: np.ndarray, true_s: np.ndarray) -> None:
         """``begin_task`` of every run with its true state (values (n, V), indices (n,))."""
@@ -127,15 +137,20 @@ class WorldHooks:
             raise self._raised("begin_task", exc) from exc
         workers.calling(None)
 
-    def features(self, iteration: int, names: tuple[str, ...]) -> dict[str, np.ndarray]:
-        """The declared features ``names`` of every run, each an array (n,)."""
+    def features(self, iteration: int, names: tuple[str, ...], values: np.ndarray | None = None,
+                 true_s: np.ndarray | None = None) -> dict[str, np.ndarray]:
+        """The declared features ``names`` of every run, each an array (n,); the batched form's
+        :class:`Batch` holds the runs' true states when they are given (values (n, V), indices
+        (n,): then :meth:`begin_task` of the same task run is passed the same batch)."""
         n = len(self.worlds)
         workers.calling("world model features")
         try:
             form = self.forms["features"]
             rows: list[Any] | None = None
             if form is not None:
-                found: Any = form(self.batch(iteration, ()))
+                states = () if values is None or true_s is None else self.states_of(values,
+                                                                                    true_s)
+                found: Any = form(self.batch(iteration, states))
             else:
                 rows = [None if (f := getattr(w, "features", None)) is None else f()
                         for w in self.worlds]

@@ -272,3 +272,41 @@ def test_furnace_features_reused_only_while_nothing_moved():
     assert FurnaceWorld.features_of(Batch(np.arange(3), 0, tuple(others), (), ())) is not first
     fewer = FurnaceWorld.features_of(Batch(np.arange(2), 0, tuple(others[:2]), (), ()))
     assert fewer["unmelted_area"].shape == (2,)
+
+
+def test_one_batch_per_task_run_holds_the_true_states_for_both_hooks():
+    """A task run's features and beginning are passed one Batch, holding the runs' true states;
+    the next task run, other states or renewed worlds get a new one."""
+    seen: list[Batch] = []
+
+    class Recording(_Both):
+        @classmethod
+        def begin_tasks(cls, batch):
+            seen.append(batch)
+
+        @classmethod
+        def features_of(cls, batch):
+            seen.append(batch)
+            return {"level": np.ones(len(batch))}
+
+    machine = hgdl.load(FURNACE, scenario="thesis")
+    worlds = [Recording(), Recording()]
+    hooks = world_hooks.WorldHooks(machine.program, worlds, [np.random.default_rng(0)] * 2,
+                                   np.arange(2))
+    values = np.array([[0], [1]])
+    true_s = machine.program.state_index(values)
+    for iteration in (0, 1):
+        hooks.features(iteration, ("level",), values, true_s)
+        hooks.begin_task(iteration, values, true_s)
+    first, again, second, again_second = seen
+    assert first is again and second is again_second and first is not second
+    assert (first.iteration, second.iteration) == (0, 1)
+    assert [dict(s) for s in first.states] == [machine.program.state_dict(v) for v in values]
+    hooks.begin_task(1, values[::-1], true_s[::-1])  # other states: another batch
+    assert seen[-1] is not second and seen[-1].states == second.states[::-1]
+    hooks.features(1, ("level",))  # no states given: a batch without them
+    assert seen[-1].states == ()
+    worlds[:] = [Recording(), Recording()]
+    hooks.renewed()
+    hooks.begin_task(1, values, true_s)
+    assert seen[-1].worlds == tuple(worlds) and seen[-1] is not second
