@@ -143,13 +143,12 @@ class WorldHooks:
         :class:`Batch` holds the runs' true states when they are given (values (n, V), indices
         (n,): then :meth:`begin_task` of the same task run is passed the same batch)."""
         n = len(self.worlds)
+        form = self.forms["features"]
+        states = () if values is None or true_s is None else self.states_of(values, true_s)
         workers.calling("world model features")
         try:
-            form = self.forms["features"]
             rows: list[Any] | None = None
             if form is not None:
-                states = () if values is None or true_s is None else self.states_of(values,
-                                                                                    true_s)
                 found: Any = form(self.batch(iteration, states))
             else:
                 rows = [None if (f := getattr(w, "features", None)) is None else f()
