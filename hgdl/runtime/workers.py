@@ -4,9 +4,11 @@ second.
 
 The runs of a simulation are split into groups; each group runs in its own forked process
 (:func:`run_isolated`) or, for the Python API's default, in the caller's process
-(:func:`run_in_process`).  Every call into foreign code is announced with :func:`calling`, so
-when a worker ends without an answer (``os._exit``, a segfault, a signal) or overruns the user's
-time limit, the parent knows which implementation was running:
+(:func:`run_in_process`); a program that runs no foreign code runs its groups on threads of the
+caller's process instead (:func:`runs_on_threads`, :mod:`hgdl.runtime.threads`). Every call into
+foreign code is announced with :func:`calling`, so when a worker ends without an answer
+(``os._exit``, a segfault, a signal) or overruns the user's time limit, the parent knows which
+implementation was running:
 
 * a worker that dies, raises or overruns its limit: the other workers are asked to stop after
   their current task run, their results are merged (``completed`` False) and the failure is
@@ -140,9 +142,53 @@ class GroupsOutcome:
     dropped_runs: int  # runs of workers killed after Ctrl-C
 
 
-def default_jobs(program: Program) -> int:
-    """The command line's default: every CPU when foreign code runs, else one process."""
-    return (os.cpu_count() or 1) if program.implemented else 1
+#: the fewest runs per group for which splitting a simulation over threads pays: each group
+#: repeats the Python of a task run (about 150 us, holding the GIL) while the C kernels' work
+#: (about 1.5 - 2.5 us per run and task run, the GIL released) is shared (docs/performance.md)
+RUNS_PER_THREAD = 200
+#: the most bytes of per-run values (the spread over runs) that splitting over threads may hold
+#: beyond what one group reducing them block by block holds (hgdl.runtime.memory.spread_bytes)
+THREAD_SPREAD_BYTES = 128 * 2**20
+
+
+def cpus() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # not Linux
+        return os.cpu_count() or 1
+
+
+def default_jobs(program: Program) -> int | None:
+    """The command line's default: every CPU when implementations run (worker processes), else
+    None: :func:`thread_jobs`, :meth:`hgdl.Machine.simulate`'s default."""
+    return cpus() if program.implemented else None
+
+
+def thread_jobs(program: Program, runs: int, iterations: int, spread_bytes: float = 0.0) -> int:
+    """:meth:`hgdl.Machine.simulate`'s default number of groups: for a program whose runs may
+    share this process on threads (:func:`runs_on_threads`) and whose task runs the C kernels
+    simulate (without them nearly everything holds the GIL), every CPU when each CPU's group
+    gets at least :data:`RUNS_PER_THREAD` runs and the per-run values held for the spread
+    (``spread_bytes`` more than one group holds) stay within :data:`THREAD_SPREAD_BYTES`;
+    else 1 (this process, this thread)."""
+    n = cpus()
+    if n < 2 or not runs_on_threads(program) or runs < RUNS_PER_THREAD * n:
+        return 1
+    if spread_bytes > THREAD_SPREAD_BYTES or not _compiled(program, runs, iterations):
+        return 1
+    return n
+
+
+def _compiled(program: Program, runs: int, iterations: int) -> bool:
+    """Whether the C kernels will simulate the program's task runs (the library loaded, or
+    built now as :func:`hgdl.runtime.kernel.prepare` builds it for a large job)."""
+    from hgdl.runtime import kernel
+
+    if kernel.mode() == "numpy" or kernel.unsupported(program) is not None:
+        return False
+    kernel.prepare(program, runs, iterations)
+    return kernel.load(False) is not None
 
 
 def runs_foreign_code(program: Program) -> bool:
@@ -157,6 +203,14 @@ def runs_foreign_code(program: Program) -> bool:
         return False
     module = getattr(world.factory, "__module__", None) or ""
     return not module.startswith("hgdl.plants.")
+
+
+def runs_on_threads(program: Program) -> bool:
+    """Whether groups of the program's runs may share this process on threads
+    (:mod:`hgdl.runtime.threads`): no foreign code (:func:`runs_foreign_code`) and no world
+    model at all - the furnace's world keeps the last features it computed in module globals,
+    which concurrent groups would overwrite between a look and its use."""
+    return not runs_foreign_code(program) and program.world is None
 
 
 def check_timeout(timeout: float | None) -> float | None:
