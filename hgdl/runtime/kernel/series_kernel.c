@@ -176,6 +176,89 @@ static int settled(const double *mass, const double *succeed, int64_t nc, int64_
     return 1;
 }
 
+/* a sum over the productions (np.sum or in order) */
+typedef double (*summation)(const double *, int64_t);
+
+/* The sum `over` of P terms of which only the n at the productions `active` (increasing) may be
+ * other than zero, given in order in `terms`: in order, the zeros left out, when the sum is in
+ * order (sequential_sum, np_sum below 8 terms: from +0.0, a sum that is never -0.0, so adding a
+ * zero leaves it as it is); else numpy's pairwise sum of the P terms with +0.0 at the others
+ * (a zero's sign changes no sum that is not zero, and np_sum's result starts from +0.0). */
+static inline double active_sum(const double *terms, const int64_t *active, int64_t n, int64_t P,
+                                summation over, double *full)
+{
+    if (over == sequential_sum || P < 8) {
+        double res = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            res += terms[i];
+        }
+        return res;
+    }
+    for (int64_t q = 0; q < P; q++) {
+        full[q] = 0.0;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        full[active[i]] = terms[i];
+    }
+    return over(full, P);
+}
+
+/* One step of derivation_terms for every command (entropy.derivation_terms: the terms of the
+ * productions from the mass at their premises, added to the three sums, then the mass passed on
+ * to the following nonterminals), over the productions whose premise holds mass or success
+ * only: with every production's p, R, H and choice term finite (the caller's check), the others'
+ * terms are exact zeros, which change no sum (active_sum) and no mass (+0.0 plus a zero is
+ * +0.0).  Returns whether any mass or success is left. */
+static int active_step(double *mass, double *succeed, const double *p_r, const double *r_r,
+                       const double *h_r, const double *choice, const int64_t *premise,
+                       const int64_t *following, int64_t NC, int64_t NN, int64_t P,
+                       summation over_choice, summation over_flow, summation over_good,
+                       double *eq, double *mean, double *rel, double *full)
+{
+    int64_t active[P > 0 ? P : 1];
+    double f[P > 0 ? P : 1], g[P > 0 ? P : 1], terms[P > 0 ? P : 1];
+    int any = 0;
+    for (int64_t c = 0; c < NC; c++) {
+        double *m = mass + c * NN, *s = succeed + c * NN;
+        int64_t n = 0;
+        for (int64_t q = 0; q < P; q++) {
+            if (m[premise[q]] != 0.0 || s[premise[q]] != 0.0) {
+                active[n++] = q;
+            }
+        }
+        for (int64_t i = 0; i < n; i++) {
+            const int64_t q = active[i];
+            f[i] = m[premise[q]] * p_r[q];
+            g[i] = s[premise[q]] * p_r[q] * r_r[q];
+            terms[i] = m[premise[q]] * choice[q];
+        }
+        eq[c] = eq[c] + active_sum(terms, active, n, P, over_choice, full);
+        for (int64_t i = 0; i < n; i++) {
+            terms[i] = f[i] * h_r[active[i]];
+        }
+        mean[c] = mean[c] + active_sum(terms, active, n, P, over_flow, full);
+        for (int64_t i = 0; i < n; i++) {
+            terms[i] = following[active[i]] < 0 ? g[i] : 0.0;
+        }
+        rel[c] = rel[c] + active_sum(terms, active, n, P, over_good, full);
+        for (int64_t nt = 0; nt < NN; nt++) {
+            m[nt] = 0.0;
+            s[nt] = 0.0;
+        }
+        for (int64_t i = 0; i < n; i++) {
+            const int64_t next = following[active[i]];
+            if (next >= 0) {
+                m[next] += f[i];
+                s[next] += g[i];
+            }
+        }
+        for (int64_t nt = 0; nt < NN; nt++) {
+            any |= m[nt] != 0.0 || s[nt] != 0.0;
+        }
+    }
+    return any;
+}
+
 /* The values v (width) of one series of run r at row b: summed (quantized or counted) and/or
  * written out. */
 static inline void emit(int64_t *const *sums, double *const *values, int which, int counted,
@@ -375,7 +458,6 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     const int regret = (int)dim[D_REGRET], all_direct = (int)dim[D_ALL_DIRECT];
     /* the sums numpy makes in order (its arrays' layout: statistics._sequential): derivation_terms'
      * three over the productions, each production's events' entropies, its events' costs */
-    typedef double (*summation)(const double *, int64_t);
     const int64_t sequential = dim[D_SEQUENTIAL];
     const summation over_choice = sequential & 1 ? sequential_sum : np_sum;
     const summation over_flow = sequential & 2 ? sequential_sum : np_sum;
@@ -619,9 +701,20 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 growth *= 1.0 + 1e-12;
                 growth = growth > 1.0 ? growth : 1.0;
             }
+            /* a production whose premise has no mass (nor success) adds exact zeros to
+             * every sum when its terms are finite: skipped (active_terms) */
+            int finite = 1;
+            for (int64_t q = 0; q < P; q++) {
+                finite &= isfinite(p_r[q]) && isfinite(r_r[q]) && isfinite(h_r[q])
+                          && isfinite(choice[q]);
+            }
             for (int64_t step = 0; step < steps; step++) {
                 int any = 0;
-                for (int64_t c = 0; c < NC; c++) {
+                if (finite) {
+                    any = active_step(mass, succeed, p_r, r_r, h_r, choice, premise, following,
+                                      NC, NN, P, over_choice, over_flow, over_good, eq, mean,
+                                      rel, row);
+                } else for (int64_t c = 0; c < NC; c++) {
                     const double *m = mass + c * NN, *s = succeed + c * NN;
                     double *f = flow + c * P, *g = good + c * P;
                     for (int64_t q = 0; q < P; q++) {
@@ -641,7 +734,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     }
                     rel[c] = rel[c] + over_good(row, P);
                 }
-                for (int64_t c = 0; c < NC; c++) {
+                for (int64_t c = 0; !finite && c < NC; c++) {
                     double *m = mass + c * NN, *s = succeed + c * NN;
                     const double *f = flow + c * P, *g = good + c * P;
                     for (int64_t nt = 0; nt < NN; nt++) {
