@@ -65,6 +65,31 @@ def quantize_sum(values: np.ndarray, name: str = "", axis: int = 0) -> np.ndarra
     return scaled.astype(np.int64).sum(axis=axis)
 
 
+#: task codes below this are counted through a table of every code (above: np.unique's sort)
+DENSE_CODES = 1 << 22
+
+
+def task_counts(codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The distinct codes of ``codes`` (task runs, runs), increasing (``np.unique``'s), and how
+    many runs derived each at each task run, (codes, task runs): without a sort when the codes
+    (non-negative, :class:`TaskCodes`) are below :data:`DENSE_CODES`."""
+    done = len(codes)
+    top = int(codes.max(initial=0)) + 1
+    if codes.min(initial=0) >= 0 and top <= DENSE_CODES:
+        seen = np.zeros(top, dtype=bool)
+        seen[codes.ravel()] = True
+        values = np.flatnonzero(seen)
+        index = np.zeros(top, dtype=np.int64)
+        index[values] = np.arange(len(values))
+        inverse = index[codes]
+    else:
+        values, inverse = np.unique(codes, return_inverse=True)
+        inverse = inverse.reshape(codes.shape)
+    cells = (inverse * done + np.arange(done)[:, None]).ravel()
+    counts = np.bincount(cells, minlength=len(values) * done)
+    return values, counts.reshape(len(values), done)
+
+
 def block_rows(per_task_run: int) -> int:
     """Task runs buffered per block (:func:`hgdl.model.cost.block_rows` with
     :data:`BLOCK_BYTES`)."""
@@ -317,10 +342,9 @@ class Accumulator:
         done = self.done
         tasks: dict[tuple[int, ...], np.ndarray] = {}
         if done:
-            values, inverse = np.unique(self.task_codes[:done], return_inverse=True)
-            inverse = inverse.reshape(done, self.n)
-            for u, code in enumerate(values):
-                tasks[self.codes.decode(int(code))] = (inverse == u).sum(axis=1)
+            values, counts = task_counts(self.task_codes[:done])
+            for code, count in zip(values.tolist(), counts, strict=True):
+                tasks[self.codes.decode(code)] = count
         return tasks
 
     def partial(

@@ -26,12 +26,14 @@ class StateDynamics:
             self.switches.setdefault(sw.iteration, []).append(
                 (v, program.values[v].index(sw.value))
             )
-        self.chains: list[tuple[int, np.ndarray]] = []
+        #: each chain's variable and the columns of its cumulative transition matrix but the
+        #: last (1.0, never below a uniform in [0, 1)), one value per state moved from
+        self.chains: list[tuple[int, tuple[np.ndarray, ...]]] = []
         for chain in program.chains:
             v = var_index[chain.variable]
             cdf = np.cumsum(np.asarray(chain.matrix, dtype=float), axis=1)
             cdf[:, -1] = 1.0
-            self.chains.append((v, cdf))
+            self.chains.append((v, tuple(np.ascontiguousarray(c) for c in cdf.T[:-1])))
 
     @property
     def uniforms_per_task(self) -> int:
@@ -53,9 +55,14 @@ class StateDynamics:
             u: (runs, uniforms_per_task) uniforms in [0, 1).
         """
         if iteration > 0:
-            for c, (v, cdf) in enumerate(self.chains):
-                rows = cdf[state[:, v]]
-                state[:, v] = np.minimum((rows <= u[:, c : c + 1]).sum(axis=1), cdf.shape[1] - 1)
+            for c, (v, columns) in enumerate(self.chains):
+                # the next value: how many of the current row's cumulative probabilities are
+                # at most the uniform (the last, 1.0, never is)
+                current, uniform = state[:, v], u[:, c]
+                count = np.zeros(len(state), dtype=np.int64)
+                for column in columns:
+                    count += column[current] <= uniform
+                state[:, v] = count
         for v, value in self.switches.get(iteration, ()):
             state[:, v] = value
         return state

@@ -1,0 +1,81 @@
+"""The table-driven path's vectorized helpers against the plain numpy they replace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hgdl.runtime import accumulation
+from hgdl.runtime.accumulation import task_counts
+from hgdl.runtime.dynamics import StateDynamics
+
+
+def _unique_counts(codes: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    values, inverse = np.unique(codes, return_inverse=True)
+    inverse = inverse.reshape(codes.shape)
+    return values, [(inverse == u).sum(axis=1) for u in range(len(values))]
+
+
+@pytest.mark.parametrize(("shape", "high"), [((60, 100), 8), ((7, 5), 3), ((1, 1), 0),
+                                              ((20, 30), 10**9), ((40, 50), 5000)])
+@pytest.mark.parametrize("dense", [True, False])
+def test_task_counts_are_numpy_unique(shape: tuple[int, int], high: int, dense: bool,
+                                      monkeypatch: pytest.MonkeyPatch) -> None:
+    if not dense:  # the sorting branch
+        monkeypatch.setattr(accumulation, "DENSE_CODES", 0)
+    codes = np.random.default_rng(high).integers(0, high + 1, size=shape)
+    values, counts = task_counts(codes)
+    expected_values, expected = _unique_counts(codes)
+    np.testing.assert_array_equal(values, expected_values)
+    assert counts.shape == (len(expected), shape[0])
+    for got, want in zip(counts, expected, strict=True):
+        assert got.dtype == want.dtype
+        np.testing.assert_array_equal(got, want)
+
+
+class _Chain:
+    def __init__(self, variable: str, matrix: list[list[float]]) -> None:
+        self.variable, self.matrix = variable, matrix
+
+
+class _Program:
+    variables = ("s", "t")
+    values = (("a", "b", "c"), ("x", "y"))
+    schedule = ()
+    initial_state = np.array([0, 1])
+
+    def __init__(self) -> None:
+        self.chains = [_Chain("s", [[0.2, 0.3, 0.5], [0.0, 1.0, 0.0], [0.1, 0.1, 0.8]]),
+                       _Chain("t", [[0.98, 0.02], [0.05, 0.95]])]
+
+
+def test_chain_steps_are_the_cumulative_rows_comparison() -> None:
+    """Each chain's next value is min(#{cumulative probabilities <= u}, K - 1) of the current
+    row (the formula this replaces), uniforms at 0, at the rows' cumulative values and next to
+    them included."""
+    program = _Program()
+    dynamics = StateDynamics(program)  # type: ignore[arg-type]
+    rng = np.random.default_rng(5)
+    runs = 400
+    state = dynamics.initial(runs)
+    expected = state.copy()
+    cdfs = []
+    for chain in program.chains:
+        cdf = np.cumsum(np.asarray(chain.matrix), axis=1)
+        cdf[:, -1] = 1.0
+        cdfs.append(cdf)
+    edges = np.unique(np.concatenate([c.ravel() for c in cdfs]))
+    edges = np.concatenate([edges, np.nextafter(edges, 0.0), [0.0]])
+    edges = edges[edges < 1.0]
+    for iteration in range(30):
+        u = rng.random((runs, 2))
+        u[: len(edges), 0] = edges
+        u[-len(edges):, 1] = edges
+        dynamics.advance(state, iteration, u)
+        if iteration > 0:
+            for c, cdf in enumerate(cdfs):
+                rows = cdf[expected[:, c]]
+                expected[:, c] = np.minimum((rows <= u[:, c:c + 1]).sum(axis=1),
+                                            cdf.shape[1] - 1)
+        np.testing.assert_array_equal(state, expected)
+    assert len(np.unique(state[:, 0])) == 3
