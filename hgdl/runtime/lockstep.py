@@ -38,7 +38,7 @@ from hgdl.runtime.kernel.statistics import block_series
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
-from hgdl.runtime.streams import choice_generator, plant_generator
+from hgdl.runtime.streams import choice_generators, plant_generators
 from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick, task_width, widened
 from hgdl.runtime.world_hooks import WorldHooks
 
@@ -92,8 +92,8 @@ class Lockstep:
             program.production_events.shape[1],
         )
         seed = program.seed
-        self.choice_rngs = [choice_generator(seed, int(r)) for r in self.run_ids]
-        self.plant_rngs = [plant_generator(seed, int(r)) for r in self.run_ids]
+        self.choice_rngs = choice_generators(seed, self.run_ids)
+        self.plant_rngs = plant_generators(seed, self.run_ids)
         self.overflow = Overflow(seed, self.run_ids)  # derivations past the layout's head
         #: the width of the task arrays: the longest task so far (hgdl.model.cost.task_width)
         self.width = task_width(self.layout.length, self.layout.positions)

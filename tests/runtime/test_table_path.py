@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hgdl.runtime import accumulation
+from hgdl.runtime import accumulation, streams
 from hgdl.runtime.accumulation import task_counts
 from hgdl.runtime.dynamics import StateDynamics
 
@@ -79,3 +79,32 @@ def test_chain_steps_are_the_cumulative_rows_comparison() -> None:
                                             cdf.shape[1] - 1)
         np.testing.assert_array_equal(state, expected)
     assert len(np.unique(state[:, 0])) == 3
+
+
+@pytest.mark.parametrize("seed", [0, 1, 7, 12345, 2**31, 2**32 - 1, 2**32 + 7, 2**64 + 3,
+                                  2**130 + 11])
+def test_batched_generators_are_numpy_seed_sequences(seed: int) -> None:
+    """Each run's generator from the batched seeding has the state, pool and draws of
+    ``SeedSequence(seed, spawn_key=(run, k))``'s, for many seeds and runs (the key's word at
+    0, 1, 2^31 and 2^32 - 1 included)."""
+    runs = np.concatenate([np.arange(40), [999, 2**31, 2**32 - 1, 77777]])
+    for batched, one in ((streams.choice_generators, streams.choice_generator),
+                         (streams.plant_generators, streams.plant_generator)):
+        for run, got in zip(runs.tolist(), batched(seed, runs), strict=True):
+            want = one(seed, run)
+            assert got.bit_generator.state == want.bit_generator.state, run
+            assert (got.bit_generator.seed_seq.pool == want.bit_generator.seed_seq.pool).all()
+            np.testing.assert_array_equal(got.random(5), want.random(5))
+
+
+def test_batched_generators_spawn_and_fall_back_as_numpy() -> None:
+    got, want = streams.plant_generators(3, np.arange(4))[2], streams.plant_generator(3, 2)
+    seeds = got.bit_generator.seed_seq, want.bit_generator.seed_seq
+    assert (seeds[0].entropy, seeds[0].spawn_key) == (seeds[1].entropy, seeds[1].spawn_key)
+    np.testing.assert_array_equal(seeds[0].generate_state(3), seeds[1].generate_state(3))
+    children = [[g.bit_generator.state for g in x.spawn(3)] for x in (got, want)]
+    assert children[0] == children[1]
+    # runs past the key's one word: numpy's SeedSequence itself
+    far = streams.choice_generators(5, np.array([2**32, 2**40]))
+    for run, g in zip((2**32, 2**40), far, strict=True):
+        assert g.bit_generator.state == streams.choice_generator(5, run).bit_generator.state
