@@ -259,6 +259,31 @@ static int active_step(double *mass, double *succeed, const double *p_r, const d
     return any;
 }
 
+/* entropy._Settled's bound for one run: the terms' sums over all productions into per_step,
+ * and the largest mass a nonterminal passes on (with a margin for rounding), returned; none of
+ * them changes during the derivation, so they are computed when first needed */
+static double settle_bound(const double *p_r, const double *r_r, const double *h_r,
+                           const double *choice, const int64_t *premise,
+                           const int64_t *following, int64_t NN, int64_t P, double *goes_on,
+                           double *per_step)
+{
+    for (int64_t nt = 0; nt < NN; nt++) {
+        goes_on[nt] = 0.0;
+    }
+    for (int64_t q = 0; q < P; q++) {
+        per_step[0] += choice[q];
+        per_step[1] += p_r[q] * h_r[q];
+        per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
+        goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
+    }
+    double growth = 0.0;
+    for (int64_t nt = 0; nt < NN; nt++) {
+        growth = goes_on[nt] > growth ? goes_on[nt] : growth;
+    }
+    growth *= 1.0 + 1e-12;
+    return growth > 1.0 ? growth : 1.0;
+}
+
 /* The values v (width) of one series of run r at row b: summed (quantized or counted) and/or
  * written out. */
 static inline void emit(int64_t *const *sums, double *const *values, int which, int counted,
@@ -680,29 +705,11 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     succeed[c * NN + nt] = mass[c * NN + nt];
                 }
             }
-            /* entropy._Settled's bound: the terms' sums over all productions, and the largest
-             * mass a nonterminal passes on (with a margin for rounding); none of them changes
-             * during the derivation */
+            /* entropy._Settled's bound (settle_bound), computed at the first check */
             double per_step[3] = {0.0, 0.0, 0.0}, growth = 1.0;
-            if (steps > SETTLE_EVERY) {
-                for (int64_t nt = 0; nt < NN; nt++) {
-                    goes_on[nt] = 0.0;
-                }
-                for (int64_t q = 0; q < P; q++) {
-                    per_step[0] += choice[q];
-                    per_step[1] += p_r[q] * h_r[q];
-                    per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
-                    goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
-                }
-                growth = 0.0;
-                for (int64_t nt = 0; nt < NN; nt++) {
-                    growth = goes_on[nt] > growth ? goes_on[nt] : growth;
-                }
-                growth *= 1.0 + 1e-12;
-                growth = growth > 1.0 ? growth : 1.0;
-            }
+            int bounded = 0;
             /* a production whose premise has no mass (nor success) adds exact zeros to
-             * every sum when its terms are finite: skipped (active_terms) */
+             * every sum when its terms are finite: skipped (active_step) */
             int finite = 1;
             for (int64_t q = 0; q < P; q++) {
                 finite &= isfinite(p_r[q]) && isfinite(r_r[q]) && isfinite(h_r[q])
@@ -755,6 +762,11 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     break; /* every further step adds exact zeros */
                 }
                 if (step % SETTLE_EVERY == SETTLE_EVERY - 1 && step + 1 < steps) {
+                    if (!bounded) {
+                        growth = settle_bound(p_r, r_r, h_r, choice, premise, following, NN, P,
+                                              goes_on, per_step);
+                        bounded = 1;
+                    }
                     if (settled(mass, succeed, NC, NN, growth, steps - step - 1, per_step, eq,
                                 mean, rel)) {
                         break; /* every further step adds less than half an ulp to every sum */
