@@ -557,16 +557,19 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 if (from < 0) {
                     continue; /* the previous task run's row: its estimates are kept */
                 }
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = 1.0 - br[o + i] + cost[o + i];
-                }
+                const int64_t *algorithms = changed_algorithms + at * wb + o;
                 local_move(totals, last, local_at(LOCAL_P, wb, AB) + o, bp + o, KB, 0);
-                local_move(totals, last, local_at(LOCAL_R, wb, AB) + o, br + o, KB, 0);
-                local_move(totals, last, local_at(LOCAL_J, wb, AB) + o, row, KB, 0);
-                local_move(totals, last, local_at(LOCAL_N, wb, AB) + o, bn + o, KB, 1);
+                for (int64_t i = 0; i < KB; i++) {
+                    if (algorithms[i] < 0) {
+                        continue; /* its R and n are the previous task run's: so is J */
+                    }
+                    const double j_i = 1.0 - br[o + i] + cost[o + i];
+                    local_move(totals, last, local_at(LOCAL_R, wb, AB) + o + i, br + o + i, 1, 0);
+                    local_move(totals, last, local_at(LOCAL_J, wb, AB) + o + i, &j_i, 1, 0);
+                    local_move(totals, last, local_at(LOCAL_N, wb, AB) + o + i, bn + o + i, 1, 1);
+                }
                 local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
                 const double *lbp = logs + from;
-                const int64_t *algorithms = changed_algorithms + at * wb + o;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
                 }
