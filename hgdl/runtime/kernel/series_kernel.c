@@ -713,11 +713,12 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             int bounded = 0;
             /* a production whose premise has no mass (nor success) adds exact zeros to
              * every sum when its terms are finite: skipped (active_step) */
-            int finite = 1;
+            double probe = 0.0; /* x - x: 0 when x is finite, NaN at an infinity or NaN */
             for (int64_t q = 0; q < P; q++) {
-                finite &= isfinite(p_r[q]) && isfinite(r_r[q]) && isfinite(h_r[q])
-                          && isfinite(choice[q]);
+                probe += (p_r[q] - p_r[q]) + (r_r[q] - r_r[q]) + (h_r[q] - h_r[q])
+                         + (choice[q] - choice[q]);
             }
+            const int finite = probe == 0.0;
             for (int64_t step = 0; step < steps; step++) {
                 int any = 0;
                 if (finite) {
