@@ -239,10 +239,13 @@ def test_default_number_of_groups(monkeypatch):
     robot = hgdl.load(EXAMPLES / "robot.hgd").program
     monkeypatch.setattr(workers, "cpus", lambda: 2)
     per = workers.RUNS_PER_THREAD
-    assert workers.thread_jobs(inspection, 2 * per - 1, 500) == 1
-    assert workers.thread_jobs(inspection, 2 * per, 500) == 2
-    assert workers.thread_jobs(inspection, 2 * per, 500, workers.THREAD_SPREAD_BYTES + 1) == 1
-    assert workers.thread_jobs(thesis, 1000, 500) == 1  # a world model: not on threads
+    with monkeypatch.context() as compiled:  # the rule where the C kernels run (any machine)
+        compiled.setattr(workers, "_compiled", lambda program, runs, iterations: True)
+        assert workers.thread_jobs(inspection, 2 * per - 1, 500) == 1
+        assert workers.thread_jobs(inspection, 2 * per, 500) == 2
+        assert workers.thread_jobs(inspection, 2 * per, 500,
+                                   workers.THREAD_SPREAD_BYTES + 1) == 1
+        assert workers.thread_jobs(thesis, 1000, 500) == 1  # a world model: not on threads
     monkeypatch.setenv("HGDL_KERNEL", "0")  # numpy's task runs hold the GIL nearly throughout
     assert workers.thread_jobs(inspection, 2 * per, 500) == 1
     monkeypatch.delenv("HGDL_KERNEL")
@@ -266,6 +269,7 @@ def test_default_number_of_groups(monkeypatch):
         raise Asked
 
     monkeypatch.setattr(simulate, "run_simulation", run_simulation)
+    monkeypatch.setattr(workers, "_compiled", lambda program, runs, iterations: True)
     markov = hgdl.loads(generated.markov_machine(1000, 600))
     for machine, runs, spread, isolated, jobs in [
         (hgdl.load(INSPECTION), 1000, True, False, 2),  # 200 iterations: 29 MB more for the spread
