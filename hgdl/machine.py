@@ -9,7 +9,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Collection, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -130,6 +130,7 @@ class Machine:
         timeout: float | None = None,
         isolated: bool = False,
         entropy_task: str | Sequence[str] | None = None,
+        series: Collection[str] | None = None,
     ):  # -> Results
         """Run the execution algorithm over ``runs`` sample functions (defaults from the file).
 
@@ -157,6 +158,13 @@ class Machine:
 
         ``entropy_task`` names the fixed task whose entropy is reported (``"e3 e4 e1 e2"``, Fig.
         7.10; :mod:`hgdl.analysis.entropy_report`): by default the optimal one.
+
+        ``series`` names the series asked for (None: every series).  The entropies in the
+        believed state and the command terms (:data:`hgdl.runtime.entropies.TERMS`, with the
+        entropies of :data:`~hgdl.runtime.entropies.DERIVED` that follow from them) are
+        computed only when one of them is named; every other series is always recorded.  A
+        series not recorded raises :class:`~hgdl.errors.HgdlUsageError` naming it when read
+        (:mod:`hgdl.runtime.recorded`); whatever is recorded is bit-identical either way.
         """
         from hgdl.runtime.simulate import run_simulation
 
@@ -184,11 +192,14 @@ class Machine:
 
             named = parse_task(self.model, entropy_task)
         from hgdl.runtime import memory
+        from hgdl.runtime.entropies import terms_asked
         from hgdl.runtime.spread import gathered_series
         from hgdl.runtime.workers import WorkerFailure, thread_jobs
 
         if samples < 0:
             raise HgdlUsageError(f"samples must be at least 0 (got {samples})")
+        if isinstance(series, str):  # one name, not its letters
+            series = (series,)
         gather = gathered_series(prog, runs, iterations) if spread or samples else ()
         if jobs is None:
             held = (memory.spread_bytes(prog, runs, iterations, gather, samples, True)
@@ -202,7 +213,7 @@ class Machine:
                 prog, runs, iterations, jobs=jobs,
                 command=None if command is None else c_idx, progress=progress,
                 gather=gather, isolated=isolated, timeout=timeout, samples=samples,
-                meanwhile=lambda: _report_ready(prog),
+                meanwhile=lambda: _report_ready(prog), terms=terms_asked(series),
             )
         except WorkerFailure as failure:
             from hgdl.runtime.results import Results

@@ -25,6 +25,7 @@ command) pairs; beyond, ``H(X)`` and ``H(C|X)`` are not available.
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,10 @@ from hgdl.theory.sums import prod_last, sum_last
 MAX_OCCUPANCY = 256
 #: the counted series of this module
 COUNTED = frozenset({"state_command_occupancy"})
+#: the series of the believed state's entropy terms: recorded only when one of them (or of
+#: :data:`DERIVED`, which follow from them) is asked for (:func:`terms_asked`)
+TERMS = ("event_entropy_believed", "command_task_equivocation", "command_mean_task_entropy",
+         "command_reliability", "issued_command_entropy")
 
 
 @dataclass(frozen=True)
@@ -88,8 +93,12 @@ def entropy_measures(
     raw: dict[str, np.ndarray],
     h_e: np.ndarray,
     r_e: np.ndarray,
+    terms: bool = True,
 ) -> dict[str, np.ndarray]:
     """The series of the module docstring from raw snapshots of any leading shape.
+
+    ``terms``: compute the entropies in the believed state and the command terms (:data:`TERMS`);
+    False gives the occupancy only (the terms are not asked for: :func:`terms_asked`).
 
     Args:
         program: the compiled machine; ``lay`` its :meth:`EntropyLayout.of`.
@@ -98,6 +107,20 @@ def entropy_measures(
         h_e: ``H(e|x)`` per bottom automaton, (..., A_bottom).
         r_e: ``R(e|x)`` per bottom automaton, (..., A_bottom).
     """
+    out = _believed_terms(program, lay, raw, h_e, r_e) if terms else {}
+    if lay.state_key is not None:
+        key = lay.state_key[raw["true"]]
+        out["state_command_occupancy"] = (
+            (key[..., None, None] == np.arange(lay.keys)[:, None])
+            & (raw["command"][..., None, None] == np.arange(lay.commands))
+        )
+    return out
+
+
+def _believed_terms(program: Program, lay: EntropyLayout, raw: dict[str, np.ndarray],
+                    h_e: np.ndarray, r_e: np.ndarray) -> dict[str, np.ndarray]:
+    """:data:`TERMS`: ``H(e|x^)`` of every event, the command terms of (5.15) and
+    ``H_b(R(c|x^))`` of the issued command (arguments as :func:`entropy_measures`)."""
     believed = raw["believed"]
     ea = np.moveaxis(program.event_automaton[:, believed], 0, -1)  # (..., E) in x^
     h_believed = _believed_values(h_e, ea)  # (..., E)
@@ -126,20 +149,13 @@ def entropy_measures(
     )
     issued = raw["command"]
     issued_r = np.take_along_axis(rel, issued[..., None], axis=-1)[..., 0]
-    out = {
+    return {
         "event_entropy_believed": h_believed,
         "command_task_equivocation": eq,
         "command_mean_task_entropy": mean,
         "command_reliability": rel,
         "issued_command_entropy": H.binary_entropy(issued_r),
     }
-    if lay.state_key is not None:
-        key = lay.state_key[raw["true"]]
-        out["state_command_occupancy"] = (
-            (key[..., None, None] == np.arange(lay.keys)[:, None])
-            & (issued[..., None, None] == np.arange(lay.commands))
-        )
-    return out
 
 
 def entropy_series(program: Program, means: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -176,6 +192,12 @@ def entropy_series(program: Program, means: dict[str, np.ndarray]) -> dict[str, 
 #: series of :func:`entropy_series` kept with the means (and in the results JSON)
 DERIVED = ("state_entropy", "command_entropy", "command_equivocation", "mean_command_entropy",
            "machine_entropy")
+
+
+def terms_asked(series: Collection[str] | None) -> bool:
+    """Whether a simulation asked for ``series`` (None: every series) records :data:`TERMS`:
+    when one of them or of :data:`DERIVED` is asked for."""
+    return series is None or any(name in series for name in (*TERMS, *DERIVED))
 
 
 def task_entropy_of(program: Program, means: dict[str, np.ndarray],

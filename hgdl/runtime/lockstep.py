@@ -59,6 +59,7 @@ class Lockstep:
         learn: bool = True,
         gather: tuple[str, ...] = (),
         whole: int | None = None,
+        terms: bool = True,
     ) -> None:
         """``learn=False`` executes tasks without updating anything: choices stay at the initial
         probabilities (Monte Carlo estimation of reliabilities, ``hgdl analyze --samples``).
@@ -66,7 +67,9 @@ class Lockstep:
         not empty, each run's task success is kept too.  ``command`` is issued at every task run;
         None issues from the machine's command process (:mod:`hgdl.runtime.commands`).
         ``whole``: these are all the simulation's runs; the gathered series are reduced to their
-        spread block by block, keeping the first ``whole`` runs' values (``Partial.reduced``)."""
+        spread block by block, keeping the first ``whole`` runs' values (``Partial.reduced``).
+        ``terms``: record the entropies in the believed state and the command terms
+        (:data:`hgdl.runtime.entropies.TERMS`; False: not computed)."""
         self.program = program
         self.learn = learn
         self.gather = gather
@@ -126,7 +129,7 @@ class Lockstep:
         )
         self.series = Series(program, self.executor.table if regret_known else None,
                              self.estimation, self.detection.active,
-                             self.subset_detection.active)
+                             self.subset_detection.active, terms)
         #: steps 4-7 compiled (hgdl.runtime.kernel), chosen by :meth:`run`; None: numpy
         self.kernel: Any = None
 

@@ -20,6 +20,7 @@ from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
 from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
+from hgdl.runtime.recorded import recorded
 
 SCHEMA = "hgdl.results/1"
 
@@ -79,6 +80,7 @@ class Results:
             k: v / runs if k in COUNTS else v * (QUANTUM / runs) for k, v in partial.sums.items()
         }
         means.update(entropy_series(program, means))
+        means = recorded(means)  # an unrecorded series read: a clear error (runtime.recorded)
         names = [e.name for e in program.machine.events]
         tasks = {
             tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()
@@ -95,7 +97,7 @@ class Results:
             completed,
             elapsed,
             means,
-            partial.final,
+            recorded(partial.final),
             tasks,
             partial.success / runs,
             partial.invalid,

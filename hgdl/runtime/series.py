@@ -29,17 +29,19 @@ class Series:
     regret is recorded, else None.  ``estimation``: the views of the believed state
     (:mod:`hgdl.runtime.estimation`; None: one view), ``detecting`` / ``subset_detecting``:
     whether change detection watches the events' / the subsets' automata (then the raw arrays
-    hold their alarms).
+    hold their alarms).  ``terms``: whether the entropies in the believed state and the command
+    terms (:data:`hgdl.runtime.entropies.TERMS`) are computed and recorded.
     """
 
     def __init__(self, program: Program, regret_table: np.ndarray | None = None,
                  estimation: Estimation | None = None, detecting: bool = False,
-                 subset_detecting: bool = False) -> None:
+                 subset_detecting: bool = False, terms: bool = True) -> None:
         self.program = program
         self.regret_table = regret_table
         self.estimation = estimation
         self.detecting = detecting
         self.subset_detecting = subset_detecting
+        self.terms = terms
         self.entropy_layout = EntropyLayout.of(program)
 
     def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -68,7 +70,8 @@ class Series:
             # the entropies in the believed state of the environment's view (the first;
             # per-event and per-subset views: hgdl.runtime.estimation)
             **entropy_measures(prog, self.entropy_layout,
-                               {**raw, "believed": raw["believed"][..., 0]}, ent, r_e),
+                               {**raw, "believed": raw["believed"][..., 0]}, ent, r_e,
+                               self.terms),
             **self.regret_measures(raw),
             **belief_measures(prog, self.estimation, self.detecting, raw,
                               self.subset_detecting),

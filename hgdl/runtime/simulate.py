@@ -26,12 +26,14 @@ MAX_RUNS = 100_000
 
 
 def _group_work(
-    program: Program, iterations: int, command: int | None, gather: tuple[str, ...] = ()
+    program: Program, iterations: int, command: int | None, gather: tuple[str, ...] = (),
+    terms: bool = True,
 ) -> Callable[[np.ndarray], Callable[[Callable[[int], None], Callable[[], bool]], Partial]]:
     # the program (with its Python callables) reaches the workers by fork, not by pickling
     def make(run_ids: np.ndarray) -> Callable[[Callable[[int], None], Callable[[], bool]], Partial]:
         def work(tick: Callable[[int], None], stop: Callable[[], bool]) -> Partial:
-            return Lockstep(program, run_ids, command, gather=gather).run(iterations, tick, stop)
+            return Lockstep(program, run_ids, command, gather=gather,
+                            terms=terms).run(iterations, tick, stop)
 
         return work
 
@@ -73,6 +75,7 @@ def run_simulation(
     timeout: float | None = None,
     samples: int = 0,
     meanwhile: Callable[[], None] | None = None,
+    terms: bool = True,
 ) -> Outcome:
     """Simulate ``runs`` sample functions for ``iterations`` task runs in ``jobs`` groups.
 
@@ -89,7 +92,8 @@ def run_simulation(
     series are reduced as they come, keeping the first ``samples`` runs' values.
     ``meanwhile()``: the caller's work for after the runs (imports, analyses of the model) done
     in this process while worker processes or threads run them; not called when one group
-    runs here.
+    runs here.  ``terms``: record the entropies in the believed state and the command terms
+    (:data:`hgdl.runtime.entropies.TERMS`; False: they are not computed).
     """
     if runs < 1 or iterations < 1:
         raise HgdlUsageError("runs and iterations must be at least 1")
@@ -113,7 +117,7 @@ def run_simulation(
 
         part = workers.run_in_process(
             lambda: Lockstep(program, groups[0], command, gather=gather,
-                             whole=samples).run(iterations, tick)
+                             whole=samples, terms=terms).run(iterations, tick)
         )
         return Outcome(part, part.iterations == iterations, time.perf_counter() - t0)
 
@@ -122,7 +126,7 @@ def run_simulation(
             progress(done, iterations)  # type: ignore[arg-type]
 
     import_for_workers(program)
-    make = _group_work(program, iterations, command, gather)
+    make = _group_work(program, iterations, command, gather, terms)
     if not isolated and timeout is None and workers.runs_on_threads(program):
         got = threads.run_threads(groups, make, merge, report, meanwhile)
     else:

@@ -21,14 +21,16 @@
  *
  * Each series of each (task run b, run r) is either summed over the runs into SUM pointers, as
  * accumulation.quantize_sum does (rint(v * 2^40) as int64, counts truncated to int64), or
- * written out into VALUE pointers (b, r, ...), or both; a null pointer skips it.
+ * written out into VALUE pointers (b, r, ...), or both; a null pointer skips it.  The entropies
+ * in the believed state and the command terms (and R(c|x) of the issued command) are computed
+ * only when D_TERMS is not 0 (entropies.TERMS: asked for); else their pointers are not read.
  */
 #include <stdlib.h>
 #include <string.h>
 
 enum block_dimension {
     D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
-    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_TOUCHED, N_BLOCK_DIMENSIONS
+    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_TOUCHED, D_TERMS, N_BLOCK_DIMENSIONS
 };
 
 enum block_pointer {
@@ -59,7 +61,7 @@ enum block_pointer {
     /* ... each run's production R and C ((5.3)/(5.5), kept with the top automata's own
      * series), (runs, ...) */
     K_PRODUCTION_R, K_PRODUCTION_C,
-    /* out: R(c|x) of the command each run issued, (rows, runs) */
+    /* out: R(c|x) of the command each run issued, (rows, runs), when D_TERMS */
     K_ISSUED_RELIABILITY,
     N_BLOCK_POINTERS
 };
@@ -481,6 +483,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     const int64_t S = dim[D_S], NC = dim[D_NC], NN = dim[D_NN], P = dim[D_P];
     const int64_t steps = dim[D_STEPS], keys = dim[D_KEYS];
     const int regret = (int)dim[D_REGRET], all_direct = (int)dim[D_ALL_DIRECT];
+    const int terms = (int)dim[D_TERMS];
     /* the sums numpy makes in order (its arrays' layout: statistics._sequential): derivation_terms'
      * three over the productions, each production's events' entropies, its events' costs */
     const int64_t sequential = dim[D_SEQUENTIAL];
@@ -681,106 +684,109 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 emit(sums, values, TASK_ENTROPY, 0, b, r, R, v, 1);
             }
 
-            /* entropies in the believed state (entropies.entropy_measures) */
-            for (int64_t e = 0; e < E; e++) {
-                int64_t a = event_automaton[e * S + x];
-                h_bel[e] = h_e[a];
-                r_bel[e] = r_e[a];
-            }
-            emit(sums, values, EVENT_ENTROPY_BELIEVED, 0, b, r, R, h_bel, E);
-            for (int64_t q = 0; q < P; q++) {
-                int nonempty = 0;
-                r_r[q] = padded_product(production_events + q * LP, LP, r_bel, h_bel, row,
-                                        &nonempty);
-                h_r[q] = over_production_entropy(row, LP);
-                int64_t a = subset_automaton[premise[q] * S + x];
-                int64_t where = a * KT + slot[q];
-                p_r[q] = a >= 0 ? tp[where] : 0.0;
-                choice[q] = -(a >= 0 ? tplogp[where] : 0.0);
-            }
-            /* derivation_terms: every command's grammar from its start symbol */
-            for (int64_t c = 0; c < NC; c++) {
-                eq[c] = 0.0;
-                mean[c] = 0.0;
-                rel[c] = 0.0;
-                for (int64_t nt = 0; nt < NN; nt++) {
-                    mass[c * NN + nt] = nt == start[c] ? 1.0 : 0.0;
-                    succeed[c * NN + nt] = mass[c * NN + nt];
+            /* entropies in the believed state and the command terms, when asked for */
+            if (terms) {
+                /* entropies in the believed state (entropies.entropy_measures) */
+                for (int64_t e = 0; e < E; e++) {
+                    int64_t a = event_automaton[e * S + x];
+                    h_bel[e] = h_e[a];
+                    r_bel[e] = r_e[a];
                 }
-            }
-            /* entropy._Settled's bound (settle_bound), computed at the first check */
-            double per_step[3] = {0.0, 0.0, 0.0}, growth = 1.0;
-            int bounded = 0;
-            /* a production whose premise has no mass (nor success) adds exact zeros to
-             * every sum when its terms are finite: skipped (active_step) */
-            double probe = 0.0; /* x - x: 0 when x is finite, NaN at an infinity or NaN */
-            for (int64_t q = 0; q < P; q++) {
-                probe += (p_r[q] - p_r[q]) + (r_r[q] - r_r[q]) + (h_r[q] - h_r[q])
-                         + (choice[q] - choice[q]);
-            }
-            const int finite = probe == 0.0;
-            for (int64_t step = 0; step < steps; step++) {
-                int any = 0;
-                if (finite) {
-                    any = active_step(mass, succeed, p_r, r_r, h_r, choice, premise, following,
-                                      NC, NN, P, over_choice, over_flow, over_good, eq, mean,
-                                      rel, row);
-                } else for (int64_t c = 0; c < NC; c++) {
-                    const double *m = mass + c * NN, *s = succeed + c * NN;
-                    double *f = flow + c * P, *g = good + c * P;
-                    for (int64_t q = 0; q < P; q++) {
-                        f[q] = m[premise[q]] * p_r[q];
-                        g[q] = s[premise[q]] * p_r[q] * r_r[q];
-                    }
-                    for (int64_t q = 0; q < P; q++) {
-                        row[q] = m[premise[q]] * choice[q];
-                    }
-                    eq[c] = eq[c] + over_choice(row, P);
-                    for (int64_t q = 0; q < P; q++) {
-                        row[q] = f[q] * h_r[q];
-                    }
-                    mean[c] = mean[c] + over_flow(row, P);
-                    for (int64_t q = 0; q < P; q++) {
-                        row[q] = following[q] < 0 ? g[q] : 0.0;
-                    }
-                    rel[c] = rel[c] + over_good(row, P);
+                emit(sums, values, EVENT_ENTROPY_BELIEVED, 0, b, r, R, h_bel, E);
+                for (int64_t q = 0; q < P; q++) {
+                    int nonempty = 0;
+                    r_r[q] = padded_product(production_events + q * LP, LP, r_bel, h_bel, row,
+                                            &nonempty);
+                    h_r[q] = over_production_entropy(row, LP);
+                    int64_t a = subset_automaton[premise[q] * S + x];
+                    int64_t where = a * KT + slot[q];
+                    p_r[q] = a >= 0 ? tp[where] : 0.0;
+                    choice[q] = -(a >= 0 ? tplogp[where] : 0.0);
                 }
-                for (int64_t c = 0; !finite && c < NC; c++) {
-                    double *m = mass + c * NN, *s = succeed + c * NN;
-                    const double *f = flow + c * P, *g = good + c * P;
+                /* derivation_terms: every command's grammar from its start symbol */
+                for (int64_t c = 0; c < NC; c++) {
+                    eq[c] = 0.0;
+                    mean[c] = 0.0;
+                    rel[c] = 0.0;
                     for (int64_t nt = 0; nt < NN; nt++) {
-                        m[nt] = 0.0;
-                        s[nt] = 0.0;
+                        mass[c * NN + nt] = nt == start[c] ? 1.0 : 0.0;
+                        succeed[c * NN + nt] = mass[c * NN + nt];
                     }
-                    for (int64_t q = 0; q < P; q++) {
-                        if (following[q] >= 0) {
-                            m[following[q]] += f[q];
-                            s[following[q]] += g[q];
+                }
+                /* entropy._Settled's bound (settle_bound), computed at the first check */
+                double per_step[3] = {0.0, 0.0, 0.0}, growth = 1.0;
+                int bounded = 0;
+                /* a production whose premise has no mass (nor success) adds exact zeros to
+                 * every sum when its terms are finite: skipped (active_step) */
+                double probe = 0.0; /* x - x: 0 when x is finite, NaN at an infinity or NaN */
+                for (int64_t q = 0; q < P; q++) {
+                    probe += (p_r[q] - p_r[q]) + (r_r[q] - r_r[q]) + (h_r[q] - h_r[q])
+                             + (choice[q] - choice[q]);
+                }
+                const int finite = probe == 0.0;
+                for (int64_t step = 0; step < steps; step++) {
+                    int any = 0;
+                    if (finite) {
+                        any = active_step(mass, succeed, p_r, r_r, h_r, choice, premise, following,
+                                          NC, NN, P, over_choice, over_flow, over_good, eq, mean,
+                                          rel, row);
+                    } else for (int64_t c = 0; c < NC; c++) {
+                        const double *m = mass + c * NN, *s = succeed + c * NN;
+                        double *f = flow + c * P, *g = good + c * P;
+                        for (int64_t q = 0; q < P; q++) {
+                            f[q] = m[premise[q]] * p_r[q];
+                            g[q] = s[premise[q]] * p_r[q] * r_r[q];
+                        }
+                        for (int64_t q = 0; q < P; q++) {
+                            row[q] = m[premise[q]] * choice[q];
+                        }
+                        eq[c] = eq[c] + over_choice(row, P);
+                        for (int64_t q = 0; q < P; q++) {
+                            row[q] = f[q] * h_r[q];
+                        }
+                        mean[c] = mean[c] + over_flow(row, P);
+                        for (int64_t q = 0; q < P; q++) {
+                            row[q] = following[q] < 0 ? g[q] : 0.0;
+                        }
+                        rel[c] = rel[c] + over_good(row, P);
+                    }
+                    for (int64_t c = 0; !finite && c < NC; c++) {
+                        double *m = mass + c * NN, *s = succeed + c * NN;
+                        const double *f = flow + c * P, *g = good + c * P;
+                        for (int64_t nt = 0; nt < NN; nt++) {
+                            m[nt] = 0.0;
+                            s[nt] = 0.0;
+                        }
+                        for (int64_t q = 0; q < P; q++) {
+                            if (following[q] >= 0) {
+                                m[following[q]] += f[q];
+                                s[following[q]] += g[q];
+                            }
+                        }
+                        for (int64_t nt = 0; nt < NN; nt++) {
+                            any |= m[nt] != 0.0 || s[nt] != 0.0;
                         }
                     }
-                    for (int64_t nt = 0; nt < NN; nt++) {
-                        any |= m[nt] != 0.0 || s[nt] != 0.0;
+                    if (!any) {
+                        break; /* every further step adds exact zeros */
+                    }
+                    if (step % SETTLE_EVERY == SETTLE_EVERY - 1 && step + 1 < steps) {
+                        if (!bounded) {
+                            growth = settle_bound(p_r, r_r, h_r, choice, premise, following, NN, P,
+                                                  goes_on, per_step);
+                            bounded = 1;
+                        }
+                        if (settled(mass, succeed, NC, NN, growth, steps - step - 1, per_step, eq,
+                                    mean, rel)) {
+                            break; /* every further step adds less than half an ulp to every sum */
+                        }
                     }
                 }
-                if (!any) {
-                    break; /* every further step adds exact zeros */
-                }
-                if (step % SETTLE_EVERY == SETTLE_EVERY - 1 && step + 1 < steps) {
-                    if (!bounded) {
-                        growth = settle_bound(p_r, r_r, h_r, choice, premise, following, NN, P,
-                                              goes_on, per_step);
-                        bounded = 1;
-                    }
-                    if (settled(mass, succeed, NC, NN, growth, steps - step - 1, per_step, eq,
-                                mean, rel)) {
-                        break; /* every further step adds less than half an ulp to every sum */
-                    }
-                }
+                emit(sums, values, COMMAND_TASK_EQUIVOCATION, 0, b, r, R, eq, NC);
+                emit(sums, values, COMMAND_MEAN_TASK_ENTROPY, 0, b, r, R, mean, NC);
+                emit(sums, values, COMMAND_RELIABILITY, 0, b, r, R, rel, NC);
+                issued_reliability[at] = rel[issued];
             }
-            emit(sums, values, COMMAND_TASK_EQUIVOCATION, 0, b, r, R, eq, NC);
-            emit(sums, values, COMMAND_MEAN_TASK_ENTROPY, 0, b, r, R, mean, NC);
-            emit(sums, values, COMMAND_RELIABILITY, 0, b, r, R, rel, NC);
-            issued_reliability[at] = rel[issued];
             if (keys > 0) {
                 int64_t key = state_key[truth];
                 for (int64_t i = 0; i < keys * NC; i++) {

@@ -15,7 +15,9 @@ automaton is recomputed.  numpy computes the base-2 logarithms the entropies nee
 ``np.log2`` call per task run, on the values of the recomputed automata: the logarithms are
 numpy's own, so ``p log2 p`` is :func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary
 entropy of the issued command's reliability (``issued_command_entropy``, once per block) from
-the reliabilities the C returns.
+the reliabilities the C returns.  The entropies in the believed state and the command terms
+(:data:`hgdl.runtime.entropies.TERMS`) are computed only when the series asks for them
+(``Series.terms``, the dimension ``D_TERMS``).
 
 The step of the derivation's mass in :func:`hgdl.theory.entropy.derivation_terms` is a product
 with a 0/1 matrix (``flow @ moves``) whose summation order is the linear-algebra library's; with at
@@ -133,10 +135,15 @@ class BlockSeries:
             "PRODUCTION_RELIABILITY": (at, kt), "PRODUCTION_COST": (at, kt),
             "PRODUCTION_COST_FUNCTION": (at, kt), "ALGORITHM_OBSERVATIONS": (ab, kb),
             "EVENT_UPDATES": (ab,), "SUBSET_UPDATES": (at,), "TASK_COST": (),
-            "TASK_COST_FUNCTION": (), "TASK_ENTROPY": (), "EVENT_ENTROPY_BELIEVED": (events,),
-            "COMMAND_TASK_EQUIVOCATION": (commands,), "COMMAND_MEAN_TASK_ENTROPY": (commands,),
-            "COMMAND_RELIABILITY": (commands,),
+            "TASK_COST_FUNCTION": (), "TASK_ENTROPY": (),
         }
+        #: the entropies in the believed state and the command terms (entropies.TERMS)
+        self.terms = series.terms
+        if self.terms:
+            shapes.update({
+                "EVENT_ENTROPY_BELIEVED": (events,), "COMMAND_TASK_EQUIVOCATION": (commands,),
+                "COMMAND_MEAN_TASK_ENTROPY": (commands,), "COMMAND_RELIABILITY": (commands,),
+            })
         if keys:
             shapes["STATE_COMMAND_OCCUPANCY"] = (keys, commands)
         if self.regret:
@@ -156,7 +163,7 @@ class BlockSeries:
             "D_NC": commands, "D_NN": len(prog.nonterminals), "D_P": len(prog.production_slot),
             "D_STEPS": lay.steps, "D_KEYS": keys, "D_REGRET": int(self.regret),
             "D_ALL_DIRECT": int(prog.direct.all()),
-            "D_SEQUENTIAL": _sequential(prog, lay),
+            "D_SEQUENTIAL": _sequential(prog, lay), "D_TERMS": int(self.terms),
         }.items():
             self.dims[DIMENSIONS[key]] = value
         #: kept from task run to task run: the event estimates, top p log2 p and production
@@ -330,10 +337,10 @@ class BlockSeries:
                ) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
         """The sums of the first ``rows`` rows in Series.statistics' order (the issued
         command's entropy numpy's, from the C's R(c|x)), and the values of ``gather``."""
-        entropy = binary_entropy(arrays["/issued"][:rows])
         ordered, values = {}, {}
         for name, (index, _) in self.shapes.items():
-            if index < 0:
+            if index < 0:  # the issued command's entropy (recorded with the terms only)
+                entropy = binary_entropy(arrays["/issued"][:rows])
                 ordered[name] = quantize_sum(entropy, name, axis=1)
                 if name in gather:
                     values[name] = entropy
