@@ -22,6 +22,7 @@ from __future__ import annotations
 import os
 import shutil
 from collections.abc import Callable
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +33,7 @@ __all__ = [
     "FLAGS",
     "cache_dir",
     "compiler",
+    "casadi_version",
     "library_path",
     "compiled",
     "recipe_path",
@@ -56,10 +58,35 @@ def _source(function: Any) -> str:
     return str(generator.dump())
 
 
-def _key(source: str, cc: str) -> str:
+@cache
+def casadi_version() -> str:
+    """The installed CasADi's version, part of every cache key here.
+
+    Read from the ``Version:`` line of the one ``casadi-*.dist-info/METADATA`` beside the
+    package Python would import (``importlib.util.find_spec``, which imports nothing), so a warm
+    cache never imports CasADi (40-90 ms in every process that runs a compiled plant model);
+    where there is no such file (another kind of install), ``casadi.CasadiMeta.version()`` of
+    the imported module.  For the wheels on PyPI the two are the same text.
+    """
+    import importlib.util
+
+    spec = importlib.util.find_spec("casadi")
+    if spec is not None and spec.origin is not None:
+        package = Path(spec.origin).parent
+        found = list(package.parent.glob("casadi-*.dist-info/METADATA"))
+        if len(found) == 1:
+            for line in found[0].read_text(encoding="utf-8", errors="replace").splitlines():
+                if line.startswith("Version:"):
+                    return line.partition(":")[2].strip()
+                if not line:  # the end of the headers
+                    break
     import casadi
 
-    return native.key(source, cc, FLAGS, (casadi.CasadiMeta.version(),))
+    return str(casadi.CasadiMeta.version())
+
+
+def _key(source: str, cc: str) -> str:
+    return native.key(source, cc, FLAGS, (casadi_version(),))
 
 
 def library_path(function: Any) -> Path:
@@ -97,12 +124,10 @@ def compiled(function: Any) -> Any:
 
 def _compiled(function: Any) -> tuple[Any, Path | None]:
     """:func:`compiled`, and the cached library's path (None for the interpreted fallback)."""
-    import casadi
-
     name = function.name()
     found = native.library(
         name, _source(function), _load, (RuntimeError,), lambda why: _warn_once(name, why),
-        extra=(casadi.CasadiMeta.version(),),
+        extra=(casadi_version(),),
     )
     return (function, None) if found is None else found
 
@@ -386,14 +411,13 @@ def source_library(
             return load(name, alias), alias
         except broken:
             alias.unlink(missing_ok=True)  # broken or stale entry: rebuild it
-    import casadi
 
     def warn(why: str) -> None:
         if warn_missing or not why.startswith("no C compiler"):
             native.warn_once(f"c:{name}", f"hgdl: cannot compile {name!r} to C ({why})")
 
     found = native.library(name, source(), load, broken, warn, flags=flags,
-                           extra=(casadi.CasadiMeta.version(),))
+                           extra=(casadi_version(),))
     if found is not None:
         _alias(found[1], alias)
     return found

@@ -254,3 +254,57 @@ def test_lane_source_pairs_sine_and_cosine_of_one_argument() -> None:
     assert "sin(" not in source.replace("sincos_lanes(", "")
     with pytest.raises(ValueError, match="trig"):
         codegen.lane_source(f, "f", trig="fast")
+
+
+def test_casadi_version_is_the_imported_modules() -> None:
+    assert codegen.casadi_version() == casadi.CasadiMeta.version()
+
+
+def test_casadi_version_is_read_without_importing_casadi() -> None:
+    code = ("import sys\nfrom hgdl.plants import codegen\n"
+            "v = codegen.casadi_version()\nprint(v, 'casadi' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == [casadi.CasadiMeta.version(), "False"]
+
+
+def _fake_casadi(site: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Make ``importlib.util.find_spec("casadi")`` find a package in ``site``."""
+    import importlib.util
+
+    (site / "casadi").mkdir()
+    (site / "casadi" / "__init__.py").write_text("")
+    real = importlib.util.find_spec
+
+    def find_spec(name: str, *args: object) -> object:
+        if name == "casadi":
+            return importlib.util.spec_from_file_location("casadi", site / "casadi" / "__init__.py")
+        return real(name, *args)
+
+    monkeypatch.setattr(importlib.util, "find_spec", find_spec)
+    codegen.casadi_version.cache_clear()
+
+
+def test_casadi_version_is_read_from_the_dist_info_beside_the_package(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    _fake_casadi(tmp_path, monkeypatch)
+    (tmp_path / "casadi-9.1.dist-info").mkdir()
+    (tmp_path / "casadi-9.1.dist-info" / "METADATA").write_text(
+        "Metadata-Version: 2.1\nName: casadi\nVersion: 9.1.post2\n\nVersion: no\n")
+    try:
+        assert codegen.casadi_version() == "9.1.post2"
+    finally:
+        codegen.casadi_version.cache_clear()
+
+
+@pytest.mark.parametrize("copies", [0, 2])
+def test_casadi_version_without_one_dist_info_is_the_imported_modules(
+        monkeypatch: pytest.MonkeyPatch, tmp_path: Path, copies: int) -> None:
+    _fake_casadi(tmp_path, monkeypatch)
+    for i in range(copies):
+        (tmp_path / f"casadi-9.{i}.dist-info").mkdir()
+        (tmp_path / f"casadi-9.{i}.dist-info" / "METADATA").write_text(f"Version: 9.{i}\n")
+    try:
+        assert codegen.casadi_version() == casadi.CasadiMeta.version()
+    finally:
+        codegen.casadi_version.cache_clear()
