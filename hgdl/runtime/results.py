@@ -7,7 +7,6 @@ its updates).  Series are numpy arrays; :meth:`Results.to_dict` gives the JSON l
 from __future__ import annotations
 
 import io
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -264,8 +263,10 @@ class Results:
         )
 
     def to_json(self, path: str | Path) -> None:
-        """Write :meth:`to_dict` as JSON, atomically."""
-        write_text_atomic(path, json.dumps(self.to_dict(), indent=1) + "\n")
+        """Write :meth:`to_dict` as JSON (``json.dumps(..., indent=1)``'s text), atomically."""
+        from hgdl.runtime.json_text import dumps
+
+        write_text_atomic(path, dumps(self.to_dict(), indent=1) + "\n")
 
     def to_csv(self, folder: str | Path) -> list[Path]:
         """Write the series as CSV files (one per kind: productions, algorithms, events, tasks).

@@ -1,0 +1,117 @@
+"""JSON text of a results document: exactly ``json.dumps(doc, indent=indent)``, faster.
+
+With an indent, the standard library encodes in pure Python, one generator step per value; a
+wide machine's ``hgdl.results/1`` document holds tens of millions of numbers (278-455 MB of
+text at 16 binary state variables), which took most of a minute.  :func:`dumps` writes the same
+text: the same separators (``","`` between items, ``": "`` after keys), the same indentation,
+strings as ``json`` escapes them (ASCII), floats as ``float.__repr__`` with ``NaN``,
+``Infinity`` and ``-Infinity``, and the same ``TypeError`` for what JSON cannot hold; but a
+list whose items are all floats (or all ints) - every series - is written by one ``join``, and
+each distinct float of it is written once (a wide machine's series repeat few distinct values).
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from array import array
+from typing import Any
+
+__all__ = ["dumps"]
+
+_FLOAT_TEXT: dict[float, str] = {}  #: distinct floats written so far -> their text
+_LIMIT = 1 << 16
+_NEGATIVE_ZERO = struct.pack("d", -0.0)
+_SPECIAL = {"nan": "NaN", "inf": "Infinity", "-inf": "-Infinity"}
+_encode_string = json.encoder.encode_basestring_ascii  # json's (the C one where it exists)
+
+
+def _float(x: float) -> str:
+    """``json``'s text of one float."""
+    text = float.__repr__(x)
+    return _SPECIAL.get(text, text)
+
+
+def _floats(values: list[float], separator: str) -> str:
+    """The floats of ``values`` as ``json`` writes them, joined by ``separator``.
+
+    A dict finds -0.0 under 0.0 (they are equal): a list with a zero whose bytes hold -0.0's
+    anywhere is written value by value.  A NaN is found only as the same object (NaN != NaN),
+    which it is where the set of the list's values was made from it.
+    """
+    if len(_FLOAT_TEXT) > _LIMIT:
+        _FLOAT_TEXT.clear()
+    known = _FLOAT_TEXT
+    distinct = set(values)
+    if 0.0 in distinct and _NEGATIVE_ZERO in array("d", values).tobytes():
+        return separator.join(map(_float, values))
+    for x in distinct.difference(known):
+        known[x] = _float(x)
+    return separator.join(map(known.__getitem__, values))
+
+
+def _key(key: Any) -> str:
+    if isinstance(key, str):
+        return _encode_string(key)
+    if isinstance(key, float):
+        return '"' + _float(key) + '"'
+    if key is True:
+        return '"true"'
+    if key is False:
+        return '"false"'
+    if key is None:
+        return '"null"'
+    if isinstance(key, int):
+        return '"' + int.__repr__(key) + '"'
+    raise TypeError(f"keys must be str, int, float, bool or None, not {key.__class__.__name__}")
+
+
+def _write(value: Any, level: int, indent: int, out: list[str]) -> None:
+    if isinstance(value, str):
+        out.append(_encode_string(value))
+    elif value is None:
+        out.append("null")
+    elif value is True:
+        out.append("true")
+    elif value is False:
+        out.append("false")
+    elif isinstance(value, int):
+        out.append(int.__repr__(value))
+    elif isinstance(value, float):
+        out.append(_float(value))
+    elif isinstance(value, (list, tuple)):
+        if not value:
+            out.append("[]")
+            return
+        inner = "\n" + " " * (indent * (level + 1))
+        out.append("[" + inner)
+        kinds = set(map(type, value))
+        if kinds == {float}:
+            out.append(_floats(list(value), "," + inner))
+        elif kinds == {int}:
+            out.append(("," + inner).join(map(int.__repr__, value)))
+        else:
+            for i, item in enumerate(value):
+                if i:
+                    out.append("," + inner)
+                _write(item, level + 1, indent, out)
+        out.append("\n" + " " * (indent * level) + "]")
+    elif isinstance(value, dict):
+        if not value:
+            out.append("{}")
+            return
+        inner = "\n" + " " * (indent * (level + 1))
+        out.append("{" + inner)
+        for i, (key, item) in enumerate(value.items()):
+            out.append(("," + inner if i else "") + _key(key) + ": ")
+            _write(item, level + 1, indent, out)
+        out.append("\n" + " " * (indent * level) + "}")
+    else:
+        raise TypeError(f"Object of type {value.__class__.__name__} is not JSON serializable")
+
+
+def dumps(document: Any, indent: int = 1) -> str:
+    """``json.dumps(document, indent=indent)`` (default settings otherwise), the same text."""
+    out: list[str] = []
+    _write(document, 0, indent, out)
+    return "".join(out)
