@@ -15,9 +15,10 @@ from __future__ import annotations
 import json
 import struct
 from array import array
+from collections.abc import Callable
 from typing import Any
 
-__all__ = ["dumps"]
+__all__ = ["dump", "dumps"]
 
 _FLOAT_TEXT: dict[float, str] = {}  #: distinct floats written so far -> their text
 _LIMIT = 1 << 16
@@ -66,46 +67,46 @@ def _key(key: Any) -> str:
     raise TypeError(f"keys must be str, int, float, bool or None, not {key.__class__.__name__}")
 
 
-def _write(value: Any, level: int, indent: int, out: list[str]) -> None:
+def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) -> None:
     if isinstance(value, str):
-        out.append(_encode_string(value))
+        out(_encode_string(value))
     elif value is None:
-        out.append("null")
+        out("null")
     elif value is True:
-        out.append("true")
+        out("true")
     elif value is False:
-        out.append("false")
+        out("false")
     elif isinstance(value, int):
-        out.append(int.__repr__(value))
+        out(int.__repr__(value))
     elif isinstance(value, float):
-        out.append(_float(value))
+        out(_float(value))
     elif isinstance(value, (list, tuple)):
         if not value:
-            out.append("[]")
+            out("[]")
             return
         inner = "\n" + " " * (indent * (level + 1))
-        out.append("[" + inner)
+        out("[" + inner)
         kinds = set(map(type, value))
         if kinds == {float}:
-            out.append(_floats(list(value), "," + inner))
+            out(_floats(list(value), "," + inner))
         elif kinds == {int}:
-            out.append(("," + inner).join(map(int.__repr__, value)))
+            out(("," + inner).join(map(int.__repr__, value)))
         else:
             for i, item in enumerate(value):
                 if i:
-                    out.append("," + inner)
+                    out("," + inner)
                 _write(item, level + 1, indent, out)
-        out.append("\n" + " " * (indent * level) + "]")
+        out("\n" + " " * (indent * level) + "]")
     elif isinstance(value, dict):
         if not value:
-            out.append("{}")
+            out("{}")
             return
         inner = "\n" + " " * (indent * (level + 1))
-        out.append("{" + inner)
+        out("{" + inner)
         for i, (key, item) in enumerate(value.items()):
-            out.append(("," + inner if i else "") + _key(key) + ": ")
+            out(("," + inner if i else "") + _key(key) + ": ")
             _write(item, level + 1, indent, out)
-        out.append("\n" + " " * (indent * level) + "}")
+        out("\n" + " " * (indent * level) + "}")
     else:
         raise TypeError(f"Object of type {value.__class__.__name__} is not JSON serializable")
 
@@ -113,5 +114,11 @@ def _write(value: Any, level: int, indent: int, out: list[str]) -> None:
 def dumps(document: Any, indent: int = 1) -> str:
     """``json.dumps(document, indent=indent)`` (default settings otherwise), the same text."""
     out: list[str] = []
-    _write(document, 0, indent, out)
+    _write(document, 0, indent, out.append)
     return "".join(out)
+
+
+def dump(document: Any, write: Callable[[str], object], indent: int = 1) -> None:
+    """:func:`dumps`'s text passed to ``write`` in pieces (at most a series long), so the
+    whole text never exists at once."""
+    _write(document, 0, indent, write)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.files import atomic_path, write_set_atomic, write_text_atomic
+from hgdl.files import atomic_path, write_set_atomic
 from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
@@ -264,9 +264,12 @@ class Results:
 
     def to_json(self, path: str | Path) -> None:
         """Write :meth:`to_dict` as JSON (``json.dumps(..., indent=1)``'s text), atomically."""
-        from hgdl.runtime.json_text import dumps
+        from hgdl.runtime.json_text import dump
 
-        write_text_atomic(path, dumps(self.to_dict(), indent=1) + "\n")
+        document = self.to_dict()
+        with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            dump(document, f.write, indent=1)
+            f.write("\n")
 
     def to_csv(self, folder: str | Path) -> list[Path]:
         """Write the series as CSV files (one per kind: productions, algorithms, events, tasks).
