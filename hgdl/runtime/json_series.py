@@ -6,6 +6,9 @@ series repeat few distinct values (an automaton never visited keeps its initial 
 most spreads are 0), so each distinct value is rounded once and then looked up.  Exact: equal
 non-zero floats have the same bits, zeros (either sign) are their own rounding, and a NaN
 (never equal to itself) is rounded every time.
+
+:func:`rounded` does the same to a whole array at once (the distinct values found by
+``np.unique``), so the many series that are slices of one array cost one ``tolist`` each.
 """
 
 from __future__ import annotations
@@ -29,3 +32,52 @@ def json_series(values: np.ndarray) -> list[float]:
     get = _ROUNDED.get
     return [x if x == 0.0 else (get(x) or _rounded(x))
             for x in np.asarray(values, dtype=np.float64).reshape(-1).tolist()]
+
+
+_SPLIT = 134217729.0  # 2**27 + 1: Veltkamp's splitting of a double into two 26-bit halves
+_SCALE = 1e12  # 10**12, a double exactly
+_FAST = 4096.0  # below it x * 10**12 < 2**52: the products and rint below are exact
+
+
+def _split(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    c = _SPLIT * a
+    high = c - (c - a)
+    return high, a - high
+
+
+def rounded(values: np.ndarray) -> np.ndarray:
+    """A float64 copy of ``values`` with every element as :func:`json_series` makes it:
+    ``round(x, 12)``, zeros (either sign) kept as they are; the array owns its memory.
+
+    ``round(x, 12)`` is the double nearest ``N / 10**12``, N the integer nearest the exact
+    ``x * 10**12`` (ties to even).  For ``1e-14 <= |x| < 4096`` that product is ``p + e``
+    exactly (Dekker's product: ``p`` the rounded product, ``e`` its error), ``n = rint(p)``,
+    and N is n, or n + 1 (n - 1) when ``(p - n) + e`` is above 0.5 (below -0.5); a division by
+    10**12 (correctly rounded) gives the double.  Where ``(p - n) + e`` is within 1e-6 of a
+    half (a possible tie), and outside that range (|x| < 1e-14 rounds to a signed zero),
+    Python's ``round`` is called.
+    """
+    given = np.asarray(values, dtype=np.float64)
+    result = np.empty(given.shape)  # its own memory: slices of it have it as their base
+    x, out = given.reshape(-1), result.reshape(-1)
+    size = np.abs(x)
+    fast = (size >= 1e-14) & (size < _FAST)
+    a = x[fast]
+    p = a * _SCALE
+    high, low = _split(a)
+    scale_high, scale_low = _split(np.array(_SCALE))
+    e = ((high * scale_high - p) + high * scale_low + low * scale_high) + low * scale_low
+    n = np.rint(p)
+    rest = (p - n) + e
+    n += (rest > 0.5).astype(np.float64) - (rest < -0.5)
+    tie = np.abs(np.abs(rest) - 0.5) < 1e-6
+    out[fast] = np.copysign(n / _SCALE, a)
+    tiny = size < 1e-14
+    out[tiny] = np.copysign(0.0, x[tiny])
+    slow = ~(fast | tiny)
+    slow[np.flatnonzero(fast)[tie]] = True
+    if slow.any():
+        out[slow] = [round(v, 12) for v in x[slow].tolist()]
+    zero = x == 0.0
+    out[zero] = x[zero]
+    return result

@@ -6,23 +6,18 @@ text at 16 binary state variables), which took most of a minute.  :func:`dumps` 
 text: the same separators (``","`` between items, ``": "`` after keys), the same indentation,
 strings as ``json`` escapes them (ASCII), floats as ``float.__repr__`` with ``NaN``,
 ``Infinity`` and ``-Infinity``, and the same ``TypeError`` for what JSON cannot hold; but a
-list whose items are all floats (or all ints) - every series - is written by one ``join``, and
-each distinct float of it is written once (a wide machine's series repeat few distinct values).
+list whose items are all floats (or all ints) - every series - is written by one ``join`` of
+the items' ``repr``s.
 """
 
 from __future__ import annotations
 
 import json
-import struct
-from array import array
 from collections.abc import Callable
 from typing import Any
 
 __all__ = ["dump", "dumps"]
 
-_FLOAT_TEXT: dict[float, str] = {}  #: distinct floats written so far -> their text
-_LIMIT = 1 << 16
-_NEGATIVE_ZERO = struct.pack("d", -0.0)
 _SPECIAL = {"nan": "NaN", "inf": "Infinity", "-inf": "-Infinity"}
 _encode_string = json.encoder.encode_basestring_ascii  # json's (the C one where it exists)
 
@@ -34,21 +29,10 @@ def _float(x: float) -> str:
 
 
 def _floats(values: list[float], separator: str) -> str:
-    """The floats of ``values`` as ``json`` writes them, joined by ``separator``.
-
-    A dict finds -0.0 under 0.0 (they are equal): a list with a zero whose bytes hold -0.0's
-    anywhere is written value by value.  A NaN is found only as the same object (NaN != NaN),
-    which it is where the set of the list's values was made from it.
-    """
-    if len(_FLOAT_TEXT) > _LIMIT:
-        _FLOAT_TEXT.clear()
-    known = _FLOAT_TEXT
-    distinct = set(values)
-    if 0.0 in distinct and _NEGATIVE_ZERO in array("d", values).tobytes():
-        return separator.join(map(_float, values))
-    for x in distinct.difference(known):
-        known[x] = _float(x)
-    return separator.join(map(known.__getitem__, values))
+    """The floats of ``values`` as ``json`` writes them, joined by ``separator``: their
+    ``repr``s, unless one is ``nan`` or ``inf`` (the only ``repr`` of a float with an "n")."""
+    text = separator.join(map(float.__repr__, values))
+    return separator.join(map(_float, values)) if "n" in text else text
 
 
 def _key(key: Any) -> str:

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,9 +19,16 @@ from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
 from hgdl.runtime.json_series import json_series as _series
+from hgdl.runtime.json_series import rounded
 from hgdl.runtime.program import Program
 
 SCHEMA = "hgdl.results/1"
+
+#: the mean series the production, algorithm and event entries hold
+_ENTRY_SERIES = frozenset({
+    "production_probability", "production_cost_function", "production_reliability",
+    "production_cost", "algorithm_probability", "algorithm_cost_function",
+    "algorithm_reliability", "event_reliability", "event_cost", "event_entropy"})
 
 
 @dataclass
@@ -189,12 +196,23 @@ class Results:
     def to_dict(self) -> dict[str, Any]:
         """The ``hgdl.results/1`` layout (series as lists)."""
 
+        # the entries' series are slices of a few wide arrays: each rounded once, whole
+        # (json_series.rounded), then a slice of it is its list
+        view = replace(self, means={
+            k: (rounded(v) if k in _ENTRY_SERIES else v) for k, v in self.means.items()})
+        done = {id(v) for k, v in view.means.items() if v is not self.means[k]}
+
+        def listed(v: np.ndarray) -> list[float]:
+            if v.base is not None and id(v.base) in done:
+                return v.reshape(-1).tolist()  # type: ignore[no-any-return]
+            return _series(v)
+
         def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
             out = []
             for e in entries:
                 out.append(
                     {
-                        k: (_series(v) if isinstance(v, np.ndarray) else v)
+                        k: (listed(v) if isinstance(v, np.ndarray) else v)
                         for k, v in e.items()
                         if k not in ("automaton", "slot")
                     }
@@ -213,9 +231,9 @@ class Results:
             "seed": self.seed,
             "scenario": scen.name if scen is not None else None,
             "elapsed_seconds": round(self.elapsed, 3),
-            "productions": clean(self.production_entries()),
-            "algorithms": clean(self.algorithm_entries()),
-            "events": clean(self.event_entries()),
+            "productions": clean(view.production_entries()),
+            "algorithms": clean(view.algorithm_entries()),
+            "events": clean(view.event_entries()),
             "tasks": [{"events": list(k), "frequency": _series(v)} for k, v in self.tasks.items()],
             "success_rate": _series(self.success_rate),
             "task_cost": _series(self.means["task_cost"]),

@@ -17,6 +17,7 @@ Fields added to the JSON (the schema allows more than its required fields):
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -26,6 +27,7 @@ from hgdl.errors import HgdlRuntimeError, HgdlUsageError
 from hgdl.runtime import spread as spr
 from hgdl.runtime.entropies import read_entropy_json
 from hgdl.runtime.json_series import json_series as _series
+from hgdl.runtime.json_series import rounded
 
 if TYPE_CHECKING:
     from hgdl.machine import Machine
@@ -41,20 +43,37 @@ def quantile_key(q: float) -> str:
     return f"q{round(q * 100):02d}"
 
 
-def spread_json(sp: spr.Spread, index: tuple[int, ...] = ()) -> dict[str, list[float]]:
-    """One series' spread as ``{"std": ..., "q05": ..., ...}``; ``index`` selects a slot."""
+_QUANTILE_KEYS = [quantile_key(q) for q in spr.QUANTILES]
+
+
+def _listed(values: np.ndarray) -> list[float]:
+    """A slice of an array :func:`rounded` already made JSON's as a list."""
+    return values.reshape(-1).tolist()  # type: ignore[no-any-return]
+
+
+def spread_json(sp: spr.Spread, index: tuple[int, ...] = (), *,
+                series: Callable[[np.ndarray], list[float]] = _series) -> dict[str, list[float]]:
+    """One series' spread as ``{"std": ..., "q05": ..., ...}``; ``index`` selects a slot;
+    ``series``: how a slice becomes a list (:func:`_listed` for a :func:`rounded_spread`)."""
     sel: tuple[Any, ...] = (slice(None), *index)
-    out = {"std": _series(sp.std[sel])}
-    for i, q in enumerate(spr.QUANTILES):
+    out = {"std": series(sp.std[sel])}
+    for i, key in enumerate(_QUANTILE_KEYS):
         at: tuple[Any, ...] = (i, *sel)
-        out[quantile_key(q)] = _series(sp.quantiles[at])
+        out[key] = series(sp.quantiles[at])
     return out
 
 
-def samples_json(values: np.ndarray, index: tuple[int, ...] = ()) -> list[list[float]]:
-    """(iterations, N, ...) sample functions as one series per run."""
+def rounded_spread(sp: spr.Spread) -> spr.Spread:
+    """``sp`` with its arrays as the JSON writes them (:func:`rounded`)."""
+    return spr.Spread(rounded(sp.std), rounded(sp.quantiles))
+
+
+def samples_json(values: np.ndarray, index: tuple[int, ...] = (), *,
+                 series: Callable[[np.ndarray], list[float]] = _series) -> list[list[float]]:
+    """(iterations, N, ...) sample functions as one series per run (``series`` as in
+    :func:`spread_json`)."""
     sel: list[tuple[Any, ...]] = [(slice(None), r, *index) for r in range(values.shape[1])]
-    return [_series(values[s]) for s in sel]
+    return [series(values[s]) for s in sel]
 
 
 def add_fields(results: Results, doc: dict[str, Any]) -> None:
@@ -66,13 +85,16 @@ def add_fields(results: Results, doc: dict[str, Any]) -> None:
         ("productions", results.production_entries(), "production_probability", top),
         ("algorithms", results.algorithm_entries(), "algorithm_probability", bottom),
     ):
+        # every entry's spread and samples are slices: their arrays rounded once, whole
+        spread = rounded_spread(sp[name]) if name in sp else None
+        samples = rounded(sm[name]) if name in sm else None
         for out, e in zip(doc[kind], entries, strict=True):
             slot = (e["automaton"], e["slot"])
             out["visited"] = bool(visited[e["automaton"]])
-            if name in sp:
-                out["probability_spread"] = spread_json(sp[name], slot)
-            if name in sm:
-                out["probability_samples"] = samples_json(sm[name], slot)
+            if spread is not None:
+                out["probability_spread"] = spread_json(spread, slot, series=_listed)
+            if samples is not None:
+                out["probability_samples"] = samples_json(samples, slot, series=_listed)
     for out, e in zip(doc["events"], results.event_entries(), strict=True):
         out["visited"] = bool(bottom[e["automaton"]])
     if not sp:

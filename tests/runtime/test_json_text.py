@@ -41,20 +41,6 @@ def test_same_text_as_json(document: object, indent: int) -> None:
     assert json_text.dumps(document, indent=indent) == json.dumps(document, indent=indent)
 
 
-def test_repeated_values_across_calls_keep_their_text() -> None:
-    first = [0.1, -0.0, 0.0, 0.1]  # 0.0 and -0.0 are one dict key: not conflated
-    assert json_text.dumps([[0.0, 0.1], first, [-0.0, 0.1], [0.0]]) == json.dumps(
-        [[0.0, 0.1], first, [-0.0, 0.1], [0.0]], indent=1)
-
-
-def test_cache_is_bounded(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(json_text, "_LIMIT", 10)
-    values = [i / 7 for i in range(50)]
-    assert json_text.dumps([values, values]) == json.dumps([values, values], indent=1)
-    json_text.dumps([1.0])
-    assert len(json_text._FLOAT_TEXT) <= 11
-
-
 @pytest.mark.parametrize("bad", [{"x": np.int64(1)}, [object()], {(1, 2): 3}, {"s": {1, 2}}])
 def test_what_json_refuses_is_refused(bad: object) -> None:
     with pytest.raises(TypeError) as expected:
@@ -69,3 +55,36 @@ def test_dump_passes_the_same_text_in_pieces() -> None:
     pieces: list[str] = []
     json_text.dump(document, pieces.append, indent=1)
     assert len(pieces) > 1 and "".join(pieces) == json.dumps(document, indent=1)
+
+
+def test_rounded_is_json_series_element_by_element() -> None:
+    import struct
+
+    from hgdl.runtime.json_series import json_series, rounded
+
+    rng = np.random.default_rng(3)
+    values = np.concatenate([rng.random(499), rng.random(300) * 1e4, [0.0, -0.0, math.nan,
+                             math.inf, -math.inf, 1e-13, -1e-13, 0.1 + 0.2, 5e-13]])
+    values = np.repeat(values, 2)  # 1616 = 4 x 202 x 2
+    rng.shuffle(values)
+    grid = values.reshape(4, -1, 2)
+    got = rounded(grid)
+    assert got.shape == grid.shape and got.base is None
+    bits = [struct.pack("d", x) for x in got.reshape(-1).tolist()]
+    assert bits == [struct.pack("d", x) for x in json_series(grid)]
+    assert rounded(np.zeros((0, 3))).shape == (0, 3)
+
+
+def test_rounded_is_pythons_round_on_ties_and_every_range() -> None:
+    from hgdl.runtime.json_series import rounded
+
+    rng = np.random.default_rng(11)
+    values = np.concatenate([
+        rng.random(20000), rng.random(5000) * 4096, -rng.random(5000) * 100,
+        rng.random(5000) * 1e-11, np.arange(1, 20001) / 8192.0,  # exact ties at 12 decimals
+        np.arange(-2000, 2000) * 0.5e-12, rng.standard_normal(5000) * 1e-13,
+        10 ** rng.uniform(-16, 6, 20000), [4095.9999999999995, 4096.0, 1e300, -1e300]])
+    expected = np.array([round(v, 12) for v in values.tolist()])
+    zero = values == 0.0
+    expected[zero] = values[zero]
+    assert rounded(values).view(np.int64).tolist() == expected.view(np.int64).tolist()
