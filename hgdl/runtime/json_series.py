@@ -13,6 +13,9 @@ non-zero floats have the same bits, zeros (either sign) are their own rounding, 
 
 from __future__ import annotations
 
+import math
+from typing import Any
+
 import numpy as np
 
 #: distinct values rounded so far -> their rounding (cleared when it grows past this size)
@@ -81,3 +84,52 @@ def rounded(values: np.ndarray) -> np.ndarray:
     zero = x == 0.0
     out[zero] = x[zero]
     return result
+
+
+class Series(list):  # type: ignore[type-arg]
+    """One series as the JSON texts of its items (``json_text`` writes them as a list)."""
+
+    __slots__ = ()
+
+
+class Distinct:
+    """Wide arrays as codes into their distinct :func:`rounded` values, so that a series
+    sliced from one costs an index and a ``tolist``, and each distinct value is rounded and
+    written as text once (a 16-variable machine's results hold about 33 million numbers,
+    6.5 million of them distinct).
+
+    :meth:`codes` registers an array and returns its codes (an int64 array of its shape that
+    owns its memory); :meth:`series` turns a slice of those codes into the series: floats,
+    or with ``text`` a :class:`Series` of the items' JSON texts (``float.__repr__`` with
+    ``NaN``, ``Infinity``).  Zeros keep their sign (-0.0 is a value of its own).
+    """
+
+    def __init__(self, text: bool = False) -> None:
+        self.text = text
+        self._tables: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def codes(self, values: np.ndarray) -> np.ndarray:
+        r = rounded(values)
+        distinct, where = np.unique(r, return_inverse=True)
+        codes = np.array(where.reshape(r.shape), dtype=np.int64)  # a copy: its own memory
+        distinct[distinct == 0.0] = 0.0  # the zero found is +0.0 ...
+        negative = (r == 0.0) & np.signbit(r)
+        if negative.any():  # ... and -0.0 one of its own
+            codes[negative] = distinct.size
+            distinct = np.append(distinct, -0.0)
+        texts = np.array(["NaN" if x != x else ("Infinity" if x == math.inf else (
+            "-Infinity" if x == -math.inf else float.__repr__(x))) for x in distinct.tolist()],
+            dtype=object)
+        self._tables[id(codes)] = (codes, distinct, texts)
+        return codes
+
+    def series(self, codes: np.ndarray) -> list[Any]:
+        """The series of ``codes``, a slice (or the whole) of an array :meth:`codes` made."""
+        owner = codes if codes.base is None else codes.base
+        _, distinct, texts = self._tables[id(owner)]
+        index = codes.reshape(-1)
+        return Series(texts[index].tolist()) if self.text else distinct[index].tolist()
+
+    def __contains__(self, codes: np.ndarray) -> bool:
+        owner = codes if codes.base is None else codes.base
+        return id(owner) in self._tables

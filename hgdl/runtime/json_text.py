@@ -7,7 +7,8 @@ text: the same separators (``","`` between items, ``": "`` after keys), the same
 strings as ``json`` escapes them (ASCII), floats as ``float.__repr__`` with ``NaN``,
 ``Infinity`` and ``-Infinity``, and the same ``TypeError`` for what JSON cannot hold; but a
 list whose items are all floats (or all ints) - every series - is written by one ``join`` of
-the items' ``repr``s.
+the items' ``repr``s, and a :class:`hgdl.runtime.json_series.Series` (items that are texts
+already) by one ``join`` of them.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 from typing import Any
+
+from hgdl.runtime.json_series import Series
 
 __all__ = ["dump", "dumps"]
 
@@ -71,7 +74,9 @@ def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) ->
         inner = "\n" + " " * (indent * (level + 1))
         out("[" + inner)
         kinds = set(map(type, value))
-        if kinds == {float}:
+        if type(value) is Series:  # items already JSON's texts
+            out(("," + inner).join(value))
+        elif kinds == {float}:
             out(_floats(list(value), "," + inner))
         elif kinds == {int}:
             out(("," + inner).join(map(int.__repr__, value)))

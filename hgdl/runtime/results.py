@@ -18,8 +18,8 @@ from hgdl.files import atomic_path, write_set_atomic
 from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
+from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
-from hgdl.runtime.json_series import rounded
 from hgdl.runtime.program import Program
 
 SCHEMA = "hgdl.results/1"
@@ -195,17 +195,16 @@ class Results:
     # ------------------------------------------------------------------ outputs
     def to_dict(self) -> dict[str, Any]:
         """The ``hgdl.results/1`` layout (series as lists)."""
+        return self._document(Distinct())
 
-        # the entries' series are slices of a few wide arrays: each rounded once, whole
-        # (json_series.rounded), then a slice of it is its list
+    def _document(self, distinct: Distinct) -> dict[str, Any]:
+        """:meth:`to_dict`, the series of the entries (wide arrays sliced) made by
+        ``distinct`` (floats, or for :meth:`to_json` their texts already)."""
         view = replace(self, means={
-            k: (rounded(v) if k in _ENTRY_SERIES else v) for k, v in self.means.items()})
-        done = {id(v) for k, v in view.means.items() if v is not self.means[k]}
+            k: (distinct.codes(v) if k in _ENTRY_SERIES else v) for k, v in self.means.items()})
 
-        def listed(v: np.ndarray) -> list[float]:
-            if v.base is not None and id(v.base) in done:
-                return v.reshape(-1).tolist()  # type: ignore[no-any-return]
-            return _series(v)
+        def listed(v: np.ndarray) -> list[Any]:
+            return distinct.series(v) if v in distinct else _series(v)
 
         def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
             out = []
@@ -254,7 +253,7 @@ class Results:
             doc["entropy"] = entropy_json(self.program, self.means, self.fixed_task)
         from hgdl.runtime.results_io import add_fields
 
-        add_fields(self, doc)
+        add_fields(self, doc, distinct)
         from hgdl.runtime.estimation_report import state_fields
 
         state_fields(self, doc)
@@ -284,7 +283,7 @@ class Results:
         """Write :meth:`to_dict` as JSON (``json.dumps(..., indent=1)``'s text), atomically."""
         from hgdl.runtime.json_text import dump
 
-        document = self.to_dict()
+        document = self._document(Distinct(text=True))
         with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
             dump(document, f.write, indent=1)
             f.write("\n")

@@ -26,8 +26,8 @@ import numpy as np
 from hgdl.errors import HgdlRuntimeError, HgdlUsageError
 from hgdl.runtime import spread as spr
 from hgdl.runtime.entropies import read_entropy_json
+from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
-from hgdl.runtime.json_series import rounded
 
 if TYPE_CHECKING:
     from hgdl.machine import Machine
@@ -46,15 +46,10 @@ def quantile_key(q: float) -> str:
 _QUANTILE_KEYS = [quantile_key(q) for q in spr.QUANTILES]
 
 
-def _listed(values: np.ndarray) -> list[float]:
-    """A slice of an array :func:`rounded` already made JSON's as a list."""
-    return values.reshape(-1).tolist()  # type: ignore[no-any-return]
-
-
 def spread_json(sp: spr.Spread, index: tuple[int, ...] = (), *,
-                series: Callable[[np.ndarray], list[float]] = _series) -> dict[str, list[float]]:
+                series: Callable[[np.ndarray], list[Any]] = _series) -> dict[str, list[Any]]:
     """One series' spread as ``{"std": ..., "q05": ..., ...}``; ``index`` selects a slot;
-    ``series``: how a slice becomes a list (:func:`_listed` for a :func:`rounded_spread`)."""
+    ``series``: how a slice becomes a list (``Distinct.series`` for a spread of codes)."""
     sel: tuple[Any, ...] = (slice(None), *index)
     out = {"std": series(sp.std[sel])}
     for i, key in enumerate(_QUANTILE_KEYS):
@@ -63,21 +58,18 @@ def spread_json(sp: spr.Spread, index: tuple[int, ...] = (), *,
     return out
 
 
-def rounded_spread(sp: spr.Spread) -> spr.Spread:
-    """``sp`` with its arrays as the JSON writes them (:func:`rounded`)."""
-    return spr.Spread(rounded(sp.std), rounded(sp.quantiles))
-
-
 def samples_json(values: np.ndarray, index: tuple[int, ...] = (), *,
-                 series: Callable[[np.ndarray], list[float]] = _series) -> list[list[float]]:
+                 series: Callable[[np.ndarray], list[Any]] = _series) -> list[list[Any]]:
     """(iterations, N, ...) sample functions as one series per run (``series`` as in
     :func:`spread_json`)."""
     sel: list[tuple[Any, ...]] = [(slice(None), r, *index) for r in range(values.shape[1])]
     return [series(values[s]) for s in sel]
 
 
-def add_fields(results: Results, doc: dict[str, Any]) -> None:
-    """Add the spread, sample and visited fields of the module docstring to ``doc``."""
+def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct | None = None) -> None:
+    """Add the spread, sample and visited fields of the module docstring to ``doc``; the
+    entries' spreads and samples (slices of wide arrays) made by ``distinct``."""
+    distinct = Distinct() if distinct is None else distinct
     top, bottom = results.visited("top"), results.visited("bottom")
     sp, sm = results.spread, results.samples
     n_samples = next(iter(sm.values())).shape[1] if sm else 0
@@ -86,15 +78,17 @@ def add_fields(results: Results, doc: dict[str, Any]) -> None:
         ("algorithms", results.algorithm_entries(), "algorithm_probability", bottom),
     ):
         # every entry's spread and samples are slices: their arrays rounded once, whole
-        spread = rounded_spread(sp[name]) if name in sp else None
-        samples = rounded(sm[name]) if name in sm else None
+        spread = (spr.Spread(distinct.codes(sp[name].std), distinct.codes(sp[name].quantiles))
+                  if name in sp else None)
+        samples = distinct.codes(sm[name]) if name in sm else None
         for out, e in zip(doc[kind], entries, strict=True):
             slot = (e["automaton"], e["slot"])
             out["visited"] = bool(visited[e["automaton"]])
             if spread is not None:
-                out["probability_spread"] = spread_json(spread, slot, series=_listed)
+                out["probability_spread"] = spread_json(spread, slot, series=distinct.series)
             if samples is not None:
-                out["probability_samples"] = samples_json(samples, slot, series=_listed)
+                out["probability_samples"] = samples_json(samples, slot,
+                                                          series=distinct.series)
     for out, e in zip(doc["events"], results.event_entries(), strict=True):
         out["visited"] = bool(bottom[e["automaton"]])
     if not sp:
