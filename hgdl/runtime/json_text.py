@@ -54,6 +54,19 @@ def _key(key: Any) -> str:
     raise TypeError(f"keys must be str, int, float, bool or None, not {key.__class__.__name__}")
 
 
+def _bool(value: bool) -> str:
+    return "true" if value else "false"
+
+
+def _null(value: None) -> str:
+    return "null"
+
+
+#: the text of a value of exactly one of these types (subclasses take :func:`_write`'s path)
+_SCALARS: dict[type, Callable[[Any], str]] = {
+    str: _encode_string, float: _float, int: int.__repr__, bool: _bool, type(None): _null}
+
+
 def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) -> None:
     if isinstance(value, str):
         out(_encode_string(value))
@@ -81,10 +94,16 @@ def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) ->
         elif kinds == {int}:
             out(("," + inner).join(map(int.__repr__, value)))
         else:
+            scalars = _SCALARS
             for i, item in enumerate(value):
-                if i:
-                    out("," + inner)
-                _write(item, level + 1, indent, out)
+                text = scalars.get(type(item))
+                separator = "," + inner if i else ""
+                if text is not None:
+                    out(separator + text(item))
+                else:
+                    if separator:
+                        out(separator)
+                    _write(item, level + 1, indent, out)
         out("\n" + " " * (indent * level) + "]")
     elif isinstance(value, dict):
         if not value:
@@ -92,9 +111,15 @@ def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) ->
             return
         inner = "\n" + " " * (indent * (level + 1))
         out("{" + inner)
+        scalars = _SCALARS
         for i, (key, item) in enumerate(value.items()):
-            out(("," + inner if i else "") + _key(key) + ": ")
-            _write(item, level + 1, indent, out)
+            name = _encode_string(key) if type(key) is str else _key(key)
+            text = scalars.get(type(item))
+            if text is not None:
+                out(("," + inner if i else "") + name + ": " + text(item))
+            else:
+                out(("," + inner if i else "") + name + ": ")
+                _write(item, level + 1, indent, out)
         out("\n" + " " * (indent * level) + "}")
     else:
         raise TypeError(f"Object of type {value.__class__.__name__} is not JSON serializable")
@@ -108,6 +133,17 @@ def dumps(document: Any, indent: int = 1) -> str:
 
 
 def dump(document: Any, write: Callable[[str], object], indent: int = 1) -> None:
-    """:func:`dumps`'s text passed to ``write`` in pieces (at most a series long), so the
+    """:func:`dumps`'s text passed to ``write`` in pieces of about a thousand values, so the
     whole text never exists at once."""
-    _write(document, 0, indent, write)
+    pieces: list[str] = []
+    add = pieces.append
+
+    def out(text: str) -> None:
+        add(text)
+        if len(pieces) >= 1024:
+            write("".join(pieces))
+            pieces.clear()
+
+    _write(document, 0, indent, out)
+    if pieces:
+        write("".join(pieces))

@@ -52,7 +52,7 @@ def test_what_json_refuses_is_refused(bad: object) -> None:
 
 
 def test_dump_passes_the_same_text_in_pieces() -> None:
-    document = {"a": [0.5] * 30, "b": [{"c": [1, 2]}, "d"]}
+    document = {"a": [0.5] * 30, "b": [{"c": [1, 2], "d": [{"e": None}]}] * 2000}
     pieces: list[str] = []
     json_text.dump(document, pieces.append, indent=1)
     assert len(pieces) > 1 and "".join(pieces) == json.dumps(document, indent=1)
