@@ -293,7 +293,27 @@ def growth(work: Path, timeout: float, full: bool) -> list[Row]:
             last = (run.stderr.strip().splitlines() or ["?"])[-1][:60]
             result = f"exit {run.returncode} after {run.wall:.1f} s: {last}"
         rows.append(Row(f"10 x 50: {label}", "follows use", result, before, None))
+        if label in _WRITTEN:  # the same with the results JSON written
+            out = work / f"growth{k}.json"
+            run = measure([*HGDL, "simulate", str(path), "--quiet", "--out", str(out)],
+                          cwd=ROOT, env=_env(), timeout=timeout)
+            size = out.stat().st_size / 1e6 if out.exists() else 0.0
+            result = (f"{run.wall:.2f} s (CPU {run.cpu:.2f} s), {run.peak_mib:.0f} MB, "
+                      f"{size:.0f} MB of JSON" if run.returncode == 0
+                      else f"exit {run.returncode} after {run.wall:.1f} s")
+            rows.append(Row(f"10 x 50: {label}, --out", "follows use", result,
+                            _WRITTEN[label], None))
+            out.unlink(missing_ok=True)
     return rows
+
+
+#: the growth cases also run with ``--out``, and their CPU and peak before the JSON writer
+#: (f8ec74e, quiet machine)
+_WRITTEN = {
+    "1000 events, one production each": "CPU 7.3 s, 262 MB",
+    "16 binary variables, one per event": "CPU 122 s, 4.4 GB",
+    "10000 events, one production each": "CPU 71 s, 2.0 GB",
+}
 
 
 def _load() -> str:
