@@ -63,6 +63,16 @@ def rounded(values: np.ndarray) -> np.ndarray:
     given = np.asarray(values, dtype=np.float64)
     result = np.empty(given.shape)  # its own memory: slices of it have it as their base
     x, out = given.reshape(-1), result.reshape(-1)
+    for start in range(0, x.size, _CHUNK):  # the temporaries a chunk long
+        _round_into(x[start:start + _CHUNK], out[start:start + _CHUNK])
+    return result
+
+
+_CHUNK = 1 << 18
+
+
+def _round_into(x: np.ndarray, out: np.ndarray) -> None:
+    """:func:`rounded` of the 1-d ``x`` written into ``out``."""
     size = np.abs(x)
     fast = (size >= 1e-14) & (size < _FAST)
     a = x[fast]
@@ -83,7 +93,6 @@ def rounded(values: np.ndarray) -> np.ndarray:
         out[slow] = [round(v, 12) for v in x[slow].tolist()]
     zero = x == 0.0
     out[zero] = x[zero]
-    return result
 
 
 class Series(list):  # type: ignore[type-arg]

@@ -106,3 +106,13 @@ def test_distinct_series_are_json_series_of_the_slices_and_their_texts() -> None
             assert json_text.dumps({"s": texts.series(text_codes[:, a, k])}) == json.dumps(
                 {"s": expected}, indent=1)
     assert codes[:, 0, 0] in floats and grid[:, 0, 0] not in floats
+
+
+def test_rounded_in_chunks_is_rounded_at_once(monkeypatch: pytest.MonkeyPatch) -> None:
+    from hgdl.runtime import json_series
+
+    scales = 10.0 ** np.array([-13, -7, 0, 3, 5])[:, None, None]  # every branch of rounded
+    values = np.random.default_rng(4).random((5, 9, 2)) * scales
+    whole = json_series.rounded(values)
+    monkeypatch.setattr(json_series, "_CHUNK", 7)
+    assert json_series.rounded(values).view(np.int64).tolist() == whole.view(np.int64).tolist()
