@@ -13,7 +13,6 @@ non-zero floats have the same bits, zeros (either sign) are their own rounding, 
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -126,9 +125,10 @@ class Distinct:
         if negative.any():  # ... and -0.0 one of its own
             codes[negative] = distinct.size
             distinct = np.append(distinct, -0.0)
-        texts = np.array(["NaN" if x != x else ("Infinity" if x == math.inf else (
-            "-Infinity" if x == -math.inf else float.__repr__(x))) for x in distinct.tolist()],
-            dtype=object)
+        texts = np.array(list(map(float.__repr__, distinct.tolist())), dtype=object)
+        for i in np.flatnonzero(~np.isfinite(distinct)).tolist():  # as json writes them
+            x = float(distinct[i])
+            texts[i] = "NaN" if x != x else ("Infinity" if x > 0 else "-Infinity")
         self._tables[id(codes)] = (codes, distinct, texts)
         return codes
 
