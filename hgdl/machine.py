@@ -8,8 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
-import hashlib
-import json
+import functools
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -28,6 +27,9 @@ if TYPE_CHECKING:
 
 def _fingerprint(model: MachineModel, scenario: str | None) -> str:
     """A hash of what shapes the learning state: names, costs, grammar, states, settings."""
+    import hashlib  # here: only a learner's state file reads the fingerprint
+    import json
+
     parts: list[Any] = [model.name, scenario]
     parts.append([(v.name, v.values, v.initial) for v in model.environment.variables])
     for e in model.events:
@@ -86,7 +88,12 @@ class Machine:
         self.model = model
         self.scenario = scenario
         self.program: Program = compile_machine(model, scenario)
-        self.fingerprint = _fingerprint(model, scenario)
+
+    @functools.cached_property
+    def fingerprint(self) -> str:
+        """:func:`_fingerprint` of the model and scenario, computed when first read (a learner's
+        state file is written or checked)."""
+        return _fingerprint(self.model, self.scenario)
 
     def __repr__(self) -> str:
         scen = f", scenario={self.scenario!r}" if self.scenario else ""
@@ -126,13 +133,20 @@ class Machine:
     ):  # -> Results
         """Run the execution algorithm over ``runs`` sample functions (defaults from the file).
 
-        ``jobs`` processes share the runs; the results do not depend on it.  The default is one
-        process, this one, so implementations with side effects act in the caller's process;
-        ``jobs > 1``, ``isolated=True`` or a ``timeout`` run the runs in forked worker processes
-        (:mod:`hgdl.runtime.workers`), where an implementation that ends its process is reported
-        as an error naming it.  ``timeout`` bounds every call into an implementation or world
-        model, in seconds.  A failing worker raises :class:`~hgdl.runtime.workers.WorkerFailure`
-        whose ``results`` holds what the other workers completed (``completed`` False).
+        ``jobs`` groups share the runs; the results do not depend on it.  A table-driven
+        machine (no implementation, monitor or world model:
+        :func:`~hgdl.runtime.workers.runs_on_threads`) runs its groups on threads of this
+        process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL); its default is
+        every CPU when the kernels simulate it, each CPU gets at least 200 runs and the spread's
+        per-run values held meanwhile stay within 128 MB, else 1
+        (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
+        machine's default is one group in this thread, so implementations with side effects act
+        in the caller's process; for it ``jobs > 1``, and for any machine ``isolated=True`` or a
+        ``timeout``, run the runs in forked worker processes (:mod:`hgdl.runtime.workers`), where
+        an implementation that ends its process is reported as an error naming it.
+        ``timeout`` bounds every call into an implementation or world model, in seconds.  A
+        failing worker raises :class:`~hgdl.runtime.workers.WorkerFailure` whose ``results``
+        holds what the other workers completed (``completed`` False).
 
         A KeyboardInterrupt stops within about one task run and returns what was completed
         (``results.completed`` is False).
@@ -169,15 +183,18 @@ class Machine:
             from hgdl.analysis.entropy_report import parse_task
 
             named = parse_task(self.model, entropy_task)
-        if jobs is None:
-            jobs = 1
         from hgdl.runtime import memory
         from hgdl.runtime.spread import gathered_series
-        from hgdl.runtime.workers import WorkerFailure
+        from hgdl.runtime.workers import WorkerFailure, thread_jobs
 
         if samples < 0:
             raise HgdlUsageError(f"samples must be at least 0 (got {samples})")
         gather = gathered_series(prog, runs, iterations) if spread or samples else ()
+        if jobs is None:
+            held = (memory.spread_bytes(prog, runs, iterations, gather, samples, True)
+                    - memory.spread_bytes(prog, runs, iterations, gather, samples, False))
+            forked = isolated or timeout is not None
+            jobs = 1 if forked else thread_jobs(prog, runs, iterations, held)
         processes = min(jobs, runs) > 1 or isolated or timeout is not None
         memory.check_simulation(prog, runs, iterations, gather, samples, processes)
         try:

@@ -176,6 +176,114 @@ static int settled(const double *mass, const double *succeed, int64_t nc, int64_
     return 1;
 }
 
+/* a sum over the productions (np.sum or in order) */
+typedef double (*summation)(const double *, int64_t);
+
+/* The sum `over` of P terms of which only the n at the productions `active` (increasing) may be
+ * other than zero, given in order in `terms`: in order, the zeros left out, when the sum is in
+ * order (sequential_sum, np_sum below 8 terms: from +0.0, a sum that is never -0.0, so adding a
+ * zero leaves it as it is); else numpy's pairwise sum of the P terms with +0.0 at the others
+ * (a zero's sign changes no sum that is not zero, and np_sum's result starts from +0.0). */
+static inline double active_sum(const double *terms, const int64_t *active, int64_t n, int64_t P,
+                                summation over, double *full)
+{
+    if (over == sequential_sum || P < 8) {
+        double res = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            res += terms[i];
+        }
+        return res;
+    }
+    for (int64_t q = 0; q < P; q++) {
+        full[q] = 0.0;
+    }
+    for (int64_t i = 0; i < n; i++) {
+        full[active[i]] = terms[i];
+    }
+    return over(full, P);
+}
+
+/* One step of derivation_terms for every command (entropy.derivation_terms: the terms of the
+ * productions from the mass at their premises, added to the three sums, then the mass passed on
+ * to the following nonterminals), over the productions whose premise holds mass or success
+ * only: with every production's p, R, H and choice term finite (the caller's check), the others'
+ * terms are exact zeros, which change no sum (active_sum) and no mass (+0.0 plus a zero is
+ * +0.0).  Returns whether any mass or success is left. */
+static int active_step(double *mass, double *succeed, const double *p_r, const double *r_r,
+                       const double *h_r, const double *choice, const int64_t *premise,
+                       const int64_t *following, int64_t NC, int64_t NN, int64_t P,
+                       summation over_choice, summation over_flow, summation over_good,
+                       double *eq, double *mean, double *rel, double *full)
+{
+    int64_t active[P > 0 ? P : 1];
+    double f[P > 0 ? P : 1], g[P > 0 ? P : 1], terms[P > 0 ? P : 1];
+    int any = 0;
+    for (int64_t c = 0; c < NC; c++) {
+        double *m = mass + c * NN, *s = succeed + c * NN;
+        int64_t n = 0;
+        for (int64_t q = 0; q < P; q++) {
+            if (m[premise[q]] != 0.0 || s[premise[q]] != 0.0) {
+                active[n++] = q;
+            }
+        }
+        for (int64_t i = 0; i < n; i++) {
+            const int64_t q = active[i];
+            f[i] = m[premise[q]] * p_r[q];
+            g[i] = s[premise[q]] * p_r[q] * r_r[q];
+            terms[i] = m[premise[q]] * choice[q];
+        }
+        eq[c] = eq[c] + active_sum(terms, active, n, P, over_choice, full);
+        for (int64_t i = 0; i < n; i++) {
+            terms[i] = f[i] * h_r[active[i]];
+        }
+        mean[c] = mean[c] + active_sum(terms, active, n, P, over_flow, full);
+        for (int64_t i = 0; i < n; i++) {
+            terms[i] = following[active[i]] < 0 ? g[i] : 0.0;
+        }
+        rel[c] = rel[c] + active_sum(terms, active, n, P, over_good, full);
+        for (int64_t nt = 0; nt < NN; nt++) {
+            m[nt] = 0.0;
+            s[nt] = 0.0;
+        }
+        for (int64_t i = 0; i < n; i++) {
+            const int64_t next = following[active[i]];
+            if (next >= 0) {
+                m[next] += f[i];
+                s[next] += g[i];
+            }
+        }
+        for (int64_t nt = 0; nt < NN; nt++) {
+            any |= m[nt] != 0.0 || s[nt] != 0.0;
+        }
+    }
+    return any;
+}
+
+/* entropy._Settled's bound for one run: the terms' sums over all productions into per_step,
+ * and the largest mass a nonterminal passes on (with a margin for rounding), returned; none of
+ * them changes during the derivation, so they are computed when first needed */
+static double settle_bound(const double *p_r, const double *r_r, const double *h_r,
+                           const double *choice, const int64_t *premise,
+                           const int64_t *following, int64_t NN, int64_t P, double *goes_on,
+                           double *per_step)
+{
+    for (int64_t nt = 0; nt < NN; nt++) {
+        goes_on[nt] = 0.0;
+    }
+    for (int64_t q = 0; q < P; q++) {
+        per_step[0] += choice[q];
+        per_step[1] += p_r[q] * h_r[q];
+        per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
+        goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
+    }
+    double growth = 0.0;
+    for (int64_t nt = 0; nt < NN; nt++) {
+        growth = goes_on[nt] > growth ? goes_on[nt] : growth;
+    }
+    growth *= 1.0 + 1e-12;
+    return growth > 1.0 ? growth : 1.0;
+}
+
 /* The values v (width) of one series of run r at row b: summed (quantized or counted) and/or
  * written out. */
 static inline void emit(int64_t *const *sums, double *const *values, int which, int counted,
@@ -375,7 +483,6 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     const int regret = (int)dim[D_REGRET], all_direct = (int)dim[D_ALL_DIRECT];
     /* the sums numpy makes in order (its arrays' layout: statistics._sequential): derivation_terms'
      * three over the productions, each production's events' entropies, its events' costs */
-    typedef double (*summation)(const double *, int64_t);
     const int64_t sequential = dim[D_SEQUENTIAL];
     const summation over_choice = sequential & 1 ? sequential_sum : np_sum;
     const summation over_flow = sequential & 2 ? sequential_sum : np_sum;
@@ -450,16 +557,19 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 if (from < 0) {
                     continue; /* the previous task run's row: its estimates are kept */
                 }
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = 1.0 - br[o + i] + cost[o + i];
-                }
+                const int64_t *algorithms = changed_algorithms + at * wb + o;
                 local_move(totals, last, local_at(LOCAL_P, wb, AB) + o, bp + o, KB, 0);
-                local_move(totals, last, local_at(LOCAL_R, wb, AB) + o, br + o, KB, 0);
-                local_move(totals, last, local_at(LOCAL_J, wb, AB) + o, row, KB, 0);
-                local_move(totals, last, local_at(LOCAL_N, wb, AB) + o, bn + o, KB, 1);
+                for (int64_t i = 0; i < KB; i++) {
+                    if (algorithms[i] < 0) {
+                        continue; /* its R and n are the previous task run's: so is J */
+                    }
+                    const double j_i = 1.0 - br[o + i] + cost[o + i];
+                    local_move(totals, last, local_at(LOCAL_R, wb, AB) + o + i, br + o + i, 1, 0);
+                    local_move(totals, last, local_at(LOCAL_J, wb, AB) + o + i, &j_i, 1, 0);
+                    local_move(totals, last, local_at(LOCAL_N, wb, AB) + o + i, bn + o + i, 1, 1);
+                }
                 local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
                 const double *lbp = logs + from;
-                const int64_t *algorithms = changed_algorithms + at * wb + o;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
                 }
@@ -598,30 +708,24 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     succeed[c * NN + nt] = mass[c * NN + nt];
                 }
             }
-            /* entropy._Settled's bound: the terms' sums over all productions, and the largest
-             * mass a nonterminal passes on (with a margin for rounding); none of them changes
-             * during the derivation */
+            /* entropy._Settled's bound (settle_bound), computed at the first check */
             double per_step[3] = {0.0, 0.0, 0.0}, growth = 1.0;
-            if (steps > SETTLE_EVERY) {
-                for (int64_t nt = 0; nt < NN; nt++) {
-                    goes_on[nt] = 0.0;
-                }
-                for (int64_t q = 0; q < P; q++) {
-                    per_step[0] += choice[q];
-                    per_step[1] += p_r[q] * h_r[q];
-                    per_step[2] += following[q] < 0 ? p_r[q] * r_r[q] : 0.0;
-                    goes_on[premise[q]] += following[q] < 0 ? 0.0 : p_r[q];
-                }
-                growth = 0.0;
-                for (int64_t nt = 0; nt < NN; nt++) {
-                    growth = goes_on[nt] > growth ? goes_on[nt] : growth;
-                }
-                growth *= 1.0 + 1e-12;
-                growth = growth > 1.0 ? growth : 1.0;
+            int bounded = 0;
+            /* a production whose premise has no mass (nor success) adds exact zeros to
+             * every sum when its terms are finite: skipped (active_step) */
+            double probe = 0.0; /* x - x: 0 when x is finite, NaN at an infinity or NaN */
+            for (int64_t q = 0; q < P; q++) {
+                probe += (p_r[q] - p_r[q]) + (r_r[q] - r_r[q]) + (h_r[q] - h_r[q])
+                         + (choice[q] - choice[q]);
             }
+            const int finite = probe == 0.0;
             for (int64_t step = 0; step < steps; step++) {
                 int any = 0;
-                for (int64_t c = 0; c < NC; c++) {
+                if (finite) {
+                    any = active_step(mass, succeed, p_r, r_r, h_r, choice, premise, following,
+                                      NC, NN, P, over_choice, over_flow, over_good, eq, mean,
+                                      rel, row);
+                } else for (int64_t c = 0; c < NC; c++) {
                     const double *m = mass + c * NN, *s = succeed + c * NN;
                     double *f = flow + c * P, *g = good + c * P;
                     for (int64_t q = 0; q < P; q++) {
@@ -641,7 +745,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     }
                     rel[c] = rel[c] + over_good(row, P);
                 }
-                for (int64_t c = 0; c < NC; c++) {
+                for (int64_t c = 0; !finite && c < NC; c++) {
                     double *m = mass + c * NN, *s = succeed + c * NN;
                     const double *f = flow + c * P, *g = good + c * P;
                     for (int64_t nt = 0; nt < NN; nt++) {
@@ -662,6 +766,11 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     break; /* every further step adds exact zeros */
                 }
                 if (step % SETTLE_EVERY == SETTLE_EVERY - 1 && step + 1 < steps) {
+                    if (!bounded) {
+                        growth = settle_bound(p_r, r_r, h_r, choice, premise, following, NN, P,
+                                              goes_on, per_step);
+                        bounded = 1;
+                    }
                     if (settled(mass, succeed, NC, NN, growth, steps - step - 1, per_step, eq,
                                 mean, rel)) {
                         break; /* every further step adds less than half an ulp to every sum */
