@@ -8,20 +8,27 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from hgdl.files import atomic_path, write_set_atomic, write_text_atomic
+from hgdl.files import atomic_path, write_set_atomic
 from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
+from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
 
 SCHEMA = "hgdl.results/1"
+
+#: the mean series the production, algorithm and event entries hold
+_ENTRY_SERIES = frozenset({
+    "production_probability", "production_cost_function", "production_reliability",
+    "production_cost", "algorithm_probability", "algorithm_cost_function",
+    "algorithm_reliability", "event_reliability", "event_cost", "event_entropy"})
 
 
 @dataclass
@@ -188,13 +195,23 @@ class Results:
     # ------------------------------------------------------------------ outputs
     def to_dict(self) -> dict[str, Any]:
         """The ``hgdl.results/1`` layout (series as lists)."""
+        return self._document(Distinct())
+
+    def _document(self, distinct: Distinct) -> dict[str, Any]:
+        """:meth:`to_dict`, the series of the entries (wide arrays sliced) made by
+        ``distinct`` (floats, or for :meth:`to_json` their texts already)."""
+        view = replace(self, means={
+            k: (distinct.codes(v) if k in _ENTRY_SERIES else v) for k, v in self.means.items()})
+
+        def listed(v: np.ndarray) -> list[Any]:
+            return distinct.series(v) if v in distinct else _series(v)
 
         def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
             out = []
             for e in entries:
                 out.append(
                     {
-                        k: (_series(v) if isinstance(v, np.ndarray) else v)
+                        k: (listed(v) if isinstance(v, np.ndarray) else v)
                         for k, v in e.items()
                         if k not in ("automaton", "slot")
                     }
@@ -213,9 +230,9 @@ class Results:
             "seed": self.seed,
             "scenario": scen.name if scen is not None else None,
             "elapsed_seconds": round(self.elapsed, 3),
-            "productions": clean(self.production_entries()),
-            "algorithms": clean(self.algorithm_entries()),
-            "events": clean(self.event_entries()),
+            "productions": clean(view.production_entries()),
+            "algorithms": clean(view.algorithm_entries()),
+            "events": clean(view.event_entries()),
             "tasks": [{"events": list(k), "frequency": _series(v)} for k, v in self.tasks.items()],
             "success_rate": _series(self.success_rate),
             "task_cost": _series(self.means["task_cost"]),
@@ -236,7 +253,7 @@ class Results:
             doc["entropy"] = entropy_json(self.program, self.means, self.fixed_task)
         from hgdl.runtime.results_io import add_fields
 
-        add_fields(self, doc)
+        add_fields(self, doc, distinct)
         from hgdl.runtime.estimation_report import state_fields
 
         state_fields(self, doc)
@@ -263,10 +280,13 @@ class Results:
         )
 
     def to_json(self, path: str | Path) -> None:
-        """Write :meth:`to_dict` as JSON, atomically."""
-        import json  # here: a simulation without --out never needs it
+        """Write :meth:`to_dict` as JSON (``json.dumps(..., indent=1)``'s text), atomically."""
+        from hgdl.runtime.json_text import dump
 
-        write_text_atomic(path, json.dumps(self.to_dict(), indent=1) + "\n")
+        document = self._document(Distinct(text=True))
+        with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            dump(document, f.write, indent=1)
+            f.write("\n")
 
     def to_csv(self, folder: str | Path) -> list[Path]:
         """Write the series as CSV files (one per kind: productions, algorithms, events, tasks).
