@@ -17,6 +17,7 @@ Fields added to the JSON (the schema allows more than its required fields):
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -25,6 +26,7 @@ import numpy as np
 from hgdl.errors import HgdlRuntimeError, HgdlUsageError
 from hgdl.runtime import spread as spr
 from hgdl.runtime.entropies import read_entropy_json
+from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
 
 if TYPE_CHECKING:
@@ -41,24 +43,33 @@ def quantile_key(q: float) -> str:
     return f"q{round(q * 100):02d}"
 
 
-def spread_json(sp: spr.Spread, index: tuple[int, ...] = ()) -> dict[str, list[float]]:
-    """One series' spread as ``{"std": ..., "q05": ..., ...}``; ``index`` selects a slot."""
+_QUANTILE_KEYS = [quantile_key(q) for q in spr.QUANTILES]
+
+
+def spread_json(sp: spr.Spread, index: tuple[int, ...] = (), *,
+                series: Callable[[np.ndarray], list[Any]] = _series) -> dict[str, list[Any]]:
+    """One series' spread as ``{"std": ..., "q05": ..., ...}``; ``index`` selects a slot;
+    ``series``: how a slice becomes a list (``Distinct.series`` for a spread of codes)."""
     sel: tuple[Any, ...] = (slice(None), *index)
-    out = {"std": _series(sp.std[sel])}
-    for i, q in enumerate(spr.QUANTILES):
+    out = {"std": series(sp.std[sel])}
+    for i, key in enumerate(_QUANTILE_KEYS):
         at: tuple[Any, ...] = (i, *sel)
-        out[quantile_key(q)] = _series(sp.quantiles[at])
+        out[key] = series(sp.quantiles[at])
     return out
 
 
-def samples_json(values: np.ndarray, index: tuple[int, ...] = ()) -> list[list[float]]:
-    """(iterations, N, ...) sample functions as one series per run."""
+def samples_json(values: np.ndarray, index: tuple[int, ...] = (), *,
+                 series: Callable[[np.ndarray], list[Any]] = _series) -> list[list[Any]]:
+    """(iterations, N, ...) sample functions as one series per run (``series`` as in
+    :func:`spread_json`)."""
     sel: list[tuple[Any, ...]] = [(slice(None), r, *index) for r in range(values.shape[1])]
-    return [_series(values[s]) for s in sel]
+    return [series(values[s]) for s in sel]
 
 
-def add_fields(results: Results, doc: dict[str, Any]) -> None:
-    """Add the spread, sample and visited fields of the module docstring to ``doc``."""
+def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct | None = None) -> None:
+    """Add the spread, sample and visited fields of the module docstring to ``doc``; the
+    entries' spreads and samples (slices of wide arrays) made by ``distinct``."""
+    distinct = Distinct() if distinct is None else distinct
     top, bottom = results.visited("top"), results.visited("bottom")
     sp, sm = results.spread, results.samples
     n_samples = next(iter(sm.values())).shape[1] if sm else 0
@@ -66,13 +77,18 @@ def add_fields(results: Results, doc: dict[str, Any]) -> None:
         ("productions", results.production_entries(), "production_probability", top),
         ("algorithms", results.algorithm_entries(), "algorithm_probability", bottom),
     ):
+        # every entry's spread and samples are slices: their arrays rounded once, whole
+        spread = (spr.Spread(distinct.codes(sp[name].std), distinct.codes(sp[name].quantiles))
+                  if name in sp else None)
+        samples = distinct.codes(sm[name]) if name in sm else None
         for out, e in zip(doc[kind], entries, strict=True):
             slot = (e["automaton"], e["slot"])
             out["visited"] = bool(visited[e["automaton"]])
-            if name in sp:
-                out["probability_spread"] = spread_json(sp[name], slot)
-            if name in sm:
-                out["probability_samples"] = samples_json(sm[name], slot)
+            if spread is not None:
+                out["probability_spread"] = spread_json(spread, slot, series=distinct.series)
+            if samples is not None:
+                out["probability_samples"] = samples_json(samples, slot,
+                                                          series=distinct.series)
     for out, e in zip(doc["events"], results.event_entries(), strict=True):
         out["visited"] = bool(bottom[e["automaton"]])
     if not sp:
