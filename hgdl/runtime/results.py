@@ -21,6 +21,7 @@ from hgdl.runtime.entropies import entropy_json, entropy_series
 from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
+from hgdl.runtime.recorded import recorded
 
 SCHEMA = "hgdl.results/1"
 
@@ -86,6 +87,7 @@ class Results:
             k: v / runs if k in COUNTS else v * (QUANTUM / runs) for k, v in partial.sums.items()
         }
         means.update(entropy_series(program, means))
+        means = recorded(means)  # an unrecorded series read: a clear error (runtime.recorded)
         names = [e.name for e in program.machine.events]
         tasks = {
             tuple(names[i] for i in key): counts / runs for key, counts in partial.tasks.items()
@@ -102,7 +104,7 @@ class Results:
             completed,
             elapsed,
             means,
-            partial.final,
+            recorded(partial.final),
             tasks,
             partial.success / runs,
             partial.invalid,
