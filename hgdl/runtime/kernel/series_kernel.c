@@ -190,11 +190,7 @@ static inline double active_sum(const double *terms, const int64_t *active, int6
                                 summation over, double *full)
 {
     if (over == sequential_sum || P < 8) {
-        double res = 0.0;
-        for (int64_t i = 0; i < n; i++) {
-            res += terms[i];
-        }
-        return res;
+        return over(terms, n);
     }
     for (int64_t q = 0; q < P; q++) {
         full[q] = 0.0;
@@ -207,24 +203,25 @@ static inline double active_sum(const double *terms, const int64_t *active, int6
 
 /* One step of derivation_terms for every command (entropy.derivation_terms: the terms of the
  * productions from the mass at their premises, added to the three sums, then the mass passed on
- * to the following nonterminals), over the productions whose premise holds mass or success
- * only: with every production's p, R, H and choice term finite (the caller's check), the others'
- * terms are exact zeros, which change no sum (active_sum) and no mass (+0.0 plus a zero is
- * +0.0).  Returns whether any mass or success is left. */
+ * to the following nonterminals).  With every production's p, R, H and choice term `finite`
+ * (the caller's check), over the productions whose premise holds mass or success only: the
+ * others' terms are exact zeros, which change no sum (active_sum) and no mass (+0.0 plus a zero
+ * is +0.0); else over every production.  f, g and terms are scratch of P values, full of P
+ * (active_sum's).  Returns whether any mass or success is left. */
 static int active_step(double *mass, double *succeed, const double *p_r, const double *r_r,
                        const double *h_r, const double *choice, const int64_t *premise,
-                       const int64_t *following, int64_t NC, int64_t NN, int64_t P,
+                       const int64_t *following, int64_t NC, int64_t NN, int64_t P, int finite,
                        summation over_choice, summation over_flow, summation over_good,
-                       double *eq, double *mean, double *rel, double *full)
+                       double *eq, double *mean, double *rel, double *f, double *g,
+                       double *terms, double *full)
 {
     int64_t active[P > 0 ? P : 1];
-    double f[P > 0 ? P : 1], g[P > 0 ? P : 1], terms[P > 0 ? P : 1];
     int any = 0;
     for (int64_t c = 0; c < NC; c++) {
         double *m = mass + c * NN, *s = succeed + c * NN;
         int64_t n = 0;
         for (int64_t q = 0; q < P; q++) {
-            if (m[premise[q]] != 0.0 || s[premise[q]] != 0.0) {
+            if (!finite || m[premise[q]] != 0.0 || s[premise[q]] != 0.0) {
                 active[n++] = q;
             }
         }
@@ -529,7 +526,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     }
     /* scratch: v, row, h_bel, r_bel, h_r, r_r, p_r, choice, eq, mean, rel, mass, succeed,
      * flow, good */
-    int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * NC * P + NN;
+    int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * P + NN;
     double *scratch = malloc(sizeof(double) * (size_t)(need > 0 ? need : 1));
     if (scratch == 0) {
         return 1;
@@ -538,7 +535,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *h_r = r_bel + E;
     double *r_r = h_r + P, *p_r = r_r + P, *choice = p_r + P, *eq = choice + P, *mean = eq + NC;
     double *rel = mean + NC, *mass = rel + NC, *succeed = mass + NC * NN;
-    double *flow = succeed + NC * NN, *good = flow + NC * P, *goes_on = good + NC * P;
+    double *flow = succeed + NC * NN, *good = flow + P, *goes_on = good + P;
 
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
@@ -717,7 +714,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 double per_step[3] = {0.0, 0.0, 0.0}, growth = 1.0;
                 int bounded = 0;
                 /* a production whose premise has no mass (nor success) adds exact zeros to
-                 * every sum when its terms are finite: skipped (active_step) */
+                 * every sum when the terms are finite: then skipped (active_step) */
                 double probe = 0.0; /* x - x: 0 when x is finite, NaN at an infinity or NaN */
                 for (int64_t q = 0; q < P; q++) {
                     probe += (p_r[q] - p_r[q]) + (r_r[q] - r_r[q]) + (h_r[q] - h_r[q])
@@ -725,48 +722,10 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
                 const int finite = probe == 0.0;
                 for (int64_t step = 0; step < steps; step++) {
-                    int any = 0;
-                    if (finite) {
-                        any = active_step(mass, succeed, p_r, r_r, h_r, choice, premise, following,
-                                          NC, NN, P, over_choice, over_flow, over_good, eq, mean,
-                                          rel, row);
-                    } else for (int64_t c = 0; c < NC; c++) {
-                        const double *m = mass + c * NN, *s = succeed + c * NN;
-                        double *f = flow + c * P, *g = good + c * P;
-                        for (int64_t q = 0; q < P; q++) {
-                            f[q] = m[premise[q]] * p_r[q];
-                            g[q] = s[premise[q]] * p_r[q] * r_r[q];
-                        }
-                        for (int64_t q = 0; q < P; q++) {
-                            row[q] = m[premise[q]] * choice[q];
-                        }
-                        eq[c] = eq[c] + over_choice(row, P);
-                        for (int64_t q = 0; q < P; q++) {
-                            row[q] = f[q] * h_r[q];
-                        }
-                        mean[c] = mean[c] + over_flow(row, P);
-                        for (int64_t q = 0; q < P; q++) {
-                            row[q] = following[q] < 0 ? g[q] : 0.0;
-                        }
-                        rel[c] = rel[c] + over_good(row, P);
-                    }
-                    for (int64_t c = 0; !finite && c < NC; c++) {
-                        double *m = mass + c * NN, *s = succeed + c * NN;
-                        const double *f = flow + c * P, *g = good + c * P;
-                        for (int64_t nt = 0; nt < NN; nt++) {
-                            m[nt] = 0.0;
-                            s[nt] = 0.0;
-                        }
-                        for (int64_t q = 0; q < P; q++) {
-                            if (following[q] >= 0) {
-                                m[following[q]] += f[q];
-                                s[following[q]] += g[q];
-                            }
-                        }
-                        for (int64_t nt = 0; nt < NN; nt++) {
-                            any |= m[nt] != 0.0 || s[nt] != 0.0;
-                        }
-                    }
+                    const int any = active_step(mass, succeed, p_r, r_r, h_r, choice, premise,
+                                                following, NC, NN, P, finite, over_choice,
+                                                over_flow, over_good, eq, mean, rel, flow, good,
+                                                v, row);
                     if (!any) {
                         break; /* every further step adds exact zeros */
                     }
