@@ -87,13 +87,20 @@ class _Seeded(ISpawnableSeedSequence):
     def spawn(self, n_children: int) -> list[np.random.SeedSequence]:  # type: ignore[override]
         return self.real().spawn(n_children)
 
+    def __reduce_ex__(self, protocol: Any) -> Any:  # pickled and copied as the real one
+        return self.real().__reduce_ex__(protocol)
+
     def __getattr__(self, name: str) -> Any:  # entropy, spawn_key, pool, state, ...
+        if name.startswith("_"):  # e.g. ``_real`` before __init__ (copy, pickle): no recursion
+            raise AttributeError(name)
         return getattr(self.real(), name)
 
 
-def _hash_step(value: np.ndarray, constant: int) -> tuple[np.ndarray, int]:
-    """SeedSequence's hashmix of ``value`` (uint32 per run) and the next hash constant."""
-    constant = (constant * _MULT_A) & 0xFFFFFFFF
+def _hash_step(value: np.ndarray, constant: int, mult: int) -> tuple[np.ndarray, int]:
+    """SeedSequence's hash of ``value`` (uint32 per run) with hash constant ``constant`` and
+    multiplier ``mult`` (the pool's hashmix or its output's), and the next hash constant."""
+    value = value ^ np.uint32(constant)
+    constant = (constant * mult) & 0xFFFFFFFF
     value = value * np.uint32(constant)
     return value ^ (value >> np.uint32(_XSHIFT)), constant
 
@@ -117,29 +124,24 @@ def _words(seed: int, runs: np.ndarray, stream: int) -> np.ndarray:
     entropy = [np.full(n, w, dtype=np.uint32) for w in seed_words]
     entropy += [runs.astype(np.uint32), np.full(n, stream, dtype=np.uint32)]
     constant = _INIT_A
-
-    def hashmix(value: np.ndarray) -> np.ndarray:
-        nonlocal constant
-        value = value ^ np.uint32(constant)
-        mixed, constant = _hash_step(value, constant)
-        return mixed
-
     with np.errstate(over="ignore"):
-        mixer = [hashmix(entropy[i]) for i in range(_POOL)]
+        mixer = []
+        for i in range(_POOL):
+            mixed, constant = _hash_step(entropy[i], constant, _MULT_A)
+            mixer.append(mixed)
         for source in range(_POOL):
             for target in range(_POOL):
                 if source != target:
-                    mixer[target] = _mix(mixer[target], hashmix(mixer[source]))
+                    mixed, constant = _hash_step(mixer[source], constant, _MULT_A)
+                    mixer[target] = _mix(mixer[target], mixed)
         for source in range(_POOL, len(entropy)):
             for target in range(_POOL):
-                mixer[target] = _mix(mixer[target], hashmix(entropy[source]))
+                mixed, constant = _hash_step(entropy[source], constant, _MULT_A)
+                mixer[target] = _mix(mixer[target], mixed)
         out = np.empty((n, 2 * _WORDS), dtype=np.uint32)
         constant = _INIT_B
         for i in range(2 * _WORDS):
-            value = mixer[i % _POOL] ^ np.uint32(constant)
-            constant = (constant * _MULT_B) & 0xFFFFFFFF
-            value = value * np.uint32(constant)
-            out[:, i] = value ^ (value >> np.uint32(_XSHIFT))
+            out[:, i], constant = _hash_step(mixer[i % _POOL], constant, _MULT_B)
     return out.astype("<u4").view("<u8").astype(np.uint64)
 
 
@@ -147,8 +149,8 @@ def _generators(seed: int, runs: np.ndarray, stream: int) -> list[np.random.Gene
     runs = np.asarray(runs, dtype=np.int64)
     if not isinstance(seed, int | np.integer) or seed < 0 or (
             len(runs) and not (runs.min() >= 0 and runs.max() < 2**32)):
-        return [np.random.Generator(np.random.PCG64(
-            np.random.SeedSequence(seed, spawn_key=(int(r), stream)))) for r in runs]
+        one = (choice_generator, plant_generator)[stream]
+        return [one(seed, int(r)) for r in runs]
     words = _words(int(seed), runs, stream)
     return [np.random.Generator(np.random.PCG64(_Seeded(int(seed), (int(r), stream), w)))
             for r, w in zip(runs.tolist(), words, strict=True)]

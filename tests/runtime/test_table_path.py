@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 
@@ -108,3 +112,23 @@ def test_batched_generators_spawn_and_fall_back_as_numpy() -> None:
     far = streams.choice_generators(5, np.array([2**32, 2**40]))
     for run, g in zip((2**32, 2**40), far, strict=True):
         assert g.bit_generator.state == streams.choice_generator(5, run).bit_generator.state
+
+
+@pytest.mark.parametrize("copier", [lambda g: pickle.loads(pickle.dumps(g)), copy.deepcopy],
+                         ids=["pickle", "deepcopy"])
+def test_batched_generators_pickle_and_copy_as_numpy(
+        copier: Callable[[np.random.Generator], np.random.Generator]) -> None:
+    """A batched generator survives pickling and deep copying (no endless recursion through
+    its seed sequence), with numpy's own generator's state, seed sequence and next draws."""
+    for batched, one in ((streams.choice_generators, streams.choice_generator),
+                         (streams.plant_generators, streams.plant_generator)):
+        got, want = batched(11, np.arange(3))[1], one(11, 1)
+        got.random(3), want.random(3)  # mid-stream, not only fresh
+        copied, numpy_copied = copier(got), copier(want)
+        assert copied.bit_generator.state == want.bit_generator.state
+        assert numpy_copied.bit_generator.state == want.bit_generator.state
+        seeds = copied.bit_generator.seed_seq, want.bit_generator.seed_seq
+        assert (seeds[0].entropy, seeds[0].spawn_key) == (seeds[1].entropy, seeds[1].spawn_key)
+        np.testing.assert_array_equal(seeds[0].pool, seeds[1].pool)
+        np.testing.assert_array_equal(copied.random(7), numpy_copied.random(7))
+        np.testing.assert_array_equal(got.random(7), want.random(7))
