@@ -84,9 +84,16 @@ def _raised(exc: BaseException) -> BaseException:
 
 def _start(running: list[_Group]) -> None:
     """Start every group's thread, a Ctrl-C meanwhile held back until all have started (it
-    then arrives at once: no thread is left unstarted or half-started)."""
+    then arrives at once: no thread is left unstarted or half-started).  A Ctrl-C that arrives
+    just before SIGINT is blocked is raised with SIGINT unblocked and no thread started."""
     block = getattr(signal, "pthread_sigmask", None)
-    held = block(signal.SIG_BLOCK, {signal.SIGINT}) if block is not None else None
+    held = None
+    if block is not None:
+        try:
+            held = block(signal.SIG_BLOCK, {signal.SIGINT})
+        except KeyboardInterrupt:  # raised once the block was made: undo it
+            block(signal.SIG_UNBLOCK, {signal.SIGINT})
+            raise
     try:
         for g in running:
             g.thread.start()
@@ -107,7 +114,9 @@ def run_threads(
     ``make_work(group)`` returns ``work(tick, stop)`` (as for
     :func:`hgdl.runtime.workers.run_isolated`): it simulates the group, calling ``tick(k)``
     after k task runs and stopping between task runs once ``stop()`` is true.  ``meanwhile()``
-    is called once in this thread while the groups run.
+    is called once in this thread while the groups run, ``progress`` between waits of at most
+    :data:`_POLL` seconds; an error either raises stops the groups and is raised once they
+    ended.
 
     Raises:
         KeyboardInterrupt: Ctrl-C before every group completed a task run.
@@ -119,27 +128,29 @@ def run_threads(
     interrupted = False
     with workers.interrupt_guard():
         try:
-            _start(running)
-            if meanwhile is not None:
-                meanwhile()
-        except KeyboardInterrupt:
-            interrupted = True
-            stop.set()
-        except BaseException:  # ``meanwhile`` failed: the groups stop before it is raised
+            try:
+                _start(running)
+                if meanwhile is not None:
+                    meanwhile()
+            except KeyboardInterrupt:  # the groups not started yet see ``stop`` at once
+                interrupted = True
+                stop.set()
+                _start([g for g in running if g.thread.ident is None])
+            while not all(g.ended.is_set() for g in running):
+                try:
+                    for g in running:
+                        g.ended.wait(_POLL)
+                        if progress is not None:
+                            progress(sum(g.done for g in running) / len(running))
+                except KeyboardInterrupt:  # the groups stop after their current task run
+                    interrupted = True
+                    stop.set()
+        except BaseException:  # ``meanwhile`` or ``progress`` failed: the groups stop first
             stop.set()
             for g in running:
                 if g.thread.ident is not None:
                     g.thread.join()
             raise
-        while not all(g.ended.is_set() for g in running):
-            try:
-                for g in running:
-                    g.ended.wait(_POLL)
-                    if progress is not None:
-                        progress(sum(g.done for g in running) / len(running))
-            except KeyboardInterrupt:  # the groups stop after their current task run
-                interrupted = True
-                stop.set()
         for g in running:  # each has ended its work: at most its thread's own exit is left
             g.thread.join()
     if errors:

@@ -311,3 +311,57 @@ def test_ctrl_c_while_the_groups_are_made_leaves_no_thread_running():
     with pytest.raises(KeyboardInterrupt):  # no group completed a task run
         threads.run_threads(np.array_split(np.arange(6), 3), make, merge)
     assert threading.active_count() == 1
+
+
+def _group_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name == "hgdl-group" and t.is_alive()]
+
+
+def test_an_error_from_progress_stops_the_groups_and_is_raised():
+    program = hgdl.load(INSPECTION).program
+    calls: list[float] = []
+
+    def progress(done: float) -> None:
+        calls.append(done)
+        if len(calls) == 3:
+            raise ValueError("progress broke")
+
+    def make(group):  # type: ignore[no-untyped-def]
+        return lambda tick, stop: Lockstep(program, group).run(10**6, tick, stop)
+
+    with pytest.raises(ValueError, match="progress broke"):
+        threads.run_threads(np.array_split(np.arange(6), 3), make, merge, progress)
+    assert len(calls) == 3
+    assert _group_threads() == []
+
+
+def test_ctrl_c_as_sigint_is_blocked_starts_no_thread_and_leaves_it_unblocked(monkeypatch):
+    """A Ctrl-C whose KeyboardInterrupt comes out of the call blocking SIGINT: raised, with
+    SIGINT unblocked again and every group started (each sees stop and ends at once)."""
+    real = signal.pthread_sigmask
+    raised: list[bool] = []
+
+    def pthread_sigmask(how, mask):  # type: ignore[no-untyped-def]
+        held = real(how, mask)
+        if how == signal.SIG_BLOCK and not raised:
+            raised.append(True)
+            raise KeyboardInterrupt
+        return held
+
+    monkeypatch.setattr(threads.signal, "pthread_sigmask", pthread_sigmask)
+    program = hgdl.load(INSPECTION).program
+    runs: list[int] = []
+
+    def make(group):  # type: ignore[no-untyped-def]
+        def work(tick, stop):  # type: ignore[no-untyped-def]
+            partial = Lockstep(program, group).run(10**6, tick, stop)
+            runs.append(partial.iterations)
+            return partial
+        return work
+
+    with pytest.raises(KeyboardInterrupt):  # no group completed a task run
+        threads.run_threads(np.array_split(np.arange(6), 3), make, merge)
+    monkeypatch.undo()
+    assert signal.SIGINT not in signal.pthread_sigmask(signal.SIG_BLOCK, set())
+    assert raised == [True] and runs == [0, 0, 0]
+    assert _group_threads() == []
