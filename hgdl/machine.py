@@ -137,8 +137,8 @@ class Machine:
         machine (no implementation, monitor or world model:
         :func:`~hgdl.runtime.workers.runs_on_threads`) runs its groups on threads of this
         process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL); its default is
-        every CPU when the kernels simulate it, each CPU gets at least 200 runs and the spread's
-        per-run values held meanwhile stay within 128 MB, else 1
+        a group per 200 runs up to every CPU, when that is 2 or more, the kernels simulate it
+        and the spread's per-run values held meanwhile stay within 128 MB, else 1
         (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
         machine's default is one group in this thread, so implementations with side effects act
         in the caller's process; for it ``jobs > 1``, and for any machine ``isolated=True`` or a

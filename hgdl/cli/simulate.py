@@ -52,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="groups to split the runs into, on threads of this process for a table-driven "
         "machine, else in worker processes; results are identical whatever it is (default: "
         "every CPU when plant models run; for a table-driven machine the C kernels simulate, "
-        "every CPU when each gets at least 200 runs and the spread kept for --out/--csv/--plot "
+        "a group per 200 runs up to every CPU if 2 or more and the spread for --out/--csv/--plot "
         "fits in 128 MB; else 1)",
     )
     parser.add_argument(

@@ -168,12 +168,12 @@ def default_jobs(program: Program) -> int | None:
 def thread_jobs(program: Program, runs: int, iterations: int, spread_bytes: float = 0.0) -> int:
     """:meth:`hgdl.Machine.simulate`'s default number of groups: for a program whose runs may
     share this process on threads (:func:`runs_on_threads`) and whose task runs the C kernels
-    simulate (without them nearly everything holds the GIL), every CPU when each CPU's group
-    gets at least :data:`RUNS_PER_THREAD` runs and the per-run values held for the spread
-    (``spread_bytes`` more than one group holds) stay within :data:`THREAD_SPREAD_BYTES`;
-    else 1 (this process, this thread)."""
-    n = cpus()
-    if n < 2 or not runs_on_threads(program) or runs < RUNS_PER_THREAD * n:
+    simulate (without them nearly everything holds the GIL), as many groups as there are CPUs
+    but no more than leave each group at least :data:`RUNS_PER_THREAD` runs, when that is two
+    or more and the per-run values held for the spread (``spread_bytes`` more than one group
+    holds) stay within :data:`THREAD_SPREAD_BYTES`; else 1 (this process, this thread)."""
+    n = min(cpus(), runs // RUNS_PER_THREAD)
+    if n < 2 or not runs_on_threads(program):
         return 1
     if spread_bytes > THREAD_SPREAD_BYTES or not _compiled(program, runs, iterations):
         return 1
@@ -185,10 +185,7 @@ def _compiled(program: Program, runs: int, iterations: int) -> bool:
     built now as :func:`hgdl.runtime.kernel.prepare` builds it for a large job)."""
     from hgdl.runtime import kernel
 
-    if kernel.mode() == "numpy" or kernel.unsupported(program) is not None:
-        return False
-    kernel.prepare(program, runs, iterations)
-    return kernel.load(False) is not None
+    return kernel.prepare(program, runs, iterations) is not None
 
 
 def runs_foreign_code(program: Program) -> bool:

@@ -246,6 +246,11 @@ def test_default_number_of_groups(monkeypatch):
         assert workers.thread_jobs(inspection, 2 * per, 500,
                                    workers.THREAD_SPREAD_BYTES + 1) == 1
         assert workers.thread_jobs(thesis, 1000, 500) == 1  # a world model: not on threads
+        compiled.setattr(workers, "cpus", lambda: 4)  # each group keeps RUNS_PER_THREAD runs
+        for runs, groups in [(2 * per - 1, 1), (2 * per, 2), (3 * per - 1, 2), (3 * per, 3),
+                             (4 * per - 1, 3), (4 * per, 4), (50 * per, 4)]:
+            assert workers.thread_jobs(inspection, runs, 500) == groups, runs
+        assert workers.thread_jobs(thesis, 4 * per, 500) == 1
     monkeypatch.setenv("HGDL_KERNEL", "0")  # numpy's task runs hold the GIL nearly throughout
     assert workers.thread_jobs(inspection, 2 * per, 500) == 1
     monkeypatch.delenv("HGDL_KERNEL")

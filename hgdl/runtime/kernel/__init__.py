@@ -175,11 +175,13 @@ def _build(runs: int, iterations: int) -> bool:
     return mode() == "kernel" or runs * iterations >= BUILD_AT
 
 
-def prepare(program: Program, runs: int, iterations: int) -> None:
+def prepare(program: Program, runs: int, iterations: int) -> Library | None:
     """Load (or, for a large job, build) the kernel before the runs are split over processes,
-    so that the worker processes inherit it, or the one warning that it cannot be had."""
+    so that the worker processes inherit it, or the one warning that it cannot be had; the
+    library, or None when the kernel will not simulate the program's task runs."""
     if mode() != "numpy" and unsupported(program) is None:
-        load(_build(runs, iterations))
+        return load(_build(runs, iterations))
+    return None
 
 
 def attach(lockstep: Lockstep, iterations: int) -> Kernel | None:
