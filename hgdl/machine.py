@@ -190,12 +190,12 @@ class Machine:
         if samples < 0:
             raise HgdlUsageError(f"samples must be at least 0 (got {samples})")
         gather = gathered_series(prog, runs, iterations) if spread or samples else ()
+        forked = isolated or timeout is not None
         if jobs is None:
             held = (memory.spread_bytes(prog, runs, iterations, gather, samples, True)
                     - memory.spread_bytes(prog, runs, iterations, gather, samples, False))
-            forked = isolated or timeout is not None
             jobs = 1 if forked else thread_jobs(prog, runs, iterations, held)
-        processes = min(jobs, runs) > 1 or isolated or timeout is not None
+        processes = min(jobs, runs) > 1 or forked
         memory.check_simulation(prog, runs, iterations, gather, samples, processes)
         try:
             outcome = run_simulation(
