@@ -72,24 +72,38 @@ def _env(**changes: str | None) -> dict[str, str]:
     return checkout_env(ROOT, **changes)
 
 
-def _whole(argv: list[str], repeat: int, env: dict[str, str] | None = None,
-           timeout: float | None = None) -> tuple[float, float, float, Measurement]:
-    """Median wall [s], median CPU [s], largest peak [MiB] of ``repeat`` runs, and the last."""
+def _measured(argv: list[str], repeat: int, env: dict[str, str] | None = None,
+              timeout: float | None = None) -> list[Measurement]:
+    """``repeat`` whole-process runs of ``argv``, each of which must succeed."""
     runs = [measure(argv, cwd=ROOT, env=env or _env(), timeout=timeout) for _ in range(repeat)]
     for run in runs:
         if run.returncode != 0:
             raise RuntimeError(f"{' '.join(argv)} failed ({run.returncode}): {run.stderr[-500:]}")
+    return runs
+
+
+def _whole(argv: list[str], repeat: int, env: dict[str, str] | None = None,
+           timeout: float | None = None) -> tuple[float, float, float, Measurement]:
+    """Median wall [s], median CPU [s], largest peak [MiB] of ``repeat`` runs, and the last."""
+    runs = _measured(argv, repeat, env, timeout)
     return (statistics.median(r.wall for r in runs), statistics.median(r.cpu for r in runs),
             max(r.peak_mib for r in runs), runs[-1])
 
 
-def _median_time(fn: Callable[[], object], repeat: int) -> float:
-    times = []
+def _times(fn: Callable[[], object], repeat: int) -> tuple[list[float], list[float]]:
+    """The wall times [s] of ``repeat`` calls, and their CPU times [s] (the whole process:
+    every thread)."""
+    walls, cpus = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
+        start, cpu = time.perf_counter(), time.process_time()
         fn()
-        times.append(time.perf_counter() - start)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - start)
+        cpus.append(time.process_time() - cpu)
+    return walls, cpus
+
+
+def _median_time(fn: Callable[[], object], repeat: int) -> float:
+    return statistics.median(_times(fn, repeat)[0])
 
 
 def _warm_kernel() -> None:
@@ -151,18 +165,6 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     ]
 
 
-def _times(fn: Callable[[], object], repeat: int) -> tuple[float, float, float, float]:
-    """The lowest and highest wall time [s] of ``repeat`` calls, and their CPU times [s] (the
-    whole process: every thread)."""
-    walls, cpus = [], []
-    for _ in range(repeat):
-        start, cpu = time.perf_counter(), time.process_time()
-        fn()
-        walls.append(time.perf_counter() - start)
-        cpus.append(time.process_time() - cpu)
-    return min(walls), max(walls), min(cpus), max(cpus)
-
-
 def _range(low: float, high: float) -> str:
     return f"{low:.2f} - {high:.2f} s"
 
@@ -177,8 +179,9 @@ def inspection(repeat: int) -> list[Row]:
     rows = []
     for label, jobs in (("inspection 1000 x 500, in process (default jobs)", None),
                         ("  the same, one group (jobs=1)", 1)):
-        wall, high, cpu, cpu_high = _times(
+        walls, cpus = _times(
             lambda jobs=jobs: machine.simulate(runs=1000, iterations=500, jobs=jobs), repeat)
+        wall, high, cpu, cpu_high = min(walls), max(walls), min(cpus), max(cpus)
         goal = "<= 1 s" if jobs is None else "-"
         rows.append(Row(label, goal, f"{_range(wall, high)} (CPU {_range(cpu, cpu_high)})",
                         "3.75 s", wall <= 1.0 if jobs is None else None))
@@ -238,11 +241,7 @@ def markov(repeat: int, work: Path) -> list[Row]:
     rows = []
     for label, extra in (("7 events, 2 Markov states, 1000 x 600, whole", []),
                          ("  the same, one group (--jobs 1)", ["--jobs", "1"])):
-        runs = [measure([*HGDL, "simulate", str(path), "--quiet", *extra], cwd=ROOT, env=_env())
-                for _ in range(repeat)]
-        for run in runs:
-            if run.returncode != 0:
-                raise RuntimeError(f"markov7 failed ({run.returncode}): {run.stderr[-500:]}")
+        runs = _measured([*HGDL, "simulate", str(path), "--quiet", *extra], repeat)
         walls, cpus = [r.wall for r in runs], [r.cpu for r in runs]
         peak = max(r.peak_mib for r in runs)
         wall = min(walls)
