@@ -7,8 +7,9 @@ most spreads are 0), so each distinct value is rounded once and then looked up. 
 non-zero floats have the same bits, zeros (either sign) are their own rounding, and a NaN
 (never equal to itself) is rounded every time.
 
-:func:`rounded` does the same to a whole array at once (the distinct values found by
-``np.unique``), so the many series that are slices of one array cost one ``tolist`` each.
+:func:`rounded` does the same to a whole array at once, and :class:`Distinct` codes it into
+its distinct values (``np.unique``), so the many series that are slices of one array cost one
+index and ``tolist`` each.
 """
 
 from __future__ import annotations
@@ -68,6 +69,8 @@ def rounded(values: np.ndarray) -> np.ndarray:
 
 
 _CHUNK = 1 << 18
+#: Veltkamp's halves of 10**12
+_SCALE_SPLIT = _split(np.array(_SCALE))
 
 
 def _round_into(x: np.ndarray, out: np.ndarray) -> None:
@@ -77,7 +80,7 @@ def _round_into(x: np.ndarray, out: np.ndarray) -> None:
     a = x[fast]
     p = a * _SCALE
     high, low = _split(a)
-    scale_high, scale_low = _split(np.array(_SCALE))
+    scale_high, scale_low = _SCALE_SPLIT
     e = ((high * scale_high - p) + high * scale_low + low * scale_high) + low * scale_low
     n = np.rint(p)
     rest = (p - n) + e
@@ -90,8 +93,6 @@ def _round_into(x: np.ndarray, out: np.ndarray) -> None:
     slow[np.flatnonzero(fast)[tie]] = True
     if slow.any():
         out[slow] = [round(v, 12) for v in x[slow].tolist()]
-    zero = x == 0.0
-    out[zero] = x[zero]
 
 
 class Series(list):  # type: ignore[type-arg]
@@ -114,7 +115,7 @@ class Distinct:
 
     def __init__(self, text: bool = False) -> None:
         self.text = text
-        self._tables: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._tables: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
 
     def codes(self, values: np.ndarray) -> np.ndarray:
         r = rounded(values)
@@ -125,10 +126,12 @@ class Distinct:
         if negative.any():  # ... and -0.0 one of its own
             codes[negative] = distinct.size
             distinct = np.append(distinct, -0.0)
-        texts = np.array(list(map(float.__repr__, distinct.tolist())), dtype=object)
-        for i in np.flatnonzero(~np.isfinite(distinct)).tolist():  # as json writes them
-            x = float(distinct[i])
-            texts[i] = "NaN" if x != x else ("Infinity" if x > 0 else "-Infinity")
+        texts = None
+        if self.text:
+            texts = np.array(list(map(float.__repr__, distinct.tolist())), dtype=object)
+            for i in np.flatnonzero(~np.isfinite(distinct)).tolist():  # as json writes them
+                x = float(distinct[i])
+                texts[i] = "NaN" if x != x else ("Infinity" if x > 0 else "-Infinity")
         self._tables[id(codes)] = (codes, distinct, texts)
         return codes
 
@@ -137,7 +140,7 @@ class Distinct:
         owner = codes if codes.base is None else codes.base
         _, distinct, texts = self._tables[id(owner)]
         index = codes.reshape(-1)
-        return Series(texts[index].tolist()) if self.text else distinct[index].tolist()
+        return Series(texts[index].tolist()) if texts is not None else distinct[index].tolist()
 
     def __contains__(self, codes: np.ndarray) -> bool:
         owner = codes if codes.base is None else codes.base

@@ -14,7 +14,7 @@ already) by one ``join`` of them.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from hgdl.runtime.json_series import Series
@@ -31,7 +31,7 @@ def _float(x: float) -> str:
     return _SPECIAL.get(text, text)
 
 
-def _floats(values: list[float], separator: str) -> str:
+def _floats(values: Sequence[float], separator: str) -> str:
     """The floats of ``values`` as ``json`` writes them, joined by ``separator``: their
     ``repr``s, unless one is ``nan`` or ``inf`` (the only ``repr`` of a float with an "n")."""
     text = separator.join(map(float.__repr__, values))
@@ -86,11 +86,10 @@ def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) ->
             return
         inner = "\n" + " " * (indent * (level + 1))
         out("[" + inner)
-        kinds = set(map(type, value))
         if type(value) is Series:  # items already JSON's texts
             out(("," + inner).join(value))
-        elif kinds == {float}:
-            out(_floats(list(value), "," + inner))
+        elif (kinds := set(map(type, value))) == {float}:
+            out(_floats(value, "," + inner))
         elif kinds == {int}:
             out(("," + inner).join(map(int.__repr__, value)))
         else:

@@ -66,10 +66,9 @@ def samples_json(values: np.ndarray, index: tuple[int, ...] = (), *,
     return [series(values[s]) for s in sel]
 
 
-def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct | None = None) -> None:
+def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct) -> None:
     """Add the spread, sample and visited fields of the module docstring to ``doc``; the
     entries' spreads and samples (slices of wide arrays) made by ``distinct``."""
-    distinct = Distinct() if distinct is None else distinct
     top, bottom = results.visited("top"), results.visited("bottom")
     sp, sm = results.spread, results.samples
     n_samples = next(iter(sm.values())).shape[1] if sm else 0
