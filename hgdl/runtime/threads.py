@@ -115,12 +115,13 @@ def run_threads(
     :func:`hgdl.runtime.workers.run_isolated`): it simulates the group, calling ``tick(k)``
     after k task runs and stopping between task runs once ``stop()`` is true.  ``meanwhile()``
     is called once in this thread while the groups run, ``progress`` between waits of at most
-    :data:`_POLL` seconds; an error either raises stops the groups and is raised once they
-    ended.
+    :data:`_POLL` seconds; an error either of them raises stops the groups and is raised once
+    they have ended.
 
     Raises:
         KeyboardInterrupt: Ctrl-C before every group completed a task run.
-        BaseException: the first error a group raised (the others stopped).
+        BaseException: the first error a group raised (the others stopped), or the error
+            ``meanwhile`` or ``progress`` raised.
     """
     stop = threading.Event()
     errors: list[BaseException] = []
