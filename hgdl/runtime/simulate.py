@@ -42,11 +42,9 @@ def _group_work(
 
 def import_for_workers(program: Program) -> None:
     """Import here, once, before the fork, what every worker would otherwise import for itself
-    at its first task run: the classes of the program's schemes and numpy's random generators
-    (every run's streams, :mod:`hgdl.runtime.streams`).  The workers inherit them by fork, each
-    saving the imports' CPU time."""
-    import numpy.random  # noqa: F401
-
+    at its first task run: the classes of the program's schemes (numpy's random generators,
+    every run's streams, come with :mod:`hgdl.runtime.streams`, which this module imports).  The
+    workers inherit them by fork, each saving the imports' CPU time."""
     from hgdl.schemes.registry import scheme_class
 
     for stage in (program.bottom, program.top):

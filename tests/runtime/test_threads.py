@@ -155,7 +155,7 @@ def test_an_error_in_one_group_stops_the_others_and_is_raised_once(monkeypatch):
         simulate.run_simulation(program, 30, 20_000, jobs=3)
     assert reached[0] == 5  # (a group may not have started its first task run)
     assert max(reached.values()) < 2_000  # the others stopped after their current task run
-    assert threading.active_count() == 1
+    assert _group_threads() == []  # (threads of other tests may still be alive)
 
 
 def test_a_system_exit_in_a_group_is_an_error_naming_it(monkeypatch):
@@ -179,7 +179,7 @@ def test_ctrl_c_in_this_process_returns_what_was_completed():
     assert results.completed is False
     assert 5 <= results.iterations < 200_000
     assert stopped < 10.0  # hang guard: the groups stop after their current task run
-    assert threading.active_count() == 1
+    assert _group_threads() == []  # (threads of other tests may still be alive)
 
 
 def test_ctrl_c_before_any_task_run_is_a_keyboard_interrupt():
@@ -315,7 +315,7 @@ def test_ctrl_c_while_the_groups_are_made_leaves_no_thread_running():
 
     with pytest.raises(KeyboardInterrupt):  # no group completed a task run
         threads.run_threads(np.array_split(np.arange(6), 3), make, merge)
-    assert threading.active_count() == 1
+    assert _group_threads() == []  # (threads of other tests may still be alive)
 
 
 def _group_threads() -> list[threading.Thread]:
