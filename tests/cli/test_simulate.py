@@ -118,13 +118,17 @@ def start_and_wait_for_progress(argv: list[str], timeout: float = 300.0):
     return proc, stderr, working.is_set()
 
 
-@pytest.mark.parametrize("jobs", ["1", "2"])
-def test_ctrl_c_stops_quickly_writes_partial_results_and_exits_130(tmp_path, jobs):
+@pytest.mark.parametrize("machine, runs, jobs", [
+    ("furnace", "50", "1"),  # in this process
+    ("furnace", "50", "2"),  # worker processes (a world model)
+    ("inspection", "400", "2"),  # groups on threads (hgdl.runtime.threads)
+])
+def test_ctrl_c_stops_quickly_writes_partial_results_and_exits_130(tmp_path, machine, runs, jobs):
     out = tmp_path / "partial.json"
+    args = ["simulate", str(ROOT / "examples" / f"{machine}.hgd"), "--runs", runs,
+            "--iterations", "400000", "--out", str(out), "--jobs", jobs]
     proc, stderr, working = start_and_wait_for_progress(
-        [*HGDL, *thesis(["simulate", str(FURNACE), "--runs", "50", "--iterations", "400000",
-                         "--out", str(out), "--jobs", jobs])],
-    )
+        [*HGDL, *(thesis(args) if machine == "furnace" else args)])
     try:
         assert working, "the simulation never reported progress"
         sent = time.monotonic()
@@ -137,6 +141,7 @@ def test_ctrl_c_stops_quickly_writes_partial_results_and_exits_130(tmp_path, job
     err = stderr()
     assert proc.returncode == 130, err
     assert "Traceback" not in err
+    assert "hgdl: interrupted after" in err and f"partial results written to {out}" in err
     assert stopped < 30.0  # hang guard; the loop stops within one task run (bench_rejection.py)
     doc = json.loads(out.read_text())
     assert doc["complete"] is False

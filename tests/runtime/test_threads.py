@@ -5,7 +5,6 @@ the default number of groups."""
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import json
 import os
 import signal
@@ -194,41 +193,6 @@ def test_ctrl_c_before_any_task_run_is_a_keyboard_interrupt():
 
     with pytest.raises(KeyboardInterrupt):
         threads.run_threads([np.arange(2)] * 2, lambda g: work, merge, None, meanwhile)
-
-
-def _cli_helpers():  # type: ignore[no-untyped-def]
-    spec = importlib.util.spec_from_file_location(
-        "simulate_cli_tests", ROOT / "tests" / "cli" / "test_simulate.py")
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_ctrl_c_of_hgdl_simulate_on_threads_writes_partial_results_and_exits_130(tmp_path):
-    cli = _cli_helpers()
-    out = tmp_path / "partial.json"
-    proc, stderr, working = cli.start_and_wait_for_progress(
-        [*cli.HGDL, "simulate", str(INSPECTION), "--runs", "400", "--iterations", "400000",
-         "--jobs", "2", "--out", str(out)])
-    try:
-        assert working, "the simulation never reported progress"
-        sent = time.monotonic()
-        proc.send_signal(signal.SIGINT)
-        stdout, _ = proc.communicate(timeout=60)
-        stopped = time.monotonic() - sent
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    err = stderr()
-    assert proc.returncode == 130, err
-    assert "Traceback" not in err
-    assert "hgdl: interrupted after" in err and f"partial results written to {out}" in err
-    assert stopped < 30.0  # hang guard
-    doc = json.loads(out.read_text())
-    assert doc["complete"] is False and 0 < doc["iterations"] < 400000
-    assert len(doc["success_rate"]) == doc["iterations"]
-    assert "INCOMPLETE" in stdout
 
 
 def test_default_number_of_groups(monkeypatch):
