@@ -11,7 +11,8 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
   :mod:`hgdl.runtime.threads`; and one group), kernel and numpy path: goal 1 s; and the CPU time
   of recording its statistics (``Accumulator.record`` / ``flush``) within it;
 * a generated 7-event machine over a 2-state Markov variable, 1000 x 600, whole process (the
-  default jobs, and ``--jobs 1``): goal 2 s and 150 MB;
+  default jobs, and ``--jobs 1``; as this environment runs Python and with bytecode cached):
+  goal 2 s and 150 MB;
 * the on-line learner, one episode of a four-event task (``bench/bench_learner.py``): 50 us;
 * the robot's main job, ``hgdl simulate examples/robot.hgd`` (warm cache), whole process and its
   worker processes: goal 10 s and 250 MB;
@@ -234,21 +235,29 @@ def recording(repeat: int) -> list[Row]:
 
 def markov(repeat: int, work: Path) -> list[Row]:
     """The generated 7-event machine, whole process: the default jobs (groups on threads for a
-    large table-driven job) and one group (``--jobs 1``); wall and CPU as lowest - highest."""
+    large table-driven job) and one group (``--jobs 1``), as this environment runs Python and
+    with bytecode cached (as for an installed hgdl); wall and CPU as lowest - highest."""
     _warm_kernel()
     path = work / "markov7.hgd"
     path.write_text(generated.markov_machine(1000, 600))
+    argv = [*HGDL, "simulate", str(path), "--quiet"]
     rows = []
-    for label, extra in (("7 events, 2 Markov states, 1000 x 600, whole", []),
-                         ("  the same, one group (--jobs 1)", ["--jobs", "1"])):
-        runs = _measured([*HGDL, "simulate", str(path), "--quiet", *extra], repeat)
-        walls, cpus = [r.wall for r in runs], [r.cpu for r in runs]
-        peak = max(r.peak_mib for r in runs)
-        wall = min(walls)
-        rows.append(Row(label, "<= 2 s, <= 150 MB" if not extra else "-",
-                        f"{_range(wall, max(walls))} (CPU {_range(min(cpus), max(cpus))}), "
-                        f"{peak:.0f} MB", "8.7 s, 308 MB",
-                        wall <= 2.0 and peak <= 150 if not extra else None))
+    with tempfile.TemporaryDirectory(prefix="hgdl-pycache-") as pycache:
+        cached = _env(PYTHONDONTWRITEBYTECODE=None, PYTHONPYCACHEPREFIX=pycache)
+        measure(argv, cwd=ROOT, env=cached)  # writes the bytecode
+        for label, extra, env in (
+                ("7 events, 2 Markov states, 1000 x 600, whole", [], None),
+                ("  the same, one group (--jobs 1)", ["--jobs", "1"], None),
+                ("  the same, bytecode cached (installed)", [], cached)):
+            runs = _measured([*argv, *extra], repeat, env=env)
+            walls, cpus = [r.wall for r in runs], [r.cpu for r in runs]
+            peak = max(r.peak_mib for r in runs)
+            wall = min(walls)
+            goal = not extra
+            rows.append(Row(label, "<= 2 s, <= 150 MB" if goal else "-",
+                            f"{_range(wall, max(walls))} (CPU {_range(min(cpus), max(cpus))}), "
+                            f"{peak:.0f} MB", "8.7 s, 308 MB",
+                            wall <= 2.0 and peak <= 150 if goal else None))
     return rows
 
 
