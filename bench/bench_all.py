@@ -36,6 +36,7 @@ average is printed before and after, and CPU time is shown next to wall time.  R
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import statistics
@@ -43,7 +44,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -71,6 +72,17 @@ class Row:
 
 def _env(**changes: str | None) -> dict[str, str]:
     return checkout_env(ROOT, **changes)
+
+
+@contextlib.contextmanager
+def _bytecode_cached(*warm: list[str]) -> Iterator[dict[str, str]]:
+    """This environment as an installed hgdl runs it: its modules' bytecode cached (pip compiles
+    it) in a temporary ``PYTHONPYCACHEPREFIX``, written by one run of each ``warm`` command."""
+    with tempfile.TemporaryDirectory(prefix="hgdl-pycache-") as pycache:
+        cached = _env(PYTHONDONTWRITEBYTECODE=None, PYTHONPYCACHEPREFIX=pycache)
+        for argv in warm:
+            measure(argv, cwd=ROOT, env=cached)
+        yield cached
 
 
 def _measured(argv: list[str], repeat: int, env: dict[str, str] | None = None,
@@ -137,10 +149,7 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     wall_np, cpu_np, peak_np, _ = _whole(argv, repeat, env=_env(HGDL_KERNEL="0"))
     one = [*HGDL, "simulate", str(one_command_furnace(work)), "--scenario", "thesis", "--quiet"]
     wall_one, cpu_one, peak_one, _ = _whole(one, repeat)
-    with tempfile.TemporaryDirectory(prefix="hgdl-pycache-") as pycache:
-        # as an installed hgdl runs: its modules' bytecode cached (pip compiles it)
-        cached = _env(PYTHONDONTWRITEBYTECODE=None, PYTHONPYCACHEPREFIX=pycache)
-        measure(argv, cwd=ROOT, env=cached)  # writes the bytecode
+    with _bytecode_cached(argv) as cached:
         wall_c, cpu_c, peak_c, _ = _whole(argv, repeat, env=cached)
         wall_one_c, cpu_one_c, _, _ = _whole(one, repeat, env=cached)
     model = hgdl.load(path, scenario="thesis").model
@@ -242,9 +251,7 @@ def markov(repeat: int, work: Path) -> list[Row]:
     path.write_text(generated.markov_machine(1000, 600))
     argv = [*HGDL, "simulate", str(path), "--quiet"]
     rows = []
-    with tempfile.TemporaryDirectory(prefix="hgdl-pycache-") as pycache:
-        cached = _env(PYTHONDONTWRITEBYTECODE=None, PYTHONPYCACHEPREFIX=pycache)
-        measure(argv, cwd=ROOT, env=cached)  # writes the bytecode
+    with _bytecode_cached(argv) as cached:
         for label, extra, env in (
                 ("7 events, 2 Markov states, 1000 x 600, whole", [], None),
                 ("  the same, one group (--jobs 1)", ["--jobs", "1"], None),
@@ -287,8 +294,7 @@ def robot(repeat: int) -> list[Row]:
 
 def check(repeat: int) -> list[Row]:
     rows = []
-    with tempfile.TemporaryDirectory(prefix="hgdl-pycache-") as pycache:
-        cached = _env(PYTHONDONTWRITEBYTECODE=None, PYTHONPYCACHEPREFIX=pycache)
+    with _bytecode_cached() as cached:
         for example in EXAMPLES:
             argv = [*HGDL, "check", str(example)]
             wall, cpu, _, _ = _whole(argv, repeat)

@@ -138,8 +138,9 @@ class Machine:
         machine (no implementation, monitor or world model:
         :func:`~hgdl.runtime.workers.runs_on_threads`) runs its groups on threads of this
         process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL); its default is
-        a group per 200 runs up to every CPU, when that is 2 or more, the kernels simulate it
-        and the spread's per-run values held meanwhile stay within 128 MB, else 1
+        a group per :data:`~hgdl.runtime.workers.RUNS_PER_THREAD` runs up to every CPU, when
+        that is 2 or more, the kernels simulate it and the spread's per-run values held
+        meanwhile stay within :data:`~hgdl.runtime.workers.THREAD_SPREAD_BYTES`, else 1
         (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
         machine's default is one group in this thread, so implementations with side effects act
         in the caller's process; for it ``jobs > 1``, and for any machine ``isolated=True`` or a
@@ -202,10 +203,12 @@ class Machine:
             series = (series,)
         gather = gathered_series(prog, runs, iterations) if spread or samples else ()
         forked = isolated or timeout is not None
-        if jobs is None:
+        if jobs is None and forked:
+            jobs = 1
+        elif jobs is None:  # with the spread's per-run values threads would hold meanwhile
             held = (memory.spread_bytes(prog, runs, iterations, gather, samples, True)
                     - memory.spread_bytes(prog, runs, iterations, gather, samples, False))
-            jobs = 1 if forked else thread_jobs(prog, runs, iterations, held)
+            jobs = thread_jobs(prog, runs, iterations, held)
         processes = min(jobs, runs) > 1 or forked
         memory.check_simulation(prog, runs, iterations, gather, samples, processes)
         try:

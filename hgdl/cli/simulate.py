@@ -83,7 +83,6 @@ def run(args: argparse.Namespace) -> int:
     machine = load_or_report(args.file, args.scenario)
     if machine is None:
         return EXIT_INVALID
-    from hgdl.runtime.recorded import SUMMARY_SERIES
     if args.scheme is not None:
         from hgdl.runtime.override import scheme_choice, with_scheme
 
@@ -108,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
             entropy_task=args.entropy_task,
             # the spread over runs is read only by what is written (the summary does not)
             spread=bool(args.out or args.csv or args.plot),
-            series=None if args.out or args.csv or args.plot else SUMMARY_SERIES,
+            series=None if args.out or args.csv or args.plot else (),  # no terms: not printed
         )
     finally:
         if bar is not None:

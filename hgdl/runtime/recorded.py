@@ -16,25 +16,7 @@ import numpy as np
 from hgdl.errors import HgdlUsageError
 from hgdl.runtime.entropies import DERIVED, TERMS
 
-__all__ = ["SUMMARY_SERIES", "Recorded", "recorded"]
-
-#: the series the summary ``hgdl simulate`` prints reads (means and final values):
-#: ``Results.summary`` with the optimality (:mod:`hgdl.analysis.optimality`), regret
-#: (:mod:`hgdl.analysis.regret_report`) and believed-state reports
-#: (:mod:`hgdl.runtime.estimation_report`) it prints; without ``--out``, ``--csv`` or ``--plot``
-#: only these are asked for.  A report that reads a series not recorded fails with the error of
-#: :class:`Recorded`, so this list cannot silently fall short.
-SUMMARY_SERIES = frozenset({
-    "production_probability", "production_cost_function", "production_reliability",
-    "production_cost", "algorithm_probability", "algorithm_cost_function",
-    "algorithm_reliability", "algorithm_observations", "event_updates", "subset_updates",
-    "task_true_cost_function", "true_state_occupancy", "event_state_correct",
-    "subset_state_correct", "estimate_frequency", "estimator_errors",
-    "estimator_out_of_domain", "detection_first_alarm", "detection_false_alarms",
-    "detector_alarms", "subset_detection_first_alarm", "subset_detection_false_alarms",
-    "subset_detector_alarms",
-})
-
+__all__ = ["Recorded", "recorded"]
 
 class Recorded(dict[str, np.ndarray]):
     """Series by name (a dict); reading one of ``unrecorded`` raises :class:`HgdlUsageError`."""
@@ -50,9 +32,6 @@ class Recorded(dict[str, np.ndarray]):
                 "series; simulate with series=None (every series) or with it among series=..., "
                 "or run `hgdl simulate` with --out, --csv or --plot")
         raise KeyError(name)
-
-    def __reduce__(self):  # type: ignore[no-untyped-def]
-        return Recorded, (dict(self), self.unrecorded)
 
 
 def recorded(series: Mapping[str, np.ndarray]) -> Recorded:

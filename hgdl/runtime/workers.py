@@ -75,11 +75,6 @@ def current() -> str | None:
     return _Current.label
 
 
-def interrupt_requested() -> bool:
-    """Whether a real SIGINT (Ctrl-C, or the parent's request) reached this process."""
-    return _Current.signalled
-
-
 def foreign_exit(exc: BaseException) -> bool:
     """Whether ``exc`` is a process-ending exception raised by foreign code, not by a signal."""
     if isinstance(exc, KeyboardInterrupt):

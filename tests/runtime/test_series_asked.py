@@ -18,7 +18,6 @@ from hgdl.errors import HgdlUsageError
 from hgdl.runtime import lockstep, series
 from hgdl.runtime.entropies import DERIVED, TERMS
 from hgdl.runtime.kernel import statistics
-from hgdl.runtime.recorded import SUMMARY_SERIES
 from tests.runtime.test_kernel import FEATURES
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,7 +45,7 @@ def path(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str
 def test_fewer_series_record_the_same_values(path: str, jobs: int) -> None:
     machine = _features()
     every = machine.simulate(runs=9, iterations=40, seed=5, jobs=1)
-    fewer = machine.simulate(runs=9, iterations=40, seed=5, jobs=jobs, series=SUMMARY_SERIES)
+    fewer = machine.simulate(runs=9, iterations=40, seed=5, jobs=jobs, series=())
     assert set(TERMS) <= set(every.means) and set(TERMS) <= set(every.final)
     assert not set(fewer.means) & {*TERMS, *DERIVED}
     assert not set(fewer.final) & set(TERMS)
@@ -68,7 +67,7 @@ def test_one_term_asked_records_them_all(path: str) -> None:
 
 @pytest.mark.parametrize("name", [*TERMS, "machine_entropy"])
 def test_a_series_not_recorded_is_a_usage_error_naming_it(name: str) -> None:
-    results = _features().simulate(runs=3, iterations=5, seed=1, series=SUMMARY_SERIES)
+    results = _features().simulate(runs=3, iterations=5, seed=1, series=())
     with pytest.raises(HgdlUsageError, match=f"'{name}' was not recorded.*series=None"):
         results.means[name]
     if name in TERMS:

@@ -304,7 +304,7 @@ def test_an_error_from_progress_stops_the_groups_and_is_raised():
     assert _group_threads() == []
 
 
-def test_ctrl_c_as_sigint_is_blocked_starts_no_thread_and_leaves_it_unblocked(monkeypatch):
+def test_ctrl_c_as_sigint_is_blocked_starts_every_group_stopped_and_unblocks_it(monkeypatch):
     """A Ctrl-C whose KeyboardInterrupt comes out of the call blocking SIGINT: raised, with
     SIGINT unblocked again and every group started (each sees stop and ends at once)."""
     real = signal.pthread_sigmask
