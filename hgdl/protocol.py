@@ -40,6 +40,18 @@ A simulation calls these for every run before every task run.  A world model cla
 define their batched forms, called once per task run for all the runs of a process instead
 (``begin_tasks(batch: Batch)`` and ``features_of(batch: Batch) -> Mapping[str, ArrayLike]``,
 classmethods; see :mod:`hgdl.runtime.world_hooks` for when they are used).
+
+A world model class whose instances share no mutable state with instances of other groups of
+runs (no module globals or class attributes that its hooks change; what worlds that begin
+their task runs together share belongs to them) may declare so in its own namespace::
+
+    class MyWorld:
+        __hgdl_thread_safe__ = True
+
+Then a table-driven machine with that world model (no implementation, no monitor) may run its
+groups of runs on threads of one process (:mod:`hgdl.runtime.threads`), each group with its own
+worlds, called from that group's thread only.  The declaration is not inherited: a subclass that
+keeps the promise declares it again (:func:`is_thread_safe`).
 """
 
 from __future__ import annotations
@@ -66,6 +78,15 @@ def batched(function: F) -> F:
 def is_batched(function: Callable[..., Any]) -> bool:
     """True when ``function`` was marked with :func:`batched`."""
     return bool(getattr(function, BATCHED_ATTRIBUTE, False))
+
+
+THREAD_SAFE_ATTRIBUTE = "__hgdl_thread_safe__"
+
+
+def is_thread_safe(factory: Callable[..., Any]) -> bool:
+    """True when the world model ``factory`` (a class) declares ``__hgdl_thread_safe__ = True``
+    in its own namespace (module docstring)."""
+    return getattr(factory, "__dict__", {}).get(THREAD_SAFE_ATTRIBUTE) is True
 
 
 @frozen

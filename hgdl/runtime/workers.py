@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hgdl.errors import HgdlError, HgdlRuntimeError, HgdlUsageError
+from hgdl.protocol import is_thread_safe
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -137,10 +138,20 @@ class GroupsOutcome:
     dropped_runs: int  # runs of workers killed after Ctrl-C
 
 
-#: the fewest runs per group for which splitting a simulation over threads pays: each group
-#: repeats the Python of a task run (about 150 us, holding the GIL) while the C kernels' work
-#: (about 1.5 - 2.5 us per run and task run, the GIL released) is shared (docs/performance.md)
+#: the fewest runs per group: each group repeats the Python of a task run (about 150 - 200 us
+#: holding the GIL, and per-run loops such as the uniforms' draws), shared by fewer runs
 RUNS_PER_THREAD = 200
+#: the C kernels' work per run and task run that does not grow with the learning arrays (the
+#: derivation, the draws, the task counts), in entries of the learning arrays (below)
+KERNEL_BASE = 8
+#: the least work of the C kernels per group and task run, in entries of the learning arrays
+#: (:func:`kernel_work` times the group's runs), for which a group of its own pays: splitting
+#: costs about 0.6 - 1 ms more per task run than one group (the GIL-held Python of every group,
+#: the GIL's hand-overs), against about 0.06 - 0.09 us of C per entry and run on this project's
+#: machine, so two groups pay only when each has well over 10,000 (docs/performance.md, "Groups
+#: of runs on threads"): inspection's 1000 runs x 20 keep one group, the Markov machine's
+#: 1000 x 62 split
+GROUP_WORK = 20_000
 #: the most bytes of per-run values (the spread over runs) that splitting over threads may hold
 #: beyond what one group reducing them block by block holds (hgdl.runtime.memory.spread_bytes)
 THREAD_SPREAD_BYTES = 128 * 2**20
@@ -160,14 +171,27 @@ def default_jobs(program: Program) -> int | None:
     return cpus() if program.implemented else None
 
 
+def kernel_work(program: Program) -> int:
+    """The C kernels' work per run and task run, in entries of the learning arrays:
+    :data:`KERNEL_BASE` plus every entry of both stages' (automata x actions: the task run's
+    choices and updates and the block series walk them, :mod:`hgdl.runtime.kernel`).  Measured
+    in thread CPU time, the kernels spend 0.06 - 0.09 us per entry and run here (four_algorithms
+    13 entries, inspection 20, the Markov machine 62, six binary variables 96)."""
+    return KERNEL_BASE + int(program.bottom.mask.size) + int(program.top.mask.size)
+
+
 def thread_jobs(program: Program, runs: int, iterations: int, spread_bytes: float = 0.0) -> int:
-    """:meth:`hgdl.Machine.simulate`'s default number of groups: for a program whose runs may
-    share this process on threads (:func:`runs_on_threads`) and whose task runs the C kernels
-    simulate (without them nearly everything holds the GIL), as many groups as there are CPUs
-    but no more than leave each group at least :data:`RUNS_PER_THREAD` runs, when that is two
-    or more and the per-run values held for the spread (``spread_bytes`` more than one group
-    holds) stay within :data:`THREAD_SPREAD_BYTES`; else 1 (this process, this thread)."""
-    n = min(cpus(), runs // RUNS_PER_THREAD)
+    """:meth:`hgdl.Machine.simulate`'s default number of groups.
+
+    For a program whose runs may share this process on threads (:func:`runs_on_threads`) and
+    whose task runs the C kernels simulate (without them nearly everything holds the GIL): as
+    many groups as there are CPUs, but no more than leave each group at least
+    :data:`RUNS_PER_THREAD` runs and :data:`GROUP_WORK` of the kernels' work per task run
+    (``runs x`` :func:`kernel_work` ``// GROUP_WORK``), when that is two or more and the
+    per-run values held for the spread (``spread_bytes`` more than one group holds) stay within
+    :data:`THREAD_SPREAD_BYTES`; else 1 (this process, this thread).  The choice depends on the
+    program and the sizes only (the results do not depend on it at all)."""
+    n = min(cpus(), runs // RUNS_PER_THREAD, runs * kernel_work(program) // GROUP_WORK)
     if n < 2 or not runs_on_threads(program):
         return 1
     if spread_bytes > THREAD_SPREAD_BYTES or not _compiled(program, runs, iterations):
@@ -199,10 +223,15 @@ def runs_foreign_code(program: Program) -> bool:
 
 def runs_on_threads(program: Program) -> bool:
     """Whether groups of the program's runs may share this process on threads
-    (:mod:`hgdl.runtime.threads`): no foreign code (:func:`runs_foreign_code`) and no world
-    model at all - the furnace's world keeps the last features it computed in module globals,
-    which concurrent groups would overwrite between a look and its use."""
-    return not runs_foreign_code(program) and program.world is None
+    (:mod:`hgdl.runtime.threads`): no implementation and no monitor, and either no world model
+    or one whose class declares itself thread-safe (``__hgdl_thread_safe__ = True``,
+    :func:`hgdl.protocol.is_thread_safe`: its instances share no mutable state across groups,
+    as the furnace's world does).  Whether such a world model from outside hgdl runs in worker
+    processes on the command line is :func:`runs_foreign_code`'s to say."""
+    if program.implemented or program.monitored:
+        return False
+    world = program.world
+    return world is None or is_thread_safe(world.factory)
 
 
 def check_timeout(timeout: float | None) -> float | None:

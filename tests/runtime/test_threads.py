@@ -64,13 +64,14 @@ def test_every_table_driven_example_gives_the_same_results_in_any_number_of_grou
     assert used == ([2, 3] if on_threads else [])
 
 
-def test_the_examples_without_a_world_model_run_on_threads():
-    names = {name for name, scenario in table_driven()
-             if workers.runs_on_threads(hgdl.load(EXAMPLES / name, scenario=scenario).program)}
-    assert names == {"four_algorithms.hgd", "inspection.hgd"}
-    # the furnace's table-driven scenarios feed a trigger from its world model: processes
-    thesis = hgdl.load(EXAMPLES / "furnace.hgd", scenario="thesis")
-    assert not workers.runs_on_threads(thesis.program)
+def test_every_table_driven_example_runs_on_threads():
+    """Those without a world model, and the furnace's table-driven scenarios, whose trigger
+    reads its world model, a class declared thread-safe (tests/runtime/test_threads_world.py)."""
+    cases = table_driven()
+    assert all(workers.runs_on_threads(hgdl.load(EXAMPLES / name, scenario=scenario).program)
+               for name, scenario in cases)
+    assert {name for name, _ in cases} == {"four_algorithms.hgd", "inspection.hgd", "furnace.hgd"}
+    assert not workers.runs_on_threads(hgdl.load(EXAMPLES / "furnace.hgd").program)  # models
 
 
 def _arrays(program) -> dict[str, str]:  # type: ignore[no-untyped-def]
@@ -196,32 +197,49 @@ def test_ctrl_c_before_any_task_run_is_a_keyboard_interrupt():
 
 
 def test_default_number_of_groups(monkeypatch):
+    """As many groups as CPUs, each keeping RUNS_PER_THREAD runs and GROUP_WORK of the C
+    kernels' work per task run (the runs times kernel_work, from the learning arrays' sizes)."""
     import generated
 
     inspection = hgdl.load(INSPECTION).program
+    markov = hgdl.loads(generated.markov_machine(1000, 600)).program
     thesis = hgdl.load(EXAMPLES / "furnace.hgd", scenario="thesis").program
     robot = hgdl.load(EXAMPLES / "robot.hgd").program
+    # the kernels' work per run and task run: KERNEL_BASE and every entry of both stages' arrays
+    base = workers.KERNEL_BASE
+    assert workers.kernel_work(inspection) == base + 4 * 2 + 2 * 2  # 3 events, 1 seeing light
+    assert workers.kernel_work(markov) == base + 14 * 3 + 6 * 2  # 7 events seeing s, 2-3 algs
+    assert workers.kernel_work(thesis) == base + 9 * 1 + 3 * 2
     monkeypatch.setattr(workers, "cpus", lambda: 2)
-    per = workers.RUNS_PER_THREAD
+    per, work = workers.RUNS_PER_THREAD, workers.GROUP_WORK
     with monkeypatch.context() as compiled:  # the rule where the C kernels run (any machine)
         compiled.setattr(workers, "_compiled", lambda program, runs, iterations: True)
-        assert workers.thread_jobs(inspection, 2 * per - 1, 500) == 1
-        assert workers.thread_jobs(inspection, 2 * per, 500) == 2
-        assert workers.thread_jobs(inspection, 2 * per, 500,
-                                   workers.THREAD_SPREAD_BYTES + 1) == 1
-        assert workers.thread_jobs(thesis, 1000, 500) == 1  # a world model: not on threads
-        compiled.setattr(workers, "cpus", lambda: 4)  # each group keeps RUNS_PER_THREAD runs
+        # inspection 1000 x 500 (20 entries): one group; the Markov machine's 1000 (62): two
+        assert workers.thread_jobs(inspection, 1000, 500) == 1
+        assert workers.thread_jobs(markov, 1000, 600) == 2
+        assert workers.thread_jobs(markov, 1000, 600, workers.THREAD_SPREAD_BYTES + 1) == 1
+        for program in (inspection, markov, thesis):  # the least runs that make two groups
+            least = max(2 * per, -(-2 * work // workers.kernel_work(program)))
+            assert workers.thread_jobs(program, least - 1, 500) == 1
+            assert workers.thread_jobs(program, least, 500) == 2
+        assert workers.thread_jobs(thesis, 1000, 500) == 1  # 23 entries, like inspection
+        compiled.setattr(workers, "cpus", lambda: 4)
+        assert workers.thread_jobs(inspection, 1000, 500) == 1
+        assert workers.thread_jobs(markov, 700, 600) == 2  # 4 CPUs, 3 x 200 runs, 2 x the work
+        assert workers.thread_jobs(markov, 1000, 600) == 3
+        assert workers.thread_jobs(markov, 2000, 600) == 4
+        wide = hgdl.loads(generated.state_variables(8)).program  # 296 entries: work to spare
+        assert workers.kernel_work(wide) == base + 8 * 2 * 2 + 2**8  # 8 events, 2 states, 2 algs
         for runs, groups in [(2 * per - 1, 1), (2 * per, 2), (3 * per - 1, 2), (3 * per, 3),
                              (4 * per - 1, 3), (4 * per, 4), (50 * per, 4)]:
-            assert workers.thread_jobs(inspection, runs, 500) == groups, runs
-        assert workers.thread_jobs(thesis, 4 * per, 500) == 1
+            assert workers.thread_jobs(wide, runs, 500) == groups, runs  # RUNS_PER_THREAD each
     monkeypatch.setenv("HGDL_KERNEL", "0")  # numpy's task runs hold the GIL nearly throughout
-    assert workers.thread_jobs(inspection, 2 * per, 500) == 1
+    assert workers.thread_jobs(markov, 1000, 600) == 1
     monkeypatch.delenv("HGDL_KERNEL")
     from hgdl.runtime.override import scheme_choice, with_scheme
 
-    ucb = with_scheme(inspection, scheme_choice("ucb1"))  # a scheme the kernel does not run
-    assert workers.thread_jobs(ucb, 2 * per, 500) == 1
+    ucb = with_scheme(markov, scheme_choice("ucb1"))  # a scheme the kernel does not run
+    assert workers.thread_jobs(ucb, 1000, 600) == 1
     assert workers.default_jobs(robot) == 2 and workers.default_jobs(inspection) is None
     monkeypatch.setattr(workers, "cpus", lambda: 1)
     assert workers.thread_jobs(inspection, 10_000, 500) == 1
@@ -241,9 +259,9 @@ def test_default_number_of_groups(monkeypatch):
     monkeypatch.setattr(workers, "_compiled", lambda program, runs, iterations: True)
     markov = hgdl.loads(generated.markov_machine(1000, 600))
     for machine, runs, spread, isolated, jobs in [
-        (hgdl.load(INSPECTION), 1000, True, False, 2),  # 200 iterations: 29 MB more for the spread
-        (hgdl.load(INSPECTION), 100, True, False, 1),
-        (hgdl.load(INSPECTION), 1000, True, True, 1),  # one worker process
+        (hgdl.load(INSPECTION), 2000, True, False, 2),  # 200 iterations: 58 MB more for the spread
+        (hgdl.load(INSPECTION), 1000, True, False, 1),  # too little work per group
+        (hgdl.load(INSPECTION), 2000, True, True, 1),  # one worker process
         (markov, 1000, True, False, 1),  # the spread would hold 458 MB more
         (markov, 1000, False, False, 2),
     ]:

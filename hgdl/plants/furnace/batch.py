@@ -50,11 +50,16 @@ from hgdl.plants.furnace.draws import settle
 from hgdl.protocol import Batch, batched
 
 
-class _Changes:
-    """How many fields of any :class:`NonMelted` this process has set (:func:`features_of`
-    reuses its last arrays while this has not moved)."""
+class _Found:
+    """:func:`features_of`'s arrays for one tuple of aggregates, ``valid`` while no field of any
+    of them was set since (each :class:`NonMelted` refers to the one that holds it, as
+    ``_found``, and a field set clears it): the states' own, not this module's, so groups of
+    runs on threads share nothing."""
 
-    count = 0
+    __slots__ = ("states", "arrays", "valid")
+
+    def __init__(self, states: tuple[NonMelted, ...], arrays: dict[str, np.ndarray]) -> None:
+        self.states, self.arrays, self.valid = states, arrays, True
 
 
 @dataclass
@@ -75,7 +80,9 @@ class NonMelted:
 
     def __setattr__(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
-        _Changes.count += 1  # after the field: a features_of begun before sees it moved
+        found = self.__dict__.get("_found")  # after the field: its arrays no longer hold
+        if found is not None:
+            found.valid = False
 
     @property
     def area(self) -> float:
@@ -95,29 +102,29 @@ class NonMelted:
         return {"unmelted_area": self.area, "fining_distance": self.distance}
 
 
-#: the last :func:`features_of`: (its states, _Changes.count then, the arrays)
-_last: tuple[tuple[NonMelted, ...], int, dict[str, np.ndarray]] | None = None
-
-
 def features_of(states: Sequence[NonMelted]) -> dict[str, np.ndarray]:
     """:meth:`NonMelted.features` of several sample functions, as arrays (the same values).
 
-    The arrays are read-only: while no field of any :class:`NonMelted` was set since the last
-    call for the same states (a table-driven scenario, where nothing moves the aggregates), the
-    same arrays are returned again.
+    The arrays are read-only: while no field of these states was set since the last call for
+    the same states (a table-driven scenario, where nothing moves the aggregates), the same
+    arrays are returned again (:class:`_Found`).
     """
-    global _last
-    count = _Changes.count  # read before the fields
-    if (_last is not None and _last[1] == count
-            and (_last[0] is states or (len(_last[0]) == len(states)
-                                        and all(map(operator.is_, _last[0], states))))):
-        return _last[2]
-    found = {"unmelted_area": np.array([s.area for s in states], dtype=float),
-             "fining_distance": np.array([s.distance for s in states], dtype=float)}
-    for column in found.values():
+    last = states[0].__dict__.get("_found") if len(states) else None
+    if (last is not None and last.valid
+            and (last.states is states or (len(last.states) == len(states)
+                                           and all(map(operator.is_, last.states, states))))):
+        return last.arrays
+    arrays = {"unmelted_area": np.array([s.area for s in states], dtype=float),
+              "fining_distance": np.array([s.distance for s in states], dtype=float)}
+    for column in arrays.values():
         column.flags.writeable = False
-    _last = (states if isinstance(states, tuple) else tuple(states), count, found)
-    return found
+    found = _Found(states if isinstance(states, tuple) else tuple(states), arrays)
+    for s in found.states:
+        before = s.__dict__.get("_found")
+        if before is not None:  # it no longer hears of this state's fields
+            before.valid = False
+        s.__dict__["_found"] = found
+    return arrays
 
 
 def _worlds(batch: Batch) -> list:

@@ -70,21 +70,19 @@ class Window:
 _T = TypeVar("_T")
 
 
-class _WorldChanges:
-    """How many times this process set a field of any :class:`FurnaceWorld` that beginning a
-    task run sets or reads (:meth:`FurnaceWorld.begin_tasks` begins a task run of a group in one
-    step while this has not moved)."""
-
-    count = 0
-
-
 class _Begun:
     """A group of worlds that began their task runs together (one batch's tuple of worlds,
     with its generators and states), and how many it began since its worlds joined it (each
     world owes the draws of those: ``FurnaceWorld._undrawn``).
 
-    ``resting``: no world had set points applied (no batch balance to advance); ``changes``:
-    :attr:`_WorldChanges.count` when the group was formed.
+    ``resting``: no world had set points applied (no batch balance to advance); ``fresh``: no
+    field that beginning a task run sets or reads was set on a world of the group since it was
+    formed (:class:`_Counted` clears it); ``aggregates``: the worlds' :class:`NonMelted`, looked
+    up once while the group is fresh (:meth:`FurnaceWorld.features_of`).
+
+    A group is the state its worlds share, and nothing else is: worlds of different groups
+    (other simulations, or groups of runs on threads, :mod:`hgdl.runtime.threads`) share no
+    mutable state.
     """
 
     def __init__(self, worlds: tuple[Any, ...], rngs: tuple[Any, ...],
@@ -92,28 +90,26 @@ class _Begun:
         self.worlds, self.rngs, self.states = worlds, rngs, states
         self.begun = 0
         self.resting = True
-        self.changes = -1
+        self.fresh = False
+        self.aggregates: tuple[NonMelted, ...] | None = None
 
 
 class _Counted(Generic[_T]):
-    """A field whose every setting moves :attr:`_WorldChanges.count` (after the field is set).
-    It defines no ``__get__`` (only its type, for mypy): reading the field is a plain read of
-    the instance's dict."""
+    """A field whose every setting marks the world's group (:class:`_Begun`) no longer fresh
+    (after the field is set).  It defines no ``__get__`` (only its type, for mypy): reading the
+    field is a plain read of the instance's dict."""
 
     def __set_name__(self, owner: type, name: str) -> None:
         self.name = name
 
     def __set__(self, obj: Any, value: _T) -> None:
         obj.__dict__[self.name] = value
-        _WorldChanges.count += 1
+        group = obj.__dict__.get("_group")
+        if group is not None:
+            group.fresh = False
 
     if TYPE_CHECKING:
         def __get__(self, obj: Any, owner: Any = None) -> _T: ...
-
-
-#: the last :meth:`FurnaceWorld.features_of`: its worlds, _WorldChanges.count then, their
-#: aggregates
-_aggregates: tuple[tuple[Any, ...], int, tuple[NonMelted, ...]] | None = None
 
 
 class FurnaceWorld:
@@ -139,6 +135,10 @@ class FurnaceWorld:
         melting_energy, glass_flow, start_distance: the non-melted batch model
             (:mod:`hgdl.plants.furnace.batch`): J/kg, m/s, m.
     """
+
+    #: each world's state is its own or its group's (:class:`_Begun`), never this module's:
+    #: groups of runs may run on threads (:func:`hgdl.protocol.is_thread_safe`)
+    __hgdl_thread_safe__ = True
 
     def __init__(
         self,
@@ -235,8 +235,8 @@ class FurnaceWorld:
         """The RLS estimator of the nitric-oxide model (M3)."""
         return self._rls(design_models(*self.preheat_range).beta)
 
-    # The fields a task run's beginning sets or reads (besides the draws owed): setting one moves
-    # _WorldChanges.count, after the field, so that begin_tasks sees it moved.
+    # The fields a task run's beginning sets or reads (besides the draws owed): setting one marks
+    # the world's group not fresh, after the field, so that begin_tasks sees it changed.
     #: N2 mole fraction of the fuel in the current task run.
     nitrogen = _Counted[float]()
     #: N2 mole fraction of the fuel in state ``methane_n2``.
@@ -290,12 +290,13 @@ class FurnaceWorld:
         if not batch.worlds:
             return
         group = batch.worlds[0]._group
-        if (group is not None and group.changes == _WorldChanges.count and group.resting
+        if (group is not None and group.fresh and group.resting
                 and group.worlds is batch.worlds and group.rngs is batch.rngs
                 and group.states == batch.states):
             group.begun += 1
             return
         group = _Begun(batch.worlds, batch.rngs, batch.states)
+        # (setting ``nitrogen`` first marks the world's last group not fresh: it leaves it)
         for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
             fuel = state.get("fuel", "methane")
             if fuel == "methane":
@@ -314,7 +315,7 @@ class FurnaceWorld:
             w._group = group
             w._owed, w._mark = owed, 0
             w.window = None
-        group.changes = _WorldChanges.count
+        group.fresh = True
 
     def _draw(self) -> float:
         """Make the draws of the task runs begun so far; returns ln kappa of the last one."""
@@ -368,14 +369,17 @@ class FurnaceWorld:
     def features_of(cls, batch: Batch) -> dict[str, np.ndarray]:
         """:meth:`features` of every world of ``batch`` as arrays (the batched hook).
 
-        The worlds' aggregates are looked up again only for another tuple of worlds or after a
-        field of a world was set (a new ``non_melted``, say)."""
-        global _aggregates
-        if (_aggregates is None or _aggregates[0] is not batch.worlds
-                or _aggregates[1] != _WorldChanges.count):
-            _aggregates = (batch.worlds, _WorldChanges.count,
-                           tuple(w.non_melted for w in batch.worlds))
-        return features_of(_aggregates[2])
+        The worlds' aggregates are looked up once for the tuple of worlds that began their
+        task runs together while no field of theirs was set (a new ``non_melted``, say): they
+        are kept by the group (:class:`_Begun`), not by this module, so groups of runs on
+        threads share nothing."""
+        worlds = batch.worlds
+        group = worlds[0]._group if worlds else None
+        if group is None or not group.fresh or group.worlds is not worlds:
+            return features_of(tuple(w.non_melted for w in worlds))
+        if group.aggregates is None:
+            group.aggregates = tuple(w.non_melted for w in worlds)
+        return features_of(group.aggregates)
 
     def measured(self) -> Window:
         """The current task run's window (after :func:`measure_windows`)."""
