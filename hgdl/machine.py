@@ -135,11 +135,16 @@ class Machine:
         """Run the execution algorithm over ``runs`` sample functions (defaults from the file).
 
         ``jobs`` groups share the runs; the results do not depend on it.  A table-driven
-        machine (no implementation, monitor or world model:
+        machine (no implementation or monitor, and no world model or one whose class declares
+        itself thread-safe, :func:`hgdl.protocol.is_thread_safe`:
         :func:`~hgdl.runtime.workers.runs_on_threads`) runs its groups on threads of this
-        process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL); its default is
-        a group per :data:`~hgdl.runtime.workers.RUNS_PER_THREAD` runs up to every CPU, when
-        that is 2 or more, the kernels simulate it and the spread's per-run values held
+        process (:mod:`hgdl.runtime.threads`; the C kernels release the GIL).  Its default is
+        as many groups as CPUs, but no more than leave each group
+        :data:`~hgdl.runtime.workers.RUNS_PER_THREAD` runs and
+        :data:`~hgdl.runtime.workers.GROUP_WORK` of the C kernels' work per task run (its runs
+        times :func:`~hgdl.runtime.workers.kernel_work`, from the sizes of the learning
+        arrays: inspection's 1000 runs keep one group, the 7-event Markov machine's split),
+        when that is 2 or more, the kernels simulate it and the spread's per-run values held
         meanwhile stay within :data:`~hgdl.runtime.workers.THREAD_SPREAD_BYTES`, else 1
         (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other
         machine's default is one group in this thread, so implementations with side effects act

@@ -184,8 +184,9 @@ def simulate_or_report(machine, out: str | None, **options):  # -> Results
     every CPU when implementations run, else 1), even for ``--jobs 1``, so one that ends its
     process becomes an error naming it (:func:`~hgdl.runtime.workers.runs_foreign_code`: not for
     a world model of hgdl's own plants that only feeds command triggers).  A table-driven
-    machine's groups run on threads of this process, by default a group per 200 runs up to every
-    CPU (:func:`~hgdl.runtime.workers.thread_jobs`).  When a worker fails, what the others
+    machine's groups run on threads of this process, by default up to every CPU with each group
+    keeping 200 runs and enough of the C kernels' work per task run
+    (:func:`~hgdl.runtime.workers.thread_jobs`).  When a worker fails, what the others
     completed is written to ``out`` (``"complete": false``) before the error is raised (exit 1).
     """
     from hgdl.runtime.workers import WorkerFailure, default_jobs, runs_foreign_code

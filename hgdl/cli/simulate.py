@@ -52,8 +52,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="groups to split the runs into, on threads of this process for a table-driven "
         "machine, else in worker processes; results are identical whatever it is (default: "
         "every CPU when plant models run; for a table-driven machine the C kernels simulate, "
-        "a group per 200 runs up to every CPU if 2 or more and the spread for --out/--csv/--plot "
-        "fits in 128 MB; else 1)",
+        "up to every CPU with each group keeping 200 runs and 20,000 of the kernels' work per "
+        "task run (its runs x the learning arrays' entries + 8), if 2 or more and the spread "
+        "for --out/--csv/--plot fits in 128 MB; else 1)",
     )
     parser.add_argument(
         "--timeout",

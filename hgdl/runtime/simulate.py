@@ -1,9 +1,10 @@
 """Simulation of many sample functions: runs split into groups, their statistics merged.
 
 Each group of runs is simulated in lockstep (:class:`hgdl.runtime.lockstep.Lockstep`) in this
-process, on threads of this process (:mod:`hgdl.runtime.threads`, a program that runs no
-foreign code) or in worker processes (:mod:`hgdl.runtime.workers`); the groups' exact sums
-merge bit-identically whatever ``jobs`` is (:mod:`hgdl.runtime.accumulation`).
+process, on threads of this process (:mod:`hgdl.runtime.threads`, a table-driven program:
+:func:`hgdl.runtime.workers.runs_on_threads`) or in worker processes
+(:mod:`hgdl.runtime.workers`); the groups' exact sums merge bit-identically whatever ``jobs``
+is (:mod:`hgdl.runtime.accumulation`).
 """
 
 from __future__ import annotations
@@ -77,8 +78,8 @@ def run_simulation(
 ) -> Outcome:
     """Simulate ``runs`` sample functions for ``iterations`` task runs in ``jobs`` groups.
 
-    With ``jobs > 1`` the groups run on threads of this process when the program runs no
-    foreign code (:func:`hgdl.runtime.workers.runs_on_threads`) and neither ``isolated`` nor
+    With ``jobs > 1`` the groups run on threads of this process when the program's runs may
+    share it (:func:`hgdl.runtime.workers.runs_on_threads`) and neither ``isolated`` nor
     ``timeout`` is asked, else in forked worker processes.
 
     ``progress(done, total)`` is called with the task runs completed so far (summed over runs /

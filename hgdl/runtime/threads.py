@@ -1,4 +1,5 @@
-"""Groups of runs on threads of the caller's process, for a program that runs no foreign code.
+"""Groups of runs on threads of the caller's process, for a table-driven program
+(:func:`hgdl.runtime.workers.runs_on_threads`).
 
 A table-driven simulation spends almost all of its CPU time in the C kernels (the table
 kernel's task run and its block series, :mod:`hgdl.runtime.kernel`), called through ctypes,
@@ -11,9 +12,12 @@ world models) on a thread, and the groups' exact sums merged by the same ``merge
 of groups, and the program is shared, not copied (no fork, no pickling).
 
 Only what the threads share must be safe to share: the program (read only), the loaded kernel
-library (loaded once before the threads start, :func:`hgdl.runtime.kernel.prepare`) and the
-modules' caches of values that do not change.  Each thread runs in a copy of the caller's
-:mod:`contextvars` context, so numpy's error state (a context variable) is the caller's.
+library (loaded once before the threads start, :func:`hgdl.runtime.kernel.prepare`), the
+modules' caches of values that do not change, and the class of a world model, which declares
+that its instances share no mutable state beyond their group
+(:func:`hgdl.protocol.is_thread_safe`; each group builds its own worlds and calls them from its
+thread only).  Each thread runs in a copy of the caller's :mod:`contextvars` context, so
+numpy's error state (a context variable) is the caller's.
 
 * Ctrl-C: the main thread waits in short joins, so the KeyboardInterrupt reaches it; it asks
   every group to stop after its current task run and returns what they completed, merged, as
