@@ -145,12 +145,11 @@ RUNS_PER_THREAD = 200
 #: derivation, the draws, the task counts), in entries of the learning arrays (below)
 KERNEL_BASE = 8
 #: the least work of the C kernels per group and task run, in entries of the learning arrays
-#: (:func:`kernel_work` times the group's runs), for which a group of its own pays: splitting
-#: costs about 0.6 - 1 ms more per task run than one group (the GIL-held Python of every group,
-#: the GIL's hand-overs), against about 0.06 - 0.09 us of C per entry and run on this project's
-#: machine, so two groups pay only when each has well over 10,000 (docs/performance.md, "Groups
-#: of runs on threads"): inspection's 1000 runs x 20 keep one group, the Markov machine's
-#: 1000 x 62 split
+#: (:func:`kernel_work` times the group's runs), for which a group of its own pays: a second
+#: group costs about 0.7 - 1.3 ms per task run beyond the C it takes over (the GIL-held Python
+#: of every group, the GIL's hand-overs), against about 0.06 - 0.11 us of C per entry and run on
+#: this project's machine (docs/performance.md, "The default by the kernels' work per task
+#: run"): inspection's 1000 runs x 20 keep one group, the Markov machine's 1000 x 62 split
 GROUP_WORK = 20_000
 #: the most bytes of per-run values (the spread over runs) that splitting over threads may hold
 #: beyond what one group reducing them block by block holds (hgdl.runtime.memory.spread_bytes)
@@ -175,8 +174,9 @@ def kernel_work(program: Program) -> int:
     """The C kernels' work per run and task run, in entries of the learning arrays:
     :data:`KERNEL_BASE` plus every entry of both stages' (automata x actions: the task run's
     choices and updates and the block series walk them, :mod:`hgdl.runtime.kernel`).  Measured
-    in thread CPU time, the kernels spend 0.06 - 0.09 us per entry and run here (four_algorithms
-    13 entries, inspection 20, the Markov machine 62, six binary variables 96)."""
+    in thread CPU time, the kernels spend 0.06 - 0.11 us per entry and run here (four_algorithms
+    13 entries, inspection 20, the furnace's thesis 23, the Markov machine 62, six binary
+    variables 96: ``bench/bench_threads.py --work``)."""
     return KERNEL_BASE + int(program.bottom.mask.size) + int(program.top.mask.size)
 
 
