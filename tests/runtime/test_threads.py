@@ -177,7 +177,9 @@ def test_ctrl_c_in_this_process_returns_what_was_completed():
     results = machine.simulate(runs=40, iterations=200_000, jobs=2, progress=progress)
     stopped = time.monotonic() - sent[0]
     assert results.completed is False
-    assert 5 <= results.iterations < 200_000
+    # progress is the groups' mean, the results the task runs every group completed: on a
+    # loaded machine one group may lag the other's 5 + 5 by a few
+    assert 1 <= results.iterations < 200_000
     assert stopped < 10.0  # hang guard: the groups stop after their current task run
     assert _group_threads() == []  # (threads of other tests may still be alive)
 
