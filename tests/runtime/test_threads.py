@@ -89,11 +89,14 @@ def _sequential(program, runs: int, iterations: int, jobs: int):  # type: ignore
     return merge([Lockstep(program, g).run(iterations) for g in groups])
 
 
-@pytest.mark.parametrize("name", ["inspection.hgd", "four_algorithms.hgd"])
-def test_groups_share_no_mutable_state(name):
+@pytest.mark.parametrize("name, scenario", [
+    ("inspection.hgd", None), ("four_algorithms.hgd", None),
+    ("furnace.hgd", "thesis"), ("furnace.hgd", "thesis_tracked"),  # a world model's features
+])
+def test_groups_share_no_mutable_state(name, scenario):
     """Concurrent groups, switching threads as often as Python allows, give what the same
     groups give one after the other, and the shared program is left as it was."""
-    program = hgdl.load(EXAMPLES / name).program
+    program = hgdl.load(EXAMPLES / name, scenario=scenario).program
     expected = _sequential(program, 60, 120, 3)
     before = _arrays(program)  # (after the cached properties the runs read were computed)
     interval = sys.getswitchinterval()

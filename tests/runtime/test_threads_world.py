@@ -10,15 +10,12 @@ import threading
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 import hgdl
 from hgdl.plants.furnace import FurnaceWorld
 from hgdl.plants.furnace.batch import NonMelted
 from hgdl.protocol import Batch, is_thread_safe
-from hgdl.runtime import simulate, workers
-from hgdl.runtime.accumulation import merge
-from hgdl.runtime.lockstep import Lockstep
+from hgdl.runtime import workers
 
 ROOT = Path(__file__).resolve().parents[2]
 FURNACE = ROOT / "examples" / "furnace.hgd"
@@ -114,32 +111,6 @@ def test_furnace_groups_of_worlds_share_no_state():
     assert FurnaceWorld.features_of(a)["unmelted_area"][2] == NonMelted(mass=10.0).area
     FurnaceWorld.begin_tasks(a)
     assert a.worlds[0]._group is not group_a
-
-
-def _sequential(program, runs: int, iterations: int, jobs: int):  # type: ignore[no-untyped-def]
-    groups = np.array_split(np.arange(runs), jobs)
-    return merge([Lockstep(program, g).run(iterations) for g in groups])
-
-
-@pytest.mark.parametrize("scenario", ["thesis", "thesis_tracked"])
-def test_furnace_groups_on_threads_give_what_they_give_in_turn(scenario):
-    """The furnace's table-driven scenario (its trigger reads the world's features every task
-    run) in 3 groups of unequal sizes on threads switching every microsecond, against the same
-    groups one after the other."""
-    program = hgdl.load(FURNACE, scenario=scenario).program
-    assert workers.runs_on_threads(program)
-    expected = _sequential(program, 31, 80, 3)
-    with _switching_often():
-        got = simulate.run_simulation(program, 31, 80, jobs=3)
-    assert got.completed
-    for key in expected.sums:
-        assert np.array_equal(expected.sums[key], got.partial.sums[key]), key
-    assert expected.tasks.keys() == got.partial.tasks.keys()
-    for key in expected.tasks:
-        assert np.array_equal(expected.tasks[key], got.partial.tasks[key])
-    for key in expected.final:
-        assert np.array_equal(expected.final[key], got.partial.final[key], equal_nan=True), key
-    assert np.array_equal(expected.success, got.partial.success)
 
 
 class _Plain:
