@@ -14,8 +14,6 @@ index and ``tolist`` each.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 #: distinct values rounded so far -> their rounding (cleared when it grows past this size)
@@ -95,27 +93,20 @@ def _round_into(x: np.ndarray, out: np.ndarray) -> None:
         out[slow] = [round(v, 12) for v in x[slow].tolist()]
 
 
-class Series(list):  # type: ignore[type-arg]
-    """One series as the JSON texts of its items (``json_text`` writes them as a list)."""
-
-    __slots__ = ()
-
-
 class Distinct:
     """Wide arrays as codes into their distinct :func:`rounded` values, so that a series
-    sliced from one costs an index and a ``tolist``, and each distinct value is rounded and
-    written as text once (a 16-variable machine's results hold about 33 million numbers,
-    6.5 million of them distinct).
+    sliced from one costs an index and a ``tolist``, and each distinct value is rounded once
+    (a 16-variable machine's results hold about 33 million numbers, 6.5 million of them
+    distinct).  :meth:`Results.to_dict` uses it; ``to_json`` writes the entries' texts
+    (:mod:`hgdl.runtime.json_entries`).
 
     :meth:`codes` registers an array and returns its codes (an int64 array of its shape that
-    owns its memory); :meth:`series` turns a slice of those codes into the series: floats,
-    or with ``text`` a :class:`Series` of the items' JSON texts (``float.__repr__`` with
-    ``NaN``, ``Infinity``).  Zeros keep their sign (-0.0 is a value of its own).
+    owns its memory); :meth:`series` turns a slice of those codes into the series' floats.
+    Zeros keep their sign (-0.0 is a value of its own).
     """
 
-    def __init__(self, text: bool = False) -> None:
-        self.text = text
-        self._tables: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray | None]] = {}
+    def __init__(self) -> None:
+        self._tables: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def codes(self, values: np.ndarray) -> np.ndarray:
         r = rounded(values)
@@ -126,21 +117,14 @@ class Distinct:
         if negative.any():  # ... and -0.0 one of its own
             codes[negative] = distinct.size
             distinct = np.append(distinct, -0.0)
-        texts = None
-        if self.text:
-            texts = np.array(list(map(float.__repr__, distinct.tolist())), dtype=object)
-            for i in np.flatnonzero(~np.isfinite(distinct)).tolist():  # as json writes them
-                x = float(distinct[i])
-                texts[i] = "NaN" if x != x else ("Infinity" if x > 0 else "-Infinity")
-        self._tables[id(codes)] = (codes, distinct, texts)
+        self._tables[id(codes)] = (codes, distinct)
         return codes
 
-    def series(self, codes: np.ndarray) -> list[Any]:
+    def series(self, codes: np.ndarray) -> list[float]:
         """The series of ``codes``, a slice (or the whole) of an array :meth:`codes` made."""
         owner = codes if codes.base is None else codes.base
-        _, distinct, texts = self._tables[id(owner)]
-        index = codes.reshape(-1)
-        return Series(texts[index].tolist()) if texts is not None else distinct[index].tolist()
+        _, distinct = self._tables[id(owner)]
+        return distinct[codes.reshape(-1)].tolist()
 
     def __contains__(self, codes: np.ndarray) -> bool:
         owner = codes if codes.base is None else codes.base

@@ -7,22 +7,41 @@ text: the same separators (``","`` between items, ``": "`` after keys), the same
 strings as ``json`` escapes them (ASCII), floats as ``float.__repr__`` with ``NaN``,
 ``Infinity`` and ``-Infinity``, and the same ``TypeError`` for what JSON cannot hold; but a
 list whose items are all floats (or all ints) - every series - is written by one ``join`` of
-the items' ``repr``s, and a :class:`hgdl.runtime.json_series.Series` (items that are texts
-already) by one ``join`` of them.
+the items' ``repr``s, a :class:`Text` (a value already in text, such as an entry of
+:mod:`hgdl.runtime.json_entries`) is written as it is, and :class:`Entries` makes its items
+only as they are written.
 """
 
 from __future__ import annotations
 
 import json
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any
 
-from hgdl.runtime.json_series import Series
-
-__all__ = ["dump", "dumps"]
+__all__ = ["Entries", "Text", "dump", "dumps", "dumps_at", "floats_text", "object_text"]
 
 _SPECIAL = {"nan": "NaN", "inf": "Infinity", "-inf": "-Infinity"}
 _encode_string = json.encoder.encode_basestring_ascii  # json's (the C one where it exists)
+
+
+class Text(str):
+    """A value already in ``json``'s text at the level it is written (written as it is)."""
+
+    __slots__ = ()
+
+
+class Entries:
+    """A list of ``count`` items written as ``json`` writes a list of them, item j made by
+    ``make(j)`` only when the writer reaches it (so the items are never all held)."""
+
+    def __init__(self, count: int, make: Callable[[int], Any]) -> None:
+        self.count, self.make = count, make
+
+    def __len__(self) -> int:
+        return self.count
+
+    def __iter__(self) -> Iterator[Any]:
+        return map(self.make, range(self.count))
 
 
 def _float(x: float) -> str:
@@ -31,7 +50,7 @@ def _float(x: float) -> str:
     return _SPECIAL.get(text, text)
 
 
-def _floats(values: Sequence[float], separator: str) -> str:
+def floats_text(values: Sequence[float], separator: str) -> str:
     """The floats of ``values`` as ``json`` writes them, joined by ``separator``: their
     ``repr``s, unless one is ``nan`` or ``inf`` (the only ``repr`` of a float with an "n")."""
     text = separator.join(map(float.__repr__, values))
@@ -64,11 +83,14 @@ def _null(value: None) -> str:
 
 #: the text of a value of exactly one of these types (subclasses take :func:`_write`'s path)
 _SCALARS: dict[type, Callable[[Any], str]] = {
-    str: _encode_string, float: _float, int: int.__repr__, bool: _bool, type(None): _null}
+    Text: str.__str__, str: _encode_string, float: _float, int: int.__repr__, bool: _bool,
+    type(None): _null}
 
 
 def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) -> None:
-    if isinstance(value, str):
+    if type(value) is Text:
+        out(value)
+    elif isinstance(value, str):
         out(_encode_string(value))
     elif value is None:
         out("null")
@@ -80,16 +102,23 @@ def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) ->
         out(int.__repr__(value))
     elif isinstance(value, float):
         out(_float(value))
+    elif type(value) is Entries:  # items made one at a time
+        inner = "\n" + " " * (indent * (level + 1))
+        out("[" + inner if len(value) else "[]")
+        for i, item in enumerate(value):
+            if i:
+                out("," + inner)
+            _write(item, level + 1, indent, out)
+        if len(value):
+            out("\n" + " " * (indent * level) + "]")
     elif isinstance(value, (list, tuple)):
         if not value:
             out("[]")
             return
         inner = "\n" + " " * (indent * (level + 1))
         out("[" + inner)
-        if type(value) is Series:  # items already JSON's texts
-            out(("," + inner).join(value))
-        elif (kinds := set(map(type, value))) == {float}:
-            out(_floats(value, "," + inner))
+        if (kinds := set(map(type, value))) == {float}:
+            out(floats_text(value, "," + inner))
         elif kinds == {int}:
             out(("," + inner).join(map(int.__repr__, value)))
         else:
@@ -129,6 +158,27 @@ def dumps(document: Any, indent: int = 1) -> str:
     out: list[str] = []
     _write(document, 0, indent, out.append)
     return "".join(out)
+
+
+def dumps_at(value: Any, level: int, indent: int = 1) -> str:
+    """The text of ``value`` as :func:`dumps` writes it inside a document, ``level`` deep."""
+    out: list[str] = []
+    _write(value, level, indent, out.append)
+    return "".join(out)
+
+
+def object_text(items: Iterable[tuple[str, Any]], level: int, indent: int = 1) -> Text:
+    """The text of the dict of ``items`` (string keys, in order) as :func:`dumps` writes it
+    ``level`` deep: in one piece, each :class:`Text` value as it is."""
+    inner = "\n" + " " * (indent * (level + 1))
+    parts = []
+    for key, value in items:
+        text = _SCALARS.get(type(value))
+        parts.append(_encode_string(key) + ": " + (
+            text(value) if text is not None else dumps_at(value, level + 1, indent)))
+    if not parts:
+        return Text("{}")
+    return Text("{" + inner + ("," + inner).join(parts) + "\n" + " " * (indent * level) + "}")
 
 
 def dump(document: Any, write: Callable[[str], object], indent: int = 1) -> None:

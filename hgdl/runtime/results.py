@@ -199,27 +199,38 @@ class Results:
         """The ``hgdl.results/1`` layout (series as lists)."""
         return self._document(Distinct())
 
-    def _document(self, distinct: Distinct) -> dict[str, Any]:
+    def _document(self, distinct: Distinct | None) -> dict[str, Any]:
         """:meth:`to_dict`, the series of the entries (wide arrays sliced) made by
-        ``distinct`` (floats, or for :meth:`to_json` their texts already)."""
-        view = replace(self, means={
-            k: (distinct.codes(v) if k in _ENTRY_SERIES else v) for k, v in self.means.items()})
+        ``distinct``; or with None (:meth:`to_json`), the entries as
+        :mod:`hgdl.runtime.json_entries` writes them, one at a time, in text."""
+        entries: tuple[Any, ...]
+        if distinct is None:
+            from hgdl.runtime import json_entries
 
-        def listed(v: np.ndarray) -> list[Any]:
-            return distinct.series(v) if v in distinct else _series(v)
+            entries = (json_entries.production_entries(self),
+                       json_entries.algorithm_entries(self), json_entries.event_entries(self))
+        else:
+            view = replace(self, means={
+                k: (distinct.codes(v) if k in _ENTRY_SERIES else v)
+                for k, v in self.means.items()})
 
-        def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
-            out = []
-            for e in entries:
-                out.append(
-                    {
-                        k: (listed(v) if isinstance(v, np.ndarray) else v)
-                        for k, v in e.items()
-                        if k not in ("automaton", "slot")
-                    }
-                )
-            return out
+            def listed(v: np.ndarray) -> list[Any]:
+                return distinct.series(v) if v in distinct else _series(v)
 
+            def clean(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+                out = []
+                for e in entries:
+                    out.append(
+                        {
+                            k: (listed(v) if isinstance(v, np.ndarray) else v)
+                            for k, v in e.items()
+                            if k not in ("automaton", "slot")
+                        }
+                    )
+                return out
+
+            entries = (clean(view.production_entries()), clean(view.algorithm_entries()),
+                       clean(view.event_entries()))
         scen = self.program.scenario
         doc: dict[str, Any] = {
             "schema": SCHEMA,
@@ -232,9 +243,9 @@ class Results:
             "seed": self.seed,
             "scenario": scen.name if scen is not None else None,
             "elapsed_seconds": round(self.elapsed, 3),
-            "productions": clean(view.production_entries()),
-            "algorithms": clean(view.algorithm_entries()),
-            "events": clean(view.event_entries()),
+            "productions": entries[0],
+            "algorithms": entries[1],
+            "events": entries[2],
             "tasks": [{"events": list(k), "frequency": _series(v)} for k, v in self.tasks.items()],
             "success_rate": _series(self.success_rate),
             "task_cost": _series(self.means["task_cost"]),
@@ -255,7 +266,7 @@ class Results:
             doc["entropy"] = entropy_json(self.program, self.means, self.fixed_task)
         from hgdl.runtime.results_io import add_fields
 
-        add_fields(self, doc, distinct)
+        add_fields(self, doc, distinct)  # (the entries' fields only with distinct)
         from hgdl.runtime.estimation_report import state_fields
 
         state_fields(self, doc)
@@ -285,7 +296,7 @@ class Results:
         """Write :meth:`to_dict` as JSON (``json.dumps(..., indent=1)``'s text), atomically."""
         from hgdl.runtime.json_text import dump
 
-        document = self._document(Distinct(text=True))
+        document = self._document(None)
         with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8", newline="\n") as f:
             dump(document, f.write, indent=1)
             f.write("\n")

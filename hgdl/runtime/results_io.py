@@ -66,12 +66,33 @@ def samples_json(values: np.ndarray, index: tuple[int, ...] = (), *,
     return [series(values[s]) for s in sel]
 
 
-def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct) -> None:
+def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct | None) -> None:
     """Add the spread, sample and visited fields of the module docstring to ``doc``; the
-    entries' spreads and samples (slices of wide arrays) made by ``distinct``."""
-    top, bottom = results.visited("top"), results.visited("bottom")
+    entries' spreads and samples (slices of wide arrays) made by ``distinct`` (None: the
+    entries have them already, :mod:`hgdl.runtime.json_entries`)."""
     sp, sm = results.spread, results.samples
     n_samples = next(iter(sm.values())).shape[1] if sm else 0
+    if distinct is not None:
+        _entry_fields(results, doc, distinct)
+    if not sp:
+        return
+    doc["spread"] = {
+        "quantiles": list(spr.QUANTILES),
+        "std": "standard deviation over runs (ddof 0)",
+        "series": sorted(sp),
+        "sample_runs": list(range(n_samples)),
+    }
+    for name in (spr.TASK_SERIES[0], spr.CUMULATIVE_SUCCESS):
+        if name in sp:
+            doc[f"{name}_spread"] = spread_json(sp[name])
+        if name in sm:
+            doc[f"{name}_samples"] = samples_json(sm[name])
+
+
+def _entry_fields(results: Results, doc: dict[str, Any], distinct: Distinct) -> None:
+    """The production, algorithm and event entries' fields of :func:`add_fields`."""
+    top, bottom = results.visited("top"), results.visited("bottom")
+    sp, sm = results.spread, results.samples
     for kind, entries, name, visited in (
         ("productions", results.production_entries(), "production_probability", top),
         ("algorithms", results.algorithm_entries(), "algorithm_probability", bottom),
@@ -90,19 +111,6 @@ def add_fields(results: Results, doc: dict[str, Any], distinct: Distinct) -> Non
                                                           series=distinct.series)
     for out, e in zip(doc["events"], results.event_entries(), strict=True):
         out["visited"] = bool(bottom[e["automaton"]])
-    if not sp:
-        return
-    doc["spread"] = {
-        "quantiles": list(spr.QUANTILES),
-        "std": "standard deviation over runs (ddof 0)",
-        "series": sorted(sp),
-        "sample_runs": list(range(n_samples)),
-    }
-    for name in (spr.TASK_SERIES[0], spr.CUMULATIVE_SUCCESS):
-        if name in sp:
-            doc[f"{name}_spread"] = spread_json(sp[name])
-        if name in sm:
-            doc[f"{name}_samples"] = samples_json(sm[name])
 
 
 # ---------------------------------------------------------------------- reading

@@ -89,22 +89,20 @@ def test_rounded_is_pythons_round_on_ties_and_every_range() -> None:
     assert rounded(values).view(np.int64).tolist() == expected.view(np.int64).tolist()
 
 
-def test_distinct_series_are_json_series_of_the_slices_and_their_texts() -> None:
+def test_distinct_series_are_json_series_of_the_slices() -> None:
     from hgdl.runtime.json_series import Distinct, json_series
 
     rng = np.random.default_rng(2)
     grid = rng.choice([0.0, -0.0, 0.1 + 0.2, math.nan, math.inf, -math.inf, 1 / 3, 7e-13],
                       size=(6, 5, 3))
-    floats, texts = Distinct(), Distinct(text=True)
-    codes, text_codes = floats.codes(grid), texts.codes(grid)
+    floats = Distinct()
+    codes = floats.codes(grid)
     assert codes.shape == grid.shape and codes.base is None
     for a in range(5):
         for k in range(3):
             expected = json_series(grid[:, a, k])
             got = floats.series(codes[:, a, k])
             assert [struct.pack("d", x) for x in got] == [struct.pack("d", x) for x in expected]
-            assert json_text.dumps({"s": texts.series(text_codes[:, a, k])}) == json.dumps(
-                {"s": expected}, indent=1)
     assert codes[:, 0, 0] in floats and grid[:, 0, 0] not in floats
 
 
