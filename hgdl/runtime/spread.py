@@ -96,9 +96,26 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     """``np.quantile(values, QUANTILES, axis=1)`` (the default linear interpolation), the same
     bits: the order statistics from one sort (faster than numpy's partition over a middle axis),
     then numpy's interpolation ``a + (b - a) t``, or ``b - (b - a)(1 - t)`` where t >= 1/2, and
-    NaN where a slice holds one."""
-    ordered = np.sort(values, axis=1)
-    n = values.shape[1]
+    NaN where a slice holds one.  A slice whose runs all hold the same finite value (the same
+    bits: an automaton no run visited), -0.0 aside, has that value as every quantile (``a + 0
+    t`` and ``a - 0 (1 - t)`` are ``a``), without a sort; the others are sorted and interpolated
+    alone (each slice's figures are its own)."""
+    its, n = values.shape[:2]
+    flat = np.ascontiguousarray(values.reshape(its, n, -1), dtype=np.float64)
+    first = flat[:, 0]
+    constant = (flat.view(np.int64) == first.view(np.int64)[:, None]).all(axis=1)
+    constant &= np.isfinite(first) & ~((first == 0.0) & np.signbit(first))  # -0.0 + 0.0 is 0.0
+    out = np.empty((len(QUANTILES), *first.shape))
+    out[:] = first
+    varying = ~constant
+    if varying.any():
+        out[:, varying] = _interpolated(np.sort(flat.transpose(1, 0, 2)[:, varying], axis=0))
+    return out.reshape((len(QUANTILES), its, *values.shape[2:]))
+
+
+def _interpolated(ordered: np.ndarray) -> np.ndarray:
+    """The quantiles :data:`QUANTILES` of each column of ``ordered`` (runs, slices), sorted."""
+    n = len(ordered)
     virtual = (n - 1) * np.asarray(QUANTILES)
     previous = np.floor(virtual)
     following = previous + 1
@@ -107,13 +124,12 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     following[above] = -1
     low, high = previous.astype(np.intp), following.astype(np.intp)
     gamma = np.asanyarray(virtual - previous, dtype=virtual.dtype)
-    a = np.moveaxis(ordered[:, low], 1, 0)  # (quantiles, iterations, ...)
-    b = np.moveaxis(ordered[:, high], 1, 0)
-    t = gamma.reshape((len(QUANTILES),) + (1,) * (a.ndim - 1))
+    a, b = ordered[low], ordered[high]  # (quantiles, slices)
+    t = gamma[:, None]
     diff = b - a
     out = np.add(a, diff * t)
     np.subtract(b, diff * (1 - t), out=out, where=t >= 0.5)
-    nans = np.isnan(ordered[:, -1])
+    nans = np.isnan(ordered[-1])
     if nans.any():
         out[:, nans] = np.nan
     return out

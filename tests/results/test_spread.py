@@ -229,8 +229,9 @@ def test_memory_estimate_bounds_what_the_spread_allocates(machine):
 
 
 def test_quantiles_are_numpys_bit_for_bit():
-    """spread.quantiles_of (one sort) against np.quantile (partition): ties, NaN, one run,
-    task series (iterations, runs) and probability series (iterations, runs, A, K)."""
+    """spread.quantiles_of (one sort) against np.quantile (partition): ties, NaN, infinities,
+    slices of equal values, one run, task series (iterations, runs) and probability series
+    (iterations, runs, A, K)."""
     rng = np.random.default_rng(5)
     for trial in range(200):
         shape = [int(rng.integers(1, 5)), int(rng.integers(1, 40))]
@@ -242,7 +243,14 @@ def test_quantiles_are_numpys_bit_for_bit():
             values[...] = values[:, :1]
         if trial % 7 == 0:
             values[tuple(int(rng.integers(0, s)) for s in shape)] = np.nan
-        expected = np.quantile(values, spr.QUANTILES, axis=1)
-        got = spr.quantiles_of(values)
+        if trial % 11 == 0:  # slices of infinities (equal values, each quantile NaN)
+            values[0] = np.inf
+        if trial % 13 == 0:
+            values[-1] = -np.inf
+        if trial % 17 == 0:  # every run -0.0 (its quantiles below the median +0.0)
+            values[0] = -0.0
+        with np.errstate(invalid="ignore"):  # inf - inf
+            expected = np.quantile(values, spr.QUANTILES, axis=1)
+            got = spr.quantiles_of(values)
         assert got.shape == expected.shape
         assert np.array_equal(got.view(np.int64), expected.view(np.int64)), (trial, shape)
