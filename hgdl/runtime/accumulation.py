@@ -144,13 +144,20 @@ def merge(parts: list[Partial]) -> Partial:
     def total(arrays: list[np.ndarray]) -> np.ndarray:
         return np.sum(arrays, axis=0)  # integer sums: exact in any order
 
-    sums = {k: total([p.sums[k] for p in parts]) for k in parts[0].sums}
+    # a group stopped before its first block has no sums yet (then done is 0): every name
+    # any group recorded, in the first recording group's order
+    names = list(dict.fromkeys(k for p in parts for k in p.sums))
+    sums = {k: total([p.sums[k] for p in parts if k in p.sums]) for k in names}
     tasks: dict[tuple[int, ...], np.ndarray] = {}
     for p in parts:
         for key, counts in p.tasks.items():
             tasks[key] = tasks[key] + counts if key in tasks else counts.copy()
     final = {k: np.concatenate([p.final[k] for p in parts]) for k in parts[0].final}
-    per_run = {k: np.concatenate([p.per_run[k] for p in parts], axis=1) for k in parts[0].per_run}
+    per_run = {}
+    for k in dict.fromkeys(k for p in parts for k in p.per_run):
+        shape = next(p.per_run[k].shape[2:] for p in parts if k in p.per_run)
+        per_run[k] = np.concatenate([p.per_run[k] if k in p.per_run
+                                     else np.zeros((0, p.runs, *shape)) for p in parts], axis=1)
     return Partial(
         sum(p.runs for p in parts),
         done,

@@ -46,3 +46,20 @@ def test_the_live_arrays_are_copied_when_recorded():
     assert any(np.shares_memory(live[k], lock.hlsa.bottom.state["observations"]) for k in live)
     assert not any(np.shares_memory(v, lock.hlsa.bottom.state["observations"])
                    for v in copied.values())
+
+
+def test_a_group_stopped_before_its_first_block_merges():
+    """Interrupted before any block was reduced, a group has no sums and no gathered series
+    yet; merged with one that has them, the result has every name, with no task run."""
+    import dataclasses
+
+    part = _partial(compile_machine(furnace()))
+    empty = dataclasses.replace(part, iterations=0, sums={}, tasks={}, success=part.success[:0],
+                                per_run={"task_success": part.per_run["task_success"][:0]})
+    for parts in ([part, empty], [empty, part]):
+        merged = accumulation.merge(parts)
+        assert merged.iterations == 0 and merged.runs == 2 * part.runs
+        assert list(merged.sums) == list(part.sums)
+        assert all(len(v) == 0 for v in merged.sums.values())
+        assert set(merged.per_run) == set(part.per_run)
+        assert all(v.shape[:2] == (0, 2 * part.runs) for v in merged.per_run.values())
