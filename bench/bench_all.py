@@ -323,6 +323,8 @@ def growth(work: Path, timeout: float, full: bool) -> list[Row]:
         cases += [
             ("16 binary variables, one per event", generated.state_variables(16),
              "MemoryError after 73 s, 7.6 GB"),
+            ("20 binary variables, one per event", generated.state_variables(20),
+             "no result in 300 s; 10ee06a: CPU 127 s, 5.9 GB (loaded)"),
             ("100 events x 200 algorithms", generated.wide(100, 200), "about 80 MB per run"),
             ("10000 events, one production each", generated.many_events(10000), "42 s, 1.4 GB"),
         ]
@@ -361,10 +363,11 @@ def growth(work: Path, timeout: float, full: bool) -> list[Row]:
 
 
 #: the growth cases also run with ``--out``, and their CPU and peak before the JSON writer
-#: (f8ec74e, quiet machine)
+#: (f8ec74e, quiet machine) and before the entries were written one at a time (10ee06a, load
+#: 2 - 3); 20 variables are not written (about 7 GB of JSON)
 _WRITTEN = {
-    "1000 events, one production each": "CPU 7.3 s, 262 MB",
-    "16 binary variables, one per event": "CPU 122 s, 4.4 GB",
+    "1000 events, one production each": "CPU 7.3 s, 262 MB; 10ee06a: CPU 2.9 s, 121 MB",
+    "16 binary variables, one per event": "CPU 122 s, 4.4 GB; 10ee06a: CPU 59 s, 2.2 GB",
     "10000 events, one production each": "CPU 71 s, 2.0 GB",
 }
 
