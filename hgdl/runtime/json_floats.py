@@ -108,12 +108,18 @@ def _digits(rows: np.ndarray, separator: bytes) -> list[str]:
     count, length = rows.shape
     three, head, zeros = _tables()
     values = rows.reshape(-1)
-    n = np.rint(np.abs(values) * 10.0**_FRACTION).astype(np.int64)  # below 10**15
-    rest, groups = n, []
-    for _ in range(_GROUPS):  # the decimals' groups, the last first
-        rest, group = np.divmod(rest, 1000)
-        groups.append(group)
-    integer = rest
+    n = np.rint(np.abs(values) * 10.0**_FRACTION)  # an integer below 10**15: exact
+    # its six-digit halves in float64, exactly (a quotient by 10**6 of an integer is at least
+    # 1e-6 from the next integer, far above its rounding), then three-digit groups in int32
+    upper = np.floor(n / 1e6)
+    low = (n - upper * 1e6).astype(np.int32)
+    integer = np.floor(upper / 1e6)
+    high = (upper - integer * 1e6).astype(np.int32)
+    integer = integer.astype(np.int32)
+    groups = []  # the decimals' groups, the last first
+    for half in (low, high):
+        above = half // 1000
+        groups += [half - above * 1000, above]
     words = np.empty((values.size, 4), dtype=np.uint64)
     words[:, 0] = head[integer]
     quarters = words.view(np.uint32)
