@@ -2,13 +2,14 @@
 
 A wide machine's ``hgdl.results/1`` document lists one entry per automaton and action (65,536
 production entries at 16 binary state variables, each with four mean series and a spread of
-six), and its entries' series are slices of a few wide arrays.  :class:`Entries` is such a list
-for :func:`hgdl.runtime.json_text.dump`: each entry is made when the writer reaches it, with its
-series as :class:`~hgdl.runtime.json_text.Text` already (the text ``json.dumps(..., indent=1)``
-gives that list at its level), so the entries are never all held.  :class:`Column` makes those
-texts a chunk of entries at a time: the chunk's series are compared bit for bit, and each
-distinct one is rounded (:func:`hgdl.runtime.json_series.rounded`, ``round(x, 12)`` exactly)
-and written once - the automata never visited repeat the same probability, spread and samples.
+six), and its entries' series are slices of a few wide arrays.  Such a list is given to
+:func:`hgdl.runtime.json_text.dump` as a :class:`~hgdl.runtime.json_text.Entries`: each entry
+is made when the writer reaches it, as one :class:`~hgdl.runtime.json_text.Text` (the text
+``json.dumps(..., indent=1)`` gives it at its level), so the entries are never all held.
+:class:`Column` makes the series' texts a chunk of entries at a time: the chunk's series are
+compared bit for bit, and each distinct one is rounded (:func:`hgdl.runtime.json_series.
+rounded`, ``round(x, 12)`` exactly) and written once (:func:`hgdl.runtime.json_floats.
+series_texts`) - the automata never visited repeat the same probability, spread and samples.
 Equal bits give equal text, so the document's bytes are those of :meth:`Results.to_dict`
 written by ``json.dumps(..., indent=1)``.
 """
@@ -61,10 +62,12 @@ class Column:
         where: tuple[Any, ...] = (slice(None), *(i[start:stop] for i in self.index))
         picked = self.values[where]
         rows = np.ascontiguousarray(np.asarray(picked, dtype=np.float64).T)  # one series a row
-        keys = rows.view(np.dtype((np.void, rows.shape[1] * 8))).reshape(-1)
-        _, firsts, which = np.unique(keys, return_index=True, return_inverse=True)  # bit for bit
-        distinct = rows[firsts]
-        self._texts = list(map(Text, series_texts(rounded(distinct), self.level, _INDENT)))
+        if rows.shape[1]:  # the distinct series, bit for bit
+            keys = rows.view(np.dtype((np.void, rows.shape[1] * 8))).reshape(-1)
+            _, firsts, which = np.unique(keys, return_index=True, return_inverse=True)
+        else:  # no task run completed: every series is the empty one
+            firsts, which = np.zeros(1, dtype=np.intp), np.zeros(len(rows), dtype=np.intp)
+        self._texts = list(map(Text, series_texts(rounded(rows[firsts]), self.level, _INDENT)))
         self._which, self._start, self._stop = which.reshape(-1).tolist(), start, stop
 
 

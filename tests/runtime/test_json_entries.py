@@ -102,3 +102,17 @@ def test_object_text_is_json_dumps_of_the_dict() -> None:
     assert object_text(items, 2) in text
     assert text == '{\n "x": [\n  ' + object_text(items, 2) + "\n ]\n}"
     assert object_text([], 2) == "{}"
+
+
+@pytest.mark.parametrize("done", [0, 3])
+def test_interrupted_results_written_as_json_dumps(done: int, tmp_path: Path) -> None:
+    """Results of fewer task runs than asked for, none at all included (every series empty)."""
+    from hgdl.runtime.lockstep import Lockstep
+    from hgdl.runtime.results import Results
+    from hgdl.runtime.spread import gathered_series
+
+    prog = hgdl.load(ROOT / "examples" / "inspection.hgd").program
+    part = Lockstep(prog, np.arange(3), gather=gathered_series(prog, 3, 6)).run(6)
+    results = Results.from_partial(prog, part.truncate(done), 6, False, 0.0, samples=2)
+    assert results.iterations == done
+    assert _written(results, tmp_path / "r.json") == _expected(results)
