@@ -12,8 +12,8 @@ it in positional notation from ``1e-4`` to ``1e16``, with at least one digit aft
 point).  ``N`` is ``rint(|d| * 10**12)`` exactly (the product is within ``N * 2**-52 < 0.25``
 of ``N``).  :func:`series_texts` builds those digits for whole series in numpy (from tables of
 three-digit groups, the padding between them removed from the whole text at once); a series
-with any other value (smaller, larger, NaN or infinite), or written more than six levels deep
-(a separator longer than eight bytes), is written by ``float.__repr__``.
+with any other value (smaller, larger, NaN or infinite), or written deeper than level 5
+(at indent 1: a separator longer than eight bytes), is written by ``float.__repr__``.
 """
 
 from __future__ import annotations
