@@ -155,9 +155,10 @@ def merge(parts: list[Partial]) -> Partial:
     final = {k: np.concatenate([p.final[k] for p in parts]) for k in parts[0].final}
     per_run = {}
     for k in dict.fromkeys(k for p in parts for k in p.per_run):
-        shape = next(p.per_run[k].shape[2:] for p in parts if k in p.per_run)
-        per_run[k] = np.concatenate([p.per_run[k] if k in p.per_run
-                                     else np.zeros((0, p.runs, *shape)) for p in parts], axis=1)
+        ref = next(p.per_run[k] for p in parts if k in p.per_run)
+        per_run[k] = np.concatenate([
+            p.per_run[k] if k in p.per_run
+            else np.zeros((0, p.runs, *ref.shape[2:]), dtype=ref.dtype) for p in parts], axis=1)
     return Partial(
         sum(p.runs for p in parts),
         done,

@@ -72,9 +72,9 @@ class Column:
 
 
 def _spread_columns(results: Results, name: str, index: tuple[np.ndarray, ...],
-                    ) -> tuple[list[tuple[str, Column]], list[Column]]:
+                    ) -> tuple[list[tuple[str, Column]], list[Column] | None]:
     """The columns of ``name``'s ``probability_spread`` (by key) and ``probability_samples``
-    (by sample run) at the entries' ``index``, when gathered."""
+    (by sample run; None: no samples kept) at the entries' ``index``, when gathered."""
     from hgdl.runtime.results_io import quantile_key
 
     spread, samples = results.spread.get(name), results.samples.get(name)
@@ -84,17 +84,17 @@ def _spread_columns(results: Results, name: str, index: tuple[np.ndarray, ...],
         keyed += [(quantile_key(q), Column(spread.quantiles[i], index, _ENTRY + 2))
                   for i, q in enumerate(spr.QUANTILES)]
     runs = ([Column(samples[:, r], index, _ENTRY + 2) for r in range(samples.shape[1])]
-            if samples is not None else [])
+            if samples is not None else None)
     return keyed, runs
 
 
 def _spread_fields(entry: list[tuple[str, Any]], j: int, keyed: list[tuple[str, Column]],
-                   runs: list[Column], sampled: bool) -> None:
+                   runs: list[Column] | None) -> None:
     if keyed:
         entry.append(("probability_spread",
                       object_text([(key, column.text(j)) for key, column in keyed], _ENTRY + 1,
                                   _INDENT)))
-    if sampled:
+    if runs is not None:
         entry.append(("probability_samples", [column.text(j) for column in runs]))
 
 
@@ -119,14 +119,13 @@ def production_entries(results: Results) -> Entries:
     visited = results.visited("top").tolist()
     labels = prog.top.state_labels
     keyed, runs = _spread_columns(results, "production_probability", index)
-    sampled = "production_probability" in results.samples
 
     def make(j: int) -> Text:
         a = automata[j]
         entry = [*heads[owners[j]], ("state", labels[a])]
         entry += [(key, column.text(j)) for key, column in columns]
         entry.append(("visited", bool(visited[a])))
-        _spread_fields(entry, j, keyed, runs, sampled)
+        _spread_fields(entry, j, keyed, runs)
         return object_text(entry, _ENTRY, _INDENT)
 
     return Entries(len(automata), make)
@@ -152,7 +151,6 @@ def algorithm_entries(results: Results) -> Entries:
     visited = results.visited("bottom").tolist()
     labels = prog.bottom.state_labels
     keyed, runs = _spread_columns(results, "algorithm_probability", index)
-    sampled = "algorithm_probability" in results.samples
 
     def make(j: int) -> Text:
         a = automata[j]
@@ -162,7 +160,7 @@ def algorithm_entries(results: Results) -> Entries:
         entry += [(key, column.text(j)) for key, column in columns]
         entry += [("invalid_outputs", invalid), ("executions", executions),
                   ("visited", bool(visited[a]))]
-        _spread_fields(entry, j, keyed, runs, sampled)
+        _spread_fields(entry, j, keyed, runs)
         return object_text(entry, _ENTRY, _INDENT)
 
     return Entries(len(automata), make)

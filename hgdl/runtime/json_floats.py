@@ -61,24 +61,20 @@ _WORD = 8
 _GROUPS = 4
 
 
+@functools.cache
 def _tables() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The bytes of every three-digit group as one uint32 (its digits, then a zero byte), of
     every integer part below 1000 after its sign cell as one uint64 (``"-ddd."``), and how
     many trailing zeros each three-digit group has."""
-    if not _TABLES:
-        i = np.arange(1000, dtype=np.int64)
-        three = np.zeros((1000, 4), dtype=np.uint8)
-        head = np.zeros((1000, _WORD), dtype=np.uint8)
-        head[:, 0] = ord("-")
-        for k in range(3):
-            three[:, k] = head[:, 1 + k] = ord("0") + (i // 10 ** (2 - k)) % 10
-        head[:, 1 + _INTEGER] = ord(".")
-        zeros = (i % 10 == 0).astype(np.int64) + (i % 100 == 0) + (i % 1000 == 0)
-        _TABLES.extend((three.view(np.uint32).ravel(), head.view(np.uint64).ravel(), zeros))
-    return _TABLES[0], _TABLES[1], _TABLES[2]
-
-
-_TABLES: list[np.ndarray] = []
+    i = np.arange(1000, dtype=np.int64)
+    three = np.zeros((1000, 4), dtype=np.uint8)
+    head = np.zeros((1000, _WORD), dtype=np.uint8)
+    head[:, 0] = ord("-")
+    for k in range(3):
+        three[:, k] = head[:, 1 + k] = ord("0") + (i // 10 ** (2 - k)) % 10
+    head[:, 1 + _INTEGER] = ord(".")
+    zeros = (i % 10 == 0).astype(np.int64) + (i % 100 == 0) + (i % 1000 == 0)
+    return three.view(np.uint32).ravel(), head.view(np.uint64).ravel(), zeros
 
 
 @functools.lru_cache(maxsize=8)

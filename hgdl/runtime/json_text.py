@@ -155,9 +155,7 @@ def _write(value: Any, level: int, indent: int, out: Callable[[str], object]) ->
 
 def dumps(document: Any, indent: int = 1) -> str:
     """``json.dumps(document, indent=indent)`` (default settings otherwise), the same text."""
-    out: list[str] = []
-    _write(document, 0, indent, out.append)
-    return "".join(out)
+    return dumps_at(document, 0, indent)
 
 
 def dumps_at(value: Any, level: int, indent: int = 1) -> str:

@@ -82,11 +82,12 @@ def _grid() -> np.ndarray:
 
 
 @pytest.mark.parametrize("length", [1, 2, 7, 50])
-@pytest.mark.parametrize("level", [3, 4, 6])
+@pytest.mark.parametrize("level", [3, 4, 5, 6])
 def test_series_texts_are_the_floats_reprs(length: int, level: int) -> None:
     values = _grid()
     rows = values[: len(values) // length * length].reshape(-1, length)
-    rows = np.concatenate([rows, np.tile(rows[:40].clip(0.25, 0.75), 1)])  # whole rows fast
+    fast = (np.abs(rows) >= 1e-4) & (np.abs(rows) < 1000) | (rows == 0)  # NaN: not fast
+    rows = np.concatenate([rows, np.where(fast, rows, 0.5)[:40]])  # whole rows fast
     inner = "\n" + " " * (level + 1)
     expected = ["[" + inner + floats_text(r, "," + inner) + "\n" + " " * level + "]"
                 for r in rows.tolist()]
