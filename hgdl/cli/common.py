@@ -31,15 +31,28 @@ def load_model(path: str):  # -> hgdl.model.MachineModel | None
 
 
 def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine | None
-    """:func:`load_model`, then the machine compiled for ``scenario`` (checked by name)."""
-    from hgdl.machine import Machine
-    from hgdl.model.machine import resolve_scenario
+    """:func:`load_model`, then the machine compiled for ``scenario`` (checked by name).
 
-    model = load_model(path)
-    if model is None:
-        return None
-    resolve_scenario(model, scenario)
-    return Machine(model, scenario)
+    The imports, the parse, the binding and the compilation run with the cyclic garbage
+    collector paused (:mod:`hgdl.language.collector`), and what they leave is then moved out of
+    its reach (``gc.freeze``): the modules, the model and the program live as long as the
+    command, so a collection during the work after them (the simulation's) would only traverse
+    them again."""
+    import gc
+
+    from hgdl.language.collector import paused
+
+    with paused():
+        from hgdl.machine import Machine
+        from hgdl.model.machine import resolve_scenario
+
+        model = load_model(path)
+        if model is None:
+            return None
+        resolve_scenario(model, scenario)
+        machine = Machine(model, scenario)
+    gc.freeze()
+    return machine
 
 
 def _named(path: str | None, what: str) -> TypeGuard[str]:
