@@ -6,7 +6,9 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
   (:mod:`hgdl.runtime.kernel`) and on the numpy path (``HGDL_KERNEL=0``), and the same
   without the second command and its trigger (the job as the goal was set) - and the pure-Python
   implementation of the same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s
-  and 3.5x;
+  and 3.5x; next to each, the floor measured in the same run and environment (``python -c
+  "import numpy"``: the interpreter's start and numpy's import, which every job pays) and what
+  hgdl adds above it (wall and CPU, lowest - highest of ``--repeat`` runs);
 * inspection, 1000 x 500, in process (``Machine.simulate``'s default jobs: groups on threads,
   :mod:`hgdl.runtime.threads`; and one group), kernel and numpy path: goal 1 s; and the CPU time
   of recording its statistics (``Accumulator.record`` / ``flush``) within it;
@@ -137,6 +139,23 @@ def one_command_furnace(work: Path) -> Path:
     return path
 
 
+#: The floor of a whole-process job that uses numpy: the interpreter's start and numpy's import.
+FLOOR = [PYTHON, "-c", "import numpy"]
+
+
+def _above_floor(job: list[Measurement], floor: list[Measurement]) -> str:
+    """The job's and the floor's wall and CPU (lowest - highest), and what the job adds above
+    the floor (the difference of the lowest wall and of the lowest CPU times)."""
+    def ranges(runs: list[Measurement]) -> str:
+        walls, cpus = [r.wall for r in runs], [r.cpu for r in runs]
+        return f"{_range(min(walls), max(walls))} (CPU {_range(min(cpus), max(cpus))})"
+
+    added = min(r.wall for r in job) - min(r.wall for r in floor)
+    added_cpu = min(r.cpu for r in job) - min(r.cpu for r in floor)
+    return (f"job {ranges(job)}; floor (import numpy) {ranges(floor)}; hgdl adds {added:.2f} s"
+            f" (CPU {added_cpu:.2f} s)")
+
+
 def furnace(repeat: int, work: Path) -> list[Row]:
     from baseline_hlsa import simulate_baseline
 
@@ -145,18 +164,27 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     _warm_kernel()
     path = ROOT / "examples" / "furnace.hgd"
     argv = [*HGDL, "simulate", str(path), "--scenario", "thesis", "--quiet"]
-    wall, cpu, peak, _ = _whole(argv, repeat)
+    floor = _measured(FLOOR, repeat)
+    runs = _measured(argv, repeat)
+    wall, cpu = statistics.median(r.wall for r in runs), statistics.median(r.cpu for r in runs)
+    peak = max(r.peak_mib for r in runs)
     wall_np, cpu_np, peak_np, _ = _whole(argv, repeat, env=_env(HGDL_KERNEL="0"))
     one = [*HGDL, "simulate", str(one_command_furnace(work)), "--scenario", "thesis", "--quiet"]
     wall_one, cpu_one, peak_one, _ = _whole(one, repeat)
-    with _bytecode_cached(argv) as cached:
-        wall_c, cpu_c, peak_c, _ = _whole(argv, repeat, env=cached)
+    with _bytecode_cached(argv, FLOOR) as cached:
+        floor_c = _measured(FLOOR, repeat, env=cached)
+        runs_c = _measured(argv, repeat, env=cached)
+        wall_c = statistics.median(r.wall for r in runs_c)
+        cpu_c = statistics.median(r.cpu for r in runs_c)
+        peak_c = max(r.peak_mib for r in runs_c)
         wall_one_c, cpu_one_c, _, _ = _whole(one, repeat, env=cached)
     model = hgdl.load(path, scenario="thesis").model
     reference = _median_time(lambda: simulate_baseline(model, 50, 500), max(1, repeat // 2))
     return [
         Row("furnace thesis 50 x 500, whole process", "<= 0.35 s",
             f"{wall:.2f} s (CPU {cpu:.2f} s, {peak:.0f} MB)", "0.68 s", wall <= 0.35),
+        Row("  its floor, and what hgdl adds above it", "-", _above_floor(runs, floor), "-",
+            None),
         Row("  the same, numpy path (HGDL_KERNEL=0)", "-",
             f"{wall_np:.2f} s (CPU {cpu_np:.2f} s, {peak_np:.0f} MB)", "0.68 s", None),
         Row("  one command, no trigger (as in the issue)", "<= 0.35 s",
@@ -166,6 +194,8 @@ def furnace(repeat: int, work: Path) -> list[Row]:
             f"{wall_c:.2f} s (CPU {cpu_c:.2f} s, {peak_c:.0f} MB); one command {wall_one_c:.2f} s"
             f" (CPU {cpu_one_c:.2f} s); reference / hgdl {reference / wall_c:.1f} x,"
             f" {reference / wall_one_c:.1f} x", "0.68 s", min(wall_c, wall_one_c) <= 0.35),
+        Row("  its floor, and what hgdl adds, bytecode cached", "-",
+            _above_floor(runs_c, floor_c), "-", None),
         Row("  pure-Python reference (in process) / hgdl", ">= 3.5 x",
             f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x", "1.29 s, 1.9 x",
             reference / wall >= 3.5),
