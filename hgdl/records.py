@@ -20,10 +20,39 @@ from typing import Any, TypeVar, dataclass_transform
 T = TypeVar("T")
 
 
+#: Names whose presence in a string annotation makes :func:`dataclasses.dataclass` look at it
+#: (``ClassVar[...]``, ``InitVar[...]``, ``KW_ONLY``)
+_MARKERS = ("ClassVar", "InitVar", "KW_ONLY")
+
+
+def _fields_found(cls: type[T]) -> type[T]:
+    """``dataclasses.dataclass(init=False, repr=False, eq=False)(cls)``.
+
+    Under ``from __future__ import annotations`` every annotation is a string, and the
+    dataclass machinery matches each against ``ClassVar``, ``InitVar`` and ``KW_ONLY`` with a
+    regular expression and module look-ups (three a field).  Where no annotation of the class
+    names any of them, the fields are found with a placeholder type instead (which none of
+    those tests can match, as none of the strings could), then given their annotations back:
+    the same fields, in the same order, with the same types."""
+    own = cls.__dict__.get("__annotations__")
+    if not own or not all(isinstance(a, str) and not any(m in a for m in _MARKERS)
+                          for a in own.values()):
+        return dataclasses.dataclass(init=False, repr=False, eq=False)(cls)
+    cls.__annotations__ = dict.fromkeys(own, object)
+    try:
+        cls = dataclasses.dataclass(init=False, repr=False, eq=False)(cls)
+    finally:
+        cls.__annotations__ = own
+    found = cls.__dataclass_fields__  # type: ignore[attr-defined]
+    for name, annotation in own.items():
+        found[name].type = annotation
+    return cls
+
+
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
 def frozen(cls: type[T]) -> type[T]:
     """Make ``cls`` a frozen dataclass (see the module docstring)."""
-    cls = dataclasses.dataclass(init=False, repr=False, eq=False)(cls)
+    cls = _fields_found(cls)
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     spec = tuple((f.name, f.default, f.default_factory) for f in fields if f.init)
     later = tuple((f.name, f.default, f.default_factory) for f in fields if not f.init)

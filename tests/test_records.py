@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+import types
+from typing import ClassVar
 
 import pytest
 
+from hgdl import records
 from hgdl.records import frozen
 
 
@@ -63,3 +66,52 @@ def test_wrong_arguments_are_type_errors() -> None:
         Point(1.0, x=2.0)  # type: ignore[misc]
     with pytest.raises(TypeError, match="positional arguments"):
         Point(1.0, 2.0, (), {}, 5)  # type: ignore[call-arg]
+
+
+def _fields_of(cls: type) -> list[tuple[object, ...]]:
+    return [(f.name, f.type, f.default, f.default_factory, f.init, f.repr, f.compare, f.hash,
+             f.kw_only, f._field_type)  # type: ignore[attr-defined]
+            for f in dataclasses.fields(cls)]
+
+
+def test_fields_found_without_the_string_tests_are_dataclasses_own() -> None:
+    """Classes whose string annotations name no ClassVar, InitVar or KW_ONLY get their fields
+    through a placeholder type (records._fields_found): the same fields, types, options, order
+    and ``__match_args__`` as ``dataclasses.dataclass`` finds, also over a dataclass base."""
+
+    def body(ns: dict[str, object]) -> None:
+        ns["__annotations__"] = {"a": "int", "b": "list[str] | None", "c": "tuple[int, ...]",
+                                 "d": "float"}
+        ns["b"] = None
+        ns["c"] = dataclasses.field(default=(), repr=False, compare=False)
+        ns["d"] = dataclasses.field(default_factory=float, init=False, hash=True)
+
+    made = records.frozen(types.new_class("Made", (), exec_body=body))
+    reference = dataclasses.dataclass(init=False, repr=False, eq=False)(
+        types.new_class("Made", (), exec_body=body))
+    assert _fields_of(made) == _fields_of(reference)
+    assert made.__annotations__ == reference.__annotations__
+    assert made.__match_args__ == reference.__match_args__ == ("a", "b", "c")
+    assert made(1).d == 0.0 and repr(made(1, ["x"])) == "Made(a=1, b=['x'], d=0.0)"
+
+    def child(ns: dict[str, object]) -> None:
+        ns["__annotations__"] = {"e": "str", "a": "bool"}
+        ns["e"] = "x"
+
+    sub = records.frozen(types.new_class("Sub", (made,), exec_body=child))
+    sub_reference = dataclasses.dataclass(init=False, repr=False, eq=False)(
+        types.new_class("Sub", (reference,), exec_body=child))
+    assert _fields_of(sub) == _fields_of(sub_reference)
+    assert [f.type for f in dataclasses.fields(sub)][:2] == ["bool", "list[str] | None"]
+
+
+def test_a_class_variable_is_no_field() -> None:
+    """An annotation naming ClassVar goes through dataclasses' own tests (no field)."""
+
+    @records.frozen
+    class WithClassVar:
+        limit: ClassVar[int] = 3
+        value: int = 0
+
+    assert [f.name for f in dataclasses.fields(WithClassVar)] == ["value"]
+    assert WithClassVar().limit == 3 and WithClassVar.__annotations__["limit"] == "ClassVar[int]"
