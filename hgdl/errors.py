@@ -18,7 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from hgdl.records import frozen
+from hgdl.records import frozen, record
 
 EXIT_OK = 0
 EXIT_INVALID = 1
@@ -114,7 +114,7 @@ class HgdlUsageError(HgdlError):
     exit_code = EXIT_USAGE
 
 
-@dataclass
+@record
 class SourceCache:
     """Source texts by file name, so diagnostics can be rendered with their line."""
 

@@ -1,4 +1,5 @@
-"""``@frozen``: a frozen dataclass whose methods are shared functions, not generated source.
+"""``@frozen`` and ``@record``: a frozen (or plain) dataclass whose methods are shared functions,
+not generated source.
 
 ``dataclasses.dataclass(frozen=True)`` writes the source of ``__init__``, ``__repr__``,
 ``__eq__``, ``__hash__``, ``__setattr__`` and ``__delattr__`` for every class and compiles it
@@ -8,7 +9,8 @@ same classes (``dataclasses.fields``, ``replace``, ``asdict`` and ``__match_args
 for a dataclass, since the class *is* a dataclass without generated methods) with the methods
 below, written once: same arguments (positional or keyword, defaults and default factories),
 same ``repr``, equality and hash over the fields (honouring ``field(repr=..., compare=...,
-hash=...)``), and :class:`dataclasses.FrozenInstanceError` on assignment.
+hash=...)``), and :class:`dataclasses.FrozenInstanceError` on assignment.  :func:`record` is
+the same for a plain ``@dataclass`` (``eq``, no hash, assignment allowed).
 """
 
 from __future__ import annotations
@@ -52,15 +54,29 @@ def _fields_found(cls: type[T]) -> type[T]:
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
 def frozen(cls: type[T]) -> type[T]:
     """Make ``cls`` a frozen dataclass (see the module docstring)."""
+    return _made(cls, frozen=True)
+
+
+@dataclass_transform(field_specifiers=(dataclasses.field,))
+def record(cls: type[T]) -> type[T]:
+    """Make ``cls`` a (mutable) dataclass, as ``dataclasses.dataclass`` does with its defaults,
+    with the shared methods of :func:`frozen`: fields set through the class's ``__setattr__``,
+    and unhashable unless the class defines ``__hash__`` (as a dataclass with ``eq``)."""
+    return _made(cls, frozen=False)
+
+
+def _made(cls: type[T], frozen: bool) -> type[T]:
     cls = _fields_found(cls)
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     spec = tuple((f.name, f.default, f.default_factory) for f in fields if f.init)
-    later = tuple((f.name, f.default, f.default_factory) for f in fields if not f.init)
+    # (a plain dataclass leaves a field outside __init__ with a default to the class attribute)
+    later = tuple((f.name, f.default, f.default_factory) for f in fields
+                  if not f.init and (frozen or f.default_factory is not MISSING))
     shown = tuple(f.name for f in fields if f.repr)
     compared = tuple(f.name for f in fields if f.compare)
     hashed = tuple(f.name for f in fields if (f.compare if f.hash is None else f.hash))
     post_init = getattr(cls, "__post_init__", None)
-    setter = object.__setattr__
+    setter = object.__setattr__ if frozen else setattr
     name = cls.__name__
     count = len(spec)
     names = tuple(f for f, _, _ in spec)
@@ -126,6 +142,14 @@ def frozen(cls: type[T]) -> type[T]:
 
     own = cls.__dict__
     explicit_hash = "__hash__" in own and not (own["__hash__"] is None and "__eq__" in own)
+    if not frozen:
+        if not explicit_hash:
+            cls.__hash__ = None  # type: ignore[assignment]
+        for shared in (__init__, __repr__, __eq__):
+            if shared.__name__ not in own:
+                shared.__qualname__ = f"{cls.__qualname__}.{shared.__name__}"
+                setattr(cls, shared.__name__, shared)
+        return cls
     for method in (__init__, __repr__, __eq__, __hash__, __setattr__, __delattr__):
         if method.__name__ in ("__setattr__", "__delattr__") and method.__name__ in own:
             raise TypeError(f"cannot overwrite attribute {method.__name__} in class {name}")

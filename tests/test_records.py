@@ -115,3 +115,54 @@ def test_a_class_variable_is_no_field() -> None:
 
     assert [f.name for f in dataclasses.fields(WithClassVar)] == ["value"]
     assert WithClassVar().limit == 3 and WithClassVar.__annotations__["limit"] == "ClassVar[int]"
+
+
+@records.record
+class Plain:
+    """A mutable record."""
+
+    x: float
+    y: list[int] = dataclasses.field(default_factory=list)
+    seen: int = dataclasses.field(default=0, init=False, repr=False, compare=False)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name != "seen":
+            object.__setattr__(self, "seen", getattr(self, "seen", 0) + 1)
+
+
+@dataclasses.dataclass
+class PlainReference:
+    x: float
+    y: list[int] = dataclasses.field(default_factory=list)
+    seen: int = dataclasses.field(default=0, init=False, repr=False, compare=False)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name != "seen":
+            object.__setattr__(self, "seen", getattr(self, "seen", 0) + 1)
+
+
+def test_record_is_a_plain_dataclass() -> None:
+    """``@record`` gives what ``@dataclass`` gives: construction (the fields set through the
+    class's ``__setattr__``), repr, equality, no hash, assignment, replace, asdict, pickle."""
+    for args, kwargs in (((1.0,), {}), ((2.0, [3]), {}), ((), {"x": 4.0, "y": [5]})):
+        made, ref = Plain(*args, **kwargs), PlainReference(*args, **kwargs)
+        assert repr(made) == repr(ref).replace("PlainReference", "Plain")
+        assert (made.x, made.y, made.seen) == (ref.x, ref.y, ref.seen)
+        assert made == Plain(*args, **kwargs) and made != Plain(-1.0)
+        assert dataclasses.asdict(made) == dataclasses.asdict(ref)
+        assert dataclasses.replace(made, x=9.0).x == dataclasses.replace(ref, x=9.0).x
+        assert pickle.loads(pickle.dumps(made)) == made
+    assert Plain.__hash__ is None and PlainReference.__hash__ is None
+    with pytest.raises(TypeError):
+        hash(Plain(1.0))
+    point = Plain(1.0)
+    point.x = 2.0
+    assert point.x == 2.0 and point.seen == 3
+    assert Plain(1.0).y is not Plain(1.0).y
+    assert [f.name for f in dataclasses.fields(Plain)] == ["x", "y", "seen"]
+    with pytest.raises(TypeError):
+        Plain()
+    with pytest.raises(TypeError):
+        Plain(1.0, [], 3)

@@ -12,12 +12,13 @@ import importlib
 import inspect
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any, TypeVar
 
 from hgdl.errors import Diagnostic, Span
 from hgdl.language import syntax as sx
 from hgdl.model.machine import SchemeChoice
+from hgdl.records import record
 
 T = TypeVar("T")
 
@@ -37,7 +38,7 @@ __all__ = [
 ]
 
 
-@dataclass
+@record
 class Diagnostics:
     """Collects the problems of one file."""
 

@@ -6,18 +6,19 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Any
 
 from hgdl.errors import Span
 from hgdl.language import syntax as sx
 from hgdl.language import units
 from hgdl.model import machine as m
+from hgdl.records import record
 
 __all__ = ["AlgorithmDraft", "EventDraft"]
 
 
-@dataclass
+@record
 class AlgorithmDraft:
     """An algorithm bound from its syntax: its raw cost (with its dimension and where it was
     written) and the probability the file gives, if any; ``cost`` and ``probability`` are
@@ -49,7 +50,7 @@ class AlgorithmDraft:
         )
 
 
-@dataclass
+@record
 class EventDraft:
     """A primitive event bound from its syntax, with its algorithms' drafts."""
 

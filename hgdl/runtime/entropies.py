@@ -26,10 +26,10 @@ command) pairs; beyond, ``H(X)`` and ``H(C|X)`` are not available.
 from __future__ import annotations
 
 from collections.abc import Collection
-from dataclasses import dataclass
 
 import numpy as np
 
+from hgdl.records import frozen
 from hgdl.runtime.arrays import take_rows
 from hgdl.runtime.json_series import json_series
 from hgdl.runtime.program import Program
@@ -46,7 +46,7 @@ TERMS = ("event_entropy_believed", "command_task_equivocation", "command_mean_ta
          "command_reliability", "issued_command_entropy")
 
 
-@dataclass(frozen=True)
+@frozen
 class EntropyLayout:
     """What the entropy series need of a program, computed once."""
 

@@ -10,11 +10,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
 from hgdl.errors import HgdlUsageError
+from hgdl.records import record
 from hgdl.runtime import kernel, memory, threads, workers
 from hgdl.runtime.accumulation import Partial, merge
 from hgdl.runtime.lockstep import Lockstep
@@ -52,7 +52,7 @@ def import_for_workers(program: Program) -> None:
             scheme_class(choice.name)
 
 
-@dataclass
+@record
 class Outcome:
     """The merged statistics of a simulation and whether it completed."""
 

@@ -28,10 +28,9 @@ the memory check made before simulating.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from hgdl.records import record
 from hgdl.runtime.program import Program
 
 #: the quantiles kept per iteration (fractions)
@@ -75,7 +74,7 @@ def gathered_series(program: Program, runs: int, iterations: int) -> tuple[str, 
     return ()
 
 
-@dataclass
+@record
 class Spread:
     """The spread over runs of one series, per iteration.
 

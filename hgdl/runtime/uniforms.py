@@ -24,17 +24,18 @@ of a longer one.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import field
 
 import numpy as np
 
 from hgdl.model.cost import HEAD, head_layout, task_width
+from hgdl.records import record
 from hgdl.runtime.streams import overflow_generator
 
 __all__ = ["HEAD", "Layout", "Overflow", "TaskUniforms", "pick", "task_width", "widened"]
 
 
-@dataclass
+@record
 class Layout:
     """Where each uniform of one task run sits in a run's row: the derivation's choices
     (``top`` uniforms each), the events' choices (``bottom`` each), their outcomes, the chains.

@@ -22,10 +22,11 @@ from __future__ import annotations
 import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
 import numpy as np
+
+from hgdl.records import frozen
 
 #: run / automaton / action indices: equal-length integer arrays, or plain integers (one run)
 Index = np.ndarray | int
@@ -41,7 +42,7 @@ State = dict[str, np.ndarray]
 COUNTS = ("observations", "updates")
 
 
-@dataclass(frozen=True)
+@frozen
 class Parameter:
     """A parameter a scheme declares: its name, default and open/closed range."""
 

@@ -41,13 +41,13 @@ from __future__ import annotations
 
 import operator
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from hgdl.plants.furnace.draws import settle
 from hgdl.protocol import Batch, batched
+from hgdl.records import record
 
 
 class _Changes:
@@ -57,7 +57,7 @@ class _Changes:
     count = 0
 
 
-@dataclass
+@record
 class NonMelted:
     """The aggregates of one sample function and the model's constants."""
 

@@ -18,7 +18,6 @@ NLPs from the very same expressions the estimators fit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from functools import lru_cache
 from types import ModuleType
 from typing import Any
@@ -33,7 +32,7 @@ from hgdl.plants.furnace.model import (
     believed_oxygen,
     steady_state,
 )
-from hgdl.records import frozen
+from hgdl.records import frozen, record
 
 MW = 1e6
 PPM = 1e-6
@@ -90,7 +89,7 @@ def predicted_heat(
     return sum(theta[j] * phi[j] for j in range(4))
 
 
-@dataclass
+@record
 class RecursiveLeastSquares:
     """Recursive least squares with exponential forgetting, vectorized over b runs.
 
