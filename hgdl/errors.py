@@ -16,9 +16,10 @@ Exit codes used by the command line (documented in ``docs/cli.md``):
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import field
+from typing import TYPE_CHECKING
 
-from hgdl.records import frozen, record
+from hgdl.records import frozen, ordered, record
 
 EXIT_OK = 0
 EXIT_INVALID = 1
@@ -26,7 +27,8 @@ EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
 
-@dataclass(frozen=True, order=True)
+@ordered
+@frozen
 class Span:
     """A place in a source file: 1-based line and column of the start (and optionally the end)."""
 
@@ -38,6 +40,12 @@ class Span:
 
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.column}"
+
+    if TYPE_CHECKING:  # given by @ordered (as dataclass(order=True) would)
+        def __lt__(self, other: Span) -> bool: ...
+        def __le__(self, other: Span) -> bool: ...
+        def __gt__(self, other: Span) -> bool: ...
+        def __ge__(self, other: Span) -> bool: ...
 
 
 @frozen

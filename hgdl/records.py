@@ -158,3 +158,30 @@ def _made(cls: type[T], frozen: bool) -> type[T]:
         method.__qualname__ = f"{cls.__qualname__}.{method.__name__}"
         setattr(cls, method.__name__, method)
     return cls
+
+
+def ordered(cls: type[T]) -> type[T]:
+    """Give a :func:`frozen` (or :func:`record`) class the comparisons ``dataclass(order=True)``
+    gives: ``<``, ``<=``, ``>``, ``>=`` between instances of the very same class compare the
+    tuples of their compared fields (else ``NotImplemented``)."""
+    import operator
+
+    compared = tuple(f.name for f in dataclasses.fields(cls) if f.compare)  # type: ignore[arg-type]
+
+    def comparison(name: str, test: Any) -> Any:
+        def compare(self: Any, other: object) -> bool:
+            if other.__class__ is not self.__class__:
+                return NotImplemented
+            return test(tuple([getattr(self, f) for f in compared]),  # type: ignore[no-any-return]
+                        tuple([getattr(other, f) for f in compared]))
+
+        compare.__name__ = name
+        compare.__qualname__ = f"{cls.__qualname__}.{name}"
+        return compare
+
+    for name, test in (("__lt__", operator.lt), ("__le__", operator.le), ("__gt__", operator.gt),
+                       ("__ge__", operator.ge)):
+        if name in cls.__dict__:
+            raise TypeError(f"cannot overwrite attribute {name} in class {cls.__name__}")
+        setattr(cls, name, comparison(name, test))
+    return cls

@@ -166,3 +166,51 @@ def test_record_is_a_plain_dataclass() -> None:
         Plain()
     with pytest.raises(TypeError):
         Plain(1.0, [], 3)
+
+
+def test_ordered_compares_as_dataclass_order() -> None:
+    """``@ordered`` on a frozen record gives ``dataclass(order=True)``'s comparisons: tuples of
+    the compared fields, instances of the very same class only; Span is such a record."""
+    from hgdl.errors import Span
+
+    @dataclasses.dataclass(frozen=True, order=True)
+    class SpanReference:
+        file: str
+        line: int
+        column: int
+        end_line: int | None = None
+        end_column: int | None = None
+
+    places = [("b.hgd", 3, 1, None, None), ("a.hgd", 3, 1), ("a.hgd", 2, 9), ("a.hgd", 2, 9, 4, 1),
+              ("a.hgd", 2, 9, 3, 7), ("b.hgd", 1, 1)]
+    spans = [Span(*p) for p in places]
+    references = [SpanReference(*p) for p in places]
+    ends = [0, 3, 4, 5]  # those whose end positions are all given or all None
+    assert [dataclasses.astuple(spans[i]) for i in sorted(ends, key=spans.__getitem__)] == [
+        dataclasses.astuple(references[i]) for i in sorted(ends, key=references.__getitem__)]
+    for a, ra in zip(spans, references, strict=True):
+        for b, rb in zip(spans, references, strict=True):
+            for test in ("__lt__", "__le__", "__gt__", "__ge__"):
+                mine = records_outcome(getattr(a, test), b)
+                theirs = records_outcome(getattr(ra, test), rb)
+                assert mine == theirs, (a, b, test)  # (None against a number: TypeError)
+    assert Span("a", 1, 1).__lt__(SpanReference("a", 1, 1)) is NotImplemented
+    with pytest.raises(TypeError):
+        _ = Span("a", 1, 1) < ("a", 1, 1)
+    assert hash(Span("a", 1, 2)) == hash(Span("a", 1, 2)) and Span("a", 1, 2) == Span("a", 1, 2)
+    with pytest.raises(TypeError, match="cannot overwrite attribute __lt__"):
+        @records.ordered
+        @records.frozen
+        class Own:
+            x: int
+
+            def __lt__(self, other: object) -> bool:
+                return True
+
+
+def records_outcome(call, *args):
+    """What ``call(*args)`` gives, or the type of the exception it raises."""
+    try:
+        return call(*args)
+    except Exception as error:  # noqa: BLE001 - compared, not swallowed
+        return type(error)
