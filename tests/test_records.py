@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+import types
+from typing import ClassVar
 
 import pytest
 
+from hgdl import records
 from hgdl.records import frozen
 
 
@@ -63,3 +66,151 @@ def test_wrong_arguments_are_type_errors() -> None:
         Point(1.0, x=2.0)  # type: ignore[misc]
     with pytest.raises(TypeError, match="positional arguments"):
         Point(1.0, 2.0, (), {}, 5)  # type: ignore[call-arg]
+
+
+def _fields_of(cls: type) -> list[tuple[object, ...]]:
+    return [(f.name, f.type, f.default, f.default_factory, f.init, f.repr, f.compare, f.hash,
+             f.kw_only, f._field_type)  # type: ignore[attr-defined]
+            for f in dataclasses.fields(cls)]
+
+
+def test_fields_found_without_the_string_tests_are_dataclasses_own() -> None:
+    """Classes whose string annotations name no ClassVar, InitVar or KW_ONLY get their fields
+    through a placeholder type (records._fields_found): the same fields, types, options, order
+    and ``__match_args__`` as ``dataclasses.dataclass`` finds, also over a dataclass base."""
+
+    def body(ns: dict[str, object]) -> None:
+        ns["__annotations__"] = {"a": "int", "b": "list[str] | None", "c": "tuple[int, ...]",
+                                 "d": "float"}
+        ns["b"] = None
+        ns["c"] = dataclasses.field(default=(), repr=False, compare=False)
+        ns["d"] = dataclasses.field(default_factory=float, init=False, hash=True)
+
+    made = records.frozen(types.new_class("Made", (), exec_body=body))
+    reference = dataclasses.dataclass(init=False, repr=False, eq=False)(
+        types.new_class("Made", (), exec_body=body))
+    assert _fields_of(made) == _fields_of(reference)
+    assert made.__annotations__ == reference.__annotations__
+    assert made.__match_args__ == reference.__match_args__ == ("a", "b", "c")
+    assert made(1).d == 0.0 and repr(made(1, ["x"])) == "Made(a=1, b=['x'], d=0.0)"
+
+    def child(ns: dict[str, object]) -> None:
+        ns["__annotations__"] = {"e": "str", "a": "bool"}
+        ns["e"] = "x"
+
+    sub = records.frozen(types.new_class("Sub", (made,), exec_body=child))
+    sub_reference = dataclasses.dataclass(init=False, repr=False, eq=False)(
+        types.new_class("Sub", (reference,), exec_body=child))
+    assert _fields_of(sub) == _fields_of(sub_reference)
+    assert [f.type for f in dataclasses.fields(sub)][:2] == ["bool", "list[str] | None"]
+
+
+def test_a_class_variable_is_no_field() -> None:
+    """An annotation naming ClassVar goes through dataclasses' own tests (no field)."""
+
+    @records.frozen
+    class WithClassVar:
+        limit: ClassVar[int] = 3
+        value: int = 0
+
+    assert [f.name for f in dataclasses.fields(WithClassVar)] == ["value"]
+    assert WithClassVar().limit == 3 and WithClassVar.__annotations__["limit"] == "ClassVar[int]"
+
+
+@records.record
+class Plain:
+    """A mutable record."""
+
+    x: float
+    y: list[int] = dataclasses.field(default_factory=list)
+    seen: int = dataclasses.field(default=0, init=False, repr=False, compare=False)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name != "seen":
+            object.__setattr__(self, "seen", getattr(self, "seen", 0) + 1)
+
+
+@dataclasses.dataclass
+class PlainReference:
+    x: float
+    y: list[int] = dataclasses.field(default_factory=list)
+    seen: int = dataclasses.field(default=0, init=False, repr=False, compare=False)
+
+    def __setattr__(self, name: str, value: object) -> None:
+        object.__setattr__(self, name, value)
+        if name != "seen":
+            object.__setattr__(self, "seen", getattr(self, "seen", 0) + 1)
+
+
+def test_record_is_a_plain_dataclass() -> None:
+    """``@record`` gives what ``@dataclass`` gives: construction (the fields set through the
+    class's ``__setattr__``), repr, equality, no hash, assignment, replace, asdict, pickle."""
+    for args, kwargs in (((1.0,), {}), ((2.0, [3]), {}), ((), {"x": 4.0, "y": [5]})):
+        made, ref = Plain(*args, **kwargs), PlainReference(*args, **kwargs)
+        assert repr(made) == repr(ref).replace("PlainReference", "Plain")
+        assert (made.x, made.y, made.seen) == (ref.x, ref.y, ref.seen)
+        assert made == Plain(*args, **kwargs) and made != Plain(-1.0)
+        assert dataclasses.asdict(made) == dataclasses.asdict(ref)
+        assert dataclasses.replace(made, x=9.0).x == dataclasses.replace(ref, x=9.0).x
+        assert pickle.loads(pickle.dumps(made)) == made
+    assert Plain.__hash__ is None and PlainReference.__hash__ is None
+    with pytest.raises(TypeError):
+        hash(Plain(1.0))
+    point = Plain(1.0)
+    point.x = 2.0
+    assert point.x == 2.0 and point.seen == 3
+    assert Plain(1.0).y is not Plain(1.0).y
+    assert [f.name for f in dataclasses.fields(Plain)] == ["x", "y", "seen"]
+    with pytest.raises(TypeError):
+        Plain()
+    with pytest.raises(TypeError):
+        Plain(1.0, [], 3)
+
+
+def test_ordered_compares_as_dataclass_order() -> None:
+    """``@ordered`` on a frozen record gives ``dataclass(order=True)``'s comparisons: tuples of
+    the compared fields, instances of the very same class only; Span is such a record."""
+    from hgdl.errors import Span
+
+    @dataclasses.dataclass(frozen=True, order=True)
+    class SpanReference:
+        file: str
+        line: int
+        column: int
+        end_line: int | None = None
+        end_column: int | None = None
+
+    places = [("b.hgd", 3, 1, None, None), ("a.hgd", 3, 1), ("a.hgd", 2, 9), ("a.hgd", 2, 9, 4, 1),
+              ("a.hgd", 2, 9, 3, 7), ("b.hgd", 1, 1)]
+    spans = [Span(*p) for p in places]
+    references = [SpanReference(*p) for p in places]
+    ends = [0, 3, 4, 5]  # those whose end positions are all given or all None
+    assert [dataclasses.astuple(spans[i]) for i in sorted(ends, key=spans.__getitem__)] == [
+        dataclasses.astuple(references[i]) for i in sorted(ends, key=references.__getitem__)]
+    for a, ra in zip(spans, references, strict=True):
+        for b, rb in zip(spans, references, strict=True):
+            for test in ("__lt__", "__le__", "__gt__", "__ge__"):
+                mine = records_outcome(getattr(a, test), b)
+                theirs = records_outcome(getattr(ra, test), rb)
+                assert mine == theirs, (a, b, test)  # (None against a number: TypeError)
+    assert Span("a", 1, 1).__lt__(SpanReference("a", 1, 1)) is NotImplemented
+    with pytest.raises(TypeError):
+        _ = Span("a", 1, 1) < ("a", 1, 1)
+    assert hash(Span("a", 1, 2)) == hash(Span("a", 1, 2)) and Span("a", 1, 2) == Span("a", 1, 2)
+    with pytest.raises(TypeError, match="cannot overwrite attribute __lt__"):
+        @records.ordered
+        @records.frozen
+        class Own:
+            x: int
+
+            def __lt__(self, other: object) -> bool:
+                return True
+
+
+def records_outcome(call, *args):
+    """What ``call(*args)`` gives, or the type of the exception it raises."""
+    try:
+        return call(*args)
+    except Exception as error:  # noqa: BLE001 - compared, not swallowed
+        return type(error)
