@@ -84,6 +84,7 @@ from hgdl.model.states import (
 )
 from hgdl.theory import entropy as H
 from hgdl.theory import estimators as est
+from hgdl.theory.sums import dot_rows
 
 #: the result records (:mod:`hgdl.analysis.optimum_results`) are part of this module's interface
 __all__ = ["TIE_TOLERANCE", "MAX_TASKS", *optimum_results.__all__, "optimum", "StateOptimum",
@@ -124,25 +125,29 @@ def _events(
             known.append((event, key, label, np.array(r), src))
     if missing:
         raise ReliabilityUnknownError(missing)
-    shares, entropies = _event_shares([event for event, *_ in known],
-                                      [r for *_, r, _ in known])
+    shares, entropies, means = _event_shares([event for event, *_ in known],
+                                             [r for *_, r, _ in known])
     return EventTable({
-        (event.name, key): _event_optimum(event, key, label, r, src, share, entropy)
-        for (event, key, label, r, src), share, entropy in zip(known, shares, entropies,
-                                                               strict=True)
+        (event.name, key): _event_optimum(event, key, label, r, src, share, entropy, mean)
+        for (event, key, label, r, src), share, entropy, mean in zip(known, shares, entropies,
+                                                                     means, strict=True)
     })
 
 
 def _event_shares(
     events: list[PrimitiveEvent], reliabilities: list[np.ndarray]
-) -> tuple[list[tuple[np.ndarray, ...]], list[tuple[float, float]]]:
+) -> tuple[list[tuple[np.ndarray, ...]], list[tuple[float, float]],
+           list[tuple[float, float, float, float, float]]]:
     """(C, p(0), J of (5.19), the optimal probabilities) of the algorithms of each event (in a
-    state of it), and its H(e|x) (Def. 5.3.11) at the initial and at the optimal
-    probabilities, computed for all events of the same number of algorithms at once: J is
-    elementwise, the optimal shares are a row's minimum, tie count and division and the
-    entropies' sums are reduced row by row, so each row has the bits it has on its own."""
+    state of it), its H(e|x) (Def. 5.3.11) at the initial and at the optimal probabilities,
+    and its R (5.2), C (5.1) and J (5.19) at the optimal probabilities with R and C at the
+    initial ones, computed for all events of the same number of algorithms at once: J is
+    elementwise, the optimal shares are a row's minimum, tie count and division, the
+    entropies' sums are reduced row by row and the means are each row's own dot product
+    (:func:`hgdl.theory.sums.dot_rows`), so each row has the bits it has on its own."""
     shares: list[tuple[np.ndarray, ...]] = [()] * len(events)
     entropies: list[tuple[float, float]] = [(0.0, 0.0)] * len(events)
+    means: list[tuple[float, float, float, float, float]] = [(0.0,) * 5] * len(events)
     for rows in rows_by_length(reliabilities).values():
         r = np.array([reliabilities[i] for i in rows], dtype=float).reshape(len(rows), -1)
         c = np.array([[a.cost for a in events[i].algorithms] for i in rows],
@@ -153,38 +158,45 @@ def _event_shares(
         p_opt = optimal_shares(j)
         initial = H.event_entropy(p0, r).tolist()
         optimal = H.event_entropy(p_opt, r).tolist()
-        for n, i in enumerate(rows):
+        r_opt, c_opt = dot_rows(p_opt, r), dot_rows(p_opt, c)  # (5.2), (5.1)
+        row_means = zip(r_opt.tolist(), c_opt.tolist(),
+                        est.cost_function(r_opt, c_opt).tolist(),
+                        dot_rows(p0, r).tolist(), dot_rows(p0, c).tolist(), strict=True)
+        for n, (i, mean) in enumerate(zip(rows, row_means, strict=True)):
             shares[i] = (c[n], p0[n], j[n], p_opt[n])
             entropies[i] = (initial[n], optimal[n])
-    return shares, entropies
+            means[i] = mean
+    return shares, entropies, means
 
 
 def _event_optimum(
     event: PrimitiveEvent, key: StateKey, label: str | None, r: np.ndarray, src: list[str],
     shares: tuple[np.ndarray, ...], entropies: tuple[float, float],
+    means: tuple[float, float, float, float, float],
 ) -> EventOptimum:
     c, p0, j, p_opt = shares
+    r_opt, c_opt, j_opt, r_0, c_0 = means
     algorithms = tuple(
-        AlgorithmValue(a.name, float(r[i]), float(c[i]), float(j[i]), src[i],
-                       float(p0[i]), float(p_opt[i]))
-        for i, a in enumerate(event.algorithms)
+        AlgorithmValue(a.name, r_i, c_i, j_i, s, p0_i, p_i)
+        for a, r_i, c_i, j_i, s, p0_i, p_i in zip(
+            event.algorithms, r.tolist(), c.tolist(), j.tolist(), src, p0.tolist(),
+            p_opt.tolist(), strict=True)
     )
-    r_opt, c_opt = float(p_opt @ r), float(p_opt @ c)  # (5.2), (5.1)
-    r_0, c_0 = float(p0 @ r), float(p0 @ c)
     return EventOptimum(
-        event=event.name,
-        state=label,
-        key=key,
-        algorithms=algorithms,
-        optimal=tuple(a.name for a, w in zip(event.algorithms, p_opt, strict=True) if w > 0),
-        reliability=r_opt,
-        cost=c_opt,
-        cost_function=float(est.cost_function(r_opt, c_opt)),
-        initial_reliability=r_0,
-        initial_cost=c_0,
-        initial_cost_function=1.0 - r_0 + c_0,
-        entropy_initial=entropies[0],
-        entropy_optimal=entropies[1],
+        event.name,  # event
+        label,  # state
+        key,
+        algorithms,
+        tuple(a.name for a, w in zip(event.algorithms, algorithms, strict=True)
+              if w.optimal_probability > 0),  # optimal
+        r_opt,  # reliability
+        c_opt,  # cost
+        j_opt,  # cost_function
+        r_0,  # initial_reliability
+        c_0,  # initial_cost
+        1.0 - r_0 + c_0,  # initial_cost_function
+        entropies[0],  # entropy_initial
+        entropies[1],  # entropy_optimal
     )
 
 
@@ -442,29 +454,8 @@ def _command_state(
     width = np.array([len(o) for o in own], dtype=np.intp)
     first = np.concatenate([[0], np.cumsum(width)[:-1]]).astype(np.intp)
     laid = np.array([k for o in own for k in o], dtype=np.intp)
-    tasks = []
-    r0_list = []
-    for events, used in derivations:
-        us = row[np.array(used, dtype=np.intp)]
-        n_ev = width[us]
-        ends = np.cumsum(n_ev)
-        ev = laid[np.repeat(first[us] - (ends - n_ev), n_ev) + np.arange(len(events))]
-        r = float(np.prod(r_col[ev]))
-        c = float(sum(c_col[ev].tolist()))  # Python's sum, left to right, as over the values
-        r0_list.append(float(np.prod(r0_col[ev])))
-        tasks.append(
-            TaskValue(
-                events=events,
-                productions=used,
-                reliability=r,
-                cost=c,
-                cost_function=1.0 - r + c,
-                initial_probability=float(np.prod(p0_col[us])),
-                optimal_probability=float(np.prod(p1_col[us])),
-                entropy_initial=float(H.task_entropy(h0_col[ev])),
-                entropy_optimal=float(H.task_entropy(h1_col[ev])),
-            )
-        )
+    tasks, r0_list = _task_values(derivations, row, width, first, laid,
+                                  (r_col, r0_col, c_col, h0_col, h1_col, p0_col, p1_col))
     p0 = np.array([t.initial_probability for t in tasks])
     p1 = np.array([t.optimal_probability for t in tasks])
     r0 = np.array(r0_list)
@@ -489,6 +480,57 @@ def _command_state(
         truncated=truncated,
         initial_mass=float(p0.sum()),
     )
+
+
+def _task_values(
+    derivations: list[tuple[tuple[str, ...], tuple[int, ...]]],
+    row: np.ndarray,
+    width: np.ndarray,
+    first: np.ndarray,
+    laid: np.ndarray,
+    columns: tuple[np.ndarray, ...],
+) -> tuple[list[TaskValue], list[float]]:
+    """Each task's R (a product over its events), C (their sum), J = 1 - R + C, word
+    probabilities (products over its productions) and H(t|x) (Def. 5.3.12) at the initial and
+    the optimal probabilities, with R at the initial ones; tasks of the same number of events
+    and productions at once, as rows of (tasks, events) and (tasks, productions) arrays: the
+    products multiply in order along a row and the entropies are ``task_entropy`` of the row,
+    as of the row alone; the costs are added column by column from +0.0, Python's ``sum`` of
+    the list (so the same bits)."""
+    r_col, r0_col, c_col, h0_col, h1_col, p0_col, p1_col = columns
+    tasks: list[TaskValue | None] = [None] * len(derivations)
+    r0_list = [0.0] * len(derivations)
+    shapes: dict[tuple[int, int], list[int]] = {}
+    for i, (events, used) in enumerate(derivations):
+        shapes.setdefault((len(events), len(used)), []).append(i)
+    for (n_events, n_used), group in shapes.items():
+        us = row[np.array([derivations[i][1] for i in group], dtype=np.intp).reshape(
+            len(group), n_used)]
+        n_ev = width[us]
+        ends = np.cumsum(n_ev, axis=1)
+        # the slot of each event of each task: its production's first slot, then in order
+        starts = np.repeat((first[us] - (ends - n_ev)).ravel(), n_ev.ravel()).reshape(
+            len(group), n_events)
+        ev = laid[starts + np.arange(n_events)]
+        r = np.prod(r_col[ev], axis=1)
+        r0 = np.prod(r0_col[ev], axis=1)
+        costs = c_col[ev]
+        c = np.zeros(len(group))
+        for k in range(n_events):
+            c += costs[:, k]
+        j = 1.0 - r + c
+        q0 = np.prod(p0_col[us], axis=1)
+        q1 = np.prod(p1_col[us], axis=1)
+        h0 = H.task_entropy(h0_col[ev])
+        h1 = H.task_entropy(h1_col[ev])
+        for i, values in zip(group, zip(r.tolist(), c.tolist(), j.tolist(), q0.tolist(),
+                                        q1.tolist(), h0.tolist(), h1.tolist(), strict=True),
+                             strict=True):
+            events, used = derivations[i]
+            tasks[i] = TaskValue(events, used, *values)
+        for i, value in zip(group, r0.tolist(), strict=True):
+            r0_list[i] = value
+    return tasks, r0_list  # type: ignore[return-value]
 
 
 def _command_entropy(

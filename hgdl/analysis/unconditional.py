@@ -4,6 +4,7 @@ unconditional reliabilities in either case, and so does Entropy of a task" (sect
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -34,21 +35,7 @@ def unconditional_entropies(
     Returns ``{"events": {name: [initial, optimal]}, "productions": {id: [...]},
     "tasks": {command: {"e1 e2": [...]}}}``.
     """
-    events: dict[str, list[float]] = {}
-    by_event: dict[str, list[Any]] = {}
-    for ev in event_rows:
-        by_event.setdefault(ev.event, []).append(ev)
-    for name, rows in by_event.items():
-        sees = machine.event(name).sees
-        px_map = occupancy(env, iterations, sees)
-        px = np.array([px_map[r.key] for r in rows])
-        pair = []
-        for which in ("initial", "optimal"):
-            p = np.array([[(a.initial_probability if which == "initial"
-                            else a.optimal_probability) for a in r.algorithms] for r in rows])
-            rel = np.array([[a.reliability for a in r.algorithms] for r in rows])
-            pair.append(float(sum(H.event_entropy_terms(px, p, rel))))
-        events[name] = pair
+    events = _event_entropies(machine, event_rows, env, iterations)
     productions: dict[str, list[float | None]] = {}
     for s in subsets:
         for pv in s.productions:
@@ -78,3 +65,42 @@ def unconditional_entropies(
             ]
     return {"events": events, "productions": productions, "tasks": tasks}
 
+
+
+def _event_entropies(
+    machine: MachineModel, event_rows: tuple[EventOptimum, ...], env: Environment,
+    iterations: int,
+) -> dict[str, list[float]]:
+    """Each event's H(e_k) (Def. 5.3.11) at the initial and the optimal probabilities, the sum
+    of its three terms, computed for all events that see the same variables through the same
+    states with the same number of algorithms at once: each term is reduced over the last
+    axis, row by row, so each event has the bits it has on its own."""
+    by_event: dict[str, list[EventOptimum]] = {}
+    for ev in event_rows:
+        by_event.setdefault(ev.event, []).append(ev)
+    groups: dict[tuple[tuple[str, ...], tuple[StateKey, ...], int], list[str]] = {}
+    for name, rows in by_event.items():
+        shape = (machine.event(name).sees, tuple(r.key for r in rows),
+                 len(rows[0].algorithms))
+        if any(len(r.algorithms) != shape[2] for r in rows):
+            shape = (*shape[:2], -1 - len(groups))  # a ragged event: on its own
+        groups.setdefault(shape, []).append(name)
+    events: dict[str, list[float]] = {}
+    occupied: dict[tuple[str, ...], Mapping[StateKey, float]] = {}
+    for (sees, keys, _), names in groups.items():
+        if sees not in occupied:
+            occupied[sees] = occupancy(env, iterations, sees)
+        px = np.array([[occupied[sees][k] for k in keys]] * len(names))
+        grouped = [by_event[name] for name in names]
+        pair = []
+        for which in ("initial", "optimal"):
+            p = np.array([[[(a.initial_probability if which == "initial"
+                             else a.optimal_probability) for a in r.algorithms] for r in rs]
+                          for rs in grouped])
+            rel = np.array([[[a.reliability for a in r.algorithms] for r in rs]
+                            for rs in grouped])
+            equivocation, mean, hx = H.event_entropy_terms(px, p, rel)
+            pair.append((0.0 + equivocation + mean + hx).tolist())  # Python's sum of the terms
+        for name, initial, optimal in zip(names, pair[0], pair[1], strict=True):
+            events[name] = [initial, optimal]
+    return {name: events[name] for name in by_event}

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SEQUENTIAL", "sum_last", "prod_last"]
+__all__ = ["SEQUENTIAL", "sum_last", "prod_last", "dot_rows"]
 
 #: Axes shorter than this are reduced slice by slice (numpy's pairwise summation starts at 8).
 SEQUENTIAL = 8
@@ -40,3 +40,13 @@ def prod_last(x: np.ndarray) -> np.ndarray:
     for j in range(1, n):
         out *= x[..., j]
     return out
+
+
+def dot_rows(p: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """``[p[i] @ r[i] for i in rows]`` of two (rows, n) arrays, the same bits as each row's
+    product when the rows are contiguous: the rows stacked as (1, n) @ (n, 1) products, which
+    numpy's matmul hands to the same vector dot (BLAS ``ddot``) as a contiguous 1-D product
+    (a strided 1-D product is numpy's own loop instead)."""
+    p = np.ascontiguousarray(p, dtype=float)
+    r = np.ascontiguousarray(r, dtype=float)
+    return np.matmul(p[:, None, :], r[:, :, None])[:, 0, 0]  # type: ignore[no-any-return]
