@@ -9,6 +9,14 @@ for a dataclass, since the class *is* a dataclass without generated methods) wit
 below, written once: same arguments (positional or keyword, defaults and default factories),
 same ``repr``, equality and hash over the fields (honouring ``field(repr=..., compare=...,
 hash=...)``), and :class:`dataclasses.FrozenInstanceError` on assignment.
+
+A class that has made :data:`SPECIALIZE_AFTER` instances (a large description's syntax nodes,
+spans and model records: hundreds of thousands) gets an ``__init__`` compiled for its fields:
+every field given positionally, or fields given by keyword (the others' defaults), are stored
+field by field with no loop (about a third fewer instructions than the shared loop); any other
+call, and every wrong one, goes on to the shared ``__init__`` (the same defaults and errors).
+Compiling costs a fraction of a millisecond, which the few instances of a small description's
+classes never pay.
 """
 
 from __future__ import annotations
@@ -18,6 +26,9 @@ from dataclasses import MISSING, FrozenInstanceError
 from typing import Any, TypeVar, dataclass_transform
 
 T = TypeVar("T")
+
+#: Instances a class makes through the shared ``__init__`` before its own is compiled.
+SPECIALIZE_AFTER = 2048
 
 
 @dataclass_transform(frozen_default=True, field_specifiers=(dataclasses.field,))
@@ -35,8 +46,13 @@ def frozen(cls: type[T]) -> type[T]:
     name = cls.__name__
     count = len(spec)
     names = tuple(f for f, _, _ in spec)
+    made = [0]  # calls of the shared __init__
 
     def __init__(self: Any, *args: Any, **kwargs: Any) -> None:
+        made[0] += 1
+        if made[0] == SPECIALIZE_AFTER and cls.__dict__.get("__init__") is __init__:
+            fast = _specialized(spec, setter, _finish if later or post_init else None, __init__)
+            cls.__init__ = fast  # type: ignore[method-assign]
         if not kwargs and len(args) == count:
             for field, value in zip(names, args, strict=True):
                 setter(self, field, value)
@@ -105,3 +121,46 @@ def frozen(cls: type[T]) -> type[T]:
         method.__qualname__ = f"{cls.__qualname__}.{method.__name__}"
         setattr(cls, method.__name__, method)
     return cls
+
+
+def _specialized(spec: tuple[tuple[str, Any, Any], ...], setter: Any, finish: Any,
+                 general: Any) -> Any:
+    """An ``__init__`` that stores the fields of ``spec`` (name, default, default factory)
+    given all positionally, or by keyword with the defaults of those not given, with no loop,
+    and hands every other call (and every error) to ``general`` (see the module docstring)."""
+    values = [f"_{i}" for i in range(len(spec))]
+    stores = "".join(f"        setter(self, {n!r}, {v})\n"
+                     for (n, _, _), v in zip(spec, values, strict=True))
+    fetched = []
+    for i, ((n, default, factory), v) in enumerate(zip(spec, values, strict=True)):
+        fetched.append(f"        if {n!r} in kwargs:\n            {v} = kwargs[{n!r}]\n"
+                       "            given += 1\n")
+        if default is not MISSING:
+            fetched.append(f"        else:\n            {v} = defaults[{i}]\n")
+        elif factory is not MISSING:
+            fetched.append(f"        else:\n            {v} = defaults[{i}]()\n")
+        else:  # required: the shared __init__ says which is missing
+            fetched.append("        else:\n            return general(self, **kwargs)\n")
+    done = "        finish(self)\n" if finish is not None else ""
+    unpack = f"        {', '.join(values)}, = args\n" if spec else ""
+    source = (
+        "def __init__(self, *args, **kwargs):\n"
+        f"    if not kwargs and len(args) == {len(spec)}:\n"
+        f"{unpack}{stores}{done}"
+        "        return\n"
+        "    if not args:\n"
+        "        given = 0\n"
+        f"{''.join(fetched)}"
+        "        if given != len(kwargs):  # an unknown keyword\n"
+        "            return general(self, **kwargs)\n"
+        f"{stores}{done}"
+        "        return\n"
+        "    general(self, *args, **kwargs)\n"
+    )
+    scope = {"setter": setter, "finish": finish, "general": general,
+             "defaults": tuple(d if d is not MISSING else f for _, d, f in spec)}
+    exec(source, scope)  # noqa: S102 - the text above, from the class's own field names
+    made = scope["__init__"]
+    made.__qualname__ = general.__qualname__
+    made.__doc__ = general.__doc__
+    return made

@@ -63,3 +63,66 @@ def test_wrong_arguments_are_type_errors() -> None:
         Point(1.0, x=2.0)  # type: ignore[misc]
     with pytest.raises(TypeError, match="positional arguments"):
         Point(1.0, 2.0, (), {}, 5)  # type: ignore[call-arg]
+
+
+def test_a_class_of_many_instances_gets_its_own_init_with_the_same_behaviour() -> None:
+    from hgdl.records import SPECIALIZE_AFTER
+
+    @frozen
+    class Many:
+        x: float
+        y: float = 0.0
+        notes: dict[str, str] = dataclasses.field(default_factory=dict, compare=False)
+        size: int = dataclasses.field(init=False, default=0)
+
+        def __post_init__(self) -> None:
+            object.__setattr__(self, "size", len(self.notes))
+
+    shared = Many.__init__
+    for _ in range(SPECIALIZE_AFTER - 1):
+        Many(1.0, 2.0, {})
+    assert Many.__init__ is shared
+    Many(1.0, 2.0, {})
+    assert Many.__init__ is not shared  # compiled for its fields
+    assert Many.__init__.__qualname__ == shared.__qualname__
+    made = [Many(1.0, 2.0, {"a": "b"}), Many(x=1.0, y=2.0, notes={"a": "b"}),
+            Many(1.0, notes={"a": "b"}, y=2.0), Many(notes={"a": "b"}, x=1.0, y=2.0)]
+    for m in made:
+        assert (m.x, m.y, m.notes, m.size) == (1.0, 2.0, {"a": "b"}, 1)
+    assert Many(3.0) == Many(3.0, 0.0, {}) and Many(3.0).notes is not Many(3.0).notes
+    with pytest.raises(TypeError, match="unexpected keyword argument 'size'"):
+        Many(x=3.0, y=1.0, size=2)  # type: ignore[call-arg]
+    with pytest.raises(TypeError, match="unexpected keyword argument 'z'"):
+        Many(x=3.0, y=1.0, z={})  # type: ignore[call-arg]
+    with pytest.raises(TypeError, match="missing 1 required positional argument: 'x'"):
+        Many()  # type: ignore[call-arg]
+    with pytest.raises(TypeError, match="multiple values for argument 'x'"):
+        Many(1.0, 2.0, x=2.0)  # type: ignore[misc]
+    with pytest.raises(TypeError, match="positional arguments"):
+        Many(1.0, 2.0, {}, 5)  # type: ignore[call-arg]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        made[0].x = 2.0  # type: ignore[misc]
+
+
+def test_keywords_with_defaults_after_the_compiled_init() -> None:
+    from hgdl.records import SPECIALIZE_AFTER
+
+    @frozen
+    class Keyed:
+        name: str
+        size: int = 1
+        items: list[int] = dataclasses.field(default_factory=list)
+
+    shared = Keyed.__init__
+    for _ in range(SPECIALIZE_AFTER):
+        Keyed(name="a")  # keyword calls count too
+    assert Keyed.__init__ is not shared
+    assert Keyed(name="b") == Keyed("b", 1, [])
+    assert Keyed(items=[2], name="c").items == [2] and Keyed(name="d").items is not Keyed(
+        name="d").items
+    assert Keyed(size=3, name="e") == Keyed("e", 3)
+    assert Keyed("f", items=[1]) == Keyed("f", 1, [1])  # mixed: the shared path
+    with pytest.raises(TypeError, match="missing 1 required positional argument: 'name'"):
+        Keyed(size=2)  # type: ignore[call-arg]
+    with pytest.raises(TypeError, match="unexpected keyword argument 'colour'"):
+        Keyed(name="g", colour=2)  # type: ignore[call-arg]

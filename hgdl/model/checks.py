@@ -119,15 +119,24 @@ def check_single(items: Sequence[Any], cls: type[T], what: str, owner: str,
     return found[0] if found else None
 
 
+#: For each ``kinds`` :func:`check_singles` was given: the indices of its classes an item of
+#: each type seen is an instance of.
+_KINDS_OF_TYPE: dict[tuple[tuple[type, str], ...], dict[type, tuple[int, ...]]] = {}
+
+
 def check_singles(items: Sequence[Any], kinds: Sequence[tuple[type, str]], owner: str,
                   diags: Diagnostics) -> list[Any]:
     """:func:`check_single` of each ``(cls, what)`` of ``kinds``, in that order (the same
     diagnostics in the same order), over one pass through ``items``."""
     found: list[list[Any]] = [[] for _ in kinds]
+    matched = _KINDS_OF_TYPE.setdefault(tuple(kinds), {})  # a tuple is its own tuple
     for item in items:
-        for k, (cls, _) in enumerate(kinds):
-            if isinstance(item, cls):
-                found[k].append(item)
+        of_type = matched.get(type(item))
+        if of_type is None:  # the kinds an item of this type is an instance of, found once
+            of_type = matched[type(item)] = tuple(
+                k for k, (cls, _) in enumerate(kinds) if isinstance(item, cls))
+        for k in of_type:
+            found[k].append(item)
     for (_, what), of_kind in zip(kinds, found, strict=True):
         for extra in of_kind[1:]:
             diags.error(f"duplicate '{what}' in {owner} (first at {_at(of_kind[0].span)})",
