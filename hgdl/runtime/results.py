@@ -154,6 +154,8 @@ class Results:
         """One entry per (event automaton, algorithm); ``only``: (A_bottom,) bool, the automata
         to list (default every one)."""
         prog, m = self.program, self.means
+        # each automaton's own executions summed over runs (counts: exact in any order)
+        executions = self.final["algorithm_observations"].sum(axis=0)
         out = []
         for a, name in enumerate(prog.bottom.names):
             if only is not None and not only[a]:
@@ -173,8 +175,7 @@ class Results:
                         "cost_function": m["algorithm_cost_function"][:, a, j],
                         "reliability": m["algorithm_reliability"][:, a, j],
                         "invalid_outputs": int(self.invalid[e_idx, j]),
-                        # this automaton's own (macro-state's) executions, summed over runs
-                        "executions": int(self.final["algorithm_observations"][:, a, j].sum()),
+                        "executions": int(executions[a, j]),
                     }
                 )
         return out
