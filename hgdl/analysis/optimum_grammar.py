@@ -61,7 +61,7 @@ class EventTable:
            key: StateKey) -> EventOptimum:
         """The values of ``event`` in the full state ``key`` (of ``variables``)."""
         sees = machine.event(event).sees
-        return self.values[(event, project(variables, key, sees))]
+        return self.values[(event, project(variables, key, sees) if sees else ())]
 
 
 
