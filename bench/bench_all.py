@@ -357,16 +357,26 @@ def growth(work: Path, timeout: float, full: bool) -> list[Row]:
             rows.append(Row(f"10 x 50: {label}, --out", "follows use", result,
                             _WRITTEN[label], None))
             out.unlink(missing_ok=True)
+        if label in _CHECKED:  # hgdl check of the same description
+            run = measure([*HGDL, "check", str(path)], cwd=ROOT, env=_env(), timeout=timeout)
+            result = (f"{run.wall:.2f} s (CPU {run.cpu:.2f} s), {run.peak_mib:.0f} MB"
+                      if run.returncode == 0 else f"exit {run.returncode} after {run.wall:.1f} s")
+            rows.append(Row(f"check: {label}", "follows use", result, _CHECKED[label], None))
     return rows
 
 
 #: the growth cases also run with ``--out``, and their CPU and peak before the JSON writer
-#: (f8ec74e, quiet machine)
+#: (f8ec74e, quiet machine; 100 x 200: 10ee06a, load average about 8)
 _WRITTEN = {
     "1000 events, one production each": "CPU 7.3 s, 262 MB",
     "16 binary variables, one per event": "CPU 122 s, 4.4 GB",
     "10000 events, one production each": "CPU 71 s, 2.0 GB",
+    "100 events x 200 algorithms": "CPU 16.8 s, 514 MB",
 }
+
+#: the growth cases also checked (``hgdl check``), and their CPU and peak before (10ee06a,
+#: load average about 8)
+_CHECKED = {"10000 events, one production each": "CPU 8.7 s, 88 MB"}
 
 
 def _load() -> str:
