@@ -21,19 +21,8 @@ import numpy as np
 
 from hgdl.runtime.hlsa import StageLearning
 from hgdl.runtime.program import Program
+from hgdl.runtime.views import detectors_of
 from hgdl.theory import change_detection as cd
-
-
-def detectors_of(program: Program, stage: str) -> list[cd.Detector | None]:
-    """The detector of every automaton of ``stage`` ("bottom": its event's learning settings;
-    "top": its subset's own), None where it has none."""
-    if stage == "bottom":
-        events = {e.name: i for i, e in enumerate(program.machine.events)}
-        return [program.settings.event_learning[events[name]].detector
-                for name in program.bottom.names]
-    subsets = {f"{c}/{p}": (c, p) for c, p in program.nonterminals}
-    return [program.settings.subset_learning[subsets[name]].detector
-            for name in program.top.names]
 
 
 class Detection:

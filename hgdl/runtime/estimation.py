@@ -16,8 +16,9 @@ Before every task run (after the true state has advanced) each estimator of the 
 
 A *view* is one way of composing a full state from sources (true value, initial value or an
 estimator, per variable); each event (5.5: the state it sees) and each production subset (its
-macro-state, composed as the file declares) reads one view.  :meth:`Estimation.believe` returns
-the full-state index of every view for every run, shape (views, runs).
+macro-state, composed as the file declares) reads one view (:mod:`hgdl.runtime.views`, which
+finds them).  :meth:`Estimation.believe` returns the full-state index of every view for every
+run, shape (views, runs).
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ import numpy as np
 
 from hgdl.errors import HgdlRuntimeError
 from hgdl.model import observation as ob
-from hgdl.model.states import subset_sees
 from hgdl.runtime.program import Program
 from hgdl.runtime.streams import sensor_generator
+from hgdl.runtime.views import Views
 from hgdl.theory import filtering as flt
 
 _CHUNK = 64  # task runs of sensor uniforms drawn at once per run
@@ -50,61 +51,13 @@ def classify(monitor: ob.Monitor, features: Any) -> Any:
     return function(features, **parameters)
 
 
-def _sources(program: Program) -> tuple[list[tuple[ob.Source, ...]], np.ndarray, np.ndarray]:
-    """The distinct views, the view of each event and the view of each nonterminal (subset)."""
-    env = program.settings.environment
-    declared = {e.name for e in env.estimators}
-    default = {v: k for v, k in env.estimates if k in declared}
-    observed = env.observed
-    machine = program.machine
-
-    def fallback(source: ob.Source) -> ob.Source:  # an estimator the environment lacks (held)
-        if source in (ob.TRUE, ob.INITIAL) or source in declared:
-            return source
-        return ob.TRUE if observed else ob.INITIAL
-
-    def event_source(event_index: int, variable: str) -> ob.Source:
-        event = machine.events[event_index]
-        return fallback(ob.source_of(variable, observed, default, event.estimates))
-
-    views: dict[tuple[ob.Source, ...], int] = {}
-
-    def view(sources: tuple[ob.Source, ...]) -> int:
-        return views.setdefault(sources, len(views))
-
-    base = tuple(ob.source_of(v, observed, default) for v in program.variables)
-    view(base)
-    event_view = np.zeros(len(machine.events), dtype=np.int64)
-    for e, event in enumerate(machine.events):
-        sources = list(base)
-        for v, name in enumerate(program.variables):
-            if name in event.sees:
-                sources[v] = event_source(e, name)
-        event_view[e] = view(tuple(sources))
-    index = {e.name: i for i, e in enumerate(machine.events)}
-    subset_view = np.zeros(len(program.nonterminals), dtype=np.int64)
-    for nt, key in enumerate(program.nonterminals):
-        own = machine.subset_estimates.get(key, {})
-        sees = subset_sees(machine, *key)
-        sources = list(base)
-        for v, name in enumerate(program.variables):
-            if name in own and name in sees:
-                sources[v] = event_source(index[own[name]], name)
-        subset_view[nt] = view(tuple(sources))
-    return list(views), event_view, subset_view
-
-
-class Estimation:
+class Estimation(Views):
     """The estimators of a program for ``runs`` sample functions, and the views built on them."""
 
     def __init__(self, program: Program, run_ids: Sequence[int] | np.ndarray,
                  seed: int | None = None) -> None:
         """``seed``: of the sensor streams (default the program's; an on-line learner's own)."""
-        self.program = program
-        env = program.settings.environment
-        self.views, self.event_view, self.subset_view = _sources(program)
-        used = {s for view in self.views for s in view if s not in (ob.TRUE, ob.INITIAL)}
-        self.estimators: list[ob.Estimator] = [e for e in env.estimators if e.name in used]
+        super().__init__(program)  # the views, the estimators they read, active, single
         self.n = len(run_ids)
         var = {name: i for i, name in enumerate(program.variables)}
         self.variable = [var[e.variable] for e in self.estimators]
@@ -152,10 +105,6 @@ class Estimation:
             [(v, s) for v, s in enumerate(view)] for view in self.views
         ]
         self._index = {e.name: k for k, e in enumerate(self.estimators)}
-        #: whether any view reads an estimator (otherwise the views are the true / initial state)
-        self.active = bool(self.estimators)
-        #: a single view: every event and subset believes the same state
-        self.single = len(self.views) == 1
 
     # ------------------------------------------------------------------ the estimators
     def _uniforms(self, iteration: int) -> np.ndarray:

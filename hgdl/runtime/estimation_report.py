@@ -22,14 +22,15 @@ sections of the results document, with the detection delay's mean and 95 % inter
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.json_series import json_series
+from hgdl.runtime.views import Views
 
 if TYPE_CHECKING:
+    from hgdl.runtime.estimation import Estimation
     from hgdl.runtime.lockstep import Lockstep
     from hgdl.runtime.program import Program
     from hgdl.runtime.results import Results
@@ -37,7 +38,7 @@ if TYPE_CHECKING:
 __all__ = ["belief_measures", "estimation_final", "state_fields", "summary_lines"]
 
 
-def belief_measures(prog: Program, est: Estimation | None, detecting: bool,
+def belief_measures(prog: Program, est: Views | None, detecting: bool,
                     raw: dict[str, np.ndarray],
                     subset_detecting: bool = False) -> dict[str, np.ndarray]:
     """The series of the module docstring from raw snapshots of any leading shape."""
@@ -55,7 +56,8 @@ def belief_measures(prog: Program, est: Estimation | None, detecting: bool,
             prog.subset_automaton[subsets, macro] == prog.subset_automaton[subsets, true]
         ).astype(float)
         if est.estimators:  # what each estimator returned: its values' frequencies
-            width = max(len(prog.values[v]) for v in est.variable)
+            width = max(len(prog.values[prog.variables.index(e.variable)])
+                        for e in est.estimators)
             out["estimate_frequency"] = (
                 raw["estimates"][..., None] == np.arange(width)).astype(float)
     if detecting:
@@ -67,16 +69,16 @@ def belief_measures(prog: Program, est: Estimation | None, detecting: bool,
 
 def estimation_final(lockstep: Lockstep) -> dict[str, np.ndarray]:
     """Per-run counts kept at the end of a simulation (merged over processes by run)."""
-    est, det = lockstep.estimation, lockstep.detection
+    det, top = lockstep.detection, lockstep.subset_detection
     out: dict[str, np.ndarray] = {}
-    if est.active:
+    if lockstep.estimation.active:  # (the views read estimators: an Estimation)
+        est = cast("Estimation", lockstep.estimation)
         out["estimator_errors"] = est.errors.T.copy()
         out["estimator_out_of_domain"] = est.out_of_domain.T.copy()
-    if det.active:
+    if det is not None:
         out["detection_first_alarm"] = det.first_alarm.copy()
         out["detection_false_alarms"] = det.false_alarms.copy()
-    top = lockstep.subset_detection
-    if top.active:
+    if top is not None:
         out["subset_detection_first_alarm"] = top.first_alarm.copy()
         out["subset_detection_false_alarms"] = top.false_alarms.copy()
     return out
@@ -101,7 +103,7 @@ def state_fields(results: Results, doc: dict[str, Any]) -> None:
         names = [e.name for e in prog.machine.events]
         errors = final.get("estimator_errors")
         odd = final.get("estimator_out_of_domain")
-        estimators = Estimation(prog, [0]).estimators
+        estimators = Views(prog).estimators
         doc["state_estimation"] = {
             "events": [
                 {"event": n, "sees": list(prog.machine.events[i].sees),

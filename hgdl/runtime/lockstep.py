@@ -19,18 +19,16 @@ One task run of the execution algorithm, for all runs at once:
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any
+import functools
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
-from hgdl.runtime import rounds, workers
+from hgdl.runtime import workers
 from hgdl.runtime.accumulation import Accumulator, Partial
 from hgdl.runtime.commands import CommandIssuer
-from hgdl.runtime.detection import Detection
 from hgdl.runtime.dynamics import StateDynamics
-from hgdl.runtime.estimation import Estimation
-from hgdl.runtime.estimation_report import estimation_final
 from hgdl.runtime.executor import Executor, build_world, check_verdicts
 from hgdl.runtime.hlsa import HLSA
 from hgdl.runtime.kernel import attach as attach_kernel
@@ -40,12 +38,38 @@ from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
 from hgdl.runtime.streams import choice_generators, plant_generators
 from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick, task_width, widened
+from hgdl.runtime.views import Views, detects
 from hgdl.runtime.world_hooks import WorldHooks
+
+if TYPE_CHECKING:
+    from hgdl.runtime.detection import Detection
+    from hgdl.runtime.estimation import Estimation
 
 _CHUNK = 64  # iterations of uniforms drawn at once per run
 #: regret is recorded for machines with at most this many full states (the occupancy of the
 #: true states is a series per state)
 MAX_REGRET_STATES = 256
+
+
+def estimation_of(program: Program, run_ids: np.ndarray) -> Views:
+    """Steps 8-9 for ``run_ids``: the estimators (:class:`hgdl.runtime.estimation.Estimation`,
+    imported here) where some view of the believed state reads one, else the views alone."""
+    views = Views(program)
+    if not views.active:
+        return views
+    from hgdl.runtime.estimation import Estimation
+
+    return Estimation(program, run_ids)
+
+
+def detection_of(program: Program, hlsa: HLSA, runs: int, stage: str) -> Detection | None:
+    """Change detection of ``stage`` ("bottom" or "top", :mod:`hgdl.runtime.detection`,
+    imported here) for ``runs`` sample functions, or None where no detector watches it."""
+    if not detects(program, stage):
+        return None
+    from hgdl.runtime.detection import Detection
+
+    return Detection(program, hlsa.bottom if stage == "bottom" else hlsa.top, runs, stage)
 
 
 class Lockstep:
@@ -81,9 +105,11 @@ class Lockstep:
         self.n = n
         self.hlsa = HLSA(program, n)
         self.dynamics = StateDynamics(program)
-        self.estimation = Estimation(program, self.run_ids)  # steps 8-9 (docs/state.md)
-        self.detection = Detection(program, self.hlsa.bottom, n)
-        self.subset_detection = Detection(program, self.hlsa.top, n, "top")
+        #: steps 8-9 (docs/state.md): the views of the believed state, an Estimation where
+        #: they read estimators; change detection of each stage, None where none watches
+        self.estimation = estimation_of(program, self.run_ids)
+        self.detection = detection_of(program, self.hlsa, n, "bottom")
+        self.subset_detection = detection_of(program, self.hlsa, n, "top")
         m = program.machine
         self.layout = Layout.of(
             m.max_derivation_steps,
@@ -108,9 +134,8 @@ class Lockstep:
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
-        #: the rounds of step 5: implementations' runs merged into fewer calls (rounds.py)
-        implemented = any(not program.uses_table(a) for e in m.events for a in e.algorithms)
-        self.rounds = rounds.merged if implemented else rounds.by_position
+        #: whether an algorithm runs an implementation (step 5's :attr:`rounds`)
+        self.implemented = any(not program.uses_table(a) for e in m.events for a in e.algorithms)
         self._block: np.ndarray | None = None
         self._last_task = (
             np.full((self.n, 1), -1, dtype=np.int64),
@@ -128,8 +153,8 @@ class Lockstep:
             and known_table(program, self.executor.table)
         )
         self.series = Series(program, self.executor.table if regret_known else None,
-                             self.estimation, self.detection.active,
-                             self.subset_detection.active, terms)
+                             self.estimation, self.detection is not None,
+                             self.subset_detection is not None, terms)
         #: steps 4-7 compiled (hgdl.runtime.kernel), chosen by :meth:`run`; None: numpy
         self.kernel: Any = None
 
@@ -137,6 +162,15 @@ class Lockstep:
         """Give every run a new world model (a fresh sample function's), in place."""
         self.worlds[:] = [build_world(self.program.world) for _ in self.worlds]
         self.hooks.renewed()
+
+    @functools.cached_property
+    def rounds(self) -> Callable[..., Iterator[tuple[int, np.ndarray, np.ndarray]]]:
+        """The rounds of step 5 (:mod:`hgdl.runtime.rounds`): implementations' runs merged into
+        fewer calls, a table-driven machine's by position; imported on the numpy path's first
+        task run (the compiled kernel does step 5 itself)."""
+        from hgdl.runtime import rounds
+
+        return rounds.merged if self.implemented else rounds.by_position
 
     def uniforms(self, iteration: int) -> np.ndarray:
         """This task run's uniforms, shape (n, layout.size) (a view); drawn per run in blocks
@@ -153,9 +187,9 @@ class Lockstep:
     def believe(self, iteration: int, true_s: np.ndarray) -> np.ndarray:
         """Steps 8-9: the full state each view believes, (views, runs) (hgdl.runtime.estimation);
         without estimators, the true state (``observed yes``) or the initial one."""
-        est = self.estimation
-        if not est.active:
+        if not self.estimation.active:
             return (true_s if self.program.observed else self.believed_fixed)[None]
+        est = cast("Estimation", self.estimation)
         est.read(iteration, self.state, self.worlds, self.plant_rngs)
         return est.believe(self.state, true_s)
 
@@ -225,13 +259,14 @@ class Lockstep:
         met = np.ones(self.n, dtype=bool)
         alive = np.ones(self.n, dtype=bool)
         spent = np.zeros(self.n)
+        from hgdl.runtime.rounds import at_positions  # (step 5 of the numpy path only)
+
         for e, runs, l in self.rounds(tasks, lengths, alive):  # hgdl.runtime.rounds
             a = prog.event_automaton[e, believed[event_view[e], runs]]
             if self.single_algorithm[e]:  # nothing to choose (the same result, cheaper)
                 alg = np.zeros(len(runs), dtype=np.int64)
             else:
-                alg = self.hlsa.choose_algorithm(
-                    runs, a, rounds.at_positions(draws.choice, runs, l))
+                alg = self.hlsa.choose_algorithm(runs, a, at_positions(draws.choice, runs, l))
             self.last_algorithms[runs, l] = alg
             y = self.executor.execute(
                 iteration,
@@ -240,11 +275,11 @@ class Lockstep:
                 alg,
                 true_s[runs],
                 self.state[runs],
-                rounds.at_positions(draws.outcome, runs, l),  # type: ignore[arg-type]
+                at_positions(draws.outcome, runs, l),  # type: ignore[arg-type]
             )
             if self.learn:
                 self.hlsa.update_event(runs, a, alg, y.astype(float))
-                if self.detection.active:
+                if self.detection is not None:
                     self.detection.observe(iteration, runs, a, y.astype(float))
             spent[runs] += prog.bottom.cost[a, alg]
             met[runs] &= y
@@ -264,7 +299,7 @@ class Lockstep:
             self.hlsa.update_subset(
                 runs, automata[runs, d], slots[runs, d], y_task[runs].astype(float)
             )
-            if self.subset_detection.active:
+            if self.subset_detection is not None:
                 self.subset_detection.observe(iteration, runs, automata[runs, d],
                                               y_task[runs].astype(float))
         self._last_task = (tasks, believed.T, spent)
@@ -289,9 +324,10 @@ class Lockstep:
             **({"applied": self.last_algorithms} if self.series.regret_table is not None
                else {}),
             "true": self.last_true_state,
-            **({"alarms": self.detection.alarms.astype(float)} if self.detection.active else {}),
+            **({"alarms": self.detection.alarms.astype(float)}
+               if self.detection is not None else {}),
             **({"subset_alarms": self.subset_detection.alarms.astype(float)}
-               if self.subset_detection.active else {}),
+               if self.subset_detection is not None else {}),
             **self.estimation.snapshot(),
             "command": self.issued,
         }
@@ -327,5 +363,9 @@ class Lockstep:
                 raise
         final = {k: v[None].copy() for k, v in self.snapshot().items()}
         final = {k: v[0] for k, v in self.series.statistics(final).items()}
-        final.update(estimation_final(self))
+        if (self.estimation.active or self.detection is not None
+                or self.subset_detection is not None):
+            from hgdl.runtime.estimation_report import estimation_final
+
+            final.update(estimation_final(self))
         return acc.partial(final, self.executor.invalid.copy(), self.executor.executions.copy())

@@ -268,11 +268,18 @@ class Results:
         from hgdl.runtime.results_io import add_fields
 
         add_fields(self, doc, distinct)  # (the entries' fields only with distinct)
-        from hgdl.runtime.estimation_report import state_fields
+        if self.believes():
+            from hgdl.runtime.estimation_report import state_fields
 
-        state_fields(self, doc)
+            state_fields(self, doc)
         doc.update(self.extra)
         return doc
+
+    def believes(self) -> bool:
+        """Whether the runs recorded an estimated state or change detection (the series and
+        counts :mod:`hgdl.runtime.estimation_report` reports, imported only then)."""
+        return "event_state_correct" in self.means or any(
+            k in self.final for k in ("detection_false_alarms", "subset_detection_false_alarms"))
 
     @classmethod
     def load(cls, path: str | Path, machine: Any) -> Results:
@@ -433,9 +440,10 @@ class Results:
                 f" (true J of the last task run {regret['task_true_cost_function'][-1]:.3f},"
                 f" optimum {regret['optimal_cost_function'][-1]:.3f})"
             )
-        from hgdl.runtime.estimation_report import summary_lines
+        if self.believes():
+            from hgdl.runtime.estimation_report import summary_lines
 
-        lines.extend(summary_lines(self))
+            lines.extend(summary_lines(self))
         return "\n".join(lines)
 
     def plot(self, path: str | Path, only: str | set[str] | None = None) -> None:

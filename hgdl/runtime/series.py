@@ -8,15 +8,16 @@ for arrays of any leading shape (e.g. (block, runs)).
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from hgdl.runtime.arrays import flat_rows
 from hgdl.runtime.entropies import EntropyLayout, entropy_measures
-from hgdl.runtime.estimation import Estimation
-from hgdl.runtime.estimation_report import belief_measures
 from hgdl.runtime.hlsa import event_estimates_of, production_estimates_of
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import true_cost_function
+from hgdl.runtime.views import Views
 from hgdl.theory import estimators as est
 from hgdl.theory.entropy import event_entropy
 from hgdl.theory.sums import prod_last, sum_last
@@ -27,14 +28,15 @@ class Series:
 
     ``regret_table``: the true reliabilities (:attr:`hgdl.runtime.executor.Executor.table`) when
     regret is recorded, else None.  ``estimation``: the views of the believed state
-    (:mod:`hgdl.runtime.estimation`; None: one view), ``detecting`` / ``subset_detecting``:
+    (:mod:`hgdl.runtime.views`, an :class:`hgdl.runtime.estimation.Estimation` where they read
+    estimators; None: one view), ``detecting`` / ``subset_detecting``:
     whether change detection watches the events' / the subsets' automata (then the raw arrays
     hold their alarms).  ``terms``: whether the entropies in the believed state and the command
     terms (:data:`hgdl.runtime.entropies.TERMS`) are computed and recorded.
     """
 
     def __init__(self, program: Program, regret_table: np.ndarray | None = None,
-                 estimation: Estimation | None = None, detecting: bool = False,
+                 estimation: Views | None = None, detecting: bool = False,
                  subset_detecting: bool = False, terms: bool = True) -> None:
         self.program = program
         self.regret_table = regret_table
@@ -43,6 +45,13 @@ class Series:
         self.subset_detecting = subset_detecting
         self.terms = terms
         self.entropy_layout = EntropyLayout.of(program)
+        #: the series of the believed state and the alarms (hgdl.runtime.estimation_report),
+        #: where the machine estimates or detects
+        self.belief: Any = None
+        if (estimation is not None and estimation.active) or detecting or subset_detecting:
+            from hgdl.runtime.estimation_report import belief_measures
+
+            self.belief = belief_measures
 
     def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """Every recorded series from raw snapshots of any leading shape (e.g. (block, runs))."""
@@ -73,8 +82,8 @@ class Series:
                                {**raw, "believed": raw["believed"][..., 0]}, ent, r_e,
                                self.terms),
             **self.regret_measures(raw),
-            **belief_measures(prog, self.estimation, self.detecting, raw,
-                              self.subset_detecting),
+            **(self.belief(prog, self.estimation, self.detecting, raw, self.subset_detecting)
+               if self.belief is not None else {}),
         }
 
     def regret_measures(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:

@@ -27,6 +27,11 @@ UNUSED = (
     "hgdl.schemes.least_j",
     "hgdl.schemes.ucb",
     "hgdl.schemes.thompson",
+    # no estimator, no change detector: steps 8-9 are the views alone (hgdl.runtime.views)
+    "hgdl.runtime.estimation",
+    "hgdl.theory.filtering",
+    "hgdl.runtime.detection",
+    "hgdl.runtime.estimation_report",
     "casadi",
     "scipy",
     "matplotlib",
@@ -78,6 +83,40 @@ def test_the_command_runs_the_thesis_scenario_here_without_the_modules_of_forkin
     assert "hgdl.runtime.lockstep" in loaded
     assert not loaded.intersection({"multiprocessing", "multiprocessing.connection",
                                     "subprocess", "tempfile"})
+
+
+_KERNEL_JOB = """
+import contextlib, io, json, sys
+from hgdl.cli.main import main
+from hgdl.runtime import kernel
+if kernel.load(True) is None:
+    print(json.dumps(None))
+    raise SystemExit(0)
+with contextlib.redirect_stdout(io.StringIO()) as out:
+    code = main(["simulate", sys.argv[1], "--scenario", "thesis", "--runs", "3",
+                 "--iterations", "20", "--quiet", "--out", sys.argv[2]])
+assert code == 0 and "optimality" in out.getvalue(), code
+print(json.dumps(sorted(m for m in sys.modules if m.startswith("hgdl"))))
+"""
+
+
+def test_the_kernel_runs_the_thesis_scenario_without_the_numpy_path_and_the_estimators(tmp_path):
+    """Where the compiled kernel does steps 4-7, the numpy path's rounds of step 5 are never
+    imported; nor, with no estimator and no detector, the estimation and detection modules and
+    their report (the results written too)."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_KERNEL="1")
+    out = tmp_path / "results.json"
+    furnace = str(ROOT / "examples" / "furnace.hgd")
+    done = subprocess.run([sys.executable, "-c", _KERNEL_JOB, furnace, str(out)],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=300)
+    assert done.returncode == 0, done.stderr
+    loaded = json.loads(done.stdout.strip().splitlines()[-1])
+    if loaded is None:
+        pytest.skip("no C compiler for the simulation kernel")
+    assert "hgdl.runtime.kernel" in loaded and out.exists()
+    unused = {"hgdl.runtime.rounds", "hgdl.runtime.estimation", "hgdl.runtime.detection",
+              "hgdl.runtime.estimation_report", "hgdl.theory.filtering"}
+    assert not unused.intersection(loaded)
 
 
 @pytest.mark.parametrize("name", registry.names())

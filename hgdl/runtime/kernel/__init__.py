@@ -38,9 +38,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from hgdl import native
-from hgdl.runtime.detection import detectors_of
-from hgdl.runtime.estimation import Estimation
 from hgdl.runtime.program import Program
+from hgdl.runtime.views import Views, detects
 
 if TYPE_CHECKING:
     from hgdl.runtime.lockstep import Lockstep
@@ -159,10 +158,10 @@ def unsupported(program: Program, learn: bool = True) -> str | None:
         return "no events"
     if program.implemented:
         return "an algorithm runs its implementation"
-    estimation = Estimation(program, np.zeros(0, dtype=np.int64))
-    if estimation.active or len(estimation.views) != 1:
+    views = Views(program)
+    if views.active or not views.single:
         return "estimators"
-    if any(d is not None for stage in ("bottom", "top") for d in detectors_of(program, stage)):
+    if detects(program, "bottom") or detects(program, "top"):
         return "change detection"
     for name, stage in (("bottom", program.bottom), ("top", program.top)):
         if [s.name for s in stage.schemes] != ["thesis"]:
