@@ -11,12 +11,13 @@ once per task run instead, recomputing only what the table kernel updated.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import field
 from typing import Protocol
 
 import numpy as np
 
 from hgdl.model import cost
+from hgdl.records import record
 from hgdl.runtime.entropies import COUNTED
 from hgdl.runtime.spread import CUMULATIVE_SUCCESS, SUCCESS, Spread, spread_of
 
@@ -96,7 +97,7 @@ def block_rows(per_task_run: int) -> int:
     return cost.block_rows(per_task_run, BLOCK_BYTES)
 
 
-@dataclass
+@record
 class Partial:
     """What one group of runs produced; groups merge exactly (integer sums)."""
 

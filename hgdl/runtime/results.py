@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import io
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from hgdl.files import atomic_path, write_set_atomic
+from hgdl.records import record
 from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
 from hgdl.runtime.entropies import entropy_json, entropy_series
@@ -32,7 +33,7 @@ _ENTRY_SERIES = frozenset({
     "algorithm_reliability", "event_reliability", "event_cost", "event_entropy"})
 
 
-@dataclass
+@record
 class Results:
     """What a simulation produced.
 

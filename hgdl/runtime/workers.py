@@ -30,13 +30,13 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hgdl.errors import HgdlError, HgdlRuntimeError, HgdlUsageError
 from hgdl.protocol import is_thread_safe
+from hgdl.records import record
 
 if TYPE_CHECKING:
     from multiprocessing.connection import Connection
@@ -129,7 +129,7 @@ class WorkerFailure(HgdlRuntimeError):
         return (WorkerFailure, (str(self), None))
 
 
-@dataclass
+@record
 class GroupsOutcome:
     """What the groups produced: their merged partial (None if nothing), and how it ended."""
 

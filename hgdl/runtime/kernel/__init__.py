@@ -31,13 +31,13 @@ import ctypes
 import operator
 import os
 import re
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hgdl import native
+from hgdl.records import frozen
 from hgdl.runtime.program import Program
 from hgdl.runtime.views import Views, detects
 
@@ -114,7 +114,7 @@ def mode() -> str:
     return {"0": "numpy", "1": "kernel"}.get(value, "auto")
 
 
-@dataclass(frozen=True)
+@frozen
 class Library:
     """The kernel's C functions: one task run of every run; a block's changes and series."""
 
