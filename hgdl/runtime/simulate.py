@@ -16,7 +16,7 @@ import numpy as np
 
 from hgdl.errors import HgdlUsageError
 from hgdl.records import record
-from hgdl.runtime import kernel, memory, threads, workers
+from hgdl.runtime import kernel, memory, workers
 from hgdl.runtime.accumulation import Partial, merge
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import Program
@@ -127,6 +127,8 @@ def run_simulation(
     import_for_workers(program)
     make = _group_work(program, iterations, command, gather, terms)
     if not isolated and timeout is None and workers.runs_on_threads(program):
+        from hgdl.runtime import threads  # (several groups only)
+
         got = threads.run_threads(groups, make, merge, report, meanwhile)
     else:
         got = workers.run_isolated(groups, make, merge, report, timeout, meanwhile)

@@ -32,6 +32,7 @@ UNUSED = (
     "hgdl.theory.filtering",
     "hgdl.runtime.detection",
     "hgdl.runtime.estimation_report",
+    "hgdl.runtime.threads",  # one group of runs
     "casadi",
     "scipy",
     "matplotlib",
