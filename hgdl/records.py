@@ -241,6 +241,6 @@ def _specialized(spec: tuple[tuple[str, Any, Any], ...], setter: Any, finish: An
              "defaults": tuple(d if d is not MISSING else f for _, d, f in spec)}
     exec(source, scope)  # noqa: S102 - the text above, from the class's own field names
     made = scope["__init__"]
-    made.__qualname__ = general.__qualname__
+    made.__qualname__, made.__module__ = general.__qualname__, general.__module__
     made.__doc__ = general.__doc__
     return made

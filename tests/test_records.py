@@ -235,7 +235,8 @@ def test_a_class_of_many_instances_gets_its_own_init_with_the_same_behaviour() -
     assert Many.__init__ is shared
     Many(1.0, 2.0, {})
     assert Many.__init__ is not shared  # compiled for its fields
-    assert Many.__init__.__qualname__ == shared.__qualname__
+    assert (Many.__init__.__qualname__, Many.__init__.__module__) == (
+        shared.__qualname__, shared.__module__)
     made = [Many(1.0, 2.0, {"a": "b"}), Many(x=1.0, y=2.0, notes={"a": "b"}),
             Many(1.0, notes={"a": "b"}, y=2.0), Many(notes={"a": "b"}, x=1.0, y=2.0)]
     for m in made:
