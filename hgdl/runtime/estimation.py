@@ -57,10 +57,8 @@ class Estimation(Views):
     def __init__(self, program: Program, run_ids: Sequence[int] | np.ndarray,
                  seed: int | None = None) -> None:
         """``seed``: of the sensor streams (default the program's; an on-line learner's own)."""
-        super().__init__(program)  # the views, the estimators they read, active, single
+        super().__init__(program)  # the views, the estimators they read, their variables
         self.n = len(run_ids)
-        var = {name: i for i, name in enumerate(program.variables)}
-        self.variable = [var[e.variable] for e in self.estimators]
         self.sensors = [k for k, e in enumerate(self.estimators) if isinstance(e, ob.Sensor)]
         self.monitors = [k for k, e in enumerate(self.estimators) if isinstance(e, ob.Monitor)]
         self.cdf: dict[int, np.ndarray] = {}

@@ -56,8 +56,7 @@ def belief_measures(prog: Program, est: Views | None, detecting: bool,
             prog.subset_automaton[subsets, macro] == prog.subset_automaton[subsets, true]
         ).astype(float)
         if est.estimators:  # what each estimator returned: its values' frequencies
-            width = max(len(prog.values[prog.variables.index(e.variable)])
-                        for e in est.estimators)
+            width = max(len(prog.values[v]) for v in est.variable)
             out["estimate_frequency"] = (
                 raw["estimates"][..., None] == np.arange(width)).astype(float)
     if detecting:

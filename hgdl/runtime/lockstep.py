@@ -134,8 +134,6 @@ class Lockstep:
         self.believed_fixed = program.state_index(self.dynamics.initial(n))
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
-        #: whether an algorithm runs an implementation (step 5's :attr:`rounds`)
-        self.implemented = any(not program.uses_table(a) for e in m.events for a in e.algorithms)
         self._block: np.ndarray | None = None
         self._last_task = (
             np.full((self.n, 1), -1, dtype=np.int64),
@@ -170,7 +168,7 @@ class Lockstep:
         task run (the compiled kernel does step 5 itself)."""
         from hgdl.runtime import rounds
 
-        return rounds.merged if self.implemented else rounds.by_position
+        return rounds.merged if self.program.implemented else rounds.by_position
 
     def uniforms(self, iteration: int) -> np.ndarray:
         """This task run's uniforms, shape (n, layout.size) (a view); drawn per run in blocks
@@ -363,8 +361,7 @@ class Lockstep:
                 raise
         final = {k: v[None].copy() for k, v in self.snapshot().items()}
         final = {k: v[0] for k, v in self.series.statistics(final).items()}
-        if (self.estimation.active or self.detection is not None
-                or self.subset_detection is not None):
+        if self.series.belief is not None:  # the machine estimates or detects
             from hgdl.runtime.estimation_report import estimation_final
 
             final.update(estimation_final(self))

@@ -80,6 +80,9 @@ class Views:
         #: the environment's estimators some view reads, in their declared order
         self.estimators: list[ob.Estimator] = [
             e for e in program.settings.environment.estimators if e.name in used]
+        var = {name: i for i, name in enumerate(program.variables)}
+        #: the variable each of :attr:`estimators` estimates (its index)
+        self.variable = [var[e.variable] for e in self.estimators]
         #: whether any view reads an estimator (otherwise the views are the true / initial state)
         self.active = bool(self.estimators)
         #: a single view: every event and subset believes the same state
