@@ -37,9 +37,11 @@ def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine |
     collector paused (:mod:`hgdl.language.collector`), and what they leave is then moved out of
     its reach (``gc.freeze``): the modules, the model and the program live as long as the
     command, so a collection during the work after them (the simulation's) would only traverse
-    them again."""
+    them again.  Only the command itself freezes: a program that calls
+    :func:`hgdl.cli.main.main` in its own process keeps its heap under the collector."""
     import gc
 
+    from hgdl._startup import is_command_line
     from hgdl.language.collector import paused
 
     with paused():
@@ -51,7 +53,8 @@ def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine |
             return None
         resolve_scenario(model, scenario)
         machine = Machine(model, scenario)
-    gc.freeze()
+    if is_command_line():
+        gc.freeze()
     return machine
 
 

@@ -1,5 +1,6 @@
 """The command line's loading (``load_or_report``) with the cyclic collector paused, and what it
-left moved out of the collector's reach (``gc.freeze``)."""
+left moved out of the collector's reach (``gc.freeze``) when the process is the ``hgdl``
+command."""
 
 from __future__ import annotations
 
@@ -20,7 +21,9 @@ def unfrozen():
     gc.unfreeze()  # the test process's objects back under the collector
 
 
-def test_load_or_report_freezes_what_it_loaded_and_resumes_the_collector(unfrozen) -> None:
+def test_load_or_report_freezes_what_it_loaded_and_resumes_the_collector(
+        unfrozen, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("hgdl._startup.is_command_line", lambda: True)
     assert gc.isenabled() and gc.get_freeze_count() == 0
     machine = load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis")
     assert machine is not None
@@ -29,6 +32,18 @@ def test_load_or_report_freezes_what_it_loaded_and_resumes_the_collector(unfroze
     assert frozen > 0
     # the program is among the frozen objects: no generation holds it
     assert not any(machine.program is o for o in gc.get_objects())
+
+
+def test_outside_the_command_line_nothing_is_frozen(unfrozen) -> None:
+    """A program calling the command's ``main`` in its own process (the tests, an embedder)
+    keeps its heap under the collector."""
+    from hgdl._startup import is_command_line
+
+    assert not is_command_line()
+    before = gc.get_freeze_count()
+    assert load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis") is not None
+    assert gc.get_freeze_count() == before == 0
+    assert gc.isenabled()
 
 
 def test_a_collector_the_caller_disabled_stays_disabled(unfrozen) -> None:
