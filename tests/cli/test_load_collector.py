@@ -46,6 +46,44 @@ def test_outside_the_command_line_nothing_is_frozen(unfrozen) -> None:
     assert gc.isenabled()
 
 
+def test_no_collection_runs_while_loading(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a collection due at every allocation (threshold 1), none starts from the parse to
+    the compiled machine (a loading that did not pause the collector: hundreds)."""
+    import hgdl.cli.common
+    import hgdl.machine
+
+    assert load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis") is not None  # imports done
+    calls: list[str] = []  # the loading's start and end, and the collections started
+    load_model, made = hgdl.cli.common.load_model, hgdl.machine.Machine
+
+    def loading(*args: object) -> object:
+        calls.append("load")
+        return load_model(*args)  # type: ignore[arg-type]
+
+    def machine(*args: object) -> object:
+        compiled = made(*args)  # type: ignore[arg-type]
+        calls.append("made")
+        return compiled
+
+    def hook(phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            calls.append("start")
+
+    monkeypatch.setattr(hgdl.cli.common, "load_model", loading)
+    monkeypatch.setattr(hgdl.machine, "Machine", machine)
+    threshold = gc.get_threshold()
+    gc.callbacks.append(hook)
+    gc.set_threshold(1)
+    try:
+        assert load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis") is not None
+    finally:
+        gc.set_threshold(*threshold)
+        gc.callbacks.remove(hook)
+    assert calls.count("load") == calls.count("made") == 1
+    assert "start" not in calls[calls.index("load"):calls.index("made")]
+    assert "start" in calls  # outside the pause, a collection was due at every allocation
+
+
 def test_a_collector_the_caller_disabled_stays_disabled(unfrozen) -> None:
     gc.disable()
     try:
