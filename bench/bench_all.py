@@ -98,11 +98,11 @@ def _measured(argv: list[str], repeat: int, env: dict[str, str] | None = None,
 
 
 def _whole(argv: list[str], repeat: int, env: dict[str, str] | None = None,
-           timeout: float | None = None) -> tuple[float, float, float, Measurement]:
-    """Median wall [s], median CPU [s], largest peak [MiB] of ``repeat`` runs, and the last."""
+           timeout: float | None = None) -> tuple[float, float, float, list[Measurement]]:
+    """Median wall [s], median CPU [s], largest peak [MiB] of ``repeat`` runs, and the runs."""
     runs = _measured(argv, repeat, env, timeout)
     return (statistics.median(r.wall for r in runs), statistics.median(r.cpu for r in runs),
-            max(r.peak_mib for r in runs), runs[-1])
+            max(r.peak_mib for r in runs), runs)
 
 
 def _times(fn: Callable[[], object], repeat: int) -> tuple[list[float], list[float]]:
@@ -165,18 +165,13 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     path = ROOT / "examples" / "furnace.hgd"
     argv = [*HGDL, "simulate", str(path), "--scenario", "thesis", "--quiet"]
     floor = _measured(FLOOR, repeat)
-    runs = _measured(argv, repeat)
-    wall, cpu = statistics.median(r.wall for r in runs), statistics.median(r.cpu for r in runs)
-    peak = max(r.peak_mib for r in runs)
+    wall, cpu, peak, runs = _whole(argv, repeat)
     wall_np, cpu_np, peak_np, _ = _whole(argv, repeat, env=_env(HGDL_KERNEL="0"))
     one = [*HGDL, "simulate", str(one_command_furnace(work)), "--scenario", "thesis", "--quiet"]
     wall_one, cpu_one, peak_one, _ = _whole(one, repeat)
     with _bytecode_cached(argv, FLOOR) as cached:
         floor_c = _measured(FLOOR, repeat, env=cached)
-        runs_c = _measured(argv, repeat, env=cached)
-        wall_c = statistics.median(r.wall for r in runs_c)
-        cpu_c = statistics.median(r.cpu for r in runs_c)
-        peak_c = max(r.peak_mib for r in runs_c)
+        wall_c, cpu_c, peak_c, runs_c = _whole(argv, repeat, env=cached)
         wall_one_c, cpu_one_c, _, _ = _whole(one, repeat, env=cached)
     model = hgdl.load(path, scenario="thesis").model
     reference = _median_time(lambda: simulate_baseline(model, 50, 500), max(1, repeat // 2))
