@@ -158,15 +158,10 @@ def _made(cls: type[T], frozen: bool) -> type[T]:
 
     own = cls.__dict__
     explicit_hash = "__hash__" in own and not (own["__hash__"] is None and "__eq__" in own)
-    if not frozen:
-        if not explicit_hash:
-            cls.__hash__ = None  # type: ignore[assignment]
-        for shared in (__init__, __repr__, __eq__):
-            if shared.__name__ not in own:
-                shared.__qualname__ = f"{cls.__qualname__}.{shared.__name__}"
-                setattr(cls, shared.__name__, shared)
-        return cls
-    for method in (__init__, __repr__, __eq__, __hash__, __setattr__, __delattr__):
+    if not frozen and not explicit_hash:
+        cls.__hash__ = None  # type: ignore[assignment]
+    for method in (__init__, __repr__, __eq__) + (
+            (__hash__, __setattr__, __delattr__) if frozen else ()):
         if method.__name__ in ("__setattr__", "__delattr__") and method.__name__ in own:
             raise TypeError(f"cannot overwrite attribute {method.__name__} in class {name}")
         if method.__name__ in own and (method.__name__ != "__hash__" or explicit_hash):
