@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import field
-from typing import TYPE_CHECKING
 
 from hgdl.records import frozen, ordered, record
 
@@ -28,7 +27,6 @@ EXIT_INTERRUPTED = 130
 
 
 @ordered
-@frozen
 class Span:
     """A place in a source file: 1-based line and column of the start (and optionally the end)."""
 
@@ -40,12 +38,6 @@ class Span:
 
     def __str__(self) -> str:
         return f"{self.file}:{self.line}:{self.column}"
-
-    if TYPE_CHECKING:  # given by @ordered (as dataclass(order=True) would)
-        def __lt__(self, other: Span) -> bool: ...
-        def __le__(self, other: Span) -> bool: ...
-        def __gt__(self, other: Span) -> bool: ...
-        def __ge__(self, other: Span) -> bool: ...
 
 
 @frozen

@@ -10,7 +10,8 @@ for a dataclass, since the class *is* a dataclass without generated methods) wit
 below, written once: same arguments (positional or keyword, defaults and default factories),
 same ``repr``, equality and hash over the fields (honouring ``field(repr=..., compare=...,
 hash=...)``), and :class:`dataclasses.FrozenInstanceError` on assignment.  :func:`record` is
-the same for a plain ``@dataclass`` (``eq``, no hash, assignment allowed).
+the same for a plain ``@dataclass`` (``eq``, no hash, assignment allowed), and :func:`ordered`
+for ``@dataclass(frozen=True, order=True)`` (the comparisons too).
 
 A class that has made :data:`SPECIALIZE_AFTER` instances (a large description's syntax nodes,
 spans and model records: hundreds of thousands) gets an ``__init__`` compiled for its fields:
@@ -24,6 +25,7 @@ classes never pay.
 from __future__ import annotations
 
 import dataclasses
+import operator
 from dataclasses import MISSING, FrozenInstanceError
 from typing import Any, TypeVar, dataclass_transform
 
@@ -68,6 +70,15 @@ def frozen(cls: type[T]) -> type[T]:
     return _made(cls, frozen=True)
 
 
+@dataclass_transform(frozen_default=True, order_default=True,
+                     field_specifiers=(dataclasses.field,))
+def ordered(cls: type[T]) -> type[T]:
+    """Make ``cls`` a frozen dataclass with the comparisons ``dataclass(frozen=True,
+    order=True)`` gives: ``<``, ``<=``, ``>``, ``>=`` between instances of the very same class
+    compare the tuples of their compared fields (else ``NotImplemented``)."""
+    return _made(cls, frozen=True, order=True)
+
+
 @dataclass_transform(field_specifiers=(dataclasses.field,))
 def record(cls: type[T]) -> type[T]:
     """Make ``cls`` a (mutable) dataclass, as ``dataclasses.dataclass`` does with its defaults,
@@ -76,7 +87,7 @@ def record(cls: type[T]) -> type[T]:
     return _made(cls, frozen=False)
 
 
-def _made(cls: type[T], frozen: bool) -> type[T]:
+def _made(cls: type[T], frozen: bool, order: bool = False) -> type[T]:
     cls = _fields_found(cls)
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     spec = tuple((f.name, f.default, f.default_factory) for f in fields if f.init)
@@ -161,8 +172,9 @@ def _made(cls: type[T], frozen: bool) -> type[T]:
     if not frozen and not explicit_hash:
         cls.__hash__ = None  # type: ignore[assignment]
     for method in (__init__, __repr__, __eq__) + (
-            (__hash__, __setattr__, __delattr__) if frozen else ()):
-        if method.__name__ in ("__setattr__", "__delattr__") and method.__name__ in own:
+            (__hash__, __setattr__, __delattr__) if frozen else ()) + (
+            _comparisons(compared) if order else ()):
+        if method.__name__ in _NOT_OVERWRITTEN and method.__name__ in own:
             raise TypeError(f"cannot overwrite attribute {method.__name__} in class {name}")
         if method.__name__ in own and (method.__name__ != "__hash__" or explicit_hash):
             continue  # written in the class body (as dataclass keeps it)
@@ -171,13 +183,13 @@ def _made(cls: type[T], frozen: bool) -> type[T]:
     return cls
 
 
-def ordered(cls: type[T]) -> type[T]:
-    """Give a :func:`frozen` (or :func:`record`) class the comparisons ``dataclass(order=True)``
-    gives: ``<``, ``<=``, ``>``, ``>=`` between instances of the very same class compare the
-    tuples of their compared fields (else ``NotImplemented``)."""
-    import operator
+#: Methods a class body may not define itself (``dataclass`` raises the same TypeError)
+_NOT_OVERWRITTEN = ("__setattr__", "__delattr__", "__lt__", "__le__", "__gt__", "__ge__")
 
-    compared = tuple(f.name for f in dataclasses.fields(cls) if f.compare)  # type: ignore[arg-type]
+
+def _comparisons(compared: tuple[str, ...]) -> tuple[Any, ...]:
+    """``__lt__``, ``__le__``, ``__gt__`` and ``__ge__`` over the tuples of the ``compared``
+    fields, between instances of the very same class (as ``dataclass(order=True)``)."""
 
     def comparison(name: str, test: Any) -> Any:
         def compare(self: Any, other: object) -> bool:
@@ -187,15 +199,11 @@ def ordered(cls: type[T]) -> type[T]:
                         tuple([getattr(other, f) for f in compared]))
 
         compare.__name__ = name
-        compare.__qualname__ = f"{cls.__qualname__}.{name}"
         return compare
 
-    for name, test in (("__lt__", operator.lt), ("__le__", operator.le), ("__gt__", operator.gt),
-                       ("__ge__", operator.ge)):
-        if name in cls.__dict__:
-            raise TypeError(f"cannot overwrite attribute {name} in class {cls.__name__}")
-        setattr(cls, name, comparison(name, test))
-    return cls
+    return tuple(comparison(name, test) for name, test in (
+        ("__lt__", operator.lt), ("__le__", operator.le), ("__gt__", operator.gt),
+        ("__ge__", operator.ge)))
 
 
 def _specialized(spec: tuple[tuple[str, Any, Any], ...], setter: Any, finish: Any,

@@ -169,7 +169,7 @@ def test_record_is_a_plain_dataclass() -> None:
 
 
 def test_ordered_compares_as_dataclass_order() -> None:
-    """``@ordered`` on a frozen record gives ``dataclass(order=True)``'s comparisons: tuples of
+    """``@ordered`` gives ``dataclass(frozen=True, order=True)``'s comparisons: tuples of
     the compared fields, instances of the very same class only; Span is such a record."""
     from hgdl.errors import Span
 
@@ -200,7 +200,6 @@ def test_ordered_compares_as_dataclass_order() -> None:
     assert hash(Span("a", 1, 2)) == hash(Span("a", 1, 2)) and Span("a", 1, 2) == Span("a", 1, 2)
     with pytest.raises(TypeError, match="cannot overwrite attribute __lt__"):
         @records.ordered
-        @records.frozen
         class Own:
             x: int
 
