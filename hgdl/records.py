@@ -91,9 +91,10 @@ def _made(cls: type[T], frozen: bool, order: bool = False) -> type[T]:
     cls = _fields_found(cls)
     fields = dataclasses.fields(cls)  # type: ignore[arg-type]
     spec = tuple((f.name, f.default, f.default_factory) for f in fields if f.init)
-    # (a plain dataclass leaves a field outside __init__ with a default to the class attribute)
-    later = tuple((f.name, f.default, f.default_factory) for f in fields
-                  if not f.init and (frozen or f.default_factory is not MISSING))
+    # (a dataclass, frozen or not, leaves a field outside __init__ with a plain default to the
+    # class attribute)
+    later = tuple((f.name, f.default_factory) for f in fields
+                  if not f.init and f.default_factory is not MISSING)
     shown = tuple(f.name for f in fields if f.repr)
     compared = tuple(f.name for f in fields if f.compare)
     hashed = tuple(f.name for f in fields if (f.compare if f.hash is None else f.hash))
@@ -140,11 +141,8 @@ def _made(cls: type[T], frozen: bool, order: bool = False) -> type[T]:
         _finish(self)
 
     def _finish(self: Any) -> None:
-        for field, default, factory in later:
-            if default is not MISSING:
-                setter(self, field, default)
-            elif factory is not MISSING:
-                setter(self, field, factory())
+        for field, factory in later:
+            setter(self, field, factory())
         if post_init is not None:
             post_init(self)
 

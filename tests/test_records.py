@@ -117,6 +117,29 @@ def test_a_class_variable_is_no_field() -> None:
     assert WithClassVar().limit == 3 and WithClassVar.__annotations__["limit"] == "ClassVar[int]"
 
 
+def test_a_field_outside_init_with_a_plain_default_is_left_to_the_class() -> None:
+    """As ``dataclass(frozen=True)``: a ``field(init=False)`` with a plain default is read from
+    the class attribute (the instance stores none); one with a default factory is stored."""
+
+    @frozen
+    class Outside:
+        x: int
+        limit: int = dataclasses.field(default=5, init=False)
+        seen: tuple[int, ...] = dataclasses.field(default_factory=tuple, init=False)
+
+    @dataclasses.dataclass(frozen=True)
+    class OutsideReference:
+        x: int
+        limit: int = dataclasses.field(default=5, init=False)
+        seen: tuple[int, ...] = dataclasses.field(default_factory=tuple, init=False)
+
+    made, reference = Outside(1), OutsideReference(1)
+    assert made.limit == reference.limit == 5 and made.seen == reference.seen == ()
+    assert vars(made) == vars(reference) == {"x": 1, "seen": ()}
+    assert repr(made) == repr(reference).replace("OutsideReference", "Outside")
+    assert made == Outside(1) and hash(made) == hash(reference)
+
+
 @records.record
 class Plain:
     """A mutable record."""
