@@ -20,6 +20,12 @@ field by field with no loop (about a third fewer instructions than the shared lo
 call, and every wrong one, goes on to the shared ``__init__`` (the same defaults and errors).
 Compiling costs a fraction of a millisecond, which the few instances of a small description's
 classes never pay.
+
+The fields are found without ``dataclasses``' string tests where no annotation names
+``ClassVar``, ``InitVar`` or ``KW_ONLY`` (:func:`_fields_found`): string annotations are
+matched by those names, so an alias of one of them (``CV = ClassVar``, then ``x: CV[int]``),
+which ``dataclasses`` resolves through the module, is not recognised and makes a field; write
+the names themselves.
 """
 
 from __future__ import annotations
