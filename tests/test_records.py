@@ -117,6 +117,29 @@ def test_a_class_variable_is_no_field() -> None:
     assert WithClassVar().limit == 3 and WithClassVar.__annotations__["limit"] == "ClassVar[int]"
 
 
+def test_a_field_outside_init_with_a_plain_default_is_left_to_the_class() -> None:
+    """As ``dataclass(frozen=True)``: a ``field(init=False)`` with a plain default is read from
+    the class attribute (the instance stores none); one with a default factory is stored."""
+
+    @frozen
+    class Outside:
+        x: int
+        limit: int = dataclasses.field(default=5, init=False)
+        seen: tuple[int, ...] = dataclasses.field(default_factory=tuple, init=False)
+
+    @dataclasses.dataclass(frozen=True)
+    class OutsideReference:
+        x: int
+        limit: int = dataclasses.field(default=5, init=False)
+        seen: tuple[int, ...] = dataclasses.field(default_factory=tuple, init=False)
+
+    made, reference = Outside(1), OutsideReference(1)
+    assert made.limit == reference.limit == 5 and made.seen == reference.seen == ()
+    assert vars(made) == vars(reference) == {"x": 1, "seen": ()}
+    assert repr(made) == repr(reference).replace("OutsideReference", "Outside")
+    assert made == Outside(1) and hash(made) == hash(reference)
+
+
 @records.record
 class Plain:
     """A mutable record."""
@@ -169,7 +192,7 @@ def test_record_is_a_plain_dataclass() -> None:
 
 
 def test_ordered_compares_as_dataclass_order() -> None:
-    """``@ordered`` on a frozen record gives ``dataclass(order=True)``'s comparisons: tuples of
+    """``@ordered`` gives ``dataclass(frozen=True, order=True)``'s comparisons: tuples of
     the compared fields, instances of the very same class only; Span is such a record."""
     from hgdl.errors import Span
 
@@ -200,7 +223,6 @@ def test_ordered_compares_as_dataclass_order() -> None:
     assert hash(Span("a", 1, 2)) == hash(Span("a", 1, 2)) and Span("a", 1, 2) == Span("a", 1, 2)
     with pytest.raises(TypeError, match="cannot overwrite attribute __lt__"):
         @records.ordered
-        @records.frozen
         class Own:
             x: int
 

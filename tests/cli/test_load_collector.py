@@ -1,5 +1,6 @@
 """The command line's loading (``load_or_report``) with the cyclic collector paused, and what it
-left moved out of the collector's reach (``gc.freeze``)."""
+left moved out of the collector's reach (``gc.freeze``) when the process is the ``hgdl``
+command."""
 
 from __future__ import annotations
 
@@ -20,7 +21,9 @@ def unfrozen():
     gc.unfreeze()  # the test process's objects back under the collector
 
 
-def test_load_or_report_freezes_what_it_loaded_and_resumes_the_collector(unfrozen) -> None:
+def test_load_or_report_freezes_what_it_loaded_and_resumes_the_collector(
+        unfrozen, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr("hgdl._startup.is_command_line", lambda: True)
     assert gc.isenabled() and gc.get_freeze_count() == 0
     machine = load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis")
     assert machine is not None
@@ -29,6 +32,56 @@ def test_load_or_report_freezes_what_it_loaded_and_resumes_the_collector(unfroze
     assert frozen > 0
     # the program is among the frozen objects: no generation holds it
     assert not any(machine.program is o for o in gc.get_objects())
+
+
+def test_outside_the_command_line_nothing_is_frozen(unfrozen) -> None:
+    """A program calling the command's ``main`` in its own process (the tests, an embedder)
+    keeps its heap under the collector."""
+    from hgdl._startup import is_command_line
+
+    assert not is_command_line()
+    before = gc.get_freeze_count()
+    assert load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis") is not None
+    assert gc.get_freeze_count() == before == 0
+    assert gc.isenabled()
+
+
+def test_no_collection_runs_while_loading(monkeypatch: pytest.MonkeyPatch) -> None:
+    """With a collection due at every allocation (threshold 1), none starts from the parse to
+    the compiled machine (a loading that did not pause the collector: hundreds)."""
+    import hgdl.cli.common
+    import hgdl.machine
+
+    assert load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis") is not None  # imports done
+    calls: list[str] = []  # the loading's start and end, and the collections started
+    load_model, made = hgdl.cli.common.load_model, hgdl.machine.Machine
+
+    def loading(*args: object) -> object:
+        calls.append("load")
+        return load_model(*args)  # type: ignore[arg-type]
+
+    def machine(*args: object) -> object:
+        compiled = made(*args)  # type: ignore[arg-type]
+        calls.append("made")
+        return compiled
+
+    def hook(phase: str, info: dict[str, int]) -> None:
+        if phase == "start":
+            calls.append("start")
+
+    monkeypatch.setattr(hgdl.cli.common, "load_model", loading)
+    monkeypatch.setattr(hgdl.machine, "Machine", machine)
+    threshold = gc.get_threshold()
+    gc.callbacks.append(hook)
+    gc.set_threshold(1)
+    try:
+        assert load_or_report(str(EXAMPLES / "furnace.hgd"), "thesis") is not None
+    finally:
+        gc.set_threshold(*threshold)
+        gc.callbacks.remove(hook)
+    assert calls.count("load") == calls.count("made") == 1
+    assert "start" not in calls[calls.index("load"):calls.index("made")]
+    assert "start" in calls  # outside the pause, a collection was due at every allocation
 
 
 def test_a_collector_the_caller_disabled_stays_disabled(unfrozen) -> None:
