@@ -28,13 +28,15 @@ def test_no_cyclic_garbage(name: str) -> None:
     text = TEXTS[name]
     bind_text(text, name, read_sources=True)  # imports and caches first
     gc.collect()
-    gc.disable()
+    gc.freeze()  # what earlier tests left (caches they filled) is not counted: only what
+    gc.disable()  # the parse and the bind make
     try:
         parse_document(text, name)
         bind_text(text, name, read_sources=True)
         assert gc.collect() == 0
     finally:
         gc.enable()
+        gc.unfreeze()
 
 
 def test_paused_restores_the_collector() -> None:
