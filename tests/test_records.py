@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 import pickle
 import types
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import pytest
 
@@ -140,30 +140,24 @@ def test_a_field_outside_init_with_a_plain_default_is_left_to_the_class() -> Non
     assert made == Outside(1) and hash(made) == hash(reference)
 
 
-@records.record
-class Plain:
-    """A mutable record."""
+def _plain_body(ns: dict[str, object]) -> None:
+    """A mutable record's body that counts the assignments to its fields."""
+    ns["__module__"] = __name__  # found by name when unpickled
+    ns["__annotations__"] = {"x": "float", "y": "list[int]", "seen": "int"}
+    ns["y"] = dataclasses.field(default_factory=list)
+    ns["seen"] = dataclasses.field(default=0, init=False, repr=False, compare=False)
 
-    x: float
-    y: list[int] = dataclasses.field(default_factory=list)
-    seen: int = dataclasses.field(default=0, init=False, repr=False, compare=False)
-
-    def __setattr__(self, name: str, value: object) -> None:
+    def __setattr__(self: object, name: str, value: object) -> None:
         object.__setattr__(self, name, value)
         if name != "seen":
             object.__setattr__(self, "seen", getattr(self, "seen", 0) + 1)
 
+    ns["__setattr__"] = __setattr__
 
-@dataclasses.dataclass
-class PlainReference:
-    x: float
-    y: list[int] = dataclasses.field(default_factory=list)
-    seen: int = dataclasses.field(default=0, init=False, repr=False, compare=False)
 
-    def __setattr__(self, name: str, value: object) -> None:
-        object.__setattr__(self, name, value)
-        if name != "seen":
-            object.__setattr__(self, "seen", getattr(self, "seen", 0) + 1)
+Plain: Any = records.record(types.new_class("Plain", (), exec_body=_plain_body))
+PlainReference: Any = dataclasses.dataclass(
+    types.new_class("PlainReference", (), exec_body=_plain_body))
 
 
 def test_record_is_a_plain_dataclass() -> None:
