@@ -187,8 +187,7 @@ def _event_optimum(
         label,  # state
         key,
         algorithms,
-        tuple(a.name for a, w in zip(event.algorithms, algorithms, strict=True)
-              if w.optimal_probability > 0),  # optimal
+        tuple(v.algorithm for v in algorithms if v.optimal_probability > 0),  # optimal
         r_opt,  # reliability
         c_opt,  # cost
         j_opt,  # cost_function

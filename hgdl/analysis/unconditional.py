@@ -80,10 +80,8 @@ def _event_entropies(
         by_event.setdefault(ev.event, []).append(ev)
     groups: dict[tuple[tuple[str, ...], tuple[StateKey, ...], int], list[str]] = {}
     for name, rows in by_event.items():
-        shape = (machine.event(name).sees, tuple(r.key for r in rows),
-                 len(rows[0].algorithms))
-        if any(len(r.algorithms) != shape[2] for r in rows):
-            shape = (*shape[:2], -1 - len(groups))  # a ragged event: on its own
+        event = machine.event(name)  # (every row holds each of its algorithms)
+        shape = (event.sees, tuple(r.key for r in rows), len(event.algorithms))
         groups.setdefault(shape, []).append(name)
     events: dict[str, list[float]] = {}
     occupied: dict[tuple[str, ...], Mapping[StateKey, float]] = {}
@@ -92,13 +90,12 @@ def _event_entropies(
             occupied[sees] = occupancy(env, iterations, sees)
         px = np.array([[occupied[sees][k] for k in keys]] * len(names))
         grouped = [by_event[name] for name in names]
+        rel = np.array([[[a.reliability for a in r.algorithms] for r in rs] for rs in grouped])
         pair = []
         for which in ("initial", "optimal"):
             p = np.array([[[(a.initial_probability if which == "initial"
                              else a.optimal_probability) for a in r.algorithms] for r in rs]
                           for rs in grouped])
-            rel = np.array([[[a.reliability for a in r.algorithms] for r in rs]
-                            for rs in grouped])
             equivocation, mean, hx = H.event_entropy_terms(px, p, rel)
             pair.append((0.0 + equivocation + mean + hx).tolist())  # Python's sum of the terms
         for name, initial, optimal in zip(names, pair[0], pair[1], strict=True):
