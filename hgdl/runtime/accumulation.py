@@ -329,9 +329,12 @@ class Accumulator:
             self._successes = counts[-1].copy()
             series[CUMULATIVE_SUCCESS] = counts / np.arange(first + 1, done + 1,
                                                              dtype=float)[:, None]
+        from hgdl.runtime.kernel import BUILD_AT
+
         keep = min(self.whole or 0, self.n)
+        build = self.n * self.iterations >= BUILD_AT  # compile the C as the kernel would
         for name, values in series.items():
-            block = spread_of(values)
+            block = spread_of(values, build)
             held = self._spreads.get(name)
             if held is None:
                 shape = values.shape[2:]

@@ -28,6 +28,8 @@ the memory check made before simulating.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from hgdl.records import record
@@ -112,17 +114,23 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     return out.reshape((len(QUANTILES), its, *values.shape[2:]))
 
 
-def _interpolated(ordered: np.ndarray) -> np.ndarray:
-    """The quantiles :data:`QUANTILES` of each column of ``ordered`` (runs, slices), sorted."""
-    n = len(ordered)
+def positions(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """np.quantile's linear interpolation over ``n`` sorted runs: for each of :data:`QUANTILES`
+    the order statistics (low, high) (indices 0..n-1) and the weight gamma of high."""
     virtual = (n - 1) * np.asarray(QUANTILES)
     previous = np.floor(virtual)
     following = previous + 1
     above = virtual >= n - 1  # the largest value
     previous[above] = -1
     following[above] = -1
-    low, high = previous.astype(np.intp), following.astype(np.intp)
     gamma = np.asanyarray(virtual - previous, dtype=virtual.dtype)
+    low, high = previous.astype(np.intp) % n, following.astype(np.intp) % n
+    return low, high, gamma
+
+
+def _interpolated(ordered: np.ndarray) -> np.ndarray:
+    """The quantiles :data:`QUANTILES` of each column of ``ordered`` (runs, slices), sorted."""
+    low, high, gamma = positions(len(ordered))
     a, b = ordered[low], ordered[high]  # (quantiles, slices)
     t = gamma[:, None]
     diff = b - a
@@ -134,16 +142,78 @@ def _interpolated(ordered: np.ndarray) -> np.ndarray:
     return out
 
 
-def spread_of(values: np.ndarray) -> Spread:
-    """The spread over axis 1 (runs) of ``values`` (iterations, runs, ...), block by block."""
-    its = values.shape[0]
-    std = np.empty((its,) + values.shape[2:])
-    quantiles = np.empty((len(QUANTILES), its) + values.shape[2:])
+def spread_of(values: np.ndarray, build: bool | None = None) -> Spread:
+    """The spread over axis 1 (runs) of ``values`` (iterations, runs, ...), block by block:
+    ``values.std(axis=1)`` and ``np.quantile(values, QUANTILES, axis=1)`` bit for bit, in C
+    (:mod:`hgdl.runtime.spread_native`) where it can be had, else numpy.
+
+    ``build``: whether to compile the C on a cold cache (default: for at least
+    :data:`~hgdl.runtime.kernel.BUILD_AT` runs x iterations, as the simulation kernel)."""
+    its, n = values.shape[:2]
+    w = math.prod(values.shape[2:])
+    std = np.empty((its, w))
+    quantiles = np.empty((len(QUANTILES), its, w))
+    native = values.dtype == np.float64 and values.flags.c_contiguous and n > 0
+    if build is None:
+        from hgdl.runtime.kernel import BUILD_AT
+
+        build = its * n >= BUILD_AT
     for start in range(0, its, _BLOCK):
-        block = values[start : start + _BLOCK]
-        std[start : start + _BLOCK] = block.std(axis=1)
-        quantiles[:, start : start + _BLOCK] = quantiles_of(block)
-    return Spread(std, quantiles)
+        stop = start + _BLOCK
+        block = values[start:stop]
+        if not (native and _reduce_natively(block, std[start:stop], quantiles[:, start:stop],
+                                            build)):  # numpy (overwrites what the C wrote)
+            std[start:stop] = block.std(axis=1).reshape(-1, w)
+            quantiles[:, start:stop] = quantiles_of(block).reshape(len(QUANTILES), -1, w)
+    shape = values.shape[2:]
+    return Spread(std.reshape(its, *shape), quantiles.reshape(len(QUANTILES), its, *shape))
+
+
+#: doubles of the sorted copy of one group of iterations (bounds the C path's temporaries)
+_ROWS = 2**19
+
+
+def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
+                     build: bool) -> bool:
+    """:func:`spread_of` of one block (its, runs, ...) in C, written into ``std`` (its, W) and
+    ``quantiles`` (len(QUANTILES), its, W) (views of the whole series, W values per run and
+    iteration); False where the C cannot be had (nothing written).
+
+    The C's sums follow numpy's order for the block's shape: for W = 1 numpy reduces the
+    contiguous run axis by its pairwise summation, for W > 1 it adds the runs' rows in run
+    order (tests/runtime/test_spread_native.py checks both against numpy).  The slices that
+    vary are sorted as contiguous rows by numpy's sort, :data:`_ROWS` doubles at a time, and
+    interpolated as :func:`quantiles_of` does; a slice holding both -0.0 and +0.0 has
+    np.quantile's quantiles (which zero numpy's partition puts at an order statistic).  A
+    block where some value is not finite is left to numpy (False): its NaN payloads."""
+    from hgdl.runtime import spread_native as c
+
+    function = c.load(build)
+    if function is None:
+        return False
+    its, n = block.shape[:2]
+    flat = block.reshape(its, n, -1)
+    w = flat.shape[2]
+    group = max(1, _ROWS // (n * w))  # iterations scanned at once
+    rows = np.empty((min(its, group) * w, n))
+    for start in range(0, its, group):
+        stop = min(its, start + group)
+        scanned = c.scan(function, flat[start:stop], std[start:stop], quantiles[:, start:stop],
+                         rows)
+        if scanned is None:
+            return False
+        kind, written = scanned
+        if written:
+            ordered = rows[:written]
+            ordered.sort(axis=1)
+            at, slot = np.nonzero(kind == c.SORT)
+            quantiles[:, start + at, slot] = _interpolated(ordered.T)
+        mixed = kind == c.NUMPY_QUANTILE
+        if mixed.any():
+            at, slot = np.nonzero(mixed)
+            quantiles[:, start + at, slot] = np.quantile(flat[start + at, :, slot], QUANTILES,
+                                                         axis=1)
+    return True
 
 
 def cumulative_success(success: np.ndarray) -> np.ndarray:
