@@ -100,7 +100,9 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     NaN where a slice holds one.  A slice whose runs all hold the same finite value (the same
     bits: an automaton no run visited), -0.0 aside, has that value as every quantile (``a + 0
     t`` and ``a - 0 (1 - t)`` are ``a``), without a sort; the others are sorted and interpolated
-    alone (each slice's figures are its own)."""
+    alone (each slice's figures are its own), but for a slice holding both -0.0 and +0.0: which
+    of the two numpy's partition puts at an order statistic is numpy's own, so that slice's
+    quantiles are np.quantile's."""
     its, n = values.shape[:2]
     flat = np.ascontiguousarray(values.reshape(its, n, -1), dtype=np.float64)
     first = flat[:, 0]
@@ -111,7 +113,17 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     varying = ~constant
     if varying.any():
         out[:, varying] = _interpolated(np.sort(flat.transpose(1, 0, 2)[:, varying], axis=0))
+        zero, negative = flat == 0.0, np.signbit(flat)
+        mixed = (zero & negative).any(axis=1) & (zero & ~negative).any(axis=1)
+        if mixed.any():
+            _numpy_quantiles(flat, mixed, out)
     return out.reshape((len(QUANTILES), its, *values.shape[2:]))
+
+
+def _numpy_quantiles(flat: np.ndarray, where: np.ndarray, out: np.ndarray) -> None:
+    """out[:, i, w] = np.quantile(flat[i, :, w], QUANTILES) where ``where`` (its, W) holds."""
+    at, slot = np.nonzero(where)
+    out[:, at, slot] = np.quantile(flat[at, :, slot], QUANTILES, axis=1)
 
 
 def positions(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -210,9 +222,7 @@ def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
             quantiles[:, start + at, slot] = _interpolated(ordered.T)
         mixed = kind == c.NUMPY_QUANTILE
         if mixed.any():
-            at, slot = np.nonzero(mixed)
-            quantiles[:, start + at, slot] = np.quantile(flat[start + at, :, slot], QUANTILES,
-                                                         axis=1)
+            _numpy_quantiles(flat[start:stop], mixed, quantiles[:, start:stop])
     return True
 
 
