@@ -113,10 +113,12 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     varying = ~constant
     if varying.any():
         out[:, varying] = _interpolated(np.sort(flat.transpose(1, 0, 2)[:, varying], axis=0))
-        zero, negative = flat == 0.0, np.signbit(flat)
-        mixed = (zero & negative).any(axis=1) & (zero & ~negative).any(axis=1)
-        if mixed.any():
-            _numpy_quantiles(flat, mixed, out)
+        zero = flat == 0.0
+        if zero.any():
+            negative = np.signbit(flat)
+            mixed = (zero & negative).any(axis=1) & (zero & ~negative).any(axis=1)
+            if mixed.any():
+                _numpy_quantiles(flat, mixed, out)
     return out.reshape((len(QUANTILES), its, *values.shape[2:]))
 
 
@@ -189,15 +191,15 @@ def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
                      build: bool) -> bool:
     """:func:`spread_of` of one block (its, runs, ...) in C, written into ``std`` (its, W) and
     ``quantiles`` (len(QUANTILES), its, W) (views of the whole series, W values per run and
-    iteration); False where the C cannot be had (nothing written).
+    iteration); False where the C cannot be had, or some value of the block is not finite:
+    the caller's numpy then gives the block (NaN payloads and infinities as numpy has them).
 
     The C's sums follow numpy's order for the block's shape: for W = 1 numpy reduces the
     contiguous run axis by its pairwise summation, for W > 1 it adds the runs' rows in run
     order (tests/runtime/test_spread_native.py checks both against numpy).  The slices that
     vary are sorted as contiguous rows by numpy's sort, :data:`_ROWS` doubles at a time, and
     interpolated as :func:`quantiles_of` does; a slice holding both -0.0 and +0.0 has
-    np.quantile's quantiles (which zero numpy's partition puts at an order statistic).  A
-    block where some value is not finite is left to numpy (False): its NaN payloads."""
+    np.quantile's quantiles (which zero numpy's partition puts at an order statistic)."""
     from hgdl.runtime import spread_native as c
 
     function = c.load(build)
