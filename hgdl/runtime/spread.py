@@ -167,7 +167,7 @@ def spread_of(values: np.ndarray, build: bool | None = None) -> Spread:
     w = math.prod(values.shape[2:])
     std = np.empty((its, w))
     quantiles = np.empty((len(QUANTILES), its, w))
-    native = values.dtype == np.float64 and values.flags.c_contiguous and n > 0
+    native = values.dtype == np.float64 and values.flags.c_contiguous and n * w > 0
     if build is None:
         from hgdl.runtime.kernel import BUILD_AT
 
@@ -177,8 +177,8 @@ def spread_of(values: np.ndarray, build: bool | None = None) -> Spread:
         block = values[start:stop]
         if not (native and _reduce_natively(block, std[start:stop], quantiles[:, start:stop],
                                             build)):  # numpy (overwrites what the C wrote)
-            std[start:stop] = block.std(axis=1).reshape(-1, w)
-            quantiles[:, start:stop] = quantiles_of(block).reshape(len(QUANTILES), -1, w)
+            std[start:stop] = block.std(axis=1).reshape(len(block), w)
+            quantiles[:, start:stop] = quantiles_of(block).reshape(len(QUANTILES), len(block), w)
     shape = values.shape[2:]
     return Spread(std.reshape(its, *shape), quantiles.reshape(len(QUANTILES), its, *shape))
 
@@ -206,8 +206,8 @@ def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
     if function is None:
         return False
     its, n = block.shape[:2]
-    flat = block.reshape(its, n, -1)
-    w = flat.shape[2]
+    w = std.shape[1]
+    flat = block.reshape(its, n, w)
     group = max(1, _ROWS // (n * w))  # iterations scanned at once
     rows = np.empty((min(its, group) * w, n))
     for start in range(0, its, group):
