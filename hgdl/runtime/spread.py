@@ -112,11 +112,13 @@ def quantiles_of(values: np.ndarray) -> np.ndarray:
     out[:] = first
     varying = ~constant
     if varying.any():
-        out[:, varying] = _interpolated(np.sort(flat.transpose(1, 0, 2)[:, varying], axis=0))
-        zero = flat == 0.0
+        columns = flat.transpose(1, 0, 2)[:, varying]  # (runs, slices)
+        out[:, varying] = _interpolated(np.sort(columns, axis=0))
+        zero = columns == 0.0
         if zero.any():
-            negative = np.signbit(flat)
-            mixed = (zero & negative).any(axis=1) & (zero & ~negative).any(axis=1)
+            negative = np.signbit(columns)
+            mixed = np.zeros_like(varying)
+            mixed[varying] = (zero & negative).any(axis=0) & (zero & ~negative).any(axis=0)
             if mixed.any():
                 _numpy_quantiles(flat, mixed, out)
     return out.reshape((len(QUANTILES), its, *values.shape[2:]))
