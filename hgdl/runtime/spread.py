@@ -130,23 +130,17 @@ def _numpy_quantiles(flat: np.ndarray, where: np.ndarray, out: np.ndarray) -> No
     out[:, at, slot] = np.quantile(flat[at, :, slot], QUANTILES, axis=1)
 
 
-def positions(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """np.quantile's linear interpolation over ``n`` sorted runs: for each of :data:`QUANTILES`
-    the order statistics (low, high) (indices 0..n-1) and the weight gamma of high."""
+def _interpolated(ordered: np.ndarray) -> np.ndarray:
+    """The quantiles :data:`QUANTILES` of each column of ``ordered`` (runs, slices), sorted."""
+    n = len(ordered)
     virtual = (n - 1) * np.asarray(QUANTILES)
     previous = np.floor(virtual)
     following = previous + 1
     above = virtual >= n - 1  # the largest value
     previous[above] = -1
     following[above] = -1
+    low, high = previous.astype(np.intp), following.astype(np.intp)
     gamma = np.asanyarray(virtual - previous, dtype=virtual.dtype)
-    low, high = previous.astype(np.intp) % n, following.astype(np.intp) % n
-    return low, high, gamma
-
-
-def _interpolated(ordered: np.ndarray) -> np.ndarray:
-    """The quantiles :data:`QUANTILES` of each column of ``ordered`` (runs, slices), sorted."""
-    low, high, gamma = positions(len(ordered))
     a, b = ordered[low], ordered[high]  # (quantiles, slices)
     t = gamma[:, None]
     diff = b - a
@@ -222,9 +216,9 @@ def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
         if written:
             ordered = rows[:written]
             ordered.sort(axis=1)
-            at, slot = np.nonzero(kind == c.SORT)
+            at, slot = np.nonzero(kind == c.KINDS["SORT"])
             quantiles[:, start + at, slot] = _interpolated(ordered.T)
-        mixed = kind == c.NUMPY_QUANTILE
+        mixed = kind == c.KINDS["NUMPY_QUANTILE"]
         if mixed.any():
             _numpy_quantiles(flat[start:stop], mixed, quantiles[:, start:stop])
     return True

@@ -23,7 +23,7 @@
 #include <stdint.h>
 #include <string.h>
 
-enum kind { QUANTILES_WRITTEN, SORT, NUMPY_QUANTILE };
+enum kind { QUANTILES_WRITTEN, SORT, NUMPY_QUANTILE, N_KINDS };
 
 /* numpy's pairwise summation of a contiguous double array (numpy/_core/src/umath/
  * loops_utils.h.src), what np.add.reduce over a contiguous last axis adds to its identity */

@@ -20,8 +20,9 @@ from typing import Any
 import numpy as np
 
 from hgdl import native
+from hgdl.runtime.kernel import _enum
 
-__all__ = ["NUMPY_QUANTILE", "SORT", "WRITTEN", "load", "scan"]
+__all__ = ["KINDS", "load", "scan"]
 
 _NAME = "spread_kernel"
 _SOURCE = native.source(Path(__file__).with_name("spread_kernel.c"))
@@ -63,8 +64,8 @@ def _address(array: np.ndarray) -> int:
     return int(array.ctypes.data)
 
 
-#: the kinds of slice spread_scan returns (spread_kernel.c's enum kind)
-WRITTEN, SORT, NUMPY_QUANTILE = 0, 1, 2
+#: the kinds of slice spread_scan returns, by name (spread_kernel.c's enum kind)
+KINDS = _enum(_SOURCE, "kind")
 
 
 def scan(
@@ -76,8 +77,8 @@ def scan(
     ``values`` (its, runs, W) C-contiguous float64; ``std`` C-contiguous; ``quantiles``
     (len(QUANTILES), its, W) with each quantile's (its, W) C-contiguous; ``rows`` at least
     (its * W, runs), C-contiguous.  Returns (kind, rows written): kind (its, W) is
-    :data:`WRITTEN`, :data:`SORT` (the slices in ``rows``, in order) or
-    :data:`NUMPY_QUANTILE` (a slice holding both -0.0 and +0.0); or None when some value is
+    ``KINDS["QUANTILES_WRITTEN"]``, ``KINDS["SORT"]`` (the slices in ``rows``, in order) or
+    ``KINDS["NUMPY_QUANTILE"]`` (a slice holding both -0.0 and +0.0); or None when some value is
     not finite (what was written is not to be used).
     """
     its, n, w = values.shape
