@@ -310,11 +310,31 @@ static inline void emit(int64_t *const *sums, double *const *values, int which, 
     }
 }
 
+/* emit of a count that is 1 at `hot` and 0 at the other width - 1 places (an occupancy): the
+ * same sums and values */
+static inline void emit_hot(int64_t *const *sums, double *const *values, int which, int64_t b,
+                            int64_t r, int64_t runs, int64_t hot, int64_t width)
+{
+    if (sums[which] != 0) {
+        sums[which][b * width + hot] += 1;
+    }
+    double *value = values[which];
+    if (value != 0) {
+        value += (b * runs + r) * width;
+        for (int64_t j = 0; j < width; j++) {
+            value[j] = j == hot ? 1.0 : 0.0;
+        }
+    }
+}
+
 /* The series of each bottom automaton alone (p, R, J and n of its algorithms; R(e|x), C(e|x),
  * H(e|x) and its updates) change only when its row does: their totals over the runs are kept
  * (K_TOTALS) and moved by the change of a run's quantized values (K_LAST_Q), so that an
- * unchanged automaton costs nothing (integer sums: exact in any order).  LOCAL_* are the
- * series' offsets in units of wb = A_bottom * K_bottom and A_bottom (see local_at). */
+ * unchanged automaton costs nothing (integer sums: exact in any order).  A run's values are
+ * laid out automaton by automaton, so that a changed automaton's are next to one another (a few
+ * cache lines of the run's row): bottom automaton a's at a * (4 K_bottom + 4), its algorithms'
+ * p, R, J, n (K_bottom each) and then its R(e|x), C(e|x), H(e|x) and updates (LOCAL_*: see
+ * local_at). */
 enum local { LOCAL_P, LOCAL_R, LOCAL_J, LOCAL_N, LOCAL_RE, LOCAL_CE, LOCAL_HE, LOCAL_U };
 
 static const int local_series[] = {
@@ -322,16 +342,17 @@ static const int local_series[] = {
     ALGORITHM_OBSERVATIONS, EVENT_RELIABILITY, EVENT_COST, EVENT_ENTROPY, EVENT_UPDATES,
 };
 
-/* where series `which` (enum local) starts among a run's local values */
-static inline int64_t local_at(int which, int64_t wb, int64_t ab)
+/* where series `which` (enum local) of bottom automaton a starts among a run's local values */
+static inline int64_t local_at(int which, int64_t a, int64_t kb)
 {
-    return which < LOCAL_RE ? which * wb : 4 * wb + (which - LOCAL_RE) * ab;
+    return a * (4 * kb + 4) + (which < LOCAL_RE ? which * kb : 4 * kb + which - LOCAL_RE);
 }
 
 /* The series of each top automaton alone (p of its productions, their R (5.3) and C (5.5), J
  * (5.23), and its updates) change only when its row (p, R^, updates) or the row of a bottom
  * automaton its productions' events read does: kept and moved in the same way, after the bottom
- * automata's values (TOP_* in units of wt = A_top * K_top and A_top, see top_at). */
+ * automata's values, automaton by automaton: top automaton a's p, R, C, J of its productions
+ * (K_top each) and its updates (TOP_*: see top_at). */
 enum top_local { TOP_P, TOP_R, TOP_C, TOP_J, TOP_U };
 
 static const int top_series[] = {
@@ -339,11 +360,11 @@ static const int top_series[] = {
     SUBSET_UPDATES,
 };
 
-/* where top series `which` (enum top_local) starts among a run's local values, after the
- * bottom automata's `bottom` values */
-static inline int64_t top_at(int which, int64_t bottom, int64_t wt)
+/* where top series `which` (enum top_local) of top automaton a starts among a run's local
+ * values, after the bottom automata's `bottom` values */
+static inline int64_t top_at(int which, int64_t a, int64_t kt, int64_t bottom)
 {
-    return bottom + which * wt;
+    return bottom + a * (4 * kt + 1) + which * kt;
 }
 
 /* move the totals by run `last`'s change to the values v (n of them) at offset `at` */
@@ -513,8 +534,8 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *event_r = ptr[K_EVENT_R], *event_c = ptr[K_EVENT_C], *event_h = ptr[K_EVENT_H];
     double *top_plogp = ptr[K_TOP_PLOGP], *binary_h = ptr[K_BINARY_H];
     int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
-    const int64_t wl_bottom = local_at(LOCAL_U, AB * KB, AB) + AB;
-    const int64_t wl = top_at(TOP_U, wl_bottom, AT * dim[D_KT]) + AT; /* local values per run */
+    const int64_t wl_bottom = local_at(LOCAL_P, AB, KB); /* after the last automaton's */
+    const int64_t wl = top_at(TOP_P, AT, KT, wl_bottom);   /* local values per run */
     double *production_r = ptr[K_PRODUCTION_R], *production_c = ptr[K_PRODUCTION_C];
     double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
 
@@ -558,17 +579,18 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     continue; /* the previous task run's row: its estimates are kept */
                 }
                 const int64_t *algorithms = changed_algorithms + at * wb + o;
-                local_move(totals, last, local_at(LOCAL_P, wb, AB) + o, bp + o, KB, 0);
+                int64_t *mine = last + local_at(LOCAL_P, a, KB), *total = totals + (mine - last);
+                local_move(total, mine, LOCAL_P * KB, bp + o, KB, 0);
                 for (int64_t i = 0; i < KB; i++) {
                     if (algorithms[i] < 0) {
                         continue; /* its R and n are the previous task run's: so is J */
                     }
                     const double j_i = 1.0 - br[o + i] + cost[o + i];
-                    local_move(totals, last, local_at(LOCAL_R, wb, AB) + o + i, br + o + i, 1, 0);
-                    local_move(totals, last, local_at(LOCAL_J, wb, AB) + o + i, &j_i, 1, 0);
-                    local_move(totals, last, local_at(LOCAL_N, wb, AB) + o + i, bn + o + i, 1, 1);
+                    local_move(total, mine, LOCAL_R * KB + i, br + o + i, 1, 0);
+                    local_move(total, mine, LOCAL_J * KB + i, &j_i, 1, 0);
+                    local_move(total, mine, LOCAL_N * KB + i, bn + o + i, 1, 1);
                 }
-                local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
+                local_move(total, mine, 4 * KB + LOCAL_U - LOCAL_RE, bu + a, 1, 1);
                 const double *lbp = logs + from;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
@@ -591,9 +613,9 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     row[i] = bp[o + i] * hb[o + i];
                 }
                 h_e[a] = -choosing + np_sum(row, KB);
-                local_move(totals, last, local_at(LOCAL_RE, wb, AB) + a, r_e + a, 1, 0);
-                local_move(totals, last, local_at(LOCAL_CE, wb, AB) + a, c_e + a, 1, 0);
-                local_move(totals, last, local_at(LOCAL_HE, wb, AB) + a, h_e + a, 1, 0);
+                local_move(total, mine, 4 * KB + LOCAL_RE - LOCAL_RE, r_e + a, 1, 0);
+                local_move(total, mine, 4 * KB + LOCAL_CE - LOCAL_RE, c_e + a, 1, 0);
+                local_move(total, mine, 4 * KB + LOCAL_HE - LOCAL_RE, h_e + a, 1, 0);
             }
             /* the per-run values asked for */
             for (int s = 0; s < 8; s++) {
@@ -642,11 +664,12 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     row[k] = 1.0 - reliability + c_p[a * KT + k];
                 }
                 const int64_t o = a * KT;
-                local_move(totals, last, top_at(TOP_P, wl_bottom, wt) + o, tp + o, KT, 0);
-                local_move(totals, last, top_at(TOP_R, wl_bottom, wt) + o, r_p + o, KT, 0);
-                local_move(totals, last, top_at(TOP_C, wl_bottom, wt) + o, c_p + o, KT, 0);
-                local_move(totals, last, top_at(TOP_J, wl_bottom, wt) + o, row, KT, 0);
-                local_move(totals, last, top_at(TOP_U, wl_bottom, wt) + a, tu + a, 1, 1);
+                const int64_t here = top_at(TOP_P, a, KT, wl_bottom);
+                local_move(totals, last, here + TOP_P * KT, tp + o, KT, 0);
+                local_move(totals, last, here + TOP_R * KT, r_p + o, KT, 0);
+                local_move(totals, last, here + TOP_C * KT, c_p + o, KT, 0);
+                local_move(totals, last, here + TOP_J * KT, row, KT, 0);
+                local_move(totals, last, here + TOP_U * KT, tu + a, 1, 1);
             }
             for (int s = 0; s < 5; s++) { /* the per-run values asked for */
                 int which = top_series[s];
@@ -747,11 +770,8 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 issued_reliability[at] = rel[issued];
             }
             if (keys > 0) {
-                int64_t key = state_key[truth];
-                for (int64_t i = 0; i < keys * NC; i++) {
-                    v[i] = i == key * NC + issued ? 1.0 : 0.0;
-                }
-                emit(sums, values, STATE_COMMAND_OCCUPANCY, 1, b, r, R, v, keys * NC);
+                emit_hot(sums, values, STATE_COMMAND_OCCUPANCY, b, r, R,
+                         state_key[truth] * NC + issued, keys * NC);
             }
 
             /* regret.true_cost_function and the true states' occupancy */
@@ -767,27 +787,34 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
                 v[0] = 1.0 - product + np_sum(row, L);
                 emit(sums, values, TASK_TRUE_COST_FUNCTION, 0, b, r, R, v, 1);
-                for (int64_t s = 0; s < S; s++) {
-                    v[s] = s == truth ? 1.0 : 0.0;
-                }
-                emit(sums, values, TRUE_STATE_OCCUPANCY, 1, b, r, R, v, S);
+                emit_hot(sums, values, TRUE_STATE_OCCUPANCY, b, r, R, truth, S);
             }
         }
         /* the bottom automata's own series: their totals after this task run of every run */
         for (int s = 0; s < 8; s++) {
             int64_t *sum = sums[local_series[s]];
-            int64_t width = s < LOCAL_RE ? wb : AB;
-            const int64_t *from = totals + local_at(s, wb, AB);
-            for (int64_t j = 0; sum != 0 && j < width; j++) {
-                sum[b * width + j] = from[j];
+            if (sum == 0) {
+                continue;
+            }
+            const int64_t per = s < LOCAL_RE ? KB : 1; /* values of one automaton */
+            for (int64_t a = 0; a < AB; a++) {
+                const int64_t *from = totals + local_at(s, a, KB);
+                for (int64_t j = 0; j < per; j++) {
+                    sum[(b * AB + a) * per + j] = from[j];
+                }
             }
         }
         for (int s = 0; s < 5; s++) { /* and the top automata's */
             int64_t *sum = sums[top_series[s]];
-            int64_t width = s < TOP_U ? wt : AT;
-            const int64_t *from = totals + top_at(s, wl_bottom, wt);
-            for (int64_t j = 0; sum != 0 && j < width; j++) {
-                sum[b * width + j] = from[j];
+            if (sum == 0) {
+                continue;
+            }
+            const int64_t per = s < TOP_U ? KT : 1;
+            for (int64_t a = 0; a < AT; a++) {
+                const int64_t *from = totals + top_at(s, a, KT, wl_bottom);
+                for (int64_t j = 0; j < per; j++) {
+                    sum[(b * AT + a) * per + j] = from[j];
+                }
             }
         }
     }
