@@ -189,6 +189,32 @@ def _recursive(bound: int, stay: float) -> str:
         "}", ""))
 
 
+#: ``S -> c`` executes c but leaves B's subset automaton, whose productions read c, alone
+_READ_NOT_UPDATED = "\n".join((
+    "machine reads", "event a {", "    algorithm a0 { cost 0.1  reliability 0.6 }",
+    "    algorithm a1 { cost 0.2  reliability 0.9 }", "}", "event c {",
+    "    algorithm c0 { cost 0.05  reliability 0.7 }",
+    "    algorithm c1 { cost 0.1  reliability 0.8 }", "}", "event d {",
+    "    algorithm d0 { cost 0.3  reliability 0.5 }", "}", "command main {", "    S -> a B",
+    "    S -> c", "    B -> c", "    B -> d", "}", ""))
+
+
+def test_a_subset_automaton_left_alone_whose_events_changed(
+        library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A task run that updates an event automaton a production of B reads (``S -> c``) but not
+    B's subset automaton: the C moves that production's R, C and J and leaves B's p and updates
+    as they were; numpy's bits, task run by task run."""
+    program = compile_machine(hgdl.loads(_READ_NOT_UPDATED).model, None)
+    _, raw = _blocks(program, 7, 40, monkeypatch)
+    c = program.machine.events.index(next(e for e in program.machine.events if e.name == "c"))
+    alone = (raw["tasks"][..., 0] == c) & (raw["tasks"][..., 1:] < 0).all(axis=-1)
+    assert alone[1:].any()  # after the first task run, which recomputes every automaton
+    lock = Lockstep(program, np.arange(7))
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    assert _row_by_row(lock, 40, 11) == 40
+
+
 @pytest.mark.parametrize(("bound", "stay"), [(10000, 0.5), (300, 0.9), (9, 0.99), (16, 0.7)])
 def test_a_recursive_grammar_stopped_where_it_settles(
         library: kernel.Library, monkeypatch: pytest.MonkeyPatch, bound: int, stay: float) -> None:

@@ -27,6 +27,7 @@
  */
 #include <stdlib.h>
 #include <string.h>
+#pragma GCC optimize("O3")
 
 enum block_dimension {
     D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
@@ -181,6 +182,20 @@ static int settled(const double *mass, const double *succeed, int64_t nc, int64_
 /* a sum over the productions (np.sum or in order) */
 typedef double (*summation)(const double *, int64_t);
 
+/* the sum `over` of n terms: below 8 terms np_sum's and sequential_sum's are the same sum in
+ * order from +0.0, made here without the call */
+static inline double sum_by(summation over, const double *a, int64_t n)
+{
+    if (n < 8) {
+        double res = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            res += a[i];
+        }
+        return res;
+    }
+    return over(a, n);
+}
+
 /* The sum `over` of P terms of which only the n at the productions `active` (increasing) may be
  * other than zero, given in order in `terms`: in order, the zeros left out, when the sum is in
  * order (sequential_sum, np_sum below 8 terms: from +0.0, a sum that is never -0.0, so adding a
@@ -190,7 +205,7 @@ static inline double active_sum(const double *terms, const int64_t *active, int6
                                 summation over, double *full)
 {
     if (over == sequential_sum || P < 8) {
-        return over(terms, n);
+        return sum_by(over, terms, n);
     }
     for (int64_t q = 0; q < P; q++) {
         full[q] = 0.0;
@@ -558,6 +573,19 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *rel = mean + NC, *mass = rel + NC, *succeed = mass + NC * NN;
     double *flow = succeed + NC * NN, *good = flow + P, *goes_on = good + P;
 
+    /* the automata's own series whose per-run values are asked for (enum local, top_local) */
+    int bottom_values[8], top_values[5], n_bottom_values = 0, n_top_values = 0;
+    for (int s = 0; s < 8; s++) {
+        if (values[local_series[s]] != 0) {
+            bottom_values[n_bottom_values++] = s;
+        }
+    }
+    for (int s = 0; s < 5; s++) {
+        if (values[top_series[s]] != 0) {
+            top_values[n_top_values++] = s;
+        }
+    }
+
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
             const int64_t at = b * R + r;
@@ -618,28 +646,33 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 local_move(total, mine, 4 * KB + LOCAL_HE - LOCAL_RE, h_e + a, 1, 0);
             }
             /* the per-run values asked for */
-            for (int s = 0; s < 8; s++) {
-                int which = local_series[s];
-                if (values[which] == 0) {
-                    continue;
-                }
+            for (int i_s = 0; i_s < n_bottom_values; i_s++) {
+                const int s = bottom_values[i_s], which = local_series[s];
                 int64_t width = s < LOCAL_RE ? wb : AB;
                 double *out = values[which] + at * width;
                 const double *from = s == LOCAL_P ? bp : s == LOCAL_R ? br : s == LOCAL_N ? bn
                                    : s == LOCAL_U ? bu : s == LOCAL_RE ? r_e
                                    : s == LOCAL_CE ? c_e : s == LOCAL_HE ? h_e : 0;
+                if (from == 0) { /* J */
+                    for (int64_t i = 0; i < width; i++) {
+                        out[i] = 1.0 - br[i] + cost[i];
+                    }
+                    continue;
+                }
                 for (int64_t i = 0; i < width; i++) {
-                    out[i] = from != 0 ? from[i] : 1.0 - br[i] + cost[i];
+                    out[i] = from[i];
                 }
             }
 
             /* the top stage: p; (5.3)/(5.5); J (5.23): each automaton's own series, moved into
-             * the totals when its row or a row of the bottom automata it reads changed */
+             * the totals when its row (p, R^, updates) or a row of the bottom automata it reads
+             * changed; p and the updates only in the first case (else they are the previous
+             * task run's, whose quantized values move nothing) */
             const double *tu = tu_all + at * AT;
             double *r_p = production_r + r * wt, *c_p = production_c + r * wt;
             for (int64_t a = 0; a < AT; a++) {
-                const int64_t from = changed_top[at * AT + a];
-                const int64_t *reads = top_event_automata + a * KT * LP;
+                const int64_t from = changed_top[at * AT + a], o = a * KT;
+                const int64_t *reads = top_event_automata + o * LP;
                 int redo = from >= 0;
                 for (int64_t c = 0; !redo && c < KT * LP; c++) {
                     redo = reads[c] >= 0 && changed_bottom[at * AB + reads[c]] >= 0;
@@ -647,8 +680,13 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 if (!redo) {
                     continue; /* the previous task run's values */
                 }
-                for (int64_t k = 0; from >= 0 && k < KT; k++) {
-                    tplogp[a * KT + k] = plogp(tp[a * KT + k], logs[from + k]);
+                const int64_t here = top_at(TOP_P, a, KT, wl_bottom);
+                if (from >= 0) {
+                    for (int64_t k = 0; k < KT; k++) {
+                        tplogp[o + k] = plogp(tp[o + k], logs[from + k]);
+                    }
+                    local_move(totals, last, here + TOP_P * KT, tp + o, KT, 0);
+                    local_move(totals, last, here + TOP_U * KT, tu + a, 1, 1);
                 }
                 for (int64_t k = 0; k < KT; k++) {
                     double terms[LP > 0 ? LP : 1];
@@ -657,30 +695,29 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                                                           &nonempty);
                     double reliability = nonempty ? product : empty[a];
                     if (all_direct || direct[a]) {
-                        reliability = tr[a * KT + k];
+                        reliability = tr[o + k];
                     }
-                    r_p[a * KT + k] = reliability;
-                    c_p[a * KT + k] = over_production_cost(terms, LP);
-                    row[k] = 1.0 - reliability + c_p[a * KT + k];
+                    r_p[o + k] = reliability;
+                    c_p[o + k] = sum_by(over_production_cost, terms, LP);
+                    row[k] = 1.0 - reliability + c_p[o + k];
                 }
-                const int64_t o = a * KT;
-                const int64_t here = top_at(TOP_P, a, KT, wl_bottom);
-                local_move(totals, last, here + TOP_P * KT, tp + o, KT, 0);
                 local_move(totals, last, here + TOP_R * KT, r_p + o, KT, 0);
                 local_move(totals, last, here + TOP_C * KT, c_p + o, KT, 0);
                 local_move(totals, last, here + TOP_J * KT, row, KT, 0);
-                local_move(totals, last, here + TOP_U * KT, tu + a, 1, 1);
             }
-            for (int s = 0; s < 5; s++) { /* the per-run values asked for */
-                int which = top_series[s];
-                if (values[which] == 0) {
-                    continue;
-                }
+            for (int i_s = 0; i_s < n_top_values; i_s++) { /* the per-run values asked for */
+                const int s = top_values[i_s], which = top_series[s];
                 int64_t width = s < TOP_U ? wt : AT;
                 double *out = values[which] + at * width;
+                if (s == TOP_J) {
+                    for (int64_t i = 0; i < width; i++) {
+                        out[i] = 1.0 - r_p[i] + c_p[i];
+                    }
+                    continue;
+                }
                 const double *from = s == TOP_P ? tp : s == TOP_R ? r_p : s == TOP_C ? c_p : tu;
                 for (int64_t i = 0; i < width; i++) {
-                    out[i] = s == TOP_J ? 1.0 - r_p[i] + c_p[i] : from[i];
+                    out[i] = from[i];
                 }
             }
 
@@ -717,7 +754,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     int nonempty = 0;
                     r_r[q] = padded_product(production_events + q * LP, LP, r_bel, h_bel, row,
                                             &nonempty);
-                    h_r[q] = over_production_entropy(row, LP);
+                    h_r[q] = sum_by(over_production_entropy, row, LP);
                     int64_t a = subset_automaton[premise[q] * S + x];
                     int64_t where = a * KT + slot[q];
                     p_r[q] = a >= 0 ? tp[where] : 0.0;
