@@ -8,6 +8,7 @@ tests/runtime/test_kernel.py; and the C's limits (a grammar it leaves to numpy).
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -213,6 +214,23 @@ def test_a_subset_automaton_left_alone_whose_events_changed(
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
     assert _row_by_row(lock, 40, 11) == 40
+
+
+def test_values_whose_logarithm_is_not_read(
+        library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+    """An algorithm that always succeeds (R = 1, so 1 - R = 0) and an event with fewer
+    algorithms than the widest (p = 0 at the padding): the C passes 1 for numpy's logarithm of
+    a value that is not > 0 (plogp is 0 there); numpy's bits, and no floating-point warning."""
+    text = _READ_NOT_UPDATED.replace("reliability 0.8", "reliability 1")
+    program = compile_machine(hgdl.loads(text).model, None)
+    _, raw = _blocks(program, 7, 40, monkeypatch)
+    assert (raw["br"] == 1.0).any() and (raw["bp"] == 0.0).any()
+    lock = Lockstep(program, np.arange(7))
+    lock.kernel = kernel.attach(lock, 1)
+    assert lock.kernel is not None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        assert _row_by_row(lock, 40, 11) == 40
 
 
 @pytest.mark.parametrize(("bound", "stay"), [(10000, 0.5), (300, 0.9), (9, 0.99), (16, 0.7)])

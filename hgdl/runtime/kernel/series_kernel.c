@@ -393,14 +393,22 @@ static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const 
     }
 }
 
+/* a value whose logarithm is taken, as placed in the compact values: the logarithm of a value
+ * that is not > 0 is never read (plogp is 0 there, whatever the logarithm), so 1 stands for it,
+ * which keeps numpy's log2 off its path for zeros and raises no floating-point warning */
+static inline double loggable(double v)
+{
+    return v > 0.0 ? v : 1.0;
+}
+
 /* the compact values of one algorithm of a bottom automaton whose R changed (R, 1 - R) at
  * `count`, its offset recorded; returns the next free offset */
 static inline int64_t compact_algorithm(double *compact, int64_t count, int64_t *changed,
                                         double r)
 {
     *changed = count;
-    compact[count] = r;
-    compact[count + 1] = 1.0 - r;
+    compact[count] = loggable(r);
+    compact[count + 1] = loggable(1.0 - r);
     return count + 2;
 }
 
@@ -413,7 +421,7 @@ static inline int64_t compact_bottom(double *compact, int64_t count, int64_t *ch
 {
     *changed = count;
     for (int64_t i = 0; i < KB; i++) {
-        compact[count + i] = bp[i];
+        compact[count + i] = loggable(bp[i]);
     }
     count += KB;
     for (int64_t i = 0; i < KB; i++) {
@@ -431,7 +439,7 @@ static inline int64_t compact_top(double *compact, int64_t count, int64_t *chang
 {
     *changed = count;
     for (int64_t k = 0; k < KT; k++) {
-        compact[count + k] = tp[k];
+        compact[count + k] = loggable(tp[k]);
     }
     return count + KT;
 }

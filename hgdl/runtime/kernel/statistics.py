@@ -298,9 +298,8 @@ class BlockSeries:
             dims[DIMENSIONS["D_TOUCHED"]] = depth
             self._shape_set = (rows, width, depth)
         count = self.changes(self._dims_at, self._pointers_at)
-        logs = compact[:count]  # numpy's logarithms (entropy.plogp)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            np.log2(logs, out=logs)
+        logs = compact[:count]  # numpy's logarithms (entropy.plogp), of positive values only
+        np.log2(logs, out=logs)
         failed = self.function(self._dims_at, self._pointers_at, sums_at, values_at)
         if failed:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
