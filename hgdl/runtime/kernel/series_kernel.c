@@ -382,6 +382,21 @@ static inline int64_t top_at(int which, int64_t a, int64_t kt, int64_t bottom)
     return bottom + a * (4 * kt + 1) + which * kt;
 }
 
+/* how many runs ahead of the one computed its values are asked of the memory */
+#define PREFETCH_AHEAD 2
+
+/* ask the memory for the `bytes` at p (no effect on any value) */
+static inline void prefetch_bytes(const void *p, int64_t bytes)
+{
+    const char *c = p;
+    for (int64_t off = 0; off < bytes; off += 64) {
+        __builtin_prefetch(c + off);
+    }
+    if (bytes > 0) {
+        __builtin_prefetch(c + bytes - 1);
+    }
+}
+
 /* move the totals by run `last`'s change to the values v (n of them) at offset `at` */
 static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const double *v,
                               int64_t n, int counted)
@@ -597,6 +612,31 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
             const int64_t at = b * R + r;
+            if (r + PREFETCH_AHEAD < R) {
+                /* a run's values lie in a score of arrays over every run, which the hardware's
+                 * own prefetching does not foresee: the memory is asked for them a few runs
+                 * ahead (their rows of the learning, kept and changed arrays) */
+                const int64_t n = at + PREFETCH_AHEAD, q = r + PREFETCH_AHEAD;
+                const int64_t vb = 8 * wb, vt = 8 * wt;
+                prefetch_bytes(bp_all + n * wb, vb);
+                prefetch_bytes(br_all + n * wb, vb);
+                prefetch_bytes(bn_all + n * wb, vb);
+                prefetch_bytes(bu_all + n * AB, 8 * AB);
+                prefetch_bytes(tp_all + n * wt, vt);
+                prefetch_bytes(tr_all + n * wt, vt);
+                prefetch_bytes(tu_all + n * AT, 8 * AT);
+                prefetch_bytes(event_r + q * AB, 8 * AB);
+                prefetch_bytes(event_c + q * AB, 8 * AB);
+                prefetch_bytes(event_h + q * AB, 8 * AB);
+                prefetch_bytes(binary_h + q * wb, vb);
+                prefetch_bytes(top_plogp + q * wt, vt);
+                prefetch_bytes(production_r + q * wt, vt);
+                prefetch_bytes(production_c + q * wt, vt);
+                prefetch_bytes(last_q + q * wl, 8 * wl);
+                prefetch_bytes(changed_bottom + n * AB, 8 * AB);
+                prefetch_bytes(changed_top + n * AT, 8 * AT);
+                prefetch_bytes(changed_algorithms + n * wb, vb);
+            }
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
             const double *tp = tp_all + at * wt, *tr = tr_all + at * wt;
             double *r_e = event_r + r * AB, *c_e = event_c + r * AB, *h_e = event_h + r * AB;
