@@ -27,6 +27,9 @@
  */
 #include <stdlib.h>
 #include <string.h>
+/* the series at -O3 (from here on: the table kernel's code above keeps the command line's -O2):
+ * with -ffp-contract=off on the command line and no -ffast-math nothing is contracted or
+ * reassociated, so every value is the same; a compiler without this pragma ignores it */
 #pragma GCC optimize("O3")
 
 enum block_dimension {
