@@ -27,6 +27,10 @@
  */
 #include <stdlib.h>
 #include <string.h>
+/* the series at -O3 (from here on: the table kernel's code above keeps the command line's -O2):
+ * with -ffp-contract=off on the command line and no -ffast-math nothing is contracted or
+ * reassociated, so every value is the same; a compiler without this pragma ignores it */
+#pragma GCC optimize("O3")
 
 enum block_dimension {
     D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
@@ -181,6 +185,20 @@ static int settled(const double *mass, const double *succeed, int64_t nc, int64_
 /* a sum over the productions (np.sum or in order) */
 typedef double (*summation)(const double *, int64_t);
 
+/* the sum `over` of n terms: below 8 terms np_sum's and sequential_sum's are the same sum in
+ * order from +0.0, made here without the call */
+static inline double sum_by(summation over, const double *a, int64_t n)
+{
+    if (n < 8) {
+        double res = 0.0;
+        for (int64_t i = 0; i < n; i++) {
+            res += a[i];
+        }
+        return res;
+    }
+    return over(a, n);
+}
+
 /* The sum `over` of P terms of which only the n at the productions `active` (increasing) may be
  * other than zero, given in order in `terms`: in order, the zeros left out, when the sum is in
  * order (sequential_sum, np_sum below 8 terms: from +0.0, a sum that is never -0.0, so adding a
@@ -190,7 +208,7 @@ static inline double active_sum(const double *terms, const int64_t *active, int6
                                 summation over, double *full)
 {
     if (over == sequential_sum || P < 8) {
-        return over(terms, n);
+        return sum_by(over, terms, n);
     }
     for (int64_t q = 0; q < P; q++) {
         full[q] = 0.0;
@@ -310,11 +328,31 @@ static inline void emit(int64_t *const *sums, double *const *values, int which, 
     }
 }
 
+/* emit of a count that is 1 at `hot` and 0 at the other width - 1 places (an occupancy): the
+ * same sums and values */
+static inline void emit_hot(int64_t *const *sums, double *const *values, int which, int64_t b,
+                            int64_t r, int64_t runs, int64_t hot, int64_t width)
+{
+    if (sums[which] != 0) {
+        sums[which][b * width + hot] += 1;
+    }
+    double *value = values[which];
+    if (value != 0) {
+        value += (b * runs + r) * width;
+        for (int64_t j = 0; j < width; j++) {
+            value[j] = j == hot ? 1.0 : 0.0;
+        }
+    }
+}
+
 /* The series of each bottom automaton alone (p, R, J and n of its algorithms; R(e|x), C(e|x),
  * H(e|x) and its updates) change only when its row does: their totals over the runs are kept
  * (K_TOTALS) and moved by the change of a run's quantized values (K_LAST_Q), so that an
- * unchanged automaton costs nothing (integer sums: exact in any order).  LOCAL_* are the
- * series' offsets in units of wb = A_bottom * K_bottom and A_bottom (see local_at). */
+ * unchanged automaton costs nothing (integer sums: exact in any order).  A run's values are
+ * laid out automaton by automaton, so that a changed automaton's are next to one another (a few
+ * cache lines of the run's row): bottom automaton a's at a * (4 K_bottom + 4), its algorithms'
+ * p, R, J, n (K_bottom each) and then its R(e|x), C(e|x), H(e|x) and updates (LOCAL_*: see
+ * local_at). */
 enum local { LOCAL_P, LOCAL_R, LOCAL_J, LOCAL_N, LOCAL_RE, LOCAL_CE, LOCAL_HE, LOCAL_U };
 
 static const int local_series[] = {
@@ -322,16 +360,17 @@ static const int local_series[] = {
     ALGORITHM_OBSERVATIONS, EVENT_RELIABILITY, EVENT_COST, EVENT_ENTROPY, EVENT_UPDATES,
 };
 
-/* where series `which` (enum local) starts among a run's local values */
-static inline int64_t local_at(int which, int64_t wb, int64_t ab)
+/* where series `which` (enum local) of bottom automaton a starts among a run's local values */
+static inline int64_t local_at(int which, int64_t a, int64_t kb)
 {
-    return which < LOCAL_RE ? which * wb : 4 * wb + (which - LOCAL_RE) * ab;
+    return a * (4 * kb + 4) + (which < LOCAL_RE ? which * kb : 4 * kb + which - LOCAL_RE);
 }
 
 /* The series of each top automaton alone (p of its productions, their R (5.3) and C (5.5), J
  * (5.23), and its updates) change only when its row (p, R^, updates) or the row of a bottom
  * automaton its productions' events read does: kept and moved in the same way, after the bottom
- * automata's values (TOP_* in units of wt = A_top * K_top and A_top, see top_at). */
+ * automata's values, automaton by automaton: top automaton a's p, R, C, J of its productions
+ * (K_top each) and its updates (TOP_*: see top_at). */
 enum top_local { TOP_P, TOP_R, TOP_C, TOP_J, TOP_U };
 
 static const int top_series[] = {
@@ -339,11 +378,26 @@ static const int top_series[] = {
     SUBSET_UPDATES,
 };
 
-/* where top series `which` (enum top_local) starts among a run's local values, after the
- * bottom automata's `bottom` values */
-static inline int64_t top_at(int which, int64_t bottom, int64_t wt)
+/* where top series `which` (enum top_local) of top automaton a starts among a run's local
+ * values, after the bottom automata's `bottom` values */
+static inline int64_t top_at(int which, int64_t a, int64_t kt, int64_t bottom)
 {
-    return bottom + which * wt;
+    return bottom + a * (4 * kt + 1) + which * kt;
+}
+
+/* how many runs ahead of the one computed its values are asked of the memory */
+#define PREFETCH_AHEAD 2
+
+/* ask the memory for the `bytes` at p (no effect on any value) */
+static inline void prefetch_bytes(const void *p, int64_t bytes)
+{
+    const char *c = p;
+    for (int64_t off = 0; off < bytes; off += 64) {
+        __builtin_prefetch(c + off);
+    }
+    if (bytes > 0) {
+        __builtin_prefetch(c + bytes - 1);
+    }
 }
 
 /* move the totals by run `last`'s change to the values v (n of them) at offset `at` */
@@ -357,14 +411,22 @@ static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const 
     }
 }
 
+/* a value whose logarithm is taken, as placed in the compact values: the logarithm of a value
+ * that is not > 0 is never read (plogp is 0 there, whatever the logarithm), so 1 stands for it,
+ * which keeps numpy's log2 off its path for zeros and raises no floating-point warning */
+static inline double loggable(double v)
+{
+    return v > 0.0 ? v : 1.0;
+}
+
 /* the compact values of one algorithm of a bottom automaton whose R changed (R, 1 - R) at
  * `count`, its offset recorded; returns the next free offset */
 static inline int64_t compact_algorithm(double *compact, int64_t count, int64_t *changed,
                                         double r)
 {
     *changed = count;
-    compact[count] = r;
-    compact[count + 1] = 1.0 - r;
+    compact[count] = loggable(r);
+    compact[count + 1] = loggable(1.0 - r);
     return count + 2;
 }
 
@@ -377,7 +439,7 @@ static inline int64_t compact_bottom(double *compact, int64_t count, int64_t *ch
 {
     *changed = count;
     for (int64_t i = 0; i < KB; i++) {
-        compact[count + i] = bp[i];
+        compact[count + i] = loggable(bp[i]);
     }
     count += KB;
     for (int64_t i = 0; i < KB; i++) {
@@ -395,7 +457,7 @@ static inline int64_t compact_top(double *compact, int64_t count, int64_t *chang
 {
     *changed = count;
     for (int64_t k = 0; k < KT; k++) {
-        compact[count + k] = tp[k];
+        compact[count + k] = loggable(tp[k]);
     }
     return count + KT;
 }
@@ -513,8 +575,8 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *event_r = ptr[K_EVENT_R], *event_c = ptr[K_EVENT_C], *event_h = ptr[K_EVENT_H];
     double *top_plogp = ptr[K_TOP_PLOGP], *binary_h = ptr[K_BINARY_H];
     int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
-    const int64_t wl_bottom = local_at(LOCAL_U, AB * KB, AB) + AB;
-    const int64_t wl = top_at(TOP_U, wl_bottom, AT * dim[D_KT]) + AT; /* local values per run */
+    const int64_t wl_bottom = local_at(LOCAL_P, AB, KB); /* after the last automaton's */
+    const int64_t wl = top_at(TOP_P, AT, KT, wl_bottom);   /* local values per run */
     double *production_r = ptr[K_PRODUCTION_R], *production_c = ptr[K_PRODUCTION_C];
     double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
 
@@ -537,9 +599,47 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *rel = mean + NC, *mass = rel + NC, *succeed = mass + NC * NN;
     double *flow = succeed + NC * NN, *good = flow + P, *goes_on = good + P;
 
+    /* the automata's own series whose per-run values are asked for (enum local, top_local) */
+    int bottom_values[8], top_values[5], n_bottom_values = 0, n_top_values = 0;
+    for (int s = 0; s < 8; s++) {
+        if (values[local_series[s]] != 0) {
+            bottom_values[n_bottom_values++] = s;
+        }
+    }
+    for (int s = 0; s < 5; s++) {
+        if (values[top_series[s]] != 0) {
+            top_values[n_top_values++] = s;
+        }
+    }
+
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
             const int64_t at = b * R + r;
+            if (r + PREFETCH_AHEAD < R) {
+                /* a run's values lie in a score of arrays over every run, which the hardware's
+                 * own prefetching does not foresee: the memory is asked for them a few runs
+                 * ahead (their rows of the learning, kept and changed arrays) */
+                const int64_t n = at + PREFETCH_AHEAD, q = r + PREFETCH_AHEAD;
+                const int64_t vb = 8 * wb, vt = 8 * wt;
+                prefetch_bytes(bp_all + n * wb, vb);
+                prefetch_bytes(br_all + n * wb, vb);
+                prefetch_bytes(bn_all + n * wb, vb);
+                prefetch_bytes(bu_all + n * AB, 8 * AB);
+                prefetch_bytes(tp_all + n * wt, vt);
+                prefetch_bytes(tr_all + n * wt, vt);
+                prefetch_bytes(tu_all + n * AT, 8 * AT);
+                prefetch_bytes(event_r + q * AB, 8 * AB);
+                prefetch_bytes(event_c + q * AB, 8 * AB);
+                prefetch_bytes(event_h + q * AB, 8 * AB);
+                prefetch_bytes(binary_h + q * wb, vb);
+                prefetch_bytes(top_plogp + q * wt, vt);
+                prefetch_bytes(production_r + q * wt, vt);
+                prefetch_bytes(production_c + q * wt, vt);
+                prefetch_bytes(last_q + q * wl, 8 * wl);
+                prefetch_bytes(changed_bottom + n * AB, 8 * AB);
+                prefetch_bytes(changed_top + n * AT, 8 * AT);
+                prefetch_bytes(changed_algorithms + n * wb, vb);
+            }
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
             const double *tp = tp_all + at * wt, *tr = tr_all + at * wt;
             double *r_e = event_r + r * AB, *c_e = event_c + r * AB, *h_e = event_h + r * AB;
@@ -558,17 +658,18 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     continue; /* the previous task run's row: its estimates are kept */
                 }
                 const int64_t *algorithms = changed_algorithms + at * wb + o;
-                local_move(totals, last, local_at(LOCAL_P, wb, AB) + o, bp + o, KB, 0);
+                int64_t *mine = last + local_at(LOCAL_P, a, KB), *total = totals + (mine - last);
+                local_move(total, mine, LOCAL_P * KB, bp + o, KB, 0);
                 for (int64_t i = 0; i < KB; i++) {
                     if (algorithms[i] < 0) {
                         continue; /* its R and n are the previous task run's: so is J */
                     }
                     const double j_i = 1.0 - br[o + i] + cost[o + i];
-                    local_move(totals, last, local_at(LOCAL_R, wb, AB) + o + i, br + o + i, 1, 0);
-                    local_move(totals, last, local_at(LOCAL_J, wb, AB) + o + i, &j_i, 1, 0);
-                    local_move(totals, last, local_at(LOCAL_N, wb, AB) + o + i, bn + o + i, 1, 1);
+                    local_move(total, mine, LOCAL_R * KB + i, br + o + i, 1, 0);
+                    local_move(total, mine, LOCAL_J * KB + i, &j_i, 1, 0);
+                    local_move(total, mine, LOCAL_N * KB + i, bn + o + i, 1, 1);
                 }
-                local_move(totals, last, local_at(LOCAL_U, wb, AB) + a, bu + a, 1, 1);
+                local_move(total, mine, 4 * KB + LOCAL_U - LOCAL_RE, bu + a, 1, 1);
                 const double *lbp = logs + from;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
@@ -591,33 +692,38 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     row[i] = bp[o + i] * hb[o + i];
                 }
                 h_e[a] = -choosing + np_sum(row, KB);
-                local_move(totals, last, local_at(LOCAL_RE, wb, AB) + a, r_e + a, 1, 0);
-                local_move(totals, last, local_at(LOCAL_CE, wb, AB) + a, c_e + a, 1, 0);
-                local_move(totals, last, local_at(LOCAL_HE, wb, AB) + a, h_e + a, 1, 0);
+                local_move(total, mine, 4 * KB + LOCAL_RE - LOCAL_RE, r_e + a, 1, 0);
+                local_move(total, mine, 4 * KB + LOCAL_CE - LOCAL_RE, c_e + a, 1, 0);
+                local_move(total, mine, 4 * KB + LOCAL_HE - LOCAL_RE, h_e + a, 1, 0);
             }
             /* the per-run values asked for */
-            for (int s = 0; s < 8; s++) {
-                int which = local_series[s];
-                if (values[which] == 0) {
-                    continue;
-                }
+            for (int i_s = 0; i_s < n_bottom_values; i_s++) {
+                const int s = bottom_values[i_s], which = local_series[s];
                 int64_t width = s < LOCAL_RE ? wb : AB;
                 double *out = values[which] + at * width;
                 const double *from = s == LOCAL_P ? bp : s == LOCAL_R ? br : s == LOCAL_N ? bn
                                    : s == LOCAL_U ? bu : s == LOCAL_RE ? r_e
                                    : s == LOCAL_CE ? c_e : s == LOCAL_HE ? h_e : 0;
+                if (from == 0) { /* J */
+                    for (int64_t i = 0; i < width; i++) {
+                        out[i] = 1.0 - br[i] + cost[i];
+                    }
+                    continue;
+                }
                 for (int64_t i = 0; i < width; i++) {
-                    out[i] = from != 0 ? from[i] : 1.0 - br[i] + cost[i];
+                    out[i] = from[i];
                 }
             }
 
             /* the top stage: p; (5.3)/(5.5); J (5.23): each automaton's own series, moved into
-             * the totals when its row or a row of the bottom automata it reads changed */
+             * the totals when its row (p, R^, updates) or a row of the bottom automata it reads
+             * changed; p and the updates only in the first case (else they are the previous
+             * task run's, whose quantized values move nothing) */
             const double *tu = tu_all + at * AT;
             double *r_p = production_r + r * wt, *c_p = production_c + r * wt;
             for (int64_t a = 0; a < AT; a++) {
-                const int64_t from = changed_top[at * AT + a];
-                const int64_t *reads = top_event_automata + a * KT * LP;
+                const int64_t from = changed_top[at * AT + a], o = a * KT;
+                const int64_t *reads = top_event_automata + o * LP;
                 int redo = from >= 0;
                 for (int64_t c = 0; !redo && c < KT * LP; c++) {
                     redo = reads[c] >= 0 && changed_bottom[at * AB + reads[c]] >= 0;
@@ -625,8 +731,13 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 if (!redo) {
                     continue; /* the previous task run's values */
                 }
-                for (int64_t k = 0; from >= 0 && k < KT; k++) {
-                    tplogp[a * KT + k] = plogp(tp[a * KT + k], logs[from + k]);
+                const int64_t here = top_at(TOP_P, a, KT, wl_bottom);
+                if (from >= 0) {
+                    for (int64_t k = 0; k < KT; k++) {
+                        tplogp[o + k] = plogp(tp[o + k], logs[from + k]);
+                    }
+                    local_move(totals, last, here + TOP_P * KT, tp + o, KT, 0);
+                    local_move(totals, last, here + TOP_U * KT, tu + a, 1, 1);
                 }
                 for (int64_t k = 0; k < KT; k++) {
                     double terms[LP > 0 ? LP : 1];
@@ -635,29 +746,29 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                                                           &nonempty);
                     double reliability = nonempty ? product : empty[a];
                     if (all_direct || direct[a]) {
-                        reliability = tr[a * KT + k];
+                        reliability = tr[o + k];
                     }
-                    r_p[a * KT + k] = reliability;
-                    c_p[a * KT + k] = over_production_cost(terms, LP);
-                    row[k] = 1.0 - reliability + c_p[a * KT + k];
+                    r_p[o + k] = reliability;
+                    c_p[o + k] = sum_by(over_production_cost, terms, LP);
+                    row[k] = 1.0 - reliability + c_p[o + k];
                 }
-                const int64_t o = a * KT;
-                local_move(totals, last, top_at(TOP_P, wl_bottom, wt) + o, tp + o, KT, 0);
-                local_move(totals, last, top_at(TOP_R, wl_bottom, wt) + o, r_p + o, KT, 0);
-                local_move(totals, last, top_at(TOP_C, wl_bottom, wt) + o, c_p + o, KT, 0);
-                local_move(totals, last, top_at(TOP_J, wl_bottom, wt) + o, row, KT, 0);
-                local_move(totals, last, top_at(TOP_U, wl_bottom, wt) + a, tu + a, 1, 1);
+                local_move(totals, last, here + TOP_R * KT, r_p + o, KT, 0);
+                local_move(totals, last, here + TOP_C * KT, c_p + o, KT, 0);
+                local_move(totals, last, here + TOP_J * KT, row, KT, 0);
             }
-            for (int s = 0; s < 5; s++) { /* the per-run values asked for */
-                int which = top_series[s];
-                if (values[which] == 0) {
-                    continue;
-                }
+            for (int i_s = 0; i_s < n_top_values; i_s++) { /* the per-run values asked for */
+                const int s = top_values[i_s], which = top_series[s];
                 int64_t width = s < TOP_U ? wt : AT;
                 double *out = values[which] + at * width;
+                if (s == TOP_J) {
+                    for (int64_t i = 0; i < width; i++) {
+                        out[i] = 1.0 - r_p[i] + c_p[i];
+                    }
+                    continue;
+                }
                 const double *from = s == TOP_P ? tp : s == TOP_R ? r_p : s == TOP_C ? c_p : tu;
                 for (int64_t i = 0; i < width; i++) {
-                    out[i] = s == TOP_J ? 1.0 - r_p[i] + c_p[i] : from[i];
+                    out[i] = from[i];
                 }
             }
 
@@ -694,7 +805,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     int nonempty = 0;
                     r_r[q] = padded_product(production_events + q * LP, LP, r_bel, h_bel, row,
                                             &nonempty);
-                    h_r[q] = over_production_entropy(row, LP);
+                    h_r[q] = sum_by(over_production_entropy, row, LP);
                     int64_t a = subset_automaton[premise[q] * S + x];
                     int64_t where = a * KT + slot[q];
                     p_r[q] = a >= 0 ? tp[where] : 0.0;
@@ -747,11 +858,8 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 issued_reliability[at] = rel[issued];
             }
             if (keys > 0) {
-                int64_t key = state_key[truth];
-                for (int64_t i = 0; i < keys * NC; i++) {
-                    v[i] = i == key * NC + issued ? 1.0 : 0.0;
-                }
-                emit(sums, values, STATE_COMMAND_OCCUPANCY, 1, b, r, R, v, keys * NC);
+                emit_hot(sums, values, STATE_COMMAND_OCCUPANCY, b, r, R,
+                         state_key[truth] * NC + issued, keys * NC);
             }
 
             /* regret.true_cost_function and the true states' occupancy */
@@ -767,27 +875,34 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 }
                 v[0] = 1.0 - product + np_sum(row, L);
                 emit(sums, values, TASK_TRUE_COST_FUNCTION, 0, b, r, R, v, 1);
-                for (int64_t s = 0; s < S; s++) {
-                    v[s] = s == truth ? 1.0 : 0.0;
-                }
-                emit(sums, values, TRUE_STATE_OCCUPANCY, 1, b, r, R, v, S);
+                emit_hot(sums, values, TRUE_STATE_OCCUPANCY, b, r, R, truth, S);
             }
         }
         /* the bottom automata's own series: their totals after this task run of every run */
         for (int s = 0; s < 8; s++) {
             int64_t *sum = sums[local_series[s]];
-            int64_t width = s < LOCAL_RE ? wb : AB;
-            const int64_t *from = totals + local_at(s, wb, AB);
-            for (int64_t j = 0; sum != 0 && j < width; j++) {
-                sum[b * width + j] = from[j];
+            if (sum == 0) {
+                continue;
+            }
+            const int64_t per = s < LOCAL_RE ? KB : 1; /* values of one automaton */
+            for (int64_t a = 0; a < AB; a++) {
+                const int64_t *from = totals + local_at(s, a, KB);
+                for (int64_t j = 0; j < per; j++) {
+                    sum[(b * AB + a) * per + j] = from[j];
+                }
             }
         }
         for (int s = 0; s < 5; s++) { /* and the top automata's */
             int64_t *sum = sums[top_series[s]];
-            int64_t width = s < TOP_U ? wt : AT;
-            const int64_t *from = totals + top_at(s, wl_bottom, wt);
-            for (int64_t j = 0; sum != 0 && j < width; j++) {
-                sum[b * width + j] = from[j];
+            if (sum == 0) {
+                continue;
+            }
+            const int64_t per = s < TOP_U ? KT : 1;
+            for (int64_t a = 0; a < AT; a++) {
+                const int64_t *from = totals + top_at(s, a, KT, wl_bottom);
+                for (int64_t j = 0; j < per; j++) {
+                    sum[(b * AT + a) * per + j] = from[j];
+                }
             }
         }
     }
