@@ -185,18 +185,11 @@ static int settled(const double *mass, const double *succeed, int64_t nc, int64_
 /* a sum over the productions (np.sum or in order) */
 typedef double (*summation)(const double *, int64_t);
 
-/* the sum `over` of n terms: below 8 terms np_sum's and sequential_sum's are the same sum in
- * order from +0.0, made here without the call */
+/* the sum `over` of n terms (np_sum or sequential_sum), called directly: the same sum without
+ * the call through the pointer (both inline their sums below 8 terms, in order from +0.0) */
 static inline double sum_by(summation over, const double *a, int64_t n)
 {
-    if (n < 8) {
-        double res = 0.0;
-        for (int64_t i = 0; i < n; i++) {
-            res += a[i];
-        }
-        return res;
-    }
-    return over(a, n);
+    return over == sequential_sum ? sequential_sum(a, n) : np_sum(a, n);
 }
 
 /* The sum `over` of P terms of which only the n at the productions `active` (increasing) may be
@@ -658,18 +651,17 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     continue; /* the previous task run's row: its estimates are kept */
                 }
                 const int64_t *algorithms = changed_algorithms + at * wb + o;
-                int64_t *mine = last + local_at(LOCAL_P, a, KB), *total = totals + (mine - last);
-                local_move(total, mine, LOCAL_P * KB, bp + o, KB, 0);
+                local_move(totals, last, local_at(LOCAL_P, a, KB), bp + o, KB, 0);
                 for (int64_t i = 0; i < KB; i++) {
                     if (algorithms[i] < 0) {
                         continue; /* its R and n are the previous task run's: so is J */
                     }
                     const double j_i = 1.0 - br[o + i] + cost[o + i];
-                    local_move(total, mine, LOCAL_R * KB + i, br + o + i, 1, 0);
-                    local_move(total, mine, LOCAL_J * KB + i, &j_i, 1, 0);
-                    local_move(total, mine, LOCAL_N * KB + i, bn + o + i, 1, 1);
+                    local_move(totals, last, local_at(LOCAL_R, a, KB) + i, br + o + i, 1, 0);
+                    local_move(totals, last, local_at(LOCAL_J, a, KB) + i, &j_i, 1, 0);
+                    local_move(totals, last, local_at(LOCAL_N, a, KB) + i, bn + o + i, 1, 1);
                 }
-                local_move(total, mine, 4 * KB + LOCAL_U - LOCAL_RE, bu + a, 1, 1);
+                local_move(totals, last, local_at(LOCAL_U, a, KB), bu + a, 1, 1);
                 const double *lbp = logs + from;
                 for (int64_t i = 0; i < KB; i++) {
                     row[i] = bp[o + i] * br[o + i];
@@ -692,9 +684,9 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     row[i] = bp[o + i] * hb[o + i];
                 }
                 h_e[a] = -choosing + np_sum(row, KB);
-                local_move(total, mine, 4 * KB + LOCAL_RE - LOCAL_RE, r_e + a, 1, 0);
-                local_move(total, mine, 4 * KB + LOCAL_CE - LOCAL_RE, c_e + a, 1, 0);
-                local_move(total, mine, 4 * KB + LOCAL_HE - LOCAL_RE, h_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_RE, a, KB), r_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_CE, a, KB), c_e + a, 1, 0);
+                local_move(totals, last, local_at(LOCAL_HE, a, KB), h_e + a, 1, 0);
             }
             /* the per-run values asked for */
             for (int i_s = 0; i_s < n_bottom_values; i_s++) {
@@ -731,13 +723,12 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 if (!redo) {
                     continue; /* the previous task run's values */
                 }
-                const int64_t here = top_at(TOP_P, a, KT, wl_bottom);
                 if (from >= 0) {
                     for (int64_t k = 0; k < KT; k++) {
                         tplogp[o + k] = plogp(tp[o + k], logs[from + k]);
                     }
-                    local_move(totals, last, here + TOP_P * KT, tp + o, KT, 0);
-                    local_move(totals, last, here + TOP_U * KT, tu + a, 1, 1);
+                    local_move(totals, last, top_at(TOP_P, a, KT, wl_bottom), tp + o, KT, 0);
+                    local_move(totals, last, top_at(TOP_U, a, KT, wl_bottom), tu + a, 1, 1);
                 }
                 for (int64_t k = 0; k < KT; k++) {
                     double terms[LP > 0 ? LP : 1];
@@ -752,9 +743,9 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     c_p[o + k] = sum_by(over_production_cost, terms, LP);
                     row[k] = 1.0 - reliability + c_p[o + k];
                 }
-                local_move(totals, last, here + TOP_R * KT, r_p + o, KT, 0);
-                local_move(totals, last, here + TOP_C * KT, c_p + o, KT, 0);
-                local_move(totals, last, here + TOP_J * KT, row, KT, 0);
+                local_move(totals, last, top_at(TOP_R, a, KT, wl_bottom), r_p + o, KT, 0);
+                local_move(totals, last, top_at(TOP_C, a, KT, wl_bottom), c_p + o, KT, 0);
+                local_move(totals, last, top_at(TOP_J, a, KT, wl_bottom), row, KT, 0);
             }
             for (int i_s = 0; i_s < n_top_values; i_s++) { /* the per-run values asked for */
                 const int s = top_values[i_s], which = top_series[s];
