@@ -135,6 +135,7 @@ class Lockstep:
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
         self._block: np.ndarray | None = None
+        self._block_at = self._u_at = 0  # the block's address, this task run's row's
         self._last_task = (
             np.full((self.n, 1), -1, dtype=np.int64),
             np.repeat(self.believed_fixed[:, None], len(self.estimation.views), axis=1),
@@ -172,15 +173,23 @@ class Lockstep:
 
     def uniforms(self, iteration: int) -> np.ndarray:
         """This task run's uniforms, shape (n, layout.size) (a view); drawn per run in blocks
-        of :data:`_CHUNK` task runs, each run's straight into its rows (runs, task runs, ...)."""
+        of :data:`_CHUNK` task runs, each run's straight into its rows (runs, task runs, ...):
+        by the compiled kernel where it runs (the same numbers, :meth:`Kernel.draw`).
+        :attr:`_u_at` is then the address of the view's first double."""
         if self._block is None or iteration - self._block_start >= _CHUNK:
             self._block_start = iteration
             shape = (self.n, _CHUNK, self.layout.size)
             if self._block is None or self._block.shape != shape:
                 self._block = np.empty(shape)
-            for g, rows in zip(self.choice_rngs, self._block, strict=True):
-                g.random(out=rows)
-        return self._block[:, iteration - self._block_start]
+                self._block_at = self._block.ctypes.data
+            if self.kernel is not None:
+                self.kernel.draw(self._block)
+            else:
+                for g, rows in zip(self.choice_rngs, self._block, strict=True):
+                    g.random(out=rows)
+        row = iteration - self._block_start
+        self._u_at = self._block_at + 8 * self.layout.size * row
+        return self._block[:, row]
 
     def believe(self, iteration: int, true_s: np.ndarray) -> np.ndarray:
         """Steps 8-9: the full state each view believes, (views, runs) (hgdl.runtime.estimation);
@@ -244,7 +253,7 @@ class Lockstep:
         believed = self.believe(iteration, true_s)
         self.last_true_state = true_s
         if self.kernel is not None:  # the same steps 4-7, compiled
-            done = self.kernel.task_run(u, self.issued, believed[0], true_s)
+            done = self.kernel.task_run(u, self.issued, believed[0], true_s, self._u_at)
             if done is not None:  # (None: a derivation went past the head, see below)
                 tasks, self.last_algorithms, met, spent = done
                 self._last_task = (tasks, believed.T, spent)

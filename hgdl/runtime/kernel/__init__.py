@@ -75,6 +75,7 @@ def _enum(source: str, name: str) -> dict[str, int]:
 _C_SOURCE = "\n".join(native.source(f) for f in _SOURCE_FILES)
 DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
+_U, _U_STRIDE = POINTERS["U"], DIMENSIONS["U_STRIDE"]
 
 
 
@@ -116,11 +117,13 @@ def mode() -> str:
 
 @frozen
 class Library:
-    """The kernel's C functions: one task run of every run; a block's changes and series."""
+    """The kernel's C functions: one task run of every run; a block's changes and series; a
+    block of uniforms from every run's bit generator."""
 
     task_run: Any
     block_series: Any
     block_changes: Any
+    uniforms: Any
 
 
 def _open(name: str, path: Path) -> Library:
@@ -131,7 +134,18 @@ def _open(name: str, path: Path) -> Library:
     block_series.argtypes = [ctypes.c_void_p] * 4
     task_run.restype = block_series.restype = ctypes.c_int
     block_changes.restype = ctypes.c_int64
-    return Library(task_run, block_series, block_changes)
+    uniforms = library.hlsa_uniforms
+    uniforms.argtypes = [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 2
+    uniforms.restype = None
+    return Library(task_run, block_series, block_changes, uniforms)
+
+
+def _bit_generator(generator: np.random.Generator) -> int:
+    """The address of ``generator``'s ``bitgen_t`` (numpy/random/bitgen.h), which its capsule
+    holds: the C draws through its ``next_double`` as ``Generator.random`` does."""
+    get = ctypes.pythonapi.PyCapsule_GetPointer
+    get.restype, get.argtypes = ctypes.c_void_p, [ctypes.py_object, ctypes.c_char_p]
+    return int(get(generator.bit_generator.capsule, b"BitGenerator"))
 
 
 def _warn(reason: str) -> None:
@@ -211,7 +225,7 @@ class Kernel:
             "TOP_WIDTH": top.width, "UNIFORMS": lay.size, "CHOICE_AT": lay.derivation,
             "OUTCOME_AT": lay.derivation + lay.positions,
             "BOTTOM_ACCELERATES": int(bottom.accelerates),
-            "TOP_ACCELERATES": int(top.accelerates),
+            "TOP_ACCELERATES": int(top.accelerates), "U_STRIDE": lay.size,
         }
         self.dims = np.zeros(len(DIMENSIONS), dtype=np.int64)
         for key, value in dims.items():
@@ -261,6 +275,11 @@ class Kernel:
         per_call = {"U", "ISSUED", "BELIEVED", "TRUE_STATE", "TASKS", "APPLIED", "LENGTHS",
                     "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS"}
         per_call |= {prefix + key for prefix, _ in self._states for key, _ in self._names}
+        #: every run's bit generator (the choice streams), for :meth:`draw`
+        self._generators = np.array([_bit_generator(g) for g in lockstep.choice_rngs],
+                                    dtype=np.uintp)
+        self._generators_of = tuple(lockstep.choice_rngs)  # alive while the addresses are used
+        self._u_stride = lay.size
         # every pointer of the C layout is set, here or at every call (never a null one)
         assert set(constants) | {"SCRATCH"} | per_call == set(POINTERS), set(POINTERS)
 
@@ -274,8 +293,20 @@ class Kernel:
             raise ValueError(f"simulation kernel: {key} is not a contiguous {dtype} array")
         self.pointers[POINTERS[key]] = array.ctypes.data
 
+    def draw(self, block: np.ndarray) -> None:
+        """Fill ``block`` (runs, task runs, layout.size; C-contiguous doubles) with every run's
+        next uniforms from its choice stream, in one C call: the numbers
+        ``Generator.random(out=block[r])`` gives, run after run."""
+        if (block.dtype != np.float64 or not block.flags.c_contiguous
+                or not block.flags.writeable or len(block) != self.n):
+            raise ValueError("simulation kernel: the uniforms' block is not (runs, ...) doubles")
+        count = block.size // self.n if self.n else 0
+        self.library.uniforms(self.n, count, count, self._generators.ctypes.data,
+                              block.ctypes.data)
+
     def task_run(
-        self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray
+        self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray,
+        u_at: int | None = None,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)); None,
         with nothing updated, when a derivation goes past the head of the uniforms' rows
@@ -286,12 +317,24 @@ class Kernel:
             issued: each run's command, (n,).
             believed: each run's believed full state, (n,).
             true_state: each run's true full state, (n,).
+            u_at: the address of ``u``'s first double, given when each of its rows is
+                contiguous doubles and the rows are a whole number of doubles apart (a task
+                run's rows of a block of uniforms): the C reads them in place; else ``u`` is
+                copied.
         """
         width = self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
         if (width, u.shape[-1]) != self._outputs_for:
             self._allocate(width, u.shape)
         inputs = self._inputs
-        for held, given in zip(inputs, (u, issued, believed, true_state), strict=True):
+        if u_at is None:
+            np.copyto(inputs[0], u, casting="unsafe")
+            u_at, stride = self._u_held, u.shape[-1]
+        else:
+            stride = u.strides[0] >> 3
+        self.pointers[_U] = u_at
+        if stride != self._u_stride:
+            self.dims[_U_STRIDE] = self._u_stride = stride
+        for held, given in zip(inputs[1:], (issued, believed, true_state), strict=True):
             np.copyto(held, given, casting="unsafe")
         (get_bottom, bottom), (get_top, top) = self._live_of
         live = get_bottom(bottom) + get_top(top)
@@ -318,6 +361,7 @@ class Kernel:
         self.dims[DIMENSIONS["POSITIONS"]] = width
         i64 = np.int64
         self._inputs = (np.empty(u_shape), *(np.empty(n, dtype=i64) for _ in range(3)))
+        self._u_held = self._inputs[0].ctypes.data
         tasks, applied = np.empty((n, width), dtype=i64), np.empty((n, width), dtype=i64)
         self._automata = np.empty((n, derivation), dtype=i64)
         met, spent = np.empty(n, dtype=np.bool_), np.empty(n)

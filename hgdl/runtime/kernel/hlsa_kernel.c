@@ -22,6 +22,7 @@
 enum dimension {
     N_RUNS, N_STATES, POSITIONS, DERIVATION, PRODUCTION_WIDTH, BOTTOM_SIZE, BOTTOM_WIDTH,
     TOP_SIZE, TOP_WIDTH, UNIFORMS, CHOICE_AT, OUTCOME_AT, BOTTOM_ACCELERATES, TOP_ACCELERATES,
+    U_STRIDE, /* doubles from one run's row of uniforms to the next's (at least UNIFORMS) */
     N_DIMENSIONS
 };
 
@@ -46,11 +47,35 @@ enum pointer {
 
 #include "hlsa_steps.h"
 
+/* numpy's bit generator interface (numpy/random/bitgen.h) */
+typedef struct {
+    void *state;
+    uint64_t (*next_uint64)(void *st);
+    uint32_t (*next_uint32)(void *st);
+    double (*next_double)(void *st);
+    uint64_t (*next_raw)(void *st);
+} bitgen_t;
+
+/* The uniforms of a block of task runs: run r's count doubles, from its own bit generator
+ * generators[r], into out + r * stride, what numpy's Generator.random(out=...) draws
+ * (random_standard_uniform_fill: next_double, one after the other). */
+void hlsa_uniforms(int64_t n, int64_t count, int64_t stride, bitgen_t *const *generators,
+                   double *out)
+{
+    for (int64_t r = 0; r < n; r++) {
+        bitgen_t *g = generators[r];
+        double *row = out + r * stride;
+        for (int64_t i = 0; i < count; i++) {
+            row[i] = g->next_double(g->state);
+        }
+    }
+}
+
 int hlsa_task_run(const int64_t *dim, void *const *ptr)
 {
     const int64_t n = dim[N_RUNS], S = dim[N_STATES], L = dim[POSITIONS], D = dim[DERIVATION];
     const int64_t LP = dim[PRODUCTION_WIDTH], AB = dim[BOTTOM_SIZE], KB = dim[BOTTOM_WIDTH];
-    const int64_t AT = dim[TOP_SIZE], KT = dim[TOP_WIDTH], US = dim[UNIFORMS];
+    const int64_t AT = dim[TOP_SIZE], KT = dim[TOP_WIDTH], US = dim[U_STRIDE];
     const int64_t choice_at = dim[CHOICE_AT], outcome_at = dim[OUTCOME_AT];
     const int b_means = (int)dim[BOTTOM_ACCELERATES], t_means = (int)dim[TOP_ACCELERATES];
 
