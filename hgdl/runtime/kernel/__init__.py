@@ -135,7 +135,7 @@ def _open(name: str, path: Path) -> Library:
     task_run.restype = block_series.restype = ctypes.c_int
     block_changes.restype = ctypes.c_int64
     uniforms = library.hlsa_uniforms
-    uniforms.argtypes = [ctypes.c_int64] * 3 + [ctypes.c_void_p] * 2
+    uniforms.argtypes = [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 2
     uniforms.restype = None
     return Library(task_run, block_series, block_changes, uniforms)
 
@@ -294,15 +294,17 @@ class Kernel:
         self.pointers[POINTERS[key]] = array.ctypes.data
 
     def draw(self, block: np.ndarray) -> None:
-        """Fill ``block`` (runs, task runs, layout.size; C-contiguous doubles) with every run's
-        next uniforms from its choice stream, in one C call: the numbers
-        ``Generator.random(out=block[r])`` gives, run after run."""
+        """Fill ``block`` (task runs, runs, layout.size; C-contiguous doubles: each task run's
+        rows together, read in place by :meth:`task_run`) with every run's next uniforms from
+        its choice stream, in one C call: run r's rows ``block[:, r]`` hold the numbers
+        ``Generator.random(out=...)`` gives into (task runs, layout.size)."""
         if (block.dtype != np.float64 or not block.flags.c_contiguous
-                or not block.flags.writeable or len(block) != self.n):
-            raise ValueError("simulation kernel: the uniforms' block is not (runs, ...) doubles")
-        count = block.size // self.n if self.n else 0
-        self.library.uniforms(self.n, count, count, self._generators.ctypes.data,
-                              block.ctypes.data)
+                or not block.flags.writeable or block.ndim != 3 or block.shape[1] != self.n):
+            raise ValueError("simulation kernel: the uniforms' block is not (task runs, runs, "
+                             "size) doubles")
+        rows, _, size = block.shape
+        self.library.uniforms(self.n, rows, size, size, self.n * size,
+                              self._generators.ctypes.data, block.ctypes.data)
 
     def task_run(
         self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray,

@@ -56,17 +56,20 @@ typedef struct {
     uint64_t (*next_raw)(void *st);
 } bitgen_t;
 
-/* The uniforms of a block of task runs: run r's count doubles, from its own bit generator
- * generators[r], into out + r * stride, what numpy's Generator.random(out=...) draws
- * (random_standard_uniform_fill: next_double, one after the other). */
-void hlsa_uniforms(int64_t n, int64_t count, int64_t stride, bitgen_t *const *generators,
-                   double *out)
+/* The uniforms of a block of task runs: run r's rows (rows of size doubles) from its own bit
+ * generator generators[r], what numpy's Generator.random(out=...) draws into them
+ * (random_standard_uniform_fill: next_double, one after the other); row i of run r at
+ * out + r * run_stride + i * row_stride. */
+void hlsa_uniforms(int64_t n, int64_t rows, int64_t size, int64_t run_stride,
+                   int64_t row_stride, bitgen_t *const *generators, double *out)
 {
     for (int64_t r = 0; r < n; r++) {
         bitgen_t *g = generators[r];
-        double *row = out + r * stride;
-        for (int64_t i = 0; i < count; i++) {
-            row[i] = g->next_double(g->state);
+        for (int64_t i = 0; i < rows; i++) {
+            double *row = out + r * run_stride + i * row_stride;
+            for (int64_t j = 0; j < size; j++) {
+                row[j] = g->next_double(g->state);
+            }
         }
     }
 }

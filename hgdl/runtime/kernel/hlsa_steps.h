@@ -16,9 +16,12 @@
 
 #define TIE_TOLERANCE 1e-12
 
+static double pairwise_sum_blocks(const double *a, int64_t n);
+
 /* numpy's pairwise summation of a contiguous double array (numpy/_core/src/umath/loops_utils.h),
- * what np.sum(..., axis=-1) computes for each row. */
-static double pairwise_sum(const double *a, int64_t n)
+ * what np.sum(..., axis=-1) computes for each row: below 8 elements a sequential sum from 0.
+ * (inlined where it is called), else by blocks of 8. */
+static inline double pairwise_sum(const double *a, int64_t n)
 {
     if (n < 8) {
         double res = 0.;
@@ -27,6 +30,12 @@ static double pairwise_sum(const double *a, int64_t n)
         }
         return res;
     }
+    return pairwise_sum_blocks(a, n);
+}
+
+/* pairwise_sum of n >= 8 elements. */
+static double pairwise_sum_blocks(const double *a, int64_t n)
+{
     if (n <= 128) {
         double r[8];
         int64_t i;
@@ -93,16 +102,17 @@ static void reinforce(double *p, const double *j, const uint8_t *mask, const dou
         }
     }
     int64_t winners = 0;
+    const double tied = least + TIE_TOLERANCE;
     for (int64_t i = 0; i < width; i++) {
-        winners += (mask[i] ? j[i] : INFINITY) <= least + TIE_TOLERANCE;
+        winners += (mask[i] ? j[i] : INFINITY) <= tied;
     }
     double scale = 1.0 / (k + 2.0);
     double keep = lam * (k + 1.0) * scale;
     double gain = (k * (1.0 - lam) + 1.0) * scale;
     double back = (1.0 - lam) * scale;
+    double share = 1.0 / (double)winners;
     for (int64_t i = 0; i < width; i++) {
-        int wins = (mask[i] ? j[i] : INFINITY) <= least + TIE_TOLERANCE;
-        double delta = wins ? 1.0 / (double)winners : 0.0;
+        double delta = (mask[i] ? j[i] : INFINITY) <= tied ? share : 0.0;
         p[i] = keep * p[i] + gain * delta + back * initial[i];
     }
 }
@@ -145,14 +155,25 @@ static void production_costs(double *j, const int64_t *events, int64_t KT, int64
             int64_t b = own[c];
             if (b >= 0) {
                 const double *pb = b_p + b * KB, *rb = b_reliability + b * KB;
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = pb[i] * rb[i];
+                const double *cb = b_cost + b * KB;
+                if (KB < 8) { /* pairwise_sum's sequential sums of the rounded products */
+                    double r_sum = 0., c_sum = 0.;
+                    for (int64_t i = 0; i < KB; i++) {
+                        r_sum += pb[i] * rb[i];
+                        c_sum += pb[i] * cb[i];
+                    }
+                    r_ev[c] = r_sum;
+                    c_ev[c] = c_sum;
+                } else {
+                    for (int64_t i = 0; i < KB; i++) {
+                        row[i] = pb[i] * rb[i];
+                    }
+                    r_ev[c] = pairwise_sum(row, KB);
+                    for (int64_t i = 0; i < KB; i++) {
+                        row[i] = pb[i] * cb[i];
+                    }
+                    c_ev[c] = pairwise_sum(row, KB);
                 }
-                r_ev[c] = pairwise_sum(row, KB);
-                for (int64_t i = 0; i < KB; i++) {
-                    row[i] = pb[i] * b_cost[b * KB + i];
-                }
-                c_ev[c] = pairwise_sum(row, KB);
                 has_events = 1;
             } else {
                 r_ev[c] = 1.0;
