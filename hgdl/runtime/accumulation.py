@@ -187,11 +187,16 @@ class TaskCodes:
         #: arithmetically (base^width < 2^62)
         self._weights: dict[int, np.ndarray] = {}
 
+    def arithmetic(self, width: int) -> bool:
+        """Whether tasks of ``width`` positions are numbered arithmetically: the sum of
+        (event index + 1) base^position, exact in int64 (base^width < 2^62)."""
+        return bool(self.base ** width < 2**62)
+
     def encode(self, tasks: np.ndarray) -> np.ndarray:
         """The code of each row of ``tasks`` (n, L) (event indices, -1 padded), shape (n,)."""
         width = tasks.shape[1]
         weights = self._weights.get(width)
-        if weights is None and self.base ** width < 2**62:
+        if weights is None and self.arithmetic(width):
             weights = self._weights[width] = self.base ** np.arange(width, dtype=np.int64)
         if weights is not None:
             return (tasks + 1) @ weights
@@ -258,9 +263,11 @@ class Accumulator:
         self.rows = BLOCK  # task runs per block (set from the first task run's arrays)
         self.done = 0
 
-    def record(self, snapshot: dict[str, np.ndarray], tasks: np.ndarray, met: np.ndarray) -> None:
+    def record(self, snapshot: dict[str, np.ndarray], tasks: np.ndarray, met: np.ndarray,
+               codes: np.ndarray | None = None) -> None:
         """Add one task run: the raw learning arrays after it (read now, may be the live arrays),
-        its tasks (n, L), success (n,).
+        its tasks (n, L), success (n,); ``codes``: the tasks' codes when they were computed
+        with them (``TaskCodes.encode``'s, by the compiled kernel), else encoded here.
 
         Each raw array is copied once, into a block buffer of :data:`BLOCK` task runs allocated
         at the first task run (a raw array keeps its shape throughout).
@@ -283,7 +290,7 @@ class Accumulator:
                     held = buffers[name] = np.empty((self.rows,) + value.shape,
                                                     dtype=value.dtype)
                 held[row] = value
-        self.task_codes[it] = self.codes.encode(tasks)
+        self.task_codes[it] = self.codes.encode(tasks) if codes is None else codes
         self.success[it] = np.count_nonzero(met)
         if self.gather:
             self.per_run["task_success"][it] = met

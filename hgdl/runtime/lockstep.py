@@ -149,6 +149,9 @@ class Lockstep:
         #: regret (hgdl/runtime/regret.py): what was applied, in which true state
         self.last_algorithms = np.full((n, self.width), -1, dtype=np.int64)
         self.last_true_state = np.zeros(n, dtype=np.int64)
+        #: the last task run's task codes, when the compiled kernel computed them (else None:
+        #: the accumulator encodes the tasks, hgdl.runtime.accumulation.TaskCodes)
+        self.last_codes: np.ndarray | None = None
         regret_known = (
             learn and program.n_states <= MAX_REGRET_STATES
             and known_table(program, self.executor.table)
@@ -260,11 +263,13 @@ class Lockstep:
             self.hooks.begin_task(iteration, self.state, true_s)
         believed = self.believe(iteration, true_s)
         self.last_true_state = true_s
+        self.last_codes = None
         if self.kernel is not None:  # the same steps 4-7, compiled
             done = self.kernel.task_run(u, self.issued, believed[0], true_s, self._u_at)
             if done is not None:  # (None: a derivation went past the head, see below)
                 tasks, self.last_algorithms, met, spent = done
                 self._last_task = (tasks, believed.T, spent)
+                self.last_codes = self.kernel.codes
                 return tasks, met
         event_view = self.estimation.event_view
         draws = TaskUniforms(u, lay, self.overflow)
@@ -370,7 +375,7 @@ class Lockstep:
                 if self.width != width:  # a longer task: the next buffers are wider
                     acc.flush()
                     acc.buffers.clear()
-                acc.record(self.snapshot(copy=False), task_rows, met)
+                acc.record(self.snapshot(copy=False), task_rows, met, self.last_codes)
                 if progress is not None:
                     progress(1)
         except KeyboardInterrupt as exc:  # keep what the completed task runs produced

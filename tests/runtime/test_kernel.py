@@ -381,3 +381,82 @@ def test_the_command_line_without_a_compiler(tmp_path: Path) -> None:
     assert auto == forced
     assert warned.count("cannot compile the simulation kernel") == 1, warned
     assert "cannot compile" not in quiet
+
+
+def test_the_kernels_uniforms_are_the_generators_numbers(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``Kernel.draw`` fills a block (task runs, runs, size) with what each run's generator's
+    ``random`` gives into its rows (runs, task runs, size), and leaves the generators where
+    ``random`` leaves them."""
+    _, lock = _locksteps(FEATURES, 5, monkeypatch)
+    assert lock.kernel is not None
+    twins = [np.random.Generator(np.random.PCG64()) for _ in lock.choice_rngs]
+    for twin, g in zip(twins, lock.choice_rngs, strict=True):
+        twin.bit_generator.state = g.bit_generator.state
+    for rows in (3, 1, 64):
+        block = np.empty((rows, 5, 7))
+        lock.kernel.draw(block)
+        for r, twin in enumerate(twins):
+            np.testing.assert_array_equal(block[:, r], twin.random((rows, 7)))
+    for twin, g in zip(twins, lock.choice_rngs, strict=True):
+        assert g.random() == twin.random()
+    with pytest.raises(ValueError, match="uniforms' block"):
+        lock.kernel.draw(np.empty((5, 3, 7)))  # runs not second
+
+
+def test_a_kernel_attached_within_a_block_of_uniforms(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """A block the numpy path drew (runs first) is read in its own layout, copied into the
+    kernel, until the next block, which the kernel draws (task runs first): the same steps."""
+    numpy_lock, kernel_lock = _locksteps(FEATURES, 6, monkeypatch)
+    attached, kernel_lock.kernel = kernel_lock.kernel, None
+    for it in range(80):
+        if it == 5:
+            kernel_lock.kernel = attached
+        tasks, met = numpy_lock.step(it)
+        k_tasks, k_met = kernel_lock.step(it)
+        np.testing.assert_array_equal(k_tasks, tasks)
+        np.testing.assert_array_equal(k_met, met)
+        assert (kernel_lock._u_at is None) == (it < 64), it  # the second block: the kernel's
+    for key, value in _state(numpy_lock).items():
+        np.testing.assert_array_equal(_state(kernel_lock)[key], value, err_msg=key)
+
+
+def _many_events(events: int, per_task: int) -> str:
+    lines = ['machine wide "many events, long tasks"', "simulation { runs 4 iterations 5 seed 2 }"]
+    for e in range(events):
+        lines.append(f"event e{e} {{ algorithm a {{ cost 0.1 reliability 0.{5 + e % 4} }}"
+                     f" algorithm b {{ cost 0.2 reliability 0.7 }} }}")
+    first = " ".join(f"e{e}" for e in range(per_task))
+    second = " ".join(f"e{events - 1 - e}" for e in range(per_task - 1))
+    lines.append(f"command c {{\n    S -> {first}\n    S -> {second}\n}}")
+    return "\n".join(lines) + "\n"
+
+
+@pytest.mark.parametrize(("text", "coded"), [(FEATURES, True), (_many_events(120, 10), False)])
+def test_the_kernels_task_codes_are_the_accumulators(
+    compiled: None, monkeypatch: pytest.MonkeyPatch, text: str, coded: bool
+) -> None:
+    """The kernel numbers each task run's tasks as ``TaskCodes.encode`` does where the numbering
+    is arithmetic (the FEATURES machine, ten-event tasks of 7 events), and leaves them to it
+    where it is not (121^10 >= 2^62); the numpy path never gives codes."""
+    from hgdl.runtime.accumulation import TaskCodes
+
+    numpy_lock, kernel_lock = _locksteps(text, 8, monkeypatch)
+    codes = TaskCodes(len(kernel_lock.program.machine.events))
+    for it in range(30):
+        numpy_lock.step(it)
+        tasks, _ = kernel_lock.step(it)
+        assert numpy_lock.last_codes is None
+        assert codes.arithmetic(tasks.shape[1]) is coded
+        if coded:
+            assert kernel_lock.last_codes is not None
+            np.testing.assert_array_equal(kernel_lock.last_codes, codes.encode(tasks))
+        else:
+            assert kernel_lock.last_codes is None
+    one = hgdl.loads(text)
+    with_kernel = _simulate(monkeypatch, "1", one, runs=8, iterations=30)
+    assert _document(with_kernel) == _document(_simulate(monkeypatch, "0", one, runs=8,
+                                                         iterations=30))

@@ -245,6 +245,13 @@ class Kernel:
         self._keep: list[np.ndarray] = []
         for key, (array, dtype) in constants.items():
             self._set(key, np.ascontiguousarray(array, dtype=dtype))
+        from hgdl.runtime.accumulation import TaskCodes  # (imported by the lockstep already)
+
+        #: the task codes' numbering (the accumulator's, hgdl.runtime.accumulation)
+        self._task_codes = TaskCodes(len(program.machine.events))
+        #: the last task run's task codes when the kernel ran it and numbers its tasks
+        #: arithmetically (None: encode them from the tasks)
+        self.codes: np.ndarray | None = None
         self._scratch = np.zeros(bottom.width + 2 * program.production_events.shape[1]
                                  + top.width)
         self._set("SCRATCH", self._scratch)
@@ -273,7 +280,7 @@ class Kernel:
         self._outputs_for: tuple[int, int] = (-1, -1)
         self._dims_at, self._pointers_at = self.dims.ctypes.data, self.pointers.ctypes.data
         per_call = {"U", "ISSUED", "BELIEVED", "TRUE_STATE", "TASKS", "APPLIED", "LENGTHS",
-                    "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS"}
+                    "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS", "CODES"}
         per_call |= {prefix + key for prefix, _ in self._states for key, _ in self._names}
         #: every run's bit generator (the choice streams), for :meth:`draw`
         self._generators = np.array([_bit_generator(g) for g in lockstep.choice_rngs],
@@ -346,11 +353,13 @@ class Kernel:
                     self._point(prefix + key, state[name], np.float64)
             self._point("EXECUTIONS", self._executions, np.int64)
             self._live = live
-        self.touched = None
+        self.touched = self.codes = None
         if self.function(self._dims_at, self._pointers_at):
             return None
         # new arrays for the caller (the kernel's own are written again at the next task run)
         tasks, applied, met, spent = map(np.ndarray.copy, self._outputs)
+        if self._coded:
+            self.codes = self._codes.copy()
         self.touched = self._automata.shape[-1]
         return tasks, applied, met, spent
 
@@ -361,6 +370,9 @@ class Kernel:
         n = self.n
         derivation = int(self.dims[DIMENSIONS["DERIVATION"]])
         self.dims[DIMENSIONS["POSITIONS"]] = width
+        self._coded = self._task_codes.arithmetic(width)
+        self.dims[DIMENSIONS["CODE_BASE"]] = self._task_codes.base if self._coded else 0
+        self._codes = np.zeros(n, dtype=np.int64)
         i64 = np.int64
         self._inputs = (np.empty(u_shape), *(np.empty(n, dtype=i64) for _ in range(3)))
         self._u_held = self._inputs[0].ctypes.data
@@ -371,7 +383,7 @@ class Kernel:
         arrays = (*zip(("U", "ISSUED", "BELIEVED", "TRUE_STATE"), self._inputs, strict=True),
                   ("TASKS", tasks), ("APPLIED", applied), ("LENGTHS", np.empty(n, dtype=i64)),
                   ("AUTOMATA", self._automata), ("SLOTS", np.empty((n, derivation), dtype=i64)),
-                  ("MET", met), ("SPENT", spent))
+                  ("MET", met), ("SPENT", spent), ("CODES", self._codes))
         for key, array in arrays:
             self.pointers[POINTERS[key]] = array.ctypes.data
         #: the arrays the pointers address, alive while they do

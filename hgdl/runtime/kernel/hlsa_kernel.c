@@ -23,6 +23,7 @@ enum dimension {
     N_RUNS, N_STATES, POSITIONS, DERIVATION, PRODUCTION_WIDTH, BOTTOM_SIZE, BOTTOM_WIDTH,
     TOP_SIZE, TOP_WIDTH, UNIFORMS, CHOICE_AT, OUTCOME_AT, BOTTOM_ACCELERATES, TOP_ACCELERATES,
     U_STRIDE, /* doubles from one run's row of uniforms to the next's (at least UNIFORMS) */
+    CODE_BASE, /* the task codes' base (TaskCodes.encode's arithmetic numbering), 0: none */
     N_DIMENSIONS
 };
 
@@ -41,7 +42,7 @@ enum pointer {
     T_P, T_RELIABILITY, T_MEAN, T_OBSERVATIONS, T_UPDATES,
     /* this task run */
     U, ISSUED, BELIEVED, TRUE_STATE,
-    TASKS, LENGTHS, AUTOMATA, SLOTS, APPLIED, MET, SPENT, EXECUTIONS, SCRATCH,
+    TASKS, LENGTHS, AUTOMATA, SLOTS, APPLIED, MET, SPENT, EXECUTIONS, SCRATCH, CODES,
     N_POINTERS
 };
 
@@ -81,6 +82,7 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
     const int64_t AT = dim[TOP_SIZE], KT = dim[TOP_WIDTH], US = dim[U_STRIDE];
     const int64_t choice_at = dim[CHOICE_AT], outcome_at = dim[OUTCOME_AT];
     const int b_means = (int)dim[BOTTOM_ACCELERATES], t_means = (int)dim[TOP_ACCELERATES];
+    const int64_t code_base = dim[CODE_BASE];
 
     const int64_t *subset_automaton = ptr[SUBSET_AUTOMATON];
     const int64_t *subset_productions = ptr[SUBSET_PRODUCTIONS];
@@ -119,6 +121,7 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
     int64_t *tasks = ptr[TASKS], *lengths = ptr[LENGTHS], *automata = ptr[AUTOMATA];
     int64_t *slots = ptr[SLOTS], *applied = ptr[APPLIED], *executions = ptr[EXECUTIONS];
     uint8_t *met = ptr[MET];
+    int64_t *codes = ptr[CODES];
     double *spent = ptr[SPENT];
     /* scratch: KB + 2 LP + KT doubles */
     double *scratch = ptr[SCRATCH];
@@ -165,6 +168,14 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
         lengths[r] = length;
         if (length > outcome_at - choice_at) {
             return 1;
+        }
+        if (code_base) { /* the task's code: sum of (event + 1) base^position (exact) */
+            int64_t code = 0, weight = 1;
+            for (int64_t l = 0; l < length && l < L; l++) {
+                code += (task[l] + 1) * weight;
+                weight *= code_base;
+            }
+            codes[r] = code;
         }
     }
     for (int64_t r = 0; r < n; r++) {
