@@ -15,6 +15,8 @@
 #include <stdint.h>
 
 #define TIE_TOLERANCE 1e-12
+/* a step inlined at each use (the same operations: inlining changes no rounding) */
+#define HLSA_STEP static inline __attribute__((always_inline))
 
 static double pairwise_sum_blocks(const double *a, int64_t n);
 
@@ -71,9 +73,9 @@ static int64_t choose_by_cdf(const double *p, int64_t width, double u, int64_t a
 }
 
 /* estimators.reliability_update (7.2), with Fu's running mean (6.2.1) when the stage keeps it. */
-static void observe(double *reliability, double *mean, double *observations, int64_t at,
-                    double y, int keeps_means, int accelerates, double prior, double w,
-                    double lam)
+HLSA_STEP void observe(double *reliability, double *mean, double *observations, int64_t at,
+                       double y, int keeps_means, int accelerates, double prior, double w,
+                       double lam)
 {
     double n = observations[at];
     double obs = y;
@@ -91,8 +93,8 @@ static void observe(double *reliability, double *mean, double *observations, int
 }
 
 /* estimators.winners (5.22)/(5.26) then estimators.probability_update (5.20)/(5.24). */
-static void reinforce(double *p, const double *j, const uint8_t *mask, const double *initial,
-                      int64_t width, double k, double lam)
+HLSA_STEP void reinforce(double *p, const double *j, const uint8_t *mask, const double *initial,
+                         int64_t width, double k, double lam)
 {
     double least = INFINITY;
     for (int64_t i = 0; i < width; i++) {
