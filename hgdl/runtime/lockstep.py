@@ -150,7 +150,7 @@ class Lockstep:
         self.last_algorithms = np.full((n, self.width), -1, dtype=np.int64)
         self.last_true_state = np.zeros(n, dtype=np.int64)
         #: the last task run's task codes, when the compiled kernel computed them (else None:
-        #: the accumulator encodes the tasks, hgdl.runtime.accumulation.TaskCodes)
+        #: the accumulator encodes the tasks, hgdl.runtime.task_codes.TaskCodes)
         self.last_codes: np.ndarray | None = None
         regret_known = (
             learn and program.n_states <= MAX_REGRET_STATES

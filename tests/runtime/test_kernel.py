@@ -442,7 +442,7 @@ def test_the_kernels_task_codes_are_the_accumulators(
     """The kernel numbers each task run's tasks as ``TaskCodes.encode`` does where the numbering
     is arithmetic (the FEATURES machine, ten-event tasks of 7 events), and leaves them to it
     where it is not (121^10 >= 2^62); the numpy path never gives codes."""
-    from hgdl.runtime.accumulation import TaskCodes
+    from hgdl.runtime.task_codes import TaskCodes
 
     numpy_lock, kernel_lock = _locksteps(text, 8, monkeypatch)
     codes = TaskCodes(len(kernel_lock.program.machine.events))

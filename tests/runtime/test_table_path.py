@@ -9,9 +9,9 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from hgdl.runtime import accumulation, streams
-from hgdl.runtime.accumulation import task_counts
+from hgdl.runtime import streams, task_codes
 from hgdl.runtime.dynamics import StateDynamics
+from hgdl.runtime.task_codes import task_counts
 
 
 def _unique_counts(codes: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -26,7 +26,7 @@ def _unique_counts(codes: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
 def test_task_counts_are_numpy_unique(shape: tuple[int, int], high: int, dense: bool,
                                       monkeypatch: pytest.MonkeyPatch) -> None:
     if not dense:  # the sorting branch
-        monkeypatch.setattr(accumulation, "DENSE_CODES", 0)
+        monkeypatch.setattr(task_codes, "DENSE_CODES", 0)
     codes = np.random.default_rng(high).integers(0, high + 1, size=shape)
     values, counts = task_counts(codes)
     expected_values, expected = _unique_counts(codes)

@@ -75,7 +75,7 @@ def _enum(source: str, name: str) -> dict[str, int]:
 _C_SOURCE = "\n".join(native.source(f) for f in _SOURCE_FILES)
 DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
-_U, _U_STRIDE = POINTERS["U"], DIMENSIONS["U_STRIDE"]
+_U = POINTERS["U"]
 
 
 
@@ -225,7 +225,7 @@ class Kernel:
             "TOP_WIDTH": top.width, "UNIFORMS": lay.size, "CHOICE_AT": lay.derivation,
             "OUTCOME_AT": lay.derivation + lay.positions,
             "BOTTOM_ACCELERATES": int(bottom.accelerates),
-            "TOP_ACCELERATES": int(top.accelerates), "U_STRIDE": lay.size,
+            "TOP_ACCELERATES": int(top.accelerates),
         }
         self.dims = np.zeros(len(DIMENSIONS), dtype=np.int64)
         for key, value in dims.items():
@@ -245,7 +245,7 @@ class Kernel:
         self._keep: list[np.ndarray] = []
         for key, (array, dtype) in constants.items():
             self._set(key, np.ascontiguousarray(array, dtype=dtype))
-        from hgdl.runtime.accumulation import TaskCodes  # (imported by the lockstep already)
+        from hgdl.runtime.task_codes import TaskCodes  # (imported by the lockstep already)
 
         #: the task codes' numbering (the accumulator's, hgdl.runtime.accumulation)
         self._task_codes = TaskCodes(len(program.machine.events))
@@ -282,11 +282,10 @@ class Kernel:
         per_call = {"U", "ISSUED", "BELIEVED", "TRUE_STATE", "TASKS", "APPLIED", "LENGTHS",
                     "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS", "CODES"}
         per_call |= {prefix + key for prefix, _ in self._states for key, _ in self._names}
-        #: every run's bit generator (the choice streams), for :meth:`draw`
+        #: every run's bit generator (the choice streams, alive with the lockstep's
+        #: choice_rngs), for :meth:`draw`: the group's own, so drawn without their locks
         self._generators = np.array([_bit_generator(g) for g in lockstep.choice_rngs],
                                     dtype=np.uintp)
-        self._generators_of = tuple(lockstep.choice_rngs)  # alive while the addresses are used
-        self._u_stride = lay.size
         # every pointer of the C layout is set, here or at every call (never a null one)
         assert set(constants) | {"SCRATCH"} | per_call == set(POINTERS), set(POINTERS)
 
@@ -326,10 +325,9 @@ class Kernel:
             issued: each run's command, (n,).
             believed: each run's believed full state, (n,).
             true_state: each run's true full state, (n,).
-            u_at: the address of ``u``'s first double, given when each of its rows is
-                contiguous doubles and the rows are a whole number of doubles apart (a task
-                run's rows of a block of uniforms): the C reads them in place; else ``u`` is
-                copied.
+            u_at: the address of ``u``'s first double, given when ``u`` is C-contiguous (a
+                task run's rows of a block the kernel drew, :meth:`draw`): the C reads them in
+                place; else ``u`` is copied.
         """
         width = self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
         if (width, u.shape[-1]) != self._outputs_for:
@@ -337,12 +335,8 @@ class Kernel:
         inputs = self._inputs
         if u_at is None:
             np.copyto(inputs[0], u, casting="unsafe")
-            u_at, stride = self._u_held, u.shape[-1]
-        else:
-            stride = u.strides[0] >> 3
+            u_at = self._u_held
         self.pointers[_U] = u_at
-        if stride != self._u_stride:
-            self.dims[_U_STRIDE] = self._u_stride = stride
         for held, given in zip(inputs[1:], (issued, believed, true_state), strict=True):
             np.copyto(held, given, casting="unsafe")
         (get_bottom, bottom), (get_top, top) = self._live_of
@@ -359,7 +353,7 @@ class Kernel:
         # new arrays for the caller (the kernel's own are written again at the next task run)
         tasks, applied, met, spent = map(np.ndarray.copy, self._outputs)
         if self._coded:
-            self.codes = self._codes.copy()
+            self.codes = self._codes  # (read before the next task run)
         self.touched = self._automata.shape[-1]
         return tasks, applied, met, spent
 

@@ -22,7 +22,6 @@
 enum dimension {
     N_RUNS, N_STATES, POSITIONS, DERIVATION, PRODUCTION_WIDTH, BOTTOM_SIZE, BOTTOM_WIDTH,
     TOP_SIZE, TOP_WIDTH, UNIFORMS, CHOICE_AT, OUTCOME_AT, BOTTOM_ACCELERATES, TOP_ACCELERATES,
-    U_STRIDE, /* doubles from one run's row of uniforms to the next's (at least UNIFORMS) */
     CODE_BASE, /* the task codes' base (TaskCodes.encode's arithmetic numbering), 0: none */
     N_DIMENSIONS
 };
@@ -79,7 +78,7 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
 {
     const int64_t n = dim[N_RUNS], S = dim[N_STATES], L = dim[POSITIONS], D = dim[DERIVATION];
     const int64_t LP = dim[PRODUCTION_WIDTH], AB = dim[BOTTOM_SIZE], KB = dim[BOTTOM_WIDTH];
-    const int64_t AT = dim[TOP_SIZE], KT = dim[TOP_WIDTH], US = dim[U_STRIDE];
+    const int64_t AT = dim[TOP_SIZE], KT = dim[TOP_WIDTH], US = dim[UNIFORMS];
     const int64_t choice_at = dim[CHOICE_AT], outcome_at = dim[OUTCOME_AT];
     const int b_means = (int)dim[BOTTOM_ACCELERATES], t_means = (int)dim[TOP_ACCELERATES];
     const int64_t code_base = dim[CODE_BASE];
