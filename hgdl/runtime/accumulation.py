@@ -267,10 +267,10 @@ class Accumulator:
             self._successes = counts[-1].copy()
             series[CUMULATIVE_SUCCESS] = counts / np.arange(first + 1, done + 1,
                                                              dtype=float)[:, None]
-        from hgdl.runtime.kernel import BUILD_AT
+        from hgdl.runtime.kernel import build_for
 
         keep = min(self.whole or 0, self.n)
-        build = self.n * self.iterations >= BUILD_AT  # compile the C as the kernel would
+        build = build_for(self.n, self.iterations)  # compile the C as the kernel would
         for name, values in series.items():
             block = spread_of(values, build)
             held = self._spreads.get(name)

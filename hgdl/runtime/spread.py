@@ -29,6 +29,7 @@ the memory check made before simulating.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -157,22 +158,25 @@ def spread_of(values: np.ndarray, build: bool | None = None) -> Spread:
     ``values.std(axis=1)`` and ``np.quantile(values, QUANTILES, axis=1)`` bit for bit, in C
     (:mod:`hgdl.runtime.spread_native`) where it can be had, else numpy.
 
-    ``build``: whether to compile the C on a cold cache (default: for at least
-    :data:`~hgdl.runtime.kernel.BUILD_AT` runs x iterations, as the simulation kernel)."""
+    ``build``: whether to compile the C on a cold cache (default: as the simulation kernel
+    would for ``values``' runs x iterations, :func:`hgdl.runtime.kernel.build_for`)."""
     its, n = values.shape[:2]
     w = math.prod(values.shape[2:])
     std = np.empty((its, w))
     quantiles = np.empty((len(QUANTILES), its, w))
     native = values.dtype == np.float64 and values.flags.c_contiguous and n * w > 0
-    if build is None:
-        from hgdl.runtime.kernel import BUILD_AT
+    function = None
+    if native:
+        from hgdl.runtime import spread_native
+        from hgdl.runtime.kernel import build_for
 
-        build = its * n >= BUILD_AT
+        function = spread_native.load(build_for(n, its) if build is None else build)
     for start in range(0, its, _BLOCK):
         stop = start + _BLOCK
         block = values[start:stop]
-        if not (native and _reduce_natively(block, std[start:stop], quantiles[:, start:stop],
-                                            build)):  # numpy (overwrites what the C wrote)
+        if not (function is not None and _reduce_natively(
+                function, block, std[start:stop], quantiles[:, start:stop])):
+            # numpy (overwrites what the C wrote)
             std[start:stop] = block.std(axis=1).reshape(len(block), w)
             quantiles[:, start:stop] = quantiles_of(block).reshape(len(QUANTILES), len(block), w)
     shape = values.shape[2:]
@@ -183,8 +187,8 @@ def spread_of(values: np.ndarray, build: bool | None = None) -> Spread:
 _ROWS = 2**19
 
 
-def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
-                     build: bool) -> bool:
+def _reduce_natively(function: Any, block: np.ndarray, std: np.ndarray,
+                     quantiles: np.ndarray) -> bool:
     """:func:`spread_of` of one block (its, runs, ...) in C, written into ``std`` (its, W) and
     ``quantiles`` (len(QUANTILES), its, W) (views of the whole series, W values per run and
     iteration); False where the C cannot be had, or some value of the block is not finite:
@@ -198,9 +202,6 @@ def _reduce_natively(block: np.ndarray, std: np.ndarray, quantiles: np.ndarray,
     np.quantile's quantiles (which zero numpy's partition puts at an order statistic)."""
     from hgdl.runtime import spread_native as c
 
-    function = c.load(build)
-    if function is None:
-        return False
     its, n = block.shape[:2]
     w = std.shape[1]
     flat = block.reshape(its, n, w)

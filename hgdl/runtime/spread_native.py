@@ -25,7 +25,7 @@ from hgdl.runtime.kernel import _enum
 __all__ = ["KINDS", "load", "scan"]
 
 _NAME = "spread_kernel"
-_SOURCE = native.source(Path(__file__).with_name("spread_kernel.c"))
+_SOURCE = native.source(Path(__file__).with_name("kernel") / "spread_kernel.c")
 _FLAGS = (*native.FLAGS, "-O3", "-funroll-loops", "-ffp-contract=off", "-fno-strict-aliasing")
 _LOADED: dict[str, Any] = {}
 _POINTER = ctypes.c_void_p
@@ -53,11 +53,10 @@ def load(build: bool) -> Any | None:
     compiler)."""
     from hgdl.runtime.kernel import mode
 
-    chosen = mode()
-    if chosen == "numpy":
+    if mode() == "numpy":
         return None
     return native.library_once(_LOADED, _NAME, _SOURCE, _open, (OSError, AttributeError), _warn,
-                               build or chosen == "kernel", flags=_FLAGS)
+                               build, flags=_FLAGS)
 
 
 def _address(array: np.ndarray) -> int:

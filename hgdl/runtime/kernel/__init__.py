@@ -44,7 +44,8 @@ from hgdl.runtime.views import Views, detects
 if TYPE_CHECKING:
     from hgdl.runtime.lockstep import Lockstep
 
-__all__ = ["BUILD_AT", "ENVIRONMENT", "Kernel", "attach", "load", "mode", "prepare", "unsupported"]
+__all__ = ["BUILD_AT", "ENVIRONMENT", "Kernel", "attach", "build_for", "load", "mode", "prepare",
+           "unsupported"]
 
 #: the environment variable that forces the numpy path (0) or the kernel (1)
 ENVIRONMENT = "HGDL_KERNEL"
@@ -183,7 +184,7 @@ def unsupported(program: Program, learn: bool = True) -> str | None:
     return None
 
 
-def _build(runs: int, iterations: int) -> bool:
+def build_for(runs: int, iterations: int) -> bool:
     """Whether a job of ``runs`` x ``iterations`` compiles the kernel on a cold cache."""
     return mode() == "kernel" or runs * iterations >= BUILD_AT
 
@@ -193,7 +194,7 @@ def prepare(program: Program, runs: int, iterations: int) -> Library | None:
     so that the worker processes inherit it, or the one warning that it cannot be had; the
     library, or None when the kernel will not simulate the program's task runs."""
     if mode() != "numpy" and unsupported(program) is None:
-        return load(_build(runs, iterations))
+        return load(build_for(runs, iterations))
     return None
 
 
@@ -201,7 +202,7 @@ def attach(lockstep: Lockstep, iterations: int) -> Kernel | None:
     """The kernel for ``lockstep`` (about to simulate ``iterations`` task runs), or None."""
     if mode() == "numpy" or unsupported(lockstep.program, lockstep.learn) is not None:
         return None
-    function = load(_build(lockstep.n, iterations))
+    function = load(build_for(lockstep.n, iterations))
     return None if function is None else Kernel(lockstep, function)
 
 

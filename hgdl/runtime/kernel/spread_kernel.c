@@ -25,38 +25,8 @@
 
 enum kind { QUANTILES_WRITTEN, SORT, NUMPY_QUANTILE, N_KINDS };
 
-/* numpy's pairwise summation of a contiguous double array (numpy/_core/src/umath/
- * loops_utils.h.src), what np.add.reduce over a contiguous last axis adds to its identity */
-static double pairwise_sum(const double *a, int64_t n)
-{
-    if (n < 8) {
-        double res = -0.0;
-        for (int64_t i = 0; i < n; i++) {
-            res += a[i];
-        }
-        return res;
-    }
-    if (n <= 128) {
-        double r[8];
-        int64_t i;
-        for (int k = 0; k < 8; k++) {
-            r[k] = a[k];
-        }
-        for (i = 8; i < n - (n % 8); i += 8) {
-            for (int k = 0; k < 8; k++) {
-                r[k] += a[i + k];
-            }
-        }
-        double res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]));
-        for (; i < n; i++) {
-            res += a[i];
-        }
-        return res;
-    }
-    int64_t n2 = n / 2;
-    n2 -= n2 % 8;
-    return pairwise_sum(a, n2) + pairwise_sum(a + n2, n - n2);
-}
+/* numpy's pairwise summation (pairwise_sum), as the kernel's */
+#include "hlsa_steps.h"
 
 static inline uint64_t bits(double x)
 {
