@@ -143,7 +143,7 @@ class Machine:
         :data:`~hgdl.runtime.workers.RUNS_PER_THREAD` runs and
         :data:`~hgdl.runtime.workers.GROUP_WORK` of the C kernels' work per task run (its runs
         times :func:`~hgdl.runtime.workers.kernel_work`, from the sizes of the learning
-        arrays: inspection's 1000 runs keep one group, the 7-event Markov machine's split),
+        arrays: inspection's 1000 runs and the 7-event Markov machine's split in two),
         when that is 2 or more, the kernels simulate it and the spread's per-run values held
         meanwhile stay within :data:`~hgdl.runtime.workers.THREAD_SPREAD_BYTES`, else 1
         (:func:`~hgdl.runtime.workers.thread_jobs`).  Any other

@@ -52,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="groups to split the runs into, on threads of this process for a table-driven "
         "machine, else in worker processes; results are identical whatever it is (default: "
         "every CPU when plant models run; for a table-driven machine the C kernels simulate, "
-        "up to every CPU with each group keeping 200 runs and 20,000 of the kernels' work per "
+        "up to every CPU with each group keeping 200 runs and 10,000 of the kernels' work per "
         "task run (its runs x the learning arrays' entries + 8), if 2 or more and the spread "
         "for --out/--csv/--plot fits in 128 MB; else 1)",
     )

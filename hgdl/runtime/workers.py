@@ -145,12 +145,13 @@ RUNS_PER_THREAD = 200
 #: derivation, the draws, the task counts), in entries of the learning arrays (below)
 KERNEL_BASE = 8
 #: the least work of the C kernels per group and task run, in entries of the learning arrays
-#: (:func:`kernel_work` times the group's runs), for which a group of its own pays: a second
-#: group costs about 0.7 - 1.3 ms per task run beyond the C it takes over (the GIL-held Python
-#: of every group, the GIL's hand-overs), against about 0.06 - 0.11 us of C per entry and run on
-#: this project's machine (docs/performance.md, "The default by the kernels' work per task
-#: run"): inspection's 1000 runs x 20 keep one group, the Markov machine's 1000 x 62 split
-GROUP_WORK = 20_000
+#: (:func:`kernel_work` times the group's runs), for which a group of its own pays: measured on
+#: this project's machine with the uniforms drawn and the task codes numbered in C (so less
+#: GIL-held Python per group), two groups of 500 runs and 10,000 - 11,500 entries each beat one
+#: group by 12 - 25 % of wall time (inspection 1000 runs x 20, four_algorithms 1600 x 13, the
+#: furnace's thesis 900 x 23; docs/performance.md, "The default by the kernels' work per task
+#: run")
+GROUP_WORK = 10_000
 #: the most bytes of per-run values (the spread over runs) that splitting over threads may hold
 #: beyond what one group reducing them block by block holds (hgdl.runtime.memory.spread_bytes)
 THREAD_SPREAD_BYTES = 128 * 2**20

@@ -219,19 +219,22 @@ def test_default_number_of_groups(monkeypatch):
     per, work = workers.RUNS_PER_THREAD, workers.GROUP_WORK
     with monkeypatch.context() as compiled:  # the rule where the C kernels run (any machine)
         compiled.setattr(workers, "_compiled", lambda program, runs, iterations: True)
-        # inspection 1000 x 500 (20 entries): one group; the Markov machine's 1000 (62): two
-        assert workers.thread_jobs(inspection, 1000, 500) == 1
+        # inspection 1000 x 500 (20 entries): two groups, 500 runs of it one; markov7's: two
+        assert workers.thread_jobs(inspection, 1000, 500) == 2
+        assert workers.thread_jobs(inspection, 500, 500) == 1
         assert workers.thread_jobs(markov, 1000, 600) == 2
         assert workers.thread_jobs(markov, 1000, 600, workers.THREAD_SPREAD_BYTES + 1) == 1
         for program in (inspection, markov, thesis):  # the least runs that make two groups
             least = max(2 * per, -(-2 * work // workers.kernel_work(program)))
             assert workers.thread_jobs(program, least - 1, 500) == 1
             assert workers.thread_jobs(program, least, 500) == 2
-        assert workers.thread_jobs(thesis, 1000, 500) == 1  # 23 entries, like inspection
+        assert workers.thread_jobs(thesis, 800, 500) == 1  # 23 entries: 18,400 < 2 x 10,000
+        assert workers.thread_jobs(thesis, 1000, 500) == 2
         compiled.setattr(workers, "cpus", lambda: 4)
-        assert workers.thread_jobs(inspection, 1000, 500) == 1
-        assert workers.thread_jobs(markov, 700, 600) == 2  # 4 CPUs, 3 x 200 runs, 2 x the work
-        assert workers.thread_jobs(markov, 1000, 600) == 3
+        assert workers.thread_jobs(inspection, 1000, 500) == 2  # 2 x 10,000 of work
+        assert workers.thread_jobs(markov, 700, 600) == 3  # 4 CPUs, 3 x 200 runs, 4 x the work
+        assert workers.thread_jobs(markov, 500, 600) == 2  # 2 x 200 runs, 3 x the work
+        assert workers.thread_jobs(markov, 1000, 600) == 4
         assert workers.thread_jobs(markov, 2000, 600) == 4
         wide = hgdl.loads(generated.state_variables(8)).program  # 296 entries: work to spare
         assert workers.kernel_work(wide) == base + 8 * 2 * 2 + 2**8  # 8 events, 2 states, 2 algs
@@ -265,7 +268,8 @@ def test_default_number_of_groups(monkeypatch):
     markov = hgdl.loads(generated.markov_machine(1000, 600))
     for machine, runs, spread, isolated, jobs in [
         (hgdl.load(INSPECTION), 2000, True, False, 2),  # 200 iterations: 58 MB more for the spread
-        (hgdl.load(INSPECTION), 1000, True, False, 1),  # too little work per group
+        (hgdl.load(INSPECTION), 1000, True, False, 2),
+        (hgdl.load(INSPECTION), 400, True, False, 1),  # too little work per group
         (hgdl.load(INSPECTION), 2000, True, True, 1),  # one worker process
         (markov, 1000, True, False, 1),  # the spread would hold 458 MB more
         (markov, 1000, False, False, 2),
