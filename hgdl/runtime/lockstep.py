@@ -135,8 +135,6 @@ class Lockstep:
         self.on_failure_abort = np.array([e.on_failure == "abort" for e in m.events])
         self.single_algorithm = [len(e.algorithms) == 1 for e in m.events]
         self._block: np.ndarray | None = None
-        self._block_at = 0  # the block's address
-        self._u_at: int | None = None  # this task run's rows' address, when the kernel drew them
         self._block_by_kernel: Any = None  # the kernel that drew the block (None: numpy)
         self._last_task = (
             np.full((self.n, 1), -1, dtype=np.int64),
@@ -180,15 +178,14 @@ class Lockstep:
         """This task run's uniforms, shape (n, layout.size) (a view); drawn per run in blocks
         of :data:`_CHUNK` task runs, each run's straight into its rows (runs, task runs, ...);
         by the compiled kernel where it runs, the same numbers into (task runs, runs, ...), so
-        that a task run's rows are contiguous (:meth:`Kernel.draw`).  :attr:`_u_at` is then
-        the address of the view's first double (else None)."""
+        that a task run's rows are contiguous (:meth:`Kernel.draw`; the kernel reads them in
+        place)."""
         if self._block is None or iteration - self._block_start >= _CHUNK:
             self._block_start = iteration
             size = self.layout.size
             shape = (_CHUNK, self.n, size) if self.kernel is not None else (self.n, _CHUNK, size)
             if self._block is None or self._block.shape != shape:
                 self._block = np.empty(shape)
-                self._block_at = self._block.ctypes.data
             self._block_by_kernel = self.kernel
             if self.kernel is not None:
                 self.kernel.draw(self._block)
@@ -197,9 +194,7 @@ class Lockstep:
                     g.random(out=rows)
         row = iteration - self._block_start
         if self._block_by_kernel is None:  # (the block's layout, whoever drew it)
-            self._u_at = None
             return self._block[:, row]
-        self._u_at = self._block_at + 8 * self.n * self.layout.size * row
         return self._block[row]
 
     def believe(self, iteration: int, true_s: np.ndarray) -> np.ndarray:
@@ -265,7 +260,7 @@ class Lockstep:
         self.last_true_state = true_s
         self.last_codes = None
         if self.kernel is not None:  # the same steps 4-7, compiled
-            done = self.kernel.task_run(u, self.issued, believed[0], true_s, self._u_at)
+            done = self.kernel.task_run(u, self.issued, believed[0], true_s)
             if done is not None:  # (None: a derivation went past the head, see below)
                 tasks, self.last_algorithms, met, spent = done
                 self._last_task = (tasks, believed.T, spent)

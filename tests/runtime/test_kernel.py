@@ -419,7 +419,7 @@ def test_a_kernel_attached_within_a_block_of_uniforms(
         k_tasks, k_met = kernel_lock.step(it)
         np.testing.assert_array_equal(k_tasks, tasks)
         np.testing.assert_array_equal(k_met, met)
-        assert (kernel_lock._u_at is None) == (it < 64), it  # the second block: the kernel's
+        assert (kernel_lock._block_by_kernel is None) == (it < 64), it  # the second: the kernel's
     for key, value in _state(numpy_lock).items():
         np.testing.assert_array_equal(_state(kernel_lock)[key], value, err_msg=key)
 

@@ -314,30 +314,29 @@ class Kernel:
                               self._generators.ctypes.data, block.ctypes.data)
 
     def task_run(
-        self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray,
-        u_at: int | None = None,
+        self, u: np.ndarray, issued: np.ndarray, believed: np.ndarray, true_state: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
         """Steps 4-7 for every run: (tasks (n, L), applied (n, L), met (n,), spent (n,)); None,
         with nothing updated, when a derivation goes past the head of the uniforms' rows
         (:mod:`hgdl.runtime.uniforms`: the numpy path then runs the task run).
 
         Args:
-            u: this task run's uniforms, (n, layout.size).
+            u: this task run's uniforms, (n, layout.size): read in place when they are
+                C-contiguous doubles (a task run's rows of a block the kernel drew,
+                :meth:`draw`), else copied.
             issued: each run's command, (n,).
             believed: each run's believed full state, (n,).
             true_state: each run's true full state, (n,).
-            u_at: the address of ``u``'s first double, given when ``u`` is C-contiguous (a
-                task run's rows of a block the kernel drew, :meth:`draw`): the C reads them in
-                place; else ``u`` is copied.
         """
         width = self.lockstep.width  # the task arrays' (hgdl.model.cost.task_width)
         if (width, u.shape[-1]) != self._outputs_for:
             self._allocate(width, u.shape)
         inputs = self._inputs
-        if u_at is None:
+        if u.dtype == np.float64 and u.flags.c_contiguous:
+            self.pointers[_U] = u.ctypes.data
+        else:
             np.copyto(inputs[0], u, casting="unsafe")
-            u_at = self._u_held
-        self.pointers[_U] = u_at
+            self.pointers[_U] = self._u_held
         for held, given in zip(inputs[1:], (issued, believed, true_state), strict=True):
             np.copyto(held, given, casting="unsafe")
         (get_bottom, bottom), (get_top, top) = self._live_of
