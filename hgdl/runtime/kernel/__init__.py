@@ -39,6 +39,7 @@ import numpy as np
 from hgdl import native
 from hgdl.records import frozen
 from hgdl.runtime.program import Program
+from hgdl.runtime.task_codes import TaskCodes
 from hgdl.runtime.views import Views, detects
 
 if TYPE_CHECKING:
@@ -246,9 +247,7 @@ class Kernel:
         self._keep: list[np.ndarray] = []
         for key, (array, dtype) in constants.items():
             self._set(key, np.ascontiguousarray(array, dtype=dtype))
-        from hgdl.runtime.task_codes import TaskCodes  # (imported by the lockstep already)
-
-        #: the task codes' numbering (the accumulator's, hgdl.runtime.accumulation)
+        #: the task codes' numbering (the accumulator's: hgdl.runtime.task_codes)
         self._task_codes = TaskCodes(len(program.machine.events))
         #: the last task run's task codes when the kernel ran it and numbers its tasks
         #: arithmetically (None: encode them from the tasks)
