@@ -126,7 +126,7 @@ def _write(path: str, tables: Tables) -> None:
         os.makedirs(os.path.dirname(path), exist_ok=True)
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             f.write(marshal.dumps(tables))
-    except (OSError, HgdlError):  # an unwritable cache: the tables serve this process only
+    except (OSError, ValueError, HgdlError):  # an unwritable cache: the tables serve this run
         pass
 
 
@@ -222,7 +222,7 @@ def generate(grammar: str) -> Tables | None:
                     patterns[terminal.name] = pattern.to_regexp()
         lexer_of.append(seen[id(basic)])
     root = contextual.root_lexer
-    return {
+    return _plain({
         "format": FORMAT,
         "grammar": grammar,
         "lark": lark.__version__,
@@ -236,4 +236,17 @@ def generate(grammar: str) -> Tables | None:
         "patterns": patterns,
         "ignore": tuple(sorted(root.ignore_types)),
         "newline": tuple(sorted(root.newline_types)),
-    }
+    })
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with every string made a plain ``str``: a Lark that built its grammar afresh
+    (no cache of its own yet) names rules and terminals with its ``Token``, a ``str`` subclass
+    that :mod:`marshal` cannot write."""
+    if isinstance(value, str):
+        return str(value)
+    if isinstance(value, dict):
+        return {_plain(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (tuple, list)):
+        return type(value)(_plain(v) for v in value)
+    return value

@@ -119,6 +119,49 @@ def test_a_stale_or_broken_cache_entry_is_rebuilt(tmp_path, monkeypatch) -> None
     assert marshal.loads(path.read_bytes())["grammar"] == grammar
 
 
+def test_a_machine_without_any_cache_checks_and_writes_one(tmp_path) -> None:
+    """A new machine: neither Lark's cache (in the temporary directory) nor hgdl's exists, so
+    Lark builds the grammar afresh and names rules with its ``Token``; the tables are written
+    with plain strings."""
+    import os
+
+    lark_tmp, cache = tmp_path / "tmp", tmp_path / "cache"
+    lark_tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(lark_tmp), HGDL_CACHE_DIR=str(cache))
+    for _ in range(2):  # the first run builds both caches, the second reads them
+        done = subprocess.run([sys.executable, "-m", "hgdl", "check",
+                               str(ROOT / "examples" / "furnace.hgd")],
+                              capture_output=True, text=True, env=env, timeout=120)
+        assert done.returncode == 0, done.stderr
+        assert "Traceback" not in done.stderr
+    assert list(lark_tmp.iterdir()), "Lark's own cache was not in the fresh directory"
+    written = list((cache / "grammar").iterdir())
+    assert len(written) == 1
+    assert marshal.loads(written[0].read_bytes())["grammar"] == grammar_text()
+
+
+def test_tables_of_a_fresh_lark_are_plain_and_the_same(monkeypatch) -> None:
+    import importlib
+
+    import lark
+
+    parse_module = importlib.import_module("hgdl.language.parse")
+    cached = tb.generate(grammar_text())
+
+    def fresh(grammar: str) -> lark.Lark:
+        return lark.Lark(grammar, parser="lalr", lexer="contextual", propagate_positions=True,
+                         maybe_placeholders=True, cache=False)
+
+    monkeypatch.setattr(parse_module, "lark_parser", fresh)
+    built = tb.generate(grammar_text())
+    assert built is not None and cached is not None
+    assert marshal.loads(marshal.dumps(built)) == built
+    assert len(built["actions"]) == len(cached["actions"])  # the numbering of states may differ
+    monkeypatch.setattr(tb, "_LOADED", {grammar_text(): built})
+    for path in FILES:
+        assert _agree(path.read_text(encoding="utf-8")) in ("same", "error"), path
+
+
 def test_an_unwritable_cache_still_parses(tmp_path, monkeypatch) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("")
