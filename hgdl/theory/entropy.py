@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hgdl.theory.logarithm import log2, numpy_is_libm
 from hgdl.theory.sums import sum_last
 
 __all__ = [
@@ -58,7 +59,8 @@ Array = NDArray[np.float64]
 
 
 def plogp(p: ArrayLike) -> Array:
-    """Elementwise ``p log2 p`` with ``0 log 0 = 0``.
+    """Elementwise ``p log2 p`` with ``0 log 0 = 0``, the logarithm the C library's
+    (:mod:`hgdl.theory.logarithm`: the same bits on every CPU).
 
     Args:
         p: probabilities in [0, 1], any shape.
@@ -67,6 +69,12 @@ def plogp(p: ArrayLike) -> Array:
         An array of the same shape, values in [-1/(e ln 2), 0].
     """
     p = np.asarray(p, dtype=float)
+    if not numpy_is_libm():  # the C library's log2, of the positive values only
+        out = np.zeros_like(p)
+        positive = p > 0.0
+        values = p[positive]
+        out[positive] = log2(values) * values
+        return out
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.log2(p, out=np.empty_like(p))
         out *= p  # p log2 p where p > 0; the rest is set to 0 below

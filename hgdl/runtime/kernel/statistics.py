@@ -35,6 +35,7 @@ import numpy as np
 
 from hgdl.runtime.accumulation import quantize_sum
 from hgdl.theory.entropy import binary_entropy
+from hgdl.theory.logarithm import log2
 
 if TYPE_CHECKING:
     from hgdl.runtime.entropies import EntropyLayout
@@ -299,8 +300,8 @@ class BlockSeries:
             dims[DIMENSIONS["D_TOUCHED"]] = depth
             self._shape_set = (rows, width, depth)
         count = self.changes(self._dims_at, self._pointers_at)
-        logs = compact[:count]  # numpy's logarithms (entropy.plogp), of positive values only
-        np.log2(logs, out=logs)
+        logs = compact[:count]  # the logarithms of entropy.plogp, of positive values only
+        log2(logs, out=logs)
         failed = self.function(self._dims_at, self._pointers_at, sums_at, values_at)
         if failed:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
