@@ -55,10 +55,20 @@ def source(path: Path) -> str:
     return _LOCAL_INCLUDE.sub(lambda m: source(path.with_name(m.group(1))), text)
 
 
+#: Why there is no cache directory when neither ``$HGDL_CACHE_DIR`` nor a home directory is set.
+NO_HOME = "no cache directory (no home directory); set HGDL_CACHE_DIR"
+
+
 def cache_dir() -> Path:
-    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``."""
+    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``; OSError (:data:`NO_HOME`)
+    when neither is set (a user without a password entry and no ``HOME``)."""
     configured = os.environ.get("HGDL_CACHE_DIR")
-    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
+    if configured:
+        return Path(configured)
+    try:
+        return Path.home() / ".cache" / "hgdl"
+    except (RuntimeError, KeyError) as exc:
+        raise OSError(NO_HOME) from exc
 
 
 def compiler() -> str:
@@ -138,7 +148,12 @@ def library(
         missing and ``compile_missing`` is False.
     """
     cc = compiler()
-    path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
+    try:
+        path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
+    except OSError as exc:  # no cache directory: nowhere to build nor find it
+        if compile_missing:
+            warn(str(exc))
+        return None
     if path.exists():
         try:
             return load(name, path), path

@@ -41,14 +41,14 @@ _LOADED: dict[str, Tables | None] = {}
 
 def _cache_dir() -> str:
     """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (as :func:`hgdl.native.cache_dir`, which
-    ``hgdl check`` does not import); RuntimeError when there is no home directory (as
-    ``Path.home()``: :mod:`pathlib` is not imported here)."""
+    ``hgdl check`` does not import); OSError when there is no home directory (as that
+    function: :mod:`pathlib` is not imported here)."""
     configured = os.environ.get("HGDL_CACHE_DIR")
     if configured:
         return configured
     home = os.path.expanduser("~")
     if home.startswith("~"):
-        raise RuntimeError("Could not determine home directory.")
+        raise OSError("no cache directory (no home directory); set HGDL_CACHE_DIR")
     return os.path.join(home, ".cache", "hgdl")
 
 
@@ -95,7 +95,7 @@ def load(grammar: str) -> Tables | None:
     if version is not None:
         try:
             path: str | None = _cache_path(grammar, version)
-        except (RuntimeError, KeyError):  # no home directory: no cache
+        except OSError:  # no home directory: no cache
             path = None
         tables = None if path is None else _read(path, grammar, version)
         if tables is None:

@@ -255,8 +255,8 @@ def _store(key: tuple[Any, ...], entries: dict[str, tuple[Any, ...]], imports: l
     from hgdl.errors import HgdlError
     from hgdl.files import atomic_path
 
-    path = _cache_file(key)
     try:
+        path = _cache_file(key)
         os.makedirs(os.path.dirname(path), exist_ok=True)
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             f.write(marshal.dumps((key, entries, imports)))

@@ -137,6 +137,14 @@ def recipe_path(name: str, recipe: bytes) -> Path:
     return cache_dir() / f"{name}-r{_key(recipe.decode('latin-1'), compiler())}.so"
 
 
+def _cached_alias(name: str, recipe: bytes) -> Path | None:
+    """:func:`recipe_path`, or None when there is no cache directory (the build then warns)."""
+    try:
+        return recipe_path(name, recipe)
+    except OSError:
+        return None
+
+
 def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     """:func:`compiled` of ``build()``, found on a warm cache without calling ``build``.
 
@@ -156,8 +164,8 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     Returns:
         as :func:`compiled`.
     """
-    alias = recipe_path(name, recipe)
-    if alias.exists():
+    alias = _cached_alias(name, recipe)
+    if alias is not None and alias.exists():
         try:
             return _load(name, alias)
         except RuntimeError:
@@ -166,7 +174,7 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     if function.name() != name:
         raise ValueError(f"compiled_recipe: built {function.name()!r}, expected {name!r}")
     result, library = _compiled(function)
-    if library is not None:
+    if library is not None and alias is not None:
         _alias(library, alias)
     return result
 
@@ -405,8 +413,8 @@ def source_library(
         one-time ``RuntimeWarning`` says so - for a missing compiler only if ``warn_missing``,
         so that a caller whose fallback warns itself gives one warning).
     """
-    alias = recipe_path(name, recipe + b"\0" + " ".join(flags).encode())
-    if alias.exists():
+    alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
+    if alias is not None and alias.exists():
         try:
             return load(name, alias), alias
         except broken:
@@ -418,7 +426,7 @@ def source_library(
 
     found = native.library(name, source(), load, broken, warn, flags=flags,
                            extra=(casadi_version(),))
-    if found is not None:
+    if found is not None and alias is not None:
         _alias(found[1], alias)
     return found
 
