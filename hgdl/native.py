@@ -14,7 +14,8 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
 * Concurrency: each build happens in its own temporary directory inside the cache directory and
   the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
   processes never see a half-written file; at worst two of them build the same entry.
-* A stale or broken entry (one that fails to load) is deleted and rebuilt.
+* A stale or broken entry (one that fails to load, or a truncated file: :func:`intact`) is
+  deleted and rebuilt.
 * A source's own headers (``#include "name.h"``, next to it) are inlined by :func:`source`, so
   the key covers them and the build needs no include path.
 * The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
@@ -34,8 +35,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
-__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "source",
-           "warn_once"]
+__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "intact", "library",
+           "source", "warn_once"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -111,6 +112,48 @@ def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) ->
         os.replace(library_file, target)
 
 
+#: Per ELF class (1: 32-bit, 2: 64-bit): the header's fields after ``e_ident``, and the format
+#: and offsets of a program header's ``p_type``, ``p_offset`` and ``p_filesz``.
+_ELF = {1: ("HHIIIIIHHHHHH", "I", 4, 16), 2: ("HHIQQQIHHHHHH", "Q", 8, 32)}
+
+
+def intact(path: Path) -> bool:
+    """False for a shared library cut short: an ELF file whose program segments or section
+    table reach beyond its end (loading one maps pages past the end of the file, and the first
+    touch of them kills the process with SIGBUS instead of raising).  A file that is not ELF
+    (another system's format) is left to the loader."""
+    import struct
+
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            head = f.read(64)
+            if head[:4] != b"\x7fELF":
+                return True
+            layout = _ELF.get(head[4])
+            order = {1: "<", 2: ">"}.get(head[5])
+            if layout is None or order is None:
+                return False
+            header, word, at_offset, at_size = layout
+            fields = struct.unpack_from(order + header, head, 16)
+            ph_off, sh_off = fields[4], fields[5]
+            ph_size, ph_count, sh_size, sh_count = fields[8], fields[9], fields[10], fields[11]
+            if ph_off + ph_size * ph_count > size or sh_off + sh_size * sh_count > size:
+                return False
+            f.seek(ph_off)
+            table = f.read(ph_size * ph_count)
+            for i in range(ph_count):
+                base = i * ph_size
+                p_type = struct.unpack_from(order + "I", table, base)[0]
+                p_offset = struct.unpack_from(order + word, table, base + at_offset)[0]
+                p_filesz = struct.unpack_from(order + word, table, base + at_size)[0]
+                if p_type != 0 and p_offset + p_filesz > size:
+                    return False
+    except (OSError, struct.error):
+        return False
+    return True
+
+
 def warn_once(name: str, message: str) -> None:
     """One ``RuntimeWarning`` per process and ``name``."""
     if name in _WARNED:
@@ -156,9 +199,11 @@ def library(
         return None
     if path.exists():
         try:
-            return load(name, path), path
+            if intact(path):
+                return load(name, path), path
         except broken:
-            path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+            pass
+        path.unlink(missing_ok=True)  # broken, truncated or stale entry: rebuild it
     if not compile_missing:
         return None
     import shutil

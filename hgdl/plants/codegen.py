@@ -167,9 +167,11 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     alias = _cached_alias(name, recipe)
     if alias is not None and alias.exists():
         try:
-            return _load(name, alias)
+            if native.intact(alias):
+                return _load(name, alias)
         except RuntimeError:
-            alias.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+            pass
+        alias.unlink(missing_ok=True)  # broken, truncated or stale entry: rebuild it
     function = build()
     if function.name() != name:
         raise ValueError(f"compiled_recipe: built {function.name()!r}, expected {name!r}")
@@ -416,9 +418,11 @@ def source_library(
     alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
     if alias is not None and alias.exists():
         try:
-            return load(name, alias), alias
+            if native.intact(alias):
+                return load(name, alias), alias
         except broken:
-            alias.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+            pass
+        alias.unlink(missing_ok=True)  # broken, truncated or stale entry: rebuild it
 
     def warn(why: str) -> None:
         if warn_missing or not why.startswith("no C compiler"):
