@@ -140,8 +140,10 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
-    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_path`)."""
-    data = text.encode("utf-8")
+    """Write ``text`` (UTF-8) to ``path`` atomically (see :func:`atomic_path`).  A file name
+    that is not valid in the locale's encoding and is quoted in ``text`` (Python holds its bytes
+    as lone surrogates) is written back as those very bytes."""
+    data = text.encode("utf-8", "surrogateescape")
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
         f.write(data)
         f.flush()

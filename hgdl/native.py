@@ -101,7 +101,7 @@ def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) ->
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
         c_file = Path(work) / "source.c"
-        c_file.write_text(source)
+        c_file.write_text(source, encoding="utf-8")
         library_file = Path(work) / target.name
         subprocess.run(
             [cc, *flags, str(c_file), "-o", str(library_file), "-lm"],

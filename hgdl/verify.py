@@ -121,7 +121,7 @@ def check(
     sp = stormpy()
     with tempfile.TemporaryDirectory(prefix="hgdl-verify-") as folder:
         path = Path(folder) / "model.prism"
-        path.write_text(model_text, encoding="utf-8")
+        path.write_text(model_text, encoding="utf-8", errors="surrogateescape")
         with _quiet():
             try:
                 program = sp.parse_prism_program(str(path))

@@ -231,11 +231,41 @@ def _silence_stdout() -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
 
 
+def _escape_what_stdout_cannot_encode() -> None:
+    """Under a locale that cannot encode every character (``LC_ALL=C`` with ``PYTHONUTF8=0``:
+    ASCII), print a description's non-ASCII text as ``\\xfc`` escapes, as standard error does,
+    and a file name's undecodable bytes as those bytes, instead of failing with
+    UnicodeEncodeError."""
+    import codecs
+
+    codecs.register_error("hgdl.escape", _escape)
+    reconfigure = getattr(sys.stdout, "reconfigure", None)
+    if reconfigure is not None:
+        with contextlib.suppress(ValueError, OSError):
+            reconfigure(errors="hgdl.escape")
+
+
+def _escape(error: UnicodeError) -> tuple[bytes, int]:
+    """The ``hgdl.escape`` encoding error handler: ``surrogateescape`` for a file name's bytes
+    (lone surrogates U+DC80 - U+DCFF), ``backslashreplace`` for any other character."""
+    if not isinstance(error, UnicodeEncodeError):
+        raise error
+    out = bytearray()
+    for char in error.object[error.start:error.end]:
+        code = ord(char)
+        if 0xDC80 <= code <= 0xDCFF:
+            out.append(code - 0xDC00)
+        else:
+            out += char.encode("ascii", "backslashreplace")
+    return bytes(out), error.end
+
+
 def _main(argv: Sequence[str] | None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     if sys.stdout is None:  # started with standard output closed (`hgdl check f >&-`)
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
+    _escape_what_stdout_cannot_encode()
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:
         # the subcommand first (`hgdl check f`): its parser alone; else every one, for help
