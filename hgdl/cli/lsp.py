@@ -27,6 +27,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"hgdl lsp: the language server needs pygls and lsprotocol: {INSTALL}",
               file=sys.stderr)
         return EXIT_USAGE
+    if sys.stdin is None:  # started with standard input closed (`hgdl lsp <&-`)
+        print("hgdl lsp: standard input is closed", file=sys.stderr)
+        return EXIT_USAGE
     from hgdl.lsp.server import main
 
     return main()
