@@ -98,8 +98,14 @@ def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) ->
     import subprocess  # (here, with tempfile: a job whose libraries are cached never builds)
     import tempfile
 
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        scratch = tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent)
+    except OSError as exc:  # a read-only cache, a file where the folder should be
+        why = ("not a directory" if isinstance(exc, FileExistsError | NotADirectoryError)
+               else exc.strerror or str(exc))
+        raise OSError(f"cannot write the cache directory {target.parent}: {why}") from exc
+    with scratch as work:
         c_file = Path(work) / "source.c"
         c_file.write_text(source, encoding="utf-8")
         library_file = Path(work) / target.name

@@ -245,6 +245,23 @@ def _escape_what_stdout_cannot_encode() -> None:
             reconfigure(errors="hgdl.escape")
 
 
+def _hgdl_warnings_on_one_line() -> None:
+    """hgdl's own warnings (``hgdl: cannot compile ...``) printed as their one line, without the
+    ``FILE:LINE: RuntimeWarning:`` prefix and source line of hgdl's code that says it."""
+    import warnings
+
+    shown = warnings.formatwarning
+
+    def formatwarning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, line: str | None = None) -> str:
+        text = str(message)
+        if text.startswith("hgdl: "):
+            return text + "\n"
+        return shown(message, category, filename, lineno, line)
+
+    warnings.formatwarning = formatwarning
+
+
 def _escape(error: UnicodeError) -> tuple[bytes, int]:
     """The ``hgdl.escape`` encoding error handler: ``surrogateescape`` for a file name's bytes
     (lone surrogates U+DC80 - U+DCFF), ``backslashreplace`` for any other character."""
@@ -266,6 +283,7 @@ def _main(argv: Sequence[str] | None) -> int:
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
     _escape_what_stdout_cannot_encode()
+    _hgdl_warnings_on_one_line()
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:
         # the subcommand first (`hgdl check f`): its parser alone; else every one, for help
