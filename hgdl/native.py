@@ -20,7 +20,8 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   the key covers them and the build needs no include path.
 * The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
-  with one ``RuntimeWarning`` per process and name.
+  with one ``RuntimeWarning`` per process and name, and a reason common to every library (no
+  compiler, no cache directory or one that cannot be written) is said once per process.
 
 Only the standard library is imported here.
 """
@@ -136,8 +137,8 @@ def intact(path: Path) -> bool:
             head = f.read(64)
             if head[:4] != b"\x7fELF":
                 return True
-            layout = _ELF.get(head[4])
-            order = {1: "<", 2: ">"}.get(head[5])
+            layout = _ELF.get(head[4]) if len(head) == 64 else None
+            order = {1: "<", 2: ">"}.get(head[5]) if len(head) == 64 else None
             if layout is None or order is None:
                 return False
             header, word, at_offset, at_size = layout
@@ -196,6 +197,7 @@ def library(
         (loaded, path), or None when there is no compiler, the build fails, or the entry is
         missing and ``compile_missing`` is False.
     """
+    warn = _once_per_cause(warn)
     cc = compiler()
     try:
         path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
@@ -228,6 +230,22 @@ def library(
     except broken as exc:
         warn(str(exc)[:200])
     return None
+
+
+def _once_per_cause(warn: Callable[[str], None]) -> Callable[[str], None]:
+    """``warn`` silent for a reason that already gave a warning in this process (no compiler,
+    a cache directory that cannot be written: one warning, not one per library)."""
+
+    def once(reason: str) -> None:
+        cause = f"cause:{reason}"
+        if cause in _WARNED:
+            return
+        before = len(_WARNED)
+        warn(reason)
+        if len(_WARNED) > before:  # it warned (a caller may stay silent for some reasons)
+            _WARNED.add(cause)
+
+    return once
 
 
 def library_once(

@@ -1,0 +1,251 @@
+"""A brand-new machine and hostile environments, each command in a subprocess with real caches
+and real compilers: no cache yet, no home directory, a cache that cannot be written, no C
+compiler, two processes building the same library at once, truncated cache entries, an ASCII
+locale with non-ASCII text and file names, standard input closed.  Each ends in success with
+the results of a normal environment, or in one line and a documented exit code (docs/cli.md),
+never a traceback."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from hgdl import native
+
+ROOT = Path(__file__).resolve().parents[2]
+INSPECTION = ROOT / "examples" / "inspection.hgd"
+FOUR = ROOT / "examples" / "four_algorithms.hgd"
+SIMULATE = ["simulate", str(INSPECTION), "--runs", "20", "--iterations", "30", "--quiet"]
+
+#: Python started with no home directory at all: HOME unset (below) and no password entry.
+_NO_PASSWORD_ENTRY = """
+import pwd
+def _missing(uid):
+    raise KeyError(f"getpwuid(): uid not found: {uid}")
+pwd.getpwuid = _missing
+"""
+
+
+def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
+          stdin: int | None = subprocess.DEVNULL, timeout: float = 120,
+          ) -> subprocess.CompletedProcess[str]:
+    """``python -m hgdl ARGS`` with the environment changed by ``env`` (None: unset)."""
+    full = dict(os.environ, PYTHONPATH=str(ROOT))
+    for name in ("HGDL_CACHE_DIR", "HGDL_KERNEL", "MPLCONFIGDIR"):
+        full.pop(name, None)
+    for name, value in env.items():
+        if value is None:
+            full.pop(name, None)
+        else:
+            full[name] = value
+    done = subprocess.run([sys.executable, "-m", "hgdl", *args], env=full, cwd=cwd or ROOT,
+                          capture_output=True, text=True, timeout=timeout, stdin=stdin,
+                          errors="replace")
+    assert "Traceback" not in done.stderr, done.stderr
+    return done
+
+
+def _results(path: Path) -> dict[str, object]:
+    """A results file without the one field that differs between identical runs."""
+    document = json.loads(path.read_text(encoding="utf-8"))
+    document.pop("elapsed_seconds")
+    document.pop("file", None)
+    return document
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    """The inspection machine's results in an ordinary environment (numpy's task runs)."""
+    folder = tmp_path_factory.mktemp("reference")
+    out = folder / "r.json"
+    done = _hgdl([*SIMULATE, "--out", str(out)],
+                 {"HGDL_CACHE_DIR": str(folder / "cache"), "HGDL_KERNEL": "0"})
+    assert done.returncode == 0, done.stderr
+    return _results(out)
+
+
+def _warnings(stderr: str) -> list[str]:
+    return [line for line in stderr.splitlines() if line.startswith("hgdl: cannot compile")]
+
+
+def test_an_empty_home_and_temporary_folder_write_every_cache(tmp_path: Path, reference) -> None:
+    home, temporary = tmp_path / "home", tmp_path / "tmp"
+    home.mkdir()
+    temporary.mkdir()
+    env = {"HOME": str(home), "TMPDIR": str(temporary), "HGDL_KERNEL": "1"}
+    assert _hgdl(["check", str(INSPECTION)], env).returncode == 0
+    out = tmp_path / "r.json"
+    done = _hgdl([*SIMULATE, "--out", str(out), "--csv", str(tmp_path / "csv"),
+                  "--plot", str(tmp_path / "r.png")], env)
+    assert done.returncode == 0, done.stderr
+    assert _warnings(done.stderr) == []
+    assert _results(out) == reference
+    cache = home / ".cache" / "hgdl"
+    assert list((cache / "grammar").glob("*.marshal"))
+    assert [p.name for p in cache.glob("hlsa_kernel-*.so")]
+    assert (tmp_path / "r.png").stat().st_size > 0  # matplotlib without MPLCONFIGDIR
+
+
+def test_no_home_directory_runs_without_a_cache(tmp_path: Path, reference) -> None:
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(_NO_PASSWORD_ENTRY)
+    env = {"HOME": None, "HGDL_KERNEL": "1",
+           "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)])}
+    assert _hgdl(["check", str(INSPECTION)], env).returncode == 0
+    out = tmp_path / "r.json"
+    done = _hgdl([*SIMULATE, "--out", str(out)], env)
+    assert done.returncode == 0, done.stderr  # was RuntimeError: Could not determine home ...
+    assert _warnings(done.stderr) == [
+        "hgdl: cannot compile the simulation kernel (no cache directory (no home directory); "
+        "set HGDL_CACHE_DIR); simulating with numpy (same results, slower)"]
+    assert _results(out) == reference
+
+
+@pytest.mark.parametrize("where", ["a file", "under a file"])
+def test_a_cache_directory_that_cannot_be_written(tmp_path: Path, reference, where) -> None:
+    blocker = tmp_path / "cache"
+    blocker.write_text("not a folder")
+    cache = blocker if where == "a file" else blocker / "hgdl"
+    out = tmp_path / "r.json"
+    done = _hgdl([*SIMULATE, "--out", str(out)],
+                 {"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1"})
+    assert done.returncode == 0, done.stderr
+    assert _warnings(done.stderr) == [
+        f"hgdl: cannot compile the simulation kernel (cannot write the cache directory {cache}: "
+        "not a directory); simulating with numpy (same results, slower)"]
+    assert _results(out) == reference
+    assert blocker.read_text() == "not a folder"
+
+
+def test_no_c_compiler_falls_back_to_numpy_with_one_warning(tmp_path: Path, reference) -> None:
+    out = tmp_path / "r.json"
+    missing = str(tmp_path / "no-such-cc")
+    done = _hgdl([*SIMULATE, "--out", str(out)],
+                 {"HGDL_CACHE_DIR": str(tmp_path / "cache"), "HGDL_KERNEL": "1", "CC": missing})
+    assert done.returncode == 0, done.stderr
+    assert _warnings(done.stderr) == [
+        f"hgdl: cannot compile the simulation kernel (no C compiler {missing!r}); "
+        "simulating with numpy (same results, slower)"]
+    assert _results(out) == reference
+
+
+def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
+                                                                reference) -> None:
+    cache = tmp_path / "cache"
+    full = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_CACHE_DIR=str(cache), HGDL_KERNEL="1")
+    full.pop("MPLCONFIGDIR", None)
+    outs = [tmp_path / f"r{i}.json" for i in range(2)]
+    started = [subprocess.Popen([sys.executable, "-m", "hgdl", *SIMULATE, "--out", str(out)],
+                                env=full, cwd=ROOT, stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+               for out in outs]
+    for process in started:
+        _, stderr = process.communicate(timeout=120)
+        assert process.returncode == 0 and "Traceback" not in stderr, stderr
+        assert _warnings(stderr) == []
+    assert _results(outs[0]) == _results(outs[1]) == reference
+    built = list(cache.glob("hlsa_kernel-*.so"))
+    assert len(built) == 1 and native.intact(built[0])
+    assert [p.name for p in cache.iterdir() if p.name.startswith(".build-")] == []
+
+
+def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference) -> None:
+    cache = tmp_path / "cache"
+    env = {"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1"}
+    out = tmp_path / "r.json"
+    assert _hgdl([*SIMULATE, "--out", str(out)], env).returncode == 0
+    (kernel,) = cache.glob("hlsa_kernel-*.so")
+    (tables,) = (cache / "grammar").glob("*.marshal")
+    size, table_size = kernel.stat().st_size, tables.stat().st_size
+    kernel.write_bytes(kernel.read_bytes()[:4096])  # loading it killed the process (SIGBUS)
+    tables.write_bytes(tables.read_bytes()[:100])
+    done = _hgdl([*SIMULATE, "--out", str(out)], env)
+    assert done.returncode == 0, done.stderr
+    assert _warnings(done.stderr) == []
+    assert _results(out) == reference
+    assert kernel.stat().st_size == size and native.intact(kernel)
+    assert _hgdl(["check", str(INSPECTION)], env).returncode == 0
+    assert tables.stat().st_size == table_size
+
+
+def test_intact_finds_a_library_cut_anywhere(tmp_path: Path) -> None:
+    import shutil
+
+    if shutil.which(native.compiler()) is None:
+        pytest.skip("no C compiler")
+    elf = tmp_path / "whole.so"
+    native.build("int answer(void) { return 42; }\n", native.compiler(), elf)
+    data = elf.read_bytes()
+    assert native.intact(elf)
+    for cut in (4, 63, 64, 200, len(data) // 2, len(data) - 1):
+        part = tmp_path / f"cut{cut}.so"
+        part.write_bytes(data[:cut])
+        assert not native.intact(part), cut
+    other = tmp_path / "other.so"
+    other.write_bytes(b"\xcf\xfa\xed\xfe" + bytes(100))  # not ELF: left to the loader
+    assert native.intact(other)
+
+
+def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> None:
+    folder = tmp_path / "dir é ü"
+    folder.mkdir()
+    text = FOUR.read_text(encoding="utf-8").replace(
+        '"A four-algorithm learning automaton (thesis section 6.2.3)"',
+        '"Lernautomat für vier Algorithmen — 6.2.3"')
+    machine = folder / "vier ä.hgd"
+    machine.write_text(text, encoding="utf-8")
+    env = {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONIOENCODING": None,
+           "HGDL_CACHE_DIR": str(tmp_path / "cache ä")}
+    done = _hgdl(["check", str(machine)], env)
+    assert done.returncode == 0, done.stderr  # was UnicodeEncodeError
+    assert "Lernautomat f\\xfcr vier Algorithmen \\u2014 6.2.3" in done.stdout
+    exported = folder / "export ü.prism"
+    done = _hgdl(["export", str(machine), "--to", "prism", "-o", str(exported)], env)
+    assert done.returncode == 0, done.stderr  # was UnicodeEncodeError (surrogates)
+    assert str(machine).encode("utf-8") in exported.read_bytes()
+    out = folder / "r ü.json"
+    done = _hgdl(["simulate", str(machine), "--runs", "2", "--iterations", "5", "--quiet",
+                  "--out", str(out), "--csv", str(folder / "csv ü")], env)
+    assert done.returncode == 0, done.stderr
+    assert json.loads(out.read_text(encoding="utf-8"))["machine"] == "four_algorithms"
+
+
+def test_standard_input_closed(tmp_path: Path) -> None:
+    env = {"HGDL_CACHE_DIR": str(tmp_path / "cache")}
+    code = ("import os, subprocess, sys; os.close(0); "  # the child starts with fd 0 closed
+            "sys.exit(subprocess.run(sys.argv[1:], stdin=None).returncode)")
+    for args, expected in ((["check", str(INSPECTION)], 0), (["lsp"], 2)):
+        full = dict(os.environ, PYTHONPATH=str(ROOT), **env)
+        done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
+                              env=full, cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert "Traceback" not in done.stderr, done.stderr
+        assert done.returncode == expected, (args, done.stderr)
+        if expected == 2:
+            assert done.stderr.strip() == "hgdl lsp: standard input is closed"
+
+
+@pytest.mark.slow
+def test_robot_on_a_cold_then_truncated_cache(tmp_path: Path) -> None:
+    """The robot's e1 CasADi code generated, compiled and cached on a cold cache; a truncated
+    artefact then rebuilt; the results the same each time."""
+    robot = ROOT / "examples" / "robot.hgd"
+    cache = tmp_path / "cache"
+    env = {"HGDL_CACHE_DIR": str(cache), "HOME": str(tmp_path)}
+    args = ["simulate", str(robot), "--runs", "2", "--iterations", "5", "--quiet", "--out"]
+    first, second = tmp_path / "a.json", tmp_path / "b.json"
+    done = _hgdl([*args, str(first)], env, timeout=600)
+    assert done.returncode == 0 and _warnings(done.stderr) == [], done.stderr
+    libraries = sorted(cache.glob("e1_*.so"))
+    assert libraries
+    for library in libraries:
+        library.write_bytes(library.read_bytes()[:5000])
+    done = _hgdl([*args, str(second)], env, timeout=600)
+    assert done.returncode == 0 and _warnings(done.stderr) == [], done.stderr
+    assert _results(first) == _results(second)
+    assert all(native.intact(p) for p in cache.glob("e1_*.so"))
