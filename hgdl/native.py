@@ -28,6 +28,7 @@ Only the standard library is imported here.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
@@ -36,8 +37,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
-__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "intact", "library",
-           "source", "warn_once"]
+__all__ = ["FLAGS", "cache_dir", "cached", "compiler", "key", "entry", "build", "intact",
+           "library", "source", "warn_once"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -205,13 +206,9 @@ def library(
         if compile_missing:
             warn(str(exc))
         return None
-    if path.exists():
-        try:
-            if intact(path):
-                return load(name, path), path
-        except broken:
-            pass
-        path.unlink(missing_ok=True)  # broken, truncated or stale entry: rebuild it
+    found = cached(name, path, load, broken)
+    if found is not None:
+        return found, path
     if not compile_missing:
         return None
     import shutil
@@ -229,6 +226,27 @@ def library(
         warn(str(exc)[:200])
     except broken as exc:
         warn(str(exc)[:200])
+    return None
+
+
+def cached(name: str, path: Path, load: Callable[[str, Path], Loaded],
+           broken: tuple[type[BaseException], ...]) -> Loaded | None:
+    """``load(name, path)`` of a cache entry, or None when it is missing or cannot be read (a
+    cache folder without read permission); an entry that is broken (``load`` raises one of
+    ``broken``), truncated (:func:`intact`) or stale is deleted, where the cache allows it."""
+    try:
+        if not path.exists():
+            return None
+    except OSError:  # the folder cannot be searched
+        return None
+    try:
+        if intact(path):
+            return load(name, path)
+    except broken:
+        pass
+    # rebuilt by the caller; in a read-only cache the build that follows says why it cannot be
+    with contextlib.suppress(OSError):
+        path.unlink(missing_ok=True)
     return None
 
 

@@ -165,13 +165,9 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
         as :func:`compiled`.
     """
     alias = _cached_alias(name, recipe)
-    if alias is not None and alias.exists():
-        try:
-            if native.intact(alias):
-                return _load(name, alias)
-        except RuntimeError:
-            pass
-        alias.unlink(missing_ok=True)  # broken, truncated or stale entry: rebuild it
+    found = None if alias is None else native.cached(name, alias, _load, (RuntimeError,))
+    if found is not None:
+        return found
     function = build()
     if function.name() != name:
         raise ValueError(f"compiled_recipe: built {function.name()!r}, expected {name!r}")
@@ -416,13 +412,9 @@ def source_library(
         so that a caller whose fallback warns itself gives one warning).
     """
     alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
-    if alias is not None and alias.exists():
-        try:
-            if native.intact(alias):
-                return load(name, alias), alias
-        except broken:
-            pass
-        alias.unlink(missing_ok=True)  # broken, truncated or stale entry: rebuild it
+    found_alias = None if alias is None else native.cached(name, alias, load, broken)
+    if found_alias is not None and alias is not None:
+        return found_alias, alias
 
     def warn(why: str) -> None:
         if warn_missing or not why.startswith("no C compiler"):

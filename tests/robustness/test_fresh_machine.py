@@ -249,3 +249,73 @@ def test_robot_on_a_cold_then_truncated_cache(tmp_path: Path) -> None:
     assert done.returncode == 0 and _warnings(done.stderr) == [], done.stderr
     assert _results(first) == _results(second)
     assert all(native.intact(p) for p in cache.glob("e1_*.so"))
+
+
+def test_a_cache_entry_that_cannot_be_searched_or_removed_is_passed_by(
+        tmp_path: Path, monkeypatch) -> None:
+    """A cache folder without read or write permission: the entry counts as missing (was an
+    OSError that the command line reported as standard output failing, exit 2)."""
+    entry = tmp_path / "lib-0.so"
+    entry.write_bytes(b"\x7fELF")  # cut short: to be removed
+
+    def refused(self: Path, *args: object, **kwargs: object) -> bool:
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "unlink", refused)
+    assert native.cached("lib", entry, lambda name, path: path, (OSError,)) is None
+    monkeypatch.setattr(Path, "exists", refused)
+    assert native.cached("lib", entry, lambda name, path: path, (OSError,)) is None
+
+
+def _as_another_user() -> list[str] | None:
+    """The prefix that runs a command as a user other than root (None: not possible here)."""
+    import shutil
+
+    if os.geteuid() != 0:
+        return []
+    if shutil.which("setpriv") is None:
+        return None
+    return ["setpriv", "--reuid", "65534", "--regid", "65534", "--clear-groups"]
+
+
+def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
+                                                  monkeypatch) -> None:
+    prefix = _as_another_user()
+    if prefix is None:
+        pytest.skip("root, and no setpriv to run as another user")
+    import tempfile
+
+    shared = Path(tempfile.mkdtemp(prefix="hgdl-readonly-"))  # searchable by that user
+    try:
+        shared.chmod(0o755)
+        cache = shared / "cache"
+        cache.mkdir()
+        full = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_CACHE_DIR=str(cache),
+                    HGDL_KERNEL="1")
+        subprocess.run([sys.executable, "-m", "hgdl", "check", str(INSPECTION)], env=full,
+                       check=True, capture_output=True, timeout=120)
+        from hgdl.runtime import kernel
+
+        monkeypatch.setenv("HGDL_CACHE_DIR", str(cache))
+        entry = native.entry(kernel._NAME, kernel._C_SOURCE, kernel._FLAGS)
+        entry.write_bytes(b"\x7fELF")  # the kernel's very entry, cut short
+        for path in (cache, *cache.rglob("*")):
+            path.chmod(0o555 if path.is_dir() else 0o444)
+        output = shared / "out"
+        output.mkdir()
+        output.chmod(0o777)
+        out = output / "r.json"
+        done = subprocess.run([*prefix, sys.executable, "-m", "hgdl", *SIMULATE, "--out",
+                               str(out)], env=full, cwd=ROOT, capture_output=True, text=True,
+                              timeout=120, stdin=subprocess.DEVNULL)
+        if prefix and done.returncode == 126:
+            pytest.skip("this Python cannot be run by another user")
+        assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+        assert [w for w in _warnings(done.stderr) if "Permission denied" not in w] == []
+        assert _results(out) == reference
+    finally:
+        for path in (shared, *shared.rglob("*")):
+            path.chmod(0o755)
+        import shutil
+
+        shutil.rmtree(shared)
