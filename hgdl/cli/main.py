@@ -231,18 +231,19 @@ def _silence_stdout() -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
 
 
-def _escape_what_stdout_cannot_encode() -> None:
+def _escape_what_the_locale_cannot_encode() -> None:
     """Under a locale that cannot encode every character (``LC_ALL=C`` with ``PYTHONUTF8=0``:
-    ASCII), print a description's non-ASCII text as ``\\xfc`` escapes, as standard error does,
-    and a file name's undecodable bytes as those bytes, instead of failing with
-    UnicodeEncodeError."""
+    ASCII), print a description's non-ASCII text as ``\\xfc`` escapes (as standard error did),
+    and a file name's undecodable bytes as those bytes, on standard output (instead of failing
+    with UnicodeEncodeError) and standard error."""
     import codecs
 
     codecs.register_error("hgdl.escape", _escape)
-    reconfigure = getattr(sys.stdout, "reconfigure", None)
-    if reconfigure is not None:
-        with contextlib.suppress(ValueError, OSError):
-            reconfigure(errors="hgdl.escape")
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            with contextlib.suppress(ValueError, OSError):
+                reconfigure(errors="hgdl.escape")
 
 
 def _hgdl_warnings_on_one_line() -> None:
@@ -282,7 +283,7 @@ def _main(argv: Sequence[str] | None) -> int:
     if sys.stdout is None:  # started with standard output closed (`hgdl check f >&-`)
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
-    _escape_what_stdout_cannot_encode()
+    _escape_what_the_locale_cannot_encode()
     _hgdl_warnings_on_one_line()
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:

@@ -214,6 +214,7 @@ def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> N
                   "--out", str(out), "--csv", str(folder / "csv ü")], env)
     assert done.returncode == 0, done.stderr
     assert json.loads(out.read_text(encoding="utf-8"))["machine"] == "four_algorithms"
+    assert f"hgdl: wrote {out}" in done.stderr  # the name's own bytes, not \udcc3 escapes
 
 
 def test_standard_input_closed(tmp_path: Path) -> None:
