@@ -278,7 +278,26 @@ def _escape(error: UnicodeError) -> tuple[bytes, int]:
     return bytes(out), error.end
 
 
+def _stderr_to_devnull_if_closed() -> None:
+    """Started with standard error closed (``2>&-``): point it at /dev/null, so that messages are
+    dropped (the exit code still tells), ``print(..., file=sys.stderr)`` does not fall back to
+    standard output, and no file hgdl opens later becomes descriptor 2 for C code to write to."""
+    if sys.stderr is not None:
+        return
+    try:
+        os.fstat(2)
+    except OSError:
+        with contextlib.suppress(OSError):
+            fd = os.open(os.devnull, os.O_WRONLY)
+            if fd != 2:
+                os.dup2(fd, 2)
+                os.close(fd)
+    with contextlib.suppress(OSError):
+        sys.stderr = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - for the process
+
+
 def _main(argv: Sequence[str] | None) -> int:
+    _stderr_to_devnull_if_closed()
     args_list = list(sys.argv[1:] if argv is None else argv)
     if sys.stdout is None:  # started with standard output closed (`hgdl check f >&-`)
         _say("hgdl: standard output is closed")

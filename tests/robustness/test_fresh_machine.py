@@ -320,3 +320,19 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         import shutil
 
         shutil.rmtree(shared)
+
+
+def test_standard_error_closed() -> None:
+    """Messages are dropped, the exit codes stand, standard output stays the command's own (was
+    exit 1 with worker processes, and errors printed on standard output)."""
+    code = "import os, sys; os.close(2); os.execv(sys.argv[1], sys.argv[1:])"
+    full = dict(os.environ, PYTHONPATH=str(ROOT))
+    for args, expected in (([*SIMULATE[:2], "--runs", "4", "--iterations", "5", "--timeout",
+                             "5", "--quiet"], 0), (["check", str(ROOT / "missing.hgd")], 2)):
+        done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
+                              env=full, cwd=ROOT, capture_output=True, text=True, timeout=120,
+                              stdin=subprocess.DEVNULL)
+        assert done.returncode == expected, (args, done.stdout)
+        assert "missing.hgd" not in done.stdout
+        if expected == 0:
+            assert done.stdout.startswith("inspection: 4 runs x 5 task runs")
