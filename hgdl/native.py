@@ -14,18 +14,21 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
 * Concurrency: each build happens in its own temporary directory inside the cache directory and
   the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
   processes never see a half-written file; at worst two of them build the same entry.
-* A stale or broken entry (one that fails to load) is deleted and rebuilt.
+* A stale or broken entry (one that fails to load, or a truncated file: :func:`intact`) is
+  deleted and rebuilt.
 * A source's own headers (``#include "name.h"``, next to it) are inlined by :func:`source`, so
   the key covers them and the build needs no include path.
 * The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
-  with one ``RuntimeWarning`` per process and name.
+  with one ``RuntimeWarning`` per process and name, and a reason common to every library (no
+  compiler, no cache directory or one that cannot be written) is said once per process.
 
 Only the standard library is imported here.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
@@ -34,8 +37,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import TypeVar
 
-__all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "source",
-           "warn_once"]
+__all__ = ["FLAGS", "cache_dir", "cached", "compiler", "key", "entry", "build", "intact",
+           "library", "source", "warn_once"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -55,10 +58,20 @@ def source(path: Path) -> str:
     return _LOCAL_INCLUDE.sub(lambda m: source(path.with_name(m.group(1))), text)
 
 
+#: Why there is no cache directory when neither ``$HGDL_CACHE_DIR`` nor a home directory is set.
+NO_HOME = "no cache directory (no home directory); set HGDL_CACHE_DIR"
+
+
 def cache_dir() -> Path:
-    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``."""
+    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``; OSError (:data:`NO_HOME`)
+    when neither is set (a user without a password entry and no ``HOME``)."""
     configured = os.environ.get("HGDL_CACHE_DIR")
-    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
+    if configured:
+        return Path(configured)
+    try:
+        return Path.home() / ".cache" / "hgdl"
+    except (RuntimeError, KeyError) as exc:
+        raise OSError(NO_HOME) from exc
 
 
 def compiler() -> str:
@@ -87,10 +100,16 @@ def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) ->
     import subprocess  # (here, with tempfile: a job whose libraries are cached never builds)
     import tempfile
 
-    target.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        scratch = tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent)
+    except OSError as exc:  # a read-only cache, a file where the folder should be
+        why = ("not a directory" if isinstance(exc, FileExistsError | NotADirectoryError)
+               else exc.strerror or str(exc))
+        raise OSError(f"cannot write the cache directory {target.parent}: {why}") from exc
+    with scratch as work:
         c_file = Path(work) / "source.c"
-        c_file.write_text(source)
+        c_file.write_text(source, encoding="utf-8")
         library_file = Path(work) / target.name
         subprocess.run(
             [cc, *flags, str(c_file), "-o", str(library_file), "-lm"],
@@ -99,6 +118,48 @@ def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) ->
             text=True,
         )
         os.replace(library_file, target)
+
+
+#: Per ELF class (1: 32-bit, 2: 64-bit): the header's fields after ``e_ident``, and the format
+#: and offsets of a program header's ``p_type``, ``p_offset`` and ``p_filesz``.
+_ELF = {1: ("HHIIIIIHHHHHH", "I", 4, 16), 2: ("HHIQQQIHHHHHH", "Q", 8, 32)}
+
+
+def intact(path: Path) -> bool:
+    """False for a shared library cut short: an ELF file whose program segments or section
+    table reach beyond its end (loading one maps pages past the end of the file, and the first
+    touch of them kills the process with SIGBUS instead of raising).  A file that is not ELF
+    (another system's format) is left to the loader."""
+    import struct
+
+    try:
+        with open(path, "rb") as f:
+            size = os.fstat(f.fileno()).st_size
+            head = f.read(64)
+            if head[:4] != b"\x7fELF":
+                return True
+            layout = _ELF.get(head[4]) if len(head) == 64 else None
+            order = {1: "<", 2: ">"}.get(head[5]) if len(head) == 64 else None
+            if layout is None or order is None:
+                return False
+            header, word, at_offset, at_size = layout
+            fields = struct.unpack_from(order + header, head, 16)
+            ph_off, sh_off = fields[4], fields[5]
+            ph_size, ph_count, sh_size, sh_count = fields[8], fields[9], fields[10], fields[11]
+            if ph_off + ph_size * ph_count > size or sh_off + sh_size * sh_count > size:
+                return False
+            f.seek(ph_off)
+            table = f.read(ph_size * ph_count)
+            for i in range(ph_count):
+                base = i * ph_size
+                p_type = struct.unpack_from(order + "I", table, base)[0]
+                p_offset = struct.unpack_from(order + word, table, base + at_offset)[0]
+                p_filesz = struct.unpack_from(order + word, table, base + at_size)[0]
+                if p_type != 0 and p_offset + p_filesz > size:
+                    return False
+    except (OSError, struct.error):
+        return False
+    return True
 
 
 def warn_once(name: str, message: str) -> None:
@@ -137,13 +198,17 @@ def library(
         (loaded, path), or None when there is no compiler, the build fails, or the entry is
         missing and ``compile_missing`` is False.
     """
+    warn = _once_per_cause(warn)
     cc = compiler()
-    path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
-    if path.exists():
-        try:
-            return load(name, path), path
-        except broken:
-            path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+    try:
+        path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
+    except OSError as exc:  # no cache directory: nowhere to build nor find it
+        if compile_missing:
+            warn(str(exc))
+        return None
+    found = cached(name, path, load, broken)
+    if found is not None:
+        return found, path
     if not compile_missing:
         return None
     import shutil
@@ -162,6 +227,43 @@ def library(
     except broken as exc:
         warn(str(exc)[:200])
     return None
+
+
+def cached(name: str, path: Path, load: Callable[[str, Path], Loaded],
+           broken: tuple[type[BaseException], ...]) -> Loaded | None:
+    """``load(name, path)`` of a cache entry, or None when it is missing or cannot be read (a
+    cache folder without read permission); an entry that is broken (``load`` raises one of
+    ``broken``), truncated (:func:`intact`) or stale is deleted, where the cache allows it."""
+    try:
+        if not path.exists():
+            return None
+    except OSError:  # the folder cannot be searched
+        return None
+    try:
+        if intact(path):
+            return load(name, path)
+    except broken:
+        pass
+    # rebuilt by the caller; in a read-only cache the build that follows says why it cannot be
+    with contextlib.suppress(OSError):
+        path.unlink(missing_ok=True)
+    return None
+
+
+def _once_per_cause(warn: Callable[[str], None]) -> Callable[[str], None]:
+    """``warn`` silent for a reason that already gave a warning in this process (no compiler,
+    a cache directory that cannot be written: one warning, not one per library)."""
+
+    def once(reason: str) -> None:
+        cause = f"cause:{reason}"
+        if cause in _WARNED:
+            return
+        before = len(_WARNED)
+        warn(reason)
+        if len(_WARNED) > before:  # it warned (a caller may stay silent for some reasons)
+            _WARNED.add(cause)
+
+    return once
 
 
 def library_once(

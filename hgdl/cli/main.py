@@ -231,11 +231,79 @@ def _silence_stdout() -> None:
         os.dup2(os.open(os.devnull, os.O_WRONLY), 1)
 
 
+def _escape_what_the_locale_cannot_encode() -> None:
+    """Under a locale that cannot encode every character (``LC_ALL=C`` with ``PYTHONUTF8=0``:
+    ASCII), print a description's non-ASCII text as ``\\xfc`` escapes (as standard error did),
+    and a file name's undecodable bytes as those bytes, on standard output (instead of failing
+    with UnicodeEncodeError) and standard error."""
+    import codecs
+
+    codecs.register_error("hgdl.escape", _escape)
+    for stream in (sys.stdout, sys.stderr):
+        reconfigure = getattr(stream, "reconfigure", None)
+        if reconfigure is not None:
+            with contextlib.suppress(ValueError, OSError):
+                reconfigure(errors="hgdl.escape")
+
+
+def _hgdl_warnings_on_one_line() -> None:
+    """hgdl's own warnings (``hgdl: cannot compile ...``) printed as their one line, without the
+    ``FILE:LINE: RuntimeWarning:`` prefix and source line of hgdl's code that says it."""
+    import warnings
+
+    shown = warnings.formatwarning
+
+    def formatwarning(message: Warning | str, category: type[Warning], filename: str,
+                      lineno: int, line: str | None = None) -> str:
+        text = str(message)
+        if text.startswith("hgdl: "):
+            return text + "\n"
+        return shown(message, category, filename, lineno, line)
+
+    warnings.formatwarning = formatwarning
+
+
+def _escape(error: UnicodeError) -> tuple[bytes, int]:
+    """The ``hgdl.escape`` encoding error handler: ``surrogateescape`` for a file name's bytes
+    (lone surrogates U+DC80 - U+DCFF), ``backslashreplace`` for any other character."""
+    if not isinstance(error, UnicodeEncodeError):
+        raise error
+    out = bytearray()
+    for char in error.object[error.start:error.end]:
+        code = ord(char)
+        if 0xDC80 <= code <= 0xDCFF:
+            out.append(code - 0xDC00)
+        else:
+            out += char.encode("ascii", "backslashreplace")
+    return bytes(out), error.end
+
+
+def _stderr_to_devnull_if_closed() -> None:
+    """Started with standard error closed (``2>&-``): point it at /dev/null, so that messages are
+    dropped (the exit code still tells), ``print(..., file=sys.stderr)`` does not fall back to
+    standard output, and no file hgdl opens later becomes descriptor 2 for C code to write to."""
+    if sys.stderr is not None:
+        return
+    try:
+        os.fstat(2)
+    except OSError:
+        with contextlib.suppress(OSError):
+            fd = os.open(os.devnull, os.O_WRONLY)
+            if fd != 2:
+                os.dup2(fd, 2)
+                os.close(fd)
+    with contextlib.suppress(OSError):
+        sys.stderr = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - for the process
+
+
 def _main(argv: Sequence[str] | None) -> int:
+    _stderr_to_devnull_if_closed()
     args_list = list(sys.argv[1:] if argv is None else argv)
     if sys.stdout is None:  # started with standard output closed (`hgdl check f >&-`)
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
+    _escape_what_the_locale_cannot_encode()
+    _hgdl_warnings_on_one_line()
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:
         # the subcommand first (`hgdl check f`): its parser alone; else every one, for help
