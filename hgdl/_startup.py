@@ -8,6 +8,11 @@ importing ``signal`` imports ``enum``, long enough for a Ctrl-C to land in it.
 
 When the command's work is done, :func:`end_command` ends the process without the interpreter's
 teardown.
+
+The command also runs numpy's BLAS on the calling thread (:func:`single_threaded_blas`): hgdl
+spreads its own work over the cores (worker processes, groups of runs on threads), and the
+matrices of its models are small, so OpenBLAS's thread pool only costs the command its start and
+the spinning of its idle threads.
 """
 
 from __future__ import annotations
@@ -64,10 +69,32 @@ def end_command(code: int) -> None:
     os._exit(code)
 
 
+#: the environment variable OpenBLAS (the BLAS of numpy's wheels) reads its thread count from
+BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+
+
+def single_threaded_blas() -> None:
+    """Have numpy's OpenBLAS run on the calling thread, unless its thread count was given.
+
+    Only before numpy is imported (OpenBLAS reads the variable once, when numpy loads it); the
+    variable is inherited by the command's worker processes.  OpenBLAS starts one thread per
+    further core at numpy's import, and an idle one spins for a while before it sleeps: in the
+    furnace's thesis scenario (``hgdl simulate examples/furnace.hgd --scenario thesis``, no
+    product of matrices beyond a few dozen elements) it took about a sixth of the process's CPU
+    samples (``perf record``) and a core that the command's own thread competes for on a busy
+    machine.  Below OpenBLAS's own thresholds for splitting a product, one thread computes the
+    same bits as several; above them the sums no longer depend on the number of cores.
+    """
+    if "numpy" not in sys.modules:
+        os.environ.setdefault(BLAS_THREADS, "1")
+
+
 def _interrupted(signum: int, frame: object) -> None:
     os.write(2, b"hgdl: interrupted\n")
     os._exit(130)
 
 
-if is_command_line() and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
-    _signal.signal(_signal.SIGINT, _interrupted)
+if is_command_line():
+    single_threaded_blas()
+    if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
+        _signal.signal(_signal.SIGINT, _interrupted)

@@ -134,3 +134,37 @@ def test_a_second_scheme_under_a_built_in_name_is_refused():
     with pytest.raises(ValueError, match="'thompson' is already registered"):
         registry.register(Impostor)
     assert registry.scheme_class("thompson").__name__ == "Thompson"
+
+
+#: what the process knows of OpenBLAS after numpy's import: the variable, and its threads
+_BLAS = """
+import json, os, sys
+sys.argv = [sys.argv[1]]  # the command line is 'hgdl ...'; any other name is a program
+import hgdl
+import numpy
+tasks = len(os.listdir("/proc/self/task")) if os.path.isdir("/proc/self/task") else None
+print(json.dumps([os.environ.get("OPENBLAS_NUM_THREADS"), tasks]))
+"""
+
+
+def _blas(argv0: str, **given: str) -> tuple[str | None, int | None]:
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env.update(PYTHONPATH=str(ROOT), **given)
+    done = subprocess.run([sys.executable, "-c", _BLAS, argv0], capture_output=True,
+                          text=True, env=env, cwd=ROOT, timeout=60)
+    assert done.returncode == 0, done.stderr
+    variable, tasks = json.loads(done.stdout)
+    return variable, tasks
+
+
+def test_the_command_runs_numpys_blas_on_its_own_thread():
+    """``hgdl ...`` starts numpy without OpenBLAS's thread pool (hgdl._startup): one thread
+    after numpy's import, whatever the cores."""
+    variable, tasks = _blas("hgdl")
+    assert variable == "1"
+    assert tasks in (None, 1)
+
+
+def test_a_given_blas_thread_count_and_a_program_importing_hgdl_are_left_alone():
+    assert _blas("hgdl", OPENBLAS_NUM_THREADS="3")[0] == "3"
+    assert _blas("my_program")[0] is None
