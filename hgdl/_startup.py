@@ -9,6 +9,12 @@ importing ``signal`` imports ``enum``, long enough for a Ctrl-C to land in it.
 When the command's work is done, :func:`end_command` ends the process without the interpreter's
 teardown.
 
+The command's start (its imports, the argument parser) runs with the cyclic garbage collector
+paused (:func:`pause_collector`): what it allocates lives as long as the command, and the
+collections that would traverse it again and again on the way (25 in ``hgdl simulate``, about
+6 ms of CPU) find nothing to free; :func:`resume_collector` moves it out of the collector's reach
+(``gc.freeze``) before the subcommand runs.
+
 The command also runs numpy's BLAS on the calling thread (:func:`single_threaded_blas`): hgdl
 spreads its own work over the cores (worker processes, groups of runs on threads), and the
 matrices of its models are small, so OpenBLAS's thread pool only costs the command its start and
@@ -18,6 +24,7 @@ the spinning of its idle threads.
 from __future__ import annotations
 
 import _signal
+import gc
 import os
 import sys
 
@@ -89,12 +96,32 @@ def single_threaded_blas() -> None:
         os.environ.setdefault(BLAS_THREADS, "1")
 
 
+_COLLECTOR = {"paused": False}  # whether pause_collector disabled the collector
+
+
+def pause_collector() -> None:
+    """Disable the cyclic garbage collector for the command's start (module docstring)."""
+    if gc.isenabled():
+        gc.disable()
+        _COLLECTOR["paused"] = True
+
+
+def resume_collector() -> None:
+    """Freeze what the start left (``gc.freeze``: it lives as long as the command) and enable
+    the collector again, if :func:`pause_collector` disabled it; else nothing."""
+    if _COLLECTOR["paused"]:
+        _COLLECTOR["paused"] = False
+        gc.freeze()  # (first: enabled with a full youngest generation, it would collect it)
+        gc.enable()
+
+
 def _interrupted(signum: int, frame: object) -> None:
     os.write(2, b"hgdl: interrupted\n")
     os._exit(130)
 
 
 if is_command_line():
+    pause_collector()
     single_threaded_blas()
     if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
         _signal.signal(_signal.SIGINT, _interrupted)

@@ -53,8 +53,8 @@ def load_or_report(path: str, scenario: str | None = None):  # -> hgdl.Machine |
             return None
         resolve_scenario(model, scenario)
         machine = Machine(model, scenario)
-    if is_command_line():
-        gc.freeze()
+        if is_command_line():  # (frozen before the collector resumes, which would first
+            gc.freeze()  # traverse all of it: about 8 ms after the furnace's imports)
     return machine
 
 

@@ -247,6 +247,9 @@ def _main(argv: Sequence[str] | None) -> int:
             parser.print_help(sys.stderr)
             return EXIT_USAGE
         module = importlib.import_module(f"hgdl.cli.{args.subcommand}")
+        from hgdl._startup import resume_collector
+
+        resume_collector()  # the start's objects frozen, the collector back for the work
         return int(module.run(args))
     except HgdlError as err:
         _say(f"hgdl: {err}")

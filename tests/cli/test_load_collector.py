@@ -98,3 +98,53 @@ def test_an_invalid_description_resumes_the_collector(tmp_path: Path, unfrozen) 
     bad.write_text("machine m\nevent e1 {\n")
     assert load_or_report(str(bad)) is None
     assert gc.isenabled()
+
+
+#: the command line's process, its collections recorded: [moment, generation, its objects]
+_COMMAND = """
+import gc, json, sys
+sys.argv = ["hgdl", *sys.argv[1:]]  # this process is the command line (hgdl._startup)
+seen = []
+def hook(phase, info):
+    started = hasattr(sys.modules.get("hgdl._startup"), "resume_collector")  # (hgdl's first)
+    if phase == "start" and started:
+        seen.append(["collection", info["generation"], len(gc.get_objects(info["generation"]))])
+gc.callbacks.append(hook)
+import hgdl._startup
+resume = hgdl._startup.resume_collector
+def resumed():
+    seen.append(["resumed", None, None])
+    resume()
+hgdl._startup.resume_collector = resumed
+hgdl._startup.end_command = lambda code: None
+from hgdl.cli.main import main
+code = main()
+gc.callbacks.remove(hook)
+print(json.dumps([code, gc.isenabled(), seen]))
+"""
+
+
+def test_the_command_starts_without_collections_and_never_traverses_what_it_loaded() -> None:
+    """From hgdl's first module to the subcommand's run no collection runs (the start paused
+    it: hgdl._startup), and no collection of the youngest generation after the load
+    holds much more than the collector's threshold: the start's and the load's objects are
+    frozen before the collector resumes (else the first collection traverses all of them)."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run(
+        [sys.executable, "-c", _COMMAND, "simulate", str(EXAMPLES / "furnace.hgd"),
+         "--scenario", "thesis", "--runs", "3", "--iterations", "20", "--quiet"],
+        capture_output=True, text=True, env=dict(os.environ, PYTHONPATH=str(root)), cwd=root,
+        timeout=120)
+    assert done.returncode == 0, done.stderr
+    code, enabled, seen = json.loads(done.stdout.strip().splitlines()[-1])
+    assert code == 0 and enabled
+    moments = [moment for moment, _, _ in seen]
+    assert moments.count("resumed") == 1 and moments[0] == "resumed", moments[:5]
+    youngest = [size for moment, generation, size in seen[1:] if generation == 0]
+    assert youngest  # (the simulation and the reports allocate)
+    assert max(youngest) < 10 * gc.get_threshold()[0], max(youngest)
