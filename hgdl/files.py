@@ -29,7 +29,9 @@ from hgdl.errors import HgdlError, HgdlUsageError
 if TYPE_CHECKING:  # pathlib is imported where a file is written: reading needs none of it
     from pathlib import Path
 
+
 __all__ = [
+    "cache_folder",
     "atomic_path",
     "write_text_atomic",
     "save_figure_atomic",
@@ -39,6 +41,20 @@ __all__ = [
     "MAX_RESULTS_BYTES",
     "MAX_STATE_BYTES",
 ]
+
+
+def cache_folder() -> str:
+    """The folder of hgdl's caches (compiled libraries, :mod:`hgdl.native`; parse tables,
+    :mod:`hgdl.language.tables`), as a name: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``;
+    RuntimeError when there is no home directory (as ``Path.home()``)."""
+    configured = os.environ.get("HGDL_CACHE_DIR")
+    if configured:
+        return configured
+    home = os.path.expanduser("~")
+    if home.startswith("~"):
+        raise RuntimeError("Could not determine home directory.")
+    return os.path.join(home, ".cache", "hgdl")
+
 
 #: The largest results file (``hgdl.results/1``) read back.
 MAX_RESULTS_BYTES = 1 << 30

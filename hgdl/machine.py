@@ -10,7 +10,6 @@ import contextlib
 import dataclasses
 import functools
 from collections.abc import Callable, Collection, Mapping, Sequence
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from hgdl.errors import HgdlError, HgdlUsageError
@@ -21,7 +20,9 @@ from hgdl.model.settings import effective_settings
 from hgdl.runtime.executor import build_world
 from hgdl.runtime.program import Program, compile_machine
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:  # (pathlib is imported where results are read: not by a simulation)
+    from pathlib import Path
+
     from hgdl.runtime.results import Results
 
 
@@ -301,6 +302,8 @@ def load_results(path: str | Path, machine: Machine | None = None) -> Results:
     The machine is ``machine`` or the ``.hgd`` file named by the results (relative to the
     working folder, then to the results' folder), compiled with the results' scenario.
     """
+    from pathlib import Path
+
     from hgdl.runtime.results import Results
     from hgdl.runtime.results_io import read_document
 
@@ -311,6 +314,8 @@ def load_results(path: str | Path, machine: Machine | None = None) -> Results:
 
 
 def _machine_for(path: Path, doc: dict[str, Any]) -> Machine:
+    from pathlib import Path
+
     source = Path(doc["file"])
     candidates = [source] if source.is_absolute() else [source, path.parent / source]
     for candidate in candidates:

@@ -21,18 +21,26 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
   with one ``RuntimeWarning`` per process and name.
 
-Only the standard library is imported here.
+Only the standard library and :func:`hgdl.files.cache_folder` are imported here, and not
+:mod:`pathlib` (with ``urllib.parse`` and
+``ipaddress``, about 5 ms of every start): a cached library is found and opened with
+:mod:`os.path` names (strings); :func:`cache_dir`, :func:`entry` and a build make ``Path``
+objects.
 """
 
 from __future__ import annotations
 
-import hashlib
+import contextlib
 import os
 import re
 import warnings
 from collections.abc import Callable, Iterable
-from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
+
+from hgdl.files import cache_folder
+
+if TYPE_CHECKING:
+    from pathlib import Path
 
 __all__ = ["FLAGS", "cache_dir", "compiler", "key", "entry", "build", "library", "source",
            "warn_once"]
@@ -48,17 +56,21 @@ Loaded = TypeVar("Loaded")
 _LOCAL_INCLUDE = re.compile(r'^#include "([^"/]+)"[ \t]*$', re.M)
 
 
-def source(path: Path) -> str:
+def source(path: str | os.PathLike[str]) -> str:
     """The C source of ``path`` with its local headers (``#include "name"``, a file next to it)
     inlined, recursively: the complete text a library is built and keyed from."""
-    text = path.read_text(encoding="utf-8")
-    return _LOCAL_INCLUDE.sub(lambda m: source(path.with_name(m.group(1))), text)
+    name = os.fspath(path)
+    with open(name, encoding="utf-8") as file:
+        text = file.read()
+    folder = os.path.dirname(name)
+    return _LOCAL_INCLUDE.sub(lambda m: source(os.path.join(folder, m.group(1))), text)
 
 
 def cache_dir() -> Path:
     """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``."""
-    configured = os.environ.get("HGDL_CACHE_DIR")
-    return Path(configured) if configured else Path.home() / ".cache" / "hgdl"
+    from pathlib import Path
+
+    return Path(cache_folder())
 
 
 def compiler() -> str:
@@ -68,6 +80,8 @@ def compiler() -> str:
 
 def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
     """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
+    import hashlib  # (here: OpenSSL's library, which ``hgdl check`` never needs)
+
     digest = hashlib.sha256()
     for part in (source, cc, " ".join(flags), *extra):
         digest.update(part.encode())
@@ -82,10 +96,14 @@ def entry(
     return cache_dir() / f"{name}-{key(source, compiler(), flags, extra)}.so"
 
 
-def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) -> None:
+def build(source: str, cc: str, target: str | os.PathLike[str],
+          flags: tuple[str, ...] = FLAGS) -> None:
     """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
     import subprocess  # (here, with tempfile: a job whose libraries are cached never builds)
     import tempfile
+    from pathlib import Path
+
+    target = Path(target)
 
     target.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent) as work:
@@ -112,19 +130,20 @@ def warn_once(name: str, message: str) -> None:
 def library(
     name: str,
     source: str,
-    load: Callable[[str, Path], Loaded],
+    load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
     warn: Callable[[str], None],
     flags: tuple[str, ...] = FLAGS,
     extra: Iterable[str] = (),
     compile_missing: bool = True,
-) -> tuple[Loaded, Path] | None:
+) -> tuple[Loaded, str] | None:
     """The loaded library of ``source`` (and its path), built once and cached on disk.
 
     Args:
         name: the library's name (the entry's prefix; passed to ``load``).
         source: the complete C source.
-        load: opens a library file, ``load(name, path)``; raises one of ``broken`` on a file
+        load: opens a library file, ``load(name, path)`` (the file's name, a string); raises
+            one of ``broken`` on a file
             that is not a loadable library.
         broken: the exceptions ``load`` raises on a broken entry (which is then rebuilt).
         warn: called with the reason when the library cannot be had (no compiler, a failed
@@ -134,16 +153,17 @@ def library(
         compile_missing: False: return None on a cold cache instead of building.
 
     Returns:
-        (loaded, path), or None when there is no compiler, the build fails, or the entry is
-        missing and ``compile_missing`` is False.
+        (loaded, the file's name), or None when there is no compiler, the build fails, or the
+        entry is missing and ``compile_missing`` is False.
     """
     cc = compiler()
-    path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
-    if path.exists():
+    path = os.path.join(cache_folder(), f"{name}-{key(source, cc, flags, tuple(extra))}.so")
+    if os.path.exists(path):
         try:
             return load(name, path), path
         except broken:
-            path.unlink(missing_ok=True)  # broken or stale entry: rebuild it
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(path)  # broken or stale entry: rebuild it
     if not compile_missing:
         return None
     import shutil
@@ -168,7 +188,7 @@ def library_once(
     loaded: dict[str, object],
     name: str,
     source: str,
-    load: Callable[[str, Path], Loaded],
+    load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
     warn: Callable[[str], None],
     build: bool,

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
-from typing import TypeGuard
+from typing import TYPE_CHECKING, TypeGuard
 
 from hgdl.errors import HgdlError, HgdlUsageError, render_all
+
+if TYPE_CHECKING:  # (pathlib is imported where an output is checked: not by every command)
+    from pathlib import Path
 
 
 def load_model(path: str):  # -> hgdl.model.MachineModel | None
@@ -77,6 +79,8 @@ def writable_file(path: str | None, what: str) -> None:
     """Raise a usage error unless ``path`` can be created or replaced (checked before any work)."""
     if not _named(path, what):
         return
+    from pathlib import Path
+
     target = Path(os.path.realpath(path))
     if target.is_dir():
         raise HgdlUsageError(f"{what} {path}: is a directory")
@@ -95,6 +99,8 @@ def writable_folder(path: str | None, what: str) -> None:
     """Create folder ``path`` if needed; raise a usage error if that is impossible."""
     if not _named(path, what):
         return
+    from pathlib import Path
+
     folder = Path(path)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -149,6 +155,8 @@ def image_file(path: str | None, what: str, formats: tuple[str, ...] = IMAGE_FOR
     if path is None:
         return
     writable_file(path, what)
+    from pathlib import Path
+
     suffix = Path(path).suffix.lstrip(".").lower()
     if not suffix:
         raise HgdlUsageError(
@@ -190,7 +198,7 @@ def csv_over_inputs(inputs: list[str], folder: str | None, names: tuple[str, ...
     """Refuse ``--csv DIR`` when a file it would replace is one of the inputs."""
     if not folder:
         return
-    outputs_over_inputs(inputs, [("--csv", str(Path(folder) / n)) for n in names])
+    outputs_over_inputs(inputs, [("--csv", os.path.join(folder, n)) for n in names])
 
 
 def simulate_or_report(machine, out: str | None, **options):  # -> Results

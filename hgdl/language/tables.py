@@ -40,16 +40,11 @@ _LOADED: dict[str, Tables | None] = {}
 
 
 def _cache_dir() -> str:
-    """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (as :func:`hgdl.native.cache_dir`, which
-    ``hgdl check`` does not import); RuntimeError when there is no home directory (as
-    ``Path.home()``: :mod:`pathlib` is not imported here)."""
-    configured = os.environ.get("HGDL_CACHE_DIR")
-    if configured:
-        return configured
-    home = os.path.expanduser("~")
-    if home.startswith("~"):
-        raise RuntimeError("Could not determine home directory.")
-    return os.path.join(home, ".cache", "hgdl")
+    """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (:func:`hgdl.files.cache_folder`: a name,
+    :mod:`pathlib` is not imported); RuntimeError when there is no home directory."""
+    from hgdl.files import cache_folder
+
+    return cache_folder()
 
 
 def lark_version() -> str | None:

@@ -102,7 +102,7 @@ def _warn_once(name: str, reason: str) -> None:
     )
 
 
-def _load(name: str, path: Path) -> Any:
+def _load(name: str, path: str | Path) -> Any:
     import casadi
 
     return casadi.external(name, str(path))
@@ -122,7 +122,7 @@ def compiled(function: Any) -> Any:
     return _compiled(function)[0]
 
 
-def _compiled(function: Any) -> tuple[Any, Path | None]:
+def _compiled(function: Any) -> tuple[Any, str | None]:
     """:func:`compiled`, and the cached library's path (None for the interpreted fallback)."""
     name = function.name()
     found = native.library(
@@ -389,12 +389,12 @@ def source_library(
     name: str,
     recipe: bytes,
     source: Callable[[], str],
-    load: Callable[[str, Path], Any],
+    load: Callable[[str, str], Any],
     broken: tuple[type[BaseException], ...],
     *,
     warn_missing: bool = True,
     flags: tuple[str, ...] = FLAGS,
-) -> tuple[Any, Path] | None:
+) -> tuple[Any, str] | None:
     """A shared library built from C ``source()`` in the cache, loaded with ``load(name,
     path)``, found by ``recipe`` on a warm cache without calling ``source`` (keys and atomicity
     as :func:`compiled_recipe`; an entry ``load`` refuses with one of ``broken`` is deleted and
@@ -408,7 +408,7 @@ def source_library(
     alias = recipe_path(name, recipe + b"\0" + " ".join(flags).encode())
     if alias.exists():
         try:
-            return load(name, alias), alias
+            return load(name, str(alias)), str(alias)
         except broken:
             alias.unlink(missing_ok=True)  # broken or stale entry: rebuild it
 
@@ -423,7 +423,7 @@ def source_library(
     return found
 
 
-def _alias(library: Path, alias: Path) -> None:
+def _alias(library: str, alias: Path) -> None:
     """Make ``alias`` a second name of ``library`` atomically (hard link, else a copy)."""
     temporary = alias.with_name(f".{alias.name}.{os.getpid()}.tmp")
     try:

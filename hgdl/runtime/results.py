@@ -9,8 +9,7 @@ from __future__ import annotations
 import io
 import math
 from dataclasses import field, replace
-from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -18,6 +17,9 @@ from hgdl.files import atomic_path, write_set_atomic
 from hgdl.records import record
 from hgdl.runtime import spread as spr
 from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
+
+if TYPE_CHECKING:  # (imported where CSV is written: not by every simulation)
+    from pathlib import Path
 from hgdl.runtime.entropies import entropy_json, entropy_series
 from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
@@ -319,6 +321,8 @@ class Results:
         every ``.probability`` column and, in ``tasks.csv``, for ``task_cost_function`` and
         ``cumulative_success`` (each run's successes in task runs 1..n over n).
         """
+        from pathlib import Path
+
         folder = Path(folder)
         tables: dict[str, dict[str, np.ndarray]] = {
             "productions": {},

@@ -31,7 +31,7 @@ _LOADED: dict[str, Any] = {}
 _POINTER = ctypes.c_void_p
 
 
-def _open(name: str, path: Path) -> Any:
+def _open(name: str, path: str) -> Any:
     function = ctypes.CDLL(str(path)).spread_scan
     function.argtypes = [_POINTER, ctypes.c_int64, ctypes.c_int64, ctypes.c_int64, _POINTER,
                          _POINTER, ctypes.c_int64, ctypes.c_int, _POINTER, _POINTER, _POINTER,

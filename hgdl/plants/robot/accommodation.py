@@ -19,7 +19,6 @@ Python loops then run, same results, with one ``RuntimeWarning``).
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -83,7 +82,7 @@ def kernel() -> Any:
 
     from hgdl import native
 
-    def load(_name: str, path: Path) -> Any:
+    def load(_name: str, path: str) -> Any:
         function = ctypes.CDLL(str(path)).accommodate
         function.restype = None
         function.argtypes = [ctypes.c_longlong, ctypes.c_longlong] + [ctypes.c_void_p] * 7

@@ -19,7 +19,6 @@ Cached on disk by :mod:`hgdl.native`.
 from __future__ import annotations
 
 from functools import cache
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -189,7 +188,7 @@ def kernel() -> Kernel | None:
 
     from hgdl import native
 
-    def load(_name: str, path: Path) -> Kernel:
+    def load(_name: str, path: str) -> Kernel:
         library = ctypes.CDLL(str(path))
         function = library.fk_chain
         function.restype = None

@@ -328,7 +328,7 @@ def moves_kernel() -> dict[int, MovesKernel] | None:
     from hgdl.plants import codegen
     from hgdl.plants.codegen import FLAGS, LANES, source_library
 
-    def load(_name: str, path: Path) -> Any:
+    def load(_name: str, path: str) -> Any:
         library = ctypes.CDLL(str(path))
         return library, library.e1_planned, library.e1_moves_widths
 

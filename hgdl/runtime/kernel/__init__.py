@@ -31,7 +31,6 @@ import ctypes
 import operator
 import os
 import re
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -57,8 +56,8 @@ BUILD_AT = 20_000
 _NAME = "hlsa_kernel"
 #: the C sources, compiled as one library: steps 4-7 and then the block series (which uses the
 #: first's pairwise summation)
-_SOURCE_FILES = (Path(__file__).with_name("hlsa_kernel.c"),
-                 Path(__file__).with_name("series_kernel.c"))
+_SOURCE_FILES = tuple(os.path.join(os.path.dirname(__file__), name)
+                      for name in ("hlsa_kernel.c", "series_kernel.c"))
 _FLAGS = (*native.FLAGS, "-ffp-contract=off")
 _LOADED: dict[str, Any] = {}  # native.library_once's memory: the loaded kernel, a failed build
 
@@ -128,7 +127,7 @@ class Library:
     uniforms: Any
 
 
-def _open(name: str, path: Path) -> Library:
+def _open(name: str, path: str) -> Library:
     library = ctypes.CDLL(str(path))
     task_run, block_series = library.hlsa_task_run, library.hlsa_block_series
     block_changes = library.hlsa_block_changes

@@ -56,7 +56,7 @@ _EXTRA = (sys.version, str(sysconfig.get_config_var("EXT_SUFFIX")))
 _LOADED: dict[str, Any] = {}  # native.library_once's memory: the OneRun type, a failed build
 
 
-def _open(name: str, path: Path) -> Any:
+def _open(name: str, path: str) -> Any:
     loader = importlib.machinery.ExtensionFileLoader(name, str(path))
     spec = importlib.util.spec_from_file_location(name, path, loader=loader)
     assert spec is not None
