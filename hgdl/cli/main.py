@@ -127,10 +127,10 @@ class _Interrupt:
     @classmethod
     def unraisable(cls, info: Any) -> None:
         if isinstance(info.exc_value, KeyboardInterrupt) and cls.arrived and not cls.decided:
-            import signal
+            import _signal
 
             cls.arrived = False  # not delivered: raise it again where it can propagate
-            signal.raise_signal(signal.SIGINT)
+            _signal.raise_signal(_signal.SIGINT)
             return
         cls.previous_hook(info)
 
@@ -141,8 +141,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     Whatever happens, one line on stderr and a documented exit code: a closed or full standard
     output is exit 2 (the output cannot be written), Ctrl-C at any moment is 130 - also when the
     KeyboardInterrupt it raised was turned into another error by the code it landed in.
+
+    The built-in ``_signal`` is used, as by :mod:`hgdl._startup`: ``signal`` makes enums of
+    the signals and handlers at its import (about 1 ms), which no command needs.
     """
-    import signal
+    import _signal as signal
 
     from hgdl._startup import end_command, forget_unhandled_interrupt, is_command_line
 
@@ -152,7 +155,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     _Interrupt.previous_hook = sys.unraisablehook
     try:
         try:
-            if before is not signal.SIG_IGN:  # from here on: KeyboardInterrupt
+            if before != signal.SIG_IGN:  # from here on: KeyboardInterrupt
                 sys.unraisablehook = _Interrupt.unraisable
                 signal.signal(signal.SIGINT, _Interrupt.handler)
             code = _guarded(argv)

@@ -84,8 +84,9 @@ def test_the_command_runs_the_thesis_scenario_here_without_the_modules_of_forkin
     assert "hgdl.runtime.lockstep" in loaded
     assert not loaded.intersection({"multiprocessing", "multiprocessing.connection",
                                     "subprocess", "tempfile"})
-    # nor pathlib (with urllib.parse and ipaddress): the kernel's library is found by name
-    assert not loaded.intersection({"pathlib", "urllib.parse", "ipaddress"})
+    # nor pathlib (with urllib.parse and ipaddress): the kernel's library is found by name;
+    # nor signal's enums (the command line uses the built-in _signal)
+    assert not loaded.intersection({"pathlib", "urllib.parse", "ipaddress", "signal"})
 
 
 _KERNEL_JOB = """
