@@ -23,9 +23,9 @@ a real Ctrl-C) are that implementation's errors.
 
 from __future__ import annotations
 
+import _signal  # (the built-in: ``signal`` makes enums of the signals at its import, ~1 ms)
 import contextlib
 import os
-import signal
 import sys
 import threading
 import time
@@ -98,16 +98,16 @@ def interrupt_guard() -> Iterator[None]:
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.getsignal(signal.SIGINT)
-    if previous is signal.SIG_IGN:
+    previous = _signal.getsignal(_signal.SIGINT)
+    if previous == _signal.SIG_IGN:
         yield
         return
-    signal.signal(signal.SIGINT, _on_sigint)
+    _signal.signal(_signal.SIGINT, _on_sigint)
     _Current.guarded = True
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        _signal.signal(_signal.SIGINT, previous)
         _Current.guarded = False
         _Current.label = None
 
@@ -274,8 +274,8 @@ def _child(
     _Current.shared_label, _Current.shared_started = label, started
     _Current.signalled = False
     _Current.guarded = True
-    signal.signal(signal.SIGINT, _on_sigint)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _signal.signal(_signal.SIGINT, _on_sigint)
+    _signal.signal(_signal.SIGTERM, _signal.SIG_DFL)
 
     def tick(k: int) -> None:
         with counter.get_lock():
@@ -298,7 +298,7 @@ def _child(
     except BaseException as exc:  # foreign code ended the worker's work: name it
         text = f"raised {type(exc).__name__}: {exc}".rstrip(": ")
         message = ("error", _failure_text(current(), text))
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _signal.signal(_signal.SIGINT, _signal.SIG_IGN)
     try:
         conn.send(message)
     except Exception as exc:  # e.g. unpicklable: say so rather than die silently
@@ -310,6 +310,8 @@ def _death(process: Any) -> str:
     code = process.exitcode
     if code is not None and code < 0:
         try:
+            import signal  # (its names of the signals)
+
             return f"killed its worker process (signal {signal.Signals(-code).name})"
         except ValueError:
             return f"killed its worker process (signal {-code})"
@@ -448,7 +450,7 @@ def _supervise(
             for w in workers:
                 if not w["done"] and w["process"].pid is not None:
                     with contextlib.suppress(OSError):
-                        os.kill(w["process"].pid, signal.SIGINT)
+                        os.kill(w["process"].pid, _signal.SIGINT)
     parts = [w["result"] for w in workers if w["result"] is not None]
     dropped = sum(w["runs"] for w in workers if w["result"] is None)
     merged = merge(parts) if parts else None
