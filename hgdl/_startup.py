@@ -12,7 +12,8 @@ teardown.
 The command's start (its imports, the argument parser) runs with the cyclic garbage collector
 paused (:func:`pause_collector`): what it allocates lives as long as the command, and the
 collections that would traverse it again and again on the way (25 in ``hgdl simulate``, about
-6 ms of CPU) find nothing to free; :func:`resume_collector` moves it out of the collector's reach
+6 ms of CPU) find next to nothing to free (a few hundred objects of the modules' own cycles,
+which are then kept); :func:`resume_collector` moves it out of the collector's reach
 (``gc.freeze``) before the subcommand runs.
 
 The command also runs numpy's BLAS on the calling thread (:func:`single_threaded_blas`): hgdl
