@@ -8,11 +8,24 @@ importing ``signal`` imports ``enum``, long enough for a Ctrl-C to land in it.
 
 When the command's work is done, :func:`end_command` ends the process without the interpreter's
 teardown.
+
+The command's start (its imports, the argument parser) runs with the cyclic garbage collector
+paused (:func:`pause_collector`): what it allocates lives as long as the command, and the
+collections that would traverse it again and again on the way (25 in ``hgdl simulate``, about
+6 ms of CPU) find next to nothing to free (a few hundred objects of the modules' own cycles,
+which are then kept); :func:`resume_collector` moves it out of the collector's reach
+(``gc.freeze``) before the subcommand runs.
+
+The command also runs numpy's BLAS on the calling thread (:func:`single_threaded_blas`): hgdl
+spreads its own work over the cores (worker processes, groups of runs on threads), and the
+matrices of its models are small, so OpenBLAS's thread pool only costs the command its start and
+the spinning of its idle threads.
 """
 
 from __future__ import annotations
 
 import _signal
+import gc
 import os
 import sys
 
@@ -64,10 +77,52 @@ def end_command(code: int) -> None:
     os._exit(code)
 
 
+#: the environment variable OpenBLAS (the BLAS of numpy's wheels) reads its thread count from
+BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+
+
+def single_threaded_blas() -> None:
+    """Have numpy's OpenBLAS run on the calling thread, unless its thread count was given.
+
+    Only before numpy is imported (OpenBLAS reads the variable once, when numpy loads it); the
+    variable is inherited by the command's worker processes.  OpenBLAS starts one thread per
+    further core at numpy's import, and an idle one spins for a while before it sleeps: in the
+    furnace's thesis scenario (``hgdl simulate examples/furnace.hgd --scenario thesis``, no
+    product of matrices beyond a few dozen elements) it took about a sixth of the process's CPU
+    samples (``perf record``) and a core that the command's own thread competes for on a busy
+    machine.  Below OpenBLAS's own thresholds for splitting a product, one thread computes the
+    same bits as several; above them the sums no longer depend on the number of cores.
+    """
+    if "numpy" not in sys.modules:
+        os.environ.setdefault(BLAS_THREADS, "1")
+
+
+_COLLECTOR = {"paused": False}  # whether pause_collector disabled the collector
+
+
+def pause_collector() -> None:
+    """Disable the cyclic garbage collector for the command's start (module docstring)."""
+    if gc.isenabled():
+        gc.disable()
+        _COLLECTOR["paused"] = True
+
+
+def resume_collector() -> None:
+    """Freeze what the start left (``gc.freeze``: it lives as long as the command) and enable
+    the collector again, if :func:`pause_collector` disabled it; else nothing."""
+    if _COLLECTOR["paused"]:
+        _COLLECTOR["paused"] = False
+        gc.freeze()  # (first: enabled with a full youngest generation, it would collect it)
+        gc.enable()
+
+
 def _interrupted(signum: int, frame: object) -> None:
     os.write(2, b"hgdl: interrupted\n")
     os._exit(130)
 
 
-if is_command_line() and _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
-    _signal.signal(_signal.SIGINT, _interrupted)
+if is_command_line():
+    pause_collector()
+    single_threaded_blas()
+    if _signal.getsignal(_signal.SIGINT) is _signal.default_int_handler:
+        _signal.signal(_signal.SIGINT, _interrupted)

@@ -29,7 +29,10 @@ from hgdl.errors import HgdlError, HgdlUsageError
 if TYPE_CHECKING:  # pathlib is imported where a file is written: reading needs none of it
     from pathlib import Path
 
+
 __all__ = [
+    "NO_HOME",
+    "cache_folder",
     "atomic_path",
     "write_text_atomic",
     "save_figure_atomic",
@@ -39,6 +42,25 @@ __all__ = [
     "MAX_RESULTS_BYTES",
     "MAX_STATE_BYTES",
 ]
+
+
+#: Why there is no cache folder when neither ``$HGDL_CACHE_DIR`` nor a home directory is set.
+NO_HOME = "no cache directory (no home directory); set HGDL_CACHE_DIR"
+
+
+def cache_folder() -> str:
+    """The folder of hgdl's caches (compiled libraries, :mod:`hgdl.native`; parse tables,
+    :mod:`hgdl.language.tables`), as a name: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``;
+    OSError (:data:`NO_HOME`) when neither is set (a user without a password entry and no
+    ``HOME``)."""
+    configured = os.environ.get("HGDL_CACHE_DIR")
+    if configured:
+        return configured
+    home = os.path.expanduser("~")
+    if home.startswith("~"):
+        raise OSError(NO_HOME)
+    return os.path.join(home, ".cache", "hgdl")
+
 
 #: The largest results file (``hgdl.results/1``) read back.
 MAX_RESULTS_BYTES = 1 << 30

@@ -23,22 +23,29 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   with one ``RuntimeWarning`` per process and name, and a reason common to every library (no
   compiler, no cache directory or one that cannot be written) is said once per process.
 
-Only the standard library is imported here.
+Only the standard library and :func:`hgdl.files.cache_folder` are imported here, and not
+:mod:`pathlib` (with ``urllib.parse`` and
+``ipaddress``, about 5 ms of every start): a cached library is found and opened with
+:mod:`os.path` names (strings); :func:`cache_dir`, :func:`entry` and a build make ``Path``
+objects.
 """
 
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import re
 import warnings
 from collections.abc import Callable, Iterable
-from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
-__all__ = ["FLAGS", "cache_dir", "cached", "compiler", "key", "entry", "build", "intact",
-           "library", "source", "warn_once"]
+from hgdl.files import NO_HOME, cache_folder
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+__all__ = ["FLAGS", "NO_HOME", "cache_dir", "cached", "compiler", "key", "entry", "build",
+           "intact", "library", "source", "warn_once"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -48,30 +55,34 @@ _WARNED: set[str] = set()
 Loaded = TypeVar("Loaded")
 
 
-_LOCAL_INCLUDE = re.compile(r'^#include "([^"/]+)"[ \t]*$', re.M)
+#: a local header's ``#include "name"`` line; found by its text (a literal first, which the
+#: regular expression engine searches for quickly: about 25 times faster over the kernel's 60 kB
+#: than anchoring it at ``^``), the line's start checked by :func:`source`
+_LOCAL_INCLUDE = re.compile(r'#include "([^"/]+)"[ \t]*$', re.M)
 
 
-def source(path: Path) -> str:
+def source(path: str | os.PathLike[str]) -> str:
     """The C source of ``path`` with its local headers (``#include "name"``, a file next to it)
     inlined, recursively: the complete text a library is built and keyed from."""
-    text = path.read_text(encoding="utf-8")
-    return _LOCAL_INCLUDE.sub(lambda m: source(path.with_name(m.group(1))), text)
+    name = os.fspath(path)
+    with open(name, encoding="utf-8") as file:
+        text = file.read()
+    folder = os.path.dirname(name)
 
+    def inlined(found: re.Match[str]) -> str:
+        if found.start() and text[found.start() - 1] != "\n":  # not at a line's start
+            return found.group(0)
+        return source(os.path.join(folder, found.group(1)))
 
-#: Why there is no cache directory when neither ``$HGDL_CACHE_DIR`` nor a home directory is set.
-NO_HOME = "no cache directory (no home directory); set HGDL_CACHE_DIR"
+    return _LOCAL_INCLUDE.sub(inlined, text)
 
 
 def cache_dir() -> Path:
     """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``; OSError (:data:`NO_HOME`)
     when neither is set (a user without a password entry and no ``HOME``)."""
-    configured = os.environ.get("HGDL_CACHE_DIR")
-    if configured:
-        return Path(configured)
-    try:
-        return Path.home() / ".cache" / "hgdl"
-    except (RuntimeError, KeyError) as exc:
-        raise OSError(NO_HOME) from exc
+    from pathlib import Path
+
+    return Path(cache_folder())
 
 
 def compiler() -> str:
@@ -81,6 +92,8 @@ def compiler() -> str:
 
 def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
     """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
+    import hashlib  # (here: OpenSSL's library, which ``hgdl check`` never needs)
+
     digest = hashlib.sha256()
     for part in (source, cc, " ".join(flags), *extra):
         digest.update(part.encode())
@@ -95,10 +108,14 @@ def entry(
     return cache_dir() / f"{name}-{key(source, compiler(), flags, extra)}.so"
 
 
-def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) -> None:
+def build(source: str, cc: str, target: str | os.PathLike[str],
+          flags: tuple[str, ...] = FLAGS) -> None:
     """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
     import subprocess  # (here, with tempfile: a job whose libraries are cached never builds)
     import tempfile
+    from pathlib import Path
+
+    target = Path(target)
 
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -125,7 +142,7 @@ def build(source: str, cc: str, target: Path, flags: tuple[str, ...] = FLAGS) ->
 _ELF = {1: ("HHIIIIIHHHHHH", "I", 4, 16), 2: ("HHIQQQIHHHHHH", "Q", 8, 32)}
 
 
-def intact(path: Path) -> bool:
+def intact(path: str | os.PathLike[str]) -> bool:
     """False for a shared library cut short: an ELF file whose program segments or section
     table reach beyond its end (loading one maps pages past the end of the file, and the first
     touch of them kills the process with SIGBUS instead of raising).  A file that is not ELF
@@ -173,19 +190,20 @@ def warn_once(name: str, message: str) -> None:
 def library(
     name: str,
     source: str,
-    load: Callable[[str, Path], Loaded],
+    load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
     warn: Callable[[str], None],
     flags: tuple[str, ...] = FLAGS,
     extra: Iterable[str] = (),
     compile_missing: bool = True,
-) -> tuple[Loaded, Path] | None:
+) -> tuple[Loaded, str] | None:
     """The loaded library of ``source`` (and its path), built once and cached on disk.
 
     Args:
         name: the library's name (the entry's prefix; passed to ``load``).
         source: the complete C source.
-        load: opens a library file, ``load(name, path)``; raises one of ``broken`` on a file
+        load: opens a library file, ``load(name, path)`` (the file's name, a string); raises
+            one of ``broken`` on a file
             that is not a loadable library.
         broken: the exceptions ``load`` raises on a broken entry (which is then rebuilt).
         warn: called with the reason when the library cannot be had (no compiler, a failed
@@ -195,13 +213,13 @@ def library(
         compile_missing: False: return None on a cold cache instead of building.
 
     Returns:
-        (loaded, path), or None when there is no compiler, the build fails, or the entry is
-        missing and ``compile_missing`` is False.
+        (loaded, the file's name), or None when there is no compiler, the build fails, or the
+        entry is missing and ``compile_missing`` is False.
     """
     warn = _once_per_cause(warn)
     cc = compiler()
     try:
-        path = cache_dir() / f"{name}-{key(source, cc, flags, tuple(extra))}.so"
+        path = os.path.join(cache_folder(), f"{name}-{key(source, cc, flags, tuple(extra))}.so")
     except OSError as exc:  # no cache directory: nowhere to build nor find it
         if compile_missing:
             warn(str(exc))
@@ -229,15 +247,14 @@ def library(
     return None
 
 
-def cached(name: str, path: Path, load: Callable[[str, Path], Loaded],
+def cached(name: str, path: str, load: Callable[[str, str], Loaded],
            broken: tuple[type[BaseException], ...]) -> Loaded | None:
     """``load(name, path)`` of a cache entry, or None when it is missing or cannot be read (a
     cache folder without read permission); an entry that is broken (``load`` raises one of
     ``broken``), truncated (:func:`intact`) or stale is deleted, where the cache allows it."""
     try:
-        if not path.exists():
-            return None
-    except OSError:  # the folder cannot be searched
+        os.stat(path)
+    except OSError:  # missing, or the folder cannot be searched
         return None
     try:
         if intact(path):
@@ -246,7 +263,7 @@ def cached(name: str, path: Path, load: Callable[[str, Path], Loaded],
         pass
     # rebuilt by the caller; in a read-only cache the build that follows says why it cannot be
     with contextlib.suppress(OSError):
-        path.unlink(missing_ok=True)
+        os.unlink(path)
     return None
 
 
@@ -270,7 +287,7 @@ def library_once(
     loaded: dict[str, object],
     name: str,
     source: str,
-    load: Callable[[str, Path], Loaded],
+    load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
     warn: Callable[[str], None],
     build: bool,

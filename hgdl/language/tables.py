@@ -40,16 +40,11 @@ _LOADED: dict[str, Tables | None] = {}
 
 
 def _cache_dir() -> str:
-    """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (as :func:`hgdl.native.cache_dir`, which
-    ``hgdl check`` does not import); OSError when there is no home directory (as that
-    function: :mod:`pathlib` is not imported here)."""
-    configured = os.environ.get("HGDL_CACHE_DIR")
-    if configured:
-        return configured
-    home = os.path.expanduser("~")
-    if home.startswith("~"):
-        raise OSError("no cache directory (no home directory); set HGDL_CACHE_DIR")
-    return os.path.join(home, ".cache", "hgdl")
+    """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (:func:`hgdl.files.cache_folder`: a name,
+    :mod:`pathlib` is not imported); OSError when there is no home directory."""
+    from hgdl.files import cache_folder
+
+    return cache_folder()
 
 
 def lark_version() -> str | None:
