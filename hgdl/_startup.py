@@ -31,14 +31,35 @@ import sys
 
 
 def is_command_line() -> bool:
-    """Whether this process was started as the ``hgdl`` command."""
+    """Whether this process was started as the ``hgdl`` command (not a program of the user's
+    that happens to be named ``hgdl``: see :func:`_is_the_console_script`)."""
     argv = list(getattr(sys, "orig_argv", []))
     if "-m" in argv and argv[argv.index("-m") + 1 : argv.index("-m") + 2] in (
         ["hgdl.cli.main"],
         ["hgdl"],
     ):
         return True
-    return bool(sys.argv) and os.path.basename(sys.argv[0]) == "hgdl"
+    if not (sys.argv and os.path.basename(sys.argv[0]) == "hgdl"):
+        return False
+    if not _SCRIPT:
+        _SCRIPT.append(_is_the_console_script(sys.argv[0]))
+    return _SCRIPT[0]
+
+
+_SCRIPT: list[bool] = []  # [whether sys.argv[0], named hgdl, is the console script]
+
+
+def _is_the_console_script(path: str) -> bool:
+    """Whether the script ``path`` is the ``hgdl`` command that pip (or another installer)
+    writes, which imports :mod:`hgdl.cli.main`; a user's program named ``hgdl`` that does not
+    is left as any program importing hgdl (its collector, BLAS and Ctrl-C untouched).  A name
+    that is no readable file (``python -c`` with ``sys.argv[0]`` set) is taken for the command."""
+    try:
+        with open(path, "rb") as script:
+            head = script.read(4096)
+    except OSError:
+        return True
+    return b"hgdl.cli" in head
 
 
 def forget_unhandled_interrupt() -> None:
@@ -77,15 +98,21 @@ def end_command(code: int) -> None:
     os._exit(code)
 
 
-#: the environment variable OpenBLAS (the BLAS of numpy's wheels) reads its thread count from
+#: the environment variable OpenBLAS (the BLAS of numpy's pip wheels) reads its thread count
+#: from first
 BLAS_THREADS = "OPENBLAS_NUM_THREADS"
+#: every variable OpenBLAS takes a thread count from (in this order): one given, none is set
+BLAS_THREAD_VARIABLES = (BLAS_THREADS, "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 
 
 def single_threaded_blas() -> None:
-    """Have numpy's OpenBLAS run on the calling thread, unless its thread count was given.
+    """Have numpy's OpenBLAS run on the calling thread, unless a thread count was given (in
+    any of :data:`BLAS_THREAD_VARIABLES`, non-empty).
 
-    Only before numpy is imported (OpenBLAS reads the variable once, when numpy loads it); the
-    variable is inherited by the command's worker processes.  OpenBLAS starts one thread per
+    Only before numpy is imported (OpenBLAS reads the variable once, when numpy loads it). The
+    variable stays in the environment: the command's worker processes (forked, they share the
+    OpenBLAS already loaded) and every program a user's implementation starts inherit it.  A
+    numpy built on another BLAS (MKL, Accelerate) is not affected.  OpenBLAS starts one thread per
     further core at numpy's import, and an idle one spins for a while before it sleeps: in the
     furnace's thesis scenario (``hgdl simulate examples/furnace.hgd --scenario thesis``, no
     product of matrices beyond a few dozen elements) it took about a sixth of the process's CPU
@@ -93,8 +120,9 @@ def single_threaded_blas() -> None:
     machine.  Below OpenBLAS's own thresholds for splitting a product, one thread computes the
     same bits as several; above them the sums no longer depend on the number of cores.
     """
-    if "numpy" not in sys.modules:
-        os.environ.setdefault(BLAS_THREADS, "1")
+    if "numpy" not in sys.modules and not any(os.environ.get(name)
+                                               for name in BLAS_THREAD_VARIABLES):
+        os.environ[BLAS_THREADS] = "1"
 
 
 _COLLECTOR = {"paused": False}  # whether pause_collector disabled the collector

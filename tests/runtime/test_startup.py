@@ -160,14 +160,50 @@ def _blas(argv0: str, **given: str) -> tuple[str | None, int | None]:
     return variable, tasks
 
 
+def _openblas() -> bool:
+    import numpy
+
+    config = numpy.show_config(mode="dicts") or {}
+    return "openblas" in str(config.get("Build Dependencies", {}).get("blas", {})).lower()
+
+
 def test_the_command_runs_numpys_blas_on_its_own_thread():
     """``hgdl ...`` starts numpy without OpenBLAS's thread pool (hgdl._startup): one thread
     after numpy's import, whatever the cores."""
     variable, tasks = _blas("hgdl")
     assert variable == "1"
-    assert tasks in (None, 1)
+    if not (os.path.isdir("/proc/self/task") and (os.cpu_count() or 1) > 1 and _openblas()):
+        pytest.skip("one thread is all there would be: no /proc, one core, or no OpenBLAS")
+    assert tasks == 1
 
 
 def test_a_given_blas_thread_count_and_a_program_importing_hgdl_are_left_alone():
     assert _blas("hgdl", OPENBLAS_NUM_THREADS="3")[0] == "3"
+    assert _blas("hgdl", OMP_NUM_THREADS="2")[0] is None  # OpenBLAS reads that one too
+    assert _blas("hgdl", GOTO_NUM_THREADS="2")[0] is None
+    assert _blas("hgdl", OPENBLAS_NUM_THREADS="")[0] == "1"  # empty: OpenBLAS's unset
     assert _blas("my_program")[0] is None
+
+
+def test_a_users_program_named_hgdl_is_not_the_command(tmp_path) -> None:
+    """A program of the user's named ``hgdl`` that imports hgdl keeps its collector, its BLAS
+    threads and its Ctrl-C; the console script (which imports hgdl.cli.main) is the command."""
+
+    body = ("import gc, json, os, signal\n{first}\nimport hgdl\n"
+            "print(json.dumps([gc.isenabled(), os.environ.get('OPENBLAS_NUM_THREADS'),"
+            " signal.getsignal(signal.SIGINT) is signal.default_int_handler]))\n")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env["PYTHONPATH"] = str(ROOT)
+    seen = []
+    for first in ("", "import hgdl.cli.main  # the console script's import"):
+        script = tmp_path / ("user" if not first else "console") / "hgdl"
+        script.parent.mkdir()
+        script.write_text(body.format(first=first))
+        done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                              env=env, timeout=60)
+        assert done.returncode == 0, done.stderr
+        seen.append(json.loads(done.stdout))
+    assert seen[0] == [True, None, True]  # the user's program: all left alone
+    enabled, variable, default_sigint = seen[1]
+    assert variable == "1" and not default_sigint  # the command's start
+    assert not enabled  # (paused until hgdl.cli.main.main runs, which this script never calls)

@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import importlib.machinery
 import importlib.util
+import os
 import sys
 import sysconfig
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,7 +47,7 @@ BUILD_AT = 5_000
 NEVER = sys.maxsize
 
 _NAME = "learner_kernel"
-_C_SOURCE = native.source(Path(__file__).with_name("learner_kernel.c"))
+_C_SOURCE = native.source(os.path.join(os.path.dirname(__file__), "learner_kernel.c"))
 DIMENSIONS = _enum(_C_SOURCE, "dimension")
 POINTERS = _enum(_C_SOURCE, "pointer")
 _FLAGS = (*native.FLAGS, "-ffp-contract=off", "-I" + sysconfig.get_paths()["include"])
