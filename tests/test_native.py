@@ -38,3 +38,20 @@ def test_the_cache_folder_is_the_configured_one_else_under_the_home(
     monkeypatch.setenv("HOME", str(tmp_path / "home"))
     assert cache_folder() == os.path.join(str(tmp_path / "home"), ".cache", "hgdl")
     assert native.cache_dir() == Path.home() / ".cache" / "hgdl"
+
+
+def test_the_kernel_sources_are_inlined_as_by_the_anchored_rule() -> None:
+    """The literal-first search gives every kernel source the text (and so the cache key) of
+    the rule it replaced: a local ``#include "name"`` alone on its line, at the line's start."""
+    import re
+
+    anchored = re.compile(r'^#include "([^"/]+)"[ \t]*$', re.M)
+
+    def before(path: Path) -> str:
+        text = path.read_text(encoding="utf-8")
+        return anchored.sub(lambda m: before(path.with_name(m.group(1))), text)
+
+    sources = sorted((Path(native.__file__).parent / "runtime" / "kernel").glob("*.c"))
+    assert len(sources) >= 3
+    for path in sources:
+        assert native.source(path) == before(path), path.name
