@@ -10,7 +10,6 @@ once per task run instead, recomputing only what the table kernel updated.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import field
 from typing import Protocol
 
@@ -18,8 +17,10 @@ import numpy as np
 
 from hgdl.model import cost
 from hgdl.records import record
+from hgdl.runtime import subset_series
 from hgdl.runtime.entropies import COUNTED
 from hgdl.runtime.spread import CUMULATIVE_SUCCESS, SUCCESS, Spread, spread_of
+from hgdl.runtime.subset_series import SubsetSums
 from hgdl.runtime.task_codes import TaskCodes, task_counts
 
 #: Values are summed as integers in units of QUANTUM, so sums are exact and associative.
@@ -33,6 +34,14 @@ COUNTS = frozenset(
 #: not depend on the block: every statistic is per run and task run)
 BLOCK, BLOCK_BYTES = cost.BLOCK, cost.BLOCK_BYTES
 _SCALE = 1.0 / QUANTUM
+
+
+class Statistics(Protocol):
+    """Every recorded series of raw snapshots (:meth:`hgdl.runtime.series.Series.statistics`;
+    ``derived`` False: without the productions' R, C, J, for the sparse layout)."""
+
+    def __call__(self, raw: dict[str, np.ndarray], derived: bool = True
+                 ) -> dict[str, np.ndarray]: ...
 
 
 class RowSums(Protocol):
@@ -90,6 +99,9 @@ class Partial:
     #: when one group held every run: the gathered series already reduced block by block,
     #: (name -> spread, name -> the first runs' values), what spread.reduce gives (else None)
     reduced: tuple[dict[str, Spread], dict[str, np.ndarray]] | None = None
+    #: the subset automata's series in the sparse layout (hgdl.runtime.subset_series; None:
+    #: they are in ``sums``)
+    subset: SubsetSums | None = None
 
     def truncate(self, iterations: int) -> Partial:
         reduced = None
@@ -109,6 +121,7 @@ class Partial:
             self.executions,
             {k: v[:iterations] for k, v in self.per_run.items()},
             reduced,
+            self.subset.truncate(iterations) if self.subset is not None else None,
         )
 
 
@@ -146,6 +159,8 @@ def merge(parts: list[Partial]) -> Partial:
         total([p.invalid for p in parts]),
         total([p.executions for p in parts]),
         per_run,
+        subset=(subset_series.merge([p.subset for p in parts if p.subset is not None])
+                if any(p.subset is not None for p in parts) else None),
     )
 
 
@@ -158,7 +173,9 @@ class Accumulator:
     empty, each run's task success is kept too.  ``block``, when given, computes the sums task
     run by task run from the live arrays instead of ``statistics`` and :func:`quantize_sum`
     (the same sums, in C: :mod:`hgdl.runtime.kernel.statistics`), and no raw array is
-    buffered.
+    buffered.  ``subset``: the subset automata's series are recorded in the sparse layout
+    (:mod:`hgdl.runtime.subset_series`: the own series compressed block by block, the runs'
+    event estimates kept, the productions' R, C, J not computed).
     """
 
     def __init__(
@@ -166,12 +183,20 @@ class Accumulator:
         iterations: int,
         n: int,
         events: int,
-        statistics: Callable[[dict[str, np.ndarray]], dict[str, np.ndarray]],
+        statistics: Statistics,
         gather: tuple[str, ...] = (),
         block: RowSums | None = None,
         whole: int | None = None,
+        subset: bool = False,
     ) -> None:
         self.iterations = iterations
+        self.subset = subset
+        #: the own series' compressors and the runs' event estimates (sparse layout)
+        self._own = {name: subset_series.Compressor() for name in subset_series.OWN}
+        self._events: dict[str, np.ndarray] = {}
+        #: the per-run values the block series keep: the gathered ones and the estimates
+        self._kept = (tuple(dict.fromkeys((*gather, *subset_series.EVENTS))) if subset
+                      else gather)
         self.n = n
         self.statistics = statistics
         self.block = block
@@ -208,8 +233,8 @@ class Accumulator:
         if self.block is not None:  # the series of this task run, now, from the live arrays
             if row == 0:
                 if it == 0:
-                    self.rows = block_rows(self.block.row_bytes(self.gather))
-                self.block.begin(self.rows, self.gather)
+                    self.rows = block_rows(self.block.row_bytes(self._kept))
+                self.block.begin(self.rows, self._kept)
             self.block.row(row, snapshot)
         else:
             buffers = self.buffers
@@ -240,9 +265,11 @@ class Accumulator:
             block_sums, gathered = self.block.end(count)
         else:
             raw = {k: v[:count] for k, v in self.buffers.items()}
-            computed = self.statistics(raw)
+            computed = self.statistics(raw, derived=not self.subset)
             block_sums = {name: quantize_sum(v, name, axis=1) for name, v in computed.items()}
-            gathered = {name: v for name, v in computed.items() if name in self.gather}
+            gathered = {name: v for name, v in computed.items() if name in self._kept}
+        if self.subset:
+            self._keep_subset(block_sums, gathered, first, done)
         for name, total in block_sums.items():
             if name not in sums:
                 sums[name] = np.zeros((self.iterations,) + total.shape[1:], dtype=np.int64)
@@ -255,6 +282,19 @@ class Accumulator:
                     per_run[name] = np.zeros((self.iterations,) + values.shape[1:])
                 per_run[name][first:done] = values
         self._first = done
+
+    def _keep_subset(self, block_sums: dict[str, np.ndarray], gathered: dict[str, np.ndarray],
+                     first: int, done: int) -> None:
+        """The sparse layout's part of a block: the subset automata's own sums compressed, the
+        runs' event estimates kept (taken out of ``block_sums`` and ``gathered``)."""
+        for name in subset_series.OWN:
+            self._own[name].add(first, block_sums.pop(name))
+        for name in subset_series.EVENTS:
+            values = gathered[name] if name in self.gather else gathered.pop(name)
+            held = self._events.get(name)
+            if held is None:
+                held = self._events[name] = np.zeros((self.iterations, *values.shape[1:]))
+            held[first:done] = values
 
     def _reduce_spread(self, gathered: dict[str, np.ndarray], first: int, done: int) -> None:
         """The spread over runs of task runs ``first``..``done`` - 1 and the first runs' values
@@ -307,6 +347,10 @@ class Accumulator:
         if self.whole is not None:
             kept = {k: v for k, v in per_run.items() if k != SUCCESS}
             per_run, reduced = {}, (self._spreads, kept)
+        subset = None
+        if self.subset:
+            own = {name: c.compressed(self.iterations) for name, c in self._own.items()}
+            subset = SubsetSums({k: v for k, v in own.items() if v is not None}, self._events)
         part = Partial(
             self.n,
             self.iterations,
@@ -318,5 +362,6 @@ class Accumulator:
             executions,
             per_run,
             reduced,
+            subset,
         )
         return part.truncate(self.done)

@@ -172,27 +172,30 @@ def production_estimates_of(
         (R, C), each (..., A_top, K).
     """
     idx = program.top_event_automata  # (A_top, K, L)
-    if r_e.shape[-1] == 0:  # a machine without events: every task is empty
-        r_e = np.ones(r_e.shape[:-1] + (1,))
-        c_e = np.zeros(c_e.shape[:-1] + (1,))
     lead = r_e.shape[:-1]
     per_automaton = max(1, int(np.prod(lead)) * idx.shape[1] * idx.shape[2] * 8)
     step = max(1, cost.GATHER_BYTES // per_automaton)
     if step >= len(idx):
-        return _production_estimates(program, slice(None), r_e, c_e, own)
+        return production_estimates_for(program, slice(None), r_e, c_e, own)
     r = np.empty(lead + idx.shape[:2])
     c = np.empty(lead + idx.shape[:2])
     for first in range(0, len(idx), step):
         rows = slice(first, first + step)
-        r[..., rows, :], c[..., rows, :] = _production_estimates(
+        r[..., rows, :], c[..., rows, :] = production_estimates_for(
             program, rows, r_e, c_e, own[..., rows, :])
     return r, c
 
 
-def _production_estimates(
-    program: Program, rows: slice, r_e: np.ndarray, c_e: np.ndarray, own: np.ndarray
+def production_estimates_for(
+    program: Program, rows: slice | np.ndarray, r_e: np.ndarray, c_e: np.ndarray,
+    own: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(5.3)/(5.5) for the top automata ``rows`` (``own``: theirs)."""
+    """(5.3)/(5.5) for the top automata ``rows`` (a slice or an integer array; ``own``:
+    theirs), as :func:`production_estimates_of` computes them for every automaton: each
+    automaton's product and sum run over its own positions, so the rows taken change no bit."""
+    if r_e.shape[-1] == 0:  # a machine without events: every task is empty
+        r_e = np.ones(r_e.shape[:-1] + (1,))
+        c_e = np.zeros(c_e.shape[:-1] + (1,))
     idx = program.top_event_automata[rows]  # (A, K, L)
     direct = program.direct[rows]
     valid = idx >= 0

@@ -360,6 +360,7 @@ class Lockstep:
         acc = Accumulator(
             iterations, self.n, len(self.program.machine.events), self.series.statistics,
             self.gather, block_series(self.kernel, self.series, self.n), self.whole,
+            self.series.sparse,
         )
         try:
             for it in range(iterations):

@@ -23,6 +23,7 @@ from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
 from hgdl.runtime.recorded import recorded
+from hgdl.runtime.subset_means import subset_means
 
 SCHEMA = "hgdl.results/1"
 
@@ -84,9 +85,11 @@ class Results:
         samples: int = 0,
     ) -> Results:
         runs = partial.runs
-        means = {
+        means: dict[str, Any] = {
             k: v / runs if k in COUNTS else v * (QUANTUM / runs) for k, v in partial.sums.items()
         }
+        if partial.subset is not None:  # the sparse layout: made for the automata read
+            means = _in_order(means, subset_means(program, partial.subset, runs))
         means.update(entropy_series(program, means))
         means = recorded(means)  # an unrecorded series read: a clear error (runtime.recorded)
         names = [e.name for e in program.machine.events]
@@ -458,6 +461,24 @@ class Results:
         chosen = parse_only(self, only) if isinstance(only, str) else only
         with atomic_path(path) as tmp:
             plot_results(self, tmp, chosen)
+
+
+#: the series the subset automata's follow in the dense layout (Series.statistics' order)
+_AFTER = {"production_probability": "event_entropy", "subset_updates": "event_updates"}
+
+
+def _in_order(means: dict[str, Any], subset: dict[str, Any]) -> dict[str, Any]:
+    """``means`` with the subset automata's series where the dense layout has them (p, R, C, J
+    after the event entropy, the updates after the events' updates)."""
+    out: dict[str, Any] = {}
+    for name, values in means.items():
+        out[name] = values
+        if name == _AFTER["production_probability"]:
+            out.update((k, v) for k, v in subset.items() if k != "subset_updates")
+        elif name == _AFTER["subset_updates"]:
+            out["subset_updates"] = subset["subset_updates"]
+    out.update((k, v) for k, v in subset.items() if k not in out)
+    return out
 
 
 def _production_label(e: dict[str, Any]) -> str:

@@ -17,6 +17,7 @@ from hgdl.runtime.entropies import EntropyLayout, entropy_measures
 from hgdl.runtime.hlsa import event_estimates_of, production_estimates_of
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import true_cost_function
+from hgdl.runtime.subset_series import sparse
 from hgdl.runtime.views import Views
 from hgdl.theory import estimators as est
 from hgdl.theory.entropy import event_entropy
@@ -45,6 +46,8 @@ class Series:
         self.subset_detecting = subset_detecting
         self.terms = terms
         self.entropy_layout = EntropyLayout.of(program)
+        #: the subset automata's series in the sparse layout (hgdl.runtime.subset_series)
+        self.sparse = sparse(program)
         #: the series of the believed state and the alarms (hgdl.runtime.estimation_report),
         #: where the machine estimates or detects
         self.belief: Any = None
@@ -53,12 +56,19 @@ class Series:
 
             self.belief = belief_measures
 
-    def statistics(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """Every recorded series from raw snapshots of any leading shape (e.g. (block, runs))."""
+    def statistics(self, raw: dict[str, np.ndarray], derived: bool = True
+                   ) -> dict[str, np.ndarray]:
+        """Every recorded series from raw snapshots of any leading shape (e.g. (block, runs));
+        ``derived`` False: without the productions' R, C, J (5.3)/(5.5)/(5.23), which the sparse
+        layout derives from the event estimates when read (:mod:`hgdl.runtime.subset_series`)."""
         prog = self.program
         p, r = raw["bp"], raw["br"]
         r_e, c_e = event_estimates_of(p, r, prog.bottom.cost)
-        r_p, c_p = production_estimates_of(prog, r_e, c_e, raw["tr"])
+        productions = {}
+        if derived:
+            r_p, c_p = production_estimates_of(prog, r_e, c_e, raw["tr"])
+            productions = {"production_reliability": r_p, "production_cost": c_p,
+                           "production_cost_function": est.cost_function(r_p, c_p)}
         with np.errstate(divide="ignore", invalid="ignore"):
             ent = event_entropy(p, r)
         return {
@@ -69,9 +79,7 @@ class Series:
             "event_cost": c_e,
             "event_entropy": ent,
             "production_probability": raw["tp"],
-            "production_reliability": r_p,
-            "production_cost": c_p,
-            "production_cost_function": est.cost_function(r_p, c_p),
+            **productions,
             "algorithm_observations": raw["bn"],
             "event_updates": raw["bu"],
             "subset_updates": raw["tu"],

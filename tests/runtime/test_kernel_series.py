@@ -9,6 +9,7 @@ tests/runtime/test_kernel.py; and the C's limits (a grammar it leaves to numpy).
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +21,7 @@ from hgdl.runtime.accumulation import quantize_sum
 from hgdl.runtime.kernel import statistics
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import compile_machine
+from hgdl.runtime.series import Series
 from tests.runtime.test_kernel import CASES, EXAMPLES, FEATURES, _renew
 
 pytestmark = pytest.mark.xdist_group("kernel")
@@ -54,18 +56,38 @@ def _bits(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64).view(np.int64)
 
 
+def _layouts(series: Series) -> tuple[bool, ...]:
+    """The layouts of the subset automata to test: the series' own (sparse where no production
+    is direct: the C leaves the productions' R, C, J out) and the dense one (every series)."""
+    return (True, False) if series.sparse else (False,)
+
+
+def _block_series(series: Series, sparse: bool, make: Callable[[], statistics.BlockSeries]
+                  ) -> statistics.BlockSeries:
+    """The C series ``make`` gives for ``series`` in the layout ``sparse``."""
+    own = series.sparse
+    series.sparse = sparse
+    try:
+        return make()
+    finally:
+        series.sparse = own
+
+
 def _compare(lock: Lockstep, raw: dict[str, np.ndarray], library: kernel.Library) -> int:
-    """Assert C == numpy for every series of ``raw``; the number of series compared."""
+    """Assert C == numpy for every series of ``raw``, in each layout; the number of series
+    compared in the dense one."""
     assert statistics.unsupported(lock.series) is None
-    block = statistics.BlockSeries(library, lock.series, lock.n)
-    expected = lock.series.statistics(raw)
-    sums, values = block(raw, tuple(expected))
-    assert list(sums) == list(expected)  # every series, in the same order
-    for name, series in expected.items():
-        assert values[name].shape == series.shape, name
-        np.testing.assert_array_equal(_bits(values[name]), _bits(series), err_msg=name)
-        np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
-                                      err_msg=name)
+    for sparse in _layouts(lock.series):
+        block = _block_series(lock.series, sparse,
+                              lambda: statistics.BlockSeries(library, lock.series, lock.n))
+        expected = lock.series.statistics(raw, derived=not sparse)
+        sums, values = block(raw, tuple(expected))
+        assert list(sums) == list(expected)  # every series, in the same order
+        for name, series in expected.items():
+            assert values[name].shape == series.shape, name
+            np.testing.assert_array_equal(_bits(values[name]), _bits(series), err_msg=name)
+            np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
+                                          err_msg=name)
     return len(expected)
 
 
@@ -99,6 +121,7 @@ def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyP
     block's last task run) gives numpy's series for each."""
     program = compile_machine(hgdl.loads(FEATURES).model, None)
     lock, raw = _blocks(program, 11, 50, monkeypatch, command=None)
+    assert not lock.series.sparse  # direct reinforcement: every series in C
     block = statistics.BlockSeries(library, lock.series, lock.n)
     for start, stop in ((0, 17), (17, 18), (18, 19), (19, 50)):
         part = {k: v[start:stop] for k, v in raw.items()}
@@ -117,29 +140,36 @@ def _row_by_row(lock: Lockstep, iterations: int, rows: int,
     ``rows``, and assert every block's sums and values are numpy's of its snapshots; the
     number of task runs the table kernel ran.  Before the task runs in ``renew`` the stages
     get new learning arrays (the series address them afresh)."""
-    block = statistics.block_series(lock.kernel, lock.series, lock.n)
-    assert block is not None and block.kernel is lock.kernel
-    names = tuple(block.shapes)
+    blocks = {}  # one C series per layout, fed the same live arrays
+    for sparse in _layouts(lock.series):
+        block = _block_series(lock.series, sparse, lambda: statistics.block_series(
+            lock.kernel, lock.series, lock.n))  # type: ignore[arg-type, return-value]
+        assert block is not None and block.kernel is lock.kernel
+        blocks[sparse] = block
     ran = 0
     for first in range(0, iterations, rows):
         count = min(rows, iterations - first)
-        block.begin(rows, names)
+        for block in blocks.values():
+            block.begin(rows, tuple(block.shapes))
         snapshots = []
         for row, it in enumerate(range(first, first + count)):
             if it in renew:
                 _renew(lock)
             lock.step(it)
             ran += lock.kernel.touched is not None
-            block.row(row, lock.snapshot(copy=False))
+            for block in blocks.values():
+                block.row(row, lock.snapshot(copy=False))
             snapshots.append(lock.snapshot())
-        sums, values = block.end(count)
         raw = {k: np.stack([s[k] for s in snapshots]) for k in snapshots[0]}
-        expected = lock.series.statistics(raw)
-        assert list(sums) == list(expected)
-        for name, series in expected.items():
-            np.testing.assert_array_equal(_bits(values[name]), _bits(series), err_msg=name)
-            np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
-                                          err_msg=name)
+        for sparse, block in blocks.items():
+            sums, values = block.end(count)
+            expected = lock.series.statistics(raw, derived=not sparse)
+            assert list(sums) == list(expected)
+            for name, series in expected.items():
+                np.testing.assert_array_equal(_bits(values[name]), _bits(series),
+                                              err_msg=name)
+                np.testing.assert_array_equal(sums[name], quantize_sum(series, name, axis=1),
+                                              err_msg=name)
     return ran
 
 

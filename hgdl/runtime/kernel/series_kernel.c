@@ -604,6 +604,14 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             top_values[n_top_values++] = s;
         }
     }
+    /* whether the productions' R, C and J (5.3)/(5.5)/(5.23) are asked for: not in the sparse
+     * layout of the subset automata (hgdl/runtime/subset_series.py), which derives them from
+     * the event estimates when they are read; then a top automaton is visited only when its
+     * own row changed */
+    int derived = 0;
+    for (int s = TOP_R; s <= TOP_J; s++) {
+        derived |= sums[top_series[s]] != 0 || values[top_series[s]] != 0;
+    }
 
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
@@ -618,17 +626,21 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 prefetch_bytes(br_all + n * wb, vb);
                 prefetch_bytes(bn_all + n * wb, vb);
                 prefetch_bytes(bu_all + n * AB, 8 * AB);
-                prefetch_bytes(tp_all + n * wt, vt);
-                prefetch_bytes(tr_all + n * wt, vt);
-                prefetch_bytes(tu_all + n * AT, 8 * AT);
                 prefetch_bytes(event_r + q * AB, 8 * AB);
                 prefetch_bytes(event_c + q * AB, 8 * AB);
                 prefetch_bytes(event_h + q * AB, 8 * AB);
                 prefetch_bytes(binary_h + q * wb, vb);
-                prefetch_bytes(top_plogp + q * wt, vt);
-                prefetch_bytes(production_r + q * wt, vt);
-                prefetch_bytes(production_c + q * wt, vt);
-                prefetch_bytes(last_q + q * wl, 8 * wl);
+                if (derived) { /* every top automaton's row is read */
+                    prefetch_bytes(tp_all + n * wt, vt);
+                    prefetch_bytes(tr_all + n * wt, vt);
+                    prefetch_bytes(tu_all + n * AT, 8 * AT);
+                    prefetch_bytes(top_plogp + q * wt, vt);
+                    prefetch_bytes(production_r + q * wt, vt);
+                    prefetch_bytes(production_c + q * wt, vt);
+                    prefetch_bytes(last_q + q * wl, 8 * wl);
+                } else { /* the top automata's rows are read where they changed only */
+                    prefetch_bytes(last_q + q * wl, 8 * wl_bottom);
+                }
                 prefetch_bytes(changed_bottom + n * AB, 8 * AB);
                 prefetch_bytes(changed_top + n * AT, 8 * AT);
                 prefetch_bytes(changed_algorithms + n * wb, vb);
@@ -717,7 +729,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                 const int64_t from = changed_top[at * AT + a], o = a * KT;
                 const int64_t *reads = top_event_automata + o * LP;
                 int redo = from >= 0;
-                for (int64_t c = 0; !redo && c < KT * LP; c++) {
+                for (int64_t c = 0; derived && !redo && c < KT * LP; c++) {
                     redo = reads[c] >= 0 && changed_bottom[at * AB + reads[c]] >= 0;
                 }
                 if (!redo) {
@@ -729,6 +741,9 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     }
                     local_move(totals, last, top_at(TOP_P, a, KT, wl_bottom), tp + o, KT, 0);
                     local_move(totals, last, top_at(TOP_U, a, KT, wl_bottom), tu + a, 1, 1);
+                }
+                if (!derived) {
+                    continue;
                 }
                 for (int64_t k = 0; k < KT; k++) {
                     double terms[LP > 0 ? LP : 1];

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hgdl.runtime.accumulation import quantize_sum
+from hgdl.runtime.subset_series import DERIVED
 from hgdl.theory.entropy import binary_entropy
 
 if TYPE_CHECKING:
@@ -80,7 +81,7 @@ def unsupported(series: Series) -> str | None:
     return None
 
 
-def _sequential(program: Program, lay: EntropyLayout) -> int:
+def _sequential(program: Program, lay: EntropyLayout, derived: bool = True) -> int:
     """Which of numpy's sums are made in order rather than pairwise (bits of ``D_SEQUENTIAL``).
 
     ``np.sum`` over the last axis is pairwise when that axis is innermost in the array's memory
@@ -90,7 +91,8 @@ def _sequential(program: Program, lay: EntropyLayout) -> int:
     ``flow * h``, ``np.where(ends, good, 0.0)``), of :func:`hgdl.runtime.entropies.
     entropy_measures` (bit 3: the events of each production) and of
     :func:`hgdl.runtime.hlsa.production_estimates_of` (bit 4: the production's event costs) on
-    a small block of the same shapes.
+    a small block of the same shapes (bit 4 only where the C computes the productions' C:
+    ``derived``, not in the sparse layout of the subset automata).
     """
     lead = (2, 3)
     n_nt, n_p = lay.start.shape[-1], len(lay.premise)
@@ -106,7 +108,8 @@ def _sequential(program: Program, lay: EntropyLayout) -> int:
     terms = (
         mass[..., lay.premise] * -p, flow * p, np.where(lay.following < 0, good, 0.0),
         np.where(valid, h_pick[..., ev], 0.0),
-        np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0),
+        np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0) if derived
+        else np.zeros(1),
     )
     return sum(1 << bit for bit, term in enumerate(terms)
                if term.shape[-1] > 1 and not term.flags.c_contiguous)
@@ -145,6 +148,9 @@ class BlockSeries:
                 "EVENT_ENTROPY_BELIEVED": (events,), "COMMAND_TASK_EQUIVOCATION": (commands,),
                 "COMMAND_MEAN_TASK_ENTROPY": (commands,), "COMMAND_RELIABILITY": (commands,),
             })
+        if series.sparse:  # derived from the event estimates when read (subset_series)
+            for name in DERIVED:
+                del shapes[name.upper()]
         if keys:
             shapes["STATE_COMMAND_OCCUPANCY"] = (keys, commands)
         if self.regret:
@@ -164,7 +170,8 @@ class BlockSeries:
             "D_NC": commands, "D_NN": len(prog.nonterminals), "D_P": len(prog.production_slot),
             "D_STEPS": lay.steps, "D_KEYS": keys, "D_REGRET": int(self.regret),
             "D_ALL_DIRECT": int(prog.direct.all()),
-            "D_SEQUENTIAL": _sequential(prog, lay), "D_TERMS": int(self.terms),
+            "D_SEQUENTIAL": _sequential(prog, lay, not series.sparse),
+            "D_TERMS": int(self.terms),
         }.items():
             self.dims[DIMENSIONS[key]] = value
         #: kept from task run to task run: the event estimates, top p log2 p and production

@@ -1,0 +1,108 @@
+"""The mean series of the subset automata in the sparse layout, made for the automata read.
+
+:class:`SubsetMeans` stands for one mean series (iterations, top automata, actions) or
+(iterations, top automata) of :class:`hgdl.runtime.results.Results` (``means``): indexed with
+the automata second (``m[:, a, k]``, ``m[:, automata, slots]``, ``m[-1]``), it makes only the
+automata asked for; ``np.asarray`` makes every one.  The values are those of the dense layout
+bit for bit:
+
+* an own series (p, updates): the sums of :class:`hgdl.runtime.subset_series.Compressed`;
+* R, C, J of the productions (5.3)/(5.5)/(5.23): each run's event estimates of each task run
+  through :func:`hgdl.runtime.hlsa.production_estimates_for` (the numpy path's product in
+  position order and numpy's sum over the positions), J = 1 - R + C
+  (:func:`hgdl.theory.estimators.cost_function`), quantized and summed over the runs
+  (:func:`hgdl.runtime.accumulation.quantize_sum`: exact integers, so in any order);
+
+then divided by the runs as :meth:`Results.from_partial` divides every sum.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from hgdl.model import cost
+from hgdl.runtime.accumulation import COUNTS, QUANTUM, quantize_sum
+from hgdl.runtime.hlsa import production_estimates_for
+from hgdl.runtime.program import Program
+from hgdl.runtime.subset_series import DERIVED, OWN, SubsetSums
+from hgdl.theory import estimators as est
+
+__all__ = ["SubsetMeans", "subset_means"]
+
+
+class SubsetMeans:
+    """One mean series of the subset automata, made when read (see the module docstring)."""
+
+    def __init__(self, program: Program, sums: SubsetSums, name: str, runs: int) -> None:
+        self.program, self.sums, self.name, self.runs = program, sums, name, runs
+        at, kt = program.top.mask.shape
+        # (none recorded: no task run completed)
+        held = (sums.own[name].rows if name in sums.own
+                else None if name in OWN else sums.events.get("event_reliability"))
+        iterations = len(held) if held is not None else 0
+        self.shape: tuple[int, ...] = ((iterations, at) if name == "subset_updates"
+                                       else (iterations, at, kt))
+        self.dtype = np.dtype(np.float64)
+        self.ndim = len(self.shape)
+        self._whole: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def _sums(self, automata: np.ndarray) -> np.ndarray:
+        """The sums over the runs of ``automata`` (an increasing integer array)."""
+        if not self.shape[0]:
+            return np.zeros((0, len(automata), *self.shape[2:]), dtype=np.int64)
+        if self.name in OWN:
+            return self.sums.own[self.name].at(automata)
+        events = self.sums.events
+        r_e, c_e = events["event_reliability"], events["event_cost"]
+        lead = r_e.shape[:-1]
+        kt, lp = self.program.top_event_automata.shape[1:]
+        step = max(1, cost.GATHER_BYTES // max(1, int(np.prod(lead)) * kt * lp * 8))
+        out = np.empty((len(r_e), len(automata), kt), dtype=np.int64)
+        own = np.zeros((*lead, 1, kt))  # no production is direct (subset_series.sparse)
+        for first in range(0, len(automata), step):
+            rows = automata[first:first + step]
+            r, c = production_estimates_for(self.program, rows, r_e, c_e, own)
+            value = (r if self.name == "production_reliability"
+                     else c if self.name == "production_cost" else est.cost_function(r, c))
+            out[:, first:first + step] = quantize_sum(value, self.name, axis=1)
+        return out
+
+    def _means(self, automata: np.ndarray) -> np.ndarray:
+        values = self._sums(automata)
+        if self.name in COUNTS:
+            return values / self.runs  # type: ignore[no-any-return]
+        return values * (QUANTUM / self.runs)  # type: ignore[no-any-return]
+
+    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+        if self._whole is None:
+            self._whole = self._means(np.arange(self.shape[1], dtype=np.intp))
+        return self._whole if dtype is None else self._whole.astype(dtype)
+
+    def __getitem__(self, key: Any) -> np.ndarray:
+        key = key if isinstance(key, tuple) else (key,)
+        if self._whole is not None or not _by_automata(key):
+            return np.asarray(self)[key]  # type: ignore[no-any-return]
+        which = np.arange(self.shape[1], dtype=np.intp)[key[1]]
+        automata, inverse = np.unique(np.ravel(which), return_inverse=True)
+        where = inverse.reshape(np.shape(which)) if np.ndim(which) else int(inverse[0])
+        return self._means(automata)[(key[0], where, *key[2:])]  # type: ignore[no-any-return]
+
+
+def _by_automata(key: tuple[Any, ...]) -> bool:
+    """Whether ``key`` picks automata by an integer, a slice or an integer array on the second
+    axis (else every automaton is made and indexed as numpy does)."""
+    if len(key) < 2 or any(k is Ellipsis or k is None for k in key):
+        return False
+    which = key[1]
+    return isinstance(which, int | np.integer | slice) or (
+        isinstance(which, np.ndarray) and which.dtype.kind in "iu")
+
+
+def subset_means(program: Program, sums: SubsetSums, runs: int) -> dict[str, SubsetMeans]:
+    """The mean series of the subset automata by name (every one of OWN and DERIVED)."""
+    return {name: SubsetMeans(program, sums, name, runs) for name in (*OWN, *DERIVED)}

@@ -1,0 +1,141 @@
+"""The recorded series of the subset automata in the sparse layout: what they cost follows the
+automata a simulation visits, not the 2^n macro-states of n binary variables.
+
+A machine has one top (subset) automaton per production subset per macro-state (thesis 5.5);
+its recorded series are the productions' p, R (5.3), C (5.5), J (5.23) and the automaton's
+updates, summed exactly over the runs (:func:`hgdl.runtime.accumulation.quantize_sum`).  Where
+no production is directly reinforced (:func:`sparse`), they are held in two parts:
+
+* **the automata's own series** (p and the updates, :data:`OWN`): an automaton's sums change
+  only when some run updates it, so each is held as :class:`Compressed`: one row of sums every
+  automaton keeps (``baseline``) and, for the automata whose sums ever differ from it, their
+  rows of every task run;
+* **the series that follow the event estimates** (R, C, J, :data:`DERIVED`): R and C of a
+  production are the product and the sum of its positions' R(e|x), C(e|x) (5.3)/(5.5) in
+  every automaton, visited or not, so the runs' event estimates per task run
+  (:data:`EVENTS`, (iterations, runs, event automata)) are recorded instead and the
+  productions' series are derived from them when read
+  (:class:`hgdl.runtime.subset_means.SubsetMeans`), by the numpy path's own operations.
+
+Groups of runs merge exactly (integer sums, the runs' estimates in run order), so the layout
+is the same whatever the batching or ``--jobs``.
+"""
+
+from __future__ import annotations
+
+from functools import reduce
+
+import numpy as np
+
+from hgdl.records import record
+from hgdl.runtime.program import Program
+
+__all__ = ["DERIVED", "EVENTS", "OWN", "Compressed", "Compressor", "SubsetSums", "merge",
+           "sparse"]
+
+#: the subset automata's own series (held as Compressed sums)
+OWN = ("production_probability", "subset_updates")
+#: the productions' series that follow the event estimates (derived when read)
+DERIVED = ("production_reliability", "production_cost", "production_cost_function")
+#: the per-run event estimates they follow from, recorded per task run
+EVENTS = ("event_reliability", "event_cost")
+
+
+def sparse(program: Program) -> bool:
+    """Whether ``program``'s subset automata are recorded in the sparse layout: when no
+    production is directly reinforced (a direct production's R is its automaton's own
+    reliability estimate, which the event estimates do not give)."""
+    return not bool(np.any(program.direct))
+
+
+@record
+class Compressed:
+    """The sums (iterations, automata, ...) of one series: ``rows[:, i]`` for automaton
+    ``automata[i]`` (increasing), ``baseline[a]`` at every task run for any other ``a``."""
+
+    baseline: np.ndarray  # (automata, ...) int64
+    automata: np.ndarray  # (n,) increasing
+    rows: np.ndarray  # (iterations, n, ...) int64
+
+    @property
+    def iterations(self) -> int:
+        return len(self.rows)
+
+    def truncate(self, iterations: int) -> Compressed:
+        return Compressed(self.baseline, self.automata, self.rows[:iterations])
+
+    def at(self, which: np.ndarray) -> np.ndarray:
+        """The sums of the automata ``which`` (an integer array), (iterations, len, ...)."""
+        which = np.asarray(which, dtype=np.intp)
+        out = np.empty((self.iterations, *which.shape, *self.baseline.shape[1:]),
+                       dtype=self.baseline.dtype)
+        out[...] = self.baseline[which]
+        if len(self.automata):
+            place = np.minimum(np.searchsorted(self.automata, which), len(self.automata) - 1)
+            held = self.automata[place] == which
+            out[:, held] = self.rows[:, place[held]]
+        return out
+
+
+class Compressor:
+    """A series' sums (block rows, automata, ...), given block by block, into
+    :class:`Compressed` (the first row given is the baseline; the blocks' differing automata
+    are kept, the others are the baseline at every row by construction)."""
+
+    def __init__(self) -> None:
+        self.baseline: np.ndarray | None = None
+        self._blocks: list[tuple[int, np.ndarray, np.ndarray]] = []
+
+    def add(self, first: int, sums: np.ndarray) -> None:
+        """Task runs ``first``, ``first + 1``, ... of the sums ``sums`` (rows, automata, ...)."""
+        if not len(sums):
+            return
+        if self.baseline is None:
+            self.baseline = sums[0].copy()
+        differs = (sums != self.baseline).reshape(len(sums), sums.shape[1], -1)
+        automata = np.flatnonzero(differs.any(axis=(0, 2)))
+        self._blocks.append((first, automata, sums[:, automata].copy()))
+
+    def compressed(self, iterations: int) -> Compressed | None:
+        """The series of ``iterations`` task runs (None: no block given)."""
+        if self.baseline is None:
+            return None
+        union = reduce(np.union1d, (a for _, a, _ in self._blocks), np.zeros(0, np.intp))
+        union = union.astype(np.intp)
+        held = Compressed(self.baseline, union, np.zeros((iterations, 0), dtype=np.int64))
+        rows = np.empty((iterations, len(union), *self.baseline.shape[1:]), dtype=np.int64)
+        rows[...] = self.baseline[union]
+        for first, automata, values in self._blocks:
+            rows[first:first + len(values), np.searchsorted(union, automata)] = values
+        held.rows = rows
+        return held
+
+
+@record
+class SubsetSums:
+    """The subset automata's recorded series of a group of runs in the sparse layout."""
+
+    own: dict[str, Compressed]  # OWN name -> its sums
+    events: dict[str, np.ndarray]  # EVENTS name -> (iterations, runs, event automata)
+
+    def truncate(self, iterations: int) -> SubsetSums:
+        return SubsetSums({k: v.truncate(iterations) for k, v in self.own.items()},
+                          {k: v[:iterations] for k, v in self.events.items()})
+
+
+def merge(parts: list[SubsetSums]) -> SubsetSums:
+    """Groups of runs (in run order, truncated to the same iterations) as one: the sums added
+    (exact in any order), the runs' event estimates side by side."""
+    own = {}
+    for name in dict.fromkeys(k for p in parts for k in p.own):
+        held = [p.own[name] for p in parts if name in p.own]
+        union = reduce(np.union1d, (c.automata for c in held)).astype(np.intp)
+        own[name] = Compressed(np.sum([c.baseline for c in held], axis=0), union,
+                               np.sum([c.at(union) for c in held], axis=0))
+    events = {}
+    for name in dict.fromkeys(k for p in parts for k in p.events):
+        # a group stopped before its first block has none (then no group has a task run)
+        ref = next(p.events[name] for p in parts if name in p.events)
+        none = np.zeros((0, 0, *ref.shape[2:]))
+        events[name] = np.concatenate([p.events.get(name, none) for p in parts], axis=1)
+    return SubsetSums(own, events)
