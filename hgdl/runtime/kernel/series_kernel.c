@@ -34,7 +34,8 @@
 
 enum block_dimension {
     D_ROWS, D_RUNS, D_AB, D_KB, D_AT, D_KT, D_LP, D_L, D_E, D_S, D_NC, D_NN, D_P, D_STEPS,
-    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_TOUCHED, D_TERMS, N_BLOCK_DIMENSIONS
+    D_KEYS, D_REGRET, D_ALL_DIRECT, D_SEQUENTIAL, D_TOUCHED, D_TERMS, D_DERIVED,
+    N_BLOCK_DIMENSIONS
 };
 
 enum block_pointer {
@@ -372,9 +373,13 @@ static const int top_series[] = {
 };
 
 /* where top series `which` (enum top_local) of top automaton a starts among a run's local
- * values, after the bottom automata's `bottom` values */
-static inline int64_t top_at(int which, int64_t a, int64_t kt, int64_t bottom)
+ * values, after the bottom automata's `bottom` values; without the productions' R, C, J
+ * (`derived` 0, the sparse layout of the subset automata), p and the updates only */
+static inline int64_t top_at(int which, int64_t a, int64_t kt, int64_t bottom, int derived)
 {
+    if (!derived) {
+        return bottom + a * (kt + 1) + (which == TOP_U ? kt : 0);
+    }
     return bottom + a * (4 * kt + 1) + which * kt;
 }
 
@@ -460,7 +465,9 @@ static inline int64_t compact_top(double *compact, int64_t count, int64_t *chang
  * are one task run the table kernel ran (D_ROWS 1), and the automata it updated are exactly the
  * event automata of the positions it executed (K_TOUCHED_APPLIED >= 0, the event's automaton in
  * the believed state) and the subset automata of the derivation (K_TOUCHED_AUTOMATA, D_TOUCHED
- * steps, -1 past the end): only those are marked, no row is compared.  Otherwise (the first task
+ * steps, -1 past the end): only those are marked, no row is compared (and, without the
+ * productions' R, C, J, only the derivation's top entries are reset: the series read no other
+ * top automaton's).  Otherwise (the first task
  * run, a task run of the numpy path, a block given whole) every automaton is marked: recomputed,
  * an unchanged automaton moves nothing. */
 int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
@@ -497,8 +504,17 @@ int64_t hlsa_block_changes(const int64_t *dim, void *const *ptr)
             for (int64_t a = 0; a < AB; a++) {
                 bottom[a] = -1;
             }
-            for (int64_t a = 0; a < AT; a++) {
-                top[a] = -1;
+            if (dim[D_DERIVED]) { /* every top automaton is read by the series */
+                for (int64_t a = 0; a < AT; a++) {
+                    top[a] = -1;
+                }
+            } else { /* only the derivation's (hlsa_block_series) */
+                for (int64_t d = 0; d < D; d++) {
+                    const int64_t a = automata[at * D + d];
+                    if (a >= 0) {
+                        top[a] = -1;
+                    }
+                }
             }
             const int64_t x = believed[at];
             for (int64_t l = 0; l < L; l++) {
@@ -569,7 +585,14 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     double *top_plogp = ptr[K_TOP_PLOGP], *binary_h = ptr[K_BINARY_H];
     int64_t *last_q = ptr[K_LAST_Q], *totals = ptr[K_TOTALS];
     const int64_t wl_bottom = local_at(LOCAL_P, AB, KB); /* after the last automaton's */
-    const int64_t wl = top_at(TOP_P, AT, KT, wl_bottom);   /* local values per run */
+    /* whether the productions' R, C and J (5.3)/(5.5)/(5.23) are computed: not in the sparse
+     * layout of the subset automata (hgdl/runtime/subset_series.py), which derives them from
+     * the event estimates when they are read; then a top automaton is recomputed only when its
+     * own row changed */
+    const int derived = (int)dim[D_DERIVED];
+    const int64_t touched_depth = dim[D_TOUCHED];
+    const int64_t *touched_automata = ptr[K_TOUCHED_AUTOMATA];
+    const int64_t wl = top_at(TOP_P, AT, KT, wl_bottom, derived); /* local values per run */
     double *production_r = ptr[K_PRODUCTION_R], *production_c = ptr[K_PRODUCTION_C];
     double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
 
@@ -604,14 +627,6 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             top_values[n_top_values++] = s;
         }
     }
-    /* whether the productions' R, C and J (5.3)/(5.5)/(5.23) are asked for: not in the sparse
-     * layout of the subset automata (hgdl/runtime/subset_series.py), which derives them from
-     * the event estimates when they are read; then a top automaton is visited only when its
-     * own row changed */
-    int derived = 0;
-    for (int s = TOP_R; s <= TOP_J; s++) {
-        derived |= sums[top_series[s]] != 0 || values[top_series[s]] != 0;
-    }
 
     for (int64_t b = 0; b < B; b++) {
         for (int64_t r = 0; r < R; r++) {
@@ -638,11 +653,11 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     prefetch_bytes(production_r + q * wt, vt);
                     prefetch_bytes(production_c + q * wt, vt);
                     prefetch_bytes(last_q + q * wl, 8 * wl);
+                    prefetch_bytes(changed_top + n * AT, 8 * AT);
                 } else { /* the top automata's rows are read where they changed only */
                     prefetch_bytes(last_q + q * wl, 8 * wl_bottom);
                 }
                 prefetch_bytes(changed_bottom + n * AB, 8 * AB);
-                prefetch_bytes(changed_top + n * AT, 8 * AT);
                 prefetch_bytes(changed_algorithms + n * wb, vb);
             }
             const double *bp = bp_all + at * wb, *br = br_all + at * wb;
@@ -724,8 +739,19 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
              * changed; p and the updates only in the first case (else they are the previous
              * task run's, whose quantized values move nothing) */
             const double *tu = tu_all + at * AT;
-            double *r_p = production_r + r * wt, *c_p = production_c + r * wt;
-            for (int64_t a = 0; a < AT; a++) {
+            /* (kept only where they are asked for: one value per run else, never read) */
+            double *r_p = production_r + (derived ? r * wt : r);
+            double *c_p = production_c + (derived ? r * wt : r);
+            /* without R, C, J only the automata whose own row changed are recomputed: when the
+             * table kernel says which (the derivation's, listed), those of the list (one listed
+             * twice moves nothing the second time), else every automaton */
+            const int listed = !derived && touched_depth > 0;
+            const int64_t n_top = listed ? touched_depth : AT;
+            for (int64_t i_a = 0; i_a < n_top; i_a++) {
+                const int64_t a = listed ? touched_automata[at * touched_depth + i_a] : i_a;
+                if (a < 0) {
+                    continue; /* past the derivation's end */
+                }
                 const int64_t from = changed_top[at * AT + a], o = a * KT;
                 const int64_t *reads = top_event_automata + o * LP;
                 int redo = from >= 0;
@@ -739,8 +765,10 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     for (int64_t k = 0; k < KT; k++) {
                         tplogp[o + k] = plogp(tp[o + k], logs[from + k]);
                     }
-                    local_move(totals, last, top_at(TOP_P, a, KT, wl_bottom), tp + o, KT, 0);
-                    local_move(totals, last, top_at(TOP_U, a, KT, wl_bottom), tu + a, 1, 1);
+                    local_move(totals, last, top_at(TOP_P, a, KT, wl_bottom, derived), tp + o,
+                               KT, 0);
+                    local_move(totals, last, top_at(TOP_U, a, KT, wl_bottom, derived), tu + a,
+                               1, 1);
                 }
                 if (!derived) {
                     continue;
@@ -758,9 +786,9 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     c_p[o + k] = sum_by(over_production_cost, terms, LP);
                     row[k] = 1.0 - reliability + c_p[o + k];
                 }
-                local_move(totals, last, top_at(TOP_R, a, KT, wl_bottom), r_p + o, KT, 0);
-                local_move(totals, last, top_at(TOP_C, a, KT, wl_bottom), c_p + o, KT, 0);
-                local_move(totals, last, top_at(TOP_J, a, KT, wl_bottom), row, KT, 0);
+                local_move(totals, last, top_at(TOP_R, a, KT, wl_bottom, derived), r_p + o, KT, 0);
+                local_move(totals, last, top_at(TOP_C, a, KT, wl_bottom, derived), c_p + o, KT, 0);
+                local_move(totals, last, top_at(TOP_J, a, KT, wl_bottom, derived), row, KT, 0);
             }
             for (int i_s = 0; i_s < n_top_values; i_s++) { /* the per-run values asked for */
                 const int s = top_values[i_s], which = top_series[s];
@@ -905,7 +933,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
             }
             const int64_t per = s < TOP_U ? KT : 1;
             for (int64_t a = 0; a < AT; a++) {
-                const int64_t *from = totals + top_at(s, a, KT, wl_bottom);
+                const int64_t *from = totals + top_at(s, a, KT, wl_bottom, derived);
                 for (int64_t j = 0; j < per; j++) {
                     sum[(b * AT + a) * per + j] = from[j];
                 }

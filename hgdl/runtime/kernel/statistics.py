@@ -171,18 +171,21 @@ class BlockSeries:
             "D_STEPS": lay.steps, "D_KEYS": keys, "D_REGRET": int(self.regret),
             "D_ALL_DIRECT": int(prog.direct.all()),
             "D_SEQUENTIAL": _sequential(prog, lay, not series.sparse),
-            "D_TERMS": int(self.terms),
+            "D_TERMS": int(self.terms), "D_DERIVED": int(not series.sparse),
         }.items():
             self.dims[DIMENSIONS[key]] = value
         #: kept from task run to task run: the event estimates, top p log2 p and production
         #: estimates that follow from the automata's rows
+        #: (the production estimates only where the C computes them: not in the sparse layout)
+        production = 1 if series.sparse else at * kt
         self._kept = {key: np.zeros((runs, width)) for key, width in (
             ("K_EVENT_R", ab), ("K_EVENT_C", ab), ("K_EVENT_H", ab), ("K_TOP_PLOGP", at * kt),
-            ("K_BINARY_H", ab * kb), ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
+            ("K_BINARY_H", ab * kb), ("K_PRODUCTION_R", production),
+            ("K_PRODUCTION_C", production))}
         #: each run's quantized values of the automata's own series (bottom: p, R, J, n of the
         #: algorithms, R(e|x), C(e|x), H(e|x), updates; top: p, R, C, J of the productions,
-        #: updates) and their totals over the runs
-        local = 4 * ab * kb + 4 * ab + 4 * at * kt + at
+        #: updates; only p and the updates in the sparse layout) and their totals over the runs
+        local = 4 * ab * kb + 4 * ab + (1 if series.sparse else 4) * at * kt + at
         self._kept["K_LAST_Q"] = np.zeros((runs, local), dtype=np.int64)
         self._kept["K_TOTALS"] = np.zeros(local, dtype=np.int64)
         #: whether _kept follows from a previous task run (else every automaton is computed)
@@ -373,10 +376,12 @@ class BlockSeries:
 
     # the row API (hgdl.runtime.accumulation.RowSums): one call per task run, on the live arrays
     def row_bytes(self, gather: tuple[str, ...]) -> int:
-        """The bytes one task run of a block holds: the values of ``gather``, R(c|x)."""
+        """The bytes one task run of a block holds: the values of ``gather``, R(c|x), and the
+        sums of every series."""
         widths = [int(np.prod(shape)) for name, (index, shape) in self.shapes.items()
                   if index >= 0 and name in gather]
-        return 8 * self.runs * (1 + sum(widths))
+        sums = sum(int(np.prod(shape)) for index, shape in self.shapes.values() if index >= 0)
+        return 8 * self.runs * (1 + sum(widths)) + 8 * sums
 
     def begin(self, rows: int, gather: tuple[str, ...]) -> None:
         """Open a block of at most ``rows`` task runs."""
