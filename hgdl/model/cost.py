@@ -6,7 +6,12 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
 
 * the recorded series: int64 sums of 4 series per (automaton, action), 4 per event automaton,
   1 per subset automaton and 3 per task, held again as float means and once more while merging
-  (``hgdl.runtime.memory.simulation_bytes``), and one task code per run, for every iteration;
+  (``hgdl.runtime.memory.simulation_bytes``), and one task code per run, for every iteration.
+  Where no production is directly reinforced the subset automata's are in the sparse layout
+  (``hgdl.runtime.subset_series``): their p and updates for the automata a simulation can visit
+  (at most one per derivation step of every run and task run) and one row for all, and each
+  run's event estimates R(e|x), C(e|x) instead of the productions' R, C, J; and then each run's
+  values of every subset automaton the simulation keeps (:data:`_SUBSET_STATE`);
 * the raw arrays buffered per block of task runs before they are reduced (the learning arrays
   of both stages: 3 per bottom action, 1 per bottom automaton, 2 per top action, 1 per top
   automaton, and two records per task position of the tasks within the head: ``task_width``),
@@ -34,12 +39,14 @@ import math
 import os
 
 from hgdl.model.machine import MachineModel
+from hgdl.model.settings import effective_settings
 from hgdl.model.states import subset_sees
 from hgdl.records import frozen
 
 __all__ = [
     "BLOCK", "BLOCK_BYTES", "GATHER_BYTES", "HEAD", "SHARE", "CostEstimate", "block_rows",
-    "estimate", "gigabytes", "physical_bytes", "series_bytes", "task_width", "warn_if_beyond",
+    "estimate", "gigabytes", "physical_bytes", "series_bytes", "sparse_layout", "task_width",
+    "warn_if_beyond",
 ]
 
 #: The share of the machine's physical memory one request may plan to use.
@@ -54,6 +61,12 @@ BLOCK_BYTES = 32 * 2**20
 #: 10 - 14 binary state variables each seen by one event, and 100 events of 20 algorithms;
 #: see docs/performance.md).
 _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
+#: In the sparse layout, the values each run keeps of every subset automaton, per action and
+#: per automaton: the C series' quantized p and updates and p log2 p, the changed rows, and the
+#: final values (p, R, C, J, the updates) with the snapshot they are made from (the learning
+#: arrays themselves are the buffered ones); fitted to the peak memory of generated machines
+#: (16 and 20 binary state variables; see docs/performance.md).
+_SUBSET_STATE = (9, 3)
 #: Bytes of the event estimates of the production positions gathered at once
 #: (``hgdl.runtime.hlsa.production_estimates_of`` takes the subset automata in chunks beyond).
 GATHER_BYTES = 8 * 2**20
@@ -141,11 +154,25 @@ class CostEstimate:
         return max(self.parts, key=lambda p: p[1])[0]
 
 
-def series_bytes(ab: int, kb: int, at: int, kt: int, runs: int, iterations: int) -> float:
+def series_bytes(ab: int, kb: int, at: int, kt: int, runs: int, iterations: int,
+                 steps: int | None = None) -> float:
     """Bytes of the recorded series of ``ab`` event automata of ``kb`` actions and ``at`` subset
-    automata of ``kt`` actions (the first part in the module docstring)."""
-    series = 4 * ab * kb + 4 * ab + 4 * at * kt + at + 4
-    return float(iterations) * (3 * 8 * series + 8 * runs)
+    automata of ``kt`` actions (the first part in the module docstring); ``steps``: in the
+    sparse layout, the longest derivation (None: the dense layout)."""
+    if steps is None:
+        series = 4 * ab * kb + 4 * ab + 4 * at * kt + at + 4
+        return float(iterations) * (3 * 8 * series + 8 * runs)
+    visited = min(at, runs * iterations * max(steps, 1))
+    held = 4 * ab * kb + 4 * ab + 4 + visited * (kt + 1)  # sums per iteration
+    return (float(iterations) * (3 * 8 * held + 8 * runs + 2 * 2 * 8 * runs * ab)
+            + 3 * 8 * (at * kt + at))
+
+
+def sparse_layout(machine: MachineModel) -> bool:
+    """Whether the subset automata's series are in the sparse layout: no production subset is
+    directly reinforced (``hgdl.runtime.subset_series.sparse``)."""
+    learning = effective_settings(machine).subset_learning.values()
+    return not any(lr.reinforcement == "direct" for lr in learning)
 
 
 def _states(machine: MachineModel, sees: set[str]) -> int:
@@ -175,8 +202,14 @@ def estimate(machine: MachineModel, runs: int | None = None,
     width = task_width(length, head)  # the tasks within the head
     per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * width + 6)
     rows = block_rows(int(per_task_run))
+    sparse = sparse_layout(machine)
+    per_action, per_automaton = _SUBSET_STATE
+    kept = (("each run's values of the subset automata",
+             runs * 8.0 * (per_action * at * kt + per_automaton * at)),) if sparse else ()
     parts = (
-        ("the recorded series", series_bytes(ab, kb, at, kt, runs, iterations)),
+        ("the recorded series",
+         series_bytes(ab, kb, at, kt, runs, iterations, steps if sparse else None)),
+        *kept,
         ("the buffered learning arrays", (1 + _SERIES_COPIES) * rows * per_task_run),
         ("the task reliabilities of every production subset's automata",
          _TASK_COPIES * min(rows * runs * 8.0 * at * kt * production, GATHER_BYTES)),

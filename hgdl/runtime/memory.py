@@ -30,11 +30,16 @@ def simulation_bytes(program: Program, runs: int, iterations: int) -> float:
 
     Per iteration: the int64 sums of every series (4 per algorithm and per production slot, 4 per
     event automaton, 1 per subset automaton, 3 per task), held again as float means and once more
-    while merging; and one task code per run.
+    while merging; and one task code per run.  In the sparse layout of the subset automata
+    (:func:`hgdl.runtime.subset_series.sparse`) theirs for those a simulation can visit, and the
+    runs' event estimates (:func:`hgdl.model.cost.series_bytes`).
     """
+    from hgdl.runtime.subset_series import sparse
+
     ab, kb = program.bottom.mask.shape
     at, kt = program.top.mask.shape
-    return series_bytes(ab, kb, at, kt, runs, iterations)
+    steps = program.machine.max_derivation_steps if sparse(program) else None
+    return series_bytes(ab, kb, at, kt, runs, iterations, steps)
 
 
 def spread_bytes(program: Program, runs: int, iterations: int, gather: tuple[str, ...],

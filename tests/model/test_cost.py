@@ -44,31 +44,58 @@ def test_counts_of_generated_state_variables() -> None:
         1024, 20, 1024)
 
 
+def _direct(text: str) -> str:
+    """``text`` with its production subset directly reinforced (the dense layout)."""
+    return text.replace("    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
+
+
+def _memory_warnings(text: str) -> list[str]:
+    return [w.message for w in bind_text(text, "v.hgd").warnings if "of memory" in w.message]
+
+
 def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch) -> None:
-    text = generated.state_variables(20)  # about 8 GB, most of it the series of 2**20 automata
-    monkeypatch.setattr(cost, "physical_bytes", lambda: 8_000_000_000)
+    text = generated.state_variables(20)  # about 3 GB: 2**20 automata, a few hundred visited
+    monkeypatch.setattr(cost, "physical_bytes", lambda: 2_000_000_000)
     warnings = [w for w in bind_text(text, "v.hgd").warnings if "of memory" in w.message]
     assert len(warnings) == 1
     w = warnings[0]
     assert w.message.startswith("simulating 10 runs x 50 iterations needs about ")
-    assert "more than this machine's 8.0 GB allow" in w.message
+    assert "more than this machine's 2.0 GB allow" in w.message
     assert "1048576 full states" in w.message
     assert w.span is not None and w.span.line == 25  # the simulation block
-    monkeypatch.setattr(cost, "physical_bytes", lambda: 64_000_000_000)
+    monkeypatch.setattr(cost, "physical_bytes", lambda: 8_000_000_000)
     assert not [w for w in bind_text(text).warnings if "of memory" in w.message]
     monkeypatch.setattr(cost, "physical_bytes", lambda: None)
     assert not [w for w in bind_text(text).warnings if "of memory" in w.message]
 
 
+def test_the_sparse_layout_fits_where_the_dense_one_does_not(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """On a machine of 24 GB: 22 binary variables fit in the sparse layout of the subset
+    automata (their series for the automata 10 x 50 task runs can visit, not for 2**22), and
+    the same machine with its subset directly reinforced (the dense layout: every automaton's
+    series, about 33 GB) does not; 24 variables do not fit in either."""
+    monkeypatch.setattr(cost, "physical_bytes", lambda: 24_000_000_000)
+    text = generated.state_variables(22)
+    assert cost.sparse_layout(bind_text(text)) and not cost.sparse_layout(bind_text(_direct(text)))
+    assert _memory_warnings(text) == []
+    (dense,) = _memory_warnings(_direct(text))
+    assert "most of it for the recorded series" in dense
+    parts = dict(cost.estimate(bind_text(text)).parts)
+    assert parts["the recorded series"] < 0.3e9
+    (beyond,) = _memory_warnings(generated.state_variables(24))
+    assert "more than this machine's 24.0 GB allow" in beyond
+
+
 def test_check_warns_before_anyone_simulates(tmp_path: Path) -> None:
-    """24 binary variables (about 135 GB): a warning, still a valid description (exit 0)."""
+    """24 binary variables (about 52 GB): a warning, still a valid description (exit 0)."""
     path = tmp_path / "big.hgd"
     path.write_text(generated.state_variables(24))
     r = subprocess.run([sys.executable, "-m", "hgdl.cli.main", "check", str(path)],
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"{path}:29:1: warning: simulating 10 runs x 50 iterations needs about " in r.stderr
-    assert "needs about 135.4 GB of memory" in r.stderr
+    assert "needs about 51.7 GB of memory" in r.stderr
     assert "16777216 full states" in r.stderr
 
 

@@ -1,0 +1,188 @@
+"""The sparse layout of the subset automata (hgdl.runtime.subset_series, subset_means) against
+the dense layout, bit for bit.
+
+The reference is the same simulation with the dense layout forced (``series.sparse`` False:
+every subset automaton's p, R, C, J and updates summed at every task run, as before the sparse
+layout): every mean series, final value, the summary, the JSON and the CSV must be the same
+bytes, on both kernel paths, in one group and in two, in blocks of one task run and of many.
+The machine's variables change by Markov chains and are observed, so that some subset automata
+are visited, at different task runs in different runs, and most are not.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+from hgdl.runtime import accumulation, kernel
+from hgdl.runtime import series as series_module
+from hgdl.runtime.kernel import statistics
+from hgdl.runtime.results import Results
+from hgdl.runtime.subset_means import SubsetMeans
+from hgdl.runtime.subset_series import Compressed, Compressor, SubsetSums, merge
+
+CHAINS = """machine chains
+environment {
+    v0 in {x, y} = x
+    v1 in {x, y} = x
+    v2 in {x, y} = x
+    v3 in {x, y} = x
+    v4 in {x, y} = x
+    v5 in {x, y} = x
+    chain v0 { x: [0.7, 0.3], y: [0.4, 0.6] }
+    chain v1 { x: [0.9, 0.1], y: [0.2, 0.8] }
+    chain v2 { x: [0.8, 0.2], y: [0.5, 0.5] }
+    observed yes
+}
+simulation { runs 7  iterations 30  seed 3 }
+event e0 {
+    sees v0
+    algorithm a0 { cost 0.1  reliability { x: 0.55, y: 0.75 } }
+    algorithm a1 { cost 0.15  reliability { x: 0.95, y: 0.35 } }
+}
+event e1 {
+    sees v1, v3
+    algorithm a0 { cost 0.1  reliability 0.6 }
+    algorithm a1 { cost 0.15  reliability 0.8 }
+    algorithm a2 { cost 0.2  reliability 0.9 }
+}
+event e2 {
+    sees v2, v4
+    algorithm a0 { cost 0.1  reliability 0.7 }
+    algorithm a1 { cost 0.15  reliability 0.9 }
+}
+event e3 {
+    sees v5
+    algorithm a0 { cost 0.1  reliability 0.5 }
+    algorithm a1 { cost 0.12  reliability 0.85 }
+}
+command c {
+    S -> e0 A  [0.5]
+    S -> e1 A  [0.5]
+    A -> e2 e3
+    A -> e3
+    A -> e1 e2 e0
+}
+"""
+
+
+def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, sparse: bool, jobs: int,
+              block_bytes: int | None) -> Results:
+    with monkeypatch.context() as m:
+        m.setenv(kernel.ENVIRONMENT, use)
+        if not sparse:
+            m.setattr(series_module, "sparse", lambda program: False)
+        if block_bytes is not None:  # blocks of one task run
+            m.setattr(accumulation, "BLOCK_BYTES", block_bytes)
+        return hgdl.loads(CHAINS).simulate(jobs=jobs, samples=2)
+
+
+def _bits(a: object) -> np.ndarray:
+    return np.ascontiguousarray(np.asarray(a, dtype=np.float64)).view(np.int64)
+
+
+def _texts(results: Results, folder: Path) -> list[str]:
+    """The summary, the JSON (but its elapsed time) and the CSV files' text."""
+    folder.mkdir()
+    results.to_json(folder / "r.json")
+    json = [line for line in (folder / "r.json").read_text().splitlines()
+            if "elapsed_seconds" not in line]
+    csv = [p.read_text() for p in sorted(results.to_csv(folder / "csv"))]
+    return [results.summary().split("\n", 1)[1], "\n".join(json), *csv]
+
+
+@pytest.mark.parametrize("block_bytes", [None, 1])
+@pytest.mark.parametrize("jobs", [1, 2])
+@pytest.mark.parametrize("use", ["1", "0"])
+def test_the_sparse_layout_gives_the_dense_layouts_bits(
+        use: str, jobs: int, block_bytes: int | None, monkeypatch: pytest.MonkeyPatch,
+        tmp_path: Path) -> None:
+    program = hgdl.loads(CHAINS).program
+    assert kernel.unsupported(program) is None and not program.direct.any()
+    rows = [0]
+    counted = statistics.BlockSeries.row
+
+    def row(self: statistics.BlockSeries, *args: object) -> None:
+        rows[0] += 1
+        counted(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(statistics.BlockSeries, "row", row)
+    dense = _simulate(monkeypatch, use, False, jobs, block_bytes)
+    sparse = _simulate(monkeypatch, use, True, jobs, block_bytes)
+    assert (rows[0] > 0) is (use == "1")  # the C series ran on the kernel path
+    visited = dense.visited("top")
+    assert 5 <= visited.sum() <= len(visited) - 40  # many automata visited, many not
+    for name in ("production_probability", "production_reliability", "production_cost",
+                 "production_cost_function", "subset_updates"):
+        assert isinstance(sparse.means[name], SubsetMeans), name
+        assert isinstance(dense.means[name], np.ndarray), name
+    assert list(sparse.means) == list(dense.means)
+    for name, values in dense.means.items():
+        np.testing.assert_array_equal(_bits(sparse.means[name]), _bits(values), err_msg=name)
+    for name, values in dense.final.items():
+        np.testing.assert_array_equal(_bits(sparse.final[name]), _bits(values), err_msg=name)
+    assert _texts(sparse, tmp_path / "sparse") == _texts(dense, tmp_path / "dense")
+
+
+def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Indexed with the automata second (an automaton, a slice, arrays of automata and slots,
+    in any order and repeated), a mean series makes only those, with the bits of the whole."""
+    monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    results = hgdl.loads(CHAINS).simulate()
+    automata = np.array([40, 3, 3, 71, 0])
+    slots = np.array([1, 0, 2, 1, 0])
+    for name in ("production_reliability", "production_cost_function", "production_probability",
+                 "subset_updates"):
+        lazy = SubsetMeans(results.program, results.means[name].sums, name, results.runs)
+        whole = np.asarray(results.means[name])
+        keys: list[tuple[object, ...]] = [(slice(None), 5), (slice(None), slice(10, 20)),
+                                          (-1,), (slice(2, 9), automata)]
+        if whole.ndim == 3:
+            keys += [(slice(None), 7, 2), (slice(None), automata, slots),
+                     (slice(None), np.int64(9), slice(None))]
+        for key in keys:
+            fresh = SubsetMeans(results.program, lazy.sums, name, results.runs)
+            np.testing.assert_array_equal(_bits(fresh[key]), _bits(whole[key]),
+                                          err_msg=f"{name} {key}")
+        assert lazy.shape == whole.shape and len(lazy) == len(whole)
+
+
+def _sums(rng: np.random.Generator, iterations: int, automata: int) -> np.ndarray:
+    """Sums whose rows differ from the first only at a few automata, from random task runs."""
+    base = rng.integers(0, 100, size=(automata, 2))
+    sums = np.broadcast_to(base, (iterations, automata, 2)).copy()
+    for a in rng.choice(automata, size=6, replace=False):
+        first = rng.integers(0, iterations)
+        sums[first:, a] += rng.integers(1, 5, size=(iterations - first, 2))
+    return sums
+
+
+@pytest.mark.parametrize("block", [1, 3, 50])
+def test_compressed_sums_are_the_sums(block: int) -> None:
+    """Compressed block by block (an automaton first differing in a later block included), the
+    sums read back are the sums; two groups merge to the sum of theirs."""
+    rng = np.random.default_rng(5)
+    parts = []
+    for _ in range(2):
+        sums = _sums(rng, 20, 30)
+        compressor = Compressor()
+        for first in range(0, 20, block):
+            compressor.add(first, sums[first:first + block])
+        held = compressor.compressed(20)
+        assert held is not None and len(held.automata) <= 6
+        everyone = np.arange(30)
+        np.testing.assert_array_equal(held.at(everyone), sums)
+        np.testing.assert_array_equal(held.at(everyone[::-3]), sums[:, ::-3])
+        parts.append((sums, held))
+    events = {"event_reliability": np.ones((20, 2, 4)), "event_cost": np.zeros((20, 2, 4))}
+    merged = merge([SubsetSums({"production_probability": held}, events) for _, held in parts])
+    np.testing.assert_array_equal(merged.own["production_probability"].at(np.arange(30)),
+                                  parts[0][0] + parts[1][0])
+    assert merged.events["event_reliability"].shape == (20, 4, 4)
+    assert Compressor().compressed(20) is None
+    empty = Compressed(np.zeros((3, 2), dtype=np.int64), np.zeros(0, dtype=np.intp),
+                       np.zeros((4, 0, 2), dtype=np.int64))
+    np.testing.assert_array_equal(empty.at(np.array([2, 0])), np.zeros((4, 2, 2)))
