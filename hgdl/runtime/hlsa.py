@@ -192,24 +192,27 @@ def production_estimates_for(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(5.3)/(5.5) for the top automata ``rows`` (a slice or an integer array; ``own``:
     theirs), as :func:`production_estimates_of` computes them for every automaton: each
-    automaton's product and sum run over its own positions, so the rows taken change no bit."""
-    if r_e.shape[-1] == 0:  # a machine without events: every task is empty
-        r_e = np.ones(r_e.shape[:-1] + (1,))
-        c_e = np.zeros(c_e.shape[:-1] + (1,))
+    automaton's product and sum run over its own positions, so the rows taken change no bit.
+
+    The padding of a production's positions (-1) reads a last event column of 1.0 for the
+    product and +0.0 for the sum (the neutral terms), so one gather gives every term."""
     idx = program.top_event_automata[rows]  # (A, K, L)
     direct = program.direct[rows]
     valid = idx >= 0
-    safe = np.where(valid, idx, 0)
+    lead = r_e.shape[:-1]
+    padded = np.where(valid, idx, r_e.shape[-1])  # the padding at the neutral column
     if direct.all():
         r = np.array(own, dtype=float)  # a new array, as in the other cases
     else:
-        r = prod_last(np.where(valid, np.take(r_e, safe, axis=-1), 1.0))
+        r_n = np.concatenate([np.asarray(r_e, dtype=float), np.ones(lead + (1,))], axis=-1)
+        r = prod_last(np.take(r_n, padded, axis=-1))
         nonempty = valid.any(axis=-1)
         if not nonempty.all():
             r = np.where(nonempty, r, program.empty_reliability[rows, None])
         if direct.any():
             r = np.where(direct[:, None], own, r)
-    c = sum_last(np.where(valid, np.take(c_e, safe, axis=-1), 0.0))
+    c_n = np.concatenate([np.asarray(c_e, dtype=float), np.zeros(lead + (1,))], axis=-1)
+    c = sum_last(np.take(c_n, padded, axis=-1))
     return r, c
 
 

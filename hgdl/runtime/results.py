@@ -131,6 +131,10 @@ class Results:
         """One entry per (production, macro-state automaton), in id order; ``only``: (A_top,)
         bool, the automata to list (default every one)."""
         prog, m = self.program, self.means
+        if only is None:  # every automaton: each series made once (runtime.subset_means)
+            m = {name: np.asarray(m[name]) for name in (
+                "production_probability", "production_cost_function", "production_reliability",
+                "production_cost")}
         out = []
         for pid, prod in enumerate(self.machine.productions):
             for a, k in prog.production_automata(pid):

@@ -32,11 +32,46 @@ from hgdl.theory import estimators as est
 __all__ = ["SubsetMeans", "subset_means"]
 
 
-class SubsetMeans:
-    """One mean series of the subset automata, made when read (see the module docstring)."""
+class _Derivation:
+    """The sums over the runs of R, C and J (:data:`DERIVED`) of some automata, made together
+    from the runs' event estimates; the last automata asked for are kept, since the three
+    series of an entry are read one after the other (``json_entries.Column``)."""
 
-    def __init__(self, program: Program, sums: SubsetSums, name: str, runs: int) -> None:
+    def __init__(self, program: Program, sums: SubsetSums) -> None:
+        self.program, self.sums = program, sums
+        self._kept: tuple[bytes, dict[str, np.ndarray]] | None = None
+
+    def __call__(self, automata: np.ndarray, name: str) -> np.ndarray:
+        key = automata.tobytes()
+        if self._kept is None or self._kept[0] != key:
+            self._kept = key, self._made(automata)
+        return self._kept[1][name]
+
+    def _made(self, automata: np.ndarray) -> dict[str, np.ndarray]:
+        events = self.sums.events
+        r_e, c_e = events["event_reliability"], events["event_cost"]
+        lead = r_e.shape[:-1]
+        kt, lp = self.program.top_event_automata.shape[1:]
+        step = max(1, cost.GATHER_BYTES // max(1, int(np.prod(lead)) * kt * lp * 8))
+        out = {name: np.empty((len(r_e), len(automata), kt), dtype=np.int64)
+               for name in DERIVED}
+        own = np.zeros((*lead, 1, kt))  # no production is direct (subset_series.sparse)
+        for first in range(0, len(automata), step):
+            rows = automata[first:first + step]
+            r, c = production_estimates_for(self.program, rows, r_e, c_e, own)
+            for name, value in zip(DERIVED, (r, c, est.cost_function(r, c)), strict=True):
+                out[name][:, first:first + step] = quantize_sum(value, name, axis=1)
+        return out
+
+
+class SubsetMeans:
+    """One mean series of the subset automata, made when read (see the module docstring);
+    ``derivation``: the one R, C and J share (None: its own)."""
+
+    def __init__(self, program: Program, sums: SubsetSums, name: str, runs: int,
+                 derivation: _Derivation | None = None) -> None:
         self.program, self.sums, self.name, self.runs = program, sums, name, runs
+        self._derivation = derivation if derivation is not None else _Derivation(program, sums)
         at, kt = program.top.mask.shape
         # (none recorded: no task run completed)
         held = (sums.own[name].rows if name in sums.own
@@ -57,20 +92,7 @@ class SubsetMeans:
             return np.zeros((0, len(automata), *self.shape[2:]), dtype=np.int64)
         if self.name in OWN:
             return self.sums.own[self.name].at(automata)
-        events = self.sums.events
-        r_e, c_e = events["event_reliability"], events["event_cost"]
-        lead = r_e.shape[:-1]
-        kt, lp = self.program.top_event_automata.shape[1:]
-        step = max(1, cost.GATHER_BYTES // max(1, int(np.prod(lead)) * kt * lp * 8))
-        out = np.empty((len(r_e), len(automata), kt), dtype=np.int64)
-        own = np.zeros((*lead, 1, kt))  # no production is direct (subset_series.sparse)
-        for first in range(0, len(automata), step):
-            rows = automata[first:first + step]
-            r, c = production_estimates_for(self.program, rows, r_e, c_e, own)
-            value = (r if self.name == "production_reliability"
-                     else c if self.name == "production_cost" else est.cost_function(r, c))
-            out[:, first:first + step] = quantize_sum(value, self.name, axis=1)
-        return out
+        return self._derivation(automata, self.name)
 
     def _means(self, automata: np.ndarray) -> np.ndarray:
         values = self._sums(automata)
@@ -105,4 +127,6 @@ def _by_automata(key: tuple[Any, ...]) -> bool:
 
 def subset_means(program: Program, sums: SubsetSums, runs: int) -> dict[str, SubsetMeans]:
     """The mean series of the subset automata by name (every one of OWN and DERIVED)."""
-    return {name: SubsetMeans(program, sums, name, runs) for name in (*OWN, *DERIVED)}
+    derivation = _Derivation(program, sums)
+    return {name: SubsetMeans(program, sums, name, runs, derivation)
+            for name in (*OWN, *DERIVED)}
