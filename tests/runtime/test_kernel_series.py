@@ -297,20 +297,27 @@ def test_a_grammar_whose_sums_are_left_to_numpy(monkeypatch: pytest.MonkeyPatch)
     assert statistics.block_series(kernel.attach(lock, 1), lock.series, 3) is None
 
 
+def counted_rows(monkeypatch: pytest.MonkeyPatch) -> list[int]:
+    """From now on, how many task runs the C series are fed (``BlockSeries.row`` calls), as
+    the one item of the list returned."""
+    calls = [0]
+    row = statistics.BlockSeries.row
+
+    def counted(self: statistics.BlockSeries, *args: object) -> None:
+        calls[0] += 1
+        row(self, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(statistics.BlockSeries, "row", counted)
+    return calls
+
+
 def test_simulations_use_the_c_series(monkeypatch: pytest.MonkeyPatch,
                                       tmp_path: Path) -> None:
     """A kernel simulation computes its series in C task run by task run, and the numpy path
     does not."""
     monkeypatch.setenv("HGDL_CACHE_DIR", str(tmp_path))
     monkeypatch.setattr(kernel, "_LOADED", {})
-    calls = [0]
-    reduce = statistics.BlockSeries.row
-
-    def counted(self: statistics.BlockSeries, *args: object) -> None:
-        calls[0] += 1
-        reduce(self, *args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(statistics.BlockSeries, "row", counted)
+    calls = counted_rows(monkeypatch)
     machine = hgdl.load(EXAMPLES / "inspection.hgd")
     for use, expected in (("1", True), ("0", False)):
         calls[0] = 0

@@ -19,10 +19,10 @@ import pytest
 import hgdl
 from hgdl.runtime import accumulation, kernel
 from hgdl.runtime import series as series_module
-from hgdl.runtime.kernel import statistics
 from hgdl.runtime.results import Results
 from hgdl.runtime.subset_means import SubsetMeans
 from hgdl.runtime.subset_series import Compressed, Compressor, SubsetSums, merge
+from tests.runtime.test_kernel_series import counted_rows
 
 CHAINS = """machine chains
 environment {
@@ -102,14 +102,7 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
         tmp_path: Path) -> None:
     program = hgdl.loads(CHAINS).program
     assert kernel.unsupported(program) is None and not program.direct.any()
-    rows = [0]
-    counted = statistics.BlockSeries.row
-
-    def row(self: statistics.BlockSeries, *args: object) -> None:
-        rows[0] += 1
-        counted(self, *args)  # type: ignore[arg-type]
-
-    monkeypatch.setattr(statistics.BlockSeries, "row", row)
+    rows = counted_rows(monkeypatch)
     dense = _simulate(monkeypatch, use, False, jobs, block_bytes)
     sparse = _simulate(monkeypatch, use, True, jobs, block_bytes)
     assert (rows[0] > 0) is (use == "1")  # the C series ran on the kernel path
