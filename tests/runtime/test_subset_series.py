@@ -85,13 +85,15 @@ def _bits(a: object) -> np.ndarray:
 
 
 def _texts(results: Results, folder: Path) -> list[str]:
-    """The summary, the JSON (but its elapsed time) and the CSV files' text."""
+    """The summary, the JSON (but its elapsed time), ``to_dict`` and the CSV files' text."""
     folder.mkdir()
+    document = results.to_dict()
+    document.pop("elapsed_seconds")
     results.to_json(folder / "r.json")
     json = [line for line in (folder / "r.json").read_text().splitlines()
             if "elapsed_seconds" not in line]
     csv = [p.read_text() for p in sorted(results.to_csv(folder / "csv"))]
-    return [results.summary().split("\n", 1)[1], "\n".join(json), *csv]
+    return [results.summary().split("\n", 1)[1], "\n".join(json), repr(document), *csv]
 
 
 @pytest.mark.parametrize("block_bytes", [None, 1])
