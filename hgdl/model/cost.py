@@ -45,8 +45,8 @@ from hgdl.records import frozen
 
 __all__ = [
     "BLOCK", "BLOCK_BYTES", "GATHER_BYTES", "HEAD", "SHARE", "CostEstimate", "block_rows",
-    "estimate", "gigabytes", "physical_bytes", "series_bytes", "sparse_layout", "task_width",
-    "warn_if_beyond",
+    "estimate", "gigabytes", "physical_bytes", "series_bytes", "sparse_layout", "sparse_pays",
+    "task_width", "warn_if_beyond",
 ]
 
 #: The share of the machine's physical memory one request may plan to use.
@@ -67,6 +67,9 @@ _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
 #: arrays themselves are the buffered ones); fitted to the peak memory of generated machines
 #: (16 and 20 binary state variables; see docs/performance.md).
 _SUBSET_STATE = (9, 3)
+#: The runs the choice of the sparse layout is made for (:func:`sparse_pays`): it holds each
+#: run's event estimates, so a small machine of many runs keeps the dense layout.
+SPARSE_RUNS = 100
 #: Bytes of the event estimates of the production positions gathered at once
 #: (``hgdl.runtime.hlsa.production_estimates_of`` takes the subset automata in chunks beyond).
 GATHER_BYTES = 8 * 2**20
@@ -168,9 +171,26 @@ def series_bytes(ab: int, kb: int, at: int, kt: int, runs: int, iterations: int,
             + 3 * 8 * (at * kt + at))
 
 
+def sparse_pays(ab: int, at: int, kt: int) -> bool:
+    """Whether the sparse layout of ``at`` subset automata of ``kt`` actions holds less per
+    task run than the dense one, for :data:`SPARSE_RUNS` runs and ``ab`` event automata: the
+    dense layout's 4 K + 1 sums per subset automaton (held three times) against each run's two
+    event estimates per event automaton (held twice)."""
+    return 3 * (4 * kt + 1) * at > 2 * 2 * ab * SPARSE_RUNS
+
+
 def sparse_layout(machine: MachineModel) -> bool:
-    """Whether the subset automata's series are in the sparse layout: no production subset is
-    directly reinforced (``hgdl.runtime.subset_series.sparse``)."""
+    """Whether the subset automata's series are in the sparse layout: it pays
+    (:func:`sparse_pays`) and no production subset is directly reinforced
+    (``hgdl.runtime.subset_series.sparse``)."""
+    events = machine.events
+    ab = sum(_states(machine, set(e.sees)) for e in events)
+    at = kt = 0
+    for (command, premise), pids in machine.subsets().items():
+        at += _states(machine, set(subset_sees(machine, command, premise)))
+        kt = max(kt, len(pids))
+    if not sparse_pays(ab, at, kt):
+        return False
     learning = effective_settings(machine).subset_learning.values()
     return not any(lr.reinforcement == "direct" for lr in learning)
 

@@ -64,9 +64,10 @@ class _Derivation:
         return out
 
 
-class SubsetMeans:
+class SubsetMeans(np.lib.mixins.NDArrayOperatorsMixin):
     """One mean series of the subset automata, made when read (see the module docstring);
-    ``derivation``: the one R, C and J share (None: its own)."""
+    ``derivation``: the one R, C and J share (None: its own).  Arithmetic and comparisons
+    (numpy's ufuncs) act on the whole array."""
 
     def __init__(self, program: Program, sums: SubsetSums, name: str, runs: int,
                  derivation: _Derivation | None = None) -> None:
@@ -104,6 +105,10 @@ class SubsetMeans:
         if self._whole is None:
             self._whole = self._means(np.arange(self.shape[1], dtype=np.intp))
         return self._whole if dtype is None else self._whole.astype(dtype)
+
+    def __array_ufunc__(self, ufunc: np.ufunc, method: str, *inputs: Any, **kwargs: Any) -> Any:
+        inputs = tuple(np.asarray(x) if isinstance(x, SubsetMeans) else x for x in inputs)
+        return getattr(ufunc, method)(*inputs, **kwargs)
 
     def __getitem__(self, key: Any) -> np.ndarray:
         key = key if isinstance(key, tuple) else (key,)

@@ -27,6 +27,7 @@ from functools import reduce
 
 import numpy as np
 
+from hgdl.model import cost
 from hgdl.records import record
 from hgdl.runtime.program import Program
 
@@ -42,10 +43,14 @@ EVENTS = ("event_reliability", "event_cost")
 
 
 def sparse(program: Program) -> bool:
-    """Whether ``program``'s subset automata are recorded in the sparse layout: when no
-    production is directly reinforced (a direct production's R is its automaton's own
-    reliability estimate, which the event estimates do not give)."""
-    return not bool(np.any(program.direct))
+    """Whether ``program``'s subset automata are recorded in the sparse layout: when it holds
+    less than the dense one (:func:`hgdl.model.cost.sparse_pays`: a wide machine, many subset
+    automata for few event automata) and no production is directly reinforced (a direct
+    production's R is its automaton's own reliability estimate, which the event estimates do
+    not give)."""
+    ab = program.bottom.mask.shape[0]
+    at, kt = program.top.mask.shape
+    return cost.sparse_pays(ab, at, kt) and not bool(np.any(program.direct))
 
 
 @record

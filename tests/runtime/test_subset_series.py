@@ -11,18 +11,24 @@ are visited, at different task runs in different runs, and most are not.
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 import hgdl
+from hgdl.model import cost
 from hgdl.runtime import accumulation, kernel
 from hgdl.runtime import series as series_module
 from hgdl.runtime.results import Results
 from hgdl.runtime.subset_means import SubsetMeans
-from hgdl.runtime.subset_series import Compressed, Compressor, SubsetSums, merge
+from hgdl.runtime.subset_series import Compressed, Compressor, SubsetSums, merge, sparse
 from tests.runtime.test_kernel_series import counted_rows
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
+
+import generated  # noqa: E402
 
 CHAINS = """machine chains
 environment {
@@ -73,7 +79,9 @@ def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, sparse: bool, jobs: int
               block_bytes: int | None) -> Results:
     with monkeypatch.context() as m:
         m.setenv(kernel.ENVIRONMENT, use)
-        if not sparse:
+        if sparse:  # the sparse layout though the machine is small (model.cost.sparse_pays)
+            m.setattr(cost, "SPARSE_RUNS", 0)
+        else:
             m.setattr(series_module, "sparse", lambda program: False)
         if block_bytes is not None:  # blocks of one task run
             m.setattr(accumulation, "BLOCK_BYTES", block_bytes)
@@ -126,6 +134,7 @@ def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -
     """Indexed with the automata second (an automaton, a slice, arrays of automata and slots,
     in any order and repeated), a mean series makes only those, with the bits of the whole."""
     monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    monkeypatch.setattr(cost, "SPARSE_RUNS", 0)
     results = hgdl.loads(CHAINS).simulate()
     automata = np.array([40, 3, 3, 71, 0])
     slots = np.array([1, 0, 2, 1, 0])
@@ -143,6 +152,20 @@ def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -
             np.testing.assert_array_equal(_bits(fresh[key]), _bits(whole[key]),
                                           err_msg=f"{name} {key}")
         assert lazy.shape == whole.shape and len(lazy) == len(whole)
+
+
+def test_the_layout_follows_the_machines_width() -> None:
+    """The sparse layout where the subset automata's dense series would outweigh the runs'
+    event estimates (many macro-states: 12 binary variables, 4096 subset automata for 24 event
+    automata), the dense one for a small machine (whose runs may be many) and where a subset is
+    directly reinforced."""
+    wide = generated.state_variables(12)
+    assert sparse(hgdl.loads(wide).program)
+    assert not sparse(hgdl.loads(generated.state_variables(8)).program)
+    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program)
+    assert not sparse(hgdl.loads(CHAINS).program)
+    direct = wide.replace("    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
+    assert not sparse(hgdl.loads(direct).program)
 
 
 def _sums(rng: np.random.Generator, iterations: int, automata: int) -> np.ndarray:
