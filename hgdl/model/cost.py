@@ -7,7 +7,8 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
 * the recorded series: int64 sums of 4 series per (automaton, action), 4 per event automaton,
   1 per subset automaton and 3 per task, held again as float means and once more while merging
   (``hgdl.runtime.memory.simulation_bytes``), and one task code per run, for every iteration.
-  Where no production is directly reinforced the subset automata's are in the sparse layout
+  Where it pays and no production is directly reinforced (:func:`sparse_layout`) the subset
+  automata's are in the sparse layout
   (``hgdl.runtime.subset_series``): their p and updates for the automata a simulation can visit
   (at most one per derivation step of every run and task run) and one row for all, and each
   run's event estimates R(e|x), C(e|x) instead of the productions' R, C, J; and then each run's
