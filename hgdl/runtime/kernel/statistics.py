@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hgdl.runtime.accumulation import quantize_sum
+from hgdl.runtime.subset_series import DERIVED
 from hgdl.theory.entropy import binary_entropy
 from hgdl.theory.logarithm import log2
 
@@ -81,7 +82,7 @@ def unsupported(series: Series) -> str | None:
     return None
 
 
-def _sequential(program: Program, lay: EntropyLayout) -> int:
+def _sequential(program: Program, lay: EntropyLayout, derived: bool = True) -> int:
     """Which of numpy's sums are made in order rather than pairwise (bits of ``D_SEQUENTIAL``).
 
     ``np.sum`` over the last axis is pairwise when that axis is innermost in the array's memory
@@ -91,7 +92,8 @@ def _sequential(program: Program, lay: EntropyLayout) -> int:
     ``flow * h``, ``np.where(ends, good, 0.0)``), of :func:`hgdl.runtime.entropies.
     entropy_measures` (bit 3: the events of each production) and of
     :func:`hgdl.runtime.hlsa.production_estimates_of` (bit 4: the production's event costs) on
-    a small block of the same shapes.
+    a small block of the same shapes (bit 4 only where the C computes the productions' C:
+    ``derived``, not in the sparse layout of the subset automata).
     """
     lead = (2, 3)
     n_nt, n_p = lay.start.shape[-1], len(lay.premise)
@@ -107,7 +109,8 @@ def _sequential(program: Program, lay: EntropyLayout) -> int:
     terms = (
         mass[..., lay.premise] * -p, flow * p, np.where(lay.following < 0, good, 0.0),
         np.where(valid, h_pick[..., ev], 0.0),
-        np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0),
+        np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0) if derived
+        else np.zeros(1),
     )
     return sum(1 << bit for bit, term in enumerate(terms)
                if term.shape[-1] > 1 and not term.flags.c_contiguous)
@@ -146,6 +149,9 @@ class BlockSeries:
                 "EVENT_ENTROPY_BELIEVED": (events,), "COMMAND_TASK_EQUIVOCATION": (commands,),
                 "COMMAND_MEAN_TASK_ENTROPY": (commands,), "COMMAND_RELIABILITY": (commands,),
             })
+        if series.sparse:  # derived from the event estimates when read (subset_series)
+            for name in DERIVED:
+                del shapes[name.upper()]
         if keys:
             shapes["STATE_COMMAND_OCCUPANCY"] = (keys, commands)
         if self.regret:
@@ -165,18 +171,22 @@ class BlockSeries:
             "D_NC": commands, "D_NN": len(prog.nonterminals), "D_P": len(prog.production_slot),
             "D_STEPS": lay.steps, "D_KEYS": keys, "D_REGRET": int(self.regret),
             "D_ALL_DIRECT": int(prog.direct.all()),
-            "D_SEQUENTIAL": _sequential(prog, lay), "D_TERMS": int(self.terms),
+            "D_SEQUENTIAL": _sequential(prog, lay, not series.sparse),
+            "D_TERMS": int(self.terms), "D_DERIVED": int(not series.sparse),
         }.items():
             self.dims[DIMENSIONS[key]] = value
         #: kept from task run to task run: the event estimates, top p log2 p and production
         #: estimates that follow from the automata's rows
+        #: (the production estimates only where the C computes them: not in the sparse layout)
+        production = 1 if series.sparse else at * kt
         self._kept = {key: np.zeros((runs, width)) for key, width in (
             ("K_EVENT_R", ab), ("K_EVENT_C", ab), ("K_EVENT_H", ab), ("K_TOP_PLOGP", at * kt),
-            ("K_BINARY_H", ab * kb), ("K_PRODUCTION_R", at * kt), ("K_PRODUCTION_C", at * kt))}
+            ("K_BINARY_H", ab * kb), ("K_PRODUCTION_R", production),
+            ("K_PRODUCTION_C", production))}
         #: each run's quantized values of the automata's own series (bottom: p, R, J, n of the
         #: algorithms, R(e|x), C(e|x), H(e|x), updates; top: p, R, C, J of the productions,
-        #: updates) and their totals over the runs
-        local = 4 * ab * kb + 4 * ab + 4 * at * kt + at
+        #: updates; only p and the updates in the sparse layout) and their totals over the runs
+        local = 4 * ab * kb + 4 * ab + (1 if series.sparse else 4) * at * kt + at
         self._kept["K_LAST_Q"] = np.zeros((runs, local), dtype=np.int64)
         self._kept["K_TOTALS"] = np.zeros(local, dtype=np.int64)
         #: whether _kept follows from a previous task run (else every automaton is computed)
@@ -367,10 +377,12 @@ class BlockSeries:
 
     # the row API (hgdl.runtime.accumulation.RowSums): one call per task run, on the live arrays
     def row_bytes(self, gather: tuple[str, ...]) -> int:
-        """The bytes one task run of a block holds: the values of ``gather``, R(c|x)."""
+        """The bytes one task run of a block holds: the values of ``gather``, R(c|x), and the
+        sums of every series."""
         widths = [int(np.prod(shape)) for name, (index, shape) in self.shapes.items()
                   if index >= 0 and name in gather]
-        return 8 * self.runs * (1 + sum(widths))
+        sums = sum(int(np.prod(shape)) for index, shape in self.shapes.values() if index >= 0)
+        return 8 * self.runs * (1 + sum(widths)) + 8 * sums
 
     def begin(self, rows: int, gather: tuple[str, ...]) -> None:
         """Open a block of at most ``rows`` task runs."""
