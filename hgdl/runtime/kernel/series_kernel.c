@@ -8,11 +8,12 @@
  *   (5.23), the event entropy of Def. 5.3.11, the task's J, cost and entropy (5.13), the entropies
  *   in the believed state and the command terms of (5.15) summed over the derivations
  *   (theory/entropy.py derivation_terms), the occupancies, and the true J of regret.py.
- * Base-2 logarithms are numpy's, so that p log2 p (entropy.plogp: 0 where p is not > 0) is
- * numpy's bit for bit: hlsa_block_changes lists the values whose logarithm is needed, those of
- * the automata the table kernel updated in the task run (it says which; the others' R(e|x),
+ * Base-2 logarithms are taken in Python (theory/logarithm.py: the C library's log2, which is
+ * numpy's np.log2 where a probe finds them equal), so that p log2 p is entropy.plogp's bit for
+ * bit (0 where p is not > 0): hlsa_block_changes lists the values whose logarithm is needed,
+ * those of the automata the table kernel updated in the task run (it says which; the others' R(e|x),
  * C(e|x), H(e|x) and p log2 p are kept from the previous task run, in K_EVENT_* and
- * K_TOP_PLOGP), numpy takes their log2, and hlsa_block_series computes the series.  A simulation
+ * K_TOP_PLOGP), Python takes their log2, and hlsa_block_series computes the series.  A simulation
  * calls both once per task run on the live learning arrays (no copy of them is made); a block of
  * snapshots given whole has every automaton recomputed.  Sums over a last axis are numpy's pairwise
  * summation (np.sum, sums.sum_last), products are sequential (np.prod, sums.prod_last), the
@@ -54,7 +55,8 @@ enum block_pointer {
      * the previous task run's), (rows, runs, A_bottom) and (rows, runs, A_top), and of a changed
      * bottom automaton each algorithm's (-1: its R is the previous task run's), (rows, runs,
      * A_bottom * K_bottom); the compact values (p of a bottom automaton's algorithms, R and
-     * 1 - R of those whose R changed; p of a top one's productions), then numpy's log2 of them */
+     * 1 - R of those whose R changed; p of a top one's productions), then their log2
+     * (theory/logarithm.py) */
     K_CHANGED_BOTTOM, K_CHANGED_TOP, K_CHANGED_ALGORITHMS, K_COMPACT,
     /* kept from task run to task run, (runs, ...): what follows from the p and R of the
      * automata: R(e|x), C(e|x), H(e|x), each top action's p log2 p and each algorithm's binary
@@ -121,7 +123,7 @@ static inline double sequential_sum(const double *a, int64_t n)
     return res;
 }
 
-/* entropy.plogp of p given numpy's log2(p) */
+/* entropy.plogp of p given log2(p) (theory/logarithm.py) */
 /* The product of r over a padded row of event indices (-1: padding, factor 1; the first factor
  * taken as it is, as numpy's ordered product starts), with the row's values of `of` gathered into
  * `terms` (0 at padding) and whether any index is real. */
@@ -411,7 +413,7 @@ static inline void local_move(int64_t *totals, int64_t *last, int64_t at, const 
 
 /* a value whose logarithm is taken, as placed in the compact values: the logarithm of a value
  * that is not > 0 is never read (plogp is 0 there, whatever the logarithm), so 1 stands for it,
- * which keeps numpy's log2 off its path for zeros and raises no floating-point warning */
+ * which keeps the log2 off its path for zeros and raises no floating-point warning */
 static inline double loggable(double v)
 {
     return v > 0.0 ? v : 1.0;

@@ -11,10 +11,10 @@ the positions it executed, the subset automata of the derivation) are recomputed
 each automaton alone move their totals over the runs by the exact integer change of its values,
 and the estimates the other series read are kept from the previous task run.  After a task run
 left to numpy, and for a block of snapshots given whole (:meth:`BlockSeries.__call__`), every
-automaton is recomputed.  numpy computes the base-2 logarithms the entropies need (one
-``np.log2`` call per task run, on the values of the recomputed automata, 1 in place of a value
-that is not > 0, whose logarithm is never read: the logarithms are
-numpy's own, so ``p log2 p`` is :func:`hgdl.theory.entropy.plogp`'s bit for bit) and the binary
+automaton is recomputed.  Python computes the base-2 logarithms the entropies need (one
+:func:`hgdl.theory.logarithm.log2` call per task run, on the values of the recomputed automata,
+1 in place of a value that is not > 0, whose logarithm is never read: the logarithms of
+:func:`hgdl.theory.entropy.plogp`, so ``p log2 p`` is its bit for bit) and the binary
 entropy of the issued command's reliability (``issued_command_entropy``, once per block) from
 the reliabilities the C returns.  The entropies in the believed state and the command terms
 (:data:`hgdl.runtime.entropies.TERMS`) are computed only when the series asks for them
