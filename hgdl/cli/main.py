@@ -291,12 +291,14 @@ def _stderr_to_devnull_if_closed() -> None:
         os.fstat(2)
     except OSError:
         with contextlib.suppress(OSError):
-            fd = os.open(os.devnull, os.O_WRONLY)
+            fd = os.open(os.devnull, os.O_WRONLY)  # the lowest free descriptor: maybe 2 itself
             if fd != 2:
-                os.dup2(fd, 2)
+                os.dup2(fd, 2)  # inheritable, as dup2 makes it
                 os.close(fd)
-    with contextlib.suppress(OSError):
-        sys.stderr = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - for the process
+            else:  # opened non-inheritable (PEP 446): children would start with it closed
+                os.set_inheritable(2, True)
+    with contextlib.suppress(OSError):  # descriptor 2 itself, no other one (that could be 0 or 1)
+        sys.stderr = open(2, "w", encoding="utf-8", closefd=False)  # noqa: SIM115 - for the process
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -31,10 +31,9 @@ pwd.getpwuid = _missing
 """
 
 
-def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
-          stdin: int | None = subprocess.DEVNULL, timeout: float = 120,
-          ) -> subprocess.CompletedProcess[str]:
-    """``python -m hgdl ARGS`` with the environment changed by ``env`` (None: unset)."""
+def _environment(env: dict[str, str | None]) -> dict[str, str]:
+    """This process's environment without hgdl's own settings, changed by ``env`` (None:
+    unset)."""
     full = dict(os.environ, PYTHONPATH=str(ROOT))
     for name in ("HGDL_CACHE_DIR", "HGDL_KERNEL", "MPLCONFIGDIR"):
         full.pop(name, None)
@@ -43,6 +42,14 @@ def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
             full.pop(name, None)
         else:
             full[name] = value
+    return full
+
+
+def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
+          stdin: int | None = subprocess.DEVNULL, timeout: float = 120,
+          ) -> subprocess.CompletedProcess[str]:
+    """``python -m hgdl ARGS`` with the environment changed by ``env`` (None: unset)."""
+    full = _environment(env)
     done = subprocess.run([sys.executable, "-m", "hgdl", *args], env=full, cwd=cwd or ROOT,
                           capture_output=True, text=True, timeout=timeout, stdin=stdin,
                           errors="replace")
@@ -221,8 +228,8 @@ def test_standard_input_closed(tmp_path: Path) -> None:
     env = {"HGDL_CACHE_DIR": str(tmp_path / "cache")}
     code = ("import os, subprocess, sys; os.close(0); "  # the child starts with fd 0 closed
             "sys.exit(subprocess.run(sys.argv[1:], stdin=None).returncode)")
+    full = _environment(env)
     for args, expected in ((["check", str(INSPECTION)], 0), (["lsp"], 2)):
-        full = dict(os.environ, PYTHONPATH=str(ROOT), **env)
         done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
                               env=full, cwd=ROOT, capture_output=True, text=True, timeout=60)
         assert "Traceback" not in done.stderr, done.stderr
@@ -322,11 +329,11 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         shutil.rmtree(shared)
 
 
-def test_standard_error_closed() -> None:
+def test_standard_error_closed(tmp_path: Path) -> None:
     """Messages are dropped, the exit codes stand, standard output stays the command's own (was
     exit 1 with worker processes, and errors printed on standard output)."""
     code = "import os, sys; os.close(2); os.execv(sys.argv[1], sys.argv[1:])"
-    full = dict(os.environ, PYTHONPATH=str(ROOT))
+    full = _environment({"HGDL_CACHE_DIR": str(tmp_path / "cache")})
     for args, expected in (([*SIMULATE[:2], "--runs", "4", "--iterations", "5", "--timeout",
                              "5", "--quiet"], 0), (["check", str(ROOT / "missing.hgd")], 2)):
         done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
@@ -336,3 +343,31 @@ def test_standard_error_closed() -> None:
         assert "missing.hgd" not in done.stdout
         if expected == 0:
             assert done.stdout.startswith("inspection: 4 runs x 5 task runs")
+
+
+@pytest.mark.parametrize("closed", [(2,), (0, 2)])
+def test_standard_error_closed_is_open_for_children_and_takes_no_other_descriptor(
+        closed: tuple[int, ...]) -> None:
+    """Descriptor 2 reopened on /dev/null is inheritable (``os.open`` makes it not, PEP 446) and
+    is ``sys.stderr``'s own: no further descriptor, which could land on a closed 0 or 1."""
+    code = f"""if True:
+        import os, subprocess, sys
+        for fd in {closed}:
+            os.close(fd)
+        sys.stderr = None  # as Python starts with descriptor 2 closed
+        from hgdl.cli.main import _stderr_to_devnull_if_closed
+        _stderr_to_devnull_if_closed()
+        child = subprocess.run([sys.executable, "-c", "import os; os.fstat(2)"],
+                               stdin=subprocess.DEVNULL)
+        try:
+            os.fstat(0)
+            zero = "open"
+        except OSError:
+            zero = "closed"
+        print(sys.stderr.fileno(), child.returncode, zero)
+    """
+    full = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-c", code], env=full, cwd=ROOT,
+                          stdout=subprocess.PIPE, text=True, timeout=60)
+    assert done.returncode == 0
+    assert done.stdout.split() == ["2", "0", "closed" if 0 in closed else "open"]
