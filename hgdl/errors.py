@@ -114,6 +114,12 @@ class HgdlUsageError(HgdlError):
     exit_code = EXIT_USAGE
 
 
+class HgdlWarning(RuntimeWarning):
+    """A warning of hgdl's own that is one complete line (``hgdl: cannot compile ...; simulating
+    with numpy``): the command line prints it as that line alone, without the ``FILE:LINE:
+    RuntimeWarning:`` prefix and the source line of the code that issued it."""
+
+
 @record
 class SourceCache:
     """Source texts by file name, so diagnostics can be rendered with their line."""

@@ -20,8 +20,9 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   the key covers them and the build needs no include path.
 * The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
-  with one ``RuntimeWarning`` per process and name, and a reason common to every library (no
-  compiler, no cache directory or one that cannot be written) is said once per process.
+  with one :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and name, and a
+  reason common to every library (no compiler, no cache directory or one that cannot be
+  written) is said once per process.
 
 Only the standard library and :func:`hgdl.files.cache_folder` are imported here, and not
 :mod:`pathlib` (with ``urllib.parse`` and
@@ -39,6 +40,7 @@ import warnings
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, TypeVar
 
+from hgdl.errors import HgdlWarning
 from hgdl.files import NO_HOME, cache_folder
 
 if TYPE_CHECKING:
@@ -180,11 +182,11 @@ def intact(path: str | os.PathLike[str]) -> bool:
 
 
 def warn_once(name: str, message: str) -> None:
-    """One ``RuntimeWarning`` per process and ``name``."""
+    """One :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and ``name``."""
     if name in _WARNED:
         return
     _WARNED.add(name)
-    warnings.warn(message, RuntimeWarning, stacklevel=3)
+    warnings.warn(message, HgdlWarning, stacklevel=3)
 
 
 def library(

@@ -13,10 +13,10 @@ import importlib
 import importlib.util
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
-from hgdl.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, HgdlError
+from hgdl.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, HgdlError, HgdlWarning
 
 #: subcommand -> one-line help
 SUBCOMMANDS: dict[str, str] = {
@@ -235,10 +235,11 @@ def _silence_stdout() -> None:
 
 
 def _escape_what_the_locale_cannot_encode() -> None:
-    """Under a locale that cannot encode every character (``LC_ALL=C`` with ``PYTHONUTF8=0``:
-    ASCII), print a description's non-ASCII text as ``\\xfc`` escapes (as standard error did),
-    and a file name's undecodable bytes as those bytes, on standard output (instead of failing
-    with UnicodeEncodeError) and standard error."""
+    """Installed under every locale, it acts only where the locale cannot encode a character
+    (``LC_ALL=C`` with ``PYTHONUTF8=0``: ASCII): a description's non-ASCII text is printed as
+    ``\\xfc`` escapes (as standard error did), and a file name's undecodable bytes as those
+    bytes, on standard output (instead of failing with UnicodeEncodeError) and standard error.
+    Under a UTF-8 locale every character encodes and the handler is never called."""
     import codecs
 
     codecs.register_error("hgdl.escape", _escape)
@@ -249,21 +250,27 @@ def _escape_what_the_locale_cannot_encode() -> None:
                 reconfigure(errors="hgdl.escape")
 
 
-def _hgdl_warnings_on_one_line() -> None:
-    """hgdl's own warnings (``hgdl: cannot compile ...``) printed as their one line, without the
-    ``FILE:LINE: RuntimeWarning:`` prefix and source line of hgdl's code that says it."""
+@contextlib.contextmanager
+def _hgdl_warnings_on_one_line() -> Iterator[None]:
+    """hgdl's own warnings (:class:`~hgdl.errors.HgdlWarning`: ``hgdl: cannot compile ...``)
+    printed as their one line, without the ``FILE:LINE: RuntimeWarning:`` prefix and source
+    line of hgdl's code that says it; the previous ``warnings.formatwarning`` back on leaving
+    (a program calling :func:`main` more than once gets no pile of wrappers)."""
     import warnings
 
     shown = warnings.formatwarning
 
     def formatwarning(message: Warning | str, category: type[Warning], filename: str,
                       lineno: int, line: str | None = None) -> str:
-        text = str(message)
-        if text.startswith("hgdl: "):
-            return text + "\n"
+        if issubclass(category, HgdlWarning):
+            return f"{message}\n"
         return shown(message, category, filename, lineno, line)
 
     warnings.formatwarning = formatwarning
+    try:
+        yield
+    finally:
+        warnings.formatwarning = shown
 
 
 def _escape(error: UnicodeError) -> tuple[bytes, int]:
@@ -308,7 +315,12 @@ def _main(argv: Sequence[str] | None) -> int:
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
     _escape_what_the_locale_cannot_encode()
-    _hgdl_warnings_on_one_line()
+    with _hgdl_warnings_on_one_line():
+        return _command(args_list)
+
+
+def _command(args_list: list[str]) -> int:
+    """The subcommand of ``args_list`` parsed and run; an HgdlError is its one line."""
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:
         # the subcommand first (`hgdl check f`): its parser alone; else every one, for help
