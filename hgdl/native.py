@@ -148,7 +148,8 @@ def intact(path: str | os.PathLike[str]) -> bool:
     """False for a shared library cut short: an ELF file whose program segments or section
     table reach beyond its end (loading one maps pages past the end of the file, and the first
     touch of them kills the process with SIGBUS instead of raising).  A file that is not ELF
-    (another system's format) is left to the loader."""
+    (another system's format) is left to the loader.  Raises OSError when the file cannot be
+    read (no permission, removed meanwhile): that says nothing of its content."""
     import struct
 
     try:
@@ -176,7 +177,7 @@ def intact(path: str | os.PathLike[str]) -> bool:
                 p_filesz = struct.unpack_from(order + word, table, base + at_size)[0]
                 if p_type != 0 and p_offset + p_filesz > size:
                     return False
-    except (OSError, struct.error):
+    except struct.error:
         return False
     return True
 
@@ -252,14 +253,19 @@ def library(
 def cached(name: str, path: str, load: Callable[[str, str], Loaded],
            broken: tuple[type[BaseException], ...]) -> Loaded | None:
     """``load(name, path)`` of a cache entry, or None when it is missing or cannot be read (a
-    cache folder without read permission); an entry that is broken (``load`` raises one of
-    ``broken``), truncated (:func:`intact`) or stale is deleted, where the cache allows it."""
+    cache folder or an entry without read permission: left in place); an entry that is broken
+    (``load`` raises one of ``broken``), truncated (:func:`intact`) or stale is deleted, where
+    the cache allows it."""
     try:
         os.stat(path)
     except OSError:  # missing, or the folder cannot be searched
         return None
     try:
-        if intact(path):
+        whole = intact(path)
+    except OSError:  # unreadable (a 0600 entry of another user) or removed meanwhile: missing
+        return None
+    try:
+        if whole:
             return load(name, path)
     except broken:
         pass

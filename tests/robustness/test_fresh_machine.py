@@ -275,6 +275,22 @@ def test_a_cache_entry_that_cannot_be_searched_or_removed_is_passed_by(
     assert native.cached("lib", entry, lambda name, path: path, (OSError,)) is None
 
 
+def test_an_entry_that_cannot_be_read_is_missing_but_kept(tmp_path: Path, monkeypatch) -> None:
+    """An OSError while reading an entry (EACCES on another user's 0600 file, ENOENT in a race)
+    says nothing of its content: the entry counts as missing and is not removed."""
+    entry = tmp_path / "lib-0.so"
+    entry.write_bytes(b"\x7fELF")
+    with pytest.raises(FileNotFoundError):
+        native.intact(tmp_path / "gone.so")
+
+    def refused(path: object) -> bool:
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(native, "intact", refused)
+    assert native.cached("lib", str(entry), lambda name, path: path, (OSError,)) is None
+    assert entry.read_bytes() == b"\x7fELF"
+
+
 def _as_another_user() -> list[str] | None:
     """The prefix that runs a command as a user other than root (None: not possible here)."""
     import shutil
