@@ -32,6 +32,7 @@ if TYPE_CHECKING:  # pathlib is imported where a file is written: reading needs 
 
 __all__ = [
     "NO_HOME",
+    "NoCacheFolder",
     "cache_folder",
     "atomic_path",
     "write_text_atomic",
@@ -48,17 +49,24 @@ __all__ = [
 NO_HOME = "no cache directory (no home directory); set HGDL_CACHE_DIR"
 
 
+class NoCacheFolder(HgdlUsageError, OSError):
+    """There is no cache folder (:data:`NO_HOME`).  An OSError, as every cache failure that a
+    caller passes by (it then runs without the cache); and a usage error, so that one escaping
+    is reported as itself, exit 2 (never as the failing standard output that the command line
+    makes of other OSErrors)."""
+
+
 def cache_folder() -> str:
     """The folder of hgdl's caches (compiled libraries, :mod:`hgdl.native`; parse tables,
     :mod:`hgdl.language.tables`), as a name: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``;
-    OSError (:data:`NO_HOME`) when neither is set (a user without a password entry and no
-    ``HOME``)."""
+    :class:`NoCacheFolder` (an OSError) when neither is set (a user without a password entry
+    and no ``HOME``)."""
     configured = os.environ.get("HGDL_CACHE_DIR")
     if configured:
         return configured
     home = os.path.expanduser("~")
     if home.startswith("~"):
-        raise OSError(NO_HOME)
+        raise NoCacheFolder(NO_HOME)
     return os.path.join(home, ".cache", "hgdl")
 
 

@@ -80,8 +80,9 @@ def source(path: str | os.PathLike[str]) -> str:
 
 
 def cache_dir() -> Path:
-    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``; OSError (:data:`NO_HOME`)
-    when neither is set (a user without a password entry and no ``HOME``)."""
+    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``;
+    :class:`~hgdl.files.NoCacheFolder` (an OSError) when neither is set (a user without a
+    password entry and no ``HOME``)."""
     from pathlib import Path
 
     return Path(cache_folder())

@@ -41,7 +41,8 @@ _LOADED: dict[str, Tables | None] = {}
 
 def _cache_dir() -> str:
     """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (:func:`hgdl.files.cache_folder`: a name,
-    :mod:`pathlib` is not imported); OSError when there is no home directory."""
+    :mod:`pathlib` is not imported); :class:`~hgdl.files.NoCacheFolder` (an OSError) when there
+    is no home directory."""
     from hgdl.files import cache_folder
 
     return cache_folder()

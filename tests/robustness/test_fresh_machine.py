@@ -291,6 +291,26 @@ def test_an_entry_that_cannot_be_read_is_missing_but_kept(tmp_path: Path, monkey
     assert entry.read_bytes() == b"\x7fELF"
 
 
+def test_no_home_directory_escaping_a_caller_is_said_as_itself(monkeypatch, capsys) -> None:
+    """No cache folder is an OSError (callers pass it by) that, if it escapes, the command line
+    reports as itself, exit 2 - not as standard output failing."""
+    from hgdl.cli import main as cli
+    from hgdl.files import NoCacheFolder
+
+    monkeypatch.delenv("HGDL_CACHE_DIR", raising=False)
+    monkeypatch.setattr(os.path, "expanduser", lambda path: path)  # no home directory
+    with pytest.raises(NoCacheFolder) as raised:
+        native.entry("lib", "int x;\n")
+    assert isinstance(raised.value, OSError)
+
+    def escaping(*args: object, **kwargs: object) -> object:
+        return native.entry("lib", "int x;\n")
+
+    monkeypatch.setattr(cli, "build_parser", escaping)  # where a command's own code runs
+    assert cli._guarded(["check"]) == 2
+    assert capsys.readouterr().err == f"hgdl: {native.NO_HOME}\n"
+
+
 def _as_another_user() -> list[str] | None:
     """The prefix that runs a command as a user other than root (None: not possible here)."""
     import shutil
