@@ -47,7 +47,8 @@ if TYPE_CHECKING:
     from pathlib import Path
 
 __all__ = ["FLAGS", "NO_HOME", "cache_dir", "cached", "compiler", "key", "entry", "build",
-           "intact", "library", "source", "warn_once"]
+           "intact", "library", "others", "source", "warn_once",
+           "warn_others"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -183,12 +184,14 @@ def intact(path: str | os.PathLike[str]) -> bool:
     return True
 
 
-def warn_once(name: str, message: str) -> None:
-    """One :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and ``name``."""
+def warn_once(name: str, message: str) -> bool:
+    """One :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and ``name``;
+    whether it warned (False: ``name`` already had its warning)."""
     if name in _WARNED:
-        return
+        return False
     _WARNED.add(name)
     warnings.warn(message, HgdlWarning, stacklevel=3)
+    return True
 
 
 def library(
@@ -196,7 +199,7 @@ def library(
     source: str,
     load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
-    warn: Callable[[str], None],
+    warn: Callable[[str], bool],
     flags: tuple[str, ...] = FLAGS,
     extra: Iterable[str] = (),
     compile_missing: bool = True,
@@ -211,7 +214,9 @@ def library(
             that is not a loadable library.
         broken: the exceptions ``load`` raises on a broken entry (which is then rebuilt).
         warn: called with the reason when the library cannot be had (no compiler, a failed
-            build); the caller words the warning (see :func:`warn_once`).
+            build); the caller words the warning (see :func:`warn_once`) and returns whether
+            it warned.  A reason that already warned for another library is not said again:
+            ``name`` joins that reason's :func:`others`.
         flags: the compiler flags (part of the key).
         extra: further parts of the key.
         compile_missing: False: return None on a cold cache instead of building.
@@ -220,13 +225,13 @@ def library(
         (loaded, the file's name), or None when there is no compiler, the build fails, or the
         entry is missing and ``compile_missing`` is False.
     """
-    warn = _once_per_cause(warn)
+    say = _once_per_cause(name, warn)
     cc = compiler()
     try:
         path = os.path.join(cache_folder(), f"{name}-{key(source, cc, flags, tuple(extra))}.so")
     except OSError as exc:  # no cache directory: nowhere to build nor find it
         if compile_missing:
-            warn(str(exc))
+            say(str(exc))
         return None
     found = cached(name, path, load, broken)
     if found is not None:
@@ -237,17 +242,17 @@ def library(
     import subprocess
 
     if shutil.which(cc) is None:
-        warn(f"no C compiler {cc!r}")
+        say(f"no C compiler {cc!r}")
         return None
     try:
         build(source, cc, path, flags)
         return load(name, path), path
     except subprocess.CalledProcessError as exc:
-        warn(f"{cc} failed: {exc.stderr.strip()[:200]}")
+        say(f"{cc} failed: {exc.stderr.strip()[:200]}")
     except OSError as exc:
-        warn(str(exc)[:200])
+        say(str(exc)[:200])
     except broken as exc:
-        warn(str(exc)[:200])
+        say(str(exc)[:200])
     return None
 
 
@@ -276,20 +281,43 @@ def cached(name: str, path: str, load: Callable[[str, str], Loaded],
     return None
 
 
-def _once_per_cause(warn: Callable[[str], None]) -> Callable[[str], None]:
+#: per reason that warned: the libraries it also left unbuilt after the first (see :func:`others`)
+_OTHERS: dict[str, list[str]] = {}
+
+
+def _once_per_cause(name: str, warn: Callable[[str], bool]) -> Callable[[str], None]:
     """``warn`` silent for a reason that already gave a warning in this process (no compiler,
-    a cache directory that cannot be written: one warning, not one per library)."""
+    a cache directory that cannot be written: one warning, not one per library); ``name`` is
+    then remembered among that reason's :func:`others`."""
 
     def once(reason: str) -> None:
         cause = f"cause:{reason}"
         if cause in _WARNED:
+            affected = _OTHERS.setdefault(reason, [])
+            if name not in affected:
+                affected.append(name)
             return
-        before = len(_WARNED)
-        warn(reason)
-        if len(_WARNED) > before:  # it warned (a caller may stay silent for some reasons)
+        if warn(reason):  # it warned (a caller may stay silent for some reasons)
             _WARNED.add(cause)
 
     return once
+
+
+def others() -> list[str]:
+    """One line per reason that left more than one library unbuilt, naming those after the
+    one its warning named (``hgdl: also without C for the same reason (no C compiler 'gcc'):
+    e1, e2_accommodate (same results, slower)``); each said once: the list is emptied."""
+    lines = [f"hgdl: also without C for the same reason ({reason}): {', '.join(names)} "
+             "(same results, slower)" for reason, names in _OTHERS.items() if names]
+    _OTHERS.clear()
+    return lines
+
+
+def warn_others() -> None:
+    """Each line of :func:`others` as an :class:`~hgdl.errors.HgdlWarning` (at the end of a
+    command, and of a worker process)."""
+    for line in others():
+        warnings.warn(line, HgdlWarning, stacklevel=2)
 
 
 def library_once(
@@ -298,7 +326,7 @@ def library_once(
     source: str,
     load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
-    warn: Callable[[str], None],
+    warn: Callable[[str], bool],
     build: bool,
     flags: tuple[str, ...] = FLAGS,
     extra: Iterable[str] = (),

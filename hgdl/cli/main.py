@@ -254,8 +254,10 @@ def _escape_what_the_locale_cannot_encode() -> None:
 def _hgdl_warnings_on_one_line() -> Iterator[None]:
     """hgdl's own warnings (:class:`~hgdl.errors.HgdlWarning`: ``hgdl: cannot compile ...``)
     printed as their one line, without the ``FILE:LINE: RuntimeWarning:`` prefix and source
-    line of hgdl's code that says it; the previous ``warnings.formatwarning`` back on leaving
-    (a program calling :func:`main` more than once gets no pile of wrappers)."""
+    line of hgdl's code that says it; on leaving, one line per reason that left further compiled
+    parts on their slower paths (:func:`hgdl.native.others`), and the previous
+    ``warnings.formatwarning`` back (a program calling :func:`main` more than once gets no pile
+    of wrappers)."""
     import warnings
 
     shown = warnings.formatwarning
@@ -270,6 +272,9 @@ def _hgdl_warnings_on_one_line() -> Iterator[None]:
     try:
         yield
     finally:
+        native = sys.modules.get("hgdl.native")  # not imported: nothing was compiled
+        if native is not None:  # the further parts a reason already said left slower
+            native.warn_others()
         warnings.formatwarning = shown
 
 

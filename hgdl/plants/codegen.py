@@ -94,8 +94,8 @@ def library_path(function: Any) -> Path:
     return cache_dir() / f"{function.name()}-{_key(_source(function), compiler())}.so"
 
 
-def _warn_once(name: str, reason: str) -> None:
-    native.warn_once(
+def _warn_once(name: str, reason: str) -> bool:
+    return native.warn_once(
         f"casadi:{name}",
         f"hgdl: cannot compile the CasADi function {name!r} to C ({reason}); "
         "running it interpreted (same results, slower)",
@@ -416,9 +416,10 @@ def source_library(
     if found_alias is not None and alias is not None:
         return found_alias, str(alias)
 
-    def warn(why: str) -> None:
+    def warn(why: str) -> bool:
         if warn_missing or not why.startswith("no C compiler"):
-            native.warn_once(f"c:{name}", f"hgdl: cannot compile {name!r} to C ({why})")
+            return native.warn_once(f"c:{name}", f"hgdl: cannot compile {name!r} to C ({why})")
+        return False
 
     found = native.library(name, source(), load, broken, warn, flags=flags,
                            extra=(casadi_version(),))

@@ -40,8 +40,8 @@ def _open(name: str, path: str) -> Any:
     return function
 
 
-def _warn(reason: str) -> None:
-    native.warn_once(
+def _warn(reason: str) -> bool:
+    return native.warn_once(
         _NAME,
         f"hgdl: cannot compile the spread reduction ({reason}); reducing with numpy "
         "(same results, slower)",

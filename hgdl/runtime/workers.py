@@ -299,6 +299,9 @@ def _child(
         text = f"raised {type(exc).__name__}: {exc}".rstrip(": ")
         message = ("error", _failure_text(current(), text))
     _signal.signal(_signal.SIGINT, _signal.SIG_IGN)
+    native = sys.modules.get("hgdl.native")  # not imported: the worker compiled nothing
+    if native is not None:  # the worker leaves without the command's end: said here
+        native.warn_others()
     try:
         conn.send(message)
     except Exception as exc:  # e.g. unpicklable: say so rather than die silently

@@ -88,9 +88,10 @@ def kernel() -> Any:
         function.argtypes = [ctypes.c_longlong, ctypes.c_longlong] + [ctypes.c_void_p] * 7
         return function
 
-    def warn(why: str) -> None:
-        native.warn_once("c:accommodate", f"hgdl: cannot compile e2's accommodation loop to C "
-                                          f"({why}); running it in Python (same results, slower)")
+    def warn(why: str) -> bool:
+        return native.warn_once(
+            "c:accommodate", f"hgdl: cannot compile e2's accommodation loop to C ({why}); "
+                             "running it in Python (same results, slower)")
 
     found = native.library("e2_accommodate", SOURCE, load, (OSError, AttributeError), warn,
                            flags=_FLAGS)

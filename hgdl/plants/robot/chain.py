@@ -200,5 +200,5 @@ def kernel() -> Kernel | None:
         return Kernel(function, lengths)
 
     found = native.library("fk_chain", SOURCE, load, (OSError, AttributeError),
-                           lambda _why: None, flags=_FLAGS)
+                           lambda _why: False, flags=_FLAGS)
     return None if found is None else found[0]

@@ -149,8 +149,8 @@ def _bit_generator(generator: np.random.Generator) -> int:
     return int(get(generator.bit_generator.capsule, b"BitGenerator"))
 
 
-def _warn(reason: str) -> None:
-    native.warn_once(
+def _warn(reason: str) -> bool:
+    return native.warn_once(
         _NAME,
         f"hgdl: cannot compile the simulation kernel ({reason}); simulating with numpy "
         "(same results, slower)",

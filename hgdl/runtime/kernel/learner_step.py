@@ -65,8 +65,8 @@ def _open(name: str, path: str) -> Any:
     return module.OneRun
 
 
-def _warn(reason: str) -> None:
-    native.warn_once(
+def _warn(reason: str) -> bool:
+    return native.warn_once(
         _NAME,
         f"hgdl: cannot compile the learner's step ({reason}); learning on the Python path "
         "(same results, slower)",
