@@ -34,6 +34,8 @@ __all__ = [
     "NO_HOME",
     "NoCacheFolder",
     "cache_folder",
+    "name_text",
+    "text_name",
     "atomic_path",
     "write_text_atomic",
     "save_figure_atomic",
@@ -68,6 +70,20 @@ def cache_folder() -> str:
     if home.startswith("~"):
         raise NoCacheFolder(NO_HOME)
     return os.path.join(home, ".cache", "hgdl")
+
+
+def name_text(name: str) -> str:
+    """A file name as the text that documents hold (the ``"file"`` of results, priors, bounds,
+    check and sweep documents), the same under every locale: the name's own bytes
+    (:func:`os.fsencode`) read as UTF-8, a byte that is not UTF-8 as U+FFFD.  (Python holds a
+    name that the locale cannot decode, e.g. ``é`` under ``LC_ALL=C``, as lone surrogates,
+    which are not text.)"""
+    return os.fsencode(name).decode("utf-8", "replace")
+
+
+def text_name(text: str) -> str:
+    """The file name that :func:`name_text` gave ``text`` for, in this process's locale."""
+    return os.fsdecode(text.encode("utf-8"))
 
 
 #: The largest results file (``hgdl.results/1``) read back.

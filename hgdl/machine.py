@@ -13,6 +13,7 @@ from collections.abc import Callable, Collection, Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 from hgdl.errors import HgdlError, HgdlUsageError
+from hgdl.files import text_name
 from hgdl.model import machine as model_types
 from hgdl.model.machine import MachineModel
 from hgdl.model.observation import Estimator, Sensor
@@ -316,7 +317,7 @@ def load_results(path: str | Path, machine: Machine | None = None) -> Results:
 def _machine_for(path: Path, doc: dict[str, Any]) -> Machine:
     from pathlib import Path
 
-    source = Path(doc["file"])
+    source = Path(text_name(doc["file"]))
     candidates = [source] if source.is_absolute() else [source, path.parent / source]
     for candidate in candidates:
         if candidate.is_file():

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from hgdl.files import name_text
 from hgdl.runtime.results import Results
 
 
@@ -42,7 +43,7 @@ class DesignSummary:
     def to_dict(self) -> dict[str, Any]:
         return {
             "machine": self.name,
-            "file": self.file,
+            "file": name_text(self.file),
             "scenario": self.scenario,
             "runs": self.runs,
             "iterations": self.iterations,

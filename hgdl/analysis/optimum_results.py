@@ -9,6 +9,7 @@ from dataclasses import field
 from typing import Any
 
 from hgdl.errors import HgdlUsageError
+from hgdl.files import name_text
 from hgdl.model.machine import StateKey
 from hgdl.records import frozen
 
@@ -221,7 +222,7 @@ class Optimum:
 
         return {
             "machine": self.machine,
-            "file": self.file,
+            "file": name_text(self.file),
             "scenario": self.scenario,
             "state_probabilities": [
                 {"state": k, "probability": v} for k, v in self.state_probabilities.items()

@@ -21,6 +21,7 @@ from hgdl.analysis.text import table
 from hgdl.cli import common
 from hgdl.cli.common import outputs_over_inputs, seed, writable_file
 from hgdl.errors import EXIT_INVALID, EXIT_OK, HgdlUsageError
+from hgdl.files import name_text
 from hgdl.model.machine import MachineModel, StateKey
 
 
@@ -90,7 +91,7 @@ def _write_priors(path: str, machine: MachineModel, samples: int, seed: int,
             per = ", ".join(f"{r.state or '-'} {r.reliability:.3f}" for r in rows)
             print(f"note: {event}.{algorithm} depends on the state ({per}); its prior pools them",
                   file=sys.stderr)
-    doc = {"schema": "hgdl.priors/1", "machine": machine.name, "file": machine.file,
+    doc = {"schema": "hgdl.priors/1", "machine": machine.name, "file": name_text(machine.file),
            "samples": samples, "seed": seed, "priors": priors,
            "estimates": [e.to_json() for e in estimates.values()]}
     write_text_atomic(path, json.dumps(doc, indent=2) + "\n")

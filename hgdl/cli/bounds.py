@@ -24,6 +24,7 @@ from hgdl.analysis.bounds import (
 from hgdl.analysis.text import table
 from hgdl.cli import common
 from hgdl.errors import EXIT_INVALID, EXIT_OK, HgdlUsageError
+from hgdl.files import name_text
 
 #: The longest (6.9) curve computed: ten million updates, far beyond any figure of the thesis.
 MAX_CURVE = 10_000_000
@@ -161,7 +162,7 @@ def _run_file(args: argparse.Namespace, path: str, n_curve: int | None) -> int:
     if args.json:
         out = {
             "machine": machine.name,
-            "file": machine.file,
+            "file": name_text(machine.file),
             "plb": args.plb,
             "thesis_rounding": args.thesis_rounding,
             "events": [_row_json(r, args.curve is not None) for r in rows if r.kind == "event"],

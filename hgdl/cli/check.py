@@ -46,9 +46,11 @@ def _report(file: str, valid: bool, diagnostics: list[Diagnostic],
             machine: dict[str, Any] | None) -> str:
     import json  # here: only --json prints JSON
 
+    from hgdl.files import name_text
+
     out: dict[str, Any] = {
         "schema": SCHEMA,
-        "file": file,
+        "file": name_text(file),
         "valid": valid,
         "diagnostics": [d.to_json() for d in diagnostics],
     }

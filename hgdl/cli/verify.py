@@ -10,6 +10,7 @@ import json
 import sys
 
 from hgdl.errors import EXIT_INVALID, EXIT_OK
+from hgdl.files import name_text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
         title = ("hgdl's optimum against Storm's global optimum; price = J of hgdl's policy "
                  "- the least J of any policy")
     if args.json:
-        print(json.dumps({"file": args.file, "command": prep.process.command,
+        print(json.dumps({"file": name_text(args.file), "command": prep.process.command,
                           "scenario": prep.process.scenario, "what": title,
                           "states": [{"state": r.state, "occupancy": r.occupancy, **r.values}
                                      for r in reports]}, indent=1))

@@ -236,10 +236,11 @@ class Results:
             entries = (clean(view.production_entries()), clean(view.algorithm_entries()),
                        clean(view.event_entries()))
         scen = self.program.scenario
+        from hgdl.files import name_text
         doc: dict[str, Any] = {
             "schema": SCHEMA,
             "machine": self.machine.name,
-            "file": self.machine.file,
+            "file": name_text(self.machine.file),
             "runs": self.runs,
             "iterations": self.iterations,
             "requested_iterations": self.requested_iterations,

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from hgdl.errors import HgdlError, HgdlUsageError
+from hgdl.files import name_text
 from hgdl.sweep.executors import DaskExecutor, Executor, LocalExecutor
 from hgdl.sweep.grid import (
     MAX_UNITS,
@@ -72,7 +73,7 @@ class SweepPlan:
 
     def manifest(self, fmt: str) -> dict[str, Any]:
         return {
-            "file": self.file,
+            "file": name_text(self.file),
             "sha256": hashlib.sha256(self.text.encode()).hexdigest(),
             "command": self.command,
             "runs": self.runs,

@@ -220,8 +220,16 @@ def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> N
     done = _hgdl(["simulate", str(machine), "--runs", "2", "--iterations", "5", "--quiet",
                   "--out", str(out), "--csv", str(folder / "csv ü")], env)
     assert done.returncode == 0, done.stderr
-    assert json.loads(out.read_text(encoding="utf-8"))["machine"] == "four_algorithms"
+    document = json.loads(out.read_text(encoding="utf-8"))
+    assert document["machine"] == "four_algorithms"
     assert f"hgdl: wrote {out}" in done.stderr  # the name's own bytes, not \udcc3 escapes
+    assert sys.getfilesystemencoding() == "utf-8"  # this process: the name is its text
+    assert document["file"] == str(machine)  # as under a UTF-8 locale, not \udcc3\udca4
+    read_back = subprocess.run(  # the machine found again from that text, under that locale
+        [sys.executable, "-c", "import sys; from hgdl.machine import load_results; "
+         "print(load_results(sys.argv[1]).runs)", str(out)],
+        env=_environment(env), cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert read_back.returncode == 0 and read_back.stdout == "2\n", read_back.stderr
 
 
 def test_standard_input_closed(tmp_path: Path) -> None:
