@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -65,13 +66,33 @@ def _results(path: Path) -> dict[str, object]:
     return document
 
 
+#: The tests that need the C compiler to build something (skipped without it).
+needs_cc = pytest.mark.skipif(shutil.which(native.compiler()) is None, reason="no C compiler")
+
+
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+def warm(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache that the inspection machine's simulation filled (parse tables; the kernel and
+    the spread reduction where there is a compiler), built once for the module: copied with
+    :func:`_warm_copy` where a cold cache is not the point of a test."""
+    cache = tmp_path_factory.mktemp("warm") / "cache"
+    done = _hgdl([*SIMULATE], {"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1"})
+    assert done.returncode == 0, done.stderr
+    return cache
+
+
+def _warm_copy(warm: Path, where: Path) -> Path:
+    shutil.copytree(warm, where)
+    return where
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory, warm: Path) -> dict[str, object]:
     """The inspection machine's results in an ordinary environment (numpy's task runs)."""
     folder = tmp_path_factory.mktemp("reference")
     out = folder / "r.json"
     done = _hgdl([*SIMULATE, "--out", str(out)],
-                 {"HGDL_CACHE_DIR": str(folder / "cache"), "HGDL_KERNEL": "0"})
+                 {"HGDL_CACHE_DIR": str(_warm_copy(warm, folder / "cache")), "HGDL_KERNEL": "0"})
     assert done.returncode == 0, done.stderr
     return _results(out)
 
@@ -80,6 +101,7 @@ def _warnings(stderr: str) -> list[str]:
     return [line for line in stderr.splitlines() if line.startswith("hgdl: cannot compile")]
 
 
+@needs_cc
 def test_an_empty_home_and_temporary_folder_write_every_cache(tmp_path: Path, reference) -> None:
     home, temporary = tmp_path / "home", tmp_path / "tmp"
     home.mkdir()
@@ -114,6 +136,7 @@ def test_no_home_directory_runs_without_a_cache(tmp_path: Path, reference) -> No
     assert _results(out) == reference
 
 
+@needs_cc
 @pytest.mark.parametrize("where", ["a file", "under a file"])
 def test_a_cache_directory_that_cannot_be_written(tmp_path: Path, reference, where) -> None:
     blocker = tmp_path / "cache"
@@ -142,11 +165,19 @@ def test_no_c_compiler_falls_back_to_numpy_with_one_warning(tmp_path: Path, refe
     assert _results(out) == reference
 
 
+@needs_cc
 def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
                                                                 reference) -> None:
+    """Both processes build the same libraries at once: the compiler is a script that waits
+    1.5 s before compiling, so the two builds overlap (checked from its log)."""
     cache = tmp_path / "cache"
-    full = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_CACHE_DIR=str(cache), HGDL_KERNEL="1")
-    full.pop("MPLCONFIGDIR", None)
+    log = tmp_path / "builds.log"
+    slow_cc = tmp_path / "slow-cc"
+    slow_cc.write_text(f'#!/bin/sh\necho "start $$ $(date +%s.%N)" >> {log}\nsleep 1.5\n'
+                       f'{shutil.which(native.compiler())} "$@"; done=$?\n'
+                       f'echo "end $$ $(date +%s.%N)" >> {log}\nexit $done\n')
+    slow_cc.chmod(0o755)
+    full = _environment({"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1", "CC": str(slow_cc)})
     outs = [tmp_path / f"r{i}.json" for i in range(2)]
     started = [subprocess.Popen([sys.executable, "-m", "hgdl", *SIMULATE, "--out", str(out)],
                                 env=full, cwd=ROOT, stdin=subprocess.DEVNULL,
@@ -157,16 +188,23 @@ def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
         assert process.returncode == 0 and "Traceback" not in stderr, stderr
         assert _warnings(stderr) == []
     assert _results(outs[0]) == _results(outs[1]) == reference
+    spans: dict[str, list[float]] = {}
+    for line in log.read_text().splitlines():
+        _, build, moment = line.split()
+        spans.setdefault(build, []).append(float(moment))
+    intervals = sorted(spans.values())
+    pairs = zip(intervals, intervals[1:], strict=False)
+    assert any(later[0] < earlier[1] for earlier, later in pairs), intervals  # overlapping
     built = list(cache.glob("hlsa_kernel-*.so"))
     assert len(built) == 1 and native.intact(built[0])
     assert [p.name for p in cache.iterdir() if p.name.startswith(".build-")] == []
 
 
-def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference) -> None:
-    cache = tmp_path / "cache"
+@needs_cc
+def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference, warm: Path) -> None:
+    cache = _warm_copy(warm, tmp_path / "cache")
     env = {"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1"}
     out = tmp_path / "r.json"
-    assert _hgdl([*SIMULATE, "--out", str(out)], env).returncode == 0
     (kernel,) = cache.glob("hlsa_kernel-*.so")
     (tables,) = (cache / "grammar").glob("*.marshal")
     size, table_size = kernel.stat().st_size, tables.stat().st_size
@@ -181,11 +219,8 @@ def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference) -> None:
     assert tables.stat().st_size == table_size
 
 
+@needs_cc
 def test_intact_finds_a_library_cut_anywhere(tmp_path: Path) -> None:
-    import shutil
-
-    if shutil.which(native.compiler()) is None:
-        pytest.skip("no C compiler")
     elf = tmp_path / "whole.so"
     native.build("int answer(void) { return 42; }\n", native.compiler(), elf)
     data = elf.read_bytes()
@@ -199,7 +234,41 @@ def test_intact_finds_a_library_cut_anywhere(tmp_path: Path) -> None:
     assert native.intact(other)
 
 
-def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> None:
+def _handmade_elf(bits: int, order: str) -> bytes:
+    """An ELF shared object of ``bits`` (32, 64) and byte ``order`` ("<", ">"): its header, one
+    loadable segment spanning the whole file, and 200 bytes of content."""
+    import struct
+
+    word = "I" if bits == 32 else "Q"
+    header_size, entry_size = (52, 32) if bits == 32 else (64, 56)
+    total = header_size + entry_size + 200
+    ident = b"\x7fELF" + bytes([bits // 32, 1 if order == "<" else 2, 1]) + bytes(9)
+    header = ident + struct.pack(f"{order}HHI{word}{word}{word}IHHHHHH", 3, 0, 1, 0,
+                                 header_size, 0, 0, header_size, entry_size, 1, 0, 0, 0)
+    if bits == 32:  # p_type, p_offset, p_vaddr, p_paddr, p_filesz, p_memsz, p_flags, p_align
+        segment = struct.pack(f"{order}IIIIIIII", 1, 0, 0, 0, total, total, 5, 4096)
+    else:  # p_type, p_flags, p_offset, p_vaddr, p_paddr, p_filesz, p_memsz, p_align
+        segment = struct.pack(f"{order}IIQQQQQQ", 1, 5, 0, 0, 0, total, total, 4096)
+    data = header + segment + bytes(200)
+    assert len(header) == header_size and len(data) == total
+    return data
+
+
+@pytest.mark.parametrize(("bits", "order"), [(32, "<"), (32, ">"), (64, ">")])
+def test_intact_reads_32_bit_and_big_endian_headers(tmp_path: Path, bits: int,
+                                                    order: str) -> None:
+    data = _handmade_elf(bits, order)
+    whole = tmp_path / "whole.so"
+    whole.write_bytes(data)
+    assert native.intact(whole)
+    header_size = 52 if bits == 32 else 64
+    for cut in (4, header_size - 1, header_size + 10, len(data) - 100, len(data) - 1):
+        part = tmp_path / f"cut{cut}.so"
+        part.write_bytes(data[:cut])
+        assert not native.intact(part), cut
+
+
+def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path, warm: Path) -> None:
     folder = tmp_path / "dir é ü"
     folder.mkdir()
     text = FOUR.read_text(encoding="utf-8").replace(
@@ -208,7 +277,7 @@ def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> N
     machine = folder / "vier ä.hgd"
     machine.write_text(text, encoding="utf-8")
     env = {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONIOENCODING": None,
-           "HGDL_CACHE_DIR": str(tmp_path / "cache ä")}
+           "HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache ä"))}
     done = _hgdl(["check", str(machine)], env)
     assert done.returncode == 0, done.stderr  # was UnicodeEncodeError
     assert "Lernautomat f\\xfcr vier Algorithmen \\u2014 6.2.3" in done.stdout
@@ -232,8 +301,8 @@ def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> N
     assert read_back.returncode == 0 and read_back.stdout == "2\n", read_back.stderr
 
 
-def test_standard_input_closed(tmp_path: Path) -> None:
-    env = {"HGDL_CACHE_DIR": str(tmp_path / "cache")}
+def test_standard_input_closed(tmp_path: Path, warm: Path) -> None:
+    env: dict[str, str | None] = {"HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache"))}
     code = ("import os, subprocess, sys; os.close(0); "  # the child starts with fd 0 closed
             "sys.exit(subprocess.run(sys.argv[1:], stdin=None).returncode)")
     full = _environment(env)
@@ -246,6 +315,7 @@ def test_standard_input_closed(tmp_path: Path) -> None:
             assert done.stderr.strip() == "hgdl lsp: standard input is closed"
 
 
+@needs_cc
 @pytest.mark.slow
 def test_robot_on_a_cold_then_truncated_cache(tmp_path: Path) -> None:
     """The robot's e1 CasADi code generated, compiled and cached on a cold cache; a truncated
@@ -330,6 +400,7 @@ def _as_another_user() -> list[str] | None:
     return ["setpriv", "--reuid", "65534", "--regid", "65534", "--clear-groups"]
 
 
+@needs_cc
 def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
                                                   monkeypatch) -> None:
     prefix = _as_another_user()
@@ -337,6 +408,11 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         pytest.skip("root, and no setpriv to run as another user")
     import tempfile
 
+    probe = subprocess.run([*prefix, sys.executable, "-c", "import hgdl"],
+                           env=_environment({}), cwd=ROOT, capture_output=True, timeout=60,
+                           stdin=subprocess.DEVNULL)
+    if probe.returncode != 0:
+        pytest.skip("that user cannot import hgdl here")
     shared = Path(tempfile.mkdtemp(prefix="hgdl-readonly-"))  # searchable by that user
     try:
         shared.chmod(0o755)
@@ -360,10 +436,10 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         done = subprocess.run([*prefix, sys.executable, "-m", "hgdl", *SIMULATE, "--out",
                                str(out)], env=full, cwd=ROOT, capture_output=True, text=True,
                               timeout=120, stdin=subprocess.DEVNULL)
-        if prefix and done.returncode == 126:
-            pytest.skip("this Python cannot be run by another user")
         assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
-        assert [w for w in _warnings(done.stderr) if "Permission denied" not in w] == []
+        assert _warnings(done.stderr) == [  # the entry kept: a build in the cache is refused
+            f"hgdl: cannot compile the simulation kernel (cannot write the cache directory "
+            f"{cache}: Permission denied); simulating with numpy (same results, slower)"]
         assert _results(out) == reference
     finally:
         for path in (shared, *shared.rglob("*")):
@@ -373,11 +449,11 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         shutil.rmtree(shared)
 
 
-def test_standard_error_closed(tmp_path: Path) -> None:
+def test_standard_error_closed(tmp_path: Path, warm: Path) -> None:
     """Messages are dropped, the exit codes stand, standard output stays the command's own (was
     exit 1 with worker processes, and errors printed on standard output)."""
     code = "import os, sys; os.close(2); os.execv(sys.argv[1], sys.argv[1:])"
-    full = _environment({"HGDL_CACHE_DIR": str(tmp_path / "cache")})
+    full = _environment({"HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache"))})
     for args, expected in (([*SIMULATE[:2], "--runs", "4", "--iterations", "5", "--timeout",
                              "5", "--quiet"], 0), (["check", str(ROOT / "missing.hgd")], 2)):
         done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
