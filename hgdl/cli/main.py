@@ -278,6 +278,41 @@ def _hgdl_warnings_on_one_line() -> Iterator[None]:
         warnings.formatwarning = shown
 
 
+class _Dropping:
+    """Standard error that drops what it cannot write (``2>/dev/full``, a closed pipe): a
+    diagnostic is lost, the command's work and exit code stand (a failing ``hgdl: wrote FILE``
+    made ``simulate --out`` exit 2 blaming standard output)."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self._stream.write(text))
+        except OSError:
+            return len(text)
+
+    def flush(self) -> None:
+        with contextlib.suppress(OSError):
+            self._stream.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _stderr_dropping_what_it_cannot_write() -> Iterator[None]:
+    """``sys.stderr`` as :class:`_Dropping` while the command runs, the stream itself back
+    after."""
+    stream = sys.stderr
+    sys.stderr = _Dropping(stream)  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        if isinstance(sys.stderr, _Dropping):
+            sys.stderr = stream
+
+
 def _escape(error: UnicodeError) -> tuple[bytes, int]:
     """The ``hgdl.escape`` encoding error handler: ``surrogateescape`` for a file name's bytes
     (lone surrogates U+DC80 - U+DCFF), ``backslashreplace`` for any other character."""
@@ -320,7 +355,7 @@ def _main(argv: Sequence[str] | None) -> int:
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
     _escape_what_the_locale_cannot_encode()
-    with _hgdl_warnings_on_one_line():
+    with _stderr_dropping_what_it_cannot_write(), _hgdl_warnings_on_one_line():
         return _command(args_list)
 
 

@@ -491,3 +491,19 @@ def test_standard_error_closed_is_open_for_children_and_takes_no_other_descripto
                           stdout=subprocess.PIPE, text=True, timeout=60)
     assert done.returncode == 0
     assert done.stdout.split() == ["2", "0", "closed" if 0 in closed else "open"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+def test_standard_error_full(tmp_path: Path, warm: Path) -> None:
+    """Diagnostics that a full standard error cannot take are dropped; the command's work and
+    exit code stand (``simulate --out`` was exit 2, blamed on standard output)."""
+    env = _environment({"HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache"))})
+    out = tmp_path / "r.json"
+    for args, expected in (([*SIMULATE[:2], "--runs", "4", "--iterations", "5", "--quiet",
+                             "--out", str(out)], 0), (["check", str(ROOT / "missing.hgd")], 2)):
+        with open("/dev/full", "w") as full:
+            done = subprocess.run([sys.executable, "-m", "hgdl", *args], env=env, cwd=ROOT,
+                                  stdout=subprocess.DEVNULL, stderr=full, timeout=120,
+                                  stdin=subprocess.DEVNULL)
+        assert done.returncode == expected, args
+    assert json.loads(out.read_text(encoding="utf-8"))["runs"] == 4
