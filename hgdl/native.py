@@ -308,7 +308,8 @@ def others() -> list[str]:
     one its warning named (``hgdl: also without C for the same reason (no C compiler 'gcc'):
     e1, e2_accommodate (same results, slower)``); each said once: the list is emptied."""
     lines = [f"hgdl: also without C for the same reason ({reason}): {', '.join(names)} "
-             "(same results, slower)" for reason, names in _OTHERS.items() if names]
+             "(same results, slower)" for reason, names in _OTHERS.items()
+             if names and f"cause:{reason}" in _WARNED]  # (the warning it follows stands)
     _OTHERS.clear()
     return lines
 
