@@ -22,7 +22,8 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
   with one :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and name, and a
   reason common to every library (no compiler, no cache directory or one that cannot be
-  written) is said once per process.
+  written) is said once per process; the further libraries it left unbuilt are named in one
+  more line by :func:`warn_others` (at the end of a command or worker process).
 
 Only the standard library and :func:`hgdl.files.cache_folder` are imported here, and not
 :mod:`pathlib` (with ``urllib.parse`` and
