@@ -20,8 +20,10 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   the key covers them and the build needs no include path.
 * The compiler is ``$CC``, else ``gcc``.  When it is missing or the build fails, :func:`library`
   returns None and the caller takes its slower path (same results); :func:`warn_once` says so
-  with one ``RuntimeWarning`` per process and name, and a reason common to every library (no
-  compiler, no cache directory or one that cannot be written) is said once per process.
+  with one :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and name, and a
+  reason common to every library (no compiler, no cache directory or one that cannot be
+  written) is said once per process; the further libraries it left unbuilt are named in one
+  more line by :func:`warn_others` (at the end of a command or worker process).
 
 Only the standard library and :func:`hgdl.files.cache_folder` are imported here, and not
 :mod:`pathlib` (with ``urllib.parse`` and
@@ -39,13 +41,15 @@ import warnings
 from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING, TypeVar
 
+from hgdl.errors import HgdlWarning
 from hgdl.files import NO_HOME, cache_folder
 
 if TYPE_CHECKING:
     from pathlib import Path
 
 __all__ = ["FLAGS", "NO_HOME", "cache_dir", "cached", "compiler", "key", "entry", "build",
-           "intact", "library", "source", "warn_once"]
+           "intact", "library", "others", "source", "warn_once",
+           "warn_others"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -78,8 +82,9 @@ def source(path: str | os.PathLike[str]) -> str:
 
 
 def cache_dir() -> Path:
-    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``; OSError (:data:`NO_HOME`)
-    when neither is set (a user without a password entry and no ``HOME``)."""
+    """The cache directory: ``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl``;
+    :class:`~hgdl.files.NoCacheFolder` (an OSError) when neither is set (a user without a
+    password entry and no ``HOME``)."""
     from pathlib import Path
 
     return Path(cache_folder())
@@ -146,7 +151,8 @@ def intact(path: str | os.PathLike[str]) -> bool:
     """False for a shared library cut short: an ELF file whose program segments or section
     table reach beyond its end (loading one maps pages past the end of the file, and the first
     touch of them kills the process with SIGBUS instead of raising).  A file that is not ELF
-    (another system's format) is left to the loader."""
+    (another system's format) is left to the loader.  Raises OSError when the file cannot be
+    read (no permission, removed meanwhile): that says nothing of its content."""
     import struct
 
     try:
@@ -174,17 +180,19 @@ def intact(path: str | os.PathLike[str]) -> bool:
                 p_filesz = struct.unpack_from(order + word, table, base + at_size)[0]
                 if p_type != 0 and p_offset + p_filesz > size:
                     return False
-    except (OSError, struct.error):
+    except struct.error:
         return False
     return True
 
 
-def warn_once(name: str, message: str) -> None:
-    """One ``RuntimeWarning`` per process and ``name``."""
+def warn_once(name: str, message: str) -> bool:
+    """One :class:`~hgdl.errors.HgdlWarning` (a ``RuntimeWarning``) per process and ``name``;
+    whether it warned (False: ``name`` already had its warning)."""
     if name in _WARNED:
-        return
+        return False
     _WARNED.add(name)
-    warnings.warn(message, RuntimeWarning, stacklevel=3)
+    warnings.warn(message, HgdlWarning, stacklevel=3)
+    return True
 
 
 def library(
@@ -192,7 +200,7 @@ def library(
     source: str,
     load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
-    warn: Callable[[str], None],
+    warn: Callable[[str], bool],
     flags: tuple[str, ...] = FLAGS,
     extra: Iterable[str] = (),
     compile_missing: bool = True,
@@ -207,7 +215,9 @@ def library(
             that is not a loadable library.
         broken: the exceptions ``load`` raises on a broken entry (which is then rebuilt).
         warn: called with the reason when the library cannot be had (no compiler, a failed
-            build); the caller words the warning (see :func:`warn_once`).
+            build); the caller words the warning (see :func:`warn_once`) and returns whether
+            it warned.  A reason that already warned for another library is not said again:
+            ``name`` joins that reason's :func:`others`.
         flags: the compiler flags (part of the key).
         extra: further parts of the key.
         compile_missing: False: return None on a cold cache instead of building.
@@ -216,13 +226,13 @@ def library(
         (loaded, the file's name), or None when there is no compiler, the build fails, or the
         entry is missing and ``compile_missing`` is False.
     """
-    warn = _once_per_cause(warn)
+    say = _once_per_cause(name, warn)
     cc = compiler()
     try:
         path = os.path.join(cache_folder(), f"{name}-{key(source, cc, flags, tuple(extra))}.so")
     except OSError as exc:  # no cache directory: nowhere to build nor find it
         if compile_missing:
-            warn(str(exc))
+            say(str(exc))
         return None
     found = cached(name, path, load, broken)
     if found is not None:
@@ -233,31 +243,36 @@ def library(
     import subprocess
 
     if shutil.which(cc) is None:
-        warn(f"no C compiler {cc!r}")
+        say(f"no C compiler {cc!r}")
         return None
     try:
         build(source, cc, path, flags)
         return load(name, path), path
     except subprocess.CalledProcessError as exc:
-        warn(f"{cc} failed: {exc.stderr.strip()[:200]}")
+        say(f"{cc} failed: {exc.stderr.strip()[:200]}")
     except OSError as exc:
-        warn(str(exc)[:200])
+        say(str(exc)[:200])
     except broken as exc:
-        warn(str(exc)[:200])
+        say(str(exc)[:200])
     return None
 
 
 def cached(name: str, path: str, load: Callable[[str, str], Loaded],
            broken: tuple[type[BaseException], ...]) -> Loaded | None:
     """``load(name, path)`` of a cache entry, or None when it is missing or cannot be read (a
-    cache folder without read permission); an entry that is broken (``load`` raises one of
-    ``broken``), truncated (:func:`intact`) or stale is deleted, where the cache allows it."""
+    cache folder or an entry without read permission: left in place); an entry that is broken
+    (``load`` raises one of ``broken``), truncated (:func:`intact`) or stale is deleted, where
+    the cache allows it."""
     try:
         os.stat(path)
     except OSError:  # missing, or the folder cannot be searched
         return None
     try:
-        if intact(path):
+        whole = intact(path)
+    except OSError:  # unreadable (a 0600 entry of another user) or removed meanwhile: missing
+        return None
+    try:
+        if whole:
             return load(name, path)
     except broken:
         pass
@@ -267,20 +282,44 @@ def cached(name: str, path: str, load: Callable[[str, str], Loaded],
     return None
 
 
-def _once_per_cause(warn: Callable[[str], None]) -> Callable[[str], None]:
+#: per reason that warned: the libraries it also left unbuilt after the first (see :func:`others`)
+_OTHERS: dict[str, list[str]] = {}
+
+
+def _once_per_cause(name: str, warn: Callable[[str], bool]) -> Callable[[str], None]:
     """``warn`` silent for a reason that already gave a warning in this process (no compiler,
-    a cache directory that cannot be written: one warning, not one per library)."""
+    a cache directory that cannot be written: one warning, not one per library); ``name`` is
+    then remembered among that reason's :func:`others`."""
 
     def once(reason: str) -> None:
         cause = f"cause:{reason}"
         if cause in _WARNED:
+            affected = _OTHERS.setdefault(reason, [])
+            if name not in affected:
+                affected.append(name)
             return
-        before = len(_WARNED)
-        warn(reason)
-        if len(_WARNED) > before:  # it warned (a caller may stay silent for some reasons)
+        if warn(reason):  # it warned (a caller may stay silent for some reasons)
             _WARNED.add(cause)
 
     return once
+
+
+def others() -> list[str]:
+    """One line per reason that left more than one library unbuilt, naming those after the
+    one its warning named (``hgdl: also without C for the same reason (no C compiler 'gcc'):
+    e1, e2_accommodate (same results, slower)``); each said once: the list is emptied."""
+    lines = [f"hgdl: also without C for the same reason ({reason}): {', '.join(names)} "
+             "(same results, slower)" for reason, names in _OTHERS.items()
+             if names and f"cause:{reason}" in _WARNED]  # (the warning it follows stands)
+    _OTHERS.clear()
+    return lines
+
+
+def warn_others() -> None:
+    """Each line of :func:`others` as an :class:`~hgdl.errors.HgdlWarning` (at the end of a
+    command, and of a worker process)."""
+    for line in others():
+        warnings.warn(line, HgdlWarning, stacklevel=2)
 
 
 def library_once(
@@ -289,7 +328,7 @@ def library_once(
     source: str,
     load: Callable[[str, str], Loaded],
     broken: tuple[type[BaseException], ...],
-    warn: Callable[[str], None],
+    warn: Callable[[str], bool],
     build: bool,
     flags: tuple[str, ...] = FLAGS,
     extra: Iterable[str] = (),

@@ -13,10 +13,10 @@ import importlib
 import importlib.util
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any
 
-from hgdl.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, HgdlError
+from hgdl.errors import EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, HgdlError, HgdlWarning
 
 #: subcommand -> one-line help
 SUBCOMMANDS: dict[str, str] = {
@@ -235,10 +235,11 @@ def _silence_stdout() -> None:
 
 
 def _escape_what_the_locale_cannot_encode() -> None:
-    """Under a locale that cannot encode every character (``LC_ALL=C`` with ``PYTHONUTF8=0``:
-    ASCII), print a description's non-ASCII text as ``\\xfc`` escapes (as standard error did),
-    and a file name's undecodable bytes as those bytes, on standard output (instead of failing
-    with UnicodeEncodeError) and standard error."""
+    """Installed under every locale, it acts only where the locale cannot encode a character
+    (``LC_ALL=C`` with ``PYTHONUTF8=0``: ASCII): a description's non-ASCII text is printed as
+    ``\\xfc`` escapes (as standard error did), and a file name's undecodable bytes as those
+    bytes, on standard output (instead of failing with UnicodeEncodeError) and standard error.
+    Under a UTF-8 locale every character encodes and the handler is never called."""
     import codecs
 
     codecs.register_error("hgdl.escape", _escape)
@@ -249,21 +250,67 @@ def _escape_what_the_locale_cannot_encode() -> None:
                 reconfigure(errors="hgdl.escape")
 
 
-def _hgdl_warnings_on_one_line() -> None:
-    """hgdl's own warnings (``hgdl: cannot compile ...``) printed as their one line, without the
-    ``FILE:LINE: RuntimeWarning:`` prefix and source line of hgdl's code that says it."""
+@contextlib.contextmanager
+def _hgdl_warnings_on_one_line() -> Iterator[None]:
+    """hgdl's own warnings (:class:`~hgdl.errors.HgdlWarning`: ``hgdl: cannot compile ...``)
+    printed as their one line, without the ``FILE:LINE: RuntimeWarning:`` prefix and source
+    line of hgdl's code that says it; on leaving, one line per reason that left further compiled
+    parts on their slower paths (:func:`hgdl.native.others`), and the previous
+    ``warnings.formatwarning`` back (a program calling :func:`main` more than once gets no pile
+    of wrappers)."""
     import warnings
 
     shown = warnings.formatwarning
 
     def formatwarning(message: Warning | str, category: type[Warning], filename: str,
                       lineno: int, line: str | None = None) -> str:
-        text = str(message)
-        if text.startswith("hgdl: "):
-            return text + "\n"
+        if issubclass(category, HgdlWarning):
+            return f"{message}\n"
         return shown(message, category, filename, lineno, line)
 
     warnings.formatwarning = formatwarning
+    try:
+        yield
+    finally:
+        native = sys.modules.get("hgdl.native")  # not imported: nothing was compiled
+        if native is not None:  # the further parts a reason already said left slower
+            native.warn_others()
+        warnings.formatwarning = shown
+
+
+class _Dropping:
+    """Standard error that drops what it cannot write (``2>/dev/full``, a closed pipe): a
+    diagnostic is lost, the command's work and exit code stand (a failing ``hgdl: wrote FILE``
+    made ``simulate --out`` exit 2 blaming standard output)."""
+
+    def __init__(self, stream: Any) -> None:
+        self._stream = stream
+
+    def write(self, text: str) -> int:
+        try:
+            return int(self._stream.write(text))
+        except OSError:
+            return len(text)
+
+    def flush(self) -> None:
+        with contextlib.suppress(OSError):
+            self._stream.flush()
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._stream, name)
+
+
+@contextlib.contextmanager
+def _stderr_dropping_what_it_cannot_write() -> Iterator[None]:
+    """``sys.stderr`` as :class:`_Dropping` while the command runs, the stream itself back
+    after."""
+    stream = sys.stderr
+    sys.stderr = _Dropping(stream)  # type: ignore[assignment]
+    try:
+        yield
+    finally:
+        if isinstance(sys.stderr, _Dropping):
+            sys.stderr = stream
 
 
 def _escape(error: UnicodeError) -> tuple[bytes, int]:
@@ -291,12 +338,14 @@ def _stderr_to_devnull_if_closed() -> None:
         os.fstat(2)
     except OSError:
         with contextlib.suppress(OSError):
-            fd = os.open(os.devnull, os.O_WRONLY)
+            fd = os.open(os.devnull, os.O_WRONLY)  # the lowest free descriptor: maybe 2 itself
             if fd != 2:
-                os.dup2(fd, 2)
+                os.dup2(fd, 2)  # inheritable, as dup2 makes it
                 os.close(fd)
-    with contextlib.suppress(OSError):
-        sys.stderr = open(os.devnull, "w", encoding="utf-8")  # noqa: SIM115 - for the process
+            else:  # opened non-inheritable (PEP 446): children would start with it closed
+                os.set_inheritable(2, True)
+    with contextlib.suppress(OSError):  # descriptor 2 itself, no other one (that could be 0 or 1)
+        sys.stderr = open(2, "w", encoding="utf-8", closefd=False)  # noqa: SIM115 - for the process
 
 
 def _main(argv: Sequence[str] | None) -> int:
@@ -306,7 +355,12 @@ def _main(argv: Sequence[str] | None) -> int:
         _say("hgdl: standard output is closed")
         return EXIT_USAGE
     _escape_what_the_locale_cannot_encode()
-    _hgdl_warnings_on_one_line()
+    with _stderr_dropping_what_it_cannot_write(), _hgdl_warnings_on_one_line():
+        return _command(args_list)
+
+
+def _command(args_list: list[str]) -> int:
+    """The subcommand of ``args_list`` parsed and run; an HgdlError is its one line."""
     chosen = next((a for a in args_list if not a.startswith("-")), None)
     try:
         # the subcommand first (`hgdl check f`): its parser alone; else every one, for help

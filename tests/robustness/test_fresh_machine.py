@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -31,10 +32,9 @@ pwd.getpwuid = _missing
 """
 
 
-def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
-          stdin: int | None = subprocess.DEVNULL, timeout: float = 120,
-          ) -> subprocess.CompletedProcess[str]:
-    """``python -m hgdl ARGS`` with the environment changed by ``env`` (None: unset)."""
+def _environment(env: dict[str, str | None]) -> dict[str, str]:
+    """This process's environment without hgdl's own settings, changed by ``env`` (None:
+    unset)."""
     full = dict(os.environ, PYTHONPATH=str(ROOT))
     for name in ("HGDL_CACHE_DIR", "HGDL_KERNEL", "MPLCONFIGDIR"):
         full.pop(name, None)
@@ -43,6 +43,14 @@ def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
             full.pop(name, None)
         else:
             full[name] = value
+    return full
+
+
+def _hgdl(args: list[str], env: dict[str, str | None], cwd: Path | None = None,
+          stdin: int | None = subprocess.DEVNULL, timeout: float = 120,
+          ) -> subprocess.CompletedProcess[str]:
+    """``python -m hgdl ARGS`` with the environment changed by ``env`` (None: unset)."""
+    full = _environment(env)
     done = subprocess.run([sys.executable, "-m", "hgdl", *args], env=full, cwd=cwd or ROOT,
                           capture_output=True, text=True, timeout=timeout, stdin=stdin,
                           errors="replace")
@@ -58,13 +66,33 @@ def _results(path: Path) -> dict[str, object]:
     return document
 
 
+#: The tests that need the C compiler to build something (skipped without it).
+needs_cc = pytest.mark.skipif(shutil.which(native.compiler()) is None, reason="no C compiler")
+
+
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+def warm(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A cache that the inspection machine's simulation filled (parse tables; the kernel and
+    the spread reduction where there is a compiler), built once for the module: copied with
+    :func:`_warm_copy` where a cold cache is not the point of a test."""
+    cache = tmp_path_factory.mktemp("warm") / "cache"
+    done = _hgdl([*SIMULATE], {"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1"})
+    assert done.returncode == 0, done.stderr
+    return cache
+
+
+def _warm_copy(warm: Path, where: Path) -> Path:
+    shutil.copytree(warm, where)
+    return where
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory, warm: Path) -> dict[str, object]:
     """The inspection machine's results in an ordinary environment (numpy's task runs)."""
     folder = tmp_path_factory.mktemp("reference")
     out = folder / "r.json"
     done = _hgdl([*SIMULATE, "--out", str(out)],
-                 {"HGDL_CACHE_DIR": str(folder / "cache"), "HGDL_KERNEL": "0"})
+                 {"HGDL_CACHE_DIR": str(_warm_copy(warm, folder / "cache")), "HGDL_KERNEL": "0"})
     assert done.returncode == 0, done.stderr
     return _results(out)
 
@@ -73,6 +101,7 @@ def _warnings(stderr: str) -> list[str]:
     return [line for line in stderr.splitlines() if line.startswith("hgdl: cannot compile")]
 
 
+@needs_cc
 def test_an_empty_home_and_temporary_folder_write_every_cache(tmp_path: Path, reference) -> None:
     home, temporary = tmp_path / "home", tmp_path / "tmp"
     home.mkdir()
@@ -107,6 +136,7 @@ def test_no_home_directory_runs_without_a_cache(tmp_path: Path, reference) -> No
     assert _results(out) == reference
 
 
+@needs_cc
 @pytest.mark.parametrize("where", ["a file", "under a file"])
 def test_a_cache_directory_that_cannot_be_written(tmp_path: Path, reference, where) -> None:
     blocker = tmp_path / "cache"
@@ -135,11 +165,19 @@ def test_no_c_compiler_falls_back_to_numpy_with_one_warning(tmp_path: Path, refe
     assert _results(out) == reference
 
 
+@needs_cc
 def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
                                                                 reference) -> None:
+    """Both processes build the same libraries at once: the compiler is a script that waits
+    1.5 s before compiling, so the two builds overlap (checked from its log)."""
     cache = tmp_path / "cache"
-    full = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_CACHE_DIR=str(cache), HGDL_KERNEL="1")
-    full.pop("MPLCONFIGDIR", None)
+    log = tmp_path / "builds.log"
+    slow_cc = tmp_path / "slow-cc"
+    slow_cc.write_text(f'#!/bin/sh\necho "start $$ $(date +%s.%N)" >> {log}\nsleep 1.5\n'
+                       f'{shutil.which(native.compiler())} "$@"; done=$?\n'
+                       f'echo "end $$ $(date +%s.%N)" >> {log}\nexit $done\n')
+    slow_cc.chmod(0o755)
+    full = _environment({"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1", "CC": str(slow_cc)})
     outs = [tmp_path / f"r{i}.json" for i in range(2)]
     started = [subprocess.Popen([sys.executable, "-m", "hgdl", *SIMULATE, "--out", str(out)],
                                 env=full, cwd=ROOT, stdin=subprocess.DEVNULL,
@@ -150,16 +188,23 @@ def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
         assert process.returncode == 0 and "Traceback" not in stderr, stderr
         assert _warnings(stderr) == []
     assert _results(outs[0]) == _results(outs[1]) == reference
+    spans: dict[str, list[float]] = {}
+    for line in log.read_text().splitlines():
+        _, build, moment = line.split()
+        spans.setdefault(build, []).append(float(moment))
+    intervals = sorted(spans.values())
+    pairs = zip(intervals, intervals[1:], strict=False)
+    assert any(later[0] < earlier[1] for earlier, later in pairs), intervals  # overlapping
     built = list(cache.glob("hlsa_kernel-*.so"))
     assert len(built) == 1 and native.intact(built[0])
     assert [p.name for p in cache.iterdir() if p.name.startswith(".build-")] == []
 
 
-def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference) -> None:
-    cache = tmp_path / "cache"
+@needs_cc
+def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference, warm: Path) -> None:
+    cache = _warm_copy(warm, tmp_path / "cache")
     env = {"HGDL_CACHE_DIR": str(cache), "HGDL_KERNEL": "1"}
     out = tmp_path / "r.json"
-    assert _hgdl([*SIMULATE, "--out", str(out)], env).returncode == 0
     (kernel,) = cache.glob("hlsa_kernel-*.so")
     (tables,) = (cache / "grammar").glob("*.marshal")
     size, table_size = kernel.stat().st_size, tables.stat().st_size
@@ -174,11 +219,8 @@ def test_truncated_cache_entries_are_rebuilt(tmp_path: Path, reference) -> None:
     assert tables.stat().st_size == table_size
 
 
+@needs_cc
 def test_intact_finds_a_library_cut_anywhere(tmp_path: Path) -> None:
-    import shutil
-
-    if shutil.which(native.compiler()) is None:
-        pytest.skip("no C compiler")
     elf = tmp_path / "whole.so"
     native.build("int answer(void) { return 42; }\n", native.compiler(), elf)
     data = elf.read_bytes()
@@ -192,7 +234,41 @@ def test_intact_finds_a_library_cut_anywhere(tmp_path: Path) -> None:
     assert native.intact(other)
 
 
-def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> None:
+def _handmade_elf(bits: int, order: str) -> bytes:
+    """An ELF shared object of ``bits`` (32, 64) and byte ``order`` ("<", ">"): its header, one
+    loadable segment spanning the whole file, and 200 bytes of content."""
+    import struct
+
+    word = "I" if bits == 32 else "Q"
+    header_size, entry_size = (52, 32) if bits == 32 else (64, 56)
+    total = header_size + entry_size + 200
+    ident = b"\x7fELF" + bytes([bits // 32, 1 if order == "<" else 2, 1]) + bytes(9)
+    header = ident + struct.pack(f"{order}HHI{word}{word}{word}IHHHHHH", 3, 0, 1, 0,
+                                 header_size, 0, 0, header_size, entry_size, 1, 0, 0, 0)
+    if bits == 32:  # p_type, p_offset, p_vaddr, p_paddr, p_filesz, p_memsz, p_flags, p_align
+        segment = struct.pack(f"{order}IIIIIIII", 1, 0, 0, 0, total, total, 5, 4096)
+    else:  # p_type, p_flags, p_offset, p_vaddr, p_paddr, p_filesz, p_memsz, p_align
+        segment = struct.pack(f"{order}IIQQQQQQ", 1, 5, 0, 0, 0, total, total, 4096)
+    data = header + segment + bytes(200)
+    assert len(header) == header_size and len(data) == total
+    return data
+
+
+@pytest.mark.parametrize(("bits", "order"), [(32, "<"), (32, ">"), (64, ">")])
+def test_intact_reads_32_bit_and_big_endian_headers(tmp_path: Path, bits: int,
+                                                    order: str) -> None:
+    data = _handmade_elf(bits, order)
+    whole = tmp_path / "whole.so"
+    whole.write_bytes(data)
+    assert native.intact(whole)
+    header_size = 52 if bits == 32 else 64
+    for cut in (4, header_size - 1, header_size + 10, len(data) - 100, len(data) - 1):
+        part = tmp_path / f"cut{cut}.so"
+        part.write_bytes(data[:cut])
+        assert not native.intact(part), cut
+
+
+def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path, warm: Path) -> None:
     folder = tmp_path / "dir é ü"
     folder.mkdir()
     text = FOUR.read_text(encoding="utf-8").replace(
@@ -201,7 +277,7 @@ def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> N
     machine = folder / "vier ä.hgd"
     machine.write_text(text, encoding="utf-8")
     env = {"LC_ALL": "C", "LANG": "C", "PYTHONUTF8": "0", "PYTHONIOENCODING": None,
-           "HGDL_CACHE_DIR": str(tmp_path / "cache ä")}
+           "HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache ä"))}
     done = _hgdl(["check", str(machine)], env)
     assert done.returncode == 0, done.stderr  # was UnicodeEncodeError
     assert "Lernautomat f\\xfcr vier Algorithmen \\u2014 6.2.3" in done.stdout
@@ -213,16 +289,24 @@ def test_an_ascii_locale_with_non_ascii_text_and_file_names(tmp_path: Path) -> N
     done = _hgdl(["simulate", str(machine), "--runs", "2", "--iterations", "5", "--quiet",
                   "--out", str(out), "--csv", str(folder / "csv ü")], env)
     assert done.returncode == 0, done.stderr
-    assert json.loads(out.read_text(encoding="utf-8"))["machine"] == "four_algorithms"
+    document = json.loads(out.read_text(encoding="utf-8"))
+    assert document["machine"] == "four_algorithms"
     assert f"hgdl: wrote {out}" in done.stderr  # the name's own bytes, not \udcc3 escapes
+    assert sys.getfilesystemencoding() == "utf-8"  # this process: the name is its text
+    assert document["file"] == str(machine)  # as under a UTF-8 locale, not \udcc3\udca4
+    read_back = subprocess.run(  # the machine found again from that text, under that locale
+        [sys.executable, "-c", "import sys; from hgdl.machine import load_results; "
+         "print(load_results(sys.argv[1]).runs)", str(out)],
+        env=_environment(env), cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert read_back.returncode == 0 and read_back.stdout == "2\n", read_back.stderr
 
 
-def test_standard_input_closed(tmp_path: Path) -> None:
-    env = {"HGDL_CACHE_DIR": str(tmp_path / "cache")}
+def test_standard_input_closed(tmp_path: Path, warm: Path) -> None:
+    env: dict[str, str | None] = {"HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache"))}
     code = ("import os, subprocess, sys; os.close(0); "  # the child starts with fd 0 closed
             "sys.exit(subprocess.run(sys.argv[1:], stdin=None).returncode)")
+    full = _environment(env)
     for args, expected in ((["check", str(INSPECTION)], 0), (["lsp"], 2)):
-        full = dict(os.environ, PYTHONPATH=str(ROOT), **env)
         done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
                               env=full, cwd=ROOT, capture_output=True, text=True, timeout=60)
         assert "Traceback" not in done.stderr, done.stderr
@@ -231,6 +315,7 @@ def test_standard_input_closed(tmp_path: Path) -> None:
             assert done.stderr.strip() == "hgdl lsp: standard input is closed"
 
 
+@needs_cc
 @pytest.mark.slow
 def test_robot_on_a_cold_then_truncated_cache(tmp_path: Path) -> None:
     """The robot's e1 CasADi code generated, compiled and cached on a cold cache; a truncated
@@ -268,6 +353,42 @@ def test_a_cache_entry_that_cannot_be_searched_or_removed_is_passed_by(
     assert native.cached("lib", entry, lambda name, path: path, (OSError,)) is None
 
 
+def test_an_entry_that_cannot_be_read_is_missing_but_kept(tmp_path: Path, monkeypatch) -> None:
+    """An OSError while reading an entry (EACCES on another user's 0600 file, ENOENT in a race)
+    says nothing of its content: the entry counts as missing and is not removed."""
+    entry = tmp_path / "lib-0.so"
+    entry.write_bytes(b"\x7fELF")
+    with pytest.raises(FileNotFoundError):
+        native.intact(tmp_path / "gone.so")
+
+    def refused(path: object) -> bool:
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(native, "intact", refused)
+    assert native.cached("lib", str(entry), lambda name, path: path, (OSError,)) is None
+    assert entry.read_bytes() == b"\x7fELF"
+
+
+def test_no_home_directory_escaping_a_caller_is_said_as_itself(monkeypatch, capsys) -> None:
+    """No cache folder is an OSError (callers pass it by) that, if it escapes, the command line
+    reports as itself, exit 2 - not as standard output failing."""
+    from hgdl.cli import main as cli
+    from hgdl.files import NoCacheFolder
+
+    monkeypatch.delenv("HGDL_CACHE_DIR", raising=False)
+    monkeypatch.setattr(os.path, "expanduser", lambda path: path)  # no home directory
+    with pytest.raises(NoCacheFolder) as raised:
+        native.entry("lib", "int x;\n")
+    assert isinstance(raised.value, OSError)
+
+    def escaping(*args: object, **kwargs: object) -> object:
+        return native.entry("lib", "int x;\n")
+
+    monkeypatch.setattr(cli, "build_parser", escaping)  # where a command's own code runs
+    assert cli._guarded(["check"]) == 2
+    assert capsys.readouterr().err == f"hgdl: {native.NO_HOME}\n"
+
+
 def _as_another_user() -> list[str] | None:
     """The prefix that runs a command as a user other than root (None: not possible here)."""
     import shutil
@@ -279,6 +400,7 @@ def _as_another_user() -> list[str] | None:
     return ["setpriv", "--reuid", "65534", "--regid", "65534", "--clear-groups"]
 
 
+@needs_cc
 def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
                                                   monkeypatch) -> None:
     prefix = _as_another_user()
@@ -286,6 +408,11 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         pytest.skip("root, and no setpriv to run as another user")
     import tempfile
 
+    probe = subprocess.run([*prefix, sys.executable, "-c", "import hgdl"],
+                           env=_environment({}), cwd=ROOT, capture_output=True, timeout=60,
+                           stdin=subprocess.DEVNULL)
+    if probe.returncode != 0:
+        pytest.skip("that user cannot import hgdl here")
     shared = Path(tempfile.mkdtemp(prefix="hgdl-readonly-"))  # searchable by that user
     try:
         shared.chmod(0o755)
@@ -309,10 +436,10 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         done = subprocess.run([*prefix, sys.executable, "-m", "hgdl", *SIMULATE, "--out",
                                str(out)], env=full, cwd=ROOT, capture_output=True, text=True,
                               timeout=120, stdin=subprocess.DEVNULL)
-        if prefix and done.returncode == 126:
-            pytest.skip("this Python cannot be run by another user")
         assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
-        assert [w for w in _warnings(done.stderr) if "Permission denied" not in w] == []
+        assert _warnings(done.stderr) == [  # the entry kept: a build in the cache is refused
+            f"hgdl: cannot compile the simulation kernel (cannot write the cache directory "
+            f"{cache}: Permission denied); simulating with numpy (same results, slower)"]
         assert _results(out) == reference
     finally:
         for path in (shared, *shared.rglob("*")):
@@ -322,11 +449,11 @@ def test_a_read_only_cache_with_a_truncated_entry(tmp_path: Path, reference,
         shutil.rmtree(shared)
 
 
-def test_standard_error_closed() -> None:
+def test_standard_error_closed(tmp_path: Path, warm: Path) -> None:
     """Messages are dropped, the exit codes stand, standard output stays the command's own (was
     exit 1 with worker processes, and errors printed on standard output)."""
     code = "import os, sys; os.close(2); os.execv(sys.argv[1], sys.argv[1:])"
-    full = dict(os.environ, PYTHONPATH=str(ROOT))
+    full = _environment({"HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache"))})
     for args, expected in (([*SIMULATE[:2], "--runs", "4", "--iterations", "5", "--timeout",
                              "5", "--quiet"], 0), (["check", str(ROOT / "missing.hgd")], 2)):
         done = subprocess.run([sys.executable, "-c", code, sys.executable, "-m", "hgdl", *args],
@@ -336,3 +463,47 @@ def test_standard_error_closed() -> None:
         assert "missing.hgd" not in done.stdout
         if expected == 0:
             assert done.stdout.startswith("inspection: 4 runs x 5 task runs")
+
+
+@pytest.mark.parametrize("closed", [(2,), (0, 2)])
+def test_standard_error_closed_is_open_for_children_and_takes_no_other_descriptor(
+        closed: tuple[int, ...]) -> None:
+    """Descriptor 2 reopened on /dev/null is inheritable (``os.open`` makes it not, PEP 446) and
+    is ``sys.stderr``'s own: no further descriptor, which could land on a closed 0 or 1."""
+    code = f"""if True:
+        import os, subprocess, sys
+        for fd in {closed}:
+            os.close(fd)
+        sys.stderr = None  # as Python starts with descriptor 2 closed
+        from hgdl.cli.main import _stderr_to_devnull_if_closed
+        _stderr_to_devnull_if_closed()
+        child = subprocess.run([sys.executable, "-c", "import os; os.fstat(2)"],
+                               stdin=subprocess.DEVNULL)
+        try:
+            os.fstat(0)
+            zero = "open"
+        except OSError:
+            zero = "closed"
+        print(sys.stderr.fileno(), child.returncode, zero)
+    """
+    full = dict(os.environ, PYTHONPATH=str(ROOT))
+    done = subprocess.run([sys.executable, "-c", code], env=full, cwd=ROOT,
+                          stdout=subprocess.PIPE, text=True, timeout=60)
+    assert done.returncode == 0
+    assert done.stdout.split() == ["2", "0", "closed" if 0 in closed else "open"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="no /dev/full")
+def test_standard_error_full(tmp_path: Path, warm: Path) -> None:
+    """Diagnostics that a full standard error cannot take are dropped; the command's work and
+    exit code stand (``simulate --out`` was exit 2, blamed on standard output)."""
+    env = _environment({"HGDL_CACHE_DIR": str(_warm_copy(warm, tmp_path / "cache"))})
+    out = tmp_path / "r.json"
+    for args, expected in (([*SIMULATE[:2], "--runs", "4", "--iterations", "5", "--quiet",
+                             "--out", str(out)], 0), (["check", str(ROOT / "missing.hgd")], 2)):
+        with open("/dev/full", "w") as full:
+            done = subprocess.run([sys.executable, "-m", "hgdl", *args], env=env, cwd=ROOT,
+                                  stdout=subprocess.DEVNULL, stderr=full, timeout=120,
+                                  stdin=subprocess.DEVNULL)
+        assert done.returncode == expected, args
+    assert json.loads(out.read_text(encoding="utf-8"))["runs"] == 4
