@@ -150,8 +150,16 @@ print(json.dumps([os.environ.get("OPENBLAS_NUM_THREADS"), tasks]))
 """
 
 
+def _without_blas_threads() -> dict[str, str]:
+    """This process's environment without a BLAS thread count (a library imported by another
+    test, e.g. dask's distributed, may have set ``OMP_NUM_THREADS`` in it)."""
+    from hgdl._startup import BLAS_THREAD_VARIABLES
+
+    return {k: v for k, v in os.environ.items() if k not in BLAS_THREAD_VARIABLES}
+
+
 def _blas(argv0: str, **given: str) -> tuple[str | None, int | None]:
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env = _without_blas_threads()
     env.update(PYTHONPATH=str(ROOT), **given)
     done = subprocess.run([sys.executable, "-c", _BLAS, argv0], capture_output=True,
                           text=True, env=env, cwd=ROOT, timeout=60)
@@ -192,7 +200,7 @@ def test_a_users_program_named_hgdl_is_not_the_command(tmp_path) -> None:
     body = ("import gc, json, os, signal\n{first}\nimport hgdl\n"
             "print(json.dumps([gc.isenabled(), os.environ.get('OPENBLAS_NUM_THREADS'),"
             " signal.getsignal(signal.SIGINT) is signal.default_int_handler]))\n")
-    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env = _without_blas_threads()
     env["PYTHONPATH"] = str(ROOT)
     seen = []
     for first in ("", "import hgdl.cli.main  # the console script's import"):
