@@ -3,8 +3,9 @@
 :class:`SubsetMeans` stands for one mean series (iterations, top automata, actions) or
 (iterations, top automata) of :class:`hgdl.runtime.results.Results` (``means``): indexed with
 the automata second (``m[:, a, k]``, ``m[:, automata, slots]``, ``m[-1]``), it makes only the
-automata asked for; ``np.asarray`` makes every one.  The values are those of the dense layout
-bit for bit:
+automata asked for; ``np.asarray`` (or any other ndarray attribute or method: ``max``, ``sum``,
+``copy``, ``T``, ``size``, ...) makes every one, and ``np.array`` copies as numpy's protocol says.
+It behaves as the dense layout's arrays, whose values are its values bit for bit:
 
 * an own series (p, updates): the sums of :class:`hgdl.runtime.subset_series.Compressed`;
 * R, C, J of the productions (5.3)/(5.5)/(5.23): each run's event estimates of each task run
@@ -101,19 +102,47 @@ class SubsetMeans(np.lib.mixins.NDArrayOperatorsMixin):
             return values / self.runs  # type: ignore[no-any-return]
         return values * (QUANTUM / self.runs)  # type: ignore[no-any-return]
 
-    def __array__(self, dtype: Any = None, copy: Any = None) -> np.ndarray:
+    def _array(self) -> np.ndarray:
+        """Every automaton's means, made once and kept (what ``np.asarray`` gives)."""
         if self._whole is None:
             self._whole = self._means(np.arange(self.shape[1], dtype=np.intp))
-        return self._whole if dtype is None else self._whole.astype(dtype)
+        return self._whole
+
+    def __array__(self, dtype: Any = None, copy: bool | None = None) -> np.ndarray:
+        """numpy's array protocol, as an ndarray's: ``copy`` True a new array (``np.array``),
+        None the kept one unless ``dtype`` converts it (``np.asarray``), False never a copy (an
+        error where ``dtype`` needs one)."""
+        whole = self._array()
+        same = dtype is None or np.dtype(dtype) == whole.dtype
+        if copy is False and not same:
+            raise ValueError(f"the means cannot be converted to {np.dtype(dtype)} without a copy")
+        return whole.astype(whole.dtype if same else dtype, copy=bool(copy) or not same)
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape))
+
+    def __getattr__(self, name: str) -> Any:
+        """Every other ndarray attribute or method (``max``, ``sum``, ``copy``, ``astype``,
+        ``T``, ...) as the whole array's: the means behave as the dense layout's arrays."""
+        if name.startswith("__") or not hasattr(np.ndarray, name):
+            raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+        return getattr(self._array(), name)
+
+    def __iter__(self) -> Any:
+        return iter(self._array())
+
+    def __repr__(self) -> str:
+        return repr(self._array())
 
     def __array_ufunc__(self, ufunc: np.ufunc, method: str, *inputs: Any, **kwargs: Any) -> Any:
-        inputs = tuple(np.asarray(x) if isinstance(x, SubsetMeans) else x for x in inputs)
+        inputs = tuple(x._array() if isinstance(x, SubsetMeans) else x for x in inputs)
         return getattr(ufunc, method)(*inputs, **kwargs)
 
     def __getitem__(self, key: Any) -> np.ndarray:
         key = key if isinstance(key, tuple) else (key,)
         if self._whole is not None or not _by_automata(key):
-            return np.asarray(self)[key]  # type: ignore[no-any-return]
+            return self._array()[key]  # type: ignore[no-any-return]
         which = np.arange(self.shape[1], dtype=np.intp)[key[1]]
         automata, inverse = np.unique(np.ravel(which), return_inverse=True)
         where = inverse.reshape(np.shape(which)) if np.ndim(which) else int(inverse[0])

@@ -154,6 +154,48 @@ def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -
         assert lazy.shape == whole.shape and len(lazy) == len(whole)
 
 
+def test_the_means_behave_as_the_dense_layouts_arrays(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ndarray attributes and methods a user calls on ``results.means`` give, in the sparse
+    layout, the dense layout's values bit for bit."""
+    dense = _simulate(monkeypatch, "0", False, 1, None)
+    sparse = _simulate(monkeypatch, "0", True, 1, None)
+    calls = {
+        "max": lambda a: a.max(), "sum": lambda a: a.sum(axis=0), "copy": lambda a: a.copy(),
+        "astype": lambda a: a.astype(np.float32), "T": lambda a: a.T,
+        "mean": lambda a: a.mean(axis=(0, 1)), "index": lambda a: a[3, 5:9],
+        "tolist": lambda a: np.array(a.tolist()), "iter": lambda a: np.array(list(a)),
+        "ufunc": lambda a: np.maximum(a, 0.5) + a, "compare": lambda a: a > 0.5,
+    }
+    for name in ("production_probability", "production_cost_function", "subset_updates"):
+        lazy, array = sparse.means[name], dense.means[name]
+        assert isinstance(lazy, SubsetMeans)
+        assert (lazy.size, lazy.shape, lazy.dtype, lazy.ndim, len(lazy)) == (
+            array.size, array.shape, array.dtype, array.ndim, len(array))
+        for call, f in calls.items():
+            got, want = np.asarray(f(lazy)), np.asarray(f(array))
+            assert got.dtype == want.dtype and got.shape == want.shape, (name, call)
+            assert got.tobytes() == want.tobytes(), (name, call)
+    with pytest.raises(AttributeError, match="no attribute 'frobnicate'"):
+        sparse.means["production_probability"].frobnicate  # noqa: B018
+
+
+def test_np_array_of_the_means_is_a_copy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """numpy's copy protocol: ``np.array`` (copy True) and ``.copy()`` are new arrays, changing
+    them leaves the results alone; ``np.asarray`` is the means themselves, as for an ndarray;
+    ``copy=False`` with a conversion is numpy's error."""
+    results = _simulate(monkeypatch, "0", True, 1, None)
+    means = results.means["production_reliability"]
+    before = np.array(means)
+    for copied in (np.array(means), np.array(means, dtype=np.float64), means.copy()):
+        copied[:] = -1
+        np.testing.assert_array_equal(np.asarray(means), before)
+    assert np.asarray(means) is np.asarray(means)
+    assert np.array(means, copy=False) is np.asarray(means)
+    assert np.asarray(means, dtype=np.float32).dtype == np.float32
+    with pytest.raises(ValueError, match="without a copy"):
+        np.array(means, dtype=np.float32, copy=False)
+
+
 def test_the_layout_follows_the_machines_width() -> None:
     """The sparse layout where the subset automata's dense series would outweigh the runs'
     event estimates (many macro-states: 12 binary variables, 4096 subset automata for 24 event
