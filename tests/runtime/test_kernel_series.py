@@ -26,6 +26,11 @@ from tests.runtime.test_kernel import CASES, EXAMPLES, FEATURES, _renew
 
 pytestmark = pytest.mark.xdist_group("kernel")
 
+#: the machine of every learning setting without its directly reinforced subset (so that the
+#: sparse layout applies to it: empty productions, productions of ten events, recursion)
+INDIRECT = FEATURES.replace("    learning A { reinforcement direct }\n", "")
+assert INDIRECT != FEATURES
+
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory: pytest.TempPathFactory) -> kernel.Library:
@@ -358,3 +363,33 @@ def test_the_spread_reduced_block_by_block(use: str, monkeypatch: pytest.MonkeyP
                                       name)
         np.testing.assert_array_equal(_bits(kept[name]), _bits(expected_kept[name]), name)
     assert not whole.per_run  # no run's values kept beyond the samples
+
+
+
+@pytest.mark.parametrize("name", ["production_reliability", "production_cost",
+                                  "production_cost_function"])
+@pytest.mark.parametrize("asked", [0, 1])  # the sums, the per-run values
+def test_the_sparse_series_refuses_r_c_j(name: str, asked: int, library: kernel.Library,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without the productions' R, C, J (the sparse layout: one value per run is kept of them)
+    the C returns NOT_DERIVED when their sums or values are asked for, rather than read past
+    its buffers; the series raise."""
+    program = compile_machine(hgdl.loads(INDIRECT).model, None)
+    lock, raw = _blocks(program, 5, 6, monkeypatch, command=None)
+    block = _block_series(lock.series, True,
+                          lambda: statistics.BlockSeries(library, lock.series, lock.n))
+    assert name not in block.shapes  # not asked for by the layout itself
+    at, kt = program.top.mask.shape
+    room = np.zeros((len(raw["bp"]), lock.n, at, kt))  # where they would be written
+    addresses = block._addresses
+
+    def asking(arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+        found = addresses(arrays)
+        found[asked][statistics.STATISTICS[name.upper()]] = room.ctypes.data
+        return found
+
+    monkeypatch.setattr(block, "_addresses", asking)
+    with pytest.raises(RuntimeError, match="R, C and J were asked"):
+        block(raw, ())
+    monkeypatch.setattr(block, "_addresses", addresses)
+    block(raw, ())  # asked for nothing it does not compute: the series

@@ -85,6 +85,14 @@ enum statistic {
     N_STATISTICS
 };
 
+/* what hlsa_block_series returns */
+enum block_outcome {
+    DONE,
+    NO_MEMORY, /* for its scratch */
+    NOT_DERIVED, /* R, C or J asked for without D_DERIVED: they are not computed (top_at) */
+    N_BLOCK_OUTCOMES
+};
+
 #define SCALE 1099511627776.0 /* 1 / QUANTUM = 2^40 */
 
 /* np.sum over a contiguous last axis: the reduction starts from its identity, +0.0, so an
@@ -376,10 +384,14 @@ static const int top_series[] = {
 
 /* where top series `which` (enum top_local) of top automaton a starts among a run's local
  * values, after the bottom automata's `bottom` values; without the productions' R, C, J
- * (`derived` 0, the sparse layout of the subset automata), p and the updates only */
+ * (`derived` 0, the sparse layout of the subset automata), p and the updates only: -1 for R,
+ * C or J, which are not kept (the series refuses to be asked for them: NOT_DERIVED) */
 static inline int64_t top_at(int which, int64_t a, int64_t kt, int64_t bottom, int derived)
 {
     if (!derived) {
+        if (which != TOP_P && which != TOP_U) {
+            return -1;
+        }
         return bottom + a * (kt + 1) + (which == TOP_U ? kt : 0);
     }
     return bottom + a * (4 * kt + 1) + which * kt;
@@ -597,6 +609,13 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     const int64_t wl = top_at(TOP_P, AT, KT, wl_bottom, derived); /* local values per run */
     double *production_r = ptr[K_PRODUCTION_R], *production_c = ptr[K_PRODUCTION_C];
     double *issued_reliability = ptr[K_ISSUED_RELIABILITY];
+    if (!derived) { /* R, C, J are not computed: their sums or values cannot be given */
+        for (int s = TOP_R; s <= TOP_J; s++) {
+            if (sums[top_series[s]] != 0 || values[top_series[s]] != 0) {
+                return NOT_DERIVED;
+            }
+        }
+    }
 
     const int64_t wb = AB * KB, wt = AT * KT;
     int64_t widest = wb > wt ? wb : wt;
@@ -609,7 +628,7 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
     int64_t need = 2 * widest + 2 * E + 4 * P + 3 * NC + 2 * NC * NN + 2 * P + NN;
     double *scratch = malloc(sizeof(double) * (size_t)(need > 0 ? need : 1));
     if (scratch == 0) {
-        return 1;
+        return NO_MEMORY;
     }
     double *v = scratch, *row = v + widest, *h_bel = row + widest, *r_bel = h_bel + E;
     double *h_r = r_bel + E;
@@ -943,5 +962,5 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
         }
     }
     free(scratch);
-    return 0;
+    return DONE;
 }

@@ -52,15 +52,15 @@ _ISSUED = "issued_command_entropy"
 _MOST_INCOMING = 2
 
 
-def _enums() -> tuple[dict[str, int], dict[str, int], dict[str, int], dict[str, int]]:
+def _enums() -> tuple[dict[str, int], ...]:
     from hgdl.runtime.kernel import _C_SOURCE, _enum
     from hgdl.runtime.kernel import POINTERS as KERNEL
 
     return (_enum(_C_SOURCE, "block_dimension"), _enum(_C_SOURCE, "block_pointer"),
-            _enum(_C_SOURCE, "statistic"), KERNEL)
+            _enum(_C_SOURCE, "statistic"), KERNEL, _enum(_C_SOURCE, "block_outcome"))
 
 
-DIMENSIONS, POINTERS, STATISTICS, KERNEL_POINTERS = _enums()
+DIMENSIONS, POINTERS, STATISTICS, KERNEL_POINTERS, OUTCOMES = _enums()
 #: the series' pointers to the task run's arrays and the table kernel's pointers to the same
 #: arrays (Kernel.task_run), when the kernel ran the task run
 _FROM_KERNEL = (("K_TASKS", "TASKS"), ("K_SPENT", "SPENT"), ("K_TRUE", "TRUE_STATE"),
@@ -312,9 +312,13 @@ class BlockSeries:
         count = self.changes(self._dims_at, self._pointers_at)
         logs = compact[:count]  # the logarithms of entropy.plogp, of positive values only
         log2(logs, out=logs)
-        failed = self.function(self._dims_at, self._pointers_at, sums_at, values_at)
-        if failed:
+        outcome = self.function(self._dims_at, self._pointers_at, sums_at, values_at)
+        if outcome == OUTCOMES["NO_MEMORY"]:
             raise MemoryError("simulation kernel: no memory for the block series' scratch")
+        if outcome != OUTCOMES["DONE"]:  # NOT_DERIVED: a layout's series it does not compute
+            raise RuntimeError("simulation kernel: the productions' R, C and J were asked of "
+                               "the block series of the sparse layout, which does not compute "
+                               "them (hgdl.runtime.subset_means derives them)")
         self._cached = True
 
     def _open(self, rows: int, gather: tuple[str, ...]) -> dict[str, np.ndarray]:
