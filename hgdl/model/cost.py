@@ -46,8 +46,8 @@ from hgdl.records import frozen
 
 __all__ = [
     "BLOCK", "BLOCK_BYTES", "GATHER_BYTES", "HEAD", "SHARE", "CostEstimate", "block_rows",
-    "estimate", "gigabytes", "physical_bytes", "series_bytes", "sparse_layout", "sparse_pays",
-    "task_width", "warn_if_beyond",
+    "estimate", "gigabytes", "physical_bytes", "series_bytes", "sparse_chosen", "sparse_layout",
+    "sparse_pays", "task_width", "warn_if_beyond",
 ]
 
 #: The share of the machine's physical memory one request may plan to use.
@@ -68,9 +68,6 @@ _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
 #: arrays themselves are the buffered ones); fitted to the peak memory of generated machines
 #: (16 and 20 binary state variables; see docs/performance.md).
 _SUBSET_STATE = (9, 3)
-#: The runs the choice of the sparse layout is made for (:func:`sparse_pays`): it holds each
-#: run's event estimates, so a small machine of many runs keeps the dense layout.
-SPARSE_RUNS = 100
 #: Bytes of the event estimates of the production positions gathered at once
 #: (``hgdl.runtime.hlsa.production_estimates_of`` takes the subset automata in chunks beyond).
 GATHER_BYTES = 8 * 2**20
@@ -172,28 +169,43 @@ def series_bytes(ab: int, kb: int, at: int, kt: int, runs: int, iterations: int,
             + 3 * 8 * (at * kt + at))
 
 
-def sparse_pays(ab: int, at: int, kt: int) -> bool:
+def sparse_pays(ab: int, at: int, kt: int, runs: int) -> bool:
     """Whether the sparse layout of ``at`` subset automata of ``kt`` actions holds less per
-    task run than the dense one, for :data:`SPARSE_RUNS` runs and ``ab`` event automata: the
-    dense layout's 4 K + 1 sums per subset automaton (held three times) against each run's two
-    event estimates per event automaton (held twice)."""
-    return 3 * (4 * kt + 1) * at > 2 * 2 * ab * SPARSE_RUNS
+    task run than the dense one, for ``runs`` runs (the whole simulation's) and ``ab`` event
+    automata: the dense layout's 4 K + 1 sums per subset automaton (held three times) against
+    each run's two event estimates per event automaton (held twice)."""
+    return 3 * (4 * kt + 1) * at > 2 * 2 * ab * runs
 
 
-def sparse_layout(machine: MachineModel) -> bool:
-    """Whether the subset automata's series are in the sparse layout: it pays
-    (:func:`sparse_pays`) and no production subset is directly reinforced
-    (``hgdl.runtime.subset_series.sparse``)."""
+def sparse_chosen(ab: int, at: int, kt: int, runs: int, direct: bool) -> bool:
+    """The layout of the subset automata's series, from the counts (the model's,
+    :func:`sparse_layout`, or the program's, ``hgdl.runtime.subset_series.sparse``): sparse
+    where it pays (:func:`sparse_pays`) and no production subset is ``direct``ly reinforced (a
+    direct production's R is its automaton's own estimate, which the event estimates do not
+    give)."""
+    return not direct and sparse_pays(ab, at, kt, runs)
+
+
+def sparse_layout(machine: MachineModel, runs: int | None = None) -> bool:
+    """Whether the subset automata's series are in the sparse layout (:func:`sparse_chosen`)
+    for ``runs`` runs (default: the ``simulation`` settings')."""
+    runs = machine.simulation.runs if runs is None else runs
+    ab, _, at, kt = _automata(machine)
+    learning = effective_settings(machine).subset_learning.values()
+    return sparse_chosen(ab, at, kt, runs,
+                         any(lr.reinforcement == "direct" for lr in learning))
+
+
+def _automata(machine: MachineModel) -> tuple[int, int, int, int]:
+    """The event automata, their most actions, the subset automata and their most actions."""
     events = machine.events
     ab = sum(_states(machine, set(e.sees)) for e in events)
+    kb = max((len(e.algorithms) for e in events), default=1)
     at = kt = 0
     for (command, premise), pids in machine.subsets().items():
         at += _states(machine, set(subset_sees(machine, command, premise)))
         kt = max(kt, len(pids))
-    if not sparse_pays(ab, at, kt):
-        return False
-    learning = effective_settings(machine).subset_learning.values()
-    return not any(lr.reinforcement == "direct" for lr in learning)
+    return ab, kb, at, kt
 
 
 def _states(machine: MachineModel, sees: set[str]) -> int:
@@ -209,13 +221,8 @@ def estimate(machine: MachineModel, runs: int | None = None,
     variables = machine.environment.variables
     full = math.prod(len(v.values) for v in variables)
     events = machine.events
-    ab = sum(_states(machine, set(e.sees)) for e in events)
-    kb = max((len(e.algorithms) for e in events), default=1)
     subsets = machine.subsets()
-    at = kt = 0
-    for (command, premise), pids in subsets.items():
-        at += _states(machine, set(subset_sees(machine, command, premise)))
-        kt = max(kt, len(pids))
+    ab, kb, at, kt = _automata(machine)
     length, steps = machine.max_task_length, machine.max_derivation_steps
     chains = len(machine.environment.chains)
     production = max((len(p.events) for p in machine.productions), default=0) or 1
@@ -223,7 +230,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
     width = task_width(length, head)  # the tasks within the head
     per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * width + 6)
     rows = block_rows(int(per_task_run))
-    sparse = sparse_layout(machine)
+    sparse = sparse_layout(machine, runs)
     per_action, per_automaton = _SUBSET_STATE
     kept = (("each run's values of the subset automata",
              runs * 8.0 * (per_action * at * kt + per_automaton * at)),) if sparse else ()

@@ -28,13 +28,13 @@ MAX_RUNS = 100_000
 
 def _group_work(
     program: Program, iterations: int, command: int | None, gather: tuple[str, ...] = (),
-    terms: bool = True,
+    terms: bool = True, runs: int | None = None,
 ) -> Callable[[np.ndarray], Callable[[Callable[[int], None], Callable[[], bool]], Partial]]:
     # the program (with its Python callables) reaches the workers by fork, not by pickling
     def make(run_ids: np.ndarray) -> Callable[[Callable[[int], None], Callable[[], bool]], Partial]:
         def work(tick: Callable[[int], None], stop: Callable[[], bool]) -> Partial:
             return Lockstep(program, run_ids, command, gather=gather,
-                            terms=terms).run(iterations, tick, stop)
+                            terms=terms, runs=runs).run(iterations, tick, stop)
 
         return work
 
@@ -116,7 +116,7 @@ def run_simulation(
 
         part = workers.run_in_process(
             lambda: Lockstep(program, groups[0], command, gather=gather,
-                             whole=samples, terms=terms).run(iterations, tick)
+                             whole=samples, terms=terms, runs=runs).run(iterations, tick)
         )
         return Outcome(part, part.iterations == iterations, time.perf_counter() - t0)
 
@@ -125,7 +125,7 @@ def run_simulation(
             progress(done, iterations)  # type: ignore[arg-type]
 
     import_for_workers(program)
-    make = _group_work(program, iterations, command, gather, terms)
+    make = _group_work(program, iterations, command, gather, terms, runs)
     if not isolated and timeout is None and workers.runs_on_threads(program):
         from hgdl.runtime import threads  # (several groups only)
 

@@ -42,15 +42,14 @@ DERIVED = ("production_reliability", "production_cost", "production_cost_functio
 EVENTS = ("event_reliability", "event_cost")
 
 
-def sparse(program: Program) -> bool:
-    """Whether ``program``'s subset automata are recorded in the sparse layout: when it holds
-    less than the dense one (:func:`hgdl.model.cost.sparse_pays`: a wide machine, many subset
-    automata for few event automata) and no production is directly reinforced (a direct
-    production's R is its automaton's own reliability estimate, which the event estimates do
-    not give)."""
+def sparse(program: Program, runs: int) -> bool:
+    """Whether ``program``'s subset automata are recorded in the sparse layout for a simulation
+    of ``runs`` runs (every group's: the same layout for all): when it holds less than the dense
+    one (a wide machine, many subset automata for few event automata and runs) and no production
+    is directly reinforced (:func:`hgdl.model.cost.sparse_chosen`)."""
     ab = program.bottom.mask.shape[0]
     at, kt = program.top.mask.shape
-    return cost.sparse_pays(ab, at, kt) and not bool(np.any(program.direct))
+    return cost.sparse_chosen(ab, at, kt, runs, bool(np.any(program.direct)))
 
 
 @record

@@ -80,9 +80,9 @@ def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, sparse: bool, jobs: int
     with monkeypatch.context() as m:
         m.setenv(kernel.ENVIRONMENT, use)
         if sparse:  # the sparse layout though the machine is small (model.cost.sparse_pays)
-            m.setattr(cost, "SPARSE_RUNS", 0)
+            m.setattr(cost, "sparse_pays", lambda *counts: True)
         else:
-            m.setattr(series_module, "sparse", lambda program: False)
+            m.setattr(series_module, "sparse", lambda program, runs: False)
         if block_bytes is not None:  # blocks of one task run
             m.setattr(accumulation, "BLOCK_BYTES", block_bytes)
         return hgdl.loads(CHAINS).simulate(jobs=jobs, samples=2)
@@ -134,7 +134,7 @@ def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -
     """Indexed with the automata second (an automaton, a slice, arrays of automata and slots,
     in any order and repeated), a mean series makes only those, with the bits of the whole."""
     monkeypatch.setenv(kernel.ENVIRONMENT, "0")
-    monkeypatch.setattr(cost, "SPARSE_RUNS", 0)
+    monkeypatch.setattr(cost, "sparse_pays", lambda *counts: True)
     results = hgdl.loads(CHAINS).simulate()
     automata = np.array([40, 3, 3, 71, 0])
     slots = np.array([1, 0, 2, 1, 0])
@@ -198,16 +198,47 @@ def test_np_array_of_the_means_is_a_copy(monkeypatch: pytest.MonkeyPatch) -> Non
 
 def test_the_layout_follows_the_machines_width() -> None:
     """The sparse layout where the subset automata's dense series would outweigh the runs'
-    event estimates (many macro-states: 12 binary variables, 4096 subset automata for 24 event
-    automata), the dense one for a small machine (whose runs may be many) and where a subset is
-    directly reinforced."""
+    event estimates (many macro-states for few event automata and runs: 12 binary variables,
+    4096 subset automata for 24 event automata, up to 639 runs), the dense one for a small
+    machine of many runs and where a subset is directly reinforced."""
     wide = generated.state_variables(12)
-    assert sparse(hgdl.loads(wide).program)
-    assert not sparse(hgdl.loads(generated.state_variables(8)).program)
-    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program)
-    assert not sparse(hgdl.loads(CHAINS).program)
+    assert sparse(hgdl.loads(wide).program, 100) and sparse(hgdl.loads(wide).program, 639)
+    assert not sparse(hgdl.loads(wide).program, 640)
+    assert not sparse(hgdl.loads(generated.state_variables(8)).program, 100)
+    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program, 1000)
+    assert not sparse(hgdl.loads(CHAINS).program, 100)
     direct = wide.replace("    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
-    assert not sparse(hgdl.loads(direct).program)
+    assert not sparse(hgdl.loads(direct).program, 1)
+
+
+@pytest.mark.parametrize(("runs", "chosen"), [(10, True), (1000, False)])
+def test_the_layout_is_chosen_for_the_simulations_runs(
+        runs: int, chosen: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """10 binary variables: in the sparse layout for 10 runs, the dense one for 1000, whichever
+    holds the smaller series (:func:`hgdl.model.cost.series_bytes`), in every group of runs, as
+    ``hgdl check`` estimates it; the other layout forced gives the same bits."""
+    text = generated.state_variables(10, runs=runs, iterations=4)
+    machine = hgdl.loads(text)
+    program = machine.program
+    ab, kb = program.bottom.mask.shape
+    at, kt = program.top.mask.shape
+    layouts = {layout: cost.series_bytes(ab, kb, at, kt, runs, 4, steps)
+               for layout, steps in ((False, None), (True, machine.model.max_derivation_steps))}
+    assert sparse(program, runs) is chosen is (layouts[True] < layouts[False])
+    assert cost.sparse_layout(machine.model) is chosen
+    assert dict(cost.estimate(machine.model).parts)["the recorded series"] == layouts[chosen]
+    monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    results = machine.simulate(jobs=2)
+    assert isinstance(results.means["production_probability"], SubsetMeans) is chosen
+    with monkeypatch.context() as m:
+        if chosen:
+            m.setattr(series_module, "sparse", lambda program, runs: False)
+        else:
+            m.setattr(cost, "sparse_pays", lambda *counts: True)
+        other = machine.simulate(jobs=2)
+    assert isinstance(other.means["production_probability"], SubsetMeans) is not chosen
+    for name, values in other.means.items():
+        np.testing.assert_array_equal(_bits(results.means[name]), _bits(values), err_msg=name)
 
 
 def _sums(rng: np.random.Generator, iterations: int, automata: int) -> np.ndarray:
