@@ -350,7 +350,8 @@ class Accumulator:
         subset = None
         if self.subset:
             own = {name: c.compressed(self.iterations) for name, c in self._own.items()}
-            subset = SubsetSums({k: v for k, v in own.items() if v is not None}, self._events)
+            subset = SubsetSums({k: v for k, v in own.items() if v is not None}, self._events,
+                                self.n)
         part = Partial(
             self.n,
             self.iterations,

@@ -121,10 +121,11 @@ class SubsetSums:
 
     own: dict[str, Compressed]  # OWN name -> its sums
     events: dict[str, np.ndarray]  # EVENTS name -> (iterations, runs, event automata)
+    runs: int  # the group's (its event estimates' second axis, even with none recorded)
 
     def truncate(self, iterations: int) -> SubsetSums:
         return SubsetSums({k: v.truncate(iterations) for k, v in self.own.items()},
-                          {k: v[:iterations] for k, v in self.events.items()})
+                          {k: v[:iterations] for k, v in self.events.items()}, self.runs)
 
 
 def merge(parts: list[SubsetSums]) -> SubsetSums:
@@ -140,6 +141,7 @@ def merge(parts: list[SubsetSums]) -> SubsetSums:
     for name in dict.fromkeys(k for p in parts for k in p.events):
         # a group stopped before its first block has none (then no group has a task run)
         ref = next(p.events[name] for p in parts if name in p.events)
-        none = np.zeros((0, 0, *ref.shape[2:]))
-        events[name] = np.concatenate([p.events.get(name, none) for p in parts], axis=1)
-    return SubsetSums(own, events)
+        events[name] = np.concatenate(
+            [p.events[name] if name in p.events
+             else np.zeros((0, p.runs, *ref.shape[2:]), dtype=ref.dtype) for p in parts], axis=1)
+    return SubsetSums(own, events, sum(p.runs for p in parts))

@@ -269,10 +269,15 @@ def test_compressed_sums_are_the_sums(block: int) -> None:
         np.testing.assert_array_equal(held.at(everyone[::-3]), sums[:, ::-3])
         parts.append((sums, held))
     events = {"event_reliability": np.ones((20, 2, 4)), "event_cost": np.zeros((20, 2, 4))}
-    merged = merge([SubsetSums({"production_probability": held}, events) for _, held in parts])
+    merged = merge([SubsetSums({"production_probability": held}, events, 2)
+                    for _, held in parts])
     np.testing.assert_array_equal(merged.own["production_probability"].at(np.arange(30)),
                                   parts[0][0] + parts[1][0])
-    assert merged.events["event_reliability"].shape == (20, 4, 4)
+    assert merged.events["event_reliability"].shape == (20, 4, 4) and merged.runs == 4
+    # a group of 3 runs stopped before its first block (none recorded: every group truncated to
+    # 0 task runs) keeps its runs on the event estimates' runs axis
+    stopped = [SubsetSums({}, {k: v[:0] for k, v in events.items()}, 2), SubsetSums({}, {}, 3)]
+    assert merge(stopped).events["event_cost"].shape == (0, 5, 4)
     assert Compressor().compressed(20) is None
     empty = Compressed(np.zeros((3, 2), dtype=np.int64), np.zeros(0, dtype=np.intp),
                        np.zeros((4, 0, 2), dtype=np.int64))
