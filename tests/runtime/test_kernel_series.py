@@ -62,9 +62,10 @@ def _bits(a: np.ndarray) -> np.ndarray:
 
 
 def _layouts(series: Series) -> tuple[bool, ...]:
-    """The layouts of the subset automata to test: the series' own (sparse where no production
-    is direct: the C leaves the productions' R, C, J out) and the dense one (every series)."""
-    return (True, False) if series.sparse else (False,)
+    """The layouts of the subset automata to test: the sparse one wherever it applies (no
+    production is direct, whatever the runs: the C leaves the productions' R, C, J out) and the
+    dense one (every series)."""
+    return (True, False) if not series.program.direct.any() else (False,)
 
 
 def _block_series(series: Series, sparse: bool, make: Callable[[], statistics.BlockSeries]
@@ -105,11 +106,13 @@ def test_every_series_of_every_table_driven_example(
     assert _compare(lock, raw, library) >= 20
 
 
-def test_every_learning_setting(library: kernel.Library,
+@pytest.mark.parametrize("text", [FEATURES, INDIRECT], ids=["direct", "indirect"])
+def test_every_learning_setting(text: str, library: kernel.Library,
                                 monkeypatch: pytest.MonkeyPatch) -> None:
     """The machine of every setting (ten-algorithm and ten-event sums, empty productions,
-    recursion, direct reinforcement, two commands issued by Pr{c|x}, regret)."""
-    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    recursion, direct reinforcement, two commands issued by Pr{c|x}, regret); without its
+    direct subset, in the sparse layout too."""
+    program = compile_machine(hgdl.loads(text).model, None)
     lock, raw = _blocks(program, 13, 45, monkeypatch, command=None)
     assert lock.series.regret_table is not None
     assert len(set(raw["command"].ravel().tolist())) == 2
@@ -192,13 +195,14 @@ def test_row_by_row_from_what_the_kernel_updated(
     assert _row_by_row(lock, 60, 17) == 60
 
 
+@pytest.mark.parametrize("text", [FEATURES, INDIRECT], ids=["direct", "indirect"])
 def test_row_by_row_every_setting_and_task_runs_left_to_numpy(
-        library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+        text: str, library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
     """The machine of every learning setting; and a recursive grammar whose derivations often go
     past the uniforms' head (the numpy path runs those task runs: every automaton is recomputed
     after them)."""
     monkeypatch.setenv(kernel.ENVIRONMENT, "1")
-    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    program = compile_machine(hgdl.loads(text).model, None)
     lock = Lockstep(program, np.arange(9), None)
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None

@@ -24,7 +24,8 @@ from hgdl.runtime import series as series_module
 from hgdl.runtime.results import Results
 from hgdl.runtime.subset_means import SubsetMeans
 from hgdl.runtime.subset_series import Compressed, Compressor, SubsetSums, merge, sparse
-from tests.runtime.test_kernel_series import counted_rows
+from tests.runtime.test_kernel import EXAMPLES
+from tests.runtime.test_kernel_series import INDIRECT, counted_rows
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
@@ -130,6 +131,35 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     assert _texts(sparse, tmp_path / "sparse") == _texts(dense, tmp_path / "dense")
 
 
+@pytest.mark.parametrize("use", ["1", "0"])
+def test_every_learning_setting_in_the_sparse_layout(
+        use: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """The machine of every learning setting but direct reinforcement (empty productions, whose
+    R is the empty reliability; a production of ten events, whose R and C the derivation sums
+    pairwise; recursion; two commands; forgetting; regret): the sparse layout's bits are the
+    dense layout's, in one group and in two."""
+    machine = hgdl.loads(INDIRECT)
+    program = machine.program
+    assert not program.direct.any() and kernel.unsupported(program) is None
+    assert (program.production_events >= 0).sum(axis=1).max() >= 10
+    assert any(not p.events for p in machine.model.productions)
+    for jobs in (1, 2):
+        with monkeypatch.context() as m:
+            m.setenv(kernel.ENVIRONMENT, use)
+            m.setattr(series_module, "sparse", lambda program, runs: False)
+            dense = machine.simulate(jobs=jobs, iterations=25, samples=2)
+        with monkeypatch.context() as m:
+            m.setenv(kernel.ENVIRONMENT, use)
+            m.setattr(cost, "sparse_pays", lambda *counts: True)
+            sparse = machine.simulate(jobs=jobs, iterations=25, samples=2)
+        assert isinstance(sparse.means["production_cost"], SubsetMeans)
+        assert list(sparse.means) == list(dense.means)
+        for name, values in dense.means.items():
+            np.testing.assert_array_equal(_bits(sparse.means[name]), _bits(values),
+                                          err_msg=name)
+        assert _texts(sparse, tmp_path / f"s{jobs}") == _texts(dense, tmp_path / f"d{jobs}")
+
+
 def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -> None:
     """Indexed with the automata second (an automaton, a slice, arrays of automata and slots,
     in any order and repeated), a mean series makes only those, with the bits of the whole."""
@@ -209,6 +239,23 @@ def test_the_layout_follows_the_machines_width() -> None:
     assert not sparse(hgdl.loads(CHAINS).program, 100)
     direct = wide.replace("    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
     assert not sparse(hgdl.loads(direct).program, 1)
+
+
+@pytest.mark.parametrize("runs", [1, 10, 100, 1000])
+def test_the_models_and_the_programs_layout_agree(runs: int) -> None:
+    """``hgdl check``'s layout (:func:`hgdl.model.cost.sparse_layout`, counted on the model) is
+    the simulation's (:func:`hgdl.runtime.subset_series.sparse`, on the program), on the
+    examples and 8 to 12 binary variables (directly reinforced or not), for few and many runs."""
+    texts = [p.read_text() for p in sorted(EXAMPLES.glob("*.hgd"))]
+    texts += [generated.state_variables(n) for n in range(8, 13)]
+    texts += [generated.state_variables(n).replace(
+        "    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1) for n in (8, 12)]
+    chosen = set()
+    for text in texts:
+        machine = hgdl.loads(text)
+        chosen.add(layout := sparse(machine.program, runs))
+        assert cost.sparse_layout(machine.model, runs) is layout, machine.model.name
+    assert chosen == ({True, False} if runs < 1000 else {False})
 
 
 @pytest.mark.parametrize(("runs", "chosen"), [(10, True), (1000, False)])
