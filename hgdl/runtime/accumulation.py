@@ -76,6 +76,15 @@ def quantize_sum(values: np.ndarray, name: str = "", axis: int = 0) -> np.ndarra
     return scaled.astype(np.int64).sum(axis=axis)
 
 
+def mean_of_sums(sums: np.ndarray, name: str, runs: int) -> np.ndarray:
+    """The mean over ``runs`` runs of series ``name`` from its sums of :func:`quantize_sum`:
+    a count's sums divided by the runs, any other's multiples of :data:`QUANTUM` times
+    QUANTUM / runs."""
+    if name in COUNTS:
+        return sums / runs  # type: ignore[no-any-return]
+    return sums * (QUANTUM / runs)  # type: ignore[no-any-return]
+
+
 def block_rows(per_task_run: int) -> int:
     """Task runs buffered per block (:func:`hgdl.model.cost.block_rows` with
     :data:`BLOCK_BYTES`)."""

@@ -173,8 +173,7 @@ def production_estimates_of(
     """
     idx = program.top_event_automata  # (A_top, K, L)
     lead = r_e.shape[:-1]
-    per_automaton = max(1, int(np.prod(lead)) * idx.shape[1] * idx.shape[2] * 8)
-    step = max(1, cost.GATHER_BYTES // per_automaton)
+    step = production_chunk(program, lead)
     if step >= len(idx):
         return production_estimates_for(program, slice(None), r_e, c_e, own)
     r = np.empty(lead + idx.shape[:2])
@@ -184,6 +183,13 @@ def production_estimates_of(
         r[..., rows, :], c[..., rows, :] = production_estimates_for(
             program, rows, r_e, c_e, own[..., rows, :])
     return r, c
+
+
+def production_chunk(program: Program, lead: tuple[int, ...]) -> int:
+    """The top automata whose productions' event estimates (of leading shape ``lead``) are
+    gathered at once: at most :data:`hgdl.model.cost.GATHER_BYTES` (at least one)."""
+    kt, lp = program.top_event_automata.shape[1:]
+    return max(1, cost.GATHER_BYTES // max(1, int(np.prod(lead)) * kt * lp * 8))
 
 
 def production_estimates_for(

@@ -16,7 +16,7 @@ import numpy as np
 from hgdl.files import atomic_path, write_set_atomic
 from hgdl.records import record
 from hgdl.runtime import spread as spr
-from hgdl.runtime.accumulation import COUNTS, QUANTUM, Partial
+from hgdl.runtime.accumulation import Partial, mean_of_sums
 
 if TYPE_CHECKING:  # (imported where CSV is written: not by every simulation)
     from pathlib import Path
@@ -26,6 +26,7 @@ from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
 from hgdl.runtime.recorded import recorded
 from hgdl.runtime.subset_means import subset_means
+from hgdl.runtime.subset_series import LEARNING
 
 SCHEMA = "hgdl.results/1"
 
@@ -87,9 +88,7 @@ class Results:
         samples: int = 0,
     ) -> Results:
         runs = partial.runs
-        means: dict[str, Any] = {
-            k: v / runs if k in COUNTS else v * (QUANTUM / runs) for k, v in partial.sums.items()
-        }
+        means: dict[str, Any] = {k: mean_of_sums(v, k, runs) for k, v in partial.sums.items()}
         if partial.subset is not None:  # the sparse layout: made for the automata read
             means = _in_order(means, subset_means(program, partial.subset, runs))
         means.update(entropy_series(program, means))
@@ -471,21 +470,12 @@ class Results:
             plot_results(self, tmp, chosen)
 
 
-#: the series the subset automata's follow in the dense layout (Series.statistics' order)
-_AFTER = {"production_probability": "event_entropy", "subset_updates": "event_updates"}
-
-
 def _in_order(means: dict[str, Any], subset: dict[str, Any]) -> dict[str, Any]:
-    """``means`` with the subset automata's series where the dense layout has them (p, R, C, J
-    after the event entropy, the updates after the events' updates)."""
-    out: dict[str, Any] = {}
-    for name, values in means.items():
-        out[name] = values
-        if name == _AFTER["production_probability"]:
-            out.update((k, v) for k, v in subset.items() if k != "subset_updates")
-        elif name == _AFTER["subset_updates"]:
-            out["subset_updates"] = subset["subset_updates"]
-    out.update((k, v) for k, v in subset.items() if k not in out)
+    """``means`` with the subset automata's series where the dense layout has them (among the
+    learning arrays' series, :data:`hgdl.runtime.subset_series.LEARNING`)."""
+    every = {**means, **subset}
+    out = {name: every[name] for name in LEARNING if name in every}
+    out.update((k, v) for k, v in every.items() if k not in out)
     return out
 
 

@@ -17,7 +17,7 @@ from hgdl.runtime.entropies import EntropyLayout, entropy_measures
 from hgdl.runtime.hlsa import event_estimates_of, production_estimates_of
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import true_cost_function
-from hgdl.runtime.subset_series import sparse
+from hgdl.runtime.subset_series import LEARNING, sparse
 from hgdl.runtime.views import Views
 from hgdl.theory import estimators as est
 from hgdl.theory.entropy import event_entropy
@@ -72,7 +72,7 @@ class Series:
                            "production_cost_function": est.cost_function(r_p, c_p)}
         with np.errstate(divide="ignore", invalid="ignore"):
             ent = event_entropy(p, r)
-        return {
+        learning = {
             "algorithm_probability": p,
             "algorithm_reliability": r,
             "algorithm_cost_function": est.cost_function(r, prog.bottom.cost),
@@ -84,6 +84,9 @@ class Series:
             "algorithm_observations": raw["bn"],
             "event_updates": raw["bu"],
             "subset_updates": raw["tu"],
+        }
+        return {
+            **{name: learning[name] for name in LEARNING if name in learning},
             **self.task_measures(raw, r_e, c_e, ent),
             # the entropies in the believed state of the environment's view (the first;
             # per-event and per-subset views: hgdl.runtime.estimation)

@@ -14,7 +14,8 @@ It behaves as the dense layout's arrays, whose values are its values bit for bit
   (:func:`hgdl.theory.estimators.cost_function`), quantized and summed over the runs
   (:func:`hgdl.runtime.accumulation.quantize_sum`: exact integers, so in any order);
 
-then divided by the runs as :meth:`Results.from_partial` divides every sum.
+then divided by the runs as :meth:`Results.from_partial` divides every sum
+(:func:`hgdl.runtime.accumulation.mean_of_sums`).
 """
 
 from __future__ import annotations
@@ -23,9 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from hgdl.model import cost
-from hgdl.runtime.accumulation import COUNTS, QUANTUM, quantize_sum
-from hgdl.runtime.hlsa import production_estimates_for
+from hgdl.runtime.accumulation import mean_of_sums, quantize_sum
+from hgdl.runtime.hlsa import production_chunk, production_estimates_for
 from hgdl.runtime.program import Program
 from hgdl.runtime.subset_series import DERIVED, OWN, SubsetSums
 from hgdl.theory import estimators as est
@@ -52,8 +52,8 @@ class _Derivation:
         events = self.sums.events
         r_e, c_e = events["event_reliability"], events["event_cost"]
         lead = r_e.shape[:-1]
-        kt, lp = self.program.top_event_automata.shape[1:]
-        step = max(1, cost.GATHER_BYTES // max(1, int(np.prod(lead)) * kt * lp * 8))
+        kt = self.program.top_event_automata.shape[1]
+        step = production_chunk(self.program, lead)
         out = {name: np.empty((len(r_e), len(automata), kt), dtype=np.int64)
                for name in DERIVED}
         own = np.zeros((*lead, 1, kt))  # no production is direct (subset_series.sparse)
@@ -97,10 +97,7 @@ class SubsetMeans(np.lib.mixins.NDArrayOperatorsMixin):
         return self._derivation(automata, self.name)
 
     def _means(self, automata: np.ndarray) -> np.ndarray:
-        values = self._sums(automata)
-        if self.name in COUNTS:
-            return values / self.runs  # type: ignore[no-any-return]
-        return values * (QUANTUM / self.runs)  # type: ignore[no-any-return]
+        return mean_of_sums(self._sums(automata), self.name, self.runs)
 
     def _array(self) -> np.ndarray:
         """Every automaton's means, made once and kept (what ``np.asarray`` gives)."""

@@ -31,8 +31,8 @@ from hgdl.model import cost
 from hgdl.records import record
 from hgdl.runtime.program import Program
 
-__all__ = ["DERIVED", "EVENTS", "OWN", "Compressed", "Compressor", "SubsetSums", "merge",
-           "sparse"]
+__all__ = ["DERIVED", "EVENTS", "LEARNING", "OWN", "Compressed", "Compressor", "SubsetSums",
+           "merge", "sparse"]
 
 #: the subset automata's own series (held as Compressed sums)
 OWN = ("production_probability", "subset_updates")
@@ -40,6 +40,12 @@ OWN = ("production_probability", "subset_updates")
 DERIVED = ("production_reliability", "production_cost", "production_cost_function")
 #: the per-run event estimates they follow from, recorded per task run
 EVENTS = ("event_reliability", "event_cost")
+#: the series of the two stages' learning arrays in the order they are recorded
+#: (:meth:`hgdl.runtime.series.Series.statistics`, before the task's; the subset automata's in
+#: the sparse layout too, ``Results.means``)
+LEARNING = ("algorithm_probability", "algorithm_reliability", "algorithm_cost_function",
+            "event_reliability", "event_cost", "event_entropy", *OWN[:1], *DERIVED,
+            "algorithm_observations", "event_updates", *OWN[1:])
 
 
 def sparse(program: Program, runs: int) -> bool:
