@@ -169,30 +169,36 @@ def series_bytes(ab: int, kb: int, at: int, kt: int, runs: int, iterations: int,
             + 3 * 8 * (at * kt + at))
 
 
-def sparse_pays(ab: int, at: int, kt: int, runs: int) -> bool:
-    """Whether the sparse layout of ``at`` subset automata of ``kt`` actions holds less per
-    task run than the dense one, for ``runs`` runs (the whole simulation's) and ``ab`` event
-    automata: the dense layout's 4 K + 1 sums per subset automaton (held three times) against
-    each run's two event estimates per event automaton (held twice)."""
-    return 3 * (4 * kt + 1) * at > 2 * 2 * ab * runs
+def sparse_pays(ab: int, at: int, kt: int, runs: int, iterations: int) -> bool:
+    """Whether the sparse layout of ``at`` subset automata of ``kt`` actions holds less than
+    the dense one, for ``runs`` x ``iterations`` (the whole simulation's) and ``ab`` event
+    automata: the dense layout's 4 K + 1 sums per subset automaton and task run (held three
+    times) and each run's 3 K more quantized values and 2 K production estimates R, C per
+    subset automaton (the C series' ``K_LAST_Q``, ``K_PRODUCTION_R``, ``K_PRODUCTION_C``),
+    against each run's two event estimates per event automaton and task run (held twice)."""
+    dense = iterations * 3 * (4 * kt + 1) * at + runs * 5 * kt * at
+    return dense > iterations * 2 * 2 * ab * runs
 
 
-def sparse_chosen(ab: int, at: int, kt: int, runs: int, direct: bool) -> bool:
+def sparse_chosen(ab: int, at: int, kt: int, runs: int, iterations: int, direct: bool
+                  ) -> bool:
     """The layout of the subset automata's series, from the counts (the model's,
     :func:`sparse_layout`, or the program's, ``hgdl.runtime.subset_series.sparse``): sparse
     where it pays (:func:`sparse_pays`) and no production subset is ``direct``ly reinforced (a
     direct production's R is its automaton's own estimate, which the event estimates do not
     give)."""
-    return not direct and sparse_pays(ab, at, kt, runs)
+    return not direct and sparse_pays(ab, at, kt, runs, iterations)
 
 
-def sparse_layout(machine: MachineModel, runs: int | None = None) -> bool:
+def sparse_layout(machine: MachineModel, runs: int | None = None,
+                  iterations: int | None = None) -> bool:
     """Whether the subset automata's series are in the sparse layout (:func:`sparse_chosen`)
-    for ``runs`` runs (default: the ``simulation`` settings')."""
+    for ``runs`` x ``iterations`` (default: the ``simulation`` settings')."""
     runs = machine.simulation.runs if runs is None else runs
+    iterations = machine.simulation.iterations if iterations is None else iterations
     ab, _, at, kt = _automata(machine)
     learning = effective_settings(machine).subset_learning.values()
-    return sparse_chosen(ab, at, kt, runs,
+    return sparse_chosen(ab, at, kt, runs, iterations,
                          any(lr.reinforcement == "direct" for lr in learning))
 
 
@@ -230,7 +236,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
     width = task_width(length, head)  # the tasks within the head
     per_task_run = runs * 8.0 * (3 * ab * kb + ab + 2 * at * kt + at + 2 * width + 6)
     rows = block_rows(int(per_task_run))
-    sparse = sparse_layout(machine, runs)
+    sparse = sparse_layout(machine, runs, iterations)
     per_action, per_automaton = _SUBSET_STATE
     kept = (("each run's values of the subset automata",
              runs * 8.0 * (per_action * at * kt + per_automaton * at)),) if sparse else ()

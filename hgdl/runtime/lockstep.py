@@ -85,6 +85,7 @@ class Lockstep:
         whole: int | None = None,
         terms: bool = True,
         runs: int | None = None,
+        iterations: int | None = None,
     ) -> None:
         """``learn=False`` executes tasks without updating anything: choices stay at the initial
         probabilities (Monte Carlo estimation of reliabilities, ``hgdl analyze --samples``).
@@ -94,9 +95,10 @@ class Lockstep:
         ``whole``: these are all the simulation's runs; the gathered series are reduced to their
         spread block by block, keeping the first ``whole`` runs' values (``Partial.reduced``).
         ``terms``: record the entropies in the believed state and the command terms
-        (:data:`hgdl.runtime.entropies.TERMS`; False: not computed).  ``runs``: the
-        simulation's runs, this group's among them (default: these), which choose the layout
-        of the subset automata's series (:func:`hgdl.runtime.subset_series.sparse`)."""
+        (:data:`hgdl.runtime.entropies.TERMS`; False: not computed).  ``runs`` x
+        ``iterations``: the simulation's (its runs, this group's among them; default: these,
+        for the ``simulation`` settings' iterations), which choose the layout of the subset
+        automata's series (:func:`hgdl.runtime.subset_series.sparse`)."""
         self.program = program
         self.learn = learn
         self.gather = gather
@@ -160,7 +162,9 @@ class Lockstep:
         self.series = Series(program, self.executor.table if regret_known else None,
                              self.estimation, self.detection is not None,
                              self.subset_detection is not None, terms,
-                             n if runs is None else runs)
+                             n if runs is None else runs,
+                             program.machine.simulation.iterations if iterations is None
+                             else iterations)
         #: steps 4-7 compiled (hgdl.runtime.kernel), chosen by :meth:`run`; None: numpy
         self.kernel: Any = None
 

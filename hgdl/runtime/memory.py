@@ -38,7 +38,7 @@ def simulation_bytes(program: Program, runs: int, iterations: int) -> float:
 
     ab, kb = program.bottom.mask.shape
     at, kt = program.top.mask.shape
-    steps = program.machine.max_derivation_steps if sparse(program, runs) else None
+    steps = program.machine.max_derivation_steps if sparse(program, runs, iterations) else None
     return series_bytes(ab, kb, at, kt, runs, iterations, steps)
 
 

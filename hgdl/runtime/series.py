@@ -34,12 +34,14 @@ class Series:
     whether change detection watches the events' / the subsets' automata (then the raw arrays
     hold their alarms).  ``terms``: whether the entropies in the believed state and the command
     terms (:data:`hgdl.runtime.entropies.TERMS`) are computed and recorded.
-    ``runs``: the simulation's runs (all its groups'), for the layout of the subset automata.
+    ``runs`` x ``iterations``: the simulation's (all its groups' runs, the task runs asked for),
+    for the layout of the subset automata.
     """
 
     def __init__(self, program: Program, regret_table: np.ndarray | None = None,
                  estimation: Views | None = None, detecting: bool = False,
-                 subset_detecting: bool = False, terms: bool = True, runs: int = 1) -> None:
+                 subset_detecting: bool = False, terms: bool = True, runs: int = 1,
+                 iterations: int = 1) -> None:
         self.program = program
         self.regret_table = regret_table
         self.estimation = estimation
@@ -48,7 +50,7 @@ class Series:
         self.terms = terms
         self.entropy_layout = EntropyLayout.of(program)
         #: the subset automata's series in the sparse layout (hgdl.runtime.subset_series)
-        self.sparse = sparse(program, runs)
+        self.sparse = sparse(program, runs, iterations)
         #: the series of the believed state and the alarms (hgdl.runtime.estimation_report),
         #: where the machine estimates or detects
         self.belief: Any = None

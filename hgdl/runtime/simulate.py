@@ -34,7 +34,8 @@ def _group_work(
     def make(run_ids: np.ndarray) -> Callable[[Callable[[int], None], Callable[[], bool]], Partial]:
         def work(tick: Callable[[int], None], stop: Callable[[], bool]) -> Partial:
             return Lockstep(program, run_ids, command, gather=gather,
-                            terms=terms, runs=runs).run(iterations, tick, stop)
+                            terms=terms, runs=runs,
+                            iterations=iterations).run(iterations, tick, stop)
 
         return work
 
@@ -116,7 +117,8 @@ def run_simulation(
 
         part = workers.run_in_process(
             lambda: Lockstep(program, groups[0], command, gather=gather,
-                             whole=samples, terms=terms, runs=runs).run(iterations, tick)
+                             whole=samples, terms=terms, runs=runs,
+                             iterations=iterations).run(iterations, tick)
         )
         return Outcome(part, part.iterations == iterations, time.perf_counter() - t0)
 

@@ -48,14 +48,15 @@ LEARNING = ("algorithm_probability", "algorithm_reliability", "algorithm_cost_fu
             "algorithm_observations", "event_updates", *OWN[1:])
 
 
-def sparse(program: Program, runs: int) -> bool:
+def sparse(program: Program, runs: int, iterations: int) -> bool:
     """Whether ``program``'s subset automata are recorded in the sparse layout for a simulation
-    of ``runs`` runs (every group's: the same layout for all): when it holds less than the dense
-    one (a wide machine, many subset automata for few event automata and runs) and no production
-    is directly reinforced (:func:`hgdl.model.cost.sparse_chosen`)."""
+    of ``runs`` x ``iterations`` (every group's runs: the same layout for all): when it holds
+    less than the dense one (a wide machine, many subset automata for few event automata, runs
+    and iterations) and no production is directly reinforced
+    (:func:`hgdl.model.cost.sparse_chosen`)."""
     ab = program.bottom.mask.shape[0]
     at, kt = program.top.mask.shape
-    return cost.sparse_chosen(ab, at, kt, runs, bool(np.any(program.direct)))
+    return cost.sparse_chosen(ab, at, kt, runs, iterations, bool(np.any(program.direct)))
 
 
 @record

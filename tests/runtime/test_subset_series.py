@@ -83,7 +83,7 @@ def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, sparse: bool, jobs: int
         if sparse:  # the sparse layout though the machine is small (model.cost.sparse_pays)
             m.setattr(cost, "sparse_pays", lambda *counts: True)
         else:
-            m.setattr(series_module, "sparse", lambda program, runs: False)
+            m.setattr(series_module, "sparse", lambda *counts: False)
         if block_bytes is not None:  # blocks of one task run
             m.setattr(accumulation, "BLOCK_BYTES", block_bytes)
         return hgdl.loads(CHAINS).simulate(jobs=jobs, samples=2)
@@ -146,7 +146,7 @@ def test_every_learning_setting_in_the_sparse_layout(
     for jobs in (1, 2):
         with monkeypatch.context() as m:
             m.setenv(kernel.ENVIRONMENT, use)
-            m.setattr(series_module, "sparse", lambda program, runs: False)
+            m.setattr(series_module, "sparse", lambda *counts: False)
             dense = machine.simulate(jobs=jobs, iterations=25, samples=2)
         with monkeypatch.context() as m:
             m.setenv(kernel.ENVIRONMENT, use)
@@ -227,22 +227,23 @@ def test_np_array_of_the_means_is_a_copy(monkeypatch: pytest.MonkeyPatch) -> Non
 
 
 def test_the_layout_follows_the_machines_width() -> None:
-    """The sparse layout where the subset automata's dense series would outweigh the runs'
-    event estimates (many macro-states for few event automata and runs: 12 binary variables,
-    4096 subset automata for 24 event automata, up to 639 runs), the dense one for a small
-    machine of many runs and where a subset is directly reinforced."""
-    wide = generated.state_variables(12)
-    assert sparse(hgdl.loads(wide).program, 100) and sparse(hgdl.loads(wide).program, 639)
-    assert not sparse(hgdl.loads(wide).program, 640)
-    assert not sparse(hgdl.loads(generated.state_variables(8)).program, 100)
-    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program, 1000)
-    assert not sparse(hgdl.loads(CHAINS).program, 100)
-    direct = wide.replace("    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
-    assert not sparse(hgdl.loads(direct).program, 1)
+    """The sparse layout where the subset automata's dense series and per-run values would
+    outweigh the runs' event estimates (many macro-states for few event automata: 12 binary
+    variables, 4096 subset automata for 24 event automata, 1000 x 50; up to 214 task runs of
+    many runs), the dense one for a small machine of many runs and task runs and where a subset
+    is directly reinforced."""
+    wide = hgdl.loads(generated.state_variables(12)).program
+    assert sparse(wide, 1000, 50) and sparse(wide, 10**5, 214) and not sparse(wide, 10**5, 215)
+    assert not sparse(hgdl.loads(generated.state_variables(8)).program, 1000, 50)
+    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program, 1000, 600)
+    assert not sparse(hgdl.loads(CHAINS).program, 1000, 30)
+    direct = generated.state_variables(12).replace(
+        "    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
+    assert not sparse(hgdl.loads(direct).program, 1, 1)
 
 
-@pytest.mark.parametrize("runs", [1, 10, 100, 1000])
-def test_the_models_and_the_programs_layout_agree(runs: int) -> None:
+@pytest.mark.parametrize(("runs", "iterations"), [(1, 50), (10, 50), (1000, 50), (1000, 1000)])
+def test_the_models_and_the_programs_layout_agree(runs: int, iterations: int) -> None:
     """``hgdl check``'s layout (:func:`hgdl.model.cost.sparse_layout`, counted on the model) is
     the simulation's (:func:`hgdl.runtime.subset_series.sparse`, on the program), on the
     examples and 8 to 12 binary variables (directly reinforced or not), for few and many runs."""
@@ -253,25 +254,26 @@ def test_the_models_and_the_programs_layout_agree(runs: int) -> None:
     chosen = set()
     for text in texts:
         machine = hgdl.loads(text)
-        chosen.add(layout := sparse(machine.program, runs))
-        assert cost.sparse_layout(machine.model, runs) is layout, machine.model.name
-    assert chosen == ({True, False} if runs < 1000 else {False})
+        chosen.add(layout := sparse(machine.program, runs, iterations))
+        assert cost.sparse_layout(machine.model, runs, iterations) is layout, machine.model.name
+    assert chosen == ({True, False} if iterations < 1000 else {False})
 
 
 @pytest.mark.parametrize(("runs", "chosen"), [(10, True), (1000, False)])
 def test_the_layout_is_chosen_for_the_simulations_runs(
         runs: int, chosen: bool, monkeypatch: pytest.MonkeyPatch) -> None:
-    """10 binary variables: in the sparse layout for 10 runs, the dense one for 1000, whichever
-    holds the smaller series (:func:`hgdl.model.cost.series_bytes`), in every group of runs, as
-    ``hgdl check`` estimates it; the other layout forced gives the same bits."""
-    text = generated.state_variables(10, runs=runs, iterations=4)
+    """6 binary variables, 10 task runs: in the sparse layout for 10 runs, the dense one for
+    1000, whichever holds the smaller series (:func:`hgdl.model.cost.series_bytes`), in every
+    group of runs, as ``hgdl check`` estimates it; the other layout forced gives the same
+    bits."""
+    text = generated.state_variables(6, runs=runs, iterations=10)
     machine = hgdl.loads(text)
     program = machine.program
     ab, kb = program.bottom.mask.shape
     at, kt = program.top.mask.shape
-    layouts = {layout: cost.series_bytes(ab, kb, at, kt, runs, 4, steps)
+    layouts = {layout: cost.series_bytes(ab, kb, at, kt, runs, 10, steps)
                for layout, steps in ((False, None), (True, machine.model.max_derivation_steps))}
-    assert sparse(program, runs) is chosen is (layouts[True] < layouts[False])
+    assert sparse(program, runs, 10) is chosen is (layouts[True] < layouts[False])
     assert cost.sparse_layout(machine.model) is chosen
     assert dict(cost.estimate(machine.model).parts)["the recorded series"] == layouts[chosen]
     monkeypatch.setenv(kernel.ENVIRONMENT, "0")
@@ -279,7 +281,7 @@ def test_the_layout_is_chosen_for_the_simulations_runs(
     assert isinstance(results.means["production_probability"], SubsetMeans) is chosen
     with monkeypatch.context() as m:
         if chosen:
-            m.setattr(series_module, "sparse", lambda program, runs: False)
+            m.setattr(series_module, "sparse", lambda *counts: False)
         else:
             m.setattr(cost, "sparse_pays", lambda *counts: True)
         other = machine.simulate(jobs=2)
