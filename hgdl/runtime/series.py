@@ -17,7 +17,7 @@ from hgdl.runtime.entropies import EntropyLayout, entropy_measures
 from hgdl.runtime.hlsa import event_estimates_of, production_estimates_of
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import true_cost_function
-from hgdl.runtime.subset_series import sparse
+from hgdl.runtime.subset_series import LEARNING, sparse
 from hgdl.runtime.views import Views
 from hgdl.theory import estimators as est
 from hgdl.theory.entropy import event_entropy
@@ -34,11 +34,14 @@ class Series:
     whether change detection watches the events' / the subsets' automata (then the raw arrays
     hold their alarms).  ``terms``: whether the entropies in the believed state and the command
     terms (:data:`hgdl.runtime.entropies.TERMS`) are computed and recorded.
+    ``runs`` x ``iterations``: the simulation's (all its groups' runs, the task runs asked for),
+    for the layout of the subset automata.
     """
 
     def __init__(self, program: Program, regret_table: np.ndarray | None = None,
                  estimation: Views | None = None, detecting: bool = False,
-                 subset_detecting: bool = False, terms: bool = True) -> None:
+                 subset_detecting: bool = False, terms: bool = True, runs: int = 1,
+                 iterations: int = 1) -> None:
         self.program = program
         self.regret_table = regret_table
         self.estimation = estimation
@@ -47,7 +50,7 @@ class Series:
         self.terms = terms
         self.entropy_layout = EntropyLayout.of(program)
         #: the subset automata's series in the sparse layout (hgdl.runtime.subset_series)
-        self.sparse = sparse(program)
+        self.sparse = sparse(program, runs, iterations)
         #: the series of the believed state and the alarms (hgdl.runtime.estimation_report),
         #: where the machine estimates or detects
         self.belief: Any = None
@@ -71,7 +74,7 @@ class Series:
                            "production_cost_function": est.cost_function(r_p, c_p)}
         with np.errstate(divide="ignore", invalid="ignore"):
             ent = event_entropy(p, r)
-        return {
+        learning = {
             "algorithm_probability": p,
             "algorithm_reliability": r,
             "algorithm_cost_function": est.cost_function(r, prog.bottom.cost),
@@ -83,6 +86,9 @@ class Series:
             "algorithm_observations": raw["bn"],
             "event_updates": raw["bu"],
             "subset_updates": raw["tu"],
+        }
+        return {
+            **{name: learning[name] for name in LEARNING if name in learning},
             **self.task_measures(raw, r_e, c_e, ent),
             # the entropies in the believed state of the environment's view (the first;
             # per-event and per-subset views: hgdl.runtime.estimation)

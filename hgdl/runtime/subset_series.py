@@ -31,8 +31,8 @@ from hgdl.model import cost
 from hgdl.records import record
 from hgdl.runtime.program import Program
 
-__all__ = ["DERIVED", "EVENTS", "OWN", "Compressed", "Compressor", "SubsetSums", "merge",
-           "sparse"]
+__all__ = ["DERIVED", "EVENTS", "LEARNING", "OWN", "Compressed", "Compressor", "SubsetSums",
+           "merge", "sparse"]
 
 #: the subset automata's own series (held as Compressed sums)
 OWN = ("production_probability", "subset_updates")
@@ -40,17 +40,23 @@ OWN = ("production_probability", "subset_updates")
 DERIVED = ("production_reliability", "production_cost", "production_cost_function")
 #: the per-run event estimates they follow from, recorded per task run
 EVENTS = ("event_reliability", "event_cost")
+#: the series of the two stages' learning arrays in the order they are recorded
+#: (:meth:`hgdl.runtime.series.Series.statistics`, before the task's; the subset automata's in
+#: the sparse layout too, ``Results.means``)
+LEARNING = ("algorithm_probability", "algorithm_reliability", "algorithm_cost_function",
+            "event_reliability", "event_cost", "event_entropy", *OWN[:1], *DERIVED,
+            "algorithm_observations", "event_updates", *OWN[1:])
 
 
-def sparse(program: Program) -> bool:
-    """Whether ``program``'s subset automata are recorded in the sparse layout: when it holds
-    less than the dense one (:func:`hgdl.model.cost.sparse_pays`: a wide machine, many subset
-    automata for few event automata) and no production is directly reinforced (a direct
-    production's R is its automaton's own reliability estimate, which the event estimates do
-    not give)."""
+def sparse(program: Program, runs: int, iterations: int) -> bool:
+    """Whether ``program``'s subset automata are recorded in the sparse layout for a simulation
+    of ``runs`` x ``iterations`` (every group's runs: the same layout for all): when it holds
+    less than the dense one (a wide machine, many subset automata for few event automata, runs
+    and iterations) and no production is directly reinforced
+    (:func:`hgdl.model.cost.sparse_chosen`)."""
     ab = program.bottom.mask.shape[0]
     at, kt = program.top.mask.shape
-    return cost.sparse_pays(ab, at, kt) and not bool(np.any(program.direct))
+    return cost.sparse_chosen(ab, at, kt, runs, iterations, bool(np.any(program.direct)))
 
 
 @record
@@ -122,10 +128,11 @@ class SubsetSums:
 
     own: dict[str, Compressed]  # OWN name -> its sums
     events: dict[str, np.ndarray]  # EVENTS name -> (iterations, runs, event automata)
+    runs: int  # the group's (its event estimates' second axis, even with none recorded)
 
     def truncate(self, iterations: int) -> SubsetSums:
         return SubsetSums({k: v.truncate(iterations) for k, v in self.own.items()},
-                          {k: v[:iterations] for k, v in self.events.items()})
+                          {k: v[:iterations] for k, v in self.events.items()}, self.runs)
 
 
 def merge(parts: list[SubsetSums]) -> SubsetSums:
@@ -141,6 +148,7 @@ def merge(parts: list[SubsetSums]) -> SubsetSums:
     for name in dict.fromkeys(k for p in parts for k in p.events):
         # a group stopped before its first block has none (then no group has a task run)
         ref = next(p.events[name] for p in parts if name in p.events)
-        none = np.zeros((0, 0, *ref.shape[2:]))
-        events[name] = np.concatenate([p.events.get(name, none) for p in parts], axis=1)
-    return SubsetSums(own, events)
+        events[name] = np.concatenate(
+            [p.events[name] if name in p.events
+             else np.zeros((0, p.runs, *ref.shape[2:]), dtype=ref.dtype) for p in parts], axis=1)
+    return SubsetSums(own, events, sum(p.runs for p in parts))

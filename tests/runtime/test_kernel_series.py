@@ -26,6 +26,11 @@ from tests.runtime.test_kernel import CASES, EXAMPLES, FEATURES, _renew
 
 pytestmark = pytest.mark.xdist_group("kernel")
 
+#: the machine of every learning setting without its directly reinforced subset (so that the
+#: sparse layout applies to it: empty productions, productions of ten events, recursion)
+INDIRECT = FEATURES.replace("    learning A { reinforcement direct }\n", "")
+assert INDIRECT != FEATURES
+
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory: pytest.TempPathFactory) -> kernel.Library:
@@ -57,9 +62,10 @@ def _bits(a: np.ndarray) -> np.ndarray:
 
 
 def _layouts(series: Series) -> tuple[bool, ...]:
-    """The layouts of the subset automata to test: the series' own (sparse where no production
-    is direct: the C leaves the productions' R, C, J out) and the dense one (every series)."""
-    return (True, False) if series.sparse else (False,)
+    """The layouts of the subset automata to test: the sparse one wherever it applies (no
+    production is direct, whatever the runs: the C leaves the productions' R, C, J out) and the
+    dense one (every series)."""
+    return (True, False) if not series.program.direct.any() else (False,)
 
 
 def _block_series(series: Series, sparse: bool, make: Callable[[], statistics.BlockSeries]
@@ -100,11 +106,13 @@ def test_every_series_of_every_table_driven_example(
     assert _compare(lock, raw, library) >= 20
 
 
-def test_every_learning_setting(library: kernel.Library,
+@pytest.mark.parametrize("text", [FEATURES, INDIRECT], ids=["direct", "indirect"])
+def test_every_learning_setting(text: str, library: kernel.Library,
                                 monkeypatch: pytest.MonkeyPatch) -> None:
     """The machine of every setting (ten-algorithm and ten-event sums, empty productions,
-    recursion, direct reinforcement, two commands issued by Pr{c|x}, regret)."""
-    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    recursion, direct reinforcement, two commands issued by Pr{c|x}, regret); without its
+    direct subset, in the sparse layout too."""
+    program = compile_machine(hgdl.loads(text).model, None)
     lock, raw = _blocks(program, 13, 45, monkeypatch, command=None)
     assert lock.series.regret_table is not None
     assert len(set(raw["command"].ravel().tolist())) == 2
@@ -187,13 +195,14 @@ def test_row_by_row_from_what_the_kernel_updated(
     assert _row_by_row(lock, 60, 17) == 60
 
 
+@pytest.mark.parametrize("text", [FEATURES, INDIRECT], ids=["direct", "indirect"])
 def test_row_by_row_every_setting_and_task_runs_left_to_numpy(
-        library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+        text: str, library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
     """The machine of every learning setting; and a recursive grammar whose derivations often go
     past the uniforms' head (the numpy path runs those task runs: every automaton is recomputed
     after them)."""
     monkeypatch.setenv(kernel.ENVIRONMENT, "1")
-    program = compile_machine(hgdl.loads(FEATURES).model, None)
+    program = compile_machine(hgdl.loads(text).model, None)
     lock = Lockstep(program, np.arange(9), None)
     lock.kernel = kernel.attach(lock, 1)
     assert lock.kernel is not None
@@ -358,3 +367,33 @@ def test_the_spread_reduced_block_by_block(use: str, monkeypatch: pytest.MonkeyP
                                       name)
         np.testing.assert_array_equal(_bits(kept[name]), _bits(expected_kept[name]), name)
     assert not whole.per_run  # no run's values kept beyond the samples
+
+
+
+@pytest.mark.parametrize("name", ["production_reliability", "production_cost",
+                                  "production_cost_function"])
+@pytest.mark.parametrize("asked", [0, 1])  # the sums, the per-run values
+def test_the_sparse_series_refuses_r_c_j(name: str, asked: int, library: kernel.Library,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without the productions' R, C, J (the sparse layout: one value per run is kept of them)
+    the C returns NOT_DERIVED when their sums or values are asked for, rather than read past
+    its buffers; the series raise."""
+    program = compile_machine(hgdl.loads(INDIRECT).model, None)
+    lock, raw = _blocks(program, 5, 6, monkeypatch, command=None)
+    block = _block_series(lock.series, True,
+                          lambda: statistics.BlockSeries(library, lock.series, lock.n))
+    assert name not in block.shapes  # not asked for by the layout itself
+    at, kt = program.top.mask.shape
+    room = np.zeros((len(raw["bp"]), lock.n, at, kt))  # where they would be written
+    addresses = block._addresses
+
+    def asking(arrays: dict[str, np.ndarray]) -> tuple[np.ndarray, ...]:
+        found = addresses(arrays)
+        found[asked][statistics.STATISTICS[name.upper()]] = room.ctypes.data
+        return found
+
+    monkeypatch.setattr(block, "_addresses", asking)
+    with pytest.raises(RuntimeError, match="R, C and J were asked"):
+        block(raw, ())
+    monkeypatch.setattr(block, "_addresses", addresses)
+    block(raw, ())  # asked for nothing it does not compute: the series

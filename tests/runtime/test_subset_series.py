@@ -24,7 +24,8 @@ from hgdl.runtime import series as series_module
 from hgdl.runtime.results import Results
 from hgdl.runtime.subset_means import SubsetMeans
 from hgdl.runtime.subset_series import Compressed, Compressor, SubsetSums, merge, sparse
-from tests.runtime.test_kernel_series import counted_rows
+from tests.runtime.test_kernel import EXAMPLES
+from tests.runtime.test_kernel_series import INDIRECT, counted_rows
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "bench"))
 
@@ -80,9 +81,9 @@ def _simulate(monkeypatch: pytest.MonkeyPatch, use: str, sparse: bool, jobs: int
     with monkeypatch.context() as m:
         m.setenv(kernel.ENVIRONMENT, use)
         if sparse:  # the sparse layout though the machine is small (model.cost.sparse_pays)
-            m.setattr(cost, "SPARSE_RUNS", 0)
+            m.setattr(cost, "sparse_pays", lambda *counts: True)
         else:
-            m.setattr(series_module, "sparse", lambda program: False)
+            m.setattr(series_module, "sparse", lambda *counts: False)
         if block_bytes is not None:  # blocks of one task run
             m.setattr(accumulation, "BLOCK_BYTES", block_bytes)
         return hgdl.loads(CHAINS).simulate(jobs=jobs, samples=2)
@@ -130,11 +131,40 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     assert _texts(sparse, tmp_path / "sparse") == _texts(dense, tmp_path / "dense")
 
 
+@pytest.mark.parametrize("use", ["1", "0"])
+def test_every_learning_setting_in_the_sparse_layout(
+        use: str, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """The machine of every learning setting but direct reinforcement (empty productions, whose
+    R is the empty reliability; a production of ten events, whose R and C the derivation sums
+    pairwise; recursion; two commands; forgetting; regret): the sparse layout's bits are the
+    dense layout's, in one group and in two."""
+    machine = hgdl.loads(INDIRECT)
+    program = machine.program
+    assert not program.direct.any() and kernel.unsupported(program) is None
+    assert (program.production_events >= 0).sum(axis=1).max() >= 10
+    assert any(not p.events for p in machine.model.productions)
+    for jobs in (1, 2):
+        with monkeypatch.context() as m:
+            m.setenv(kernel.ENVIRONMENT, use)
+            m.setattr(series_module, "sparse", lambda *counts: False)
+            dense = machine.simulate(jobs=jobs, iterations=25, samples=2)
+        with monkeypatch.context() as m:
+            m.setenv(kernel.ENVIRONMENT, use)
+            m.setattr(cost, "sparse_pays", lambda *counts: True)
+            sparse = machine.simulate(jobs=jobs, iterations=25, samples=2)
+        assert isinstance(sparse.means["production_cost"], SubsetMeans)
+        assert list(sparse.means) == list(dense.means)
+        for name, values in dense.means.items():
+            np.testing.assert_array_equal(_bits(sparse.means[name]), _bits(values),
+                                          err_msg=name)
+        assert _texts(sparse, tmp_path / f"s{jobs}") == _texts(dense, tmp_path / f"d{jobs}")
+
+
 def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -> None:
     """Indexed with the automata second (an automaton, a slice, arrays of automata and slots,
     in any order and repeated), a mean series makes only those, with the bits of the whole."""
     monkeypatch.setenv(kernel.ENVIRONMENT, "0")
-    monkeypatch.setattr(cost, "SPARSE_RUNS", 0)
+    monkeypatch.setattr(cost, "sparse_pays", lambda *counts: True)
     results = hgdl.loads(CHAINS).simulate()
     automata = np.array([40, 3, 3, 71, 0])
     slots = np.array([1, 0, 2, 1, 0])
@@ -154,18 +184,110 @@ def test_the_means_made_for_the_automata_read(monkeypatch: pytest.MonkeyPatch) -
         assert lazy.shape == whole.shape and len(lazy) == len(whole)
 
 
+def test_the_means_behave_as_the_dense_layouts_arrays(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The ndarray attributes and methods a user calls on ``results.means`` give, in the sparse
+    layout, the dense layout's values bit for bit."""
+    dense = _simulate(monkeypatch, "0", False, 1, None)
+    sparse = _simulate(monkeypatch, "0", True, 1, None)
+    calls = {
+        "max": lambda a: a.max(), "sum": lambda a: a.sum(axis=0), "copy": lambda a: a.copy(),
+        "astype": lambda a: a.astype(np.float32), "T": lambda a: a.T,
+        "mean": lambda a: a.mean(axis=(0, 1)), "index": lambda a: a[3, 5:9],
+        "tolist": lambda a: np.array(a.tolist()), "iter": lambda a: np.array(list(a)),
+        "ufunc": lambda a: np.maximum(a, 0.5) + a, "compare": lambda a: a > 0.5,
+    }
+    for name in ("production_probability", "production_cost_function", "subset_updates"):
+        lazy, array = sparse.means[name], dense.means[name]
+        assert isinstance(lazy, SubsetMeans)
+        assert (lazy.size, lazy.shape, lazy.dtype, lazy.ndim, len(lazy)) == (
+            array.size, array.shape, array.dtype, array.ndim, len(array))
+        for call, f in calls.items():
+            got, want = np.asarray(f(lazy)), np.asarray(f(array))
+            assert got.dtype == want.dtype and got.shape == want.shape, (name, call)
+            assert got.tobytes() == want.tobytes(), (name, call)
+    with pytest.raises(AttributeError, match="no attribute 'frobnicate'"):
+        sparse.means["production_probability"].frobnicate  # noqa: B018
+
+
+def test_np_array_of_the_means_is_a_copy(monkeypatch: pytest.MonkeyPatch) -> None:
+    """numpy's copy protocol: ``np.array`` (copy True) and ``.copy()`` are new arrays, changing
+    them leaves the results alone; ``np.asarray`` is the means themselves, as for an ndarray;
+    ``copy=False`` with a conversion is numpy's error."""
+    results = _simulate(monkeypatch, "0", True, 1, None)
+    means = results.means["production_reliability"]
+    before = np.array(means)
+    for copied in (np.array(means), np.array(means, dtype=np.float64), means.copy()):
+        copied[:] = -1
+        np.testing.assert_array_equal(np.asarray(means), before)
+    assert np.asarray(means) is np.asarray(means)
+    assert np.array(means, copy=False) is np.asarray(means)
+    assert np.asarray(means, dtype=np.float32).dtype == np.float32
+    with pytest.raises(ValueError, match="without a copy"):
+        np.array(means, dtype=np.float32, copy=False)
+
+
 def test_the_layout_follows_the_machines_width() -> None:
-    """The sparse layout where the subset automata's dense series would outweigh the runs'
-    event estimates (many macro-states: 12 binary variables, 4096 subset automata for 24 event
-    automata), the dense one for a small machine (whose runs may be many) and where a subset is
-    directly reinforced."""
-    wide = generated.state_variables(12)
-    assert sparse(hgdl.loads(wide).program)
-    assert not sparse(hgdl.loads(generated.state_variables(8)).program)
-    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program)
-    assert not sparse(hgdl.loads(CHAINS).program)
-    direct = wide.replace("    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
-    assert not sparse(hgdl.loads(direct).program)
+    """The sparse layout where the subset automata's dense series and per-run values would
+    outweigh the runs' event estimates (many macro-states for few event automata: 12 binary
+    variables, 4096 subset automata for 24 event automata, 1000 x 50; up to 214 task runs of
+    many runs), the dense one for a small machine of many runs and task runs and where a subset
+    is directly reinforced."""
+    wide = hgdl.loads(generated.state_variables(12)).program
+    assert sparse(wide, 1000, 50) and sparse(wide, 10**5, 214) and not sparse(wide, 10**5, 215)
+    assert not sparse(hgdl.loads(generated.state_variables(8)).program, 1000, 50)
+    assert not sparse(hgdl.loads(generated.markov_machine(1000, 600)).program, 1000, 600)
+    assert not sparse(hgdl.loads(CHAINS).program, 1000, 30)
+    direct = generated.state_variables(12).replace(
+        "    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1)
+    assert not sparse(hgdl.loads(direct).program, 1, 1)
+
+
+@pytest.mark.parametrize(("runs", "iterations"), [(1, 50), (10, 50), (1000, 50), (1000, 1000)])
+def test_the_models_and_the_programs_layout_agree(runs: int, iterations: int) -> None:
+    """``hgdl check``'s layout (:func:`hgdl.model.cost.sparse_layout`, counted on the model) is
+    the simulation's (:func:`hgdl.runtime.subset_series.sparse`, on the program), on the
+    examples and 8 to 12 binary variables (directly reinforced or not), for few and many runs."""
+    texts = [p.read_text() for p in sorted(EXAMPLES.glob("*.hgd"))]
+    texts += [generated.state_variables(n) for n in range(8, 13)]
+    texts += [generated.state_variables(n).replace(
+        "    S -> ", "    learning S { reinforcement direct }\n    S -> ", 1) for n in (8, 12)]
+    chosen = set()
+    for text in texts:
+        machine = hgdl.loads(text)
+        chosen.add(layout := sparse(machine.program, runs, iterations))
+        assert cost.sparse_layout(machine.model, runs, iterations) is layout, machine.model.name
+    assert chosen == ({True, False} if iterations < 1000 else {False})
+
+
+@pytest.mark.parametrize(("runs", "chosen"), [(10, True), (1000, False)])
+def test_the_layout_is_chosen_for_the_simulations_runs(
+        runs: int, chosen: bool, monkeypatch: pytest.MonkeyPatch) -> None:
+    """6 binary variables, 10 task runs: in the sparse layout for 10 runs, the dense one for
+    1000, whichever holds the smaller series (:func:`hgdl.model.cost.series_bytes`), in every
+    group of runs, as ``hgdl check`` estimates it; the other layout forced gives the same
+    bits."""
+    text = generated.state_variables(6, runs=runs, iterations=10)
+    machine = hgdl.loads(text)
+    program = machine.program
+    ab, kb = program.bottom.mask.shape
+    at, kt = program.top.mask.shape
+    layouts = {layout: cost.series_bytes(ab, kb, at, kt, runs, 10, steps)
+               for layout, steps in ((False, None), (True, machine.model.max_derivation_steps))}
+    assert sparse(program, runs, 10) is chosen is (layouts[True] < layouts[False])
+    assert cost.sparse_layout(machine.model) is chosen
+    assert dict(cost.estimate(machine.model).parts)["the recorded series"] == layouts[chosen]
+    monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    results = machine.simulate(jobs=2)
+    assert isinstance(results.means["production_probability"], SubsetMeans) is chosen
+    with monkeypatch.context() as m:
+        if chosen:
+            m.setattr(series_module, "sparse", lambda *counts: False)
+        else:
+            m.setattr(cost, "sparse_pays", lambda *counts: True)
+        other = machine.simulate(jobs=2)
+    assert isinstance(other.means["production_probability"], SubsetMeans) is not chosen
+    for name, values in other.means.items():
+        np.testing.assert_array_equal(_bits(results.means[name]), _bits(values), err_msg=name)
 
 
 def _sums(rng: np.random.Generator, iterations: int, automata: int) -> np.ndarray:
@@ -196,10 +318,15 @@ def test_compressed_sums_are_the_sums(block: int) -> None:
         np.testing.assert_array_equal(held.at(everyone[::-3]), sums[:, ::-3])
         parts.append((sums, held))
     events = {"event_reliability": np.ones((20, 2, 4)), "event_cost": np.zeros((20, 2, 4))}
-    merged = merge([SubsetSums({"production_probability": held}, events) for _, held in parts])
+    merged = merge([SubsetSums({"production_probability": held}, events, 2)
+                    for _, held in parts])
     np.testing.assert_array_equal(merged.own["production_probability"].at(np.arange(30)),
                                   parts[0][0] + parts[1][0])
-    assert merged.events["event_reliability"].shape == (20, 4, 4)
+    assert merged.events["event_reliability"].shape == (20, 4, 4) and merged.runs == 4
+    # a group of 3 runs stopped before its first block (none recorded: every group truncated to
+    # 0 task runs) keeps its runs on the event estimates' runs axis
+    stopped = [SubsetSums({}, {k: v[:0] for k, v in events.items()}, 2), SubsetSums({}, {}, 3)]
+    assert merge(stopped).events["event_cost"].shape == (0, 5, 4)
     assert Compressor().compressed(20) is None
     empty = Compressed(np.zeros((3, 2), dtype=np.int64), np.zeros(0, dtype=np.intp),
                        np.zeros((4, 0, 2), dtype=np.int64))
