@@ -39,15 +39,6 @@ Tables = dict[str, Any]
 _LOADED: dict[str, Tables | None] = {}
 
 
-def _cache_dir() -> str:
-    """``$HGDL_CACHE_DIR``, else ``~/.cache/hgdl`` (:func:`hgdl.files.cache_folder`: a name,
-    :mod:`pathlib` is not imported); :class:`~hgdl.files.NoCacheFolder` (an OSError) when there
-    is no home directory."""
-    from hgdl.files import cache_folder
-
-    return cache_folder()
-
-
 def lark_version() -> str | None:
     """The installed Lark's version, read from its package file without importing it."""
     import importlib.util
@@ -75,9 +66,11 @@ def cache_file(grammar: str, version: str) -> Path:
 
 
 def _cache_path(grammar: str, version: str) -> str:
+    from hgdl.files import cache_folder  # (OSError, NoCacheFolder, without a home directory)
+
     crc = zlib.crc32(grammar.encode("utf-8"))
     tag = sys.implementation.cache_tag or "python"
-    return os.path.join(_cache_dir(), "grammar", f"hgd-{crc:08x}-lark{version}-{tag}.marshal")
+    return os.path.join(cache_folder(), "grammar", f"hgd-{crc:08x}-lark{version}-{tag}.marshal")
 
 
 def load(grammar: str) -> Tables | None:

@@ -231,11 +231,11 @@ def _load(name: str, description: str) -> dict[str, tuple[Any, ...]] | None:
 
 # ----------------------------------------------------------------------------- the cache
 def _cache_file(key: tuple[Any, ...]) -> str:
-    from hgdl.language.tables import _cache_dir
+    from hgdl.files import cache_folder
 
     crc = zlib.crc32(repr(key).encode("utf-8"))
     tag = sys.implementation.cache_tag or "python"
-    return os.path.join(_cache_dir(), "sources", f"{crc:08x}-{tag}.marshal")
+    return os.path.join(cache_folder(), "sources", f"{crc:08x}-{tag}.marshal")
 
 
 def _cached(key: tuple[Any, ...]) -> tuple[dict[str, tuple[Any, ...]], list[str]] | None:

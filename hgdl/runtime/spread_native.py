@@ -14,7 +14,7 @@ compiled part of hgdl is (:mod:`hgdl.native`).
 from __future__ import annotations
 
 import ctypes
-from pathlib import Path
+import os
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,7 @@ from hgdl.runtime.kernel import _enum
 __all__ = ["KINDS", "load", "scan"]
 
 _NAME = "spread_kernel"
-_SOURCE = native.source(Path(__file__).with_name("kernel") / "spread_kernel.c")
+_SOURCE = native.source(os.path.join(os.path.dirname(__file__), "kernel", "spread_kernel.c"))
 _FLAGS = (*native.FLAGS, "-O3", "-funroll-loops", "-ffp-contract=off", "-fno-strict-aliasing")
 _LOADED: dict[str, Any] = {}
 _POINTER = ctypes.c_void_p
