@@ -56,7 +56,7 @@ keeps the promise declares it again (:func:`is_thread_safe`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from hgdl.records import frozen
@@ -116,14 +116,15 @@ class Batch:
         runs: indices of the sample functions, shape ``(b,)``, increasing.
         iteration: the task run (0-based).
         worlds: each run's world model (entries None if the machine declares none).
-        rngs: each run's own random generator.
+        rngs: each run's own random generator (a sequence: the runtime's makes the
+            generators when one is first read).
         states: each run's true environment state.
     """
 
     runs: np.ndarray
     iteration: int
     worlds: tuple[Any, ...]
-    rngs: tuple[np.random.Generator, ...]
+    rngs: Sequence[np.random.Generator]
     states: tuple[Mapping[str, str], ...]
 
     def __len__(self) -> int:

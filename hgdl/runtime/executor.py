@@ -123,7 +123,7 @@ class Executor:
     ) -> None:
         self.program = program
         self.worlds = worlds  # shared with the caller, which may renew its entries
-        self.rngs = list(rngs)
+        self.rngs = rngs  # (a PlantStreams makes its generators when first read)
         self.run_ids = run_ids
         machine = program.machine
         kb = program.bottom.width

@@ -36,7 +36,7 @@ from hgdl.runtime.kernel.statistics import block_series
 from hgdl.runtime.program import Program
 from hgdl.runtime.regret import known_table
 from hgdl.runtime.series import Series
-from hgdl.runtime.streams import choice_generators, plant_generators
+from hgdl.runtime.streams import ChoiceStreams, PlantStreams
 from hgdl.runtime.uniforms import Layout, Overflow, TaskUniforms, pick, task_width, widened
 from hgdl.runtime.views import Views, detects
 from hgdl.runtime.world_hooks import WorldHooks
@@ -126,8 +126,11 @@ class Lockstep:
             program.production_events.shape[1],
         )
         seed = program.seed
-        self.choice_rngs = choice_generators(seed, self.run_ids)
-        self.plant_rngs = plant_generators(seed, self.run_ids)
+        #: every run's choice stream (drawn in C by the compiled kernel until a numpy
+        #: generator of it is asked for: :attr:`choice_rngs`) and plant generator (made when
+        #: first read)
+        self.choice = ChoiceStreams(seed, self.run_ids)
+        self.plant_rngs = PlantStreams(seed, self.run_ids)
         self.overflow = Overflow(seed, self.run_ids)  # derivations past the layout's head
         #: the width of the task arrays: the longest task so far (hgdl.model.cost.task_width)
         self.width = task_width(self.layout.length, self.layout.positions)
@@ -167,6 +170,12 @@ class Lockstep:
                              else iterations)
         #: steps 4-7 compiled (hgdl.runtime.kernel), chosen by :meth:`run`; None: numpy
         self.kernel: Any = None
+
+    @property
+    def choice_rngs(self) -> list[np.random.Generator]:
+        """Every run's choice generator (numpy's; made, where the kernel drew in C, at the state
+        it drew to)."""
+        return self.choice.generators
 
     def renew_worlds(self) -> None:
         """Give every run a new world model (a fresh sample function's), in place."""

@@ -15,13 +15,13 @@ example's grammar) draws the rest from :func:`overflow_generator` (:mod:`hgdl.ru
 
 from __future__ import annotations
 
-from typing import Any
+from collections.abc import Callable, Iterator, Sequence
+from typing import overload
 
 import numpy as np
-from numpy.random.bit_generator import ISpawnableSeedSequence
 
-__all__ = ["choice_generator", "choice_generators", "overflow_generator", "plant_generator",
-           "plant_generators", "sensor_generator"]
+__all__ = ["ChoiceStreams", "PlantStreams", "choice_generator", "choice_generators",
+           "overflow_generator", "plant_generator", "plant_generators", "sensor_generator"]
 
 # numpy's SeedSequence hash (numpy/random/bit_generator.pyx, after M. E. O'Neill's seed_seq)
 _INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43B0D7E5, 0x931E8875, 0x8B51F9DD, 0x58F38DED
@@ -60,40 +60,6 @@ def choice_generators(seed: int, runs: np.ndarray) -> list[np.random.Generator]:
 def plant_generators(seed: int, runs: np.ndarray) -> list[np.random.Generator]:
     """:func:`plant_generator` of every run of ``runs``, as :func:`choice_generators`."""
     return _generators(seed, runs, 1)
-
-
-class _Seeded(ISpawnableSeedSequence):
-    """``SeedSequence(seed, spawn_key=key)`` whose first four uint64 words (what PCG64 reads)
-    were computed beforehand: asked for them, it gives them; anything else (other words, its
-    pool and entropy, spawning children) is the real SeedSequence's, made when first needed."""
-
-    __slots__ = ("_key", "_real", "_seed", "_words")
-
-    def __init__(self, seed: int, key: tuple[int, int], words: np.ndarray) -> None:
-        self._seed, self._key, self._words = seed, key, words
-        self._real: np.random.SeedSequence | None = None
-
-    def real(self) -> np.random.SeedSequence:
-        """The SeedSequence this stands for."""
-        if self._real is None:
-            self._real = np.random.SeedSequence(self._seed, spawn_key=self._key)
-        return self._real
-
-    def generate_state(self, n_words: int, dtype: Any = np.uint32) -> np.ndarray:
-        if n_words == _WORDS and np.dtype(dtype) == np.uint64:
-            return self._words.copy()
-        return self.real().generate_state(n_words, dtype)
-
-    def spawn(self, n_children: int) -> list[np.random.SeedSequence]:  # type: ignore[override]
-        return self.real().spawn(n_children)
-
-    def __reduce_ex__(self, protocol: Any) -> Any:  # pickled and copied as the real one
-        return self.real().__reduce_ex__(protocol)
-
-    def __getattr__(self, name: str) -> Any:  # entropy, spawn_key, pool, state, ...
-        if name.startswith("_"):  # e.g. ``_real`` before __init__ (copy, pickle): no recursion
-            raise AttributeError(name)
-        return getattr(self.real(), name)
 
 
 def _hash_step(value: np.ndarray, constant: int, mult: int) -> tuple[np.ndarray, int]:
@@ -145,12 +111,104 @@ def _words(seed: int, runs: np.ndarray, stream: int) -> np.ndarray:
     return out.astype("<u4").view("<u8").astype(np.uint64)
 
 
+def _seedable(seed: int, runs: np.ndarray) -> bool:
+    """Whether :func:`_words` computes the seed sequences of ``seed`` and ``runs`` (a
+    non-negative integer seed, run indices of 32 bits)."""
+    return isinstance(seed, int | np.integer) and seed >= 0 and (
+        not len(runs) or bool(runs.min() >= 0 and runs.max() < 2**32))
+
+
 def _generators(seed: int, runs: np.ndarray, stream: int) -> list[np.random.Generator]:
+    """The generators of ``stream`` (0: choices, 1: plant) of every run of ``runs``."""
+    from hgdl.runtime.seeded import Seeded
+
     runs = np.asarray(runs, dtype=np.int64)
-    if not isinstance(seed, int | np.integer) or seed < 0 or (
-            len(runs) and not (runs.min() >= 0 and runs.max() < 2**32)):
+    if not _seedable(seed, runs):
         one = (choice_generator, plant_generator)[stream]
         return [one(seed, int(r)) for r in runs]
     words = _words(int(seed), runs, stream)
-    return [np.random.Generator(np.random.PCG64(_Seeded(int(seed), (int(r), stream), w)))
+    return [np.random.Generator(np.random.PCG64(Seeded(int(seed), (int(r), stream), w)))
             for r, w in zip(runs.tolist(), words, strict=True)]
+
+
+class PlantStreams(Sequence["np.random.Generator"]):
+    """:func:`plant_generators` of a group's runs, made when one is first read (all of them
+    then): a world model that never draws (a table-driven scenario's, which only feeds the
+    triggers) costs none, nor the import of ``numpy.random``."""
+
+    def __init__(self, seed: int, runs: np.ndarray) -> None:
+        self.seed, self.runs = seed, np.asarray(runs, dtype=np.int64)
+        self._made: list[np.random.Generator] | None = None
+
+    @property
+    def made(self) -> list[np.random.Generator]:
+        """The generators, made now if not yet."""
+        if self._made is None:
+            self._made = _generators(self.seed, self.runs, 1)
+        return self._made
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    @overload
+    def __getitem__(self, index: int) -> np.random.Generator: ...
+    @overload
+    def __getitem__(self, index: slice) -> list[np.random.Generator]: ...
+    def __getitem__(self, index: int | slice) -> np.random.Generator | list[np.random.Generator]:
+        return self.made[index]
+
+    def __iter__(self) -> Iterator[np.random.Generator]:
+        return iter(self.made)
+
+
+class ChoiceStreams:
+    """The choice streams of a group's runs (:func:`choice_generator` of each), drawn in C
+    until a numpy generator of them is asked for.
+
+    The compiled kernel (:mod:`hgdl.runtime.kernel`) runs numpy's PCG64 on its own copy of
+    each run's state (:meth:`states`), with numpy's bits; :attr:`generators` makes the numpy
+    generators from where those states are, and from then on the kernel draws through them,
+    so a run's numbers are the same whoever draws them.  A simulation that only ever draws in
+    C never imports ``numpy.random``.
+    """
+
+    def __init__(self, seed: int, runs: np.ndarray) -> None:
+        self.seed, self.runs = seed, np.asarray(runs, dtype=np.int64)
+        self._generators: list[np.random.Generator] | None = None
+        #: each run's PCG64 state in C: (runs, 4) uint64, the state's high and low words, the
+        #: increment's (None: not seeded, or the numpy generators hold the streams)
+        self._states: np.ndarray | None = None
+
+    def __len__(self) -> int:
+        return len(self.runs)
+
+    def states(self, seed: Callable[[int, int, int], None]) -> np.ndarray | None:
+        """Each run's PCG64 state for the C to draw from and advance in place, seeded on first
+        use by ``seed(n, words, states)`` (the kernel's ``hlsa_pcg64_seed``: the state numpy's
+        PCG64 starts from, given the seed sequence's four uint64 words); None once the numpy
+        generators hold the streams, or for a seed that :func:`_words` does not compute."""
+        if self._generators is not None or not _seedable(self.seed, self.runs):
+            return None
+        if self._states is None:
+            words = np.ascontiguousarray(_words(int(self.seed), self.runs, 0))
+            states = np.empty((len(self.runs), 4), dtype=np.uint64)
+            seed(len(self.runs), words.ctypes.data, states.ctypes.data)
+            self._states = states
+        return self._states
+
+    @property
+    def generators(self) -> list[np.random.Generator]:
+        """Each run's numpy generator, made now if not yet: from the seed sequence, at the
+        state the C drew its stream to (then the C states are given up)."""
+        if self._generators is None:
+            made = _generators(self.seed, self.runs, 0)
+            if self._states is not None:
+                for g, (high, low, inc_high, inc_low) in zip(made, self._states.tolist(),
+                                                             strict=True):
+                    g.bit_generator.state = {
+                        "bit_generator": "PCG64",
+                        "state": {"state": high << 64 | low, "inc": inc_high << 64 | inc_low},
+                        "has_uint32": 0, "uinteger": 0}
+                self._states = None
+            self._generators = made
+        return self._generators

@@ -18,7 +18,7 @@ receives are read-only mappings shared by the runs in the same state.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from types import MappingProxyType
 from typing import Any
 
@@ -28,6 +28,7 @@ from hgdl.errors import HgdlRuntimeError
 from hgdl.protocol import Batch
 from hgdl.runtime import workers
 from hgdl.runtime.program import Program
+from hgdl.runtime.streams import PlantStreams
 
 #: per-run hook -> its batched form
 BATCHED_FORMS = {"begin_task": "begin_tasks", "features": "features_of"}
@@ -62,15 +63,16 @@ class WorldHooks:
         program: the compiled program (its state variables and world declaration).
         worlds: each run's world model, shared with the caller (which may renew its entries:
             call :meth:`renewed` then).
-        rngs: each run's plant generator.
+        rngs: each run's plant generator (a sequence the batches hold as it is: a
+            :class:`~hgdl.runtime.streams.PlantStreams` makes its generators when first read).
         run_ids: each run's sample-function index.
     """
 
-    def __init__(self, program: Program, worlds: list[Any], rngs: list[np.random.Generator],
+    def __init__(self, program: Program, worlds: list[Any], rngs: Sequence[np.random.Generator],
                  run_ids: np.ndarray) -> None:
         self.program = program
         self.worlds = worlds
-        self.rngs = tuple(rngs)
+        self.rngs = rngs if isinstance(rngs, PlantStreams) else tuple(rngs)
         self.run_ids = run_ids
         world = program.machine.world
         self.where = f"{world.span}: " if world is not None and world.span else ""

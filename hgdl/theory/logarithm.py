@@ -24,14 +24,21 @@ Array = NDArray[np.float64]
 _ROUTE: list[bool] = []  # [numpy's log2 gives the C library's bits], decided at first use
 
 
+def _spread(count: int, step: float) -> Array:
+    """``count`` points of [0, 1) spread evenly without a pattern the logarithm's routines
+    could follow: the fractional parts of ``i * step`` for an irrational ``step`` (a Weyl
+    sequence; no random generator, whose import a simulation would otherwise pay)."""
+    values: Array = np.arange(1, count + 1, dtype=np.float64) * step % 1.0
+    return values
+
+
 def _probe() -> Array:
     """Arguments spread over the whole range of positive doubles, and many near 1 (where the
     SIMD and scalar routines differ most), fixed so every process decides the same way."""
-    rng = np.random.default_rng(20260217)
     return np.concatenate([
-        np.exp2(rng.uniform(-1074.0, 1024.0, 4096)),
-        rng.uniform(0.0, 1.0, 4096),
-        1.0 + rng.uniform(-2.0 ** -8, 2.0 ** -8, 2048),
+        np.exp2(-1074.0 + 2098.0 * _spread(4096, 0.6180339887498949)),  # (sqrt(5) - 1) / 2
+        _spread(4096, 0.41421356237309515),  # sqrt(2) - 1
+        1.0 + 2.0 ** -8 * (2.0 * _spread(2048, 0.7320508075688772) - 1.0),  # sqrt(3) - 1
         np.arange(1.0, 2049.0),
     ])
 

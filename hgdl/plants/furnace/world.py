@@ -85,7 +85,7 @@ class _Begun:
     mutable state.
     """
 
-    def __init__(self, worlds: tuple[Any, ...], rngs: tuple[Any, ...],
+    def __init__(self, worlds: tuple[Any, ...], rngs: Sequence[Any],
                  states: tuple[Mapping[str, str], ...]) -> None:
         self.worlds, self.rngs, self.states = worlds, rngs, states
         self.begun = 0
@@ -204,7 +204,11 @@ class FurnaceWorld:
         self._group: _Begun | None = None
         self._owed = 0
         self._mark = 0
-        self._rng: np.random.Generator | None = None
+        #: the generators of the last group this world began a task run in, and this world's
+        #: place among them (its generator is read when a draw is made: a batch's generators
+        #: may be made only then, hgdl.runtime.streams.PlantStreams)
+        self._rngs: Sequence[np.random.Generator] = ()
+        self._at = 0
         self.window = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
                                     flow=float(glass_flow), start_distance=float(start_distance),
@@ -295,9 +299,13 @@ class FurnaceWorld:
                 and group.states == batch.states):
             group.begun += 1
             return
-        group = _Begun(batch.worlds, batch.rngs, batch.states)
+        rngs = batch.rngs
+        group = _Begun(batch.worlds, rngs, batch.states)
+        if len(rngs) != len(batch.worlds):
+            raise ValueError(f"FurnaceWorld.begin_tasks: {len(batch.worlds)} worlds, "
+                             f"{len(rngs)} generators")
         # (setting ``nitrogen`` first marks the world's last group not fresh: it leaves it)
-        for w, state, rng in zip(batch.worlds, batch.states, batch.rngs, strict=True):
+        for i, (w, state) in enumerate(zip(batch.worlds, batch.states, strict=True)):
             fuel = state.get("fuel", "methane")
             if fuel == "methane":
                 w.nitrogen = 0.0
@@ -308,14 +316,19 @@ class FurnaceWorld:
             if w.applied_heat is not None:  # the last task run's batch balance
                 w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
                 group.resting = False
-            if w._undrawn and w._rng is not rng:  # another generator: the draws due from the last
-                settle([w])
+            if w._undrawn and (w._rngs is not rngs or w._at != i) and w._rng is not rngs[i]:
+                settle([w])  # another generator: the draws due from the last one first
             owed = w._undrawn + 1
-            w._rng = rng
+            w._rngs, w._at = rngs, i
             w._group = group
             w._owed, w._mark = owed, 0
             w.window = None
         group.fresh = True
+
+    @property
+    def _rng(self) -> np.random.Generator | None:
+        """The generator of this world's draws (None before its first task run)."""
+        return self._rngs[self._at] if self._rngs else None
 
     def _draw(self) -> float:
         """Make the draws of the task runs begun so far; returns ln kappa of the last one."""

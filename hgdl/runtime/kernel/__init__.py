@@ -119,12 +119,15 @@ def mode() -> str:
 @frozen
 class Library:
     """The kernel's C functions: one task run of every run; a block's changes and series; a
-    block of uniforms from every run's bit generator."""
+    block of uniforms from every run's bit generator, or from its PCG64 state in C (and those
+    states seeded)."""
 
     task_run: Any
     block_series: Any
     block_changes: Any
     uniforms: Any
+    pcg64_uniforms: Any
+    pcg64_seed: Any
 
 
 def _open(name: str, path: str) -> Library:
@@ -138,7 +141,11 @@ def _open(name: str, path: str) -> Library:
     uniforms = library.hlsa_uniforms
     uniforms.argtypes = [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 2
     uniforms.restype = None
-    return Library(task_run, block_series, block_changes, uniforms)
+    pcg64_uniforms, pcg64_seed = library.hlsa_pcg64_uniforms, library.hlsa_pcg64_seed
+    pcg64_uniforms.argtypes = [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 2
+    pcg64_seed.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 2
+    pcg64_uniforms.restype = pcg64_seed.restype = None
+    return Library(task_run, block_series, block_changes, uniforms, pcg64_uniforms, pcg64_seed)
 
 
 def _bit_generator(generator: np.random.Generator) -> int:
@@ -281,10 +288,9 @@ class Kernel:
         per_call = {"U", "ISSUED", "BELIEVED", "TRUE_STATE", "TASKS", "APPLIED", "LENGTHS",
                     "AUTOMATA", "SLOTS", "MET", "SPENT", "EXECUTIONS", "CODES"}
         per_call |= {prefix + key for prefix, _ in self._states for key, _ in self._names}
-        #: every run's bit generator (the choice streams, alive with the lockstep's
-        #: choice_rngs), for :meth:`draw`: the group's own, so drawn without their locks
-        self._generators = np.array([_bit_generator(g) for g in lockstep.choice_rngs],
-                                    dtype=np.uintp)
+        #: every run's bit generator (the choice streams' numpy generators, once made), for
+        #: :meth:`draw`: the group's own, so drawn without their locks
+        self._generators: np.ndarray | None = None
         # every pointer of the C layout is set, here or at every call (never a null one)
         assert set(constants) | {"SCRATCH"} | per_call == set(POINTERS), set(POINTERS)
 
@@ -308,6 +314,15 @@ class Kernel:
             raise ValueError("simulation kernel: the uniforms' block is not (task runs, runs, "
                              "size) doubles")
         rows, _, size = block.shape
+        streams = self.lockstep.choice
+        states = streams.states(self.library.pcg64_seed)
+        if states is not None:  # no numpy generator made: their PCG64 in C
+            self.library.pcg64_uniforms(self.n, rows, size, size, self.n * size,
+                                        states.ctypes.data, block.ctypes.data)
+            return
+        if self._generators is None:
+            self._generators = np.array([_bit_generator(g) for g in streams.generators],
+                                        dtype=np.uintp)
         self.library.uniforms(self.n, rows, size, size, self.n * size,
                               self._generators.ctypes.data, block.ctypes.data)
 

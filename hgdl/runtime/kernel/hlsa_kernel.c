@@ -74,6 +74,63 @@ void hlsa_uniforms(int64_t n, int64_t rows, int64_t size, int64_t run_stride,
     }
 }
 
+/* numpy's PCG64 (numpy/random/src/pcg64/pcg64.h: M. E. O'Neill's 128-bit LCG, multiplier
+ * PCG_DEFAULT_MULTIPLIER_128, with the XSL-RR output), with numpy's bits, for the choice streams
+ * while no numpy Generator of them exists (hgdl/runtime/streams.py: ChoiceStreams).  A run's
+ * state is four uint64: the LCG's state (high, low), then its increment (high, low). */
+typedef __uint128_t pcg128_t;
+#define PCG64_MULTIPLIER (((pcg128_t)0x2360ED051FC65DA4ULL << 64) | 0x4385DF649FCCF645ULL)
+
+static inline pcg128_t pcg64_load(const uint64_t *words)
+{
+    return ((pcg128_t)words[0] << 64) | words[1];
+}
+
+static inline void pcg64_store(uint64_t *words, pcg128_t value)
+{
+    words[0] = (uint64_t)(value >> 64);
+    words[1] = (uint64_t)value;
+}
+
+/* The states numpy's PCG64(seed_sequence) starts from, for n runs: words (n, 4) are each run's
+ * seed_sequence.generate_state(4, uint64); pcg64_set_seed(seed = w0 << 64 | w1,
+ * inc = w2 << 64 | w3): state 0, increment 2 inc + 1, one step, state += seed, one step. */
+void hlsa_pcg64_seed(int64_t n, const uint64_t *words, uint64_t *states)
+{
+    for (int64_t r = 0; r < n; r++) {
+        const pcg128_t seed = pcg64_load(words + 4 * r);
+        const pcg128_t inc = (pcg64_load(words + 4 * r + 2) << 1) | 1u;
+        pcg128_t state = inc;  /* 0 * multiplier + inc */
+        state += seed;
+        state = state * PCG64_MULTIPLIER + inc;
+        pcg64_store(states + 4 * r, state);
+        pcg64_store(states + 4 * r + 2, inc);
+    }
+}
+
+/* hlsa_uniforms from the runs' PCG64 states (hlsa_pcg64_seed), advanced in place: numpy's
+ * next_double of PCG64, (next64 >> 11) * 2^-53, where next64 steps the LCG and returns
+ * rotr64(high ^ low, state >> 122) of the new state. */
+void hlsa_pcg64_uniforms(int64_t n, int64_t rows, int64_t size, int64_t run_stride,
+                         int64_t row_stride, uint64_t *states, double *out)
+{
+    for (int64_t r = 0; r < n; r++) {
+        pcg128_t state = pcg64_load(states + 4 * r);
+        const pcg128_t inc = pcg64_load(states + 4 * r + 2);
+        for (int64_t i = 0; i < rows; i++) {
+            double *row = out + r * run_stride + i * row_stride;
+            for (int64_t j = 0; j < size; j++) {
+                state = state * PCG64_MULTIPLIER + inc;
+                const uint64_t folded = (uint64_t)(state >> 64) ^ (uint64_t)state;
+                const unsigned rotation = (unsigned)(state >> 122);
+                const uint64_t next = (folded >> rotation) | (folded << ((-rotation) & 63u));
+                row[j] = (double)(next >> 11) * (1.0 / 9007199254740992.0);
+            }
+        }
+        pcg64_store(states + 4 * r, state);
+    }
+}
+
 int hlsa_task_run(const int64_t *dim, void *const *ptr)
 {
     const int64_t n = dim[N_RUNS], S = dim[N_STATES], L = dim[POSITIONS], D = dim[DERIVATION];
