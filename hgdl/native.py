@@ -97,9 +97,15 @@ def compiler() -> str:
 
 def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
     """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
-    import hashlib  # (here: OpenSSL's library, which ``hgdl check`` never needs)
+    try:  # CPython's own SHA-256 (the same digest as hashlib's without loading OpenSSL's
+        from _sha256 import sha256  # library, about 3 ms; ``_sha2`` from Python 3.12)
+    except ImportError:
+        try:
+            from _sha2 import sha256  # type: ignore[import-not-found, no-redef]
+        except ImportError:
+            from hashlib import sha256  # type: ignore[assignment]
 
-    digest = hashlib.sha256()
+    digest = sha256()
     for part in (source, cc, " ".join(flags), *extra):
         digest.update(part.encode())
         digest.update(b"\0")

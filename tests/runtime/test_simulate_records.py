@@ -104,7 +104,7 @@ def test_the_groups_outcome_behaves_as_a_plain_dataclass(machine: Any) -> None:
 
 
 def test_the_kernel_library_behaves_as_a_frozen_dataclass() -> None:
-    library = kernel.Library(len, abs, min, round)  # stand-ins for the C functions
+    library = kernel.Library(len, abs, min, round, max, sum)  # stand-ins for the C functions
     assert_behaves_as_its_dataclass(library, frozen=True)
     with pytest.raises(dataclasses.FrozenInstanceError):
         library.task_run = max  # type: ignore[misc]

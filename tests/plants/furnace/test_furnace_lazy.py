@@ -1,5 +1,6 @@
 """What the furnace's thesis job does not build or import: the world's estimators are built when
-an algorithm first reads them (the same estimators), and the command imports no json."""
+an algorithm first reads them (the same estimators), and the command imports no json, and, where
+the compiled kernel draws its choice streams, no numpy.random."""
 
 import ast
 import os
@@ -56,3 +57,17 @@ def test_the_thesis_command_imports_no_json():
     loaded = set(ast.literal_eval(done.stdout.strip().splitlines()[-1]))
     assert "hgdl.runtime.lockstep" in loaded and "hgdl.plants.furnace.world" in loaded
     assert "json" not in loaded
+
+
+def test_the_thesis_command_with_the_kernel_imports_no_random_generator():
+    """The kernel draws the choice streams with its own PCG64 (hgdl.runtime.streams.ChoiceStreams),
+    the world model makes no draw (no plant generator is made), the logarithm's probe draws
+    none: numpy.random (and the secrets, hmac and OpenSSL it imports) is never imported."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_KERNEL="1")
+    done = subprocess.run([sys.executable, "-c", _COMMAND, str(ROOT / "examples" / "furnace.hgd")],
+                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr
+    loaded = set(ast.literal_eval(done.stdout.strip().splitlines()[-1]))
+    assert "hgdl.runtime.kernel" in loaded and "hgdl.plants.furnace.world" in loaded
+    assert not {m for m in loaded if m.startswith("numpy.random")}
+    assert not loaded & {"secrets", "hmac", "_hashlib", "hgdl.runtime.seeded"}

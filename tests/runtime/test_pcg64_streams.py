@@ -1,0 +1,138 @@
+"""The choice streams in C (hgdl.runtime.streams.ChoiceStreams, the kernel's hlsa_pcg64_*): numpy's
+PCG64 with numpy's bits, for many seeds, sets of runs and lengths of rows; handed over to numpy
+generators at the state the C drew to; the plant generators made only when read.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hgdl
+from hgdl.runtime import kernel
+from hgdl.runtime.lockstep import Lockstep
+from hgdl.runtime.streams import ChoiceStreams, PlantStreams, choice_generator, plant_generators
+
+ROOT = Path(__file__).resolve().parents[2]
+
+pytestmark = pytest.mark.xdist_group("kernel")
+
+#: seeds of one to three 32-bit words, the largest 64-bit one, and one past it
+SEEDS = (0, 1, 7, 12345, 2**31 - 1, 2**32, 2**32 + 5, 2**63 + 11, 2**64 - 1, 2**64 + 3)
+#: sets of run indices: the first few, sparse ones up to the last 32-bit index, many
+RUNS = (np.arange(3), np.array([0, 5, 2**32 - 1]), np.arange(0, 1000, 37))
+
+
+@pytest.fixture(scope="module")
+def library(tmp_path_factory: pytest.TempPathFactory) -> kernel.Library:
+    where = tmp_path_factory.mktemp("kernel-cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("HGDL_CACHE_DIR", str(where))
+    mp.setattr(kernel, "_LOADED", {})
+    try:
+        found = kernel.load(build=True)
+    finally:
+        mp.undo()
+    assert found is not None, "the C compiler must work for these tests"
+    return found
+
+
+def _draw(library: kernel.Library, streams: ChoiceStreams, rows: int, size: int) -> np.ndarray:
+    """(rows, runs, size) uniforms from the streams' C states, as Kernel.draw lays them out."""
+    states = streams.states(library.pcg64_seed)
+    assert states is not None
+    n = len(streams)
+    block = np.empty((rows, n, size))
+    library.pcg64_uniforms(n, rows, size, size, n * size, states.ctypes.data, block.ctypes.data)
+    return block
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_the_c_streams_are_numpys_for_every_seed_runs_and_row_length(
+        library: kernel.Library, seed: int) -> None:
+    for runs in RUNS:
+        streams = ChoiceStreams(seed, runs)
+        twins = [choice_generator(seed, int(r)) for r in runs]
+        for rows, size in ((1, 1), (3, 7), (64, 5), (2, 129)):
+            block = _draw(library, streams, rows, size)
+            for r, twin in enumerate(twins):
+                np.testing.assert_array_equal(block[:, r], twin.random((rows, size)),
+                                              err_msg=f"seed {seed}, run {runs[r]}")
+
+
+@pytest.mark.parametrize("drawn", [0, 1, 40])
+def test_the_numpy_generators_continue_where_the_c_stopped(
+        library: kernel.Library, drawn: int) -> None:
+    runs = np.array([0, 3, 9, 2**32 - 1])
+    streams = ChoiceStreams(17, runs)
+    if drawn:
+        _draw(library, streams, drawn, 3)
+    made = streams.generators
+    assert streams.states(library.pcg64_seed) is None  # numpy's generators hold them now
+    assert streams.generators is made
+    for r, g in zip(runs.tolist(), made, strict=True):
+        twin = choice_generator(17, r)
+        twin.random(3 * drawn)
+        assert g.bit_generator.state == twin.bit_generator.state
+        assert g.bit_generator.seed_seq.spawn_key == (r, 0)  # the seed sequence stands for it
+        np.testing.assert_array_equal(g.random(11), twin.random(11))
+        np.testing.assert_array_equal(g.integers(0, 10, 5), twin.integers(0, 10, 5))
+
+
+def test_seeds_the_c_does_not_seed_are_numpys_generators(library: kernel.Library) -> None:
+    for seed, runs in ((-1, np.arange(2)), (5, np.array([2**32]))):
+        streams = ChoiceStreams(seed, runs)
+        assert streams.states(library.pcg64_seed) is None
+    streams = ChoiceStreams(np.int64(4), np.arange(2))  # a numpy integer seed: seeded in C
+    assert streams.states(library.pcg64_seed) is not None
+
+
+def test_a_group_draws_in_c_until_its_generators_are_read(
+        library: kernel.Library, monkeypatch: pytest.MonkeyPatch,
+        tmp_path: Path) -> None:
+    """The kernel's blocks come from the C states; reading ``choice_rngs`` mid-simulation hands
+    the streams to numpy's generators; the runs are the same as a group's that never drew in C
+    (the numpy path's)."""
+    program = hgdl.load(ROOT / "examples" / "inspection.hgd").program
+    ids = np.arange(6)
+    monkeypatch.setattr(kernel, "load", lambda build: library)
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    in_c, handed = Lockstep(program, ids, None), Lockstep(program, ids, None)
+    monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    numpy_path = Lockstep(program, ids, None)
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    for lock in (in_c, handed):
+        lock.kernel = kernel.attach(lock, 1)
+        assert lock.kernel is not None
+    for it in range(150):
+        if it == 70:
+            assert in_c.choice.states(library.pcg64_seed) is not None
+            handed.choice_rngs  # noqa: B018 - made now, from where the C drew to
+        expected = numpy_path.step(it)
+        for lock in (in_c, handed):
+            for got, want in zip(lock.step(it), expected, strict=True):
+                np.testing.assert_array_equal(got, want, err_msg=f"task run {it}")
+    assert in_c.choice._generators is None and handed.choice._generators is not None
+
+
+def test_the_plant_generators_are_made_when_first_read() -> None:
+    streams = PlantStreams(3, np.arange(4))
+    assert len(streams) == 4 and streams._made is None
+    first = streams[1]
+    assert streams._made is not None and list(streams) == streams._made
+    assert streams[1:3] == streams._made[1:3] and first is streams._made[1]
+    for g, twin in zip(streams, plant_generators(3, np.arange(4)), strict=True):
+        assert g.bit_generator.state == twin.bit_generator.state
+
+
+def test_the_furnace_thesis_group_makes_no_plant_generator(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The table-driven scenario's world model only feeds the trigger: its task runs' draws are
+    owed, never made, so no plant generator is made."""
+    program = hgdl.load(ROOT / "examples" / "furnace.hgd", scenario="thesis").program
+    monkeypatch.setenv(kernel.ENVIRONMENT, "0")
+    lock = Lockstep(program, np.arange(5), None)
+    lock.run(30)
+    assert isinstance(lock.plant_rngs, PlantStreams) and lock.plant_rngs._made is None
+    assert all(w._undrawn == 30 for w in lock.worlds)
