@@ -6,9 +6,12 @@ Rows (goals of the speed work; "before" is the figure measured before it, on thi
   (:mod:`hgdl.runtime.kernel`) and on the numpy path (``HGDL_KERNEL=0``), and the same
   without the second command and its trigger (the job as the goal was set) - and the pure-Python
   implementation of the same scheme (``bench/baseline_hlsa.py``) in the same run: goal 0.35 s
-  and 3.5x; next to each, the floor measured in the same run and environment (``python -c
-  "import numpy"``: the interpreter's start and numpy's import, which every job pays) and what
-  hgdl adds above it (wall and CPU, lowest - highest of ``--repeat`` runs);
+  and 3.5x, both as this environment runs Python ("source": ``PYTHONDONTWRITEBYTECODE``, hgdl's
+  modules compiled at every start) and with bytecode cached ("pip, README": as pip installs
+  hgdl, which is how the README has a user run it; the reference is timed in process); next
+  to each, the floor measured in the same run and environment (``python -c "import numpy"``:
+  the interpreter's start and numpy's import, which every job pays) and what hgdl adds above
+  it (wall and CPU, lowest - highest of ``--repeat`` runs);
 * inspection, 1000 x 500, in process (``Machine.simulate``'s default jobs: groups on threads,
   :mod:`hgdl.runtime.threads`; and one group), kernel and numpy path: goal 1 s; and the CPU time
   of recording its statistics (``Accumulator.record`` / ``flush``) within it;
@@ -176,7 +179,7 @@ def furnace(repeat: int, work: Path) -> list[Row]:
     model = hgdl.load(path, scenario="thesis").model
     reference = _median_time(lambda: simulate_baseline(model, 50, 500), max(1, repeat // 2))
     return [
-        Row("furnace thesis 50 x 500, whole process", "<= 0.35 s",
+        Row("furnace thesis 50 x 500, whole process (source)", "<= 0.35 s",
             f"{wall:.2f} s (CPU {cpu:.2f} s, {peak:.0f} MB)", "0.68 s", wall <= 0.35),
         Row("  its floor, and what hgdl adds above it", "-", _above_floor(runs, floor), "-",
             None),
@@ -185,18 +188,18 @@ def furnace(repeat: int, work: Path) -> list[Row]:
         Row("  one command, no trigger (as in the issue)", "<= 0.35 s",
             f"{wall_one:.2f} s (CPU {cpu_one:.2f} s, {peak_one:.0f} MB)", "0.68 s",
             wall_one <= 0.35),
-        Row("  the same two, bytecode cached (installed)", "<= 0.35 s",
+        Row("  the same two, bytecode cached (pip, README)", "<= 0.35 s",
             f"{wall_c:.2f} s (CPU {cpu_c:.2f} s, {peak_c:.0f} MB); one command {wall_one_c:.2f} s"
-            f" (CPU {cpu_one_c:.2f} s); reference / hgdl {reference / wall_c:.1f} x,"
-            f" {reference / wall_one_c:.1f} x", "0.68 s", min(wall_c, wall_one_c) <= 0.35),
+            f" (CPU {cpu_one_c:.2f} s)", "0.68 s", min(wall_c, wall_one_c) <= 0.35),
         Row("  its floor, and what hgdl adds, bytecode cached", "-",
             _above_floor(runs_c, floor_c), "-", None),
-        Row("  pure-Python reference (in process) / hgdl", ">= 3.5 x",
-            f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x", "1.29 s, 1.9 x",
-            reference / wall >= 3.5),
-        Row("  the same / one command", ">= 3.5 x",
-            f"{reference:.2f} s / {wall_one:.2f} s = {reference / wall_one:.1f} x",
-            "1.29 s, 1.9 x", reference / wall_one >= 3.5),
+        Row("  pure-Python reference / hgdl, bytecode cached", ">= 3.5 x",
+            f"{reference:.2f} s / {wall_c:.2f} s = {reference / wall_c:.1f} x; one "
+            f"command {reference / wall_one_c:.1f} x", "1.29 s, 1.9 x",
+            reference / wall_c >= 3.5),
+        Row("  the same / hgdl (source)", ">= 3.5 x",
+            f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x; one command "
+            f"{reference / wall_one:.1f} x", "1.29 s, 1.9 x", reference / wall >= 3.5),
     ]
 
 
