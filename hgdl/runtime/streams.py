@@ -11,6 +11,11 @@ learner (run 0) use these, and nothing else.
 A task run reads a row of uniforms of fixed width from the choice stream; a derivation longer
 than that row's head (:data:`hgdl.runtime.uniforms.HEAD` steps or positions, beyond every
 example's grammar) draws the rest from :func:`overflow_generator` (:mod:`hgdl.runtime.uniforms`).
+
+A lockstep group holds its runs' choice streams as :class:`ChoiceStreams` (numpy's PCG64 run in
+the compiled kernel's C until a numpy generator is asked for) and their plant generators as
+:class:`PlantStreams` (made when first read): numpy's generators, and ``numpy.random`` itself,
+only where something draws through them.
 """
 
 from __future__ import annotations
