@@ -42,16 +42,20 @@ def _group_work(
     return make
 
 
-def import_for_workers(program: Program) -> None:
+def import_for_workers(program: Program, streams_in_c: bool = False) -> None:
     """Import here, once, before the fork, what every worker would otherwise import for itself
-    at its first task run: the classes of the program's schemes (numpy's random generators,
-    every run's streams, come with :mod:`hgdl.runtime.streams`, which this module imports).  The
-    workers inherit them by fork, each saving the imports' CPU time."""
+    at its first task run: the classes of the program's schemes, and numpy's random generators
+    where the runs make them (``numpy.random``, with :mod:`hgdl.runtime.seeded`): the choice
+    streams where the compiled kernel does not draw them in C (``streams_in_c`` False), the
+    plant generators that implementations draw from.  The workers inherit them by fork, each
+    saving the imports' CPU time."""
     from hgdl.schemes.registry import scheme_class
 
     for stage in (program.bottom, program.top):
         for choice in stage.schemes:
             scheme_class(choice.name)
+    if program.implemented or not streams_in_c:
+        from hgdl.runtime import seeded  # noqa: F401
 
 
 @record
@@ -102,7 +106,8 @@ def run_simulation(
     if jobs < 1:
         raise HgdlUsageError("--jobs must be at least 1")
     memory.check_simulation(program, runs, iterations)
-    kernel.prepare(program, runs, iterations)  # before any fork: one build, one warning
+    # before any fork: one build, one warning (None: the numpy path draws the streams)
+    streams_in_c = kernel.prepare(program, runs, iterations) is not None
     timeout = workers.check_timeout(timeout)
     t0 = time.perf_counter()
     jobs = min(jobs, runs)
@@ -126,7 +131,7 @@ def run_simulation(
         if progress is not None:
             progress(done, iterations)  # type: ignore[arg-type]
 
-    import_for_workers(program)
+    import_for_workers(program, streams_in_c)
     make = _group_work(program, iterations, command, gather, terms, runs)
     if not isolated and timeout is None and workers.runs_on_threads(program):
         from hgdl.runtime import threads  # (several groups only)

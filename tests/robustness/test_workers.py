@@ -257,9 +257,8 @@ command go { S -> e1 }
 learning { bottom_scheme ucb1 top_scheme pursuit }
 simulation { runs 4 iterations 20 seed 5 }
 ''')
-wanted = ("hgdl.schemes.ucb", "hgdl.schemes.pursuit")
+wanted = ("hgdl.schemes.ucb", "hgdl.schemes.pursuit", "numpy.random")  # (the numpy path's streams)
 before = [m for m in wanted if m in sys.modules]
-assert "numpy.random" in sys.modules  # with the streams of hgdl.runtime.simulate's runs
 seen = sys.argv[1]
 
 
@@ -278,9 +277,9 @@ print(json.dumps({"before": before, "parent": [m for m in wanted if m in sys.mod
 
 
 def test_workers_start_with_what_each_would_import_imported_once_before_the_fork(tmp_path):
-    """The program's scheme classes are imported in the parent before the fork
-    (:func:`hgdl.runtime.simulate.import_for_workers`): each worker has them before its first
-    task run instead of importing them itself."""
+    """The program's scheme classes, and numpy's generators for its streams, are imported in
+    the parent before the fork (:func:`hgdl.runtime.simulate.import_for_workers`): each worker
+    has them before its first task run instead of importing them itself."""
     script = tmp_path / "preloaded.py"
     script.write_text(_PRELOADED)
     seen = tmp_path / "seen"
@@ -289,7 +288,7 @@ def test_workers_start_with_what_each_would_import_imported_once_before_the_fork
                           text=True, cwd=ROOT, env=env(), timeout=120)
     assert done.returncode == 0, done.stderr
     report = json.loads(done.stdout)
-    wanted = ["hgdl.schemes.ucb", "hgdl.schemes.pursuit"]
+    wanted = ["hgdl.schemes.ucb", "hgdl.schemes.pursuit", "numpy.random"]
     assert report["before"] == [] and report["iterations"] == 20
     assert report["parent"] == wanted
     children = [json.loads(p.read_text()) for p in seen.iterdir()]

@@ -5,6 +5,9 @@ generators at the state the C drew to; the plant generators made only when read.
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -136,3 +139,25 @@ def test_the_furnace_thesis_group_makes_no_plant_generator(monkeypatch: pytest.M
     lock.run(30)
     assert isinstance(lock.plant_rngs, PlantStreams) and lock.plant_rngs._made is None
     assert all(w._undrawn == 30 for w in lock.worlds)
+
+
+def test_numpys_generators_are_imported_before_the_fork_only_where_the_runs_make_them() -> None:
+    """:func:`hgdl.runtime.simulate.import_for_workers` imports numpy.random (with the seeded
+    sequences' module) for workers that will make generators: the numpy path's choice streams,
+    implementations' plant generators; not for a table-driven machine whose kernel draws in C."""
+    script = (
+        "import sys, hgdl\n"
+        "from hgdl.runtime.simulate import import_for_workers\n"
+        "program = hgdl.load(sys.argv[1], scenario=sys.argv[2] or None).program\n"
+        "assert 'numpy.random' not in sys.modules\n"
+        "import_for_workers(program, sys.argv[3] == 'c')\n"
+        "print('numpy.random' in sys.modules, 'hgdl.runtime.seeded' in sys.modules)\n")
+    for example, scenario, where, expected in (
+            ("inspection.hgd", "", "c", "False False"),
+            ("inspection.hgd", "", "numpy", "True True"),
+            ("furnace.hgd", "", "c", "True True")):  # implementations draw
+        done = subprocess.run([sys.executable, "-c", script, str(ROOT / "examples" / example),
+                               scenario, where], capture_output=True, text=True, timeout=120,
+                              cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        assert done.returncode == 0, done.stderr
+        assert done.stdout.split("\n")[-2] == expected, (example, where, done.stdout)
