@@ -11,10 +11,12 @@ compiler, the runtime and the design-time analysis.
 
 from __future__ import annotations
 
+import bisect
 import itertools
 import math
+import operator
 from collections.abc import Iterator, Mapping, Sequence
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, overload
 
 from hgdl.model.machine import Command, Environment, MachineModel, StateKey, Switch
 
@@ -31,6 +33,8 @@ __all__ = [
     "projected_index",
     "seen_states",
     "seen_table",
+    "first_states",
+    "SeenStates",
     "subset_sees",
     "command_sees",
     "occupancy",
@@ -83,15 +87,18 @@ def projected_index(
     """For every full state (in :func:`state_index` order), the mixed-radix index of its values
     of the variables ``seen`` taken in declaration order: the order in which the states of
     ``seen`` first occur among the full states.  Shape (n_full_states,), computed with numpy
-    (no Python loop over the full states)."""
+    (no Python loop over the full states): the full states are laid out variable by variable
+    (the last fastest), each variable's digit weighted by its stride among the seen variables
+    (0 for a variable not seen), so the work is about twice the full states whatever the
+    variables."""
     import numpy as np
 
     sizes = [len(v) for v in values]
-    full = np.arange(math.prod(sizes), dtype=np.int64)
-    out = np.zeros(full.shape, dtype=np.int64)
-    for v in sorted(variables.index(name) for name in seen):
-        after = math.prod(sizes[v + 1:])
-        out = out * sizes[v] + (full // after) % sizes[v]
+    chosen = {variables.index(name) for name in seen}
+    out = np.zeros(1, dtype=np.int64)
+    for v, count in enumerate(sizes):
+        stride = math.prod(sizes[w] for w in chosen if w > v) if v in chosen else 0
+        out = (out[:, None] + np.arange(count, dtype=np.int64) * stride).reshape(-1)
     return out
 
 
@@ -109,36 +116,112 @@ def seen_table(
     variables: Sequence[str], values: Sequence[Sequence[str]], seen: Sequence[str]
 ) -> tuple[list[StateKey], list[str | None], np.ndarray]:
     """What :func:`seen_states` lists, all at once: the keys, their :func:`state_label` and
-    the first full state of each (an int64 array), in :func:`projected_index` order.
+    the first full state of each (an int64 array, :func:`first_states`), in
+    :func:`projected_index` order (:class:`SeenStates`)."""
+    keys = list(SeenStates(variables, values, [seen]))
+    labels = list(SeenStates(variables, values, [seen], labels=True))
+    return keys, labels, first_states(variables, values, seen)
 
-    The states are the mixed-radix combinations of the seen variables in declaration order
-    (``itertools.product`` over the values, the last variable fastest); the first full state
-    of each is the dot product of its digits with the variables' full-state strides (numpy,
-    no Python loop over the states)."""
+
+def first_states(
+    variables: Sequence[str], values: Sequence[Sequence[str]], seen: Sequence[str]
+) -> np.ndarray:
+    """The first full state of each state of the variables ``seen``, in
+    :func:`projected_index` order: the dot product of its digits with the variables'
+    full-state strides (numpy, no Python loop over the states)."""
     import numpy as np
 
-    order = sorted(variables.index(name) for name in seen)
     sizes = [len(v) for v in values]
-    position = [order.index(variables.index(n)) for n in seen]  # seen -> declaration order
-    in_order = position == list(range(len(seen)))
-    keys: list[StateKey] = list(itertools.product(*[values[v] for v in order]))
-    if not in_order:
-        keys = [tuple(k[i] for i in position) for k in keys]
-    if seen:  # "name=value" parts in declaration order, like the keys, put in seen order
-        parts = [[f"{variables[v]}={x}" for x in values[v]] for v in order]
-        combos = itertools.product(*parts)
-        labels: list[str | None] = (
-            [",".join(c) for c in combos] if in_order
-            else [",".join([c[i] for i in position]) for c in combos])
-    else:
-        labels = [None]
     first = np.zeros(1, dtype=np.int64)
-    for v in order:  # the mixed-radix index over the seen digits, weighted by full strides
-        count = sizes[v]
-        first = first.reshape(-1, 1) + np.arange(count, dtype=np.int64) * math.prod(
-            sizes[v + 1:])
-        first = first.reshape(-1)
-    return keys, labels, first
+    for v in sorted(variables.index(name) for name in seen):
+        # the mixed-radix index over the seen digits, weighted by full strides
+        first = (first.reshape(-1, 1) + np.arange(sizes[v], dtype=np.int64) * math.prod(
+            sizes[v + 1:])).reshape(-1)
+    return first
+
+
+class SeenStates(Sequence[Any]):
+    """The state keys (or, with ``labels``, their :func:`state_label`) of a stage's automata:
+    for each owner in turn (the variables it sees), its states in :func:`projected_index`
+    order, each made when read.  A machine of many macro-states (2^20 states of one subset)
+    holds no tuple or string per automaton: the summary reads a few, the results' JSON all
+    of them, one at a time.
+
+    A state's key lists its values in the order of ``seen``; its digits are the mixed-radix
+    digits of its place among the owner's states over the seen variables in declaration
+    order (the last fastest), as ``itertools.product`` lists them."""
+
+    def __init__(self, variables: Sequence[str], values: Sequence[Sequence[str]],
+                 owners: Sequence[Sequence[str]], labels: bool = False) -> None:
+        self._labels = labels
+        #: per owner: the seen variables' indices in declaration order, their values, the
+        #: place of each seen variable (in the order of ``seen``) among them, its name parts
+        self._owners: list[tuple[list[Sequence[str]], list[int], list[list[str]], bool]] = []
+        self._ends: list[int] = []
+        total = 0
+        for seen in owners:
+            order = sorted(variables.index(name) for name in seen)
+            position = [order.index(variables.index(n)) for n in seen]
+            parts = [[f"{variables[v]}={x}" for x in values[v]] for v in order]
+            self._owners.append(([values[v] for v in order], position, parts, bool(seen)))
+            total += math.prod(len(values[v]) for v in order)
+            self._ends.append(total)
+
+    def __len__(self) -> int:
+        return self._ends[-1] if self._ends else 0
+
+    def _one(self, owner: int, at: int) -> Any:
+        vals, position, parts, any_seen = self._owners[owner]
+        if self._labels and not any_seen:
+            return None
+        digits = [0] * len(vals)
+        for i in range(len(vals) - 1, -1, -1):
+            at, digits[i] = divmod(at, len(vals[i]))
+        if self._labels:
+            return ",".join([parts[i][digits[i]] for i in position])
+        return tuple(vals[i][digits[i]] for i in position)
+
+    @overload
+    def __getitem__(self, index: int) -> Any: ...
+
+    @overload
+    def __getitem__(self, index: slice) -> tuple[Any, ...]: ...
+
+    def __getitem__(self, index: int | slice) -> Any:
+        if isinstance(index, slice):
+            return tuple(self[i] for i in range(*index.indices(len(self))))
+        index = operator.index(index)
+        size = len(self)
+        if index < 0:
+            index += size
+        if not 0 <= index < size:
+            raise IndexError("state index out of range")
+        owner = bisect.bisect_right(self._ends, index)
+        return self._one(owner, index - (self._ends[owner - 1] if owner else 0))
+
+    def __iter__(self) -> Iterator[Any]:
+        for vals, position, parts, any_seen in self._owners:
+            if self._labels and not any_seen:
+                yield None
+                continue
+            in_order = position == list(range(len(position)))
+            if self._labels:
+                for combo in itertools.product(*parts):
+                    yield ",".join(combo if in_order else [combo[i] for i in position])
+            else:
+                for key in itertools.product(*vals):
+                    yield key if in_order else tuple(key[i] for i in position)
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, SeenStates | tuple | list):
+            return tuple(self) == tuple(other)
+        return NotImplemented
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        kind = "labels" if self._labels else "keys"
+        return f"<SeenStates: {len(self)} {kind}>"
 
 
 def key_of(

@@ -11,7 +11,7 @@ once per task run instead, recomputing only what the table kernel updated.
 from __future__ import annotations
 
 from dataclasses import field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -151,7 +151,7 @@ def merge(parts: list[Partial]) -> Partial:
     for p in parts:
         for key, counts in p.tasks.items():
             tasks[key] = tasks[key] + counts if key in tasks else counts.copy()
-    final = {k: np.concatenate([p.final[k] for p in parts]) for k in parts[0].final}
+    final = {k: _joined([p.final[k] for p in parts]) for k in parts[0].final}
     per_run = {}
     for k in dict.fromkeys(k for p in parts for k in p.per_run):
         ref = next(p.per_run[k] for p in parts if k in p.per_run)
@@ -171,6 +171,15 @@ def merge(parts: list[Partial]) -> Partial:
         subset=(subset_series.merge([p.subset for p in parts if p.subset is not None])
                 if any(p.subset is not None for p in parts) else None),
     )
+
+
+def _joined(values: list[Any]) -> Any:
+    """The groups' final values of one series side by side (runs first): concatenated, or
+    joined by their own ``joined`` (the sparse layout's ``subset_means.RunsAlike``)."""
+    joined = getattr(type(values[0]), "joined", None)
+    if joined is not None and all(type(v) is type(values[0]) for v in values):
+        return joined(values)
+    return np.concatenate([np.asarray(v) for v in values])
 
 
 class Accumulator:

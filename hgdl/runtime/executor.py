@@ -12,6 +12,7 @@ execution algorithm, thesis 5.7) and a monitor reads the outcome y in {0, 1} (st
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -127,30 +128,40 @@ class Executor:
         self.run_ids = run_ids
         machine = program.machine
         kb = program.bottom.width
-        n_states = program.n_states
-        # true reliability of each table-driven (event, algorithm) in every full state
-        self.table = np.full((len(machine.events), kb, n_states), np.nan)
+        #: the true reliability R(a|x) of each table-driven algorithm slot of every bottom
+        #: automaton (its event's algorithm in its event's state x), (A_bottom, K_bottom),
+        #: NaN where unknown: an event's outcome in a true full state s reads the row of its
+        #: automaton in s (``event_automaton[e, s]``), so nothing is held per full state
+        self.reliability = np.full((program.bottom.size, kb), np.nan)
         self.use_table = np.zeros((len(machine.events), kb), dtype=bool)
         for e, event in enumerate(machine.events):
-            index = program.projected_index(event.sees)  # each full state's state of the event
             keys = [key for key, _ in seen_states(program.variables, program.values, event.sees)]
+            rows = slice(int(program.event_automaton[e, 0]),
+                         int(program.event_automaton[e, 0]) + len(keys))
             for j, alg in enumerate(event.algorithms):
                 self.use_table[e, j] = program.uses_table(alg)
                 if alg.reliability is None:
                     continue
-                self.table[e, j] = np.array([alg.reliability[k] for k in keys])[index]
+                self.reliability[rows, j] = [alg.reliability[k] for k in keys]
         self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
         #: verdicts per (event, algorithm, true full state), kept when ``count_verdicts`` is set
         #: (Monte Carlo estimates of R(a|x); off by default, it costs time on the hot path)
         self.count_verdicts = False
-        self.successes = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
-        self.trials = np.zeros((len(machine.events), kb, n_states), dtype=np.int64)
+        self.successes = np.zeros((len(machine.events), kb, program.n_states), dtype=np.int64)
+        self.trials = np.zeros((len(machine.events), kb, program.n_states), dtype=np.int64)
         self.executions = np.zeros((len(machine.events), kb), dtype=np.int64)
         #: each specification's verdict, its tree walked once (hgdl.runtime.verdicts)
         self._verdicts: dict[int, Verdict] = {
             id(e.specification): verdict_function(e.specification)
             for e in machine.events if e.specification is not None
         }
+
+    @functools.cached_property
+    def table(self) -> np.ndarray:
+        """The true reliability of each table-driven (event, algorithm slot, full state), NaN
+        where unknown, (n_events, K_bottom, n_states): :attr:`reliability` in every full state
+        (for the regret of machines of few full states, :mod:`hgdl.runtime.regret`)."""
+        return np.moveaxis(self.reliability[self.program.event_automaton], 2, 1)
 
     def execute(
         self,
@@ -178,7 +189,8 @@ class Executor:
         for j, sel in groups(algorithms):
             self.executions[event, j] += len(sel)
             if self.use_table[event, j]:
-                y[sel] = u[sel] < self.table[event, j, true_state[sel]]
+                rows = self.program.event_automaton[event, true_state[sel]]
+                y[sel] = u[sel] < self.reliability[rows, j]
                 continue
             alg = ev.algorithms[j]
             outputs = self._call(ev, alg, iteration, runs[sel], true_values[sel])

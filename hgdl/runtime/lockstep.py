@@ -385,8 +385,7 @@ class Lockstep:
         except KeyboardInterrupt as exc:  # keep what the completed task runs produced
             if acc.done == 0 or workers.foreign_exit(exc):
                 raise
-        final = {k: v[None].copy() for k, v in self.snapshot().items()}
-        final = {k: v[0] for k, v in self.series.statistics(final).items()}
+        final = self.series.final_values(self.snapshot(copy=False))
         if self.series.belief is not None:  # the machine estimates or detects
             from hgdl.runtime.estimation_report import estimation_final
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -33,10 +34,11 @@ from hgdl.model.machine import (
 from hgdl.model.observation import Monitor
 from hgdl.model.settings import Settings, effective_settings
 from hgdl.model.states import (
+    SeenStates,
+    first_states,
     full_states,
     key_of,
     projected_index,
-    seen_table,
     state_index,
     subset_sees,
 )
@@ -48,8 +50,9 @@ class Stage:
     """One stage's automata as arrays.  ``A`` automata, ``K`` action slots."""
 
     names: tuple[str, ...]  # automaton owner: event name, or "command/premise"
-    states: tuple[StateKey, ...]  # the state key of each automaton
-    state_labels: tuple[str | None, ...]  # "lights=on" or None
+    #: the state key of each automaton (made when read: hgdl.model.states.SeenStates)
+    states: Sequence[StateKey]
+    state_labels: Sequence[str | None]  # "lights=on" or None, made when read
     mask: np.ndarray  # (A, K) bool: real actions
     cost: np.ndarray  # (A, K) normalized costs of the actions (algorithms) / 0 for productions
     initial: np.ndarray  # (A, K) p(0)
@@ -289,19 +292,19 @@ def _stage(
         contiguous rows, in the order of ``owners``).
     """
     names: list[str] = []
-    states: list[StateKey] = []
-    labels: list[str | None] = []
     firsts: list[np.ndarray] = []  # each owner's automata's first full states
     n_full = int(np.prod([len(v) for v in values])) if values else 1
     automaton = np.full((len(owners), n_full), -1, dtype=np.int64)
     for o_idx, owner in enumerate(owners):
         # the owner's states in the order they first occur among the full states
-        automaton[o_idx] = len(names) + projected_index(variables, values, owner.sees)
-        keys, owner_labels, first = seen_table(variables, values, owner.sees)
-        names.extend(itertools.repeat(owner.name, len(keys)))
-        states.extend(keys)
-        labels.extend(owner_labels)
+        automaton[o_idx] = projected_index(variables, values, owner.sees)
+        automaton[o_idx] += len(names)
+        first = first_states(variables, values, owner.sees)
+        names.extend(itertools.repeat(owner.name, len(first)))
         firsts.append(first)
+    sees = [owner.sees for owner in owners]
+    states = SeenStates(variables, values, sees)
+    labels = SeenStates(variables, values, sees, labels=True)
     width = max((len(o.actions) for o in owners), default=1)
     size = len(names)
     mask = np.zeros((size, width), dtype=bool)
@@ -325,7 +328,7 @@ def _stage(
     )
     scheme_of = np.repeat(of_owner, [len(first) for first in firsts])
     stage = Stage(
-        tuple(names), tuple(states), tuple(labels), mask, table[0], table[1], table[2],
+        tuple(names), states, labels, mask, table[0], table[1], table[2],
         table[3], lam_r, lam_p, accel, schemes, scheme_of,
     )
     return stage, automaton, firsts

@@ -25,8 +25,8 @@ from hgdl.runtime.json_series import Distinct
 from hgdl.runtime.json_series import json_series as _series
 from hgdl.runtime.program import Program
 from hgdl.runtime.recorded import recorded
-from hgdl.runtime.subset_means import subset_means
-from hgdl.runtime.subset_series import LEARNING
+from hgdl.runtime.subset_means import final_estimates, subset_means
+from hgdl.runtime.subset_series import DERIVED, LEARNING
 
 SCHEMA = "hgdl.results/1"
 
@@ -109,7 +109,7 @@ class Results:
             completed,
             elapsed,
             means,
-            recorded(partial.final),
+            recorded(_final_values(program, partial.final)),
             tasks,
             partial.success / runs,
             partial.invalid,
@@ -469,6 +469,14 @@ class Results:
         chosen = parse_only(self, only) if isinstance(only, str) else only
         with atomic_path(path) as tmp:
             plot_results(self, tmp, chosen)
+
+
+def _final_values(program: Program, final: dict[str, np.ndarray]) -> dict[str, Any]:
+    """The runs' final values; in the sparse layout (no productions' R, C, J among them) with
+    those made when read from the final event estimates (:func:`subset_means.final_estimates`)."""
+    if DERIVED[0] in final or "event_reliability" not in final:
+        return final
+    return _in_order(final, final_estimates(program, final))
 
 
 def _in_order(means: dict[str, Any], subset: dict[str, Any]) -> dict[str, Any]:

@@ -100,6 +100,30 @@ class Series:
                if self.belief is not None else {}),
         }
 
+    def final_values(self, raw: dict[str, np.ndarray]) -> dict[str, Any]:
+        """Each run's final values (runs, ...) from the live learning arrays ``raw`` (a
+        :meth:`Lockstep.snapshot` with ``copy=False``): :meth:`statistics` of them, each value
+        that is (a view of) a live array copied, in the sparse layout the subset automata's
+        own ones (p, updates) as :class:`hgdl.runtime.subset_means.RunsAlike` (the runs' rows
+        of the automata visited) and without the productions' R, C, J (made when read,
+        ``results._final_values``)."""
+        from hgdl.runtime.subset_means import RunsAlike
+        from hgdl.runtime.subset_series import OWN
+
+        live = [np.ascontiguousarray(v) for v in raw.values()]
+        computed = self.statistics({k: v[None] for k, v in zip(raw, live, strict=True)},
+                                   derived=not self.sparse)
+        out: dict[str, Any] = {}
+        for name, values in computed.items():
+            value = values[0]
+            if not any(np.may_share_memory(value, held) for held in live):
+                out[name] = value
+            elif self.sparse and name in OWN:
+                out[name] = RunsAlike.of(value)
+            else:
+                out[name] = value.copy()
+        return out
+
     def regret_measures(self, raw: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
         """J in the true state of what each run chose, and the occupancy of the true states."""
         if self.regret_table is None:

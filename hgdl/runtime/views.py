@@ -106,5 +106,10 @@ def detectors_of(program: Program, stage: str) -> list[cd.Detector | None]:
 
 
 def detects(program: Program, stage: str) -> bool:
-    """Whether a change detector watches some automaton of ``stage`` ("bottom" or "top")."""
-    return any(d is not None for d in detectors_of(program, stage))
+    """Whether a change detector watches some automaton of ``stage`` ("bottom" or "top"):
+    read from the learning settings of its owners (each event, each subset), which
+    :func:`detectors_of` repeats for each of their automata."""
+    if stage == "bottom":
+        return any(lrn.detector is not None for lrn in program.settings.event_learning)
+    return any(program.settings.subset_learning[nt].detector is not None
+               for nt in program.nonterminals)

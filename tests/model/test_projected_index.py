@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hgdl.model.states import (
+    SeenStates,
     full_states,
     key_of,
     projected_index,
@@ -43,3 +44,17 @@ def test_projected_index_numbers_states_in_the_order_they_first_occur(seen):
 def test_no_variables_one_full_state():
     np.testing.assert_array_equal(projected_index((), (), ()), [0])
     assert list(seen_states((), (), ())) == [((), 0)]
+
+
+def test_seen_states_read_one_at_a_time_are_the_listed_ones():
+    owners = [("d", "a"), (), ("b",), ("a", "b", "c", "d"), ("c", "b")]
+    for labels in (False, True):
+        lazy = SeenStates(VARIABLES, VALUES, owners, labels=labels)
+        listed = [x for seen in owners for x in seen_table(VARIABLES, VALUES, seen)[int(labels)]]
+        assert len(lazy) == len(listed) and list(lazy) == listed
+        assert [lazy[i] for i in range(len(lazy))] == listed  # each made alone
+        assert lazy[-1] == listed[-1] and lazy[2:9:3] == tuple(listed[2:9:3])
+        assert lazy == tuple(listed) and lazy == listed
+        with pytest.raises(IndexError):
+            lazy[len(listed)]
+    assert SeenStates(VARIABLES, VALUES, [(), ()], labels=True)[1] is None

@@ -239,7 +239,7 @@ class Kernel:
             "EVENT_AUTOMATON": (program.event_automaton, i64),
             "SINGLE_EVENT": (single, b8),
             "ABORT": (lockstep.on_failure_abort, b8),
-            "TABLE": (lockstep.executor.table, f64),
+            "TABLE": (lockstep.executor.reliability, f64),
         }
         constants.update(learning_constants(program))
         self.pointers = np.zeros(len(POINTERS), dtype=np.uintp)

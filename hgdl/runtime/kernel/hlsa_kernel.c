@@ -91,7 +91,7 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
     const int64_t *event_automaton = ptr[EVENT_AUTOMATON];
     const uint8_t *single_event = ptr[SINGLE_EVENT];
     const uint8_t *abort_event = ptr[ABORT];
-    const double *table = ptr[TABLE];
+    const double *table = ptr[TABLE]; /* R(a|x) of each bottom automaton x algorithm slot */
 
     const int64_t *b_actions = ptr[B_ACTIONS];
     const uint8_t *b_mask = ptr[B_MASK];
@@ -193,7 +193,8 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
                                                                b_actions[a]);
             applied[r * L + l] = alg;
             executions[e * KB + alg] += 1;
-            uint8_t y = u[outcome_at + l] < table[(e * KB + alg) * S + true_state[r]];
+            uint8_t y = u[outcome_at + l]
+                < table[event_automaton[e * S + true_state[r]] * KB + alg];
             observe(b_rel, b_mean, b_obs, at + alg, y ? 1.0 : 0.0, b_means, b_acceleration[a],
                     b_prior[a * KB + alg], b_confidence[a * KB + alg], b_forget_r[a]);
             reinforce_event(b_p + at, b_rel + at, b_cost + a * KB, b_mask + a * KB,
