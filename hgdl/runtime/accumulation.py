@@ -218,6 +218,9 @@ class Accumulator:
         self.n = n
         self.statistics = statistics
         self.block = block
+        track = getattr(block, "track", None)
+        if subset and track is not None:  # the own series' changes, task run by task run
+            track(self._own)
         #: the runs are every run of the simulation: the spread of the gathered series is
         #: reduced block by block and only the first ``whole`` runs' values are kept
         self.whole = whole
@@ -306,7 +309,8 @@ class Accumulator:
         """The sparse layout's part of a block: the subset automata's own sums compressed, the
         runs' event estimates kept (taken out of ``block_sums`` and ``gathered``)."""
         for name in subset_series.OWN:
-            self._own[name].add(first, block_sums.pop(name))
+            if name in block_sums:  # (else given task run by task run: BlockSeries.track)
+                self._own[name].add(first, block_sums.pop(name))
         for name in subset_series.EVENTS:
             values = gathered[name] if name in self.gather else gathered.pop(name)
             held = self._events.get(name)

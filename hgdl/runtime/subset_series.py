@@ -89,13 +89,19 @@ class Compressed:
 
 
 class Compressor:
-    """A series' sums (block rows, automata, ...), given block by block, into
-    :class:`Compressed` (the first row given is the baseline; the blocks' differing automata
-    are kept, the others are the baseline at every row by construction)."""
+    """A series' sums (block rows, automata, ...), given block by block (:meth:`add`) or task
+    run by task run as the changes of the C's totals (:meth:`given`), into :class:`Compressed`
+    (the first row given is the baseline; the differing automata are kept, the others are the
+    baseline at every row by construction)."""
 
     def __init__(self) -> None:
         self.baseline: np.ndarray | None = None
         self._blocks: list[tuple[int, np.ndarray, np.ndarray]] = []
+        #: the task runs given one by one: their count, each change (task run, automata,
+        #: their sums from then on) and every automaton's sums after the last one
+        self._given = 0
+        self._changes: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._current: np.ndarray | None = None
 
     def add(self, first: int, sums: np.ndarray) -> None:
         """Task runs ``first``, ``first + 1``, ... of the sums ``sums`` (rows, automata, ...)."""
@@ -107,17 +113,36 @@ class Compressor:
         automata = np.flatnonzero(differs.any(axis=(0, 2)))
         self._blocks.append((first, automata, sums[:, automata].copy()))
 
+    def given(self, totals: np.ndarray, automata: np.ndarray | None) -> None:
+        """The next task run's sums of every automaton (``totals`` (automata, ...), read now),
+        of which only ``automata`` (an integer array) may differ from the previous task
+        run's (None: any): only the changes are kept, so a task run costs what it updated."""
+        row, self._given = self._given, self._given + 1
+        if self._current is None:
+            self.baseline, self._current = totals.copy(), totals.copy()
+            return
+        if automata is None:
+            automata = np.arange(len(totals))
+        sums = totals[automata]
+        changed = (sums != self._current[automata]).reshape(len(automata), -1).any(axis=1)
+        if changed.any():
+            self._changes.append((row, automata[changed], sums[changed]))
+            self._current[automata[changed]] = sums[changed]
+
     def compressed(self, iterations: int) -> Compressed | None:
         """The series of ``iterations`` task runs (None: no block given)."""
         if self.baseline is None:
             return None
-        union = reduce(np.union1d, (a for _, a, _ in self._blocks), np.zeros(0, np.intp))
+        union = reduce(np.union1d, (a for _, a, _ in (*self._blocks, *self._changes)),
+                       np.zeros(0, np.intp))
         union = union.astype(np.intp)
         held = Compressed(self.baseline, union, np.zeros((iterations, 0), dtype=np.int64))
         rows = np.empty((iterations, len(union), *self.baseline.shape[1:]), dtype=np.int64)
         rows[...] = self.baseline[union]
         for first, automata, values in self._blocks:
             rows[first:first + len(values), np.searchsorted(union, automata)] = values
+        for row, automata, values in self._changes:  # each change holds until the next
+            rows[row:self._given, np.searchsorted(union, automata)] = values
         held.rows = rows
         return held
 

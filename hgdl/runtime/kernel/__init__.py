@@ -298,6 +298,12 @@ class Kernel:
             raise ValueError(f"simulation kernel: {key} is not a contiguous {dtype} array")
         self.pointers[POINTERS[key]] = array.ctypes.data
 
+    @property
+    def automata(self) -> np.ndarray:
+        """The subset automata of each run's derivation in the last task run the kernel ran,
+        (n, D), -1 past its end (the kernel's own array: read before the next task run)."""
+        return self._automata
+
     def draw(self, block: np.ndarray) -> None:
         """Fill ``block`` (task runs, runs, layout.size; C-contiguous doubles: each task run's
         rows together, read in place by :meth:`task_run`) with every run's next uniforms from

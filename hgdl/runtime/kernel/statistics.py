@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from hgdl.runtime.accumulation import quantize_sum
-from hgdl.runtime.subset_series import DERIVED
+from hgdl.runtime.subset_series import DERIVED, Compressor
 from hgdl.theory.entropy import binary_entropy
 from hgdl.theory.logarithm import log2
 
@@ -189,6 +189,17 @@ class BlockSeries:
         local = 4 * ab * kb + 4 * ab + (1 if series.sparse else 4) * at * kt + at
         self._kept["K_LAST_Q"] = np.zeros((runs, local), dtype=np.int64)
         self._kept["K_TOTALS"] = np.zeros(local, dtype=np.int64)
+        #: the sparse layout's own series of the subset automata on the row API: not summed
+        #: into every row, but given to their compressors (:meth:`track`) from the C's totals
+        #: (automaton a's p and updates after the bottom automata's values: the C's top_at),
+        #: listing the automata the task run recomputed
+        top = self._kept["K_TOTALS"][4 * ab * kb + 4 * ab:]
+        self._totals_of = ({"production_probability": top.reshape(at, kt + 1)[:, :kt],
+                            "subset_updates": top.reshape(at, kt + 1)[:, kt]}
+                           if series.sparse else {})
+        self._tracked: dict[str, Compressor] = {}
+        #: the automata the last task run of the row API recomputed (None: every one)
+        self._listed: np.ndarray | None = None
         #: whether _kept follows from a previous task run (else every automaton is computed)
         self._cached = False
         i64, f64 = np.int64, np.float64
@@ -273,6 +284,8 @@ class BlockSeries:
             pointers[self._from_kernel[0]] = kernel.pointers[self._from_kernel[1]]
             width = raw["tasks"].shape[-1]
             depth = touched
+            listed = kernel.automata
+            self._listed = np.unique(listed[listed >= 0])
         else:
             tasks = np.ascontiguousarray(raw["tasks"], dtype=i64)
             held.append(tasks)
@@ -289,6 +302,7 @@ class BlockSeries:
             pointers[POINTERS["K_BELIEVED"]] = believed.ctypes.data
             pointers[POINTERS["K_APPLIED"]] = applied.ctypes.data
             width, depth = tasks.shape[-1], 0
+            self._listed = None
         if rows != self._work_rows:  # the work arrays for this many rows (reused)
             ab, kb, at, kt = (int(self.dims[DIMENSIONS[key]])
                               for key in ("D_AB", "D_KB", "D_AT", "D_KT"))
@@ -321,14 +335,23 @@ class BlockSeries:
                                "them (hgdl.runtime.subset_means derives them)")
         self._cached = True
 
-    def _open(self, rows: int, gather: tuple[str, ...]) -> dict[str, np.ndarray]:
-        """Zeroed sums (rows, ...) of every C series and work arrays (rows, runs, ...) for the
-        values of those in ``gather``, by name (values under ``name + "/values"``)."""
+    def track(self, compressors: dict[str, Compressor]) -> None:
+        """Give the sparse layout's own series of the subset automata to ``compressors`` (by
+        name) task run by task run on the row API (:meth:`row`), instead of their sums in the
+        blocks: a task run then costs what it recomputed, not every automaton."""
+        self._tracked = {name: compressors[name] for name in self._totals_of}
+
+    def _open(self, rows: int, gather: tuple[str, ...], tracked: bool = False
+              ) -> dict[str, np.ndarray]:
+        """Zeroed sums (rows, ...) of every C series (``tracked``: but those given to their
+        compressors, :meth:`track`) and work arrays (rows, runs, ...) for the values of those
+        in ``gather``, by name (values under ``name + "/values"``)."""
         arrays: dict[str, np.ndarray] = {}
         for name, (index, shape) in self.shapes.items():
             if index < 0:
                 continue
-            arrays[name] = np.zeros((rows, *shape), dtype=np.int64)
+            if not (tracked and name in self._tracked):
+                arrays[name] = np.zeros((rows, *shape), dtype=np.int64)
             if name in gather:
                 arrays[name + "/values"] = self._work(name, (rows, self.runs, *shape))
         arrays["/issued"] = self._work("K_ISSUED_RELIABILITY", (rows, self.runs))
@@ -342,8 +365,9 @@ class BlockSeries:
         for name, (index, _) in self.shapes.items():
             if index < 0:
                 continue
-            total, values = arrays[name], arrays.get(name + "/values")
-            sums_at[index], sums_step[index] = total.ctypes.data, total.strides[0]
+            total, values = arrays.get(name), arrays.get(name + "/values")
+            if total is not None:  # (else not summed: the C skips a null address)
+                sums_at[index], sums_step[index] = total.ctypes.data, total.strides[0]
             if values is not None:
                 values_at[index], values_step[index] = values.ctypes.data, values.strides[0]
         return sums_at, values_at, sums_step, values_step
@@ -360,7 +384,8 @@ class BlockSeries:
                 if name in gather:
                     values[name] = entropy
                 continue
-            ordered[name] = arrays[name][:rows]
+            if name in arrays:
+                ordered[name] = arrays[name][:rows]
             if name in gather:
                 values[name] = arrays[name + "/values"][:rows]
         return ordered, values
@@ -385,12 +410,13 @@ class BlockSeries:
         sums of every series."""
         widths = [int(np.prod(shape)) for name, (index, shape) in self.shapes.items()
                   if index >= 0 and name in gather]
-        sums = sum(int(np.prod(shape)) for index, shape in self.shapes.values() if index >= 0)
+        sums = sum(int(np.prod(shape)) for name, (index, shape) in self.shapes.items()
+                   if index >= 0 and name not in self._tracked)
         return 8 * self.runs * (1 + sum(widths)) + 8 * sums
 
     def begin(self, rows: int, gather: tuple[str, ...]) -> None:
         """Open a block of at most ``rows`` task runs."""
-        self._block = self._open(rows, gather)
+        self._block = self._open(rows, gather, tracked=True)
         self._gathering = gather
         sums_at, values_at, sums_step, values_step = self._addresses(self._block)
         steps = np.arange(rows, dtype=np.uintp)[:, None]
@@ -408,6 +434,8 @@ class BlockSeries:
         touched = self.kernel.touched if self.kernel is not None else None
         self._rows(raw, 1, touched, at, at + self._row_table.strides[1],
                    self._issued_at + self._issued_step * row)
+        for name, compressor in self._tracked.items():
+            compressor.given(self._totals_of[name], self._listed)
         # (the C reads one row of the live arrays: they need no leading axis)
 
     def end(self, rows: int) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
