@@ -384,3 +384,35 @@ def test_compressed_sums_are_the_sums(block: int) -> None:
     empty = Compressed(np.zeros((3, 2), dtype=np.int64), np.zeros(0, dtype=np.intp),
                        np.zeros((4, 0, 2), dtype=np.int64))
     np.testing.assert_array_equal(empty.at(np.array([2, 0])), np.zeros((4, 2, 2)))
+
+
+@pytest.mark.parametrize("shape", [(), (3,)])
+def test_sums_given_task_run_by_task_run_are_compressed_as_blocks(shape: tuple[int, ...]
+                                                                  ) -> None:
+    """The C's totals given one task run at a time with the automata that task run recomputed
+    (some of them unchanged, one changed back to its first value, a task run of every
+    automaton between): the same compression as the whole sums given as blocks; fewer task
+    runs given than asked keep the baseline after the last."""
+    rng = np.random.default_rng(11)
+    automata, iterations, given = 25, 12, 10
+    sums = np.repeat(rng.integers(0, 50, (1, automata, *shape)), iterations, axis=0)
+    listed: list[np.ndarray | None] = [None]
+    for row in range(1, given):
+        recomputed = np.unique(rng.integers(0, automata, 3))
+        listed.append(None if row == 5 else recomputed)
+        sums[row:, recomputed[:2]] = rng.integers(0, 50, (len(recomputed[:2]), *shape))
+    sums[7:, 4] = sums[0, 4]  # back to the baseline (a changed automaton stays held)
+    listed[7] = np.union1d(listed[7], [4])
+    sums[given:] = sums[0]  # (not given: the baseline, as a block compressor leaves them)
+    rows, blocks = Compressor(), Compressor()
+    totals = np.empty_like(sums[0])
+    for row in range(given):
+        totals[...] = sums[row]  # the live totals, changed in place
+        rows.given(totals, listed[row])
+    blocks.add(0, sums[:given])
+    by_rows, by_blocks = rows.compressed(iterations), blocks.compressed(iterations)
+    assert by_rows is not None and by_blocks is not None
+    np.testing.assert_array_equal(by_rows.baseline, by_blocks.baseline)
+    np.testing.assert_array_equal(by_rows.automata, by_blocks.automata)
+    np.testing.assert_array_equal(by_rows.rows, by_blocks.rows)
+    np.testing.assert_array_equal(by_rows.at(np.arange(automata)), sums)
