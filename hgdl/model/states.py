@@ -95,6 +95,13 @@ def projected_index(
 
     sizes = [len(v) for v in values]
     chosen = {variables.index(name) for name in seen}
+    if len(chosen) <= 2:  # each seen digit broadcast over the full states: a pass or two
+        out = np.zeros(math.prod(sizes), dtype=np.int64)
+        for v in sorted(chosen):
+            stride = math.prod(sizes[w] for w in chosen if w > v)
+            digits = out.reshape(math.prod(sizes[:v]), sizes[v], math.prod(sizes[v + 1:]))
+            digits += (np.arange(sizes[v], dtype=np.int64) * stride)[:, None]
+        return out
     out = np.zeros(1, dtype=np.int64)
     for v, count in enumerate(sizes):
         stride = math.prod(sizes[w] for w in chosen if w > v) if v in chosen else 0
