@@ -26,9 +26,11 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
   and task the grammar allows within :data:`HEAD` steps (longer derivations draw the rest when
   they occur), drawn and stacked (two copies);
 * what grows with the full states (every combination of the state variables' values): the
-  true-reliability, success and trial tables of every (event, algorithm, full state) and the
   automaton index of every event and subset in every full state (numpy arrays; the full states
-  themselves are never listed).
+  themselves are never listed), and the true reliability of every (event automaton,
+  algorithm) (``Executor.reliability``; the success and trial tables of every (event,
+  algorithm, full state) are allocated but touched only where the verdicts are counted, by
+  the Monte Carlo estimation, not by a simulation).
 
 The automata are counted as the runtime builds them: one per event (or production subset) per
 combination of the values it sees (thesis 5.5).
@@ -63,11 +65,12 @@ BLOCK_BYTES = 32 * 2**20
 #: see docs/performance.md).
 _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
 #: In the sparse layout, the values each run keeps of every subset automaton, per action and
-#: per automaton: the C series' quantized p and updates and p log2 p, the changed rows, and the
-#: final values (p, R, C, J, the updates) with the snapshot they are made from (the learning
-#: arrays themselves are the buffered ones); fitted to the peak memory of generated machines
-#: (16 and 20 binary state variables; see docs/performance.md).
-_SUBSET_STATE = (9, 3)
+#: per automaton: the C series' quantized p and updates (``K_LAST_Q``), p log2 p, the copy of
+#: the task run's p whose logarithms are taken and the changed rows (the final values hold
+#: the runs' rows of the visited automata only, ``subset_means.RunsAlike``, and make R, C, J
+#: when read; the learning arrays themselves are the buffered ones); as measured at 20 binary
+#: state variables (see docs/performance.md).
+_SUBSET_STATE = (3, 2)
 #: Bytes of the event estimates of the production positions gathered at once
 #: (``hgdl.runtime.hlsa.production_estimates_of`` takes the subset automata in chunks beyond).
 GATHER_BYTES = 8 * 2**20
@@ -250,7 +253,7 @@ def estimate(machine: MachineModel, runs: int | None = None,
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
             derivation + 2 * head + chains)),
         ("the full states",
-         float(full) * 8 * (3 * len(events) * kb + len(events) + len(subsets))),
+         float(full) * 8 * (len(events) + len(subsets)) + 8.0 * ab * kb),
     )
     return CostEstimate(full, ab, at, parts)
 

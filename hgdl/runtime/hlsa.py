@@ -171,14 +171,14 @@ def production_estimates_of(
     Returns:
         (R, C), each (..., A_top, K).
     """
-    idx = program.top_event_automata  # (A_top, K, L)
+    at, kt = program.top.size, program.top.width
     lead = r_e.shape[:-1]
     step = production_chunk(program, lead)
-    if step >= len(idx):
+    if step >= at:
         return production_estimates_for(program, slice(None), r_e, c_e, own)
-    r = np.empty(lead + idx.shape[:2])
-    c = np.empty(lead + idx.shape[:2])
-    for first in range(0, len(idx), step):
+    r = np.empty(lead + (at, kt))
+    c = np.empty(lead + (at, kt))
+    for first in range(0, at, step):
         rows = slice(first, first + step)
         r[..., rows, :], c[..., rows, :] = production_estimates_for(
             program, rows, r_e, c_e, own[..., rows, :])
@@ -188,7 +188,7 @@ def production_estimates_of(
 def production_chunk(program: Program, lead: tuple[int, ...]) -> int:
     """The top automata whose productions' event estimates (of leading shape ``lead``) are
     gathered at once: at most :data:`hgdl.model.cost.GATHER_BYTES` (at least one)."""
-    kt, lp = program.top_event_automata.shape[1:]
+    kt, lp = program.top_event_shape
     return max(1, cost.GATHER_BYTES // max(1, int(np.prod(lead)) * kt * lp * 8))
 
 
@@ -202,7 +202,7 @@ def production_estimates_for(
 
     The padding of a production's positions (-1) reads a last event column of 1.0 for the
     product and +0.0 for the sum (the neutral terms), so one gather gives every term."""
-    idx = program.top_event_automata[rows]  # (A, K, L)
+    idx = program.top_event_automata_of(rows)  # (A, K, L)
     direct = program.direct[rows]
     valid = idx >= 0
     lead = r_e.shape[:-1]
@@ -299,7 +299,7 @@ class HLSA:
         r_e, c_e = self.event_estimates(runs)
         if np.ndim(r_e) == 1:  # one run, one automaton
             assert automata is not None
-            idx = prog.top_event_automata[automata]  # (K, L)
+            idx = prog.top_event_automata_of(automata)  # (K, L)
             valid = idx >= 0
             r_ev = np.where(valid, r_e[idx], 1.0)
             c = np.where(valid, c_e[idx], 0.0).sum(axis=-1)
@@ -310,7 +310,7 @@ class HLSA:
         if automata is None:
             return production_estimates_of(prog, r_e, c_e, self.top.reliabilities()[runs])
         n = r_e.shape[0]
-        idx = prog.top_event_automata[automata]  # (n, K, L)
+        idx = prog.top_event_automata_of(np.asarray(automata))  # (n, K, L)
         direct = prog.direct[automata][:, None]
         empty_r = prog.empty_reliability[automata][:, None]
         own = self.top.reliabilities()[runs, automata]

@@ -21,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from hgdl.model.cost import GATHER_BYTES
 from hgdl.model.machine import (
     Learning,
     MachineModel,
@@ -109,8 +110,9 @@ class Program:
         production_slot: each production's action slot in its subset.
         production_events: (n_productions, L) event indices of each consequent, -1 padded.
         production_next: nonterminal index of each production's ``next``, -1 if none.
-        top_event_automata: (A_top, K, L) bottom automaton whose estimates feed slot k of top
-            automaton a (5.1)-(5.5), -1 padded.
+        automaton_first: (A_top,) the first full state of each top automaton (its
+            macro-state with the variables it does not see at their first values): with its
+            subset's productions, what :meth:`top_event_automata_of` reads.
         start: nonterminal index of each command's start symbol.
         empty_reliability: (A_top,) R of a production with no events.
         direct: (A_top,) True where productions are directly reinforced.
@@ -129,7 +131,7 @@ class Program:
     production_slot: np.ndarray
     production_events: np.ndarray
     production_next: np.ndarray
-    top_event_automata: np.ndarray
+    automaton_first: np.ndarray
     start: np.ndarray
     empty_reliability: np.ndarray
     direct: np.ndarray
@@ -235,6 +237,41 @@ class Program:
         table = np.full((len(self.nonterminals), self.top.width), -1, dtype=np.int64)
         table[self.production_subset, self.production_slot] = np.arange(len(self.production_slot))
         return table
+
+    @functools.cached_property
+    def top_event_automata(self) -> np.ndarray:
+        """(A_top, K, L) the bottom automaton whose estimates feed position l of slot k of
+        top automaton a (5.1)-(5.5), -1 padded: each production's events in the automaton's
+        first full state (an event sees a subset of its production subset's macro-state).
+        Made when first read; a wide machine's kernels and estimates read the rows of the
+        automata they need (:meth:`top_event_automata_of`)."""
+        return self._top_event_rows(slice(None))
+
+    def top_event_automata_of(self, automata: int | slice | np.ndarray) -> np.ndarray:
+        """(n, K, L) the rows of :attr:`top_event_automata` of ``automata`` (a slice or an
+        integer array; (K, L) of one automaton): read from the whole table where it is small
+        (at most :data:`hgdl.model.cost.GATHER_BYTES`), else made for them alone."""
+        if self._top_events_small:
+            return self.top_event_automata[automata]  # type: ignore[no-any-return]
+        if isinstance(automata, int | np.integer):
+            return self._top_event_rows(np.array([automata]))[0]
+        return self._top_event_rows(automata)
+
+    @functools.cached_property
+    def _top_events_small(self) -> bool:
+        return 8 * self.top.mask.size * int(self.production_events.shape[1]) <= GATHER_BYTES
+
+    def _top_event_rows(self, automata: slice | np.ndarray) -> np.ndarray:
+        productions = self.subset_productions[self.automaton_subset[automata]]  # (n, K)
+        events = np.where(productions[..., None] >= 0,
+                          self.production_events[np.maximum(productions, 0)], -1)
+        first = self.automaton_first[automata][:, None, None]
+        return np.where(events >= 0, self.event_automaton[np.maximum(events, 0), first], -1)
+
+    @property
+    def top_event_shape(self) -> tuple[int, int]:
+        """(K, L): the action slots and the positions of :attr:`top_event_automata`."""
+        return self.top.width, int(self.production_events.shape[1])
 
     @functools.cached_property
     def automaton_subset(self) -> np.ndarray:
@@ -392,21 +429,17 @@ def compile_machine(
         for command, premise in nonterminals
     ]
     top, subset_automaton, firsts = _stage(owners, variables, values, top=True)
-    at, kt = top.size, top.width
+    at = top.size
     empty = np.zeros(at)
     direct = np.zeros(at, dtype=bool)
-    top_event_automata = np.full((at, kt, lmax), -1, dtype=np.int64)
     row0 = 0
-    for nt_i, (owner, s_idx) in enumerate(zip(owners, firsts, strict=True)):
+    for owner, s_idx in zip(owners, firsts, strict=True):
         # each subset's automata (its macro-states) at once; s_idx: the first full state of each
         rows = slice(row0, row0 + len(s_idx))
         row0 += len(s_idx)
-        for k, pid in enumerate(subsets[nonterminals[nt_i]]):
-            for l_idx, e in enumerate(production_events[pid]):
-                if e >= 0:
-                    top_event_automata[rows, k, l_idx] = event_automaton[e, s_idx]
         empty[rows] = owner.learning.empty_reliability
         direct[rows] = owner.learning.reinforcement == "direct"
+    automaton_first = np.concatenate(firsts) if firsts else np.zeros(0, dtype=np.int64)
 
     start = np.array([nt_index[(c.name, c.start)] for c in machine.commands], dtype=np.int64)
     return Program(
@@ -423,7 +456,7 @@ def compile_machine(
         production_slot=production_slot,
         production_events=production_events,
         production_next=production_next,
-        top_event_automata=top_event_automata,
+        automaton_first=automaton_first,
         start=start,
         empty_reliability=empty,
         direct=direct,

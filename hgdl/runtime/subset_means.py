@@ -20,6 +20,7 @@ then divided by the runs as :meth:`Results.from_partial` divides every sum
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from functools import reduce
 from typing import Any
 
@@ -28,7 +29,7 @@ import numpy as np
 from hgdl.runtime.accumulation import mean_of_sums, quantize_sum
 from hgdl.runtime.hlsa import production_chunk, production_estimates_for
 from hgdl.runtime.program import Program
-from hgdl.runtime.subset_series import DERIVED, OWN, SubsetSums
+from hgdl.runtime.subset_series import DERIVED, OWN, SubsetSums, rows_of
 from hgdl.theory import estimators as est
 
 __all__ = [
@@ -37,12 +38,14 @@ __all__ = [
 
 
 class _Derivation:
-    """The sums over the runs of R, C and J (:data:`DERIVED`) of some automata, made together
-    from the runs' event estimates; the last automata asked for are kept, since the three
-    series of an entry are read one after the other (``json_entries.Column``)."""
+    """R, C and J (:data:`DERIVED`) of some automata, made together from the runs' event
+    estimates (``events``' R(e|x), C(e|x), (..., runs, A_bottom)): with ``summed``, their
+    sums over the runs (each task run's); the last automata asked for are kept, since the
+    three series of an entry are read one after the other (``json_entries.Column``)."""
 
-    def __init__(self, program: Program, sums: SubsetSums) -> None:
-        self.program, self.sums = program, sums
+    def __init__(self, program: Program, events: Mapping[str, np.ndarray],
+                 summed: bool = True) -> None:
+        self.program, self.events, self.summed = program, events, summed
         self._kept: tuple[bytes, dict[str, np.ndarray]] | None = None
 
     def __call__(self, automata: np.ndarray, name: str) -> np.ndarray:
@@ -52,19 +55,20 @@ class _Derivation:
         return self._kept[1][name]
 
     def _made(self, automata: np.ndarray) -> dict[str, np.ndarray]:
-        events = self.sums.events
-        r_e, c_e = events["event_reliability"], events["event_cost"]
+        r_e, c_e = self.events["event_reliability"], self.events["event_cost"]
         lead = r_e.shape[:-1]
-        kt = self.program.top_event_automata.shape[1]
+        kt = self.program.top.width
         step = production_chunk(self.program, lead)
-        out = {name: np.empty((len(r_e), len(automata), kt), dtype=np.int64)
+        shape = (len(r_e), len(automata), kt) if self.summed else (*lead, len(automata), kt)
+        out = {name: np.empty(shape, dtype=np.int64 if self.summed else np.float64)
                for name in DERIVED}
         own = np.zeros((*lead, 1, kt))  # no production is direct (subset_series.sparse)
         for first in range(0, len(automata), step):
             rows = automata[first:first + step]
             r, c = production_estimates_for(self.program, rows, r_e, c_e, own)
             for name, value in zip(DERIVED, (r, c, est.cost_function(r, c)), strict=True):
-                out[name][:, first:first + step] = quantize_sum(value, name, axis=1)
+                out[name][:, first:first + step] = (
+                    quantize_sum(value, name, axis=1) if self.summed else value)
         return out
 
 
@@ -144,7 +148,8 @@ class SubsetMeans(ByAutomata):
     def __init__(self, program: Program, sums: SubsetSums, name: str, runs: int,
                  derivation: _Derivation | None = None) -> None:
         self.program, self.sums, self.name, self.runs = program, sums, name, runs
-        self._derivation = derivation if derivation is not None else _Derivation(program, sums)
+        self._derivation = (derivation if derivation is not None
+                            else _Derivation(program, sums.events))
         at, kt = program.top.mask.shape
         # (none recorded: no task run completed)
         held = (sums.own[name].rows if name in sums.own
@@ -164,43 +169,16 @@ class SubsetMeans(ByAutomata):
         return mean_of_sums(self._sums(automata), self.name, self.runs)
 
 
-class _FinalDerivation:
-    """Each run's final R, C and J (:data:`DERIVED`) of some automata, made together from the
-    runs' final event estimates (runs, A_bottom); the last automata asked for are kept."""
-
-    def __init__(self, program: Program, r_e: np.ndarray, c_e: np.ndarray) -> None:
-        self.program, self.r_e, self.c_e = program, r_e, c_e
-        self._kept: tuple[bytes, dict[str, np.ndarray]] | None = None
-
-    def __call__(self, automata: np.ndarray, name: str) -> np.ndarray:
-        key = automata.tobytes()
-        if self._kept is None or self._kept[0] != key:
-            self._kept = key, self._made(automata)
-        return self._kept[1][name]
-
-    def _made(self, automata: np.ndarray) -> dict[str, np.ndarray]:
-        lead = self.r_e.shape[:-1]
-        kt = self.program.top_event_automata.shape[1]
-        step = production_chunk(self.program, lead)
-        out = {name: np.empty((*lead, len(automata), kt)) for name in DERIVED}
-        own = np.zeros((*lead, 1, kt))  # no production is direct (subset_series.sparse)
-        for first in range(0, len(automata), step):
-            rows = automata[first:first + step]
-            r, c = production_estimates_for(self.program, rows, self.r_e, self.c_e, own)
-            for name, value in zip(DERIVED, (r, c, est.cost_function(r, c)), strict=True):
-                out[name][..., first:first + step, :] = value
-        return out
-
-
 class FinalEstimates(ByAutomata):
     """Each run's final R, C or J of the productions (5.3)/(5.5)/(5.23), (runs, A_top, K),
     made when read from the runs' final event estimates: what :meth:`Series.statistics` makes
     of every automaton in the dense layout (:func:`hgdl.runtime.hlsa.production_estimates_for`,
     the same bits whatever the automata taken), for the sparse layout's final values."""
 
-    def __init__(self, program: Program, name: str, derivation: _FinalDerivation) -> None:
+    def __init__(self, program: Program, name: str, derivation: _Derivation) -> None:
         self.name, self._derivation = name, derivation
-        self.shape = (*derivation.r_e.shape[:-1], *program.top.mask.shape)
+        self.shape = (*derivation.events["event_reliability"].shape[:-1],
+                      *program.top.mask.shape)
 
     def _values(self, automata: np.ndarray) -> np.ndarray:
         return self._derivation(automata, self.name)
@@ -209,7 +187,7 @@ class FinalEstimates(ByAutomata):
 def final_estimates(program: Program, final: dict[str, np.ndarray]) -> dict[str, ByAutomata]:
     """The final values of R, C and J of every top automaton (:data:`DERIVED`) made when
     read, from ``final``'s event estimates (the sparse layout's final values hold none)."""
-    derivation = _FinalDerivation(program, final["event_reliability"], final["event_cost"])
+    derivation = _Derivation(program, final, summed=False)
     return {name: FinalEstimates(program, name, derivation) for name in DERIVED}
 
 
@@ -235,14 +213,7 @@ class RunsAlike(ByAutomata):
         return cls(values[0].copy(), automata, values[:, automata])
 
     def _values(self, automata: np.ndarray) -> np.ndarray:
-        out = np.empty((len(self.rows), len(automata), *self.baseline.shape[1:]),
-                       dtype=self.dtype)
-        out[...] = self.baseline[automata]
-        if len(self.automata):
-            place = np.minimum(np.searchsorted(self.automata, automata), len(self.automata) - 1)
-            held = self.automata[place] == automata
-            out[:, held] = self.rows[:, place[held]]
-        return out
+        return rows_of(self.baseline, self.automata, self.rows, automata)
 
     def max(self, axis: Any = None, **kwargs: Any) -> Any:
         """Over the runs (``axis=0``, as ``Results.visited`` asks) from the held rows alone
@@ -282,6 +253,6 @@ def _by_automata(key: tuple[Any, ...]) -> bool:
 
 def subset_means(program: Program, sums: SubsetSums, runs: int) -> dict[str, SubsetMeans]:
     """The mean series of the subset automata by name (every one of OWN and DERIVED)."""
-    derivation = _Derivation(program, sums)
+    derivation = _Derivation(program, sums.events)
     return {name: SubsetMeans(program, sums, name, runs, derivation)
             for name in (*OWN, *DERIVED)}

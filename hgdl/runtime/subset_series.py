@@ -77,15 +77,22 @@ class Compressed:
 
     def at(self, which: np.ndarray) -> np.ndarray:
         """The sums of the automata ``which`` (an integer array), (iterations, len, ...)."""
-        which = np.asarray(which, dtype=np.intp)
-        out = np.empty((self.iterations, *which.shape, *self.baseline.shape[1:]),
-                       dtype=self.baseline.dtype)
-        out[...] = self.baseline[which]
-        if len(self.automata):
-            place = np.minimum(np.searchsorted(self.automata, which), len(self.automata) - 1)
-            held = self.automata[place] == which
-            out[:, held] = self.rows[:, place[held]]
-        return out
+        return rows_of(self.baseline, self.automata, self.rows, which)
+
+
+def rows_of(baseline: np.ndarray, automata: np.ndarray, rows: np.ndarray, which: np.ndarray
+            ) -> np.ndarray:
+    """The rows (leading axis of ``rows``) of the automata ``which`` (an integer array) of a
+    series held as ``rows[:, i]`` for automaton ``automata[i]`` (increasing) and ``baseline[a]``
+    in every row for any other ``a``: (len(rows), *which.shape, ...)."""
+    which = np.asarray(which, dtype=np.intp)
+    out = np.empty((len(rows), *which.shape, *baseline.shape[1:]), dtype=baseline.dtype)
+    out[...] = baseline[which]
+    if len(automata):
+        place = np.minimum(np.searchsorted(automata, which), len(automata) - 1)
+        held = automata[place] == which
+        out[:, held] = rows[:, place[held]]
+    return out
 
 
 class Compressor:

@@ -54,13 +54,13 @@ def _memory_warnings(text: str) -> list[str]:
 
 
 def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch) -> None:
-    text = generated.state_variables(20)  # about 3 GB: 2**20 automata, a few hundred visited
-    monkeypatch.setattr(cost, "physical_bytes", lambda: 2_000_000_000)
+    text = generated.state_variables(20)  # about 1.4 GB: 2**20 automata, one visited
+    monkeypatch.setattr(cost, "physical_bytes", lambda: 1_500_000_000)
     warnings = [w for w in bind_text(text, "v.hgd").warnings if "of memory" in w.message]
     assert len(warnings) == 1
     w = warnings[0]
     assert w.message.startswith("simulating 10 runs x 50 iterations needs about ")
-    assert "more than this machine's 2.0 GB allow" in w.message
+    assert "more than this machine's 1.5 GB allow" in w.message
     assert "1048576 full states" in w.message
     assert w.span is not None and w.span.line == 25  # the simulation block
     monkeypatch.setattr(cost, "physical_bytes", lambda: 8_000_000_000)
@@ -88,14 +88,14 @@ def test_the_sparse_layout_fits_where_the_dense_one_does_not(
 
 
 def test_check_warns_before_anyone_simulates(tmp_path: Path) -> None:
-    """24 binary variables (about 52 GB): a warning, still a valid description (exit 0)."""
+    """24 binary variables (about 23 GB): a warning, still a valid description (exit 0)."""
     path = tmp_path / "big.hgd"
     path.write_text(generated.state_variables(24))
     r = subprocess.run([sys.executable, "-m", "hgdl.cli.main", "check", str(path)],
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"{path}:29:1: warning: simulating 10 runs x 50 iterations needs about " in r.stderr
-    assert "needs about 51.7 GB of memory" in r.stderr
+    assert "needs about 23.0 GB of memory" in r.stderr
     assert "16777216 full states" in r.stderr
 
 

@@ -80,18 +80,20 @@ _U = POINTERS["U"]
 
 
 
-def learning_constants(program: Program) -> dict[str, tuple[np.ndarray, Any]]:
+def learning_constants(program: Program, event_automata: bool = True
+                       ) -> dict[str, tuple[np.ndarray, Any]]:
     """The arrays the thesis scheme's C steps (``hlsa_steps.h``) read, by their C pointer
     names, with their dtypes: the grammar's subset automata and productions, each stage's
     constants (actions, mask, initial probabilities, priors, forgetting, acceleration), the
-    bottom costs and the top automata's event automata, empty and direct flags.  Shared by
-    the table kernel and the learner's compiled step."""
+    bottom costs and (``event_automata``) the top automata's event automata, empty and direct
+    flags.  Shared by the table kernel (which makes each updated automaton's event automata
+    itself) and the learner's compiled step."""
     i64, f64, b8 = np.int64, np.float64, np.bool_
     constants: dict[str, tuple[np.ndarray, Any]] = {
         "SUBSET_AUTOMATON": (program.subset_automaton, i64),
         "SUBSET_PRODUCTIONS": (program.subset_productions, i64),
         "PRODUCTION_NEXT": (program.production_next, i64),
-        "T_EVENT_AUTOMATA": (program.top_event_automata, i64),
+        **({"T_EVENT_AUTOMATA": (program.top_event_automata, i64)} if event_automata else {}),
         "T_EMPTY": (program.empty_reliability, f64),
         "T_DIRECT": (program.direct, b8),
         "B_COST": (program.bottom.cost, f64),
@@ -241,7 +243,11 @@ class Kernel:
             "ABORT": (lockstep.on_failure_abort, b8),
             "TABLE": (lockstep.executor.reliability, f64),
         }
-        constants.update(learning_constants(program))
+        # the top automata's event automata made per automaton updated (T_READS), from its
+        # subset and first full state: no (A_top, K, L) table of a wide machine
+        constants.update(learning_constants(program, event_automata=False))
+        constants["T_SUBSET"] = (program.automaton_subset, i64)
+        constants["T_FIRST"] = (program.automaton_first, i64)
         self.pointers = np.zeros(len(POINTERS), dtype=np.uintp)
         self._keep: list[np.ndarray] = []
         for key, (array, dtype) in constants.items():
@@ -254,6 +260,8 @@ class Kernel:
         self._scratch = np.zeros(bottom.width + 2 * program.production_events.shape[1]
                                  + top.width)
         self._set("SCRATCH", self._scratch)
+        self._set("T_READS", np.zeros(max(1, top.width * program.production_events.shape[1]),
+                                      dtype=np.int64))
         self._executions = lockstep.executor.executions
         #: when the kernel ran the last task run, the length D of its derivations' automata
         #: (what it updated - the algorithm applied at each position and the subset automata
@@ -286,7 +294,7 @@ class Kernel:
         self._generators = np.array([_bit_generator(g) for g in lockstep.choice_rngs],
                                     dtype=np.uintp)
         # every pointer of the C layout is set, here or at every call (never a null one)
-        assert set(constants) | {"SCRATCH"} | per_call == set(POINTERS), set(POINTERS)
+        assert set(constants) | {"SCRATCH", "T_READS"} | per_call == set(POINTERS), set(POINTERS)
 
     def _set(self, key: str, array: np.ndarray) -> None:
         self.pointers[POINTERS[key]] = array.ctypes.data

@@ -35,13 +35,13 @@ enum pointer {
     B_ACCELERATION,
     /* the top stage's constants */
     T_ACTIONS, T_MASK, T_INITIAL, T_PRIOR, T_CONFIDENCE, T_FORGET_R, T_FORGET_P, T_ACCELERATION,
-    T_EVENT_AUTOMATA, T_EMPTY, T_DIRECT,
+    T_SUBSET, T_FIRST, T_EMPTY, T_DIRECT,
     /* the learning state, updated in place */
     B_P, B_RELIABILITY, B_MEAN, B_OBSERVATIONS, B_UPDATES,
     T_P, T_RELIABILITY, T_MEAN, T_OBSERVATIONS, T_UPDATES,
     /* this task run */
     U, ISSUED, BELIEVED, TRUE_STATE,
-    TASKS, LENGTHS, AUTOMATA, SLOTS, APPLIED, MET, SPENT, EXECUTIONS, SCRATCH, CODES,
+    TASKS, LENGTHS, AUTOMATA, SLOTS, APPLIED, MET, SPENT, EXECUTIONS, SCRATCH, T_READS, CODES,
     N_POINTERS
 };
 
@@ -106,7 +106,10 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
     const double *t_confidence = ptr[T_CONFIDENCE];
     const double *t_forget_r = ptr[T_FORGET_R], *t_forget_p = ptr[T_FORGET_P];
     const uint8_t *t_acceleration = ptr[T_ACCELERATION];
-    const int64_t *t_event_automata = ptr[T_EVENT_AUTOMATA];
+    /* each top automaton's subset and first full state: its productions' event automata are
+     * their events' in that state (made into T_READS for the automaton updated, KT x LP) */
+    const int64_t *t_subset = ptr[T_SUBSET], *t_first = ptr[T_FIRST];
+    int64_t *t_reads = ptr[T_READS];
     const double *t_empty = ptr[T_EMPTY];
     const uint8_t *t_direct = ptr[T_DIRECT];
 
@@ -240,7 +243,14 @@ int hlsa_task_run(const int64_t *dim, void *const *ptr)
                 t_upd[r * AT + a] = t_upd[r * AT + a] + 1;
                 continue;
             }
-            production_costs(j, t_event_automata + a * KT * LP, KT, LP, b_p + r * AB * KB,
+            for (int64_t s = 0; s < KT; s++) {
+                const int64_t pid = subset_productions[t_subset[a] * KT + s];
+                for (int64_t l = 0; l < LP; l++) {
+                    const int64_t e = pid >= 0 ? production_events[pid * LP + l] : -1;
+                    t_reads[s * LP + l] = e >= 0 ? event_automaton[e * S + t_first[a]] : -1;
+                }
+            }
+            production_costs(j, t_reads, KT, LP, b_p + r * AB * KB,
                              b_rel + r * AB * KB, b_cost, KB, t_empty[a],
                              t_direct[a] ? t_rel + at : NULL, row, r_ev, c_ev);
             double k = t_upd[r * AT + a];

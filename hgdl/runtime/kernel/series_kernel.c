@@ -774,7 +774,8 @@ int hlsa_block_series(const int64_t *dim, void *const *ptr, int64_t *const *sums
                     continue; /* past the derivation's end */
                 }
                 const int64_t from = changed_top[at * AT + a], o = a * KT;
-                const int64_t *reads = top_event_automata + o * LP;
+                /* (K_TOP_EVENT_AUTOMATA is given only with D_DERIVED) */
+                const int64_t *reads = derived ? top_event_automata + o * LP : 0;
                 int redo = from >= 0;
                 for (int64_t c = 0; derived && !redo && c < KT * LP; c++) {
                     redo = reads[c] >= 0 && changed_bottom[at * AB + reads[c]] >= 0;

@@ -104,13 +104,15 @@ def _sequential(program: Program, lay: EntropyLayout, derived: bool = True) -> i
     valid = lay.events >= 0
     h_pick = np.ones(lead + (max(len(program.machine.events), 1),))
     ev = np.where(valid, lay.events, 0)
-    idx = program.top_event_automata
     c_e = np.ones(lead + (program.bottom.mask.shape[0],))
+    if derived:
+        idx = program.top_event_automata
+        gathered = np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0)
+    else:
+        gathered = np.zeros(1)
     terms = (
         mass[..., lay.premise] * -p, flow * p, np.where(lay.following < 0, good, 0.0),
-        np.where(valid, h_pick[..., ev], 0.0),
-        np.where(idx >= 0, np.take(c_e, np.where(idx >= 0, idx, 0), axis=-1), 0.0) if derived
-        else np.zeros(1),
+        np.where(valid, h_pick[..., ev], 0.0), gathered,
     )
     return sum(1 << bit for bit, term in enumerate(terms)
                if term.shape[-1] > 1 and not term.flags.c_contiguous)
@@ -208,7 +210,9 @@ class BlockSeries:
         constants = {
             "K_EVENT_AUTOMATON": np.ascontiguousarray(prog.event_automaton, dtype=i64),
             "K_COST": np.ascontiguousarray(prog.bottom.cost, dtype=f64),
-            "K_TOP_EVENT_AUTOMATA": np.ascontiguousarray(prog.top_event_automata, dtype=i64),
+            # (read only where the C computes the productions' R, C, J: the dense layout)
+            "K_TOP_EVENT_AUTOMATA": np.ascontiguousarray(
+                np.full(1, -1) if series.sparse else prog.top_event_automata, dtype=i64),
             "K_EMPTY": np.ascontiguousarray(prog.empty_reliability, dtype=f64),
             "K_DIRECT": np.ascontiguousarray(prog.direct, dtype=np.bool_),
             "K_PRODUCTION_EVENTS": np.ascontiguousarray(lay.events, dtype=i64),
