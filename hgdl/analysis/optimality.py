@@ -86,9 +86,8 @@ def optimality(results: Results) -> dict[str, Any]:
     p_final_t = results.final["production_probability"]
     p_mean_t = results.means["production_probability"]
     subsets = prog.machine.subsets()
-    for a, owner in enumerate(prog.top.names):
-        if not visited_t[a]:
-            continue
+    for a in np.flatnonzero(visited_t).tolist():  # (a wide machine: few of 2^n automata)
+        owner = prog.top.names[a]
         command, premise = owner.split("/", 1)
         label = prog.top.state_labels[a]
         target = _relabel(label, truth) if unobserved else label
