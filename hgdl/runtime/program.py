@@ -265,6 +265,8 @@ class Program:
         productions = self.subset_productions[self.automaton_subset[automata]]  # (n, K)
         events = np.where(productions[..., None] >= 0,
                           self.production_events[np.maximum(productions, 0)], -1)
+        if not len(self.event_automaton):  # no event: every position is padding
+            return np.full(events.shape, -1, dtype=np.int64)
         first = self.automaton_first[automata][:, None, None]
         return np.where(events >= 0, self.event_automaton[np.maximum(events, 0), first], -1)
 

@@ -2,8 +2,11 @@
 
 from pathlib import Path
 
+import pytest
+
 from hgdl.model.bind import analyze_file
 from hgdl.runtime.program import compile_machine
+from tests.runtime.test_subset_series import CHAINS
 
 GOOD = Path(__file__).resolve().parents[1] / "models" / "good" / "robot.hgd"
 
@@ -50,3 +53,39 @@ def test_production_automata_are_the_distinct_automata_of_its_subset_in_order():
         assert got == expected and all(type(a) is int for a, _ in got)
         seen += len(got) > 1
     assert seen  # some production has an automaton per macro-state
+
+
+EXAMPLES = sorted((Path(__file__).resolve().parents[2] / "examples").glob("*.hgd"))
+# the machine of tests/runtime/test_subset_series.py (six variables, events seeing one or two,
+# productions of one to three events) with its variables seen in another order
+PERMUTED = CHAINS.replace("sees v1, v3", "sees v3, v1").replace("sees v2, v4", "sees v4, v2")
+
+
+@pytest.mark.parametrize("source", [*EXAMPLES, PERMUTED],
+                         ids=lambda s: getattr(s, "name", "chains"))
+def test_top_event_automata_are_each_production_s_events_in_the_automaton_s_state(source):
+    """(5.1)-(5.5): slot k, position l of top automaton a reads the event automaton of the
+    l-th event of its k-th production in a full state of a's macro-state (the first one found
+    by enumerating the full states), -1 past the production's events or slots; the rows made
+    for some automata (as a wide machine's are) are the whole table's."""
+    import numpy as np
+
+    from hgdl.model.bind import bind_file, bind_text
+
+    program = compile_machine(bind_file(source) if isinstance(source, Path) else bind_text(source))
+    at, kt = program.top.mask.shape
+    expected = np.full((at, kt, program.production_events.shape[1]), -1)
+    for nt, row in enumerate(program.subset_automaton):
+        for state, a in enumerate(row.tolist()):
+            if a < 0 or (expected[a] != -1).any():
+                continue
+            for k, pid in enumerate(program.subset_productions[nt].tolist()):
+                for l, e in enumerate(program.production_events[pid].tolist() if pid >= 0 else []):
+                    if e >= 0:
+                        expected[a, k, l] = program.event_automaton[e, state]
+    np.testing.assert_array_equal(program.top_event_automata, expected)
+    some = np.arange(at)[::-2]
+    program.__dict__["_top_events_small"] = False  # made for the automata asked, not looked up
+    np.testing.assert_array_equal(program.top_event_automata_of(some), expected[some])
+    np.testing.assert_array_equal(program.top_event_automata_of(int(some[0])), expected[some[0]])
+    np.testing.assert_array_equal(program.top_event_automata_of(slice(1, None)), expected[1:])
