@@ -80,18 +80,20 @@ _U = POINTERS["U"]
 
 
 
-def learning_constants(program: Program) -> dict[str, tuple[np.ndarray, Any]]:
+def learning_constants(program: Program, event_automata: bool = True
+                       ) -> dict[str, tuple[np.ndarray, Any]]:
     """The arrays the thesis scheme's C steps (``hlsa_steps.h``) read, by their C pointer
     names, with their dtypes: the grammar's subset automata and productions, each stage's
     constants (actions, mask, initial probabilities, priors, forgetting, acceleration), the
-    bottom costs and the top automata's event automata, empty and direct flags.  Shared by
-    the table kernel and the learner's compiled step."""
+    bottom costs and (``event_automata``) the top automata's event automata, empty and direct
+    flags.  Shared by the table kernel (which makes each updated automaton's event automata
+    itself) and the learner's compiled step."""
     i64, f64, b8 = np.int64, np.float64, np.bool_
     constants: dict[str, tuple[np.ndarray, Any]] = {
         "SUBSET_AUTOMATON": (program.subset_automaton, i64),
         "SUBSET_PRODUCTIONS": (program.subset_productions, i64),
         "PRODUCTION_NEXT": (program.production_next, i64),
-        "T_EVENT_AUTOMATA": (program.top_event_automata, i64),
+        **({"T_EVENT_AUTOMATA": (program.top_event_automata, i64)} if event_automata else {}),
         "T_EMPTY": (program.empty_reliability, f64),
         "T_DIRECT": (program.direct, b8),
         "B_COST": (program.bottom.cost, f64),
@@ -246,9 +248,13 @@ class Kernel:
             "EVENT_AUTOMATON": (program.event_automaton, i64),
             "SINGLE_EVENT": (single, b8),
             "ABORT": (lockstep.on_failure_abort, b8),
-            "TABLE": (lockstep.executor.table, f64),
+            "TABLE": (lockstep.executor.reliability, f64),
         }
-        constants.update(learning_constants(program))
+        # the top automata's event automata made per automaton updated (T_READS), from its
+        # subset and first full state: no (A_top, K, L) table of a wide machine
+        constants.update(learning_constants(program, event_automata=False))
+        constants["T_SUBSET"] = (program.automaton_subset, i64)
+        constants["T_FIRST"] = (program.automaton_first, i64)
         self.pointers = np.zeros(len(POINTERS), dtype=np.uintp)
         self._keep: list[np.ndarray] = []
         for key, (array, dtype) in constants.items():
@@ -261,6 +267,8 @@ class Kernel:
         self._scratch = np.zeros(bottom.width + 2 * program.production_events.shape[1]
                                  + top.width)
         self._set("SCRATCH", self._scratch)
+        self._set("T_READS", np.zeros(max(1, top.width * program.production_events.shape[1]),
+                                      dtype=np.int64))
         self._executions = lockstep.executor.executions
         #: when the kernel ran the last task run, the length D of its derivations' automata
         #: (what it updated - the algorithm applied at each position and the subset automata
@@ -292,7 +300,7 @@ class Kernel:
         #: :meth:`draw`: the group's own, so drawn without their locks
         self._generators: np.ndarray | None = None
         # every pointer of the C layout is set, here or at every call (never a null one)
-        assert set(constants) | {"SCRATCH"} | per_call == set(POINTERS), set(POINTERS)
+        assert set(constants) | {"SCRATCH", "T_READS"} | per_call == set(POINTERS), set(POINTERS)
 
     def _set(self, key: str, array: np.ndarray) -> None:
         self.pointers[POINTERS[key]] = array.ctypes.data
@@ -303,6 +311,12 @@ class Kernel:
         if array.dtype != dtype or not array.flags.c_contiguous or not array.flags.writeable:
             raise ValueError(f"simulation kernel: {key} is not a contiguous {dtype} array")
         self.pointers[POINTERS[key]] = array.ctypes.data
+
+    @property
+    def automata(self) -> np.ndarray:
+        """The subset automata of each run's derivation in the last task run the kernel ran,
+        (n, D), -1 past its end (the kernel's own array: read before the next task run)."""
+        return self._automata
 
     def draw(self, block: np.ndarray) -> None:
         """Fill ``block`` (task runs, runs, layout.size; C-contiguous doubles: each task run's
