@@ -110,7 +110,10 @@ class _Interrupt:
     (the command is already on its way out).
 
     A KeyboardInterrupt raised where Python cannot let it propagate (a weakref callback or a
-    finalizer, reported as "Exception ignored in ...") is delivered again instead of being lost.
+    finalizer, reported as "Exception ignored in ...") is delivered again instead of being lost:
+    :meth:`unraisable` raises SIGINT once more (:func:`_signal_later`), so that the handler runs
+    at the next Python code outside the hook; where that is impossible (no ctypes) the command
+    still ends with exit 130, once it is done.
     """
 
     arrived = False
@@ -127,12 +130,39 @@ class _Interrupt:
     @classmethod
     def unraisable(cls, info: Any) -> None:
         if isinstance(info.exc_value, KeyboardInterrupt) and cls.arrived and not cls.decided:
-            import _signal
-
-            cls.arrived = False  # not delivered: raise it again where it can propagate
-            _signal.raise_signal(_signal.SIGINT)
+            again = _signal_later()
+            if again is not None:  # not delivered: raised again where it can propagate
+                cls.arrived = False
+                del again  # SIGINT raised now; this frame checks for signals no more
             return
         cls.previous_hook(info)
+
+
+def _signal_later() -> object | None:
+    """An object whose finalizer raises SIGINT without running the signal's handler (C's
+    ``raise`` through ctypes); None where ctypes is missing.
+
+    The handler must not run inside :meth:`_Interrupt.unraisable`: a KeyboardInterrupt raised
+    there cannot propagate either (CPython reports it as "Exception ignored in
+    sys.unraisablehook" with a traceback, and it is lost again).  Every way Python itself has of
+    raising a signal (``signal.raise_signal``, ``os.kill``, ``signal.pthread_kill``) runs the
+    handlers before it returns, and any call from the hook's own code is followed by a check
+    for pending signals in the hook's frame.  Dropping the last reference to this object
+    (``del``, which makes no such check) runs its finalizer, which is C code calling C code:
+    the signal is only marked pending, and its handler runs at the next check, in the code the
+    hook returns to (or in a later hook, when that is a finalizer again).
+    """
+    import _signal
+
+    try:
+        import ctypes
+        import functools
+
+        deliver = functools.partial(getattr(ctypes.CDLL(None), "raise"), _signal.SIGINT)
+    except (ImportError, OSError, AttributeError):
+        return None
+    finalized = type("_SignalLater", (), {"__slots__": (), "__del__": staticmethod(deliver)})
+    return finalized()
 
 
 def main(argv: Sequence[str] | None = None) -> int:
