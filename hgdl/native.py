@@ -13,7 +13,13 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   ``-ffp-contract=off``: no fused multiply-add, every operation rounded as numpy rounds it).
 * Concurrency: each build happens in its own temporary directory inside the cache directory and
   the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
-  processes never see a half-written file; at worst two of them build the same entry.
+  processes never see a half-written file.  A build holds the entry's lock (:func:`building`,
+  ``.<entry>.lock`` beside it): a second process (another command, a worker process) that
+  needs the same entry waits for it and loads what it built, instead of compiling it again.
+* Leftovers of a killed build (SIGKILL, a crash: the build folder ``.build-*``, a caller's
+  temporary name :func:`temporary_name`) are removed by the next build in that folder
+  (:func:`clear_stale`), once no process holds them and they are older than
+  :data:`STALE_SECONDS`.
 * A stale or broken entry (one that fails to load, or a truncated file: :func:`intact`) is
   deleted and rebuilt.
 * A source's own headers (``#include "name.h"``, next to it) are inlined by :func:`source`, so
@@ -38,8 +44,8 @@ import contextlib
 import os
 import re
 import warnings
-from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING, TypeVar
+from collections.abc import Callable, Iterable, Iterator
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from hgdl.errors import HgdlWarning
 from hgdl.files import NO_HOME, cache_folder
@@ -47,9 +53,9 @@ from hgdl.files import NO_HOME, cache_folder
 if TYPE_CHECKING:
     from pathlib import Path
 
-__all__ = ["FLAGS", "NO_HOME", "cache_dir", "cached", "compiler", "key", "entry", "build",
-           "intact", "library", "others", "source", "warn_once",
-           "warn_others"]
+__all__ = ["FLAGS", "NO_HOME", "STALE_SECONDS", "cache_dir", "cached", "compiler", "key", "entry",
+           "build", "building", "clear_stale", "intact", "library", "others", "source",
+           "temporary_name", "warn_once", "warn_others"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -113,9 +119,140 @@ def entry(
     return cache_dir() / f"{name}-{key(source, compiler(), flags, extra)}.so"
 
 
+#: the prefix of a build's temporary folder in the cache folder
+BUILD_PREFIX = ".build-"
+#: the file a build holds locked (``flock``) inside its folder while it works
+_HELD = "held"
+#: the suffix of :func:`temporary_name`'s names
+_TEMPORARY_SUFFIX = ".tmp"
+#: seconds after its last change past which a build folder that no process holds, or a
+#: :func:`temporary_name` file, is a killed build's leftover (:func:`clear_stale`): far longer
+#: than a build takes between creating its folder and locking it, or a temporary name lives
+STALE_SECONDS = 60.0
+
+
+def temporary_name(target: str | os.PathLike[str]) -> str:
+    """A name beside ``target`` for this process to write it under before renaming it into
+    place (``.<name>.<pid>.tmp``); one that a killed process left is removed by
+    :func:`clear_stale`."""
+    folder, name = os.path.split(os.fspath(target))
+    return os.path.join(folder, f".{name}.{os.getpid()}{_TEMPORARY_SUFFIX}")
+
+
+def _flock() -> Any:
+    """:mod:`fcntl` (its ``flock``), or None where there is none (not POSIX)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - POSIX only
+        return None
+    return fcntl
+
+
+@contextlib.contextmanager
+def _locked(path: str, wait: bool = True) -> Iterator[bool]:
+    """Hold an exclusive ``flock`` of the file ``path`` (created when missing) for the block;
+    yields whether it is held: False when it is held elsewhere and ``wait`` is False, or it
+    cannot be had at all (no file can be created there, a file system without locks, no
+    :mod:`fcntl`).  The lock ends with the block, or with the process however it ends."""
+    fcntl = _flock()
+    try:
+        if fcntl is None:
+            raise OSError("no fcntl")
+        descriptor = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+    except OSError:
+        descriptor = -1
+    if descriptor < 0:
+        yield False
+        return
+    try:
+        fcntl.flock(descriptor, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+        held = True
+    except OSError:  # held elsewhere (not waiting), or no locks here
+        held = False
+    except BaseException:  # Ctrl-C while waiting
+        os.close(descriptor)
+        raise
+    try:
+        yield held
+    finally:
+        os.close(descriptor)
+
+
+@contextlib.contextmanager
+def building(target: str | os.PathLike[str] | None) -> Iterator[None]:
+    """The build lock of the cache entry ``target`` (``.<name>.lock`` beside it, ``flock``)
+    held for the block, waiting while another process (or thread) holds it: whoever builds an
+    entry holds it, and the others, once they have it, find the entry built and load it.
+    Where no lock can be had (``target`` None, a cache that cannot be written, a file system
+    without locks) the block runs without one: at worst two processes build the same entry,
+    each atomically.
+
+    The lock file is removed as the block ends (still held): a process waiting on it then
+    holds the removed file, one arriving later a new one, and each first looks for the entry,
+    which the block built; only after a failed build can two of them build at once (as without
+    a lock)."""
+    if target is None:
+        yield
+        return
+    folder, name = os.path.split(os.fspath(target))
+    lock = os.path.join(folder, f".{name}.lock")
+    with contextlib.suppress(OSError):
+        os.makedirs(folder, exist_ok=True)
+    with _locked(lock) as held:
+        try:
+            yield
+        finally:
+            if held:
+                with contextlib.suppress(OSError):
+                    os.unlink(lock)
+
+
+def clear_stale(folder: str | os.PathLike[str], now: float | None = None) -> list[str]:
+    """Remove from the cache ``folder`` what killed builds left: build folders
+    (:data:`BUILD_PREFIX`) unchanged for :data:`STALE_SECONDS` whose lock no process holds
+    (their build's process is gone), and :func:`temporary_name` files unchanged as long; the
+    names removed.  Two processes clearing at once remove each leftover once (the one holding
+    its lock); a folder whose lock cannot be tried (no file locks there) is left alone.  Never
+    raises: a leftover that cannot be removed stays."""
+    import shutil
+    import time
+
+    now = time.time() if now is None else now
+    removed: list[str] = []
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return removed
+    for item in entries:
+        name = item.name
+        try:
+            if now - item.stat(follow_symlinks=False).st_mtime < STALE_SECONDS:
+                continue
+            if name.startswith(BUILD_PREFIX) and item.is_dir(follow_symlinks=False):
+                held = os.path.join(item.path, _HELD)
+                if os.path.lexists(held):
+                    with _locked(held, wait=False) as free:
+                        if free:  # no process holds it: its build was killed
+                            shutil.rmtree(item.path, ignore_errors=True)
+                else:  # killed before it locked (or an older hgdl's): unchanged since
+                    shutil.rmtree(item.path, ignore_errors=True)
+            elif (name.startswith(".") and name.endswith(_TEMPORARY_SUFFIX)
+                  and item.is_file(follow_symlinks=False)):
+                os.unlink(item.path)
+            else:
+                continue
+        except OSError:
+            continue
+        if not os.path.lexists(item.path):
+            removed.append(name)
+    return removed
+
+
 def build(source: str, cc: str, target: str | os.PathLike[str],
           flags: tuple[str, ...] = FLAGS) -> None:
-    """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError."""
+    """Compile ``source`` into ``target`` atomically; raises OSError or CalledProcessError.
+    The folder's stale leftovers are cleared first (:func:`clear_stale`); the build's own
+    folder is held locked while it works."""
     import subprocess  # (here, with tempfile: a job whose libraries are cached never builds)
     import tempfile
     from pathlib import Path
@@ -124,12 +261,13 @@ def build(source: str, cc: str, target: str | os.PathLike[str],
 
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
-        scratch = tempfile.TemporaryDirectory(prefix=".build-", dir=target.parent)
+        clear_stale(target.parent)
+        scratch = tempfile.TemporaryDirectory(prefix=BUILD_PREFIX, dir=target.parent)
     except OSError as exc:  # a read-only cache, a file where the folder should be
         why = ("not a directory" if isinstance(exc, FileExistsError | NotADirectoryError)
                else exc.strerror or str(exc))
         raise OSError(f"cannot write the cache directory {target.parent}: {why}") from exc
-    with scratch as work:
+    with scratch as work, _locked(os.path.join(work, _HELD)):
         c_file = Path(work) / "source.c"
         c_file.write_text(source, encoding="utf-8")
         library_file = Path(work) / target.name
@@ -245,15 +383,19 @@ def library(
     if shutil.which(cc) is None:
         say(f"no C compiler {cc!r}")
         return None
-    try:
-        build(source, cc, path, flags)
-        return load(name, path), path
-    except subprocess.CalledProcessError as exc:
-        say(f"{cc} failed: {exc.stderr.strip()[:200]}")
-    except OSError as exc:
-        say(str(exc)[:200])
-    except broken as exc:
-        say(str(exc)[:200])
+    with building(path):
+        found = cached(name, path, load, broken)  # built by the process this one waited for
+        if found is not None:
+            return found, path
+        try:
+            build(source, cc, path, flags)
+            return load(name, path), path
+        except subprocess.CalledProcessError as exc:
+            say(f"{cc} failed: {exc.stderr.strip()[:200]}")
+        except OSError as exc:
+            say(str(exc)[:200])
+        except broken as exc:
+            say(str(exc)[:200])
     return None
 
 

@@ -164,16 +164,44 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     Returns:
         as :func:`compiled`.
     """
-    alias = _cached_alias(name, recipe)
-    found = None if alias is None else native.cached(name, str(alias), _load, (RuntimeError,))
+    def made() -> tuple[Any, str | None]:
+        function = build()
+        if function.name() != name:
+            raise ValueError(f"compiled_recipe: built {function.name()!r}, expected {name!r}")
+        return _compiled(function)
+
+    found = _by_recipe(name, _cached_alias(name, recipe), _load, (RuntimeError,), made)
+    assert found is not None  # (made() always has a function: the interpreted one at worst)
+    return found[0]
+
+
+def _by_recipe(
+    name: str,
+    alias: Path | None,
+    load: Callable[[str, str], Any],
+    broken: tuple[type[BaseException], ...],
+    made: Callable[[], tuple[Any, str | None] | None],
+) -> tuple[Any, str | None] | None:
+    """The library cached under the recipe's name ``alias`` (loaded with ``load``) and that
+    name; else ``made()`` (loaded, its source-keyed path or None), ``alias`` then made a
+    second name of the library.  ``made()`` runs holding the alias's build lock
+    (:func:`hgdl.native.building`): of the processes that find the cache cold at once (a
+    simulation's worker processes), one builds the CasADi graph and compiles it, and the others
+    wait and load its library."""
+
+    def cached() -> Any:
+        return None if alias is None else native.cached(name, str(alias), load, broken)
+
+    found = cached()
     if found is not None:
-        return found
-    function = build()
-    if function.name() != name:
-        raise ValueError(f"compiled_recipe: built {function.name()!r}, expected {name!r}")
-    result, library = _compiled(function)
-    if library is not None and alias is not None:
-        _alias(library, alias)
+        return found, str(alias)
+    with native.building(alias):
+        found = cached()  # built by the process this one waited for
+        if found is not None:
+            return found, str(alias)
+        result = made()
+        if result is not None and result[1] is not None and alias is not None:
+            _alias(result[1], alias)  # (before the lock ends: the next holder finds it)
     return result
 
 
@@ -411,26 +439,23 @@ def source_library(
         one-time ``RuntimeWarning`` says so - for a missing compiler only if ``warn_missing``,
         so that a caller whose fallback warns itself gives one warning).
     """
-    alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
-    found_alias = None if alias is None else native.cached(name, str(alias), load, broken)
-    if found_alias is not None and alias is not None:
-        return found_alias, str(alias)
-
     def warn(why: str) -> bool:
         if warn_missing or not why.startswith("no C compiler"):
             return native.warn_once(f"c:{name}", f"hgdl: cannot compile {name!r} to C ({why})")
         return False
 
-    found = native.library(name, source(), load, broken, warn, flags=flags,
-                           extra=(casadi_version(),))
-    if found is not None and alias is not None:
-        _alias(found[1], alias)
-    return found
+    def made() -> tuple[Any, str] | None:
+        return native.library(name, source(), load, broken, warn, flags=flags,
+                              extra=(casadi_version(),))
+
+    alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
+    found = _by_recipe(name, alias, load, broken, made)
+    return None if found is None or found[1] is None else (found[0], found[1])
 
 
 def _alias(library: str, alias: Path) -> None:
     """Make ``alias`` a second name of ``library`` atomically (hard link, else a copy)."""
-    temporary = alias.with_name(f".{alias.name}.{os.getpid()}.tmp")
+    temporary = Path(native.temporary_name(alias))  # (a killed process's: native.clear_stale)
     try:
         temporary.unlink(missing_ok=True)
         try:

@@ -168,8 +168,10 @@ def test_no_c_compiler_falls_back_to_numpy_with_one_warning(tmp_path: Path, refe
 @needs_cc
 def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
                                                                 reference) -> None:
-    """Both processes build the same libraries at once: the compiler is a script that waits
-    1.5 s before compiling, so the two builds overlap (checked from its log)."""
+    """Both processes need the same libraries at once: the compiler is a script that waits
+    1.5 s before compiling, so the second process asks for each library while the first builds
+    it; it waits for that build (the entry's lock) and loads the library: each is compiled
+    once, the builds never overlap (checked from the compiler's log)."""
     cache = tmp_path / "cache"
     log = tmp_path / "builds.log"
     slow_cc = tmp_path / "slow-cc"
@@ -194,10 +196,11 @@ def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
         spans.setdefault(build, []).append(float(moment))
     intervals = sorted(spans.values())
     pairs = zip(intervals, intervals[1:], strict=False)
-    assert any(later[0] < earlier[1] for earlier, later in pairs), intervals  # overlapping
+    assert all(earlier[1] <= later[0] for earlier, later in pairs), intervals  # one at a time
     built = list(cache.glob("hlsa_kernel-*.so"))
     assert len(built) == 1 and native.intact(built[0])
-    assert [p.name for p in cache.iterdir() if p.name.startswith(".build-")] == []
+    assert len(intervals) == len(list(cache.glob("*.so"))), intervals  # each library once
+    assert [p.name for p in cache.iterdir() if p.name.startswith(".")] == []  # no build, lock
 
 
 @needs_cc
