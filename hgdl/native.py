@@ -149,16 +149,18 @@ def _flock() -> Any:
 
 
 @contextlib.contextmanager
-def _locked(path: str, wait: bool = True) -> Iterator[bool]:
-    """Hold an exclusive ``flock`` of the file ``path`` (created when missing) for the block;
-    yields whether it is held: False when it is held elsewhere and ``wait`` is False, or it
-    cannot be had at all (no file can be created there, a file system without locks, no
-    :mod:`fcntl`).  The lock ends with the block, or with the process however it ends."""
+def _locked(path: str, wait: bool = True, create: bool = True) -> Iterator[bool]:
+    """Hold an exclusive ``flock`` of the file ``path`` (created when missing, if ``create``)
+    for the block; yields whether it is held: False when it is held elsewhere and ``wait`` is
+    False, or it cannot be had at all (no file can be created there, or it is missing and not
+    to be created, a file system without locks, no :mod:`fcntl`).  The lock ends with the
+    block, or with the process however it ends."""
     fcntl = _flock()
     try:
         if fcntl is None:
             raise OSError("no fcntl")
-        descriptor = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+        descriptor = os.open(path, os.O_RDWR | os.O_CLOEXEC | (os.O_CREAT if create else 0),
+                             0o644)
     except OSError:
         descriptor = -1
     if descriptor < 0:
@@ -207,17 +209,17 @@ def building(target: str | os.PathLike[str] | None) -> Iterator[None]:
                     os.unlink(lock)
 
 
-def clear_stale(folder: str | os.PathLike[str], now: float | None = None) -> list[str]:
+def clear_stale(folder: str | os.PathLike[str]) -> list[str]:
     """Remove from the cache ``folder`` what killed builds left: build folders
     (:data:`BUILD_PREFIX`) unchanged for :data:`STALE_SECONDS` whose lock no process holds
     (their build's process is gone), and :func:`temporary_name` files unchanged as long; the
-    names removed.  Two processes clearing at once remove each leftover once (the one holding
-    its lock); a folder whose lock cannot be tried (no file locks there) is left alone.  Never
-    raises: a leftover that cannot be removed stays."""
+    names removed.  Of two processes clearing at once, the one holding a folder's lock removes
+    it; a folder whose lock cannot be tried (no file locks there) is left alone.  Never raises:
+    a leftover that cannot be removed stays."""
     import shutil
     import time
 
-    now = time.time() if now is None else now
+    now = time.time()
     removed: list[str] = []
     try:
         entries = list(os.scandir(folder))
@@ -230,8 +232,8 @@ def clear_stale(folder: str | os.PathLike[str], now: float | None = None) -> lis
                 continue
             if name.startswith(BUILD_PREFIX) and item.is_dir(follow_symlinks=False):
                 held = os.path.join(item.path, _HELD)
-                if os.path.lexists(held):
-                    with _locked(held, wait=False) as free:
+                if os.path.lexists(held):  # (not created again if its build ends meanwhile)
+                    with _locked(held, wait=False, create=False) as free:
                         if free:  # no process holds it: its build was killed
                             shutil.rmtree(item.path, ignore_errors=True)
                 else:  # killed before it locked (or an older hgdl's): unchanged since
