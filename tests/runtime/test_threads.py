@@ -189,7 +189,9 @@ def test_ctrl_c_in_this_process_returns_what_was_completed():
 
 def test_ctrl_c_before_any_task_run_is_a_keyboard_interrupt():
     def work(tick, stop):  # type: ignore[no-untyped-def]
+        deadline = time.monotonic() + 60  # a hang guard: the Ctrl-C never arrived
         while not stop():
+            assert time.monotonic() < deadline, "not stopped"
             time.sleep(0.001)
         return Lockstep(hgdl.load(INSPECTION).program, np.arange(2)).run(1, stop=lambda: True)
 
