@@ -168,12 +168,23 @@ def test_a_system_exit_in_a_group_is_an_error_naming_it(monkeypatch):
         simulate.run_simulation(program, 30, 200, jobs=2)
 
 
-def test_ctrl_c_in_this_process_returns_what_was_completed():
+def test_ctrl_c_in_this_process_returns_what_was_completed(monkeypatch):
     machine = hgdl.load(INSPECTION)
     sent: list[float] = []
+    completed: dict[int, int] = {}  # each group (by its first run): the task runs it completed
+    real = Lockstep.step
+
+    def step(self, iteration):  # type: ignore[no-untyped-def]
+        out = real(self, iteration)
+        completed[int(self.run_ids[0])] = iteration + 1
+        return out
+
+    monkeypatch.setattr(Lockstep, "step", step)
 
     def progress(done: float, total: int) -> None:
-        if done >= 5 and not sent:
+        # once every group completed 5 task runs: progress, their mean, reached 5 on a loaded
+        # machine with one group still at 0 (nothing completed by all: a KeyboardInterrupt)
+        if len(completed) == 2 and min(completed.values()) >= 5 and not sent:
             sent.append(time.monotonic())
             os.kill(os.getpid(), signal.SIGINT)
 
