@@ -24,6 +24,7 @@ from hgdl.protocol import Batch
 from hgdl.runtime import workers
 from hgdl.runtime.arrays import groups
 from hgdl.runtime.program import Program
+from hgdl.runtime.streams import as_sequence, taken
 from hgdl.runtime.verdicts import Verdict, verdict_function
 
 
@@ -123,7 +124,7 @@ class Executor:
     ) -> None:
         self.program = program
         self.worlds = worlds  # shared with the caller, which may renew its entries
-        self.rngs = rngs  # (a PlantStreams makes its generators when first read)
+        self.rngs = as_sequence(rngs)  # (a PlantStreams makes its generators when first read)
         self.run_ids = run_ids
         machine = program.machine
         kb = program.bottom.width
@@ -227,7 +228,7 @@ class Executor:
             runs=self.run_ids[runs],
             iteration=iteration,
             worlds=tuple(self.worlds[r] for r in runs),
-            rngs=tuple(self.rngs[r] for r in runs),
+            rngs=taken(self.rngs, runs),
             states=states,
         )
         workers.calling(_describe(ev, alg))

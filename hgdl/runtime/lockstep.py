@@ -127,7 +127,7 @@ class Lockstep:
         )
         seed = program.seed
         #: every run's choice stream (drawn in C by the compiled kernel until a numpy
-        #: generator of it is asked for: :attr:`choice_rngs`) and plant generator (made when
+        #: generator of it is asked for: :meth:`numpy_generators`) and plant generator (made when
         #: first read)
         self.choice = ChoiceStreams(seed, self.run_ids)
         self.plant_rngs = PlantStreams(seed, self.run_ids)
@@ -171,11 +171,11 @@ class Lockstep:
         #: steps 4-7 compiled (hgdl.runtime.kernel), chosen by :meth:`run`; None: numpy
         self.kernel: Any = None
 
-    @property
-    def choice_rngs(self) -> list[np.random.Generator]:
-        """Every run's choice generator (numpy's; made, where the kernel drew in C, at the state
-        it drew to)."""
-        return self.choice.generators
+    def numpy_generators(self) -> list[np.random.Generator]:
+        """Every run's choice generator, numpy's: hands the choice streams over to them
+        (:meth:`hgdl.runtime.streams.ChoiceStreams.numpy_generators`; made, where the kernel
+        drew in C, at the state it drew to, and from then on the kernel draws through them)."""
+        return self.choice.numpy_generators()
 
     def renew_worlds(self) -> None:
         """Give every run a new world model (a fresh sample function's), in place."""
@@ -207,7 +207,7 @@ class Lockstep:
             if self.kernel is not None:
                 self.kernel.draw(self._block)
             else:
-                for g, rows in zip(self.choice_rngs, self._block, strict=True):
+                for g, rows in zip(self.numpy_generators(), self._block, strict=True):
                     g.random(out=rows)
         row = iteration - self._block_start
         if self._block_by_kernel is None:  # (the block's layout, whoever drew it)

@@ -20,6 +20,7 @@ from hgdl.runtime import kernel, memory, workers
 from hgdl.runtime.accumulation import Partial, merge
 from hgdl.runtime.lockstep import Lockstep
 from hgdl.runtime.program import Program
+from hgdl.runtime.world_hooks import hands_generators
 
 #: The largest number of runs one simulation takes: sums of values up to 1 + max_task_length in
 #: units of QUANTUM must stay within int64.
@@ -47,14 +48,17 @@ def import_for_workers(program: Program, streams_in_c: bool = False) -> None:
     at its first task run: the classes of the program's schemes, and numpy's random generators
     where the runs make them (``numpy.random``, with :mod:`hgdl.runtime.seeded`): the choice
     streams where the compiled kernel does not draw them in C (``streams_in_c`` False), the
-    plant generators that implementations draw from.  The workers inherit them by fork, each
-    saving the imports' CPU time."""
+    plant generators that implementations draw from or that a world model's per-run hook is
+    handed (:func:`hgdl.runtime.world_hooks.hands_generators`).  The workers inherit them by
+    fork, each saving the imports' CPU time."""
     from hgdl.schemes.registry import scheme_class
 
     for stage in (program.bottom, program.top):
         for choice in stage.schemes:
             scheme_class(choice.name)
-    if program.implemented or not streams_in_c:
+    world = program.world
+    if (program.implemented or not streams_in_c
+            or (world is not None and hands_generators(world.factory))):
         from hgdl.runtime import seeded  # noqa: F401
 
 

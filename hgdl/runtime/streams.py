@@ -25,8 +25,9 @@ from typing import overload
 
 import numpy as np
 
-__all__ = ["ChoiceStreams", "PlantStreams", "choice_generator", "choice_generators",
-           "overflow_generator", "plant_generator", "plant_generators", "sensor_generator"]
+__all__ = ["ChoiceStreams", "PlantStreams", "as_sequence", "choice_generator",
+           "choice_generators", "overflow_generator", "plant_generator", "plant_generators",
+           "sensor_generator", "taken"]
 
 # numpy's SeedSequence hash (numpy/random/bit_generator.pyx, after M. E. O'Neill's seed_seq)
 _INIT_A, _MULT_A, _INIT_B, _MULT_B = 0x43B0D7E5, 0x931E8875, 0x8B51F9DD, 0x58F38DED
@@ -166,12 +167,26 @@ class PlantStreams(Sequence["np.random.Generator"]):
         return iter(self.made)
 
 
+def as_sequence(rngs: Sequence[np.random.Generator]) -> Sequence[np.random.Generator]:
+    """The runs' plant generators as the runtime holds them: a :class:`PlantStreams` as it is
+    (its generators made when first read), any other sequence copied to a tuple (the caller's
+    list may change after)."""
+    return rngs if isinstance(rngs, PlantStreams) else tuple(rngs)
+
+
+def taken(rngs: Sequence[np.random.Generator], runs: np.ndarray) -> tuple[np.random.Generator, ...]:
+    """The generators of ``rngs`` (:func:`as_sequence`) of the local runs ``runs``, made now if
+    not yet (an implementations' batch)."""
+    made = rngs.made if isinstance(rngs, PlantStreams) else rngs
+    return tuple(made[r] for r in runs)
+
+
 class ChoiceStreams:
     """The choice streams of a group's runs (:func:`choice_generator` of each), drawn in C
     until a numpy generator of them is asked for.
 
     The compiled kernel (:mod:`hgdl.runtime.kernel`) runs numpy's PCG64 on its own copy of
-    each run's state (:meth:`states`), with numpy's bits; :attr:`generators` makes the numpy
+    each run's state (:meth:`states`), with numpy's bits; :meth:`numpy_generators` makes the numpy
     generators from where those states are, and from then on the kernel draws through them,
     so a run's numbers are the same whoever draws them.  A simulation that only ever draws in
     C never imports ``numpy.random``.
@@ -187,24 +202,25 @@ class ChoiceStreams:
     def __len__(self) -> int:
         return len(self.runs)
 
-    def states(self, seed: Callable[[int, int, int], None]) -> np.ndarray | None:
+    def states(self, seeder: Callable[[int, int, int], None]) -> np.ndarray | None:
         """Each run's PCG64 state for the C to draw from and advance in place, seeded on first
-        use by ``seed(n, words, states)`` (the kernel's ``hlsa_pcg64_seed``: the state numpy's
-        PCG64 starts from, given the seed sequence's four uint64 words); None once the numpy
-        generators hold the streams, or for a seed that :func:`_words` does not compute."""
+        use by ``seeder(n, words, states)`` (the kernel's ``hlsa_pcg64_seed``: the state
+        numpy's PCG64 starts from, given the seed sequence's four uint64 words); None once the
+        numpy generators hold the streams, or for a seed that :func:`_words` does not compute."""
+        if self._states is not None:  # (given up when the numpy generators are made)
+            return self._states
         if self._generators is not None or not _seedable(self.seed, self.runs):
             return None
-        if self._states is None:
-            words = np.ascontiguousarray(_words(int(self.seed), self.runs, 0))
-            states = np.empty((len(self.runs), 4), dtype=np.uint64)
-            seed(len(self.runs), words.ctypes.data, states.ctypes.data)
-            self._states = states
-        return self._states
+        words = np.ascontiguousarray(_words(int(self.seed), self.runs, 0))
+        states = np.empty((len(self.runs), 4), dtype=np.uint64)
+        seeder(len(self.runs), words.ctypes.data, states.ctypes.data)
+        self._states = states
+        return states
 
-    @property
-    def generators(self) -> list[np.random.Generator]:
-        """Each run's numpy generator, made now if not yet: from the seed sequence, at the
-        state the C drew its stream to (then the C states are given up)."""
+    def numpy_generators(self) -> list[np.random.Generator]:
+        """Each run's numpy generator, made now if not yet: hands the streams over to them,
+        from the seed sequence, at the state the C drew its stream to (the C states are given
+        up: from then on the kernel draws through these generators, :meth:`states` is None)."""
         if self._generators is None:
             made = _generators(self.seed, self.runs, 0)
             if self._states is not None:

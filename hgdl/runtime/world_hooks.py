@@ -28,7 +28,7 @@ from hgdl.errors import HgdlRuntimeError
 from hgdl.protocol import Batch
 from hgdl.runtime import workers
 from hgdl.runtime.program import Program
-from hgdl.runtime.streams import PlantStreams
+from hgdl.runtime.streams import as_sequence
 
 #: per-run hook -> its batched form
 BATCHED_FORMS = {"begin_task": "begin_tasks", "features": "features_of"}
@@ -42,18 +42,34 @@ def _defining_class(cls: type, name: str) -> type | None:
 def batched_form(worlds: list[Any], hook: str) -> Callable[[Batch], Any] | None:
     """The batched form of ``hook`` shared by every world of ``worlds``, or None (module
     docstring: one class, which defines the batched form no less specifically)."""
-    if not worlds:
+    if not worlds or any(type(w) is not type(worlds[0]) for w in worlds):
         return None
-    cls = type(worlds[0])
+    return class_form(type(worlds[0]), hook)
+
+
+def class_form(cls: type, hook: str) -> Callable[[Batch], Any] | None:
+    """The batched form of ``hook`` of class ``cls``'s instances, or None (module docstring:
+    the class defines it no less specifically than ``hook``)."""
     batched = BATCHED_FORMS[hook]
     owner = _defining_class(cls, batched)
-    if owner is None or any(type(w) is not cls for w in worlds):
+    if owner is None:
         return None
     single = _defining_class(cls, hook)
     if single is not None and not issubclass(owner, single):
         return None
     found = getattr(cls, batched)
     return found if callable(found) else None
+
+
+def hands_generators(factory: Callable[..., Any]) -> bool:
+    """Whether world models built by ``factory`` are handed their plant generators at every
+    task run: ``begin_task(state, rng)`` called per run (no batched form, whose batch holds
+    the generators unmade), or a factory that is not a class (its models' hooks unknown
+    before they are built)."""
+    if not isinstance(factory, type):
+        return True
+    return _defining_class(factory, "begin_task") is not None and class_form(
+        factory, "begin_task") is None
 
 
 class WorldHooks:
@@ -72,7 +88,7 @@ class WorldHooks:
                  run_ids: np.ndarray) -> None:
         self.program = program
         self.worlds = worlds
-        self.rngs = rngs if isinstance(rngs, PlantStreams) else tuple(rngs)
+        self.rngs = as_sequence(rngs)
         self.run_ids = run_ids
         world = program.machine.world
         self.where = f"{world.span}: " if world is not None and world.span else ""

@@ -391,15 +391,15 @@ def test_the_kernels_uniforms_are_the_generators_numbers(
     ``random`` leaves them."""
     _, lock = _locksteps(FEATURES, 5, monkeypatch)
     assert lock.kernel is not None
-    twins = [np.random.Generator(np.random.PCG64()) for _ in lock.choice_rngs]
-    for twin, g in zip(twins, lock.choice_rngs, strict=True):
+    twins = [np.random.Generator(np.random.PCG64()) for _ in lock.numpy_generators()]
+    for twin, g in zip(twins, lock.numpy_generators(), strict=True):
         twin.bit_generator.state = g.bit_generator.state
     for rows in (3, 1, 64):
         block = np.empty((rows, 5, 7))
         lock.kernel.draw(block)
         for r, twin in enumerate(twins):
             np.testing.assert_array_equal(block[:, r], twin.random((rows, 7)))
-    for twin, g in zip(twins, lock.choice_rngs, strict=True):
+    for twin, g in zip(twins, lock.numpy_generators(), strict=True):
         assert g.random() == twin.random()
     with pytest.raises(ValueError, match="uniforms' block"):
         lock.kernel.draw(np.empty((5, 3, 7)))  # runs not second

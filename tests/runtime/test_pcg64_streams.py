@@ -72,9 +72,9 @@ def test_the_numpy_generators_continue_where_the_c_stopped(
     streams = ChoiceStreams(17, runs)
     if drawn:
         _draw(library, streams, drawn, 3)
-    made = streams.generators
+    made = streams.numpy_generators()
     assert streams.states(library.pcg64_seed) is None  # numpy's generators hold them now
-    assert streams.generators is made
+    assert streams.numpy_generators() is made
     for r, g in zip(runs.tolist(), made, strict=True):
         twin = choice_generator(17, r)
         twin.random(3 * drawn)
@@ -95,7 +95,7 @@ def test_seeds_the_c_does_not_seed_are_numpys_generators(library: kernel.Library
 def test_a_group_draws_in_c_until_its_generators_are_read(
         library: kernel.Library, monkeypatch: pytest.MonkeyPatch,
         tmp_path: Path) -> None:
-    """The kernel's blocks come from the C states; reading ``choice_rngs`` mid-simulation hands
+    """The kernel's blocks come from the C states; ``numpy_generators()`` mid-simulation hands
     the streams to numpy's generators; the runs are the same as a group's that never drew in C
     (the numpy path's)."""
     program = hgdl.load(ROOT / "examples" / "inspection.hgd").program
@@ -112,7 +112,7 @@ def test_a_group_draws_in_c_until_its_generators_are_read(
     for it in range(150):
         if it == 70:
             assert in_c.choice.states(library.pcg64_seed) is not None
-            handed.choice_rngs  # noqa: B018 - made now, from where the C drew to
+            handed.numpy_generators()  # made now, from where the C drew to
         expected = numpy_path.step(it)
         for lock in (in_c, handed):
             for got, want in zip(lock.step(it), expected, strict=True):

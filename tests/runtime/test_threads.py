@@ -129,7 +129,7 @@ def test_each_group_has_its_own_learning_and_kernel_arrays():
         for x in (*a.kernel._inputs, *a.kernel._outputs, a.kernel._scratch):
             for y in (*b.kernel._inputs, *b.kernel._outputs, b.kernel._scratch):
                 assert not np.shares_memory(x, y)
-    assert not set(map(id, a.choice_rngs)) & set(map(id, b.choice_rngs))
+    assert not set(map(id, a.numpy_generators())) & set(map(id, b.numpy_generators()))
 
 
 def _stepping(monkeypatch, fail_at: int | None, error: BaseException):  # type: ignore[no-untyped-def]

@@ -204,10 +204,9 @@ class FurnaceWorld:
         self._group: _Begun | None = None
         self._owed = 0
         self._mark = 0
-        #: the generators of the last group this world began a task run in, and this world's
-        #: place among them (its generator is read when a draw is made: a batch's generators
-        #: may be made only then, hgdl.runtime.streams.PlantStreams)
-        self._rngs: Sequence[np.random.Generator] = ()
+        #: this world's place among the generators of ``_group`` (its generator is read when a
+        #: draw is made: a batch's generators may be made only then,
+        #: hgdl.runtime.streams.PlantStreams)
         self._at = 0
         self.window = None
         self.non_melted = NonMelted(melting_energy=float(melting_energy),
@@ -316,10 +315,12 @@ class FurnaceWorld:
             if w.applied_heat is not None:  # the last task run's batch balance
                 w.non_melted.advance(w.demand, w.applied_heat, w.task_duration)
                 group.resting = False
-            if w._undrawn and (w._rngs is not rngs or w._at != i) and w._rng is not rngs[i]:
+            last = w._group
+            if (w._undrawn and last is not None and (last.rngs is not rngs or w._at != i)
+                    and last.rngs[w._at] is not rngs[i]):
                 settle([w])  # another generator: the draws due from the last one first
             owed = w._undrawn + 1
-            w._rngs, w._at = rngs, i
+            w._at = i
             w._group = group
             w._owed, w._mark = owed, 0
             w.window = None
@@ -328,7 +329,8 @@ class FurnaceWorld:
     @property
     def _rng(self) -> np.random.Generator | None:
         """The generator of this world's draws (None before its first task run)."""
-        return self._rngs[self._at] if self._rngs else None
+        group = self._group
+        return None if group is None else group.rngs[self._at]
 
     def _draw(self) -> float:
         """Make the draws of the task runs begun so far; returns ln kappa of the last one."""

@@ -120,7 +120,7 @@ def mode() -> str:
 class Library:
     """The kernel's C functions: one task run of every run; a block's changes and series; a
     block of uniforms from every run's bit generator, or from its PCG64 state in C (and those
-    states seeded)."""
+    states seeded; both None where the compiler has no 128-bit integer)."""
 
     task_run: Any
     block_series: Any
@@ -141,10 +141,14 @@ def _open(name: str, path: str) -> Library:
     uniforms = library.hlsa_uniforms
     uniforms.argtypes = [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 2
     uniforms.restype = None
-    pcg64_uniforms, pcg64_seed = library.hlsa_pcg64_uniforms, library.hlsa_pcg64_seed
-    pcg64_uniforms.argtypes = [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 2
-    pcg64_seed.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 2
-    pcg64_uniforms.restype = pcg64_seed.restype = None
+    pcg64_uniforms = getattr(library, "hlsa_pcg64_uniforms", None)
+    pcg64_seed = getattr(library, "hlsa_pcg64_seed", None)
+    if pcg64_uniforms is not None and pcg64_seed is not None:
+        pcg64_uniforms.argtypes = [ctypes.c_int64] * 5 + [ctypes.c_void_p] * 2
+        pcg64_seed.argtypes = [ctypes.c_int64] + [ctypes.c_void_p] * 2
+        pcg64_uniforms.restype = pcg64_seed.restype = None
+    else:  # no 128-bit integer (hlsa_kernel.c): the numpy generators' bits only
+        pcg64_uniforms = pcg64_seed = None
     return Library(task_run, block_series, block_changes, uniforms, pcg64_uniforms, pcg64_seed)
 
 
@@ -315,13 +319,14 @@ class Kernel:
                              "size) doubles")
         rows, _, size = block.shape
         streams = self.lockstep.choice
-        states = streams.states(self.library.pcg64_seed)
+        seeder = self.library.pcg64_seed
+        states = None if seeder is None else streams.states(seeder)
         if states is not None:  # no numpy generator made: their PCG64 in C
             self.library.pcg64_uniforms(self.n, rows, size, size, self.n * size,
                                         states.ctypes.data, block.ctypes.data)
             return
         if self._generators is None:
-            self._generators = np.array([_bit_generator(g) for g in streams.generators],
+            self._generators = np.array([_bit_generator(g) for g in streams.numpy_generators()],
                                         dtype=np.uintp)
         self.library.uniforms(self.n, rows, size, size, self.n * size,
                               self._generators.ctypes.data, block.ctypes.data)

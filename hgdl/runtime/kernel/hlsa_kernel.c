@@ -77,7 +77,10 @@ void hlsa_uniforms(int64_t n, int64_t rows, int64_t size, int64_t run_stride,
 /* numpy's PCG64 (numpy/random/src/pcg64/pcg64.h: M. E. O'Neill's 128-bit LCG, multiplier
  * PCG_DEFAULT_MULTIPLIER_128, with the XSL-RR output), with numpy's bits, for the choice streams
  * while no numpy Generator of them exists (hgdl/runtime/streams.py: ChoiceStreams).  A run's
- * state is four uint64: the LCG's state (high, low), then its increment (high, low). */
+ * state is four uint64: the LCG's state (high, low), then its increment (high, low).  Only
+ * where the compiler has a 128-bit integer (not 32-bit gcc or clang): elsewhere the library
+ * has no hlsa_pcg64_* and the kernel draws through numpy's generators (hlsa_uniforms). */
+#ifdef __SIZEOF_INT128__
 typedef __uint128_t pcg128_t;
 #define PCG64_MULTIPLIER (((pcg128_t)0x2360ED051FC65DA4ULL << 64) | 0x4385DF649FCCF645ULL)
 
@@ -130,6 +133,7 @@ void hlsa_pcg64_uniforms(int64_t n, int64_t rows, int64_t size, int64_t run_stri
         pcg64_store(states + 4 * r, state);
     }
 }
+#endif /* __SIZEOF_INT128__ */
 
 int hlsa_task_run(const int64_t *dim, void *const *ptr)
 {
