@@ -159,9 +159,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
             return
         raise HgdlUsageError(f"{given}: cannot write: it is {_kind(st.st_mode)}")
     folder = target.parent
-    import secrets  # here: hashlib and random, which reading never needs
-
-    tmp = folder / f".{target.name}.{secrets.token_hex(4)}.tmp{target.suffix}"
+    # (os.urandom, not secrets.token_hex: the same bytes without importing hashlib, hmac,
+    # random and OpenSSL's library)
+    tmp = folder / f".{target.name}.{os.urandom(4).hex()}.tmp{target.suffix}"
     try:
         # created with 0666: the kernel applies the umask, giving the mode open() would give
         os.close(os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
@@ -296,13 +296,12 @@ def write_set_atomic(folder: str | Path, texts: dict[str, str]) -> list[Path]:
     """Write several files into ``folder`` as one set: all are written (and synced) into a
     temporary folder inside it first, then renamed into place, so a failing write (a full file
     system) leaves the previous set untouched.  Returns the written paths."""
-    import secrets
     from pathlib import Path
 
     target = Path(os.path.realpath(str(folder)))
     try:
         target.mkdir(parents=True, exist_ok=True)
-        staging = target / f".hgdl-set.{secrets.token_hex(4)}"
+        staging = target / f".hgdl-set.{os.urandom(4).hex()}"
         staging.mkdir()
     except OSError as exc:
         raise _cannot(folder, exc) from exc

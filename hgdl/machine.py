@@ -29,8 +29,9 @@ if TYPE_CHECKING:  # (pathlib is imported where results are read: not by a simul
 
 def _fingerprint(model: MachineModel, scenario: str | None) -> str:
     """A hash of what shapes the learning state: names, costs, grammar, states, settings."""
-    import hashlib  # here: only a learner's state file reads the fingerprint
-    import json
+    import json  # here: only a learner's state file reads the fingerprint
+
+    from hgdl.native import sha256
 
     parts: list[Any] = [model.name, scenario]
     parts.append([(v.name, v.values, v.initial) for v in model.environment.variables])
@@ -54,7 +55,7 @@ def _fingerprint(model: MachineModel, scenario: str | None) -> str:
         used = set(chosen.values()).union(*(o.values() for o in own))
         parts.append([_estimator_key(e) for e in environment.estimators if e.name in used])
     text = json.dumps(parts, sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:32]
+    return str(sha256(text.encode()).hexdigest()[:32])
 
 
 def _estimator_key(estimator: Estimator) -> list[Any]:

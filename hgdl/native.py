@@ -39,7 +39,7 @@ import os
 import re
 import warnings
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from hgdl.errors import HgdlWarning
 from hgdl.files import NO_HOME, cache_folder
@@ -95,16 +95,22 @@ def compiler() -> str:
     return os.environ.get("CC") or "gcc"
 
 
-def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
-    """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
-    try:  # CPython's own SHA-256 (the same digest as hashlib's without loading OpenSSL's
-        from _sha256 import sha256  # library, about 3 ms; ``_sha2`` from Python 3.12)
+def sha256(data: bytes = b"") -> Any:
+    """A SHA-256 hash object of ``data`` by CPython's own SHA-256: the same digest as
+    ``hashlib.sha256``'s without loading OpenSSL's library (about 3 ms; ``_sha256``, ``_sha2``
+    from Python 3.12, else ``hashlib``)."""
+    try:
+        from _sha256 import sha256 as made
     except ImportError:
         try:
-            from _sha2 import sha256  # type: ignore[import-not-found, no-redef]
+            from _sha2 import sha256 as made  # type: ignore[import-not-found, no-redef]
         except ImportError:
-            from hashlib import sha256  # type: ignore[assignment]
+            from hashlib import sha256 as made  # type: ignore[assignment]
+    return made(data)
 
+
+def key(source: str, cc: str, flags: tuple[str, ...] = FLAGS, extra: Iterable[str] = ()) -> str:
+    """The cache key of ``source`` built by ``cc`` with ``flags`` (and ``extra`` parts)."""
     digest = sha256()
     for part in (source, cc, " ".join(flags), *extra):
         digest.update(part.encode())

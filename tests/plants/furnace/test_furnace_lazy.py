@@ -9,9 +9,11 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from hgdl.plants.furnace import FurnaceWorld
 from hgdl.plants.furnace.estimators import design_models
+from hgdl.runtime import kernel
 
 ROOT = Path(__file__).resolve().parents[3]
 ESTIMATORS = {"energy": "theta", "flame": "gamma", "pollutant": "beta"}
@@ -41,33 +43,49 @@ import contextlib, io, sys
 from hgdl.cli.main import main
 with contextlib.redirect_stdout(io.StringIO()) as out:
     code = main(["simulate", sys.argv[1], "--scenario", "thesis", "--runs", "3",
-                 "--iterations", "20", "--quiet"])
+                 "--iterations", "20", "--quiet", *sys.argv[2:]])
 assert code == 0 and "optimality" in out.getvalue(), code
 print(sorted(sys.modules))
 """
 
 
+def _loaded(*extra: str, kernel: str | None = None) -> tuple[set[str], str]:
+    """The modules the thesis command (with ``extra`` arguments) imported, and its stderr."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    if kernel is not None:
+        env["HGDL_KERNEL"] = kernel
+    done = subprocess.run([sys.executable, "-c", _COMMAND, str(ROOT / "examples" / "furnace.hgd"),
+                           *extra], capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
+    assert done.returncode == 0, done.stderr
+    return set(ast.literal_eval(done.stdout.strip().splitlines()[-1])), done.stderr
+
+
 def test_the_thesis_command_imports_no_json():
     """json is for --out and for a learner's state file (the machine's fingerprint is computed
     when first read)."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT))
-    done = subprocess.run([sys.executable, "-c", _COMMAND, str(ROOT / "examples" / "furnace.hgd")],
-                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
-    assert done.returncode == 0, done.stderr
-    loaded = set(ast.literal_eval(done.stdout.strip().splitlines()[-1]))
+    loaded, _ = _loaded()
     assert "hgdl.runtime.lockstep" in loaded and "hgdl.plants.furnace.world" in loaded
     assert "json" not in loaded
 
 
-def test_the_thesis_command_with_the_kernel_imports_no_random_generator():
+@pytest.mark.parametrize("out", [False, True])
+def test_the_thesis_command_with_the_kernel_imports_no_random_generator(
+        out: bool, tmp_path: Path) -> None:
     """The kernel draws the choice streams with its own PCG64 (hgdl.runtime.streams.ChoiceStreams),
     the world model makes no draw (no plant generator is made), the logarithm's probe draws
-    none: numpy.random (and the secrets, hmac and OpenSSL it imports) is never imported."""
-    env = dict(os.environ, PYTHONPATH=str(ROOT), HGDL_KERNEL="1")
-    done = subprocess.run([sys.executable, "-c", _COMMAND, str(ROOT / "examples" / "furnace.hgd")],
-                          capture_output=True, text=True, env=env, cwd=ROOT, timeout=120)
-    assert done.returncode == 0, done.stderr
-    loaded = set(ast.literal_eval(done.stdout.strip().splitlines()[-1]))
+    none, the output file's temporary name is os.urandom's: numpy.random (and the secrets, hmac
+    and OpenSSL it imports) is never imported, with or without --out."""
+    if kernel.load(build=True) is None:
+        pytest.skip("no C compiler: the numpy path draws the choice streams")
+    probe = subprocess.run([sys.executable, "-c",
+                            "import numpy, sys; print('numpy.random' in sys.modules)"],
+                           capture_output=True, text=True, timeout=60)
+    if probe.stdout.strip() == "True":
+        pytest.skip("this numpy's own import imports numpy.random")
+    extra = ("--out", str(tmp_path / "results.json")) if out else ()
+    loaded, stderr = _loaded(*extra, kernel="1")
+    assert "cannot compile" not in stderr
     assert "hgdl.runtime.kernel" in loaded and "hgdl.plants.furnace.world" in loaded
     assert not {m for m in loaded if m.startswith("numpy.random")}
     assert not loaded & {"secrets", "hmac", "_hashlib", "hgdl.runtime.seeded"}
+    assert not out or (tmp_path / "results.json").is_file()
