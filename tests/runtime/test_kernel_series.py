@@ -32,17 +32,6 @@ INDIRECT = FEATURES.replace("    learning A { reinforcement direct }\n", "")
 assert INDIRECT != FEATURES
 
 
-@pytest.fixture(scope="module")
-def library(tmp_path_factory: pytest.TempPathFactory) -> kernel.Library:
-    mp = pytest.MonkeyPatch()
-    mp.setenv("HGDL_CACHE_DIR", str(tmp_path_factory.mktemp("kernel-cache")))
-    mp.setattr(kernel, "_LOADED", {})
-    found = kernel.load(build=True)
-    mp.undo()
-    assert found is not None, "the C compiler must work for these tests"
-    return found
-
-
 def _blocks(program: object, runs: int, iterations: int, monkeypatch: pytest.MonkeyPatch,
             command: int | None = 0) -> tuple[Lockstep, dict[str, np.ndarray]]:
     """A kernel lockstep group and the raw arrays of ``iterations`` task runs, stacked."""

@@ -5,6 +5,7 @@ generators at the state the C drew to; the plant generators made only when read.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -22,24 +23,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 pytestmark = pytest.mark.xdist_group("kernel")
 
-#: seeds of one to three 32-bit words, the largest 64-bit one, and one past it
+#: seeds of one to three 32-bit words, the largest 64-bit one, and a three-word one (2**64 + 3)
 SEEDS = (0, 1, 7, 12345, 2**31 - 1, 2**32, 2**32 + 5, 2**63 + 11, 2**64 - 1, 2**64 + 3)
 #: sets of run indices: the first few, sparse ones up to the last 32-bit index, many
 RUNS = (np.arange(3), np.array([0, 5, 2**32 - 1]), np.arange(0, 1000, 37))
-
-
-@pytest.fixture(scope="module")
-def library(tmp_path_factory: pytest.TempPathFactory) -> kernel.Library:
-    where = tmp_path_factory.mktemp("kernel-cache")
-    mp = pytest.MonkeyPatch()
-    mp.setenv("HGDL_CACHE_DIR", str(where))
-    mp.setattr(kernel, "_LOADED", {})
-    try:
-        found = kernel.load(build=True)
-    finally:
-        mp.undo()
-    assert found is not None, "the C compiler must work for these tests"
-    return found
 
 
 def _draw(library: kernel.Library, streams: ChoiceStreams, rows: int, size: int) -> np.ndarray:
@@ -88,6 +75,9 @@ def test_seeds_the_c_does_not_seed_are_numpys_generators(library: kernel.Library
     for seed, runs in ((-1, np.arange(2)), (5, np.array([2**32]))):
         streams = ChoiceStreams(seed, runs)
         assert streams.states(library.pcg64_seed) is None
+    streams = ChoiceStreams(5, np.array([2**32]))  # numpy's own seed sequence of the run
+    assert (streams.numpy_generators()[0].bit_generator.state
+            == choice_generator(5, 2**32).bit_generator.state)
     streams = ChoiceStreams(np.int64(4), np.arange(2))  # a numpy integer seed: seeded in C
     assert streams.states(library.pcg64_seed) is not None
 
@@ -155,9 +145,73 @@ def test_numpys_generators_are_imported_before_the_fork_only_where_the_runs_make
     for example, scenario, where, expected in (
             ("inspection.hgd", "", "c", "False False"),
             ("inspection.hgd", "", "numpy", "True True"),
+            ("furnace.hgd", "thesis", "c", "False False"),  # a world that never draws
             ("furnace.hgd", "", "c", "True True")):  # implementations draw
         done = subprocess.run([sys.executable, "-c", script, str(ROOT / "examples" / example),
                                scenario, where], capture_output=True, text=True, timeout=120,
                               cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)))
         assert done.returncode == 0, done.stderr
         assert done.stdout.split("\n")[-2] == expected, (example, where, done.stdout)
+
+
+@pytest.mark.parametrize("setting", ["1", "0"])
+def test_the_workers_are_told_whether_the_kernel_draws_the_streams(
+        setting: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """run_simulation passes ``streams_in_c`` True to import_for_workers exactly where the
+    kernel is prepared (its library built), False on the numpy path."""
+    from hgdl.runtime import simulate
+
+    if setting == "1" and kernel.load(build=True) is None:
+        pytest.skip("no C compiler")
+    told: list[bool] = []
+    monkeypatch.setenv(kernel.ENVIRONMENT, setting)
+    monkeypatch.setattr(simulate, "import_for_workers",
+                        lambda program, streams_in_c=False: told.append(streams_in_c))
+    program = hgdl.load(ROOT / "examples" / "inspection.hgd").program
+    simulate.run_simulation(program, runs=4, iterations=3, jobs=2)
+    assert told == [setting == "1"]
+
+
+class _PerRunWorld:
+    def begin_task(self, state: object, rng: np.random.Generator) -> None:
+        rng.random()
+
+
+class _BatchedWorld(_PerRunWorld):
+    @classmethod
+    def begin_tasks(cls, batch: object) -> None:
+        pass
+
+
+class _OverridesPerRun(_BatchedWorld):
+    def begin_task(self, state: object, rng: np.random.Generator) -> None:
+        rng.random()
+
+
+def test_a_world_model_handed_its_generators_per_run() -> None:
+    from hgdl.runtime.world_hooks import hands_generators
+
+    assert hands_generators(_PerRunWorld) and hands_generators(_OverridesPerRun)
+    assert not hands_generators(_BatchedWorld) and not hands_generators(object)
+    assert hands_generators(lambda: _BatchedWorld())  # not a class: its models' hooks unknown
+
+
+def test_a_kernel_without_pcg64_draws_through_numpys_generators(
+        library: kernel.Library, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Where the compiler has no 128-bit integer the library has no hlsa_pcg64_* (None): the
+    kernel's blocks are the numpy generators' numbers, the same as the C PCG64's."""
+    program = hgdl.load(ROOT / "examples" / "inspection.hgd").program
+    ids = np.arange(4)
+    monkeypatch.setenv(kernel.ENVIRONMENT, "1")
+    without = dataclasses.replace(library, pcg64_uniforms=None, pcg64_seed=None)
+    blocks = []
+    for found in (library, without):
+        monkeypatch.setattr(kernel, "load", lambda build, found=found: found)
+        lock = Lockstep(program, ids, None)
+        lock.kernel = kernel.attach(lock, 1)
+        assert lock.kernel is not None
+        block = np.empty((5, 4, 3))
+        lock.kernel.draw(block)
+        blocks.append(block)
+        assert (lock.choice._generators is None) == (found is library)
+    np.testing.assert_array_equal(blocks[0], blocks[1])

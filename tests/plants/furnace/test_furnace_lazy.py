@@ -89,3 +89,38 @@ def test_the_thesis_command_with_the_kernel_imports_no_random_generator(
     assert not {m for m in loaded if m.startswith("numpy.random")}
     assert not loaded & {"secrets", "hmac", "_hashlib", "hgdl.runtime.seeded"}
     assert not out or (tmp_path / "results.json").is_file()
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_a_world_handed_another_generator_draws_its_owed_task_runs_from_the_last_one(
+        reverse: bool) -> None:
+    """begin_tasks with another generator for a world that owes draws (a new PlantStreams, or
+    the same one with the worlds in another order) first makes the owed draws from the last
+    generator: the same quantities as beginning every task run eagerly (begin_task)."""
+    from hgdl.protocol import Batch
+    from hgdl.runtime.streams import PlantStreams, plant_generators
+
+    n, owed = 4, 3
+    lazy = tuple(FurnaceWorld() for _ in range(n))
+    eager = [FurnaceWorld() for _ in range(n)]
+    states = tuple({"fuel": f} for f in ("methane", "methane_n2", "methane", "methane_n2"))
+    first = PlantStreams(7, np.arange(n))
+    second = first if reverse else PlantStreams(8, np.arange(n))
+    for it in range(owed):
+        FurnaceWorld.begin_tasks(Batch(np.arange(n), it, lazy, first, states))
+    assert first._made is None and all(w._undrawn == owed for w in lazy)
+    order = tuple(reversed(lazy)) if reverse else lazy
+    FurnaceWorld.begin_tasks(Batch(np.arange(n), owed, order, second, states))
+    assert all(w._undrawn == 1 for w in lazy)  # the owed draws made, the new run's owed
+    old = plant_generators(7, np.arange(n))
+    new = old if reverse else plant_generators(8, np.arange(n))
+    for _ in range(owed):
+        for j, w in enumerate(eager):
+            w.begin_task(states[j], old[j])
+    where = {id(w): i for i, w in enumerate(order)}
+    # (the lazy worlds make the new task run's draws as they are read: world by world)
+    for w, twin in zip(lazy, eager, strict=True):
+        i = where[id(w)]
+        twin.begin_task(states[i], new[i])
+        assert (w.phase, w.demand, w.exchange) == (twin.phase, twin.demand, twin.exchange)
+    assert lazy[0].phase != lazy[1].phase
