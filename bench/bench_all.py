@@ -160,6 +160,8 @@ def _above_floor(job: list[Measurement], floor: list[Measurement]) -> str:
 
 
 def furnace(repeat: int, work: Path) -> list[Row]:
+    """The furnace's thesis job, whole process: each row passes on the thesis job's own wall
+    time (the one command's is shown beside it, as its own row in the source run)."""
     from baseline_hlsa import simulate_baseline
 
     import hgdl
@@ -190,12 +192,12 @@ def furnace(repeat: int, work: Path) -> list[Row]:
             wall_one <= 0.35),
         Row("  the same two, bytecode cached (pip, README)", "<= 0.35 s",
             f"{wall_c:.2f} s (CPU {cpu_c:.2f} s, {peak_c:.0f} MB); one command {wall_one_c:.2f} s"
-            f" (CPU {cpu_one_c:.2f} s)", "0.68 s", min(wall_c, wall_one_c) <= 0.35),
+            f" (CPU {cpu_one_c:.2f} s)", "0.68 s", wall_c <= 0.35),
         Row("  its floor, and what hgdl adds, bytecode cached", "-",
             _above_floor(runs_c, floor_c), "-", None),
         Row("  pure-Python reference / hgdl, bytecode cached", ">= 3.5 x",
             f"{reference:.2f} s / {wall_c:.2f} s = {reference / wall_c:.1f} x; one "
-            f"command {reference / wall_one_c:.1f} x", "1.29 s, 1.9 x",
+            f"command {reference / wall_one_c:.1f} x", "- (1.9 x: the source run's)",
             reference / wall_c >= 3.5),
         Row("  the same / hgdl (source)", ">= 3.5 x",
             f"{reference:.2f} s / {wall:.2f} s = {reference / wall:.1f} x; one command "
