@@ -116,8 +116,9 @@ class Batch:
         runs: indices of the sample functions, shape ``(b,)``, increasing.
         iteration: the task run (0-based).
         worlds: each run's world model (entries None if the machine declares none).
-        rngs: each run's own random generator (a sequence: the runtime's makes the
-            generators when one is first read).
+        rngs: each run's own random generator (a sequence - index it, iterate it, take its
+            len; not necessarily a tuple: a world model's batched hooks get one whose
+            generators are made when one is first read).
         states: each run's true environment state.
     """
 
