@@ -148,10 +148,27 @@ class Compressor:
         rows[...] = self.baseline[union]
         for first, automata, values in self._blocks:
             rows[first:first + len(values), np.searchsorted(union, automata)] = values
-        for row, automata, values in self._changes:  # each change holds until the next
-            rows[row:self._given, np.searchsorted(union, automata)] = values
+        if self._changes:
+            self._fill_changes(rows, union)
         held.rows = rows
         return held
+
+    def _fill_changes(self, rows: np.ndarray, union: np.ndarray) -> None:
+        """Write the changes given task run by task run into ``rows`` (the columns of
+        ``union``): each written once at its own task run, then held until the next change of
+        its automaton (a forward fill by the last changed task run, so the time is linear in
+        the task runs however often an automaton changes); rows from the last task run given on
+        keep the baseline."""
+        given = min(self._given, len(rows))
+        last = np.full((given, len(union)), -1, dtype=np.intp)
+        for row, automata, values in self._changes:
+            if row < given:
+                columns = np.searchsorted(union, automata)
+                rows[row, columns] = values
+                last[row, columns] = row
+        np.maximum.accumulate(last, axis=0, out=last)
+        at, columns = np.nonzero(last >= 0)
+        rows[at, columns] = rows[last[at, columns], columns]
 
 
 @record

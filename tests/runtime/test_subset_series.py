@@ -416,3 +416,30 @@ def test_sums_given_task_run_by_task_run_are_compressed_as_blocks(shape: tuple[i
     np.testing.assert_array_equal(by_rows.automata, by_blocks.automata)
     np.testing.assert_array_equal(by_rows.rows, by_blocks.rows)
     np.testing.assert_array_equal(by_rows.at(np.arange(automata)), sums)
+
+
+def test_a_long_run_given_task_run_by_task_run_is_compressed_as_blocks() -> None:
+    """A few thousand task runs given one by one, a start state's automata changing in every
+    task run and others now and then (some changed back): the same compression as the whole
+    sums given as one block, every automaton's sums read back exactly."""
+    rng = np.random.default_rng(23)
+    automata, given = 40, 3000
+    sums = np.repeat(rng.integers(0, 9, (1, automata, 2)), given, axis=0)
+    listed: list[np.ndarray | None] = [None]
+    for row in range(1, given):
+        recomputed = np.union1d(np.arange(5), rng.integers(5, automata, 2))
+        listed.append(recomputed)
+        sums[row:, :5] += rng.integers(1, 3, (5, 2))  # the start state's: every task run
+        sometimes = recomputed[5:][rng.random(len(recomputed) - 5) < 0.3]
+        sums[row:, sometimes] = rng.integers(0, 9, (len(sometimes), 2))
+    rows, blocks = Compressor(), Compressor()
+    totals = np.empty_like(sums[0])
+    for row in range(given):
+        totals[...] = sums[row]
+        rows.given(totals, listed[row])
+    blocks.add(0, sums)
+    by_rows, by_blocks = rows.compressed(given), blocks.compressed(given)
+    assert by_rows is not None and by_blocks is not None
+    np.testing.assert_array_equal(by_rows.automata, by_blocks.automata)
+    np.testing.assert_array_equal(by_rows.rows, by_blocks.rows)
+    np.testing.assert_array_equal(by_rows.at(np.arange(automata)), sums)
