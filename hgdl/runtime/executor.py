@@ -144,17 +144,33 @@ class Executor:
                     continue
                 self.reliability[rows, j] = [alg.reliability[k] for k in keys]
         self.invalid = np.zeros((len(machine.events), kb), dtype=np.int64)
-        #: verdicts per (event, algorithm, true full state), kept when ``count_verdicts`` is set
-        #: (Monte Carlo estimates of R(a|x); off by default, it costs time on the hot path)
+        #: whether the verdicts per (event, algorithm, true full state) are counted
+        #: (:attr:`successes`, :attr:`trials`: Monte Carlo estimates of R(a|x); off by default,
+        #: it costs time on the hot path)
         self.count_verdicts = False
-        self.successes = np.zeros((len(machine.events), kb, program.n_states), dtype=np.int64)
-        self.trials = np.zeros((len(machine.events), kb, program.n_states), dtype=np.int64)
         self.executions = np.zeros((len(machine.events), kb), dtype=np.int64)
         #: each specification's verdict, its tree walked once (hgdl.runtime.verdicts)
         self._verdicts: dict[int, Verdict] = {
             id(e.specification): verdict_function(e.specification)
             for e in machine.events if e.specification is not None
         }
+
+    @functools.cached_property
+    def successes(self) -> np.ndarray:
+        """(events, K_bottom, full states) the successful verdicts counted while
+        ``count_verdicts`` is set (made when first counted: dense in the full states)."""
+        return self._verdict_counts()
+
+    @functools.cached_property
+    def trials(self) -> np.ndarray:
+        """(events, K_bottom, full states) the verdicts counted while ``count_verdicts`` is
+        set (made when first counted)."""
+        return self._verdict_counts()
+
+    def _verdict_counts(self) -> np.ndarray:
+        shape = (len(self.program.machine.events), self.program.bottom.width,
+                 self.program.n_states)
+        return np.zeros(shape, dtype=np.int64)
 
     @functools.cached_property
     def table(self) -> np.ndarray:

@@ -102,3 +102,19 @@ def test_regret_is_unavailable_without_true_reliabilities() -> None:
     lock.series.regret_table = None
     raw = lock.snapshot()
     assert lock.series.regret_measures(raw) == {}
+
+
+@pytest.mark.parametrize("learn", [True, False])
+def test_verdict_counts_are_made_only_when_counted(learn: bool) -> None:
+    """The verdicts per (event, algorithm, true full state) are dense in the full states: a
+    learning lockstep never makes them; one that counts them counts every execution."""
+    m = hgdl.loads(TEXT)
+    lock = Lockstep(m.program, np.arange(3), learn=learn)
+    for it in range(4):
+        lock.step(it)
+    made = vars(lock.executor)
+    assert ("trials" in made, "successes" in made) == (not learn, not learn)
+    if not learn:
+        np.testing.assert_array_equal(lock.executor.trials.sum(axis=2),
+                                      lock.executor.executions)
+        assert np.all(lock.executor.successes <= lock.executor.trials)
