@@ -253,9 +253,11 @@ class Program:
         (at most :data:`hgdl.model.cost.GATHER_BYTES`), else made for them alone."""
         if self._top_events_small:
             return self.top_event_automata[automata]  # type: ignore[no-any-return]
-        if isinstance(automata, int | np.integer):
-            return self._top_event_rows(np.array([automata]))[0]
-        return self._top_event_rows(automata)
+        if isinstance(automata, slice):
+            return self._top_event_rows(automata)
+        if np.ndim(automata) == 0:  # one automaton (an integer or a 0-d array)
+            return self._top_event_rows(np.array([int(automata)]))[0]
+        return self._top_event_rows(np.asarray(automata))
 
     @functools.cached_property
     def _top_events_small(self) -> bool:

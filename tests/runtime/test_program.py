@@ -88,4 +88,6 @@ def test_top_event_automata_are_each_production_s_events_in_the_automaton_s_stat
     program.__dict__["_top_events_small"] = False  # made for the automata asked, not looked up
     np.testing.assert_array_equal(program.top_event_automata_of(some), expected[some])
     np.testing.assert_array_equal(program.top_event_automata_of(int(some[0])), expected[some[0]])
+    np.testing.assert_array_equal(program.top_event_automata_of(np.array(some[0])),
+                                  expected[some[0]])  # a 0-d array: one automaton too
     np.testing.assert_array_equal(program.top_event_automata_of(slice(1, None)), expected[1:])
