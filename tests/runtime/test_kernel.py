@@ -460,3 +460,22 @@ def test_the_kernels_task_codes_are_the_accumulators(
     with_kernel = _simulate(monkeypatch, "1", one, runs=8, iterations=30)
     assert _document(with_kernel) == _document(_simulate(monkeypatch, "0", one, runs=8,
                                                          iterations=30))
+
+
+def test_a_machine_of_permuted_seen_variables_is_bit_identical(
+    compiled: None, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The table kernel makes each updated top automaton's event automata (T_READS) from its
+    subset and first full state: on events seeing their variables out of order, every step and
+    the learning state are numpy's."""
+    from tests.runtime.test_program import PERMUTED  # (it imports this module's neighbours)
+
+    numpy_lock, kernel_lock = _locksteps(PERMUTED, 9, monkeypatch)
+    for it in range(40):
+        tasks, met = numpy_lock.step(it)
+        k_tasks, k_met = kernel_lock.step(it)
+        np.testing.assert_array_equal(k_tasks, tasks)
+        np.testing.assert_array_equal(k_met, met)
+        for key, value in _state(numpy_lock).items():
+            np.testing.assert_array_equal(_state(kernel_lock)[key], value, err_msg=f"{key} {it}")
+    assert (tasks >= 0).sum(axis=1).max() >= 2  # productions of several events ran
