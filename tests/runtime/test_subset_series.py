@@ -122,9 +122,20 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     program = hgdl.loads(CHAINS).program
     assert kernel.unsupported(program) is None and not program.direct.any()
     rows = counted_rows(monkeypatch)
+    listed: list[bool] = []  # each task run given to a compressor: its automata listed?
+    given = Compressor.given
+
+    def spy(self: Compressor, totals: np.ndarray, automata: np.ndarray | None) -> None:
+        listed.append(automata is not None)
+        given(self, totals, automata)
+
+    monkeypatch.setattr(Compressor, "given", spy)
     dense = _simulate(monkeypatch, use, False, jobs, block_bytes)
     sparse = _simulate(monkeypatch, use, True, jobs, block_bytes)
     assert (rows[0] > 0) is (use == "1")  # the C series ran on the kernel path
+    if use == "1" and jobs == 1:  # (a worker's compressors are not spied on)
+        # the kernel's task runs give the automata it updated, not every automaton
+        assert sum(listed) > len(listed) // 2, (sum(listed), len(listed))
     visited = dense.visited("top")
     assert 5 <= visited.sum() <= len(visited) - 40  # many automata visited, many not
     for name in ("production_probability", "production_reliability", "production_cost",
