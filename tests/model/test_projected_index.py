@@ -46,11 +46,24 @@ def test_no_variables_one_full_state():
     assert list(seen_states((), (), ())) == [((), 0)]
 
 
-def test_seen_states_read_one_at_a_time_are_the_listed_ones():
-    owners = [("d", "a"), (), ("b",), ("a", "b", "c", "d"), ("c", "b")]
+def _enumerated(seen: tuple[str, ...], labels: bool) -> list:
+    """The states ``seen`` sees in the order they first occur in the full states enumerated,
+    as keys (or labels)."""
+    keys = list(dict.fromkeys(key_of(VARIABLES, VALUES, f, seen) for f in full_states(VALUES)))
+    return [state_label(seen, k) for k in keys] if labels else keys
+
+
+@pytest.mark.parametrize("seen", [
+    s for k in range(5) for c in itertools.combinations(VARIABLES, k)
+    for s in itertools.permutations(c)
+])
+def test_seen_states_read_one_at_a_time_are_the_enumerated_ones(seen):
+    """Owners of ``seen`` (with one of none and one of the reversed order after it): each key
+    and label, made alone, is the one the full states' enumeration gives."""
+    owners = [seen, (), seen[::-1]]
     for labels in (False, True):
         lazy = SeenStates(VARIABLES, VALUES, owners, labels=labels)
-        listed = [x for seen in owners for x in seen_table(VARIABLES, VALUES, seen)[int(labels)]]
+        listed = [x for owner in owners for x in _enumerated(owner, labels)]
         assert len(lazy) == len(listed) and list(lazy) == listed
         assert [lazy[i] for i in range(len(lazy))] == listed  # each made alone
         assert lazy[-1] == listed[-1] and lazy[2:9:3] == tuple(listed[2:9:3])
