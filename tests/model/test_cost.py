@@ -54,13 +54,20 @@ def _memory_warnings(text: str) -> list[str]:
 
 
 def test_the_warning_follows_the_machine_memory(monkeypatch: pytest.MonkeyPatch) -> None:
-    text = generated.state_variables(20)  # about 1.4 GB: 2**20 automata, one visited
-    monkeypatch.setattr(cost, "physical_bytes", lambda: 1_500_000_000)
+    text = generated.state_variables(20)  # 2**20 automata, one visited
+    needs = cost.estimate(bind_text(text)).bytes
+    # 10 runs' values of 2**20 automata alone are 0.4 GB; everything, less than 2 GB
+    assert 10 * 8 * 2**20 * 5 < needs < 2e9
+    # 16 times the automata (24 variables): about 16 times the memory (the fixed parts aside)
+    assert 15 < cost.estimate(bind_text(generated.state_variables(24))).bytes / needs < 17
+    total = int(needs / cost.SHARE * 0.95)  # just too little
+    monkeypatch.setattr(cost, "physical_bytes", lambda: total)
     warnings = [w for w in bind_text(text, "v.hgd").warnings if "of memory" in w.message]
     assert len(warnings) == 1
     w = warnings[0]
-    assert w.message.startswith("simulating 10 runs x 50 iterations needs about ")
-    assert "more than this machine's 1.5 GB allow" in w.message
+    assert w.message.startswith("simulating 10 runs x 50 iterations needs about "
+                                f"{cost.gigabytes(needs)} of memory")
+    assert f"more than this machine's {cost.gigabytes(total)} allow" in w.message
     assert "1048576 full states" in w.message
     assert w.span is not None and w.span.line == 25  # the simulation block
     monkeypatch.setattr(cost, "physical_bytes", lambda: 8_000_000_000)
@@ -95,7 +102,9 @@ def test_check_warns_before_anyone_simulates(tmp_path: Path) -> None:
                        capture_output=True, text=True, cwd=ROOT, timeout=120)
     assert r.returncode == 0, r.stderr
     assert f"{path}:29:1: warning: simulating 10 runs x 50 iterations needs about " in r.stderr
-    assert "needs about 23.0 GB of memory" in r.stderr
+    needs = cost.estimate(bind_text(generated.state_variables(24))).bytes
+    assert 10 * 8 * 2**24 * 5 < needs < 32e9  # 10 runs' values of 2**24 automata and more
+    assert f"needs about {cost.gigabytes(needs)} of memory" in r.stderr
     assert "16777216 full states" in r.stderr
 
 
