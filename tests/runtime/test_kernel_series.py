@@ -141,6 +141,17 @@ def test_consecutive_blocks(library: kernel.Library, monkeypatch: pytest.MonkeyP
                                           err_msg=name)
 
 
+def _assert_own_totals(block: statistics.BlockSeries, snapshot: dict[str, np.ndarray]) -> None:
+    """The sparse layout's totals over the runs of the subset automata's p and updates, as
+    read from the C's K_TOTALS (``BlockSeries._totals_of``: its offsets), are the quantized
+    sums of the task run's values (p at ``tp``, the updates at ``tu``)."""
+    totals = block._totals_of
+    assert set(totals) == {"production_probability", "subset_updates"}
+    for name, key in (("production_probability", "tp"), ("subset_updates", "tu")):
+        np.testing.assert_array_equal(totals[name], quantize_sum(snapshot[key], name, axis=0),
+                                      err_msg=name)
+
+
 def _row_by_row(lock: Lockstep, iterations: int, rows: int,
                 renew: tuple[int, ...] = ()) -> int:
     """Simulate ``iterations`` task runs feeding the C series one task run at a time from the
@@ -168,6 +179,8 @@ def _row_by_row(lock: Lockstep, iterations: int, rows: int,
             for block in blocks.values():
                 block.row(row, lock.snapshot(copy=False))
             snapshots.append(lock.snapshot())
+            if True in blocks:  # the subset automata's own totals, read where the C keeps them
+                _assert_own_totals(blocks[True], snapshots[-1])
         raw = {k: np.stack([s[k] for s in snapshots]) for k in snapshots[0]}
         for sparse, block in blocks.items():
             sums, values = block.end(count)
