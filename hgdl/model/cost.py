@@ -27,10 +27,10 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
   they occur), drawn and stacked (two copies);
 * what grows with the full states (every combination of the state variables' values): the
   automaton index of every event and subset in every full state (numpy arrays; the full states
-  themselves are never listed), and the true reliability of every (event automaton,
-  algorithm) (``Executor.reliability``; the success and trial tables of every (event,
-  algorithm, full state) are allocated but touched only where the verdicts are counted, by
-  the Monte Carlo estimation, not by a simulation).
+  themselves are never listed; the success and trial tables of every (event, algorithm, full
+  state) are made only where the verdicts are counted, by the Monte Carlo estimation, not by a
+  simulation);
+* the true reliability of every (event automaton, algorithm) (``Executor.reliability``).
 
 The automata are counted as the runtime builds them: one per event (or production subset) per
 combination of the values it sees (thesis 5.5).
@@ -252,8 +252,8 @@ def estimate(machine: MachineModel, runs: int | None = None,
          _TASK_COPIES * min(rows * runs * 8.0 * at * kt * production, GATHER_BYTES)),
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
             derivation + 2 * head + chains)),
-        ("the full states",
-         float(full) * 8 * (len(events) + len(subsets)) + 8.0 * ab * kb),
+        ("the full states", float(full) * 8 * (len(events) + len(subsets))),
+        ("the true reliabilities of the event automata", 8.0 * ab * kb),
     )
     return CostEstimate(full, ab, at, parts)
 
