@@ -67,7 +67,7 @@ _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
 #: In the sparse layout, the values each run keeps of every subset automaton, per action and
 #: per automaton: the C series' quantized p and updates (``K_LAST_Q``), p log2 p, the copy of
 #: the task run's p whose logarithms are taken and the changed rows (the final values hold
-#: the runs' rows of the visited automata only, ``subset_means.RunsAlike``, and make R, C, J
+#: the runs' rows of the visited automata only, ``subset_means.CompressedFinal``, and make R, C, J
 #: when read; the learning arrays themselves are the buffered ones); as measured at 20 binary
 #: state variables (see docs/performance.md).
 _SUBSET_STATE = (3, 2)

@@ -175,7 +175,7 @@ def merge(parts: list[Partial]) -> Partial:
 
 def _joined(values: list[Any]) -> Any:
     """The groups' final values of one series side by side (runs first): concatenated, or
-    joined by their own ``joined`` (the sparse layout's ``subset_means.RunsAlike``)."""
+    joined by their own ``joined`` (the sparse layout's ``subset_means.CompressedFinal``)."""
     joined = getattr(type(values[0]), "joined", None)
     if joined is not None and all(type(v) is type(values[0]) for v in values):
         return joined(values)

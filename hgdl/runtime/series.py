@@ -104,10 +104,10 @@ class Series:
         """Each run's final values (runs, ...) from the live learning arrays ``raw`` (a
         :meth:`Lockstep.snapshot` with ``copy=False``): :meth:`statistics` of them, each value
         that is (a view of) a live array copied, in the sparse layout the subset automata's
-        own ones (p, updates) as :class:`hgdl.runtime.subset_means.RunsAlike` (the runs' rows
+        own ones (p, updates) as :class:`hgdl.runtime.subset_means.CompressedFinal` (the runs' rows
         of the automata visited) and without the productions' R, C, J (made when read,
         ``results._final_values``)."""
-        from hgdl.runtime.subset_means import RunsAlike
+        from hgdl.runtime.subset_means import CompressedFinal
         from hgdl.runtime.subset_series import OWN
 
         live = [np.ascontiguousarray(v) for v in raw.values()]
@@ -119,7 +119,7 @@ class Series:
             if not any(np.may_share_memory(value, held) for held in live):
                 out[name] = value
             elif self.sparse and name in OWN:
-                out[name] = RunsAlike.of(value)
+                out[name] = CompressedFinal.of(value)
             else:
                 out[name] = value.copy()
         return out

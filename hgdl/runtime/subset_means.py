@@ -29,11 +29,12 @@ import numpy as np
 from hgdl.runtime.accumulation import mean_of_sums, quantize_sum
 from hgdl.runtime.hlsa import production_chunk, production_estimates_for
 from hgdl.runtime.program import Program
-from hgdl.runtime.subset_series import DERIVED, OWN, SubsetSums, rows_of
+from hgdl.runtime.subset_series import DERIVED, OWN, SubsetSums, differing, rows_of
 from hgdl.theory import estimators as est
 
 __all__ = [
-    "ByAutomata", "FinalEstimates", "RunsAlike", "SubsetMeans", "final_estimates", "subset_means",
+    "ByAutomata", "CompressedFinal", "FinalEstimates", "SubsetMeans", "final_estimates",
+    "subset_means",
 ]
 
 
@@ -191,7 +192,7 @@ def final_estimates(program: Program, final: dict[str, np.ndarray]) -> dict[str,
     return {name: FinalEstimates(program, name, derivation) for name in DERIVED}
 
 
-class RunsAlike(ByAutomata):
+class CompressedFinal(ByAutomata):
     """Each run's final values of an own series of the subset automata (p, updates), (runs,
     A_top, ...), held as one row for every automaton (``baseline``, run 0's) and every run's
     rows of the automata some run's values differ from it in, bit for bit (``automata``,
@@ -205,11 +206,9 @@ class RunsAlike(ByAutomata):
         self.shape = (len(rows), *baseline.shape)
 
     @classmethod
-    def of(cls, values: np.ndarray) -> RunsAlike:
+    def of(cls, values: np.ndarray) -> CompressedFinal:
         """``values`` (runs, A_top, ...) held so (copied: the live arrays change)."""
-        bits = np.ascontiguousarray(values).view(f"u{values.dtype.itemsize}")
-        differs = (bits != bits[:1]).reshape(len(bits), bits.shape[1], -1).any(axis=(0, 2))
-        automata = np.flatnonzero(differs)
+        automata = differing(values, values[0])
         return cls(values[0].copy(), automata, values[:, automata])
 
     def _values(self, automata: np.ndarray) -> np.ndarray:
@@ -227,17 +226,14 @@ class RunsAlike(ByAutomata):
         return out
 
     @staticmethod
-    def joined(parts: list[RunsAlike]) -> RunsAlike:
+    def joined(parts: list[CompressedFinal]) -> CompressedFinal:
         """Groups of runs (in run order) as one: the automata held by any group, or whose
         baseline differs from the first group's."""
         first = parts[0].baseline
-        bits = first.view(f"u{first.dtype.itemsize}").reshape(len(first), -1)
         held = [p.automata for p in parts]
-        for p in parts[1:]:
-            other = p.baseline.view(bits.dtype).reshape(bits.shape)
-            held.append(np.flatnonzero((other != bits).any(axis=1)))
+        held += [differing(p.baseline[None], first) for p in parts[1:]]
         automata = reduce(np.union1d, held, np.zeros(0, np.intp)).astype(np.intp)
-        return RunsAlike(first, automata,
+        return CompressedFinal(first, automata,
                          np.concatenate([p._values(automata) for p in parts]))
 
 

@@ -32,7 +32,7 @@ from hgdl.records import record
 from hgdl.runtime.program import Program
 
 __all__ = ["DERIVED", "EVENTS", "LEARNING", "OWN", "Compressed", "Compressor", "SubsetSums",
-           "merge", "sparse"]
+           "differing", "merge", "sparse"]
 
 #: the subset automata's own series (held as Compressed sums)
 OWN = ("production_probability", "subset_updates")
@@ -95,6 +95,16 @@ def rows_of(baseline: np.ndarray, automata: np.ndarray, rows: np.ndarray, which:
     return out
 
 
+def differing(rows: np.ndarray, baseline: np.ndarray) -> np.ndarray:
+    """The automata (the second axis of ``rows`` (n, automata, ...)) whose values differ bit for
+    bit from ``baseline`` (automata, ...) in some row, increasing (a -0.0 or a NaN differs as
+    its bits do)."""
+    bits = f"u{rows.dtype.itemsize}"
+    held = np.ascontiguousarray(rows).view(bits)
+    base = np.ascontiguousarray(baseline).view(bits)
+    return np.flatnonzero((held != base).reshape(len(held), held.shape[1], -1).any(axis=(0, 2)))
+
+
 class Compressor:
     """A series' sums (block rows, automata, ...), given block by block (:meth:`add`) or task
     run by task run as the changes of the C's totals (:meth:`given`), into :class:`Compressed`
@@ -116,8 +126,7 @@ class Compressor:
             return
         if self.baseline is None:
             self.baseline = sums[0].copy()
-        differs = (sums != self.baseline).reshape(len(sums), sums.shape[1], -1)
-        automata = np.flatnonzero(differs.any(axis=(0, 2)))
+        automata = differing(sums, self.baseline)
         self._blocks.append((first, automata, sums[:, automata].copy()))
 
     def given(self, totals: np.ndarray, automata: np.ndarray | None) -> None:

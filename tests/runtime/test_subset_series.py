@@ -22,7 +22,7 @@ from hgdl.model import cost
 from hgdl.runtime import accumulation, kernel
 from hgdl.runtime import series as series_module
 from hgdl.runtime.results import Results
-from hgdl.runtime.subset_means import FinalEstimates, RunsAlike, SubsetMeans
+from hgdl.runtime.subset_means import CompressedFinal, FinalEstimates, SubsetMeans
 from hgdl.runtime.subset_series import (
     DERIVED,
     OWN,
@@ -149,7 +149,7 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     # R, C, J made when read (each automaton alone, then all), in the dense layout's order
     assert list(sparse.final) == list(dense.final)
     for name in OWN:
-        assert isinstance(sparse.final[name], RunsAlike), name
+        assert isinstance(sparse.final[name], CompressedFinal), name
         assert set(sparse.final[name].automata) <= set(np.flatnonzero(visited)), name
     for name in DERIVED:
         assert isinstance(sparse.final[name], FinalEstimates), name
@@ -163,7 +163,7 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     assert _texts(sparse, tmp_path / "sparse") == _texts(dense, tmp_path / "dense")
 
 
-def test_runs_alike_keeps_every_bit_of_every_run() -> None:
+def test_compressed_final_keeps_every_bit_of_every_run() -> None:
     """The final own values held as one row per automaton and the rows of the automata some
     run differs in: a -0.0 against 0.0 or a NaN differs (bits, not values, compared); read
     whole, by automata, as the maximum over runs, and groups joined (their baselines differing
@@ -174,25 +174,25 @@ def test_runs_alike_keeps_every_bit_of_every_run() -> None:
     whole[:, 11, 0] = 0.0
     whole[3, 11, 0] = -0.0
     whole[1, 30, 2] = np.nan
-    held = RunsAlike.of(whole)
+    held = CompressedFinal.of(whole)
     assert held.automata.tolist() == [7, 11, 30] and held.shape == whole.shape
     np.testing.assert_array_equal(_bits(held), _bits(whole))
     whole[0, 0, 0] = 9.0  # a copy: the live arrays change after
     assert held[0, 0, 0] != 9.0
     whole[0, 0, 0] = held[0, 0, 0]
     for key in ((slice(None), 11), (slice(None), np.array([30, 2, 7])), (2, slice(5, 12), 1)):
-        np.testing.assert_array_equal(_bits(RunsAlike.of(whole)[key]), _bits(whole[key]))
-    np.testing.assert_array_equal(_bits(RunsAlike.of(whole).max(axis=0)),
+        np.testing.assert_array_equal(_bits(CompressedFinal.of(whole)[key]), _bits(whole[key]))
+    np.testing.assert_array_equal(_bits(CompressedFinal.of(whole).max(axis=0)),
                                   _bits(whole.max(axis=0)))
     other = np.repeat(rng.random((1, 40, 3)), 3, axis=0)
     other[:, :20] = whole[:1, :20]  # the same baseline in the first half
     other[1, 3, 2] = 0.5
-    joined = RunsAlike.joined([RunsAlike.of(whole), RunsAlike.of(other)])
+    joined = CompressedFinal.joined([CompressedFinal.of(whole), CompressedFinal.of(other)])
     assert set(joined.automata.tolist()) == {3, 7, 11, 30} | set(range(20, 40))
     np.testing.assert_array_equal(_bits(joined), _bits(np.concatenate([whole, other])))
     updates = np.zeros((3, 9))
     updates[1, 4] = 2.0
-    np.testing.assert_array_equal(RunsAlike.of(updates).max(axis=0), updates.max(axis=0))
+    np.testing.assert_array_equal(CompressedFinal.of(updates).max(axis=0), updates.max(axis=0))
 
 
 @pytest.mark.parametrize("use", ["1", "0"])
