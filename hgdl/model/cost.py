@@ -27,10 +27,10 @@ description (``hgdl.runtime.simulate``, ``executor``, ``memory``), each counted 
   they occur), drawn and stacked (two copies);
 * what grows with the full states (every combination of the state variables' values): the
   automaton index of every event and subset in every full state (numpy arrays; the full states
-  themselves are never listed), and the true reliability of every (event automaton,
-  algorithm) (``Executor.reliability``; the success and trial tables of every (event,
-  algorithm, full state) are allocated but touched only where the verdicts are counted, by
-  the Monte Carlo estimation, not by a simulation).
+  themselves are never listed; the success and trial tables of every (event, algorithm, full
+  state) are made only where the verdicts are counted, by the Monte Carlo estimation, not by a
+  simulation);
+* the true reliability of every (event automaton, algorithm) (``Executor.reliability``).
 
 The automata are counted as the runtime builds them: one per event (or production subset) per
 combination of the values it sees (thesis 5.5).
@@ -67,7 +67,7 @@ _SERIES_COPIES, _TASK_COPIES = 2.0, 1.5
 #: In the sparse layout, the values each run keeps of every subset automaton, per action and
 #: per automaton: the C series' quantized p and updates (``K_LAST_Q``), p log2 p, the copy of
 #: the task run's p whose logarithms are taken and the changed rows (the final values hold
-#: the runs' rows of the visited automata only, ``subset_means.RunsAlike``, and make R, C, J
+#: the runs' rows of the visited automata only, ``subset_means.CompressedFinal``, and make R, C, J
 #: when read; the learning arrays themselves are the buffered ones); as measured at 20 binary
 #: state variables (see docs/performance.md).
 _SUBSET_STATE = (3, 2)
@@ -252,8 +252,8 @@ def estimate(machine: MachineModel, runs: int | None = None,
          _TASK_COPIES * min(rows * runs * 8.0 * at * kt * production, GATHER_BYTES)),
         ("the uniforms of the longest task", 2.0 * BLOCK * runs * 8 * (
             derivation + 2 * head + chains)),
-        ("the full states",
-         float(full) * 8 * (len(events) + len(subsets)) + 8.0 * ab * kb),
+        ("the full states", float(full) * 8 * (len(events) + len(subsets))),
+        ("the true reliabilities of the event automata", 8.0 * ab * kb),
     )
     return CostEstimate(full, ab, at, parts)
 

@@ -32,7 +32,7 @@ from hgdl.records import record
 from hgdl.runtime.program import Program
 
 __all__ = ["DERIVED", "EVENTS", "LEARNING", "OWN", "Compressed", "Compressor", "SubsetSums",
-           "merge", "sparse"]
+           "differing", "merge", "sparse"]
 
 #: the subset automata's own series (held as Compressed sums)
 OWN = ("production_probability", "subset_updates")
@@ -95,6 +95,16 @@ def rows_of(baseline: np.ndarray, automata: np.ndarray, rows: np.ndarray, which:
     return out
 
 
+def differing(rows: np.ndarray, baseline: np.ndarray) -> np.ndarray:
+    """The automata (the second axis of ``rows`` (n, automata, ...)) whose values differ bit for
+    bit from ``baseline`` (automata, ...) in some row, increasing (a -0.0 or a NaN differs as
+    its bits do)."""
+    bits = f"u{rows.dtype.itemsize}"
+    held = np.ascontiguousarray(rows).view(bits)
+    base = np.ascontiguousarray(baseline).view(bits)
+    return np.flatnonzero((held != base).reshape(len(held), held.shape[1], -1).any(axis=(0, 2)))
+
+
 class Compressor:
     """A series' sums (block rows, automata, ...), given block by block (:meth:`add`) or task
     run by task run as the changes of the C's totals (:meth:`given`), into :class:`Compressed`
@@ -116,8 +126,7 @@ class Compressor:
             return
         if self.baseline is None:
             self.baseline = sums[0].copy()
-        differs = (sums != self.baseline).reshape(len(sums), sums.shape[1], -1)
-        automata = np.flatnonzero(differs.any(axis=(0, 2)))
+        automata = differing(sums, self.baseline)
         self._blocks.append((first, automata, sums[:, automata].copy()))
 
     def given(self, totals: np.ndarray, automata: np.ndarray | None) -> None:
@@ -148,10 +157,27 @@ class Compressor:
         rows[...] = self.baseline[union]
         for first, automata, values in self._blocks:
             rows[first:first + len(values), np.searchsorted(union, automata)] = values
-        for row, automata, values in self._changes:  # each change holds until the next
-            rows[row:self._given, np.searchsorted(union, automata)] = values
+        if self._changes:
+            self._fill_changes(rows, union)
         held.rows = rows
         return held
+
+    def _fill_changes(self, rows: np.ndarray, union: np.ndarray) -> None:
+        """Write the changes given task run by task run into ``rows`` (the columns of
+        ``union``): each written once at its own task run, then held until the next change of
+        its automaton (a forward fill by the last changed task run, so the time is linear in
+        the task runs however often an automaton changes); rows from the last task run given on
+        keep the baseline."""
+        given = min(self._given, len(rows))
+        last = np.full((given, len(union)), -1, dtype=np.intp)
+        for row, automata, values in self._changes:
+            if row < given:
+                columns = np.searchsorted(union, automata)
+                rows[row, columns] = values
+                last[row, columns] = row
+        np.maximum.accumulate(last, axis=0, out=last)
+        at, columns = np.nonzero(last >= 0)
+        rows[at, columns] = rows[last[at, columns], columns]
 
 
 @record

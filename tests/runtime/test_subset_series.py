@@ -22,7 +22,7 @@ from hgdl.model import cost
 from hgdl.runtime import accumulation, kernel
 from hgdl.runtime import series as series_module
 from hgdl.runtime.results import Results
-from hgdl.runtime.subset_means import FinalEstimates, RunsAlike, SubsetMeans
+from hgdl.runtime.subset_means import CompressedFinal, FinalEstimates, SubsetMeans
 from hgdl.runtime.subset_series import (
     DERIVED,
     OWN,
@@ -122,9 +122,20 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     program = hgdl.loads(CHAINS).program
     assert kernel.unsupported(program) is None and not program.direct.any()
     rows = counted_rows(monkeypatch)
+    listed: list[bool] = []  # each task run given to a compressor: its automata listed?
+    given = Compressor.given
+
+    def spy(self: Compressor, totals: np.ndarray, automata: np.ndarray | None) -> None:
+        listed.append(automata is not None)
+        given(self, totals, automata)
+
+    monkeypatch.setattr(Compressor, "given", spy)
     dense = _simulate(monkeypatch, use, False, jobs, block_bytes)
     sparse = _simulate(monkeypatch, use, True, jobs, block_bytes)
     assert (rows[0] > 0) is (use == "1")  # the C series ran on the kernel path
+    if use == "1" and jobs == 1:  # (a worker's compressors are not spied on)
+        # the kernel's task runs give the automata it updated, not every automaton
+        assert sum(listed) > len(listed) // 2, (sum(listed), len(listed))
     visited = dense.visited("top")
     assert 5 <= visited.sum() <= len(visited) - 40  # many automata visited, many not
     for name in ("production_probability", "production_reliability", "production_cost",
@@ -138,7 +149,7 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     # R, C, J made when read (each automaton alone, then all), in the dense layout's order
     assert list(sparse.final) == list(dense.final)
     for name in OWN:
-        assert isinstance(sparse.final[name], RunsAlike), name
+        assert isinstance(sparse.final[name], CompressedFinal), name
         assert set(sparse.final[name].automata) <= set(np.flatnonzero(visited)), name
     for name in DERIVED:
         assert isinstance(sparse.final[name], FinalEstimates), name
@@ -152,7 +163,7 @@ def test_the_sparse_layout_gives_the_dense_layouts_bits(
     assert _texts(sparse, tmp_path / "sparse") == _texts(dense, tmp_path / "dense")
 
 
-def test_runs_alike_keeps_every_bit_of_every_run() -> None:
+def test_compressed_final_keeps_every_bit_of_every_run() -> None:
     """The final own values held as one row per automaton and the rows of the automata some
     run differs in: a -0.0 against 0.0 or a NaN differs (bits, not values, compared); read
     whole, by automata, as the maximum over runs, and groups joined (their baselines differing
@@ -163,25 +174,25 @@ def test_runs_alike_keeps_every_bit_of_every_run() -> None:
     whole[:, 11, 0] = 0.0
     whole[3, 11, 0] = -0.0
     whole[1, 30, 2] = np.nan
-    held = RunsAlike.of(whole)
+    held = CompressedFinal.of(whole)
     assert held.automata.tolist() == [7, 11, 30] and held.shape == whole.shape
     np.testing.assert_array_equal(_bits(held), _bits(whole))
     whole[0, 0, 0] = 9.0  # a copy: the live arrays change after
     assert held[0, 0, 0] != 9.0
     whole[0, 0, 0] = held[0, 0, 0]
     for key in ((slice(None), 11), (slice(None), np.array([30, 2, 7])), (2, slice(5, 12), 1)):
-        np.testing.assert_array_equal(_bits(RunsAlike.of(whole)[key]), _bits(whole[key]))
-    np.testing.assert_array_equal(_bits(RunsAlike.of(whole).max(axis=0)),
+        np.testing.assert_array_equal(_bits(CompressedFinal.of(whole)[key]), _bits(whole[key]))
+    np.testing.assert_array_equal(_bits(CompressedFinal.of(whole).max(axis=0)),
                                   _bits(whole.max(axis=0)))
     other = np.repeat(rng.random((1, 40, 3)), 3, axis=0)
     other[:, :20] = whole[:1, :20]  # the same baseline in the first half
     other[1, 3, 2] = 0.5
-    joined = RunsAlike.joined([RunsAlike.of(whole), RunsAlike.of(other)])
+    joined = CompressedFinal.joined([CompressedFinal.of(whole), CompressedFinal.of(other)])
     assert set(joined.automata.tolist()) == {3, 7, 11, 30} | set(range(20, 40))
     np.testing.assert_array_equal(_bits(joined), _bits(np.concatenate([whole, other])))
     updates = np.zeros((3, 9))
     updates[1, 4] = 2.0
-    np.testing.assert_array_equal(RunsAlike.of(updates).max(axis=0), updates.max(axis=0))
+    np.testing.assert_array_equal(CompressedFinal.of(updates).max(axis=0), updates.max(axis=0))
 
 
 @pytest.mark.parametrize("use", ["1", "0"])
@@ -413,6 +424,33 @@ def test_sums_given_task_run_by_task_run_are_compressed_as_blocks(shape: tuple[i
     by_rows, by_blocks = rows.compressed(iterations), blocks.compressed(iterations)
     assert by_rows is not None and by_blocks is not None
     np.testing.assert_array_equal(by_rows.baseline, by_blocks.baseline)
+    np.testing.assert_array_equal(by_rows.automata, by_blocks.automata)
+    np.testing.assert_array_equal(by_rows.rows, by_blocks.rows)
+    np.testing.assert_array_equal(by_rows.at(np.arange(automata)), sums)
+
+
+def test_a_long_run_given_task_run_by_task_run_is_compressed_as_blocks() -> None:
+    """A few thousand task runs given one by one, a start state's automata changing in every
+    task run and others now and then (some changed back): the same compression as the whole
+    sums given as one block, every automaton's sums read back exactly."""
+    rng = np.random.default_rng(23)
+    automata, given = 40, 3000
+    sums = np.repeat(rng.integers(0, 9, (1, automata, 2)), given, axis=0)
+    listed: list[np.ndarray | None] = [None]
+    for row in range(1, given):
+        recomputed = np.union1d(np.arange(5), rng.integers(5, automata, 2))
+        listed.append(recomputed)
+        sums[row:, :5] += rng.integers(1, 3, (5, 2))  # the start state's: every task run
+        sometimes = recomputed[5:][rng.random(len(recomputed) - 5) < 0.3]
+        sums[row:, sometimes] = rng.integers(0, 9, (len(sometimes), 2))
+    rows, blocks = Compressor(), Compressor()
+    totals = np.empty_like(sums[0])
+    for row in range(given):
+        totals[...] = sums[row]
+        rows.given(totals, listed[row])
+    blocks.add(0, sums)
+    by_rows, by_blocks = rows.compressed(given), blocks.compressed(given)
+    assert by_rows is not None and by_blocks is not None
     np.testing.assert_array_equal(by_rows.automata, by_blocks.automata)
     np.testing.assert_array_equal(by_rows.rows, by_blocks.rows)
     np.testing.assert_array_equal(by_rows.at(np.arange(automata)), sums)
