@@ -45,7 +45,7 @@ import os
 import re
 import warnings
 from collections.abc import Callable, Iterable, Iterator
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from hgdl.errors import HgdlWarning
 from hgdl.files import NO_HOME, cache_folder
@@ -53,9 +53,10 @@ from hgdl.files import NO_HOME, cache_folder
 if TYPE_CHECKING:
     from pathlib import Path
 
-__all__ = ["FLAGS", "NO_HOME", "STALE_SECONDS", "cache_dir", "cached", "compiler", "key", "entry",
-           "build", "building", "clear_stale", "intact", "library", "others", "source",
-           "temporary_name", "warn_once", "warn_others"]
+__all__ = ["FLAGS", "NO_HOME", "STALE_SECONDS", "WAIT_LIMIT_SECONDS", "WAIT_NOTICE_SECONDS",
+           "Lock", "cache_dir", "cached", "compiler", "key", "entry", "build", "building",
+           "clear_stale", "intact", "library", "once", "others", "source", "temporary_name",
+           "warn_once", "warn_others"]
 
 #: Compiler flags (part of the cache key).
 FLAGS: tuple[str, ...] = ("-O2", "-fPIC", "-shared")
@@ -145,74 +146,194 @@ def temporary_name(target: str | os.PathLike[str]) -> str:
     return os.path.join(folder, f".{name}.{os.getpid()}{_TEMPORARY_SUFFIX}")
 
 
-def _flock() -> Any:
-    """:mod:`fcntl` (its ``flock``), or None where there is none (not POSIX)."""
+#: seconds between two tries of a build lock another process holds
+_POLL_SECONDS = 0.05
+#: seconds of waiting for another process's build after which :func:`building` says so (once)
+WAIT_NOTICE_SECONDS = 5.0
+#: seconds of waiting for another process's build after which :func:`building` goes on without
+#: the lock (a stopped or hanging builder never blocks hgdl: at worst two processes build the
+#: same entry, each atomically)
+WAIT_LIMIT_SECONDS = 120.0
+#: the first words of what a failed build writes into its lock file (:meth:`Lock.fail`)
+_FAILED = "failed: "
+
+#: the descriptors :func:`_locked` holds in this process (closed in a forked child: a worker
+#: forked while another thread holds an entry's lock must not keep it, nor wait on it)
+_HELD_DESCRIPTORS: set[int] = set()
+
+
+def _close_held() -> None:
+    """Close, in a forked child, the lock descriptors its parent held (the parent keeps them)."""
+    for descriptor in _HELD_DESCRIPTORS:
+        with contextlib.suppress(OSError):
+            os.close(descriptor)
+    _HELD_DESCRIPTORS.clear()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_close_held)
+
+
+def _ours(descriptor: int, path: str) -> bool:
+    """Whether ``path`` still names the file open as ``descriptor`` (not removed, not
+    replaced by another process's new lock file)."""
+    try:
+        mine, there = os.fstat(descriptor), os.stat(path)
+    except OSError:
+        return False
+    return (mine.st_dev, mine.st_ino) == (there.st_dev, there.st_ino)
+
+
+def _take(path: str, wait: bool, create: bool,
+          waiting: Callable[[], object] | None) -> tuple[int | None, str]:
+    """The descriptor of ``path`` holding its exclusive ``flock`` (None: not had), and the text
+    the file held when this process had it (read before the check that it is still the file at
+    ``path``: the outcome its previous holder wrote, :meth:`Lock.fail`).  Never waits without
+    end: ``LOCK_NB`` tries :data:`_POLL_SECONDS` apart, ``waiting()`` after
+    :data:`WAIT_NOTICE_SECONDS`, None after :data:`WAIT_LIMIT_SECONDS`."""
     try:
         import fcntl
     except ImportError:  # pragma: no cover - POSIX only
-        return None
-    return fcntl
+        return None, ""
+    import time
+
+    begun = time.monotonic()
+    said = False
+    while True:
+        try:  # read-only: flock needs no write access (another user's 0644 lock file)
+            descriptor = os.open(path, os.O_RDONLY | os.O_CLOEXEC | (os.O_CREAT if create else 0),
+                                 0o644)
+        except OSError:  # no file can be created there, or it is missing and not to be
+            return None, ""
+        try:
+            while True:
+                try:
+                    fcntl.flock(descriptor, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except BlockingIOError:  # held elsewhere
+                    waited = time.monotonic() - begun
+                    if not wait or waited >= WAIT_LIMIT_SECONDS:
+                        os.close(descriptor)
+                        return None, ""
+                    if waiting is not None and not said and waited >= WAIT_NOTICE_SECONDS:
+                        said = True
+                        waiting()
+                    time.sleep(_POLL_SECONDS)
+                except OSError:  # a file system without locks
+                    os.close(descriptor)
+                    return None, ""
+            text = os.pread(descriptor, 400, 0).decode("utf-8", "replace")
+        except BaseException:  # Ctrl-C while waiting
+            os.close(descriptor)
+            raise
+        if _ours(descriptor, path):
+            _HELD_DESCRIPTORS.add(descriptor)
+            return descriptor, text
+        os.close(descriptor)  # removed or replaced while this process waited on it
+        if text.startswith(_FAILED):
+            return None, text  # (its holder's build failed: nothing to lock for)
+
+
+def _release(descriptor: int | None) -> None:
+    """End :func:`_take`'s lock (a descriptor a forked child's :func:`_close_held` already
+    closed is left alone)."""
+    if descriptor is not None and descriptor in _HELD_DESCRIPTORS:
+        _HELD_DESCRIPTORS.discard(descriptor)
+        os.close(descriptor)
 
 
 @contextlib.contextmanager
 def _locked(path: str, wait: bool = True, create: bool = True) -> Iterator[bool]:
     """Hold an exclusive ``flock`` of the file ``path`` (created when missing, if ``create``)
     for the block; yields whether it is held: False when it is held elsewhere and ``wait`` is
-    False, or it cannot be had at all (no file can be created there, or it is missing and not
-    to be created, a file system without locks, no :mod:`fcntl`).  The lock ends with the
-    block, or with the process however it ends."""
-    fcntl = _flock()
+    False (or still after :data:`WAIT_LIMIT_SECONDS`), or it cannot be had at all (no file can
+    be created there, or it is missing and not to be created, a file system without locks, no
+    :mod:`fcntl`).  The lock ends with the block, or with the process however it ends."""
+    descriptor, _ = _take(path, wait, create, None)
     try:
-        if fcntl is None:
-            raise OSError("no fcntl")
-        descriptor = os.open(path, os.O_RDWR | os.O_CLOEXEC | (os.O_CREAT if create else 0),
-                             0o644)
-    except OSError:
-        descriptor = -1
-    if descriptor < 0:
-        yield False
-        return
-    try:
-        fcntl.flock(descriptor, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
-        held = True
-    except OSError:  # held elsewhere (not waiting), or no locks here
-        held = False
-    except BaseException:  # Ctrl-C while waiting
-        os.close(descriptor)
-        raise
-    try:
-        yield held
+        yield descriptor is not None
     finally:
-        os.close(descriptor)
+        _release(descriptor)
+
+
+class Lock:
+    """The build lock of one cache entry as :func:`building` had it: ``held`` (False: the block
+    runs without one), ``failed`` (the reason the previous holder's build failed, which it
+    wrote into the lock file, :meth:`fail`; None when it did not fail)."""
+
+    def __init__(self, path: str | None, held: bool, failed: str | None) -> None:
+        self.path, self.held, self.failed = path, held, failed
+
+    def fail(self, reason: str) -> None:
+        """Write into the lock file, still this process's, that its build failed and why: a
+        process waiting on it then falls back at once instead of building it again."""
+        if not self.held or self.path is None:
+            return
+        with contextlib.suppress(OSError):
+            descriptor = os.open(self.path, os.O_WRONLY | os.O_TRUNC | os.O_CLOEXEC)
+            try:
+                os.write(descriptor, (_FAILED + reason.replace("\n", " ")[:300]).encode())
+            finally:
+                os.close(descriptor)
 
 
 @contextlib.contextmanager
-def building(target: str | os.PathLike[str] | None) -> Iterator[None]:
+def building(target: str | os.PathLike[str] | None) -> Iterator[Lock]:
     """The build lock of the cache entry ``target`` (``.<name>.lock`` beside it, ``flock``)
     held for the block, waiting while another process (or thread) holds it: whoever builds an
-    entry holds it, and the others, once they have it, find the entry built and load it.
-    Where no lock can be had (``target`` None, a cache that cannot be written, a file system
-    without locks) the block runs without one: at worst two processes build the same entry,
-    each atomically.
+    entry holds it, and the others, once they have it, find the entry built and load it, or
+    find that its build failed (:attr:`Lock.failed`) and fall back without building it again.
+    Waiting says so after :data:`WAIT_NOTICE_SECONDS` (``hgdl: waiting for another process
+    building <name>``, once per process and entry) and ends after :data:`WAIT_LIMIT_SECONDS`,
+    the block then running without the lock.  Where no lock can be had (``target`` None, a
+    cache that cannot be written, a file system without locks) the block runs without one: at
+    worst two processes build the same entry, each atomically.
 
-    The lock file is removed as the block ends (still held): a process waiting on it then
-    holds the removed file, one arriving later a new one, and each first looks for the entry,
-    which the block built; only after a failed build can two of them build at once (as without
-    a lock)."""
+    The lock file is removed as the block ends, while it is still held and still the file at
+    its name; a process that had a file no longer there (removed or replaced while it waited)
+    takes the one now there, so one process at most holds an entry's lock."""
     if target is None:
-        yield
+        yield Lock(None, False, None)
         return
     folder, name = os.path.split(os.fspath(target))
     lock = os.path.join(folder, f".{name}.lock")
     with contextlib.suppress(OSError):
         os.makedirs(folder, exist_ok=True)
-    with _locked(lock) as held:
-        try:
-            yield
-        finally:
-            if held:
-                with contextlib.suppress(OSError):
-                    os.unlink(lock)
+
+    def waiting() -> None:
+        warn_once(f"waiting:{name}", f"hgdl: waiting for another process building {name}")
+
+    descriptor, text = _take(lock, True, True, waiting)
+    failed = text[len(_FAILED):] if text.startswith(_FAILED) else None
+    try:
+        yield Lock(lock, descriptor is not None, failed)
+    finally:
+        if descriptor is not None and _ours(descriptor, lock):
+            with contextlib.suppress(OSError):
+                os.unlink(lock)
+        _release(descriptor)
+
+
+Found = TypeVar("Found")
+
+
+def once(target: str | os.PathLike[str] | None, find: Callable[[], Found | None],
+         make: Callable[[Lock], Found | None],
+         failed: Callable[[str], Found | None]) -> Found | None:
+    """The one rule of a cache entry built by one process at a time: ``find()`` it; else take
+    its build lock (:func:`building`), ``find()`` it again (built by the process this one
+    waited for), and ``make(lock)`` it, which calls ``lock.fail(reason)`` when the build fails;
+    when the previous holder's build failed, ``failed(reason)`` instead of building again."""
+    found = find()
+    if found is not None:
+        return found
+    with building(target) as lock:
+        found = find()
+        if found is not None:
+            return found
+        if lock.failed is not None:
+            return failed(lock.failed)
+        return make(lock)
 
 
 def clear_stale(folder: str | os.PathLike[str]) -> list[str]:
@@ -380,31 +501,39 @@ def library(
         if compile_missing:
             say(str(exc))
         return None
-    found = cached(name, path, load, broken)
-    if found is not None:
-        return found, path
-    if not compile_missing:
-        return None
+
+    def find() -> tuple[Loaded, str] | None:
+        loaded = cached(name, path, load, broken)
+        return None if loaded is None else (loaded, path)
+
+    found = find()
+    if found is not None or not compile_missing:
+        return found
     import shutil
     import subprocess
 
     if shutil.which(cc) is None:
         say(f"no C compiler {cc!r}")
         return None
-    with building(path):
-        found = cached(name, path, load, broken)  # built by the process this one waited for
-        if found is not None:
-            return found, path
+
+    def make(lock: Lock) -> tuple[Loaded, str] | None:
         try:
             build(source, cc, path, flags)
             return load(name, path), path
         except subprocess.CalledProcessError as exc:
-            say(f"{cc} failed: {exc.stderr.strip()[:200]}")
+            reason = f"{cc} failed: {exc.stderr.strip()[:200]}"
         except OSError as exc:
-            say(str(exc)[:200])
+            reason = str(exc)[:200]
         except broken as exc:
-            say(str(exc)[:200])
-    return None
+            reason = str(exc)[:200]
+        lock.fail(reason)
+        say(reason)
+        return None
+
+    def failed(reason: str) -> None:
+        say(reason)  # (the builder's reason: this process's one warning, as its own build's)
+
+    return once(path, find, make, failed)
 
 
 def cached(name: str, path: str, load: Callable[[str, str], Loaded],

@@ -164,13 +164,18 @@ def compiled_recipe(name: str, recipe: bytes, build: Callable[[], Any]) -> Any:
     Returns:
         as :func:`compiled`.
     """
-    def made() -> tuple[Any, str | None]:
+    def built() -> Any:
         function = build()
         if function.name() != name:
             raise ValueError(f"compiled_recipe: built {function.name()!r}, expected {name!r}")
-        return _compiled(function)
+        return function
 
-    found = _by_recipe(name, _cached_alias(name, recipe), _load, (RuntimeError,), made)
+    def interpreted(reason: str) -> tuple[Any, None]:
+        _warn_once(name, reason)
+        return built(), None
+
+    found = _by_recipe(name, _cached_alias(name, recipe), _load, (RuntimeError,),
+                       lambda: _compiled(built()), interpreted)
     assert found is not None  # (made() always has a function: the interpreted one at worst)
     return found[0]
 
@@ -181,28 +186,29 @@ def _by_recipe(
     load: Callable[[str, str], Any],
     broken: tuple[type[BaseException], ...],
     made: Callable[[], tuple[Any, str | None] | None],
+    failed: Callable[[str], tuple[Any, str | None] | None],
 ) -> tuple[Any, str | None] | None:
     """The library cached under the recipe's name ``alias`` (loaded with ``load``) and that
     name; else ``made()`` (loaded, its source-keyed path or None), ``alias`` then made a
     second name of the library.  ``made()`` runs holding the alias's build lock
     (:func:`hgdl.native.building`): of the processes that find the cache cold at once (a
     simulation's worker processes), one builds the CasADi graph and compiles it, and the others
-    wait and load its library."""
+    wait and load its library, or, when its build failed, return ``failed(reason)`` without
+    compiling it again (:func:`hgdl.native.once`)."""
 
-    def cached() -> Any:
-        return None if alias is None else native.cached(name, str(alias), load, broken)
+    def cached() -> tuple[Any, str | None] | None:
+        found = None if alias is None else native.cached(name, str(alias), load, broken)
+        return None if found is None else (found, str(alias))
 
-    found = cached()
-    if found is not None:
-        return found, str(alias)
-    with native.building(alias):
-        found = cached()  # built by the process this one waited for
-        if found is not None:
-            return found, str(alias)
+    def make(lock: native.Lock) -> tuple[Any, str | None] | None:
         result = made()
-        if result is not None and result[1] is not None and alias is not None:
+        if result is None or result[1] is None:
+            lock.fail("its build failed in another process")
+        elif alias is not None:
             _alias(result[1], alias)  # (before the lock ends: the next holder finds it)
-    return result
+        return result
+
+    return native.once(alias, cached, make, failed)
 
 
 #: Runs evaluated together by :func:`lane_source` code by default: one SSE2 register of doubles,
@@ -449,7 +455,10 @@ def source_library(
                               extra=(casadi_version(),))
 
     alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
-    found = _by_recipe(name, alias, load, broken, made)
+    def failed(reason: str) -> None:
+        warn(reason)
+
+    found = _by_recipe(name, alias, load, broken, made, failed)
     return None if found is None or found[1] is None else (found[0], found[1])
 
 

@@ -4,6 +4,7 @@ at once compile it once (:func:`hgdl.native.building`)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import signal
@@ -143,13 +144,21 @@ def test_only_stale_leftovers_of_hgdl_are_removed(tmp_path: Path) -> None:
 
 
 def _waiting(pid: int) -> bool:
-    """Whether process ``pid`` waits for a file lock (``/proc/locks``: ``->`` lines)."""
-    with open("/proc/locks") as locks:
-        return any("->" in line and f" {pid} " in line for line in locks)
+    """Whether process ``pid`` has an entry's lock file open (``/proc/<pid>/fd``): while
+    another process holds it, it tries it again and again (``LOCK_NB``) with it open."""
+    try:
+        descriptors = os.listdir(f"/proc/{pid}/fd")
+    except OSError:
+        return False
+    for descriptor in descriptors:
+        with contextlib.suppress(OSError):
+            if os.readlink(f"/proc/{pid}/fd/{descriptor}").endswith(".so.lock"):
+                return True
+    return False
 
 
 @needs_cc
-@pytest.mark.skipif(not os.path.exists("/proc/locks"), reason="needs Linux's /proc/locks")
+@pytest.mark.skipif(not os.path.isdir("/proc/self/fd"), reason="needs Linux's /proc/<pid>/fd")
 def test_processes_needing_the_same_library_compile_it_once(tmp_path: Path) -> None:
     cache = tmp_path / "cache"
     cc, log, release = _slow_cc(tmp_path)
