@@ -132,10 +132,11 @@ BUILD_PREFIX = ".build-"
 _HELD = "held"
 #: the suffix of :func:`temporary_name`'s names
 _TEMPORARY_SUFFIX = ".tmp"
-#: seconds after its last change past which a build folder that no process holds, or a
-#: :func:`temporary_name` file, is a killed build's leftover (:func:`clear_stale`): far longer
-#: than a build takes between creating its folder and locking it, or a temporary name lives
-STALE_SECONDS = 60.0
+#: seconds after its last change past which a build folder that no process holds, a
+#: :func:`temporary_name` file or a lock file no process holds is a killed build's leftover
+#: (:func:`clear_stale`): a day, far longer than any build, and than a clock skew between the
+#: machine and a file server
+STALE_SECONDS = 86400.0
 
 
 def temporary_name(target: str | os.PathLike[str]) -> str:
@@ -336,17 +337,21 @@ def once(target: str | os.PathLike[str] | None, find: Callable[[], Found | None]
         return make(lock)
 
 
-def clear_stale(folder: str | os.PathLike[str]) -> list[str]:
-    """Remove from the cache ``folder`` what killed builds left: build folders
-    (:data:`BUILD_PREFIX`) unchanged for :data:`STALE_SECONDS` whose lock no process holds
-    (their build's process is gone), and :func:`temporary_name` files unchanged as long; the
-    names removed.  Of two processes clearing at once, the one holding a folder's lock removes
-    it; a folder whose lock cannot be tried (no file locks there) is left alone.  Never raises:
-    a leftover that cannot be removed stays."""
+def clear_stale(folder: str | os.PathLike[str], *, now: float | None = None) -> list[str]:
+    """Remove from the cache ``folder`` what killed builds left, once unchanged for
+    :data:`STALE_SECONDS` (a file's age from the later of its ``st_mtime`` and ``st_ctime``: a
+    hard link keeps the first and renews the second): build folders (:data:`BUILD_PREFIX`)
+    whose held file no process holds (their build's process is gone) or that have none,
+    :func:`temporary_name` files, and entries' lock files (``.<entry>.lock``) that no process
+    holds; the names this call removed.  Ages are judged at ``now`` (``time.time()`` by
+    default).  Of two processes clearing at once, the one holding a folder's lock removes it; a
+    folder whose lock cannot be tried (no file locks there, no permission) is left alone.  Never
+    raises: a leftover that cannot be removed stays."""
     import shutil
     import time
 
-    now = time.time()
+    if now is None:
+        now = time.time()
     removed: list[str] = []
     try:
         entries = list(os.scandir(folder))
@@ -354,26 +359,37 @@ def clear_stale(folder: str | os.PathLike[str]) -> list[str]:
         return removed
     for item in entries:
         name = item.name
+        if not name.startswith("."):
+            continue
         try:
-            if now - item.stat(follow_symlinks=False).st_mtime < STALE_SECONDS:
+            status = item.stat(follow_symlinks=False)
+            is_dir = item.is_dir(follow_symlinks=False)
+            changed = status.st_mtime if is_dir else max(status.st_mtime, status.st_ctime)
+            if now - changed < STALE_SECONDS:
                 continue
-            if name.startswith(BUILD_PREFIX) and item.is_dir(follow_symlinks=False):
+            if name.startswith(BUILD_PREFIX) and is_dir:
                 held = os.path.join(item.path, _HELD)
-                if os.path.lexists(held):  # (not created again if its build ends meanwhile)
+                try:
+                    os.lstat(held)
+                except FileNotFoundError:  # killed before it locked (or an older hgdl's)
+                    shutil.rmtree(item.path)
+                else:  # (not created again if its build ends meanwhile)
                     with _locked(held, wait=False, create=False) as free:
-                        if free:  # no process holds it: its build was killed
-                            shutil.rmtree(item.path, ignore_errors=True)
-                else:  # killed before it locked (or an older hgdl's): unchanged since
-                    shutil.rmtree(item.path, ignore_errors=True)
-            elif (name.startswith(".") and name.endswith(_TEMPORARY_SUFFIX)
-                  and item.is_file(follow_symlinks=False)):
+                        if not free:  # a live build's, or not to be tried
+                            continue
+                        shutil.rmtree(item.path)  # no process holds it: its build was killed
+            elif name.endswith(_TEMPORARY_SUFFIX) and item.is_file(follow_symlinks=False):
                 os.unlink(item.path)
+            elif name.endswith(".so.lock") and item.is_file(follow_symlinks=False):
+                with _locked(item.path, wait=False, create=False) as free:
+                    if not free:  # a build holds it (or no locks here)
+                        continue
+                    os.unlink(item.path)  # (still the file at its name: :func:`_take`)
             else:
                 continue
-        except OSError:
+        except OSError:  # removed meanwhile by another process, or not to be removed
             continue
-        if not os.path.lexists(item.path):
-            removed.append(name)
+        removed.append(name)
     return removed
 
 

@@ -5,6 +5,7 @@ at once compile it once (:func:`hgdl.native.building`)."""
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import shutil
 import signal
@@ -135,9 +136,22 @@ def test_only_stale_leftovers_of_hgdl_are_removed(tmp_path: Path) -> None:
     (cache / "grammar").mkdir()
     other = cache / ".something-else"
     other.write_text("kept")
-    for path in (entry, temporary, unlocked, cache / "grammar", other):
+    free_lock = cache / ".e1-0123.so.lock"
+    free_lock.write_bytes(b"")
+    held_lock = cache / ".e2-0123.so.lock"
+    holder = os.open(held_lock, os.O_RDONLY | os.O_CREAT, 0o644)
+    fcntl.flock(holder, fcntl.LOCK_EX)
+    for path in (unlocked, cache / "grammar"):
         _age(path, native.STALE_SECONDS + 1)
-    assert sorted(native.clear_stale(cache)) == sorted([temporary.name, unlocked.name])
+    later = time.time() + native.STALE_SECONDS + 1  # (files: their ctime, which no utime sets)
+    young.touch()
+    os.utime(young, (later, later))  # (changed just now, at that time)
+    try:
+        assert sorted(native.clear_stale(cache, now=later)) == sorted(
+            [temporary.name, unlocked.name, free_lock.name])
+    finally:
+        os.close(holder)
+    held_lock.unlink()
     assert sorted(p.name for p in cache.iterdir()) == sorted(
         [entry.name, young.name, "grammar", other.name])
     assert native.clear_stale(tmp_path / "missing") == []
@@ -176,3 +190,17 @@ def test_processes_needing_the_same_library_compile_it_once(tmp_path: Path) -> N
     assert paths[0] == paths[1] and paths[0].endswith(".so") and native.intact(paths[0])
     assert _starts(log) == 1  # the second process loaded what the first built
     assert [p.name for p in cache.iterdir()] == [Path(paths[0]).name]
+
+
+def test_a_live_temporary_hard_link_of_an_old_library_is_kept(tmp_path: Path) -> None:
+    """A second name made with ``os.link`` (codegen's alias) carries its library's old
+    ``st_mtime``; its ``st_ctime`` is of the link: young, kept."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    library = cache / "e1-0123.so"
+    library.write_bytes(b"\x7fELF")
+    _age(library, native.STALE_SECONDS + 1)
+    temporary = Path(native.temporary_name(cache / "e1-r0123.so"))
+    os.link(library, temporary)
+    assert temporary.stat().st_mtime < time.time() - native.STALE_SECONDS
+    assert native.clear_stale(cache) == [] and temporary.exists()
