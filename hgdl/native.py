@@ -15,9 +15,11 @@ and the table-driven lockstep kernel (:mod:`hgdl.runtime.kernel`).  Both build t
   the finished library is moved into place with ``os.replace`` (atomic on POSIX), so concurrent
   processes never see a half-written file.  A build holds the entry's lock (:func:`building`,
   ``.<entry>.lock`` beside it): a second process (another command, a worker process) that
-  needs the same entry waits for it and loads what it built, instead of compiling it again.
+  needs the same entry waits for it and loads what it built, instead of compiling it again, or
+  when that build failed falls back at once (:func:`once`); the wait is bounded
+  (:data:`WAIT_LIMIT_SECONDS`, then it builds without the lock).
 * Leftovers of a killed build (SIGKILL, a crash: the build folder ``.build-*``, a caller's
-  temporary name :func:`temporary_name`) are removed by the next build in that folder
+  temporary name :func:`temporary_name`, a lock file) are removed by the next build in that folder
   (:func:`clear_stale`), once no process holds them and they are older than
   :data:`STALE_SECONDS`.
 * A stale or broken entry (one that fails to load, or a truncated file: :func:`intact`) is

@@ -112,8 +112,9 @@ class _Interrupt:
     A KeyboardInterrupt raised where Python cannot let it propagate (a weakref callback or a
     finalizer, reported as "Exception ignored in ...") is delivered again instead of being lost:
     :meth:`unraisable` raises SIGINT once more (:func:`_signal_later`), so that the handler runs
-    at the next Python code outside the hook; where that is impossible (no ctypes) the command
-    still ends with exit 130, once it is done.
+    at the next Python code outside the hook; where that is impossible (no ctypes, or no
+    ``CDLL(None)`` as on Windows) the command is not stopped there: it runs to its end, then
+    exits 130.
     """
 
     arrived = False
@@ -159,7 +160,7 @@ def _signal_later() -> object | None:
         import functools
 
         deliver = functools.partial(getattr(ctypes.CDLL(None), "raise"), _signal.SIGINT)
-    except (ImportError, OSError, AttributeError):
+    except (ImportError, OSError, AttributeError, TypeError):  # (TypeError: no CDLL(None))
         return None
     finalized = type("_SignalLater", (), {"__slots__": (), "__del__": staticmethod(deliver)})
     return finalized()

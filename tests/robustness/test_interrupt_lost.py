@@ -6,7 +6,6 @@ there, exits 130 with its one line, and no traceback of the hook that delivers i
 from __future__ import annotations
 
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -40,8 +39,7 @@ print("exit", cli.main([]), flush=True)
 def run(loops: int) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.run([sys.executable, "-c", SCRIPT.format(loops=loops)], env=env,
-                          capture_output=True, text=True, timeout=60,
-                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                          capture_output=True, text=True, timeout=60)
 
 
 @pytest.mark.parametrize("loops", [0, 1, 1000])
@@ -58,3 +56,19 @@ def test_the_hook_leaves_other_unraisable_exceptions_to_the_previous_hook() -> N
                        capture_output=True, text=True, timeout=60)
     assert "Exception ignored in" in r.stderr and "ValueError: kept" in r.stderr, r.stderr
     assert r.stdout == "not stopped\nexit 0\n", r.stdout
+
+
+@pytest.mark.parametrize("without", ["import ctypes", "CDLL(None)"])
+def test_without_ctypes_the_command_runs_to_its_end_then_exits_130(without: str) -> None:
+    """No ctypes (or no ``CDLL(None)``, which raises TypeError on Windows): the interrupt is not
+    delivered again, and the command still exits 130, once it is done (docs/cli.md)."""
+    lacking = ("sys.modules['ctypes'] = None\n" if without == "import ctypes" else
+               "import ctypes\n"
+               "def CDLL(name):\n    raise TypeError('no CDLL(None)')\n"
+               "ctypes.CDLL = CDLL\n")
+    script = "import sys\n" + lacking + SCRIPT.format(loops=1)
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    r = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True,
+                       timeout=60)
+    assert r.stdout == "not stopped\nexit 130\n", r.stdout
+    assert "Traceback" not in r.stderr and "TypeError" not in r.stderr, r.stderr
