@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -199,7 +200,8 @@ def test_two_processes_building_on_an_empty_cache_both_succeed(tmp_path: Path,
     assert all(earlier[1] <= later[0] for earlier, later in pairs), intervals  # one at a time
     built = list(cache.glob("hlsa_kernel-*.so"))
     assert len(built) == 1 and native.intact(built[0])
-    assert len(intervals) == len(list(cache.glob("*.so"))), intervals  # each library once
+    libraries = [p for p in cache.glob("*.so") if not re.search(r"-r[0-9a-f]+\.so$", p.name)]
+    assert len(intervals) == len(libraries), intervals  # each library once (not its aliases)
     assert [p.name for p in cache.iterdir() if p.name.startswith(".")] == []  # no build, lock
 
 
