@@ -203,7 +203,8 @@ def _by_recipe(
     def make(lock: native.Lock) -> tuple[Any, str | None] | None:
         result = made()
         if result is None or result[1] is None:
-            lock.fail("its build failed in another process")
+            if shutil.which(native.compiler()) is not None:  # (none: each finds that at once)
+                lock.fail("its build failed in another process")
         elif alias is not None:
             _alias(result[1], alias)  # (before the lock ends: the next holder finds it)
         return result
@@ -455,6 +456,7 @@ def source_library(
                               extra=(casadi_version(),))
 
     alias = _cached_alias(name, recipe + b"\0" + " ".join(flags).encode())
+
     def failed(reason: str) -> None:
         warn(reason)
 
