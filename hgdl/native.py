@@ -47,7 +47,7 @@ import os
 import re
 import warnings
 from collections.abc import Callable, Iterable, Iterator
-from typing import TYPE_CHECKING, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from hgdl.errors import HgdlWarning
 from hgdl.files import NO_HOME, cache_folder
