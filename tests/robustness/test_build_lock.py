@@ -128,6 +128,10 @@ def test_a_failed_build_s_reason_reaches_the_process_that_waited_for_it(tmp_path
 
     second = threading.Thread(target=waiter, daemon=True)
     second.start()
+    lock, deadline = _lock_of(target), time.monotonic() + GUARD
+    while _open_count(lock) < 2:  # the waiter has the builder's lock file open, trying it
+        assert time.monotonic() < deadline, "the waiter never opened the lock file"
+        time.sleep(0.01)
     finish.set()
     first.join(GUARD)
     second.join(GUARD)
